@@ -1,0 +1,44 @@
+cmake_minimum_required(VERSION 3.25)
+project(vdbhatch VERSION 0.1.0 LANGUAGES CXX)
+
+option(VDBHATCH_BUILD_TESTS "Build the GoogleTest suite" ON)
+option(VDBHATCH_BUILD_BENCH "Build the benchmarks" ON)
+
+set(CMAKE_CXX_STANDARD 17)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+    set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+set(CMAKE_POSITION_INDEPENDENT_CODE ON)
+
+# Debian's OpenVDB ships a find module, not a config package (DESIGN: Dependencies).
+list(APPEND CMAKE_MODULE_PATH /usr/lib/x86_64-linux-gnu/cmake/OpenVDB)
+find_package(OpenVDB REQUIRED)
+find_package(TBB REQUIRED)
+find_package(ZLIB REQUIRED)
+find_package(Threads REQUIRED)
+
+add_compile_options(-Wall -Wextra)
+
+include(GNUInstallDirs)
+add_subdirectory(vdbhatch)
+add_subdirectory(tools)
+
+if(VDBHATCH_BUILD_TESTS)
+    enable_testing()
+    add_subdirectory(tests)
+endif()
+if(VDBHATCH_BUILD_BENCH)
+    add_subdirectory(bench)
+endif()
+
+include(CMakePackageConfigHelpers)
+configure_package_config_file(cmake/vdbhatchConfig.cmake.in
+    ${CMAKE_CURRENT_BINARY_DIR}/vdbhatchConfig.cmake
+    INSTALL_DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/vdbhatch)
+write_basic_package_version_file(${CMAKE_CURRENT_BINARY_DIR}/vdbhatchConfigVersion.cmake
+    COMPATIBILITY SameMinorVersion)
+install(FILES ${CMAKE_CURRENT_BINARY_DIR}/vdbhatchConfig.cmake
+              ${CMAKE_CURRENT_BINARY_DIR}/vdbhatchConfigVersion.cmake
+        DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/vdbhatch)

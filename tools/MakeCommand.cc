@@ -1,0 +1,110 @@
+#include <iostream>
+#include <memory>
+
+#include <vdbhatch/Error.h>
+#include <vdbhatch/Nrrd.h>
+#include <vdbhatch/Shapes.h>
+#include <vdbhatch/Volume.h>
+
+#include "Commands.h"
+
+namespace vdbhatch::cli {
+
+namespace {
+
+struct MakeOptions {
+    std::string shape;
+    std::string output;
+    std::string form = "levelset";
+    std::vector<double> spacing;
+    std::vector<double> center;
+    double radius = 0, major = 0, minor = 0, blur = 1.0, halfWidth = 3.0;
+    std::vector<double> axes;
+};
+
+bool endsWith(const std::string& s, const std::string& suffix) {
+    return s.size() >= suffix.size() && s.compare(s.size() - suffix.size(), suffix.size(), suffix) == 0;
+}
+
+/// Densifies the grid's active bounding box (plus its background around it) for NRRD.
+DenseVolume toDense(const openvdb::FloatGrid& grid) {
+    const auto bbox = grid.evalActiveVoxelBoundingBox();
+    DenseVolume d;
+    for (int a = 0; a < 3; ++a) d.dims[a] = static_cast<std::size_t>(bbox.dim()[a]);
+    const auto vs = grid.voxelSize();
+    const auto o = grid.indexToWorld(bbox.min());
+    for (int a = 0; a < 3; ++a) {
+        d.spacing[a] = vs[a];
+        d.origin[a] = o[a];
+    }
+    d.values.resize(d.voxelCount());
+    auto acc = grid.getConstAccessor();
+    for (std::size_t k = 0; k < d.dims[2]; ++k)
+        for (std::size_t j = 0; j < d.dims[1]; ++j)
+            for (std::size_t i = 0; i < d.dims[0]; ++i)
+                d.at(i, j, k) = acc.getValue(bbox.min() + openvdb::Coord(int(i), int(j), int(k)));
+    return d;
+}
+
+}  // namespace
+
+Runner addMakeCommand(CLI::App& cmd) {
+    auto o = std::make_shared<MakeOptions>();
+    std::string shapes;
+    for (const auto& n : Shape::names()) shapes += (shapes.empty() ? "" : "|") + n;
+    cmd.add_option("SHAPE", o->shape, shapes)->required();
+    cmd.add_option("-o,--output", o->output, "output file: .vdb or .nrrd")->required();
+    cmd.add_option("--form", o->form,
+                   "levelset (float signed distance, narrow band) or density8 (8-bit ramp, "
+                   "object where value > 127.5)")
+        ->capture_default_str();
+    cmd.add_option("--spacing", o->spacing, "voxel size sx sy sz (world units, default 1 1 1)")
+        ->expected(3);
+    cmd.add_option("--center", o->center, "shape centre x y z (world, default 0 0 0)")->expected(3);
+    cmd.add_option("--radius", o->radius, "sphere/cylinder radius (default 20)");
+    cmd.add_option("--major", o->major, "torus major radius R (default 30)");
+    cmd.add_option("--minor", o->minor, "torus tube radius r (default 12)");
+    cmd.add_option("--axes", o->axes, "ellipsoid semi-axes / saddle a b c")->expected(3);
+    cmd.add_option("--blur", o->blur, "density8: edge blur sigma in voxels")->capture_default_str();
+    cmd.add_option("--half-width", o->halfWidth, "levelset: band half-width in voxels")
+        ->capture_default_str();
+    return [o] {
+        Shape shape = Shape::parse(o->shape);
+        if (o->radius > 0) shape.radius = o->radius;
+        if (o->major > 0) shape.major = o->major;
+        if (o->minor > 0) shape.minor = o->minor;
+        if (!o->axes.empty()) shape.axes = openvdb::Vec3d(o->axes[0], o->axes[1], o->axes[2]);
+        if (!o->center.empty()) shape.center = openvdb::Vec3d(o->center[0], o->center[1], o->center[2]);
+        ShapeGridOptions g;
+        if (!o->spacing.empty()) {
+            g.voxelSize = openvdb::Vec3d(o->spacing[0], o->spacing[1], o->spacing[2]);
+            for (int a = 0; a < 3; ++a) {
+                if (!(g.voxelSize[a] > 0)) throw usageError("--spacing must be positive");
+            }
+        }
+        g.blur = o->blur;
+        g.halfWidth = o->halfWidth;
+        if (!(g.blur > 0) || !(g.halfWidth >= 1)) {
+            throw usageError("--blur must be positive and --half-width at least 1");
+        }
+        openvdb::FloatGrid::Ptr grid;
+        if (o->form == "levelset") {
+            grid = makeLevelSet(shape, g);
+        } else if (o->form == "density8") {
+            grid = makeDensity8(shape, g);
+        } else {
+            throw usageError("--form must be levelset or density8, not '" + o->form + "'");
+        }
+        if (endsWith(o->output, ".nrrd")) {
+            writeNrrd(o->output, toDense(*grid), o->form == "density8");
+        } else if (endsWith(o->output, ".vdb")) {
+            writeVdb(o->output, grid);
+        } else {
+            throw usageError(o->output + ": output must end in .vdb or .nrrd");
+        }
+        std::cerr << "wrote " << o->output << ": " << shape.name() << " as " << o->form << ", "
+                  << grid->activeVoxelCount() << " active voxels\n";
+    };
+}
+
+}  // namespace vdbhatch::cli

@@ -1,0 +1,67 @@
+#include <fstream>
+#include <iostream>
+#include <memory>
+
+#include <vdbhatch/AtomicFile.h>
+#include <vdbhatch/Error.h>
+#include <vdbhatch/KernelChoice.h>
+#include <vdbhatch/Probe.h>
+
+#include "Commands.h"
+#include "VolumeOptions.h"
+
+namespace vdbhatch::cli {
+
+namespace {
+
+struct ProbeOptions {
+    VolumeOptions volume;
+    std::string kernel;
+    std::string points;
+    std::string output;
+};
+
+}  // namespace
+
+Runner addProbeCommand(CLI::App& cmd) {
+    auto o = std::make_shared<ProbeOptions>();
+    o->volume.addTo(cmd);
+    cmd.add_option("--kernel", o->kernel,
+                   "central|bspline|catmull-rom|gauss:SIGMA (sigma in voxels); default chosen "
+                   "from the data (see docs/CURVATURE.md)");
+    cmd.add_option("--points", o->points,
+                   "file of world-space points 'x y z', one per line, '#' comments; - for stdin")
+        ->required();
+    cmd.add_option("-o,--output", o->output, "CSV output (default: stdout)");
+    cmd.footer(
+        "CSV columns: x,y,z,value,gx,gy,gz,k1,k2,e1x,e1y,e1z,e2x,e2y,e2z,flags\n"
+        "k1: principal curvature of largest magnitude, e1 its direction; positive where the\n"
+        "object is convex (sphere of radius r: +1/r). flags (bit set): 1 no gradient (no\n"
+        "normal), 2 umbilic (k1 ~ k2, directions arbitrary), 4 flat (|k1| < 1e-3/voxel),\n"
+        "8 non-finite derivatives. Never NaN: undefined values are written as 0.");
+    return [o] {
+        const KernelSpec early = o->kernel.empty() ? KernelSpec() : KernelSpec::parse(o->kernel);
+        std::vector<openvdb::Vec3d> points;
+        if (o->points == "-") {
+            points = readPoints(std::cin, "stdin");
+        } else {
+            std::ifstream in(o->points);
+            if (!in) throw inputError(o->points + ": cannot open file");
+            points = readPoints(in, o->points);
+        }
+        const Volume volume = o->volume.load();
+        const KernelSpec kernel = o->kernel.empty() ? defaultKernel(volume) : early;
+        const auto results = probePoints(volume, kernel, points);
+        if (o->output.empty()) {
+            writeProbeCsv(std::cout, results);
+        } else {
+            AtomicFile file(o->output, o->volume.path);
+            writeProbeCsv(file.stream(), results);
+            file.commit();
+        }
+        std::cerr << "probed " << results.size() << " points with kernel " << kernel.name()
+                  << "\n";
+    };
+}
+
+}  // namespace vdbhatch::cli

@@ -1,0 +1,58 @@
+#include "VolumeOptions.h"
+
+#include <iostream>
+
+#include <vdbhatch/Error.h>
+
+namespace vdbhatch::cli {
+
+void VolumeOptions::addTo(CLI::App& cmd) {
+    cmd.add_option("VOLUME", path, "input volume: .vdb, .nrrd/.nhdr, or raw with --dims")
+        ->required();
+    cmd.add_option("--grid", grid, ".vdb: name of the grid to use (default: first scalar grid)");
+    cmd.add_option("--dims", dims, "raw input: sizes X Y Z (x fastest)")->expected(3);
+    cmd.add_option("--type", type,
+                   "raw input: sample type uint8|int8|uint16|int16|uint32|int32|float32|float64")
+        ->capture_default_str();
+    cmd.add_option("--endian", endian, "raw input: little|big")->capture_default_str();
+    cmd.add_option("--spacing", spacing, "raw input: voxel spacing sx sy sz (default 1 1 1)")
+        ->expected(3);
+    cmd.add_option("--polarity", polarity,
+                   "levelset (object where value < iso) or density (value > iso); default: "
+                   "levelset for OpenVDB level-set grids, density otherwise");
+}
+
+LoadOptions VolumeOptions::loadOptions() const {
+    LoadOptions options;
+    options.gridName = grid;
+    if (!polarity.empty()) options.polarity = parsePolarity(polarity);
+    if (!dims.empty()) {
+        RawSpec raw;
+        for (int i = 0; i < 3; ++i) raw.dims[i] = dims[i];
+        raw.type = parseSampleType(type);
+        if (endian != "little" && endian != "big") {
+            throw usageError("--endian must be little or big, not '" + endian + "'");
+        }
+        raw.endian = endian == "big" ? Endian::Big : Endian::Little;
+        if (!spacing.empty()) {
+            for (int i = 0; i < 3; ++i) raw.spacing[i] = spacing[i];
+        }
+        options.raw = raw;
+    } else if (!spacing.empty()) {
+        throw usageError("--spacing applies to raw input (with --dims); NRRD and .vdb files "
+                         "carry their own spacing");
+    }
+    return options;
+}
+
+Volume VolumeOptions::load() const {
+    Volume volume = loadVolume(path, loadOptions());
+    if (volume.maskedVoxels > 0) {
+        std::cerr << "warning: " << path << ": " << volume.maskedVoxels
+                  << " NaN/Inf voxels replaced by the background value "
+                  << volume.grid->background() << "\n";
+    }
+    return volume;
+}
+
+}  // namespace vdbhatch::cli

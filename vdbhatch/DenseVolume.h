@@ -1,0 +1,48 @@
+/// @file DenseVolume.h
+/// @brief A dense scalar volume as read from raw or NRRD files, before it becomes a sparse grid.
+#pragma once
+
+#include <array>
+#include <cstddef>
+#include <cstdint>
+#include <string>
+#include <vector>
+
+namespace vdbhatch {
+
+/// Voxel (i, j, k) sits at world position origin + (i*sx, j*sy, k*sz): cell-centred samples,
+/// the same convention as an OpenVDB grid whose transform is a scale plus translation.
+struct DenseVolume {
+    std::array<std::size_t, 3> dims{0, 0, 0};
+    std::array<double, 3> spacing{1.0, 1.0, 1.0};
+    std::array<double, 3> origin{0.0, 0.0, 0.0};
+    std::vector<float> values;  ///< x fastest, then y, then z
+
+    std::size_t voxelCount() const { return dims[0] * dims[1] * dims[2]; }
+    float& at(std::size_t i, std::size_t j, std::size_t k) {
+        return values[(k * dims[1] + j) * dims[0] + i];
+    }
+    float at(std::size_t i, std::size_t j, std::size_t k) const {
+        return values[(k * dims[1] + j) * dims[0] + i];
+    }
+};
+
+/// Sample types a raw or NRRD file may hold.
+enum class SampleType { UInt8, Int8, UInt16, Int16, UInt32, Int32, Float32, Float64 };
+enum class Endian { Little, Big };
+
+std::size_t sampleSize(SampleType type);
+const char* sampleTypeName(SampleType type);
+
+/// The most voxels a reader accepts (2^32, 16 GiB of floats): larger headers are refused
+/// before anything is allocated.
+constexpr std::size_t kMaxVoxels = std::size_t(1) << 32;
+
+/// Checks dims for zero, overflow and the size limit; throws inputError naming @a what.
+void checkDims(const std::array<std::size_t, 3>& dims, const std::string& what);
+
+/// Converts @a count samples of @a type from @a bytes into floats.
+void decodeSamples(const unsigned char* bytes, std::size_t count, SampleType type, Endian endian,
+                   float* out);
+
+}  // namespace vdbhatch

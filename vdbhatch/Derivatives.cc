@@ -1,0 +1,259 @@
+#include "Derivatives.h"
+
+#include <openvdb/tree/LeafManager.h>
+#include <tbb/parallel_for.h>
+
+#include <cmath>
+#include <vector>
+
+namespace vdbhatch {
+
+using openvdb::Coord;
+using openvdb::Vec3d;
+using openvdb::math::Mat3d;
+
+LinearMap::LinearMap(const openvdb::math::Transform& transform) {
+    mOrigin = transform.indexToWorld(Vec3d(0.0));
+    for (int c = 0; c < 3; ++c) {
+        Vec3d e(0.0);
+        e[c] = 1.0;
+        const Vec3d col = transform.indexToWorld(e) - mOrigin;
+        for (int r = 0; r < 3; ++r) mJac(r, c) = col[r];
+    }
+    mInv = mJac.inverse();
+    mInvT = mInv.transpose();
+    mMinVoxel = std::min({mJac.col(0).length(), mJac.col(1).length(), mJac.col(2).length()});
+}
+
+void LinearMap::toWorld(Derivatives& d) const {
+    d.gradient = mInvT * d.gradient;
+    d.hessian = mInvT * d.hessian * mInv;
+}
+
+namespace {
+
+constexpr int kMaxTaps = 2 * 16;  // 2 * ceil(kGaussianCut * kMaxGaussianSigma)
+
+/// Per-axis weights for a sample at continuous index x.
+struct AxisWeights {
+    int first;  ///< index of the first tap
+    double w0[kMaxTaps], w1[kMaxTaps], w2[kMaxTaps];
+};
+
+void axisWeights(const KernelSpec& kernel, int taps, double x, AxisWeights& a) {
+    const double base = std::floor(x);
+    a.first = static_cast<int>(base) - taps / 2 + 1;
+    double u[kMaxTaps];
+    for (int j = 0; j < taps; ++j) u[j] = x - (a.first + j);
+    kernelWeights(kernel, u, taps, a.w0, a.w1, a.w2);
+}
+
+/// Contracts an n^3 block of values (x fastest) with per-axis weights into the ten
+/// derivative terms, one axis at a time: 3 sums along x, 6 along y, 10 along z.
+void contract(const double* v, int n, const double* wx[3], const double* wy[3],
+              const double* wz[3], Derivatives& d) {
+    double ax[3][kMaxTaps * kMaxTaps];  // [order in x][z*n + y]
+    for (int zy = 0; zy < n * n; ++zy) {
+        const double* row = v + zy * n;
+        double s0 = 0, s1 = 0, s2 = 0;
+        for (int i = 0; i < n; ++i) {
+            s0 += wx[0][i] * row[i];
+            s1 += wx[1][i] * row[i];
+            s2 += wx[2][i] * row[i];
+        }
+        ax[0][zy] = s0;
+        ax[1][zy] = s1;
+        ax[2][zy] = s2;
+    }
+    // b[k][z]: k = 0:(x0,y0) 1:(x0,y1) 2:(x0,y2) 3:(x1,y0) 4:(x1,y1) 5:(x2,y0)
+    double b[6][kMaxTaps];
+    for (int z = 0; z < n; ++z) {
+        double s[6] = {0, 0, 0, 0, 0, 0};
+        for (int y = 0; y < n; ++y) {
+            const int zy = z * n + y;
+            s[0] += wy[0][y] * ax[0][zy];
+            s[1] += wy[1][y] * ax[0][zy];
+            s[2] += wy[2][y] * ax[0][zy];
+            s[3] += wy[0][y] * ax[1][zy];
+            s[4] += wy[1][y] * ax[1][zy];
+            s[5] += wy[0][y] * ax[2][zy];
+        }
+        for (int k = 0; k < 6; ++k) b[k][z] = s[k];
+    }
+    double val = 0, gx = 0, gy = 0, gz = 0, hxx = 0, hyy = 0, hzz = 0, hxy = 0, hxz = 0, hyz = 0;
+    for (int z = 0; z < n; ++z) {
+        val += wz[0][z] * b[0][z];
+        gz += wz[1][z] * b[0][z];
+        hzz += wz[2][z] * b[0][z];
+        gy += wz[0][z] * b[1][z];
+        hyz += wz[1][z] * b[1][z];
+        hyy += wz[0][z] * b[2][z];
+        gx += wz[0][z] * b[3][z];
+        hxz += wz[1][z] * b[3][z];
+        hxy += wz[0][z] * b[4][z];
+        hxx += wz[0][z] * b[5][z];
+    }
+    d.value = val;
+    d.gradient = Vec3d(gx, gy, gz);
+    d.hessian = Mat3d(hxx, hxy, hxz, hxy, hyy, hyz, hxz, hyz, hzz);
+}
+
+}  // namespace
+
+DerivativeSampler::DerivativeSampler(const openvdb::FloatGrid& grid, const KernelSpec& kernel)
+    : mGrid(&grid), mKernel(kernel), mMap(grid.transform()), mAccessor(grid.getConstAccessor()) {}
+
+DerivativeSampler::DerivativeSampler(const DerivativeSampler& other)
+    : mGrid(other.mGrid),
+      mKernel(other.mKernel),
+      mMap(other.mMap),
+      mAccessor(other.mGrid->getConstAccessor()) {}
+
+Derivatives DerivativeSampler::atWorld(const Vec3d& p) {
+    Derivatives d = atIndex(mMap.worldToIndex(p));
+    mMap.toWorld(d);
+    return d;
+}
+
+Derivatives DerivativeSampler::atIndex(const Vec3d& ijk) {
+    const int n = mKernel.taps();
+    AxisWeights a[3];
+    for (int c = 0; c < 3; ++c) axisWeights(mKernel, n, ijk[c], a[c]);
+    double values[kMaxTaps * kMaxTaps * kMaxTaps];
+    double* out = values;
+    Coord xyz;
+    for (int z = 0; z < n; ++z) {
+        xyz[2] = a[2].first + z;
+        for (int y = 0; y < n; ++y) {
+            xyz[1] = a[1].first + y;
+            for (int x = 0; x < n; ++x) {
+                xyz[0] = a[0].first + x;
+                *out++ = mAccessor.getValue(xyz);
+            }
+        }
+    }
+    const double* wx[3] = {a[0].w0, a[0].w1, a[0].w2};
+    const double* wy[3] = {a[1].w0, a[1].w1, a[1].w2};
+    const double* wz[3] = {a[2].w0, a[2].w1, a[2].w2};
+    Derivatives d;
+    contract(values, n, wx, wy, wz, d);
+    return d;
+}
+
+void forEachLeafDerivatives(const openvdb::FloatGrid& grid, const KernelSpec& kernel,
+                            const std::function<void(const FloatLeaf&, const Derivatives*)>& visit,
+                            bool threaded) {
+    using Tree = openvdb::FloatGrid::TreeType;
+    openvdb::tree::LeafManager<const Tree> leaves(grid.tree());
+    const int r = kernel.voxelRadius();
+    const int n = 2 * r + 1;            // taps per axis at a voxel centre
+    const int block = FloatLeaf::DIM + 2 * r;
+    // Weights at a voxel centre are the same everywhere: taps at offsets -r..r.
+    std::vector<double> u(n), w0(n), w1(n), w2(n);
+    for (int j = 0; j < n; ++j) u[j] = static_cast<double>(r - j);
+    kernelWeights(kernel, u.data(), n, w0.data(), w1.data(), w2.data());
+    const LinearMap map(grid.transform());
+
+    auto body = [&](const tbb::blocked_range<size_t>& range) {
+        auto acc = grid.getConstAccessor();
+        std::vector<double> values(static_cast<size_t>(block) * block * block);
+        // Partial sums after contracting x (3 kinds) and then y (6 kinds), reused per leaf.
+        std::vector<double> ax(3 * FloatLeaf::DIM * block * block);
+        std::vector<double> by(6 * FloatLeaf::DIM * FloatLeaf::DIM * block);
+        std::vector<Derivatives> out(FloatLeaf::SIZE);
+        const int D = FloatLeaf::DIM;
+        for (size_t li = range.begin(); li != range.end(); ++li) {
+            const FloatLeaf& leaf = leaves.leaf(li);
+            const Coord o = leaf.origin() - Coord(r);
+            double* v = values.data();
+            Coord xyz;
+            for (int z = 0; z < block; ++z) {
+                xyz[2] = o[2] + z;
+                for (int y = 0; y < block; ++y) {
+                    xyz[1] = o[1] + y;
+                    for (int x = 0; x < block; ++x) {
+                        xyz[0] = o[0] + x;
+                        *v++ = acc.getValue(xyz);
+                    }
+                }
+            }
+            // x: ax[k][(z*block + y)*D + x]
+            const size_t axStride = static_cast<size_t>(D) * block * block;
+            for (int zy = 0; zy < block * block; ++zy) {
+                const double* row = values.data() + zy * block;
+                for (int x = 0; x < D; ++x) {
+                    double s0 = 0, s1 = 0, s2 = 0;
+                    for (int j = 0; j < n; ++j) {
+                        s0 += w0[j] * row[x + j];
+                        s1 += w1[j] * row[x + j];
+                        s2 += w2[j] * row[x + j];
+                    }
+                    const size_t at = static_cast<size_t>(zy) * D + x;
+                    ax[at] = s0;
+                    ax[axStride + at] = s1;
+                    ax[2 * axStride + at] = s2;
+                }
+            }
+            // y: by[k][(z*D + y)*D + x], k as in contract().
+            const size_t byStride = static_cast<size_t>(D) * D * block;
+            for (int z = 0; z < block; ++z) {
+                for (int y = 0; y < D; ++y) {
+                    for (int x = 0; x < D; ++x) {
+                        double s[6] = {0, 0, 0, 0, 0, 0};
+                        for (int j = 0; j < n; ++j) {
+                            const size_t at = (static_cast<size_t>(z) * block + y + j) * D + x;
+                            const double a0 = ax[at], a1 = ax[axStride + at],
+                                         a2 = ax[2 * axStride + at];
+                            s[0] += w0[j] * a0;
+                            s[1] += w1[j] * a0;
+                            s[2] += w2[j] * a0;
+                            s[3] += w0[j] * a1;
+                            s[4] += w1[j] * a1;
+                            s[5] += w0[j] * a2;
+                        }
+                        const size_t at = (static_cast<size_t>(z) * D + y) * D + x;
+                        for (int k = 0; k < 6; ++k) by[k * byStride + at] = s[k];
+                    }
+                }
+            }
+            // z, then world space; the leaf's linear offset is x*64 + y*8 + z.
+            for (int z = 0; z < D; ++z) {
+                for (int y = 0; y < D; ++y) {
+                    for (int x = 0; x < D; ++x) {
+                        double t[10] = {0, 0, 0, 0, 0, 0, 0, 0, 0, 0};
+                        for (int j = 0; j < n; ++j) {
+                            const size_t at = (static_cast<size_t>(z + j) * D + y) * D + x;
+                            const double b0 = by[at], b1 = by[byStride + at],
+                                         b2 = by[2 * byStride + at], b3 = by[3 * byStride + at],
+                                         b4 = by[4 * byStride + at], b5 = by[5 * byStride + at];
+                            t[0] += w0[j] * b0;  // value
+                            t[1] += w1[j] * b0;  // gz
+                            t[2] += w2[j] * b0;  // hzz
+                            t[3] += w0[j] * b1;  // gy
+                            t[4] += w1[j] * b1;  // hyz
+                            t[5] += w0[j] * b2;  // hyy
+                            t[6] += w0[j] * b3;  // gx
+                            t[7] += w1[j] * b3;  // hxz
+                            t[8] += w0[j] * b4;  // hxy
+                            t[9] += w0[j] * b5;  // hxx
+                        }
+                        Derivatives& d = out[(x << 6) | (y << 3) | z];
+                        d.value = t[0];
+                        d.gradient = Vec3d(t[6], t[3], t[1]);
+                        d.hessian = Mat3d(t[9], t[8], t[7], t[8], t[5], t[4], t[7], t[4], t[2]);
+                        map.toWorld(d);
+                    }
+                }
+            }
+            visit(leaf, out.data());
+        }
+    };
+    const tbb::blocked_range<size_t> all(0, leaves.leafCount());
+    if (threaded) {
+        tbb::parallel_for(all, body);
+    } else {
+        body(all);
+    }
+}
+
+}  // namespace vdbhatch

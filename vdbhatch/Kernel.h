@@ -1,0 +1,48 @@
+/// @file Kernel.h
+/// @brief Separable reconstruction kernels with their first and second derivatives: the
+/// choices of `--kernel` and what each costs (taps per axis).
+#pragma once
+
+#include <string>
+
+namespace vdbhatch {
+
+enum class KernelType {
+    Central,     ///< central differences, trilinearly interpolated between voxels
+    BSpline,     ///< cubic B-spline: C2, smoothing, exact derivatives
+    CatmullRom,  ///< Catmull-Rom cubic: interpolating, C1
+    Gaussian,    ///< sampled Gaussian and its derivatives, standard deviation sigma (voxels)
+};
+
+struct KernelSpec {
+    KernelType type = KernelType::BSpline;
+    double sigma = 1.0;  ///< Gaussian only, in voxels
+
+    /// Taps per axis for a sample between voxels (4 for the cubics, 2*ceil(kGaussianCut*sigma)
+    /// for Gaussians); always even, so taps run from floor(x)-taps/2+1 to floor(x)+taps/2.
+    int taps() const;
+    /// Taps on each side of a voxel centre for samples exactly at voxels (1 for the cubics).
+    int voxelRadius() const;
+
+    /// "central", "bspline", "catmull-rom", "gauss:SIGMA".
+    std::string name() const;
+    /// Parses a name as above; throws usageError for anything else.
+    static KernelSpec parse(const std::string& name);
+
+    bool operator==(const KernelSpec& o) const {
+        return type == o.type && (type != KernelType::Gaussian || sigma == o.sigma);
+    }
+};
+
+/// Gaussians are cut at this many standard deviations (tail mass below 1e-4, so the
+/// tensor-product kernel stays isotropic to that order).
+constexpr double kGaussianCut = 4.0;
+/// The largest sigma accepted (voxels): larger kernels would read too many voxels per sample.
+constexpr double kMaxGaussianSigma = 4.0;
+
+/// Weights of one axis: @a n taps at signed distances u[j] = x - tap_j (index units). Fills
+/// value weights w0, first-derivative weights w1 and second-derivative weights w2.
+void kernelWeights(const KernelSpec& spec, const double* u, int n, double* w0, double* w1,
+                   double* w2);
+
+}  // namespace vdbhatch

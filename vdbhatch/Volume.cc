@@ -1,0 +1,264 @@
+#include "Volume.h"
+
+#include <openvdb/tools/Dense.h>
+#include <openvdb/tools/Prune.h>
+#include <tbb/parallel_reduce.h>
+#include <tbb/blocked_range.h>
+
+#include <algorithm>
+#include <cmath>
+#include <fstream>
+#include <mutex>
+
+#include "AtomicFile.h"
+#include "Error.h"
+#include "Nrrd.h"
+
+namespace vdbhatch {
+
+void initialize() {
+    static std::once_flag once;
+    std::call_once(once, [] { openvdb::initialize(); });
+}
+
+const char* polarityName(Polarity p) { return p == Polarity::LevelSet ? "levelset" : "density"; }
+
+Polarity parsePolarity(const std::string& name) {
+    if (name == "levelset") return Polarity::LevelSet;
+    if (name == "density") return Polarity::Density;
+    throw usageError("unknown polarity '" + name + "' (use levelset or density)");
+}
+
+namespace {
+
+enum class Format { Vdb, Nrrd, Raw };
+
+bool endsWith(const std::string& s, const std::string& suffix) {
+    return s.size() >= suffix.size() && s.compare(s.size() - suffix.size(), suffix.size(), suffix) == 0;
+}
+
+Format detectFormat(const std::string& path, const LoadOptions& options) {
+    if (options.raw) return Format::Raw;
+    std::ifstream in(path, std::ios::binary);
+    if (!in) throw inputError(path + ": cannot open file");
+    char magic[4] = {0, 0, 0, 0};
+    in.read(magic, 4);
+    if (in.gcount() == 4 && std::equal(magic, magic + 4, "NRRD")) return Format::Nrrd;
+    // OpenVDB files open with the 32-bit little-endian magic 0x56444220 ("VDB ").
+    if (in.gcount() == 4 && magic[0] == 0x20 && magic[1] == 0x42 && magic[2] == 0x44 &&
+        magic[3] == 0x56) {
+        return Format::Vdb;
+    }
+    if (endsWith(path, ".vdb")) throw inputError(path + ": not an OpenVDB file (bad magic)");
+    if (endsWith(path, ".nrrd") || endsWith(path, ".nhdr")) {
+        throw inputError(path + ": not a NRRD file (no NRRD000x magic)");
+    }
+    if (endsWith(path, ".raw")) {
+        throw usageError(path + ": raw volumes need --dims X Y Z and --type");
+    }
+    throw inputError(path + ": unknown volume format (expected .vdb, .nrrd, .nhdr, or raw with "
+                            "--dims and --type)");
+}
+
+std::string gridClassName(openvdb::GridClass c) {
+    switch (c) {
+        case openvdb::GRID_LEVEL_SET: return "level set";
+        case openvdb::GRID_FOG_VOLUME: return "fog volume";
+        case openvdb::GRID_STAGGERED: return "staggered";
+        default: return "unknown";
+    }
+}
+
+bool isScalar(const openvdb::GridBase& grid) {
+    return grid.isType<openvdb::FloatGrid>() || grid.isType<openvdb::DoubleGrid>() ||
+           grid.isType<openvdb::Int32Grid>() || grid.isType<openvdb::Int64Grid>() ||
+           grid.isType<openvdb::BoolGrid>();
+}
+
+/// Copies any scalar grid into a float grid with the same topology, transform and metadata.
+template <typename GridT>
+openvdb::FloatGrid::Ptr convertToFloat(const GridT& grid) {
+    auto out = openvdb::FloatGrid::create(static_cast<float>(grid.background()));
+    out->tree().topologyUnion(grid.tree());
+    auto acc = grid.getConstAccessor();
+    for (auto it = out->beginValueOn(); it; ++it) {
+        it.setValue(static_cast<float>(acc.getValue(it.getCoord())));
+    }
+    out->setTransform(grid.transform().copy());
+    out->setGridClass(grid.getGridClass());
+    out->setName(grid.getName());
+    return out;
+}
+
+openvdb::FloatGrid::Ptr asFloatGrid(openvdb::GridBase::Ptr base, const std::string& path) {
+    if (auto g = openvdb::gridPtrCast<openvdb::FloatGrid>(base)) return g;
+    if (auto g = openvdb::gridPtrCast<openvdb::DoubleGrid>(base)) return convertToFloat(*g);
+    if (auto g = openvdb::gridPtrCast<openvdb::Int32Grid>(base)) return convertToFloat(*g);
+    if (auto g = openvdb::gridPtrCast<openvdb::Int64Grid>(base)) return convertToFloat(*g);
+    if (auto g = openvdb::gridPtrCast<openvdb::BoolGrid>(base)) return convertToFloat(*g);
+    throw inputError(path + ": grid '" + base->getName() + "' holds " + base->valueType() +
+                     " values, not scalars; vdbhatch needs a scalar grid");
+}
+
+/// Replaces NaN/Inf by the background, in place, and returns how many there were.
+std::size_t maskNonFinite(openvdb::FloatGrid& grid) {
+    std::size_t count = 0;
+    const float bg = grid.background();
+    for (auto it = grid.beginValueAll(); it; ++it) {
+        if (!std::isfinite(*it)) {
+            it.setValue(bg);
+            count += it.isVoxelValue() ? 1 : it.getVoxelCount();
+        }
+    }
+    return count;
+}
+
+std::string quotedNames(const openvdb::GridPtrVecPtr& grids) {
+    std::string names;
+    for (const auto& g : *grids) {
+        if (!names.empty()) names += ", ";
+        names += "'" + g->getName() + "' (" + g->valueType() + ")";
+    }
+    return names.empty() ? "none" : names;
+}
+
+openvdb::GridPtrVecPtr readAllGrids(const std::string& path) {
+    initialize();
+    try {
+        openvdb::io::File file(path);
+        file.open(false);
+        auto grids = file.getGrids();
+        file.close();
+        return grids;
+    } catch (const openvdb::Exception& e) {
+        throw inputError(path + ": cannot read OpenVDB file (" + std::string(e.what()) + ")");
+    } catch (const std::exception& e) {
+        throw inputError(path + ": cannot read OpenVDB file (" + std::string(e.what()) + ")");
+    }
+}
+
+Volume loadVdb(const std::string& path, const LoadOptions& options) {
+    auto grids = readAllGrids(path);
+    openvdb::GridBase::Ptr chosen;
+    if (!options.gridName.empty()) {
+        for (const auto& g : *grids) {
+            if (g->getName() == options.gridName) {
+                chosen = g;
+                break;
+            }
+        }
+        if (!chosen) {
+            throw inputError(path + ": grid '" + options.gridName +
+                             "' not found; grids in file: " + quotedNames(grids));
+        }
+    } else {
+        for (const auto& g : *grids) {
+            if (isScalar(*g)) {
+                chosen = g;
+                break;
+            }
+        }
+        if (!chosen) {
+            throw inputError(path + ": no scalar grid in file; grids in file: " +
+                             quotedNames(grids));
+        }
+    }
+    if (!chosen->transform().isLinear()) {
+        throw inputError(path + ": grid '" + chosen->getName() +
+                         "' has a non-linear (frustum) transform, which is not supported");
+    }
+    Volume volume;
+    volume.grid = asFloatGrid(chosen, path);
+    volume.name = chosen->getName();
+    volume.polarity = volume.grid->getGridClass() == openvdb::GRID_LEVEL_SET ? Polarity::LevelSet
+                                                                             : Polarity::Density;
+    volume.maskedVoxels = maskNonFinite(*volume.grid);
+    return volume;
+}
+
+/// The background of a dense density volume: its smallest finite value (air in CT).
+float denseBackground(const DenseVolume& dense) {
+    float lo = std::numeric_limits<float>::infinity();
+    for (float v : dense.values) {
+        if (std::isfinite(v)) lo = std::min(lo, v);
+    }
+    return std::isfinite(lo) ? lo : 0.0f;
+}
+
+Volume volumeFromDense(DenseVolume dense) {
+    Volume volume;
+    const float bg = denseBackground(dense);
+    for (float& v : dense.values) {
+        if (!std::isfinite(v)) {
+            v = bg;
+            ++volume.maskedVoxels;
+        }
+    }
+    volume.grid = gridFromDense(dense, bg);
+    volume.polarity = Polarity::Density;
+    return volume;
+}
+
+}  // namespace
+
+openvdb::FloatGrid::Ptr gridFromDense(const DenseVolume& dense, float background) {
+    initialize();
+    const openvdb::CoordBBox bbox(
+        openvdb::Coord(0), openvdb::Coord(static_cast<int>(dense.dims[0]) - 1,
+                                          static_cast<int>(dense.dims[1]) - 1,
+                                          static_cast<int>(dense.dims[2]) - 1));
+    // LayoutXYZ: x varies fastest, as in NRRD and raw files.
+    openvdb::tools::Dense<const float, openvdb::tools::LayoutXYZ> view(bbox, dense.values.data());
+    auto grid = openvdb::FloatGrid::create(background);
+    openvdb::tools::copyFromDense(view, grid->tree(), 0.0f);
+    openvdb::math::Mat4d m = openvdb::math::Mat4d::identity();
+    m.preScale(openvdb::Vec3d(dense.spacing[0], dense.spacing[1], dense.spacing[2]));
+    m.postTranslate(openvdb::Vec3d(dense.origin[0], dense.origin[1], dense.origin[2]));
+    grid->setTransform(openvdb::math::Transform::createLinearTransform(m));
+    return grid;
+}
+
+Volume loadVolume(const std::string& path, const LoadOptions& options) {
+    initialize();
+    Volume volume;
+    switch (detectFormat(path, options)) {
+        case Format::Vdb: volume = loadVdb(path, options); break;
+        case Format::Nrrd: volume = volumeFromDense(readNrrd(path)); break;
+        case Format::Raw: volume = volumeFromDense(readRaw(path, *options.raw)); break;
+    }
+    if (options.polarity) volume.polarity = *options.polarity;
+    return volume;
+}
+
+std::vector<GridInfo> listGrids(const std::string& path) {
+    auto grids = readAllGrids(path);
+    std::vector<GridInfo> out;
+    for (const auto& g : *grids) {
+        GridInfo info;
+        info.name = g->getName();
+        info.gridClass = gridClassName(g->getGridClass());
+        info.valueType = g->valueType();
+        info.scalar = isScalar(*g);
+        info.voxelSize = g->voxelSize();
+        info.activeVoxels = g->activeVoxelCount();
+        info.indexBBox = g->evalActiveVoxelBoundingBox();
+        out.push_back(info);
+    }
+    return out;
+}
+
+void writeVdb(const std::string& path, openvdb::FloatGrid::Ptr grid, const std::string& input) {
+    initialize();
+    TemporaryPath temp(path, input);
+    try {
+        openvdb::io::File file(temp.temporary());
+        openvdb::GridPtrVec grids{grid};
+        file.write(grids);
+        file.close();
+    } catch (const std::exception& e) {
+        throw outputError(path + ": cannot write OpenVDB file (" + std::string(e.what()) + ")");
+    }
+    temp.commit();
+}
+
+}  // namespace vdbhatch
