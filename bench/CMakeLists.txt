@@ -1,1 +1,2 @@
-
+add_executable(bench_curvature bench_curvature.cc)
+target_link_libraries(bench_curvature PRIVATE vdbhatch)

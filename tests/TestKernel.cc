@@ -1,0 +1,224 @@
+// Reconstruction kernels: moment conditions of the per-axis weights at many fractional
+// offsets, interpolation, and the names of `--kernel`.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <string>
+#include <vector>
+
+#include "vdbhatch/Error.h"
+#include "vdbhatch/Kernel.h"
+
+namespace vdbhatch {
+namespace {
+
+std::vector<KernelSpec> allKernels() {
+    return {KernelSpec::parse("central"), KernelSpec::parse("bspline"),
+            KernelSpec::parse("catmull-rom"), KernelSpec::parse("gauss:0.8"),
+            KernelSpec::parse("gauss:1.5")};
+}
+
+/// The weights of one axis for a sample at x = 7 + t, laid out as DerivativeSampler lays
+/// them out: taps from floor(x) - taps/2 + 1 to floor(x) + taps/2, u_j = x - tap_j.
+struct Weights {
+    std::vector<double> tap, w0, w1, w2;
+    double x = 0.0;
+};
+
+Weights weightsAt(const KernelSpec& k, double t) {
+    Weights w;
+    const int n = k.taps();
+    w.x = 7.0 + t;
+    const int first = static_cast<int>(std::floor(w.x)) - n / 2 + 1;
+    std::vector<double> u(n);
+    w.tap.resize(n);
+    w.w0.resize(n);
+    w.w1.resize(n);
+    w.w2.resize(n);
+    for (int j = 0; j < n; ++j) {
+        w.tap[j] = first + j;
+        u[j] = w.x - w.tap[j];
+    }
+    kernelWeights(k, u.data(), n, w.w0.data(), w.w1.data(), w.w2.data());
+    return w;
+}
+
+/// sum_j w_j (tap_j - x)^p
+double moment(const Weights& w, const std::vector<double>& weights, int p) {
+    double m = 0.0;
+    for (size_t j = 0; j < weights.size(); ++j) m += weights[j] * std::pow(w.tap[j] - w.x, p);
+    return m;
+}
+
+/// Fractional offsets in [0, 1): the ends, the middle, and an irregular sweep.
+std::vector<double> offsets(bool withZero) {
+    std::vector<double> t;
+    if (withZero) t.push_back(0.0);
+    for (int i = 1; i < 40; ++i) t.push_back(i / 40.0 + 0.0031 * std::sin(3.0 * i));
+    t.push_back(0.5);
+    t.push_back(1e-9);
+    t.push_back(1.0 - 1e-9);
+    return t;
+}
+
+void checkMoments(const KernelSpec& k, double t) {
+    SCOPED_TRACE(k.name() + " at t=" + std::to_string(t));
+    const Weights w = weightsAt(k, t);
+    const double tol = 1e-12;
+    EXPECT_NEAR(moment(w, w.w0, 0), 1.0, tol);
+    EXPECT_NEAR(moment(w, w.w1, 0), 0.0, tol);
+    EXPECT_NEAR(moment(w, w.w1, 1), 1.0, tol);
+    EXPECT_NEAR(moment(w, w.w2, 0), 0.0, tol);
+    EXPECT_NEAR(moment(w, w.w2, 1), 0.0, tol);
+    EXPECT_NEAR(0.5 * moment(w, w.w2, 2), 1.0, tol);
+}
+
+// Between voxels (t in (0,1)) every kernel's weights have the moments that make value,
+// gradient and Hessian exact up to the order the kernel promises.
+TEST(Kernel, MomentsBetweenVoxels) {
+    for (const KernelSpec& k : allKernels()) {
+        for (double t : offsets(false)) checkMoments(k, t);
+    }
+}
+
+// Exactly at a voxel (t = 0) the kernels that are C2 (central's stencil, B-spline, Gaussian)
+// have the same moments.
+TEST(Kernel, MomentsAtVoxels) {
+    for (const char* name : {"central", "bspline", "gauss:0.8", "gauss:1.5"}) {
+        checkMoments(KernelSpec::parse(name), 0.0);
+    }
+}
+
+// Catmull-Rom is only C1: its second derivative jumps at the knots. At t = 0 the code picks
+// the outer-piece value on both sides of the centre tap (w2 = {2, -5, 2, 0}), so w2 sums to
+// -1 and gives 2 f'' - f instead of f'': the Hessian of a constant field is not zero there.
+// LIBRARY BUG (reported, not fixed here): see DerivativesBug.CatmullRomHessianAtVoxels.
+TEST(Kernel, DISABLED_CatmullRomSecondDerivativeMomentsAtVoxels) {
+    checkMoments(KernelSpec::parse("catmull-rom"), 0.0);
+}
+
+// The first-derivative and value weights of Catmull-Rom are continuous, so they are right
+// at t = 0 even though w2 is not.
+TEST(Kernel, CatmullRomValueAndSlopeAtVoxels) {
+    const Weights w = weightsAt(KernelSpec::parse("catmull-rom"), 0.0);
+    EXPECT_NEAR(moment(w, w.w0, 0), 1.0, 1e-15);
+    EXPECT_NEAR(moment(w, w.w0, 1), 0.0, 1e-15);
+    EXPECT_NEAR(moment(w, w.w0, 2), 0.0, 1e-15);
+    EXPECT_NEAR(moment(w, w.w1, 0), 0.0, 1e-15);
+    EXPECT_NEAR(moment(w, w.w1, 1), 1.0, 1e-15);
+    EXPECT_NEAR(moment(w, w.w1, 2), 0.0, 1e-15);
+}
+
+// Orders of reproduction that distinguish the kernels.
+TEST(Kernel, ValueMomentsByKernel) {
+    for (double t : offsets(true)) {
+        SCOPED_TRACE("t=" + std::to_string(t));
+        // B-spline and Catmull-Rom reproduce ramps; Catmull-Rom also quadratics; the
+        // B-spline's second moment is its variance, 1/3 voxel^2, at every offset.
+        const Weights b = weightsAt(KernelSpec::parse("bspline"), t);
+        EXPECT_NEAR(moment(b, b.w0, 1), 0.0, 1e-14);
+        EXPECT_NEAR(moment(b, b.w0, 2), 1.0 / 3.0, 1e-14);
+        const Weights c = weightsAt(KernelSpec::parse("catmull-rom"), t);
+        EXPECT_NEAR(moment(c, c.w0, 1), 0.0, 1e-14);
+        EXPECT_NEAR(moment(c, c.w0, 2), 0.0, 1e-14);
+        EXPECT_NEAR(moment(c, c.w1, 2), 0.0, 1e-14);  // exact slope of a quadratic
+        // Central: linear interpolation reproduces ramps; its slope is exact for quadratics.
+        const Weights l = weightsAt(KernelSpec::parse("central"), t);
+        EXPECT_NEAR(moment(l, l.w0, 1), 0.0, 1e-14);
+        EXPECT_NEAR(moment(l, l.w1, 2), 0.0, 1e-14);
+        // Gaussians reproduce ramps only up to the truncated tail (below 1e-3 voxel).
+        for (const char* g : {"gauss:0.8", "gauss:1.5"}) {
+            const Weights w = weightsAt(KernelSpec::parse(g), t);
+            EXPECT_NEAR(moment(w, w.w0, 1), 0.0, 1e-3) << g;
+            EXPECT_NEAR(moment(w, w.w1, 2), 0.0, 1e-2) << g;
+        }
+    }
+}
+
+// Interpolating kernels: at a voxel the value weights are a unit impulse on that voxel.
+TEST(Kernel, InterpolatingKernelsAreImpulsesAtVoxels) {
+    for (const char* name : {"central", "catmull-rom"}) {
+        const Weights w = weightsAt(KernelSpec::parse(name), 0.0);
+        for (size_t j = 0; j < w.tap.size(); ++j) {
+            EXPECT_NEAR(w.w0[j], w.tap[j] == w.x ? 1.0 : 0.0, 1e-15) << name << " tap " << j;
+        }
+    }
+    // The B-spline is not interpolating: it has weights 1/6, 2/3, 1/6 at a voxel.
+    const Weights b = weightsAt(KernelSpec::parse("bspline"), 0.0);
+    EXPECT_NEAR(b.w0[1], 2.0 / 3.0, 1e-15);
+    EXPECT_NEAR(b.w0[0], 1.0 / 6.0, 1e-15);
+    EXPECT_NEAR(b.w0[2], 1.0 / 6.0, 1e-15);
+}
+
+// The weights vary continuously with the sample position: no jumps inside a cell, and
+// value weights are continuous across cells too (shift by one tap at t = 1).
+TEST(Kernel, ValueWeightsContinuousAcrossCells) {
+    for (const KernelSpec& k : allKernels()) {
+        const Weights lo = weightsAt(k, 1.0 - 1e-10);  // x -> 8 from below
+        const Weights hi = weightsAt(k, 1.0);           // x = 8: taps shifted by one
+        const int n = k.taps();
+        // Gaussian weights are renormalized over each cell's taps: continuous up to the tail.
+        const double tol = k.type == KernelType::Gaussian ? 1e-3 : 1e-8;
+        // Tap j of hi is tap j+1 of lo; the first tap of lo and the last of hi carry ~0.
+        for (int j = 0; j + 1 < n; ++j) {
+            EXPECT_NEAR(lo.w0[j + 1], hi.w0[j], tol) << k.name() << " tap " << j;
+            EXPECT_NEAR(lo.w1[j + 1], hi.w1[j], tol) << k.name() << " tap " << j;
+        }
+        EXPECT_NEAR(lo.w0[0], 0.0, 1e-3) << k.name();
+        EXPECT_NEAR(hi.w0[n - 1], 0.0, 1e-3) << k.name();
+    }
+}
+
+TEST(Kernel, TapsAndRadius) {
+    EXPECT_EQ(KernelSpec::parse("central").taps(), 4);
+    EXPECT_EQ(KernelSpec::parse("bspline").taps(), 4);
+    EXPECT_EQ(KernelSpec::parse("catmull-rom").taps(), 4);
+    EXPECT_EQ(KernelSpec::parse("bspline").voxelRadius(), 1);
+    EXPECT_EQ(KernelSpec::parse("gauss:1").taps(), 8);
+    EXPECT_EQ(KernelSpec::parse("gauss:1").voxelRadius(), 4);
+    EXPECT_EQ(KernelSpec::parse("gauss:0.8").taps(), 8);   // 2 * ceil(3.2)
+    EXPECT_EQ(KernelSpec::parse("gauss:1.5").taps(), 12);  // 2 * ceil(6)
+    EXPECT_EQ(KernelSpec::parse("gauss:4").taps(), 32);
+    for (const KernelSpec& k : allKernels()) EXPECT_EQ(k.taps() % 2, 0) << k.name();
+}
+
+TEST(Kernel, NamesRoundTrip) {
+    for (const char* name :
+         {"central", "bspline", "catmull-rom", "gauss:0.8", "gauss:1.5", "gauss:1", "gauss:4",
+          "gauss:0.5", "gauss:2.25"}) {
+        const KernelSpec k = KernelSpec::parse(name);
+        EXPECT_EQ(k.name(), name);
+        EXPECT_EQ(KernelSpec::parse(k.name()), k) << name;
+    }
+    EXPECT_EQ(KernelSpec::parse("central").type, KernelType::Central);
+    EXPECT_EQ(KernelSpec::parse("bspline").type, KernelType::BSpline);
+    EXPECT_EQ(KernelSpec::parse("catmull-rom").type, KernelType::CatmullRom);
+    const KernelSpec g = KernelSpec::parse("gauss:1.5");
+    EXPECT_EQ(g.type, KernelType::Gaussian);
+    EXPECT_DOUBLE_EQ(g.sigma, 1.5);
+    EXPECT_FALSE(KernelSpec::parse("gauss:1.5") == KernelSpec::parse("gauss:0.8"));
+    EXPECT_FALSE(KernelSpec::parse("bspline") == KernelSpec::parse("catmull-rom"));
+    // sigma only matters for Gaussians.
+    KernelSpec a{KernelType::BSpline, 1.0}, b{KernelType::BSpline, 2.0};
+    EXPECT_EQ(a, b);
+}
+
+TEST(Kernel, BadNamesAreUsageErrors) {
+    for (const char* bad : {"gauss:", "gauss:0.1", "gauss:abc", "foo", "", "gauss:1.5x",
+                            "gauss:4.5", "gauss:-1", "gauss:nan", "gauss:inf", "Bspline",
+                            "bspline ", "gauss"}) {
+        try {
+            KernelSpec::parse(bad);
+            ADD_FAILURE() << "'" << bad << "' was accepted";
+        } catch (const Error& e) {
+            EXPECT_EQ(e.kind(), ErrorKind::Usage) << bad;
+            EXPECT_EQ(e.exitCode(), 2) << bad;
+            EXPECT_FALSE(std::string(e.what()).empty()) << bad;
+        } catch (...) {
+            ADD_FAILURE() << "'" << bad << "' threw something other than vdbhatch::Error";
+        }
+    }
+}
+
+}  // namespace
+}  // namespace vdbhatch

@@ -1,0 +1,51 @@
+#include "TestUtil.h"
+
+#include <sys/stat.h>
+#include <sys/wait.h>
+
+#include <array>
+#include <cstdio>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+
+namespace vdbhatch::test {
+
+std::string sharedDataDir() {
+    const std::string dir = std::string(VDBHATCH_SOURCE_DIR) + "/../shared/data";
+    return std::filesystem::is_directory(dir) ? dir : std::string();
+}
+
+TempDir::TempDir() {
+    std::string pattern =
+        (std::filesystem::temp_directory_path() / "vdbhatch-test-XXXXXX").string();
+    if (!::mkdtemp(pattern.data())) std::abort();
+    mPath = pattern;
+}
+
+TempDir::~TempDir() {
+    std::error_code ec;
+    std::filesystem::remove_all(mPath, ec);
+}
+
+CommandResult runCli(const std::string& args) {
+    CommandResult r;
+    const std::string cmd = std::string(VDBHATCH_CLI) + " " + args + " 2>&1";
+    FILE* pipe = ::popen(cmd.c_str(), "r");
+    if (!pipe) return r;
+    std::array<char, 4096> buf;
+    size_t n;
+    while ((n = std::fread(buf.data(), 1, buf.size(), pipe)) > 0) r.output.append(buf.data(), n);
+    const int status = ::pclose(pipe);
+    r.exitCode = WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
+    return r;
+}
+
+bool fileExists(const std::string& path) { return std::filesystem::exists(path); }
+
+void writeFile(const std::string& path, const std::string& bytes) {
+    std::ofstream out(path, std::ios::binary);
+    out << bytes;
+}
+
+}  // namespace vdbhatch::test
