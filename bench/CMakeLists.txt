@@ -1,2 +1,4 @@
 add_executable(bench_curvature bench_curvature.cc)
 target_link_libraries(bench_curvature PRIVATE vdbhatch)
+add_executable(bench_bulk bench_bulk.cc)
+target_link_libraries(bench_bulk PRIVATE vdbhatch)

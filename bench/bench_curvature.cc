@@ -120,11 +120,12 @@ double probeRate(const Volume& volume, const KernelSpec& kernel,
                  const std::vector<Vec3d>& points, int threads, int repeats) {
     tbb::global_control limit(tbb::global_control::max_allowed_parallelism, threads);
     std::vector<double> times;
+    std::vector<ProbeResult> results;
+    probePoints(volume, kernel, points, results);  // warm-up: memory and caches
     for (int r = 0; r < repeats; ++r) {
         const auto t0 = std::chrono::steady_clock::now();
-        const auto res = probePoints(volume, kernel, points);
+        probePoints(volume, kernel, points, results);
         times.push_back(seconds(t0));
-        if (res.size() != points.size()) std::abort();
     }
     return points.size() / median(times);
 }
@@ -189,6 +190,7 @@ void voxelCentreComparison(const Shape& shape, const Volume& volume, const Kerne
 int main(int argc, char** argv) {
     std::string workdir = "out/bench";
     std::string jsonPath;
+    std::string only;  // "SHAPE_FORM:KERNEL" to profile one case
     int count = 4000;
     int ratePoints = 200000;
     for (int i = 1; i + 1 < argc; i += 2) {
@@ -197,18 +199,22 @@ int main(int argc, char** argv) {
         else if (a == "--points") count = std::atoi(argv[i + 1]);
         else if (a == "--rate-points") ratePoints = std::atoi(argv[i + 1]);
         else if (a == "--json") jsonPath = argv[i + 1];
+        else if (a == "--only") only = argv[i + 1];
     }
     initialize();
-    const std::vector<std::string> kernels = {"central", "catmull-rom", "bspline", "gauss:0.7",
+    std::vector<std::string> kernels = {"central", "catmull-rom", "bspline", "bspline-qi", "gauss:0.7",
                                               "gauss:1", "gauss:1.5", "gauss:2"};
     struct Scene {
         std::string shape, form;
     };
     std::vector<Scene> scenes;
     for (const char* s : {"torus", "ellipsoid", "sphere", "saddle"}) {
-        scenes.push_back({s, "float"});
-        scenes.push_back({s, "uint8"});
+        for (const char* f : {"float", "uint8"}) {
+            const std::string name = std::string(s) + "_" + f;
+            if (only.empty() || only.rfind(name + ":", 0) == 0) scenes.push_back({s, f});
+        }
     }
+    if (!only.empty()) kernels.assign(1, only.substr(only.find(':') + 1));
     FILE* json = jsonPath.empty() ? stdout : std::fopen(jsonPath.c_str(), "w");
     if (!json) return 1;
     std::fprintf(json, "{\"scenes\": [\n");

@@ -12,10 +12,16 @@
 namespace vdbhatch {
 namespace {
 
+/// The kernels of `--kernel`, plus any optional ones this build knows (bspline-qi).
 std::vector<KernelSpec> allKernels() {
-    return {KernelSpec::parse("central"), KernelSpec::parse("bspline"),
-            KernelSpec::parse("catmull-rom"), KernelSpec::parse("gauss:0.8"),
-            KernelSpec::parse("gauss:1.5")};
+    std::vector<KernelSpec> k = {KernelSpec::parse("central"), KernelSpec::parse("bspline"),
+                                 KernelSpec::parse("catmull-rom"), KernelSpec::parse("gauss:0.8"),
+                                 KernelSpec::parse("gauss:1.5")};
+    try {
+        k.push_back(KernelSpec::parse("bspline-qi"));
+    } catch (const Error&) {
+    }
+    return k;
 }
 
 /// The weights of one axis for a sample at x = 7 + t, laid out as DerivativeSampler lays
@@ -84,8 +90,8 @@ TEST(Kernel, MomentsBetweenVoxels) {
 // Exactly at a voxel (t = 0) the kernels that are C2 (central's stencil, B-spline, Gaussian)
 // have the same moments.
 TEST(Kernel, MomentsAtVoxels) {
-    for (const char* name : {"central", "bspline", "gauss:0.8", "gauss:1.5"}) {
-        checkMoments(KernelSpec::parse(name), 0.0);
+    for (const KernelSpec& k : allKernels()) {
+        if (k.type != KernelType::CatmullRom) checkMoments(k, 0.0);
     }
 }
 
@@ -163,6 +169,11 @@ TEST(Kernel, ValueWeightsContinuousAcrossCells) {
         for (int j = 0; j + 1 < n; ++j) {
             EXPECT_NEAR(lo.w0[j + 1], hi.w0[j], tol) << k.name() << " tap " << j;
             EXPECT_NEAR(lo.w1[j + 1], hi.w1[j], tol) << k.name() << " tap " << j;
+            // Catmull-Rom is C1: its w2 jumps at the knots by design.
+            if (k.type != KernelType::CatmullRom) {
+                EXPECT_NEAR(lo.w2[j + 1], hi.w2[j], k.type == KernelType::Gaussian ? 1e-2 : 1e-8)
+                    << k.name() << " tap " << j;
+            }
         }
         EXPECT_NEAR(lo.w0[0], 0.0, 1e-3) << k.name();
         EXPECT_NEAR(hi.w0[n - 1], 0.0, 1e-3) << k.name();

@@ -1,5 +1,6 @@
 add_library(vdbhatch
     AtomicFile.cc
+    BulkCurvature.cc
     Curvature.cc
     DenseVolume.cc
     Derivatives.cc

@@ -40,55 +40,92 @@ Vec3d perpendicular(const Vec3d& n) {
     return Vec3d(1.0 + sign * n[0] * n[0] * a, sign * b, -sign * n[0]);
 }
 
+/// The outward unit normal and the factor side/|g| that turns P H P into the geometry tensor;
+/// returns the flags that leave no normal (kNoGradient, kNonFinite) or 0.
+std::uint32_t outwardNormal(const Derivatives& d, Polarity polarity,
+                            const CurvatureOptions& options, Vec3d& n, double& scale) {
+    if (!finite(d)) return kNonFinite | kNoGradient;
+    const double gl = d.gradient.length();
+    if (!(gl > options.minGradient) || !(gl > 0.0) || !std::isfinite(gl)) return kNoGradient;
+    // Normal out of the object: along +g for level sets, -g for density (DESIGN).
+    const double side = polarity == Polarity::LevelSet ? 1.0 : -1.0;
+    n = side * d.gradient / gl;
+    scale = side / gl;
+    return 0;
+}
+
+/// Orders the eigenvalues mean +- half by magnitude (k1 first) and sets the shape flags.
+CurvatureValues orderedValues(double mean, double half, const CurvatureOptions& options) {
+    CurvatureValues v;
+    v.k1 = mean >= 0.0 ? mean + half : mean - half;
+    v.k2 = mean >= 0.0 ? mean - half : mean + half;
+    if (!std::isfinite(v.k1) || !std::isfinite(v.k2)) return {0.0, 0.0, kNonFinite | kNoGradient};
+    if (std::abs(v.k1) < options.flatCurvature) v.flags |= kFlat;
+    if (2.0 * half <= options.umbilicTolerance * std::abs(v.k1)) v.flags |= kUmbilic;
+    return v;
+}
+
 }  // namespace
 
 CurvatureSample principalCurvatures(const Derivatives& d, Polarity polarity,
                                     const CurvatureOptions& options) {
     CurvatureSample s;
-    if (!finite(d)) {
-        s.flags = kNonFinite | kNoGradient;
-        return s;
-    }
-    const double gl = d.gradient.length();
-    if (!(gl > options.minGradient) || !(gl > 0.0) || !std::isfinite(gl)) {
-        s.flags = kNoGradient;
-        return s;
-    }
-    // Normal out of the object: along +g for level sets, -g for density (DESIGN).
-    const double side = polarity == Polarity::LevelSet ? 1.0 : -1.0;
-    const Vec3d n = side * d.gradient / gl;
+    Vec3d n;
+    double scale = 0.0;
+    if ((s.flags = outwardNormal(d, polarity, options, n, scale)) != 0) return s;
+    // Geometry tensor G = -P H P / |g| (Kindlmann et al. 2003) with the sign of the outward
+    // normal folded into scale, in a tangent basis (u, v).
     const Vec3d u = perpendicular(n);
     const Vec3d v = n.cross(u);
-    // Geometry tensor G = -P H P / |g| with n pointing along -g for density; in the tangent
-    // basis (u, v) of the outward normal the sign folds into one factor.
     const Vec3d Hu = d.hessian * u, Hv = d.hessian * v;
-    const double scale = side / gl;
     const double a = scale * u.dot(Hu), b = scale * 0.5 * (u.dot(Hv) + v.dot(Hu)),
                  c = scale * v.dot(Hv);
     const double mean = 0.5 * (a + c);
-    const double half = std::hypot(0.5 * (a - c), b);
-    const double phi = 0.5 * std::atan2(2.0 * b, a - c);  // direction of the larger eigenvalue
-    const Vec3d eMax = std::cos(phi) * u + std::sin(phi) * v;
-    const Vec3d eMin = n.cross(eMax);
-    if (mean >= 0.0) {
-        s.k1 = mean + half;
-        s.k2 = mean - half;
-        s.e1 = eMax;
-    } else {
-        s.k1 = mean - half;
-        s.k2 = mean + half;
-        s.e1 = eMin;
-    }
-    s.normal = n;
-    s.e2 = n.cross(s.e1);
-    if (!std::isfinite(s.k1) || !std::isfinite(s.k2)) {
-        s = CurvatureSample();
-        s.flags = kNonFinite | kNoGradient;
+    const double half = std::sqrt(0.25 * (a - c) * (a - c) + b * b);
+    const CurvatureValues values = orderedValues(mean, half, options);
+    if (values.flags & kNonFinite) {
+        s.flags = values.flags;
         return s;
     }
-    if (std::abs(s.k1) < options.flatCurvature) s.flags |= kFlat;
-    if (2.0 * half <= options.umbilicTolerance * std::abs(s.k1)) s.flags |= kUmbilic;
+    // Eigenvector of the larger eigenvalue mean + half, from whichever row of
+    // (A - lambda I) is better conditioned; (1, 0) when A is a multiple of I.
+    double x = a >= c ? 0.5 * (a - c) + half : b;
+    double y = a >= c ? b : 0.5 * (c - a) + half;
+    const double len = std::sqrt(x * x + y * y);
+    if (len > 0.0) {
+        x /= len;
+        y /= len;
+    } else {
+        x = 1.0;
+        y = 0.0;
+    }
+    const Vec3d eMax = x * u + y * v;
+    s.k1 = values.k1;
+    s.k2 = values.k2;
+    s.flags = values.flags;
+    s.normal = n;
+    s.e1 = mean >= 0.0 ? eMax : n.cross(eMax);
+    s.e2 = n.cross(s.e1);
     return s;
+}
+
+CurvatureValues principalCurvatureValues(const Derivatives& d, Polarity polarity,
+                                         const CurvatureOptions& options) {
+    Vec3d n;
+    double scale = 0.0;
+    if (const std::uint32_t f = outwardNormal(d, polarity, options, n, scale)) return {0, 0, f};
+    // With P = I - n n^T: tr(PHP) = tr H - n.Hn and |PHP|^2 = |H|^2 - 2|Hn|^2 + (n.Hn)^2;
+    // the two tangent eigenvalues follow from their sum and the sum of their squares.
+    const openvdb::math::Mat3d& H = d.hessian;
+    const Vec3d Hn = H * n;
+    const double nHn = n.dot(Hn);
+    double h2 = 0.0;
+    for (int i = 0; i < 9; ++i) h2 += H.asPointer()[i] * H.asPointer()[i];
+    const double trace = scale * (H(0, 0) + H(1, 1) + H(2, 2) - nHn);
+    const double frob2 = scale * scale * (h2 - 2.0 * Hn.lengthSqr() + nHn * nHn);
+    const double mean = 0.5 * trace;
+    const double half = std::sqrt(std::max(0.0, 0.5 * frob2 - mean * mean));
+    return orderedValues(mean, half, options);
 }
 
 }  // namespace vdbhatch

@@ -31,6 +31,13 @@ struct CurvatureSample {
     bool hasDirections() const { return (flags & (kNoGradient | kUmbilic | kFlat | kNonFinite)) == 0; }
 };
 
+/// The principal curvatures without their directions: what bulk per-voxel passes need.
+struct CurvatureValues {
+    double k1 = 0.0, k2 = 0.0;
+    std::uint32_t flags = 0;
+    double meanCurvature() const { return 0.5 * (k1 + k2); }
+};
+
 struct CurvatureOptions {
     /// Gradients with magnitude below this (value units per world unit) give kNoGradient.
     double minGradient = 0.0;
@@ -47,5 +54,10 @@ struct CurvatureOptions {
 /// The geometry tensor restricted to the tangent plane, solved in closed form.
 CurvatureSample principalCurvatures(const Derivatives& d, Polarity polarity,
                                     const CurvatureOptions& options);
+
+/// k1, k2 and flags only, from the trace and Frobenius norm of the geometry tensor (no
+/// tangent basis, no eigenvectors): the same values and flags as principalCurvatures().
+CurvatureValues principalCurvatureValues(const Derivatives& d, Polarity polarity,
+                                         const CurvatureOptions& options);
 
 }  // namespace vdbhatch

@@ -3,6 +3,7 @@
 #include <openvdb/tree/LeafManager.h>
 #include <tbb/parallel_for.h>
 
+#include <algorithm>
 #include <cmath>
 #include <vector>
 
@@ -23,9 +24,23 @@ LinearMap::LinearMap(const openvdb::math::Transform& transform) {
     mInv = mJac.inverse();
     mInvT = mInv.transpose();
     mMinVoxel = std::min({mJac.col(0).length(), mJac.col(1).length(), mJac.col(2).length()});
+    mDiagonal = true;
+    for (int r = 0; r < 3; ++r) {
+        for (int c = 0; c < 3; ++c) {
+            if (r != c && mJac(r, c) != 0.0) mDiagonal = false;
+        }
+        mInvScale[r] = mInv(r, r);
+    }
 }
 
 void LinearMap::toWorld(Derivatives& d) const {
+    if (mDiagonal) {
+        for (int r = 0; r < 3; ++r) {
+            d.gradient[r] *= mInvScale[r];
+            for (int c = 0; c < 3; ++c) d.hessian(r, c) *= mInvScale[r] * mInvScale[c];
+        }
+        return;
+    }
     d.gradient = mInvT * d.gradient;
     d.hessian = mInvT * d.hessian * mInv;
 }
@@ -48,54 +63,145 @@ void axisWeights(const KernelSpec& kernel, int taps, double x, AxisWeights& a) {
     kernelWeights(kernel, u, taps, a.w0, a.w1, a.w2);
 }
 
-/// Contracts an n^3 block of values (x fastest) with per-axis weights into the ten
-/// derivative terms, one axis at a time: 3 sums along x, 6 along y, 10 along z.
-void contract(const double* v, int n, const double* wx[3], const double* wy[3],
-              const double* wz[3], Derivatives& d) {
+/// Contracts an N^3 block of values (x fastest) with per-axis weights into the ten
+/// derivative terms, one axis at a time: 3 sums along x, 6 along y, 10 along z. N is a
+/// template argument for the common kernels so the loops unroll; 0 means use @a n.
+template <int N>
+void contract(const double* v, int n, const AxisWeights a[3], Derivatives& d) {
+    if constexpr (N > 0) n = N;
+    const double *wx0 = a[0].w0, *wx1 = a[0].w1, *wx2 = a[0].w2;
     double ax[3][kMaxTaps * kMaxTaps];  // [order in x][z*n + y]
     for (int zy = 0; zy < n * n; ++zy) {
         const double* row = v + zy * n;
         double s0 = 0, s1 = 0, s2 = 0;
         for (int i = 0; i < n; ++i) {
-            s0 += wx[0][i] * row[i];
-            s1 += wx[1][i] * row[i];
-            s2 += wx[2][i] * row[i];
+            s0 += wx0[i] * row[i];
+            s1 += wx1[i] * row[i];
+            s2 += wx2[i] * row[i];
         }
         ax[0][zy] = s0;
         ax[1][zy] = s1;
         ax[2][zy] = s2;
     }
     // b[k][z]: k = 0:(x0,y0) 1:(x0,y1) 2:(x0,y2) 3:(x1,y0) 4:(x1,y1) 5:(x2,y0)
+    const double *wy0 = a[1].w0, *wy1 = a[1].w1, *wy2 = a[1].w2;
     double b[6][kMaxTaps];
     for (int z = 0; z < n; ++z) {
         double s[6] = {0, 0, 0, 0, 0, 0};
         for (int y = 0; y < n; ++y) {
             const int zy = z * n + y;
-            s[0] += wy[0][y] * ax[0][zy];
-            s[1] += wy[1][y] * ax[0][zy];
-            s[2] += wy[2][y] * ax[0][zy];
-            s[3] += wy[0][y] * ax[1][zy];
-            s[4] += wy[1][y] * ax[1][zy];
-            s[5] += wy[0][y] * ax[2][zy];
+            s[0] += wy0[y] * ax[0][zy];
+            s[1] += wy1[y] * ax[0][zy];
+            s[2] += wy2[y] * ax[0][zy];
+            s[3] += wy0[y] * ax[1][zy];
+            s[4] += wy1[y] * ax[1][zy];
+            s[5] += wy0[y] * ax[2][zy];
         }
         for (int k = 0; k < 6; ++k) b[k][z] = s[k];
     }
+    const double *wz0 = a[2].w0, *wz1 = a[2].w1, *wz2 = a[2].w2;
     double val = 0, gx = 0, gy = 0, gz = 0, hxx = 0, hyy = 0, hzz = 0, hxy = 0, hxz = 0, hyz = 0;
     for (int z = 0; z < n; ++z) {
-        val += wz[0][z] * b[0][z];
-        gz += wz[1][z] * b[0][z];
-        hzz += wz[2][z] * b[0][z];
-        gy += wz[0][z] * b[1][z];
-        hyz += wz[1][z] * b[1][z];
-        hyy += wz[0][z] * b[2][z];
-        gx += wz[0][z] * b[3][z];
-        hxz += wz[1][z] * b[3][z];
-        hxy += wz[0][z] * b[4][z];
-        hxx += wz[0][z] * b[5][z];
+        val += wz0[z] * b[0][z];
+        gz += wz1[z] * b[0][z];
+        hzz += wz2[z] * b[0][z];
+        gy += wz0[z] * b[1][z];
+        hyz += wz1[z] * b[1][z];
+        hyy += wz0[z] * b[2][z];
+        gx += wz0[z] * b[3][z];
+        hxz += wz1[z] * b[3][z];
+        hxy += wz0[z] * b[4][z];
+        hxx += wz0[z] * b[5][z];
     }
     d.value = val;
     d.gradient = Vec3d(gx, gy, gz);
     d.hessian = Mat3d(hxx, hxy, hxz, hxy, hyy, hyz, hxz, hyz, hzz);
+}
+
+/// Reads the n^3 voxels starting at @a first (x fastest). A block of at most 9 taps spans at
+/// most two leaves per axis, so the leaves are looked up once and read directly; voxels in
+/// tiles or outside the tree come from the accessor.
+template <int N>
+void gather(openvdb::FloatGrid::ConstAccessor& acc, const int first[3], int n, double* out) {
+    if constexpr (N > 0) n = N;
+    if (n > 9) {
+        Coord xyz;
+        for (int z = 0; z < n; ++z) {
+            xyz[2] = first[2] + z;
+            for (int y = 0; y < n; ++y) {
+                xyz[1] = first[1] + y;
+                for (int x = 0; x < n; ++x) {
+                    xyz[0] = first[0] + x;
+                    *out++ = acc.getValue(xyz);
+                }
+            }
+        }
+        return;
+    }
+    int base[3], sel[3][9] = {}, loc[3][9] = {};
+    for (int c = 0; c < 3; ++c) {
+        base[c] = first[c] & ~7;
+        for (int j = 0; j < n; ++j) {
+            const int v = first[c] + j;
+            sel[c][j] = (v - base[c]) >> 3;
+            loc[c][j] = v & 7;
+        }
+    }
+    const FloatLeaf* leaves[2][2][2];
+    const int last[3] = {sel[0][n - 1], sel[1][n - 1], sel[2][n - 1]};
+    for (int dz = 0; dz <= last[2]; ++dz)
+        for (int dy = 0; dy <= last[1]; ++dy)
+            for (int dx = 0; dx <= last[0]; ++dx)
+                leaves[dz][dy][dx] =
+                    acc.probeConstLeaf(Coord(base[0] + 8 * dx, base[1] + 8 * dy, base[2] + 8 * dz));
+    for (int z = 0; z < n; ++z) {
+        for (int y = 0; y < n; ++y) {
+            for (int x = 0; x < n; ++x) {
+                const FloatLeaf* leaf = leaves[sel[2][z]][sel[1][y]][sel[0][x]];
+                *out++ = leaf ? leaf->getValue((loc[0][x] << 6) | (loc[1][y] << 3) | loc[2][z])
+                              : acc.getValue(Coord(first[0] + x, first[1] + y, first[2] + z));
+            }
+        }
+    }
+}
+
+/// Reads the block^3 voxels starting at @a first (x fastest) for the bulk path: row by row,
+/// straight from each leaf's buffer where the row lies in a leaf, through the accessor in
+/// tiles and outside the tree.
+void gatherBlock(openvdb::FloatGrid::ConstAccessor& acc, const Coord& first, int block,
+                 double* out) {
+    for (int z = 0; z < block; ++z) {
+        for (int y = 0; y < block; ++y) {
+            int x = 0;
+            while (x < block) {
+                const Coord c(first[0] + x, first[1] + y, first[2] + z);
+                const int run = std::min(block - x, 8 - (c[0] & 7));  // voxels left in this leaf row
+                if (const FloatLeaf* leaf = acc.probeConstLeaf(c)) {
+                    const float* buf = leaf->buffer().data();
+                    const int off = ((c[0] & 7) << 6) | ((c[1] & 7) << 3) | (c[2] & 7);
+                    for (int i = 0; i < run; ++i) out[i] = buf[off + (i << 6)];
+                } else {
+                    for (int i = 0; i < run; ++i) out[i] = acc.getValue(c.offsetBy(i, 0, 0));
+                }
+                out += run;
+                x += run;
+            }
+        }
+    }
+}
+
+template <int N>
+Derivatives sampleAt(openvdb::FloatGrid::ConstAccessor& acc, const KernelSpec& kernel,
+                     const Vec3d& ijk) {
+    const int n = N > 0 ? N : kernel.taps();
+    AxisWeights a[3];
+    for (int c = 0; c < 3; ++c) axisWeights(kernel, n, ijk[c], a[c]);
+    double values[kMaxTaps * kMaxTaps * kMaxTaps];
+    const int first[3] = {a[0].first, a[1].first, a[2].first};
+    gather<N>(acc, first, n, values);
+    Derivatives d;
+    contract<N>(values, n, a, d);
+    return d;
 }
 
 }  // namespace
@@ -116,28 +222,11 @@ Derivatives DerivativeSampler::atWorld(const Vec3d& p) {
 }
 
 Derivatives DerivativeSampler::atIndex(const Vec3d& ijk) {
-    const int n = mKernel.taps();
-    AxisWeights a[3];
-    for (int c = 0; c < 3; ++c) axisWeights(mKernel, n, ijk[c], a[c]);
-    double values[kMaxTaps * kMaxTaps * kMaxTaps];
-    double* out = values;
-    Coord xyz;
-    for (int z = 0; z < n; ++z) {
-        xyz[2] = a[2].first + z;
-        for (int y = 0; y < n; ++y) {
-            xyz[1] = a[1].first + y;
-            for (int x = 0; x < n; ++x) {
-                xyz[0] = a[0].first + x;
-                *out++ = mAccessor.getValue(xyz);
-            }
-        }
+    switch (mKernel.taps()) {
+        case 4: return sampleAt<4>(mAccessor, mKernel, ijk);
+        case 6: return sampleAt<6>(mAccessor, mKernel, ijk);
+        default: return sampleAt<0>(mAccessor, mKernel, ijk);
     }
-    const double* wx[3] = {a[0].w0, a[0].w1, a[0].w2};
-    const double* wy[3] = {a[1].w0, a[1].w1, a[1].w2};
-    const double* wz[3] = {a[2].w0, a[2].w1, a[2].w2};
-    Derivatives d;
-    contract(values, n, wx, wy, wz, d);
-    return d;
 }
 
 void forEachLeafDerivatives(const openvdb::FloatGrid& grid, const KernelSpec& kernel,
@@ -164,19 +253,7 @@ void forEachLeafDerivatives(const openvdb::FloatGrid& grid, const KernelSpec& ke
         const int D = FloatLeaf::DIM;
         for (size_t li = range.begin(); li != range.end(); ++li) {
             const FloatLeaf& leaf = leaves.leaf(li);
-            const Coord o = leaf.origin() - Coord(r);
-            double* v = values.data();
-            Coord xyz;
-            for (int z = 0; z < block; ++z) {
-                xyz[2] = o[2] + z;
-                for (int y = 0; y < block; ++y) {
-                    xyz[1] = o[1] + y;
-                    for (int x = 0; x < block; ++x) {
-                        xyz[0] = o[0] + x;
-                        *v++ = acc.getValue(xyz);
-                    }
-                }
-            }
+            gatherBlock(acc, leaf.origin() - Coord(r), block, values.data());
             // x: ax[k][(z*block + y)*D + x]
             const size_t axStride = static_cast<size_t>(D) * block * block;
             for (int zy = 0; zy < block * block; ++zy) {

@@ -29,11 +29,15 @@ public:
     void toWorld(Derivatives& d) const;
     /// The smallest voxel edge, in world units.
     double minVoxelSize() const { return mMinVoxel; }
+    /// True for scale (and translate) maps, where toWorld is a per-axis scaling.
+    bool isDiagonal() const { return mDiagonal; }
 
 private:
     openvdb::math::Mat3d mJac, mInv, mInvT;
     openvdb::Vec3d mOrigin;
+    openvdb::Vec3d mInvScale;  ///< 1 / voxel size per axis, for diagonal maps
     double mMinVoxel;
+    bool mDiagonal;
 };
 
 /// Reconstructs derivatives at arbitrary points. Holds an accessor, so each thread makes its

@@ -9,11 +9,13 @@ namespace vdbhatch {
 
 int KernelSpec::taps() const {
     if (type == KernelType::Gaussian) return 2 * static_cast<int>(std::ceil(kGaussianCut * sigma));
+    if (type == KernelType::BSplineQI) return 6;
     return 4;
 }
 
 int KernelSpec::voxelRadius() const {
     if (type == KernelType::Gaussian) return static_cast<int>(std::ceil(kGaussianCut * sigma));
+    if (type == KernelType::BSplineQI) return 2;
     return 1;
 }
 
@@ -21,6 +23,7 @@ std::string KernelSpec::name() const {
     switch (type) {
         case KernelType::Central: return "central";
         case KernelType::BSpline: return "bspline";
+        case KernelType::BSplineQI: return "bspline-qi";
         case KernelType::CatmullRom: return "catmull-rom";
         case KernelType::Gaussian: {
             char buf[32];
@@ -37,6 +40,8 @@ KernelSpec KernelSpec::parse(const std::string& name) {
         spec.type = KernelType::Central;
     } else if (name == "bspline") {
         spec.type = KernelType::BSpline;
+    } else if (name == "bspline-qi") {
+        spec.type = KernelType::BSplineQI;
     } else if (name == "catmull-rom") {
         spec.type = KernelType::CatmullRom;
     } else if (name.rfind("gauss:", 0) == 0) {
@@ -51,7 +56,7 @@ KernelSpec KernelSpec::parse(const std::string& name) {
         spec.sigma = sigma;
     } else {
         throw usageError("unknown kernel '" + name +
-                         "' (use central, bspline, catmull-rom or gauss:SIGMA)");
+                         "' (use central, bspline, bspline-qi, catmull-rom or gauss:SIGMA)");
     }
     return spec;
 }
@@ -78,6 +83,20 @@ void bspline(double u, double& k0, double& k1, double& k2) {
     } else {
         k0 = k1 = k2 = 0.0;
     }
+}
+
+// The cubic B-spline sampled at the voxels is the filter [1 4 1]/6, which blurs by 1/6 of the
+// second difference; applying its truncated inverse [-1 8 -1]/6 first cancels that term, so
+// the kernel below reproduces cubics (order 4) while staying C2. Support [-3, 3].
+void bsplineQI(double u, double& k0, double& k1, double& k2) {
+    double a0, a1, a2, b0, b1, b2, c0, c1, c2;
+    bspline(u - 1.0, a0, a1, a2);
+    bspline(u, b0, b1, b2);
+    bspline(u + 1.0, c0, c1, c2);
+    constexpr double side = -1.0 / 6.0, middle = 8.0 / 6.0;
+    k0 = side * (a0 + c0) + middle * b0;
+    k1 = side * (a1 + c1) + middle * b1;
+    k2 = side * (a2 + c2) + middle * b2;
 }
 
 // Catmull-Rom (Keys' cubic convolution with a = -1/2) and its derivatives.
@@ -147,6 +166,9 @@ void kernelWeights(const KernelSpec& spec, const double* u, int n, double* w0, d
             return;
         case KernelType::CatmullRom:
             for (int j = 0; j < n; ++j) catmullRom(u[j], w0[j], w1[j], w2[j]);
+            return;
+        case KernelType::BSplineQI:
+            for (int j = 0; j < n; ++j) bsplineQI(u[j], w0[j], w1[j], w2[j]);
             return;
         case KernelType::Central:
             for (int j = 0; j < n; ++j) central(u[j], w0[j], w1[j], w2[j]);

@@ -10,6 +10,7 @@ namespace vdbhatch {
 enum class KernelType {
     Central,     ///< central differences, trilinearly interpolated between voxels
     BSpline,     ///< cubic B-spline: C2, smoothing, exact derivatives
+    BSplineQI,   ///< cubic B-spline quasi-interpolant: C2, 4th-order accurate, 6 taps
     CatmullRom,  ///< Catmull-Rom cubic: interpolating, C1
     Gaussian,    ///< sampled Gaussian and its derivatives, standard deviation sigma (voxels)
 };
@@ -18,13 +19,15 @@ struct KernelSpec {
     KernelType type = KernelType::BSpline;
     double sigma = 1.0;  ///< Gaussian only, in voxels
 
-    /// Taps per axis for a sample between voxels (4 for the cubics, 2*ceil(kGaussianCut*sigma)
-    /// for Gaussians); always even, so taps run from floor(x)-taps/2+1 to floor(x)+taps/2.
+    /// Taps per axis for a sample between voxels (4 for the cubics, 6 for bspline-qi,
+    /// 2*ceil(kGaussianCut*sigma) for Gaussians); always even, so taps run from
+    /// floor(x)-taps/2+1 to floor(x)+taps/2.
     int taps() const;
-    /// Taps on each side of a voxel centre for samples exactly at voxels (1 for the cubics).
+    /// Taps on each side of a voxel centre for samples exactly at voxels (1 for the cubics,
+    /// 2 for bspline-qi).
     int voxelRadius() const;
 
-    /// "central", "bspline", "catmull-rom", "gauss:SIGMA".
+    /// "central", "bspline", "bspline-qi", "catmull-rom", "gauss:SIGMA".
     std::string name() const;
     /// Parses a name as above; throws usageError for anything else.
     static KernelSpec parse(const std::string& name);

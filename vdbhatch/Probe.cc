@@ -51,7 +51,14 @@ std::vector<openvdb::Vec3d> readPoints(std::istream& in, const std::string& what
 
 std::vector<ProbeResult> probePoints(const Volume& volume, const KernelSpec& kernel,
                                      const std::vector<openvdb::Vec3d>& points) {
-    std::vector<ProbeResult> results(points.size());
+    std::vector<ProbeResult> results;
+    probePoints(volume, kernel, points, results);
+    return results;
+}
+
+void probePoints(const Volume& volume, const KernelSpec& kernel,
+                 const std::vector<openvdb::Vec3d>& points, std::vector<ProbeResult>& results) {
+    results.resize(points.size());
     const DerivativeSampler prototype(*volume.grid, kernel);
     const CurvatureOptions options = CurvatureOptions::forGrid(*volume.grid);
     tbb::enumerable_thread_specific<DerivativeSampler> samplers(prototype);
@@ -71,7 +78,6 @@ std::vector<ProbeResult> probePoints(const Volume& volume, const KernelSpec& ker
                               }
                           }
                       });
-    return results;
 }
 
 void writeProbeCsv(std::ostream& out, const std::vector<ProbeResult>& results) {

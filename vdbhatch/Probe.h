@@ -25,6 +25,9 @@ std::vector<openvdb::Vec3d> readPoints(std::istream& in, const std::string& what
 /// the thread count.
 std::vector<ProbeResult> probePoints(const Volume& volume, const KernelSpec& kernel,
                                      const std::vector<openvdb::Vec3d>& points);
+/// The same into @a results (resized to match), so repeated probes reuse its memory.
+void probePoints(const Volume& volume, const KernelSpec& kernel,
+                 const std::vector<openvdb::Vec3d>& points, std::vector<ProbeResult>& results);
 
 /// The CSV columns of `vdb_hatch probe`, in order.
 extern const char* const kProbeCsvHeader;

@@ -1,0 +1,29 @@
+/// @file BulkCurvature.h
+/// @brief Principal curvatures at every active voxel of a volume, in parallel over its leaves.
+#pragma once
+
+#include <functional>
+
+#include "Curvature.h"
+
+namespace vdbhatch {
+
+/// Calls @a visit for every leaf with k1, k2 and flags at its 512 voxels (by linear offset;
+/// inactive voxels are left zero, so test the leaf's value mask). Directions are not computed:
+/// they are evaluated where strokes go (DESIGN: model only what a scene needs). Leaves
+/// run in parallel (TBB), so @a visit must be safe to call concurrently for different
+/// leaves. Active tiles are constant regions with no surface and are skipped.
+void forEachLeafCurvature(
+    const Volume& volume, const KernelSpec& kernel,
+    const std::function<void(const FloatLeaf&, const CurvatureValues*)>& visit);
+
+/// Per-voxel results with the input's leaves: k1 and k2 and the flags (as float, exact for
+/// these small integers) at each active voxel.
+struct VoxelCurvature {
+    openvdb::FloatGrid::Ptr k1, k2, flags;
+};
+
+/// forEachLeafCurvature() stored in grids, for inspection and export.
+VoxelCurvature curvatureAtVoxels(const Volume& volume, const KernelSpec& kernel);
+
+}  // namespace vdbhatch
