@@ -191,6 +191,7 @@ int main(int argc, char** argv) {
     std::string workdir = "out/bench";
     std::string jsonPath;
     std::string only;  // "SHAPE_FORM:KERNEL" to profile one case
+    double halfWidth = 6.0;  // level-set band; room for the widest kernel of the table
     int count = 4000;
     int ratePoints = 200000;
     for (int i = 1; i + 1 < argc; i += 2) {
@@ -200,6 +201,7 @@ int main(int argc, char** argv) {
         else if (a == "--rate-points") ratePoints = std::atoi(argv[i + 1]);
         else if (a == "--json") jsonPath = argv[i + 1];
         else if (a == "--only") only = argv[i + 1];
+        else if (a == "--half-width") halfWidth = std::atof(argv[i + 1]);
     }
     initialize();
     std::vector<std::string> kernels = {"central", "catmull-rom", "bspline", "bspline-qi", "gauss:0.7",
@@ -222,7 +224,7 @@ int main(int argc, char** argv) {
         const Scene& sc = scenes[si];
         Shape shape = Shape::parse(sc.shape);
         ShapeGridOptions g;
-        g.halfWidth = 6.0;  // room for the widest kernel of the table
+        g.halfWidth = halfWidth;
         g.margin = 8.0;
         Volume volume;
         if (sc.form == "float") {

@@ -1,31 +1,90 @@
 #include "KernelChoice.h"
 
+#include <openvdb/tools/Statistics.h>
+
+#include <algorithm>
 #include <cmath>
+#include <vector>
+
+#include "Derivatives.h"
 
 namespace vdbhatch {
 
-DataTraits analyzeData(const openvdb::FloatGrid& grid) {
+namespace {
+
+constexpr std::size_t kSampleVoxels = 20000;
+
+double medianOf(std::vector<double>& v) {
+    if (v.empty()) return 0.0;
+    const auto mid = v.begin() + static_cast<std::ptrdiff_t>(v.size() / 2);
+    std::nth_element(v.begin(), mid, v.end());
+    return *mid;
+}
+
+}  // namespace
+
+DataTraits analyzeData(const Volume& volume) {
+    const openvdb::FloatGrid& grid = *volume.grid;
     DataTraits t;
+    const double voxel = LinearMap(grid.transform()).minVoxelSize();
+    if (volume.polarity == Polarity::LevelSet) t.bandVoxels = std::abs(grid.background()) / voxel;
+    const openvdb::Index64 active = grid.tree().activeLeafVoxelCount();
+    if (active == 0) return t;
+    const auto range = openvdb::tools::minMax(grid.tree());
+    const double span = double(range.max()) - double(range.min());
+    // Every stride-th active leaf voxel, in tree order: deterministic and spread out.
+    const openvdb::Index64 stride = std::max<openvdb::Index64>(1, active / kSampleVoxels);
+    auto acc = grid.getConstAccessor();
+    std::vector<double> residuals;
     std::size_t seen = 0, integers = 0;
-    for (auto it = grid.cbeginValueOn(); it && seen < 4096; ++it) {
-        if (!it.isVoxelValue()) continue;
-        const float v = *it;
-        ++seen;
-        if (v == std::round(v)) ++integers;
+    openvdb::Index64 n = 0;
+    for (auto leaf = grid.tree().cbeginLeaf(); leaf; ++leaf) {
+        for (auto it = leaf->cbeginValueOn(); it; ++it, ++n) {
+            if (n % stride != 0) continue;
+            const double f = *it;
+            ++seen;
+            if (f == std::round(f)) ++integers;
+            const openvdb::Coord c = it.getCoord();
+            double nb[6];
+            for (int a = 0; a < 3; ++a) {
+                openvdb::Coord lo = c, hi = c;
+                lo[a] -= 1;
+                hi[a] += 1;
+                nb[2 * a] = acc.getValue(lo);
+                nb[2 * a + 1] = acc.getValue(hi);
+            }
+            const double gx = nb[1] - nb[0], gy = nb[3] - nb[2], gz = nb[5] - nb[4];
+            if (0.5 * std::sqrt(gx * gx + gy * gy + gz * gz) > 0.02 * span) continue;
+            const double mean = (nb[0] + nb[1] + nb[2] + nb[3] + nb[4] + nb[5]) / 6.0;
+            residuals.push_back(std::abs(f - mean));
+        }
     }
     t.quantized = seen > 0 && integers == seen;
+    t.step = t.quantized || !(span > 0.0) ? 1.0 : span / 255.0;
+    // For white noise of deviation s the residual has deviation s * sqrt(7/6); 1.4826 turns a
+    // median absolute value into a deviation.
+    if (residuals.size() >= 100) t.noise = 1.4826 * medianOf(residuals) / std::sqrt(7.0 / 6.0);
     return t;
 }
 
-KernelSpec defaultKernel(const Volume& volume) {
-    const DataTraits t = analyzeData(*volume.grid);
-    if (t.quantized && volume.polarity == Polarity::Density) {
-        KernelSpec k;
+KernelSpec chooseKernel(const DataTraits& t, Polarity polarity) {
+    // Quantization alone is noise of 1/sqrt(12) step.
+    const double step = t.step;
+    KernelSpec k;
+    if (t.quantized || t.noise > 0.25 * step) {
         k.type = KernelType::Gaussian;
-        k.sigma = 1.0;
+        k.sigma = t.noise <= 1.0 * step ? 1.0 : t.noise <= 4.0 * step ? 1.5 : 2.0;
         return k;
     }
-    return KernelSpec{KernelType::BSpline, 1.0};
+    // bspline-qi reads 3 voxels to each side: a level set's band must hold that much
+    // beyond the surface, or clamped values bias it (measured: docs/CURVATURE.md).
+    k.type = (polarity == Polarity::LevelSet && t.bandVoxels < 4.0) ? KernelType::BSpline
+                                                                    : KernelType::BSplineQI;
+    return k;
+}
+
+KernelSpec defaultKernel(const Volume& volume) {
+    return chooseKernel(analyzeData(volume), volume.polarity);
 }
 
 }  // namespace vdbhatch
