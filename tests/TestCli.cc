@@ -111,6 +111,7 @@ TEST_F(TestCli, HelpExitsZeroAndNamesTheSubcommands) {
     for (const char* sub : {"info", "import", "make", "probe"}) {
         EXPECT_NE(r.output.find(sub), std::string::npos) << sub << "\n" << r.output;
     }
+    EXPECT_EQ(runCli("--version").exitCode, 0);
     const auto probe = runCli("probe --help");
     EXPECT_EQ(probe.exitCode, 0) << probe.output;
     EXPECT_NE(probe.output.find(kCsvHeader), std::string::npos) << probe.output;
@@ -126,8 +127,8 @@ TEST_F(TestCli, UnknownSubcommandOrFlagExitsTwo) {
 
 TEST_F(TestCli, MissingOrMalformedArgumentsExitTwo) {
     const std::string nrrd = smallNrrd();
-    EXPECT_EQ(runCli("info").exitCode, 2);                       // VOLUME is required
-    EXPECT_EQ(runCli("import " + q(nrrd)).exitCode, 2);          // -o is required
+    EXPECT_EQ(runCli("info").exitCode, 2);               // VOLUME is required
+    EXPECT_EQ(runCli("import " + q(nrrd)).exitCode, 2);  // -o is required
     EXPECT_EQ(runCli("info " + q(nrrd) + " --dims 3 3").exitCode, 2);
     EXPECT_EQ(runCli("info " + q(nrrd) + " --spacing 1 1 1").exitCode, 2);
     EXPECT_EQ(runCli("info " + q(nrrd) + " --polarity inside").exitCode, 2);
@@ -144,10 +145,10 @@ TEST_F(TestCli, InfoListsTheGridsOfEverySharedVdb) {
     if (test::sharedDataDir().empty()) GTEST_SKIP() << "no shared data folder";
     // From shared/data/README.md; the zeno grids have no name.
     const std::vector<std::pair<std::string, std::string>> files = {
-        {"openvdb_cube.vdb", "'ls_cube'"},     {"openvdb_icosahedron.vdb", "'ls_icosahedron'"},
-        {"zeno_sphere.vdb", "[0] ''"},         {"zeno_res.vdb", "[0] ''"},
-        {"elyg_pig.vdb", "'density'"},         {"elyg_pyro.vdb", "'density'"},
-        {"elyg_test.vdb", "'density'"},        {"elyg_fogTommy.vdb", "'density'"},
+        {"openvdb_cube.vdb", "'ls_cube'"}, {"openvdb_icosahedron.vdb", "'ls_icosahedron'"},
+        {"zeno_sphere.vdb", "[0] ''"},     {"zeno_res.vdb", "[0] ''"},
+        {"elyg_pig.vdb", "'density'"},     {"elyg_pyro.vdb", "'density'"},
+        {"elyg_test.vdb", "'density'"},    {"elyg_fogTommy.vdb", "'density'"},
         {"zeno_vel_bound.vdb", "'vel'"},
     };
     for (const auto& [name, grid] : files) {
@@ -166,6 +167,16 @@ TEST_F(TestCli, InfoOnTheVelocityFieldSaysItIsNotScalar) {
     EXPECT_EQ(r.exitCode, 0) << r.output;
     EXPECT_NE(r.output.find("vec3s"), std::string::npos) << r.output;
     EXPECT_NE(r.output.find("not scalar"), std::string::npos) << r.output;
+}
+
+TEST_F(TestCli, ImportOfTheVelocityFieldExitsThreeWithoutOutput) {
+    if (test::sharedDataDir().empty()) GTEST_SKIP() << "no shared data folder";
+    const std::string out = mDir.file("vel.vdb");
+    const auto r =
+        runCli("import " + q(test::sharedDataDir() + "/vdb/zeno_vel_bound.vdb") + " -o " + q(out));
+    EXPECT_EQ(r.exitCode, 3) << r.output;
+    EXPECT_NE(r.output.find("vec3s"), std::string::npos) << r.output;
+    EXPECT_TRUE(listDir(mDir.path()).empty());
 }
 
 TEST_F(TestCli, InfoDescribesANrrd) {
@@ -236,8 +247,10 @@ TEST_F(TestCli, RawImport) {
     const std::string raw = mDir.file("v.raw");
     test::writeFile(raw, std::string("\x00\x01\x00\x02\x00\x03\x00\x04", 8));
     const std::string out = mDir.file("v.vdb");
-    const auto r = runCli("import " + q(raw) + " --dims 2 2 1 --type uint16 --endian big "
-                          "--spacing 1 2 3 -o " + q(out));
+    const auto r = runCli("import " + q(raw) +
+                          " --dims 2 2 1 --type uint16 --endian big "
+                          "--spacing 1 2 3 -o " +
+                          q(out));
     ASSERT_EQ(r.exitCode, 0) << r.output;
     const Volume v = loadVolume(out);
     EXPECT_EQ(v.grid->tree().getValue(openvdb::Coord(1, 1, 0)), 4.0f);
@@ -298,9 +311,10 @@ TEST_F(TestCli, ProbeWritesOneCsvRowPerPointInOrder) {
     const std::string sphere = sphereVdb();
     const std::vector<openvdb::Vec3d> points = {
         {20, 0, 0}, {0, 20, 0}, {0, 0, -20}, {-14.142135623730951, 14.142135623730951, 0}};
-    const std::string file = writePoints("# points on the sphere of radius 20\n20 0 0\n\n"
-                                         "  0 20 0   # a comment\n0\t0\t-20\n"
-                                         "-14.142135623730951 14.142135623730951 0\n");
+    const std::string file = writePoints(
+        "# points on the sphere of radius 20\n20 0 0\n\n"
+        "  0 20 0   # a comment\n0\t0\t-20\n"
+        "-14.142135623730951 14.142135623730951 0\n");
     const std::string csv = mDir.file("out.csv");
     const auto r = runCli("probe " + q(sphere) + " --points " + q(file) + " -o " + q(csv));
     ASSERT_EQ(r.exitCode, 0) << r.output;
@@ -331,7 +345,10 @@ TEST_F(TestCli, ProbeWithBadPointsExitsThree) {
     const std::string sphere = sphereVdb();
     const std::string csv = mDir.file("out.csv");
     const std::vector<std::pair<std::string, std::string>> bad = {
-        {"1 2 3\n4 5\n", ":2:"}, {"1 two 3\n", "'two'"}, {"1 2 3 4\n", ":1:"}, {"1,2,3\n", ":1:"},
+        {"1 2 3\n4 5\n", ":2:"},
+        {"1 two 3\n", "'two'"},
+        {"1 2 3 4\n", ":1:"},
+        {"1,2,3\n", ":1:"},
     };
     for (const auto& [text, where] : bad) {
         const std::string file = writePoints(text);
@@ -375,12 +392,29 @@ TEST_F(TestCli, ProbeWithNamedKernels) {
     const std::string sphere = sphereVdb();
     const std::string file = writePoints("20 0 0\n");
     for (const char* kernel : {"central", "catmull-rom", "gauss:1.5"}) {
-        const auto r = runCli("probe " + q(sphere) + " --points " + q(file) + " --kernel " +
-                              kernel);
+        const auto r =
+            runCli("probe " + q(sphere) + " --points " + q(file) + " --kernel " + kernel);
         EXPECT_EQ(r.exitCode, 0) << kernel << "\n" << r.output;
         EXPECT_NE(r.output.find(std::string("with kernel ") + kernel), std::string::npos)
             << r.output;
     }
+}
+
+TEST_F(TestCli, ProbeReadsPointsFromStdin) {
+    const std::string sphere = sphereVdb();
+    const std::string file = writePoints("0 0 20\n-20 0 0\n");
+    const auto r = runCli("probe " + q(sphere) + " --points - < " + q(file));
+    ASSERT_EQ(r.exitCode, 0) << r.output;
+    const auto rows = lines(r.output);
+    ASSERT_EQ(rows.size(), 4u) << r.output;  // header, two points, the log line
+    EXPECT_EQ(rows[0], kCsvHeader);
+    EXPECT_EQ(rows[1].rfind("0,0,20,", 0), 0u) << rows[1];
+    EXPECT_EQ(rows[2].rfind("-20,0,0,", 0), 0u) << rows[2];
+
+    const std::string bad = writePoints("1 2 3\n4 5\n", "bad.txt");
+    const auto b = runCli("probe " + q(sphere) + " --points - < " + q(bad));
+    EXPECT_EQ(b.exitCode, 3) << b.output;
+    EXPECT_NE(b.output.find("stdin:2:"), std::string::npos) << b.output;
 }
 
 TEST_F(TestCli, ProbeOutputFailuresLeaveNothing) {

@@ -9,6 +9,7 @@
 #include <cstdint>
 #include <cstdlib>
 #include <cstring>
+#include <filesystem>
 #include <fstream>
 #include <limits>
 #include <sstream>
@@ -124,11 +125,10 @@ TEST_F(TestNrrd, ReadsRawUCharWithSpacings) {
 }
 
 TEST_F(TestNrrd, ReadsGzipUnsignedChar) {
-    const auto path =
-        write("a.nrrd", header({"# a comment", "content: test", "type: unsigned char",
-                                "dimension: 3", "sizes: 3 2 2", "spacings: 1 1 1",
-                                "encoding: gzip"}) +
-                            gzip(encode(ramp12(), Endian::Little)));
+    const auto path = write(
+        "a.nrrd", header({"# a comment", "content: test", "type: unsigned char", "dimension: 3",
+                          "sizes: 3 2 2", "spacings: 1 1 1", "encoding: gzip"}) +
+                      gzip(encode(ramp12(), Endian::Little)));
     expectRamp12(readNrrd(path));
 }
 
@@ -136,9 +136,10 @@ TEST_F(TestNrrd, ReadsShortInBothByteOrders) {
     const std::vector<std::int16_t> v = {-32768, -300, -1, 0, 1, 1234, 32767, 7};
     for (Endian e : {Endian::Little, Endian::Big}) {
         const std::string endian = e == Endian::Big ? "endian: big" : "endian: little";
-        const auto path = write("s.nrrd", header({"type: short", "dimension: 3", "sizes: 2 2 2",
-                                                  endian, "encoding: raw"}) +
-                                              encode(v, e));
+        const auto path =
+            write("s.nrrd",
+                  header({"type: short", "dimension: 3", "sizes: 2 2 2", endian, "encoding: raw"}) +
+                      encode(v, e));
         const DenseVolume vol = readNrrd(path);
         ASSERT_EQ(vol.values.size(), v.size());
         for (std::size_t i = 0; i < v.size(); ++i) EXPECT_EQ(vol.values[i], float(v[i])) << endian;
@@ -163,9 +164,10 @@ TEST_F(TestNrrd, ReadsFloatInBothByteOrders) {
     const std::vector<float> v = {-1.5f, 0.0f, 3.25e-7f, 1e30f, -0.0f, 42.125f, 1.0f / 3.0f, 9.0f};
     for (Endian e : {Endian::Little, Endian::Big}) {
         const std::string endian = e == Endian::Big ? "endian: big" : "endian: little";
-        const auto path = write("f.nrrd", header({"type: float", "dimension: 3", "sizes: 1 2 4",
-                                                  endian, "encoding: raw"}) +
-                                              encode(v, e));
+        const auto path =
+            write("f.nrrd",
+                  header({"type: float", "dimension: 3", "sizes: 1 2 4", endian, "encoding: raw"}) +
+                      encode(v, e));
         const DenseVolume vol = readNrrd(path);
         EXPECT_EQ(vol.dims, (std::array<std::size_t, 3>{1, 2, 4}));
         ASSERT_EQ(vol.values.size(), v.size());
@@ -189,11 +191,11 @@ TEST_F(TestNrrd, ReadsDoubleInBothByteOrdersGzipped) {
 }
 
 TEST_F(TestNrrd, SpaceDirectionsAndOriginGiveSpacingAndOrigin) {
-    const auto path = write(
-        "a.nrrd", header({"type: uchar", "dimension: 3", "space dimension: 3", "sizes: 3 2 2",
-                          "space directions: (0.5,0,0) (0, 0.25, 0) (0,0,2)",
-                          "space origin: (1.5,-2,3.75)", "encoding: raw"}) +
-                      encode(ramp12(), Endian::Little));
+    const auto path =
+        write("a.nrrd", header({"type: uchar", "dimension: 3", "space dimension: 3", "sizes: 3 2 2",
+                                "space directions: (0.5,0,0) (0, 0.25, 0) (0,0,2)",
+                                "space origin: (1.5,-2,3.75)", "encoding: raw"}) +
+                            encode(ramp12(), Endian::Little));
     const DenseVolume vol = readNrrd(path);
     expectRamp12(vol);
     EXPECT_EQ(vol.spacing, (std::array<double, 3>{0.5, 0.25, 2.0}));
@@ -202,16 +204,17 @@ TEST_F(TestNrrd, SpaceDirectionsAndOriginGiveSpacingAndOrigin) {
 
 TEST_F(TestNrrd, DetachedHeaderReadsItsDataFile) {
     write("data.raw", encode(ramp12(), Endian::Little));
-    const auto relative = write("rel.nhdr", "NRRD0004\ntype: uchar\ndimension: 3\nsizes: 3 2 2\n"
-                                            "spacings: 2 2 2\nencoding: raw\ndata file: data.raw\n");
+    const auto relative = write("rel.nhdr",
+                                "NRRD0004\ntype: uchar\ndimension: 3\nsizes: 3 2 2\n"
+                                "spacings: 2 2 2\nencoding: raw\ndata file: data.raw\n");
     const DenseVolume vol = readNrrd(relative);
     expectRamp12(vol);
     EXPECT_EQ(vol.spacing, (std::array<double, 3>{2.0, 2.0, 2.0}));
 
     write("data.raw.gz", gzip(encode(ramp12(), Endian::Little)));
     const auto absolute =
-        write("abs.nhdr", header({"type: uchar", "dimension: 3", "sizes: 3 2 2",
-                                  "encoding: gzip", "data file: " + mDir.file("data.raw.gz")}));
+        write("abs.nhdr", header({"type: uchar", "dimension: 3", "sizes: 3 2 2", "encoding: gzip",
+                                  "data file: " + mDir.file("data.raw.gz")}));
     expectRamp12(readNrrd(absolute));
 }
 
@@ -221,6 +224,43 @@ TEST_F(TestNrrd, DetachedHeaderWithMissingDataFileNamesBoth) {
     const std::string msg = errorMessage([&] { readNrrd(path); });
     EXPECT_TRUE(contains(msg, path));
     EXPECT_TRUE(contains(msg, "nowhere.raw"));
+}
+
+TEST_F(TestNrrd, ReadsHeadersWithCrLfLineEnds) {
+    const auto path = write("crlf.nrrd",
+                            "NRRD0005\r\ntype: uchar\r\ndimension: 3\r\nsizes: 3 2 2\r\n"
+                            "spacings: 1 2 3\r\nkey:=value\r\nencoding: raw\r\n\r\n" +
+                                encode(ramp12(), Endian::Little));
+    const DenseVolume vol = readNrrd(path);
+    expectRamp12(vol);
+    EXPECT_EQ(vol.spacing, (std::array<double, 3>{1.0, 2.0, 3.0}));
+}
+
+TEST_F(TestNrrd, ByteSkipOfRawData) {
+    const std::string data = encode(ramp12(), Endian::Little);
+    write("skip.raw", "JUNK!" + data);
+    expectRamp12(readNrrd(
+        write("skip.nhdr", header({"type: uchar", "dimension: 3", "sizes: 3 2 2", "encoding: raw",
+                                   "byte skip: 5", "data file: skip.raw"}))));
+    // -1: the data are the last bytes of the file.
+    write("tail.raw", "a preamble of any length" + data);
+    expectRamp12(readNrrd(
+        write("tail.nhdr", header({"type: uchar", "dimension: 3", "sizes: 3 2 2", "encoding: raw",
+                                   "byte skip: -1", "data file: tail.raw"}))));
+    expectRefused(write("past.nrrd", header({"type: uchar", "dimension: 3", "sizes: 3 2 2",
+                                             "encoding: raw", "byte skip: 2"}) +
+                                         data),
+                  "truncated");
+}
+
+// Teem (nrrd/encodingGzip.c) skips `byte skip` bytes of the decompressed stream, so a gzip
+// data file written with a preamble inside the compressed data reads with its byte skip. The
+// reader skips bytes of the compressed payload instead and reports corrupt gzip data.
+TEST_F(TestNrrd, ByteSkipOfGzipDataCountsDecompressedBytes) {
+    write("skip.raw.gz", gzip("JUNK!" + encode(ramp12(), Endian::Little)));
+    expectRamp12(readNrrd(
+        write("skip.nhdr", header({"type: uchar", "dimension: 3", "sizes: 3 2 2", "encoding: gzip",
+                                   "byte skip: 5", "data file: skip.raw.gz"}))));
 }
 
 TEST_F(TestNrrd, RoundTripsFloat) {
@@ -280,17 +320,17 @@ TEST_F(TestNrrd, NoMagic) {
 
 TEST_F(TestNrrd, TruncatedRawData) {
     const std::string data = encode(ramp12(), Endian::Little);
-    expectRefused(write("a.nrrd", header({"type: uchar", "dimension: 3", "sizes: 3 2 2",
-                                          "encoding: raw"}) +
-                                      data.substr(0, 11)),
-                  "truncated");
+    expectRefused(
+        write("a.nrrd", header({"type: uchar", "dimension: 3", "sizes: 3 2 2", "encoding: raw"}) +
+                            data.substr(0, 11)),
+        "truncated");
     const std::vector<float> f(12, 1.0f);
     expectRefused(write("f.nrrd", header({"type: float", "dimension: 3", "sizes: 3 2 2",
                                           "endian: little", "encoding: raw"}) +
                                       encode(f, Endian::Little).substr(0, 47)),
                   "truncated");
-    expectRefused(write("nodata.nrrd", header({"type: uchar", "dimension: 3", "sizes: 3 2 2",
-                                               "encoding: raw"})),
+    expectRefused(write("nodata.nrrd",
+                        header({"type: uchar", "dimension: 3", "sizes: 3 2 2", "encoding: raw"})),
                   "truncated");
 }
 
@@ -302,8 +342,8 @@ std::string shortPayload() {
 }
 
 std::string shortHeader() {
-    return header({"type: short", "dimension: 3", "sizes: 16 8 4", "endian: little",
-                   "encoding: gzip"});
+    return header(
+        {"type: short", "dimension: 3", "sizes: 16 8 4", "endian: little", "encoding: gzip"});
 }
 
 TEST_F(TestNrrd, TruncatedGzipData) {
@@ -325,7 +365,7 @@ TEST_F(TestNrrd, CorruptGzipData) {
 
 // A gzip stream whose CRC-32 trailer does not match its data, or whose 8-byte trailer is cut
 // off, is damaged: RFC 1952 makes the CRC the check that the data is what was written.
-TEST_F(TestNrrd, DISABLED_GzipWithBadChecksumOrMissingTrailer) {
+TEST_F(TestNrrd, GzipWithBadChecksumOrMissingTrailer) {
     std::string z = gzip(shortPayload());
     std::string badCrc = z;
     badCrc[badCrc.size() - 8] = static_cast<char>(badCrc[badCrc.size() - 8] ^ 0x55);
@@ -345,11 +385,11 @@ TEST_F(TestNrrd, AbsurdSizesAreRefusedBeforeAllocating) {
     expectRefused(write("huge.nrrd", header({"type: uchar", "dimension: 3",
                                              "sizes: 99999999999999999999 1 1", "encoding: raw"})),
                   "sizes");
-    expectRefused(write("zero.nrrd", header({"type: uchar", "dimension: 3", "sizes: 4 0 4",
-                                             "encoding: raw"})),
+    expectRefused(write("zero.nrrd",
+                        header({"type: uchar", "dimension: 3", "sizes: 4 0 4", "encoding: raw"})),
                   "zero");
-    expectRefused(write("neg.nrrd", header({"type: uchar", "dimension: 3", "sizes: 4 -1 4",
-                                            "encoding: raw"})),
+    expectRefused(write("neg.nrrd",
+                        header({"type: uchar", "dimension: 3", "sizes: 4 -1 4", "encoding: raw"})),
                   "sizes");
 }
 
@@ -367,11 +407,11 @@ void limitAddressSpace(std::size_t extra) {
 // must be refused as truncated data, not by allocating the whole volume first: such a file
 // makes `vdb_hatch info` allocate gigabytes, or fail with "internal error" (exit 5) instead
 // of an input error (exit 3) once the allocation is refused.
-TEST_F(TestNrrd, DISABLED_HugeSizesWithTinyGzipPayloadDoNotAllocate) {
-    const auto path = write("bomb.nrrd", header({"type: float", "dimension: 3",
-                                                 "sizes: 1024 1024 1024", "endian: little",
-                                                 "encoding: gzip"}) +
-                                             gzip(std::string(64, '\0')));
+TEST_F(TestNrrd, HugeSizesWithTinyGzipPayloadDoNotAllocate) {
+    const auto path =
+        write("bomb.nrrd", header({"type: float", "dimension: 3", "sizes: 1024 1024 1024",
+                                   "endian: little", "encoding: gzip"}) +
+                               gzip(std::string(64, '\0')));
     GTEST_FLAG_SET(death_test_style, "threadsafe");
     EXPECT_EXIT(
         {
@@ -384,33 +424,34 @@ TEST_F(TestNrrd, DISABLED_HugeSizesWithTinyGzipPayloadDoNotAllocate) {
             } catch (const std::bad_alloc&) {
                 code = 3;
             }
+            std::filesystem::remove_all(mDir.path());  // the child's own directory
             std::_Exit(code);
         },
         ::testing::ExitedWithCode(0), "");
 }
 
 TEST_F(TestNrrd, DimensionOtherThanThree) {
-    expectRefused(write("d2.nrrd", header({"type: uchar", "dimension: 2", "sizes: 3 4",
-                                           "encoding: raw"}) +
-                                       std::string(12, '\0')),
-                  "dimension 2");
-    expectRefused(write("d4.nrrd", header({"type: uchar", "dimension: 4", "sizes: 3 2 2 2",
-                                           "encoding: raw"}) +
-                                       std::string(24, '\0')),
+    expectRefused(
+        write("d2.nrrd", header({"type: uchar", "dimension: 2", "sizes: 3 4", "encoding: raw"}) +
+                             std::string(12, '\0')),
+        "dimension 2");
+    expectRefused(write("d4.nrrd",
+                        header({"type: uchar", "dimension: 4", "sizes: 3 2 2 2", "encoding: raw"}) +
+                            std::string(24, '\0')),
                   "dimension 4");
-    expectRefused(write("s4.nrrd", header({"type: uchar", "dimension: 3", "sizes: 3 2 2 2",
-                                           "encoding: raw"}) +
-                                       std::string(24, '\0')),
+    expectRefused(write("s4.nrrd",
+                        header({"type: uchar", "dimension: 3", "sizes: 3 2 2 2", "encoding: raw"}) +
+                            std::string(24, '\0')),
                   "sizes");
-    expectRefused(write("s2.nrrd", header({"type: uchar", "dimension: 3", "sizes: 3 2",
-                                           "encoding: raw"}) +
-                                       std::string(6, '\0')),
-                  "sizes");
+    expectRefused(
+        write("s2.nrrd", header({"type: uchar", "dimension: 3", "sizes: 3 2", "encoding: raw"}) +
+                             std::string(6, '\0')),
+        "sizes");
 }
 
 TEST_F(TestNrrd, UnsupportedTypes) {
-    for (const std::string type : {"long long", "int64", "unsigned long long", "uint64",
-                                    "block", "half", "float16"}) {
+    for (const std::string type :
+         {"long long", "int64", "unsigned long long", "uint64", "block", "half", "float16"}) {
         const auto path = write("t.nrrd", header({"type: " + type, "dimension: 3", "sizes: 1 1 1",
                                                   "endian: little", "encoding: raw"}) +
                                               std::string(8, '\0'));
@@ -435,21 +476,21 @@ TEST_F(TestNrrd, UnsupportedEncodingsAndLayouts) {
 }
 
 TEST_F(TestNrrd, NonAxisAlignedSpaceDirections) {
-    expectRefused(write("a.nrrd", header({"type: uchar", "dimension: 3", "sizes: 3 2 2",
-                                          "space directions: (1,0.1,0) (0,1,0) (0,0,1)",
-                                          "encoding: raw"}) +
-                                      encode(ramp12(), Endian::Little)),
-                  "axis-aligned");
+    expectRefused(
+        write("a.nrrd", header({"type: uchar", "dimension: 3", "sizes: 3 2 2",
+                                "space directions: (1,0.1,0) (0,1,0) (0,0,1)", "encoding: raw"}) +
+                            encode(ramp12(), Endian::Little)),
+        "axis-aligned");
     expectRefused(write("b.nrrd", header({"type: uchar", "dimension: 3", "sizes: 3 2 2",
                                           "space directions: (0.7,0.7,0) (-0.7,0.7,0) (0,0,1)",
                                           "encoding: raw"}) +
                                       encode(ramp12(), Endian::Little)),
                   "axis-aligned");
-    expectRefused(write("c.nrrd", header({"type: uchar", "dimension: 3", "sizes: 3 2 2",
-                                          "space directions: none (0,1,0) (0,0,1)",
-                                          "encoding: raw"}) +
-                                      encode(ramp12(), Endian::Little)),
-                  "space directions");
+    expectRefused(
+        write("c.nrrd", header({"type: uchar", "dimension: 3", "sizes: 3 2 2",
+                                "space directions: none (0,1,0) (0,0,1)", "encoding: raw"}) +
+                            encode(ramp12(), Endian::Little)),
+        "space directions");
 }
 
 TEST_F(TestNrrd, ZeroOrNonFiniteSpacing) {
@@ -458,11 +499,11 @@ TEST_F(TestNrrd, ZeroOrNonFiniteSpacing) {
                                           "spacings: 1 0 1", "encoding: raw"}) +
                                       data),
                   "zero");
-    expectRefused(write("b.nrrd", header({"type: uchar", "dimension: 3", "sizes: 3 2 2",
-                                          "space directions: (1,0,0) (0,1,0) (0,0,0)",
-                                          "encoding: raw"}) +
-                                      data),
-                  "zero");
+    expectRefused(
+        write("b.nrrd", header({"type: uchar", "dimension: 3", "sizes: 3 2 2",
+                                "space directions: (1,0,0) (0,1,0) (0,0,0)", "encoding: raw"}) +
+                            data),
+        "zero");
     expectRefused(write("c.nrrd", header({"type: uchar", "dimension: 3", "sizes: 3 2 2",
                                           "spacings: 1 nan 1", "encoding: raw"}) +
                                       data),
@@ -487,9 +528,9 @@ TEST_F(TestNrrd, MissingFields) {
         expectRefused(write("m.nrrd", header(fields) + data), "'" + key + "'");
     }
     // One-byte samples need no endian.
-    const auto path = write("u8.nrrd", header({"type: uchar", "dimension: 3", "sizes: 3 2 2",
-                                               "encoding: raw"}) +
-                                           encode(ramp12(), Endian::Little));
+    const auto path =
+        write("u8.nrrd", header({"type: uchar", "dimension: 3", "sizes: 3 2 2", "encoding: raw"}) +
+                             encode(ramp12(), Endian::Little));
     expectRamp12(readNrrd(path));
 }
 

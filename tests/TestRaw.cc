@@ -96,8 +96,8 @@ TEST_F(TestRaw, ReadsOtherTypes) {
                                  Endian::Little);
     expectReadsBack<std::int32_t>({-100000, 0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 100000},
                                   SampleType::Int32, Endian::Big);
-    expectReadsBack<std::uint32_t>({0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 4000000},
-                                   SampleType::UInt32, Endian::Little);
+    expectReadsBack<std::uint32_t>({0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 4000000}, SampleType::UInt32,
+                                   Endian::Little);
     expectReadsBack<double>({-0.5, 0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 1e100}, SampleType::Float64,
                             Endian::Big);
 }
@@ -143,9 +143,9 @@ TEST_F(TestRaw, MissingFileAndBadSpecs) {
 }
 
 TEST_F(TestRaw, ParseSampleTypeKnowsEveryName) {
-    for (SampleType t : {SampleType::UInt8, SampleType::Int8, SampleType::UInt16,
-                         SampleType::Int16, SampleType::UInt32, SampleType::Int32,
-                         SampleType::Float32, SampleType::Float64}) {
+    for (SampleType t :
+         {SampleType::UInt8, SampleType::Int8, SampleType::UInt16, SampleType::Int16,
+          SampleType::UInt32, SampleType::Int32, SampleType::Float32, SampleType::Float64}) {
         EXPECT_EQ(parseSampleType(sampleTypeName(t)), t) << sampleTypeName(t);
     }
 }
@@ -157,8 +157,7 @@ TEST_F(TestRaw, ParseSampleTypeRefusesUnknownNamesAsUsage) {
             ADD_FAILURE() << "'" << name << "' accepted";
         } catch (const Error& e) {
             EXPECT_EQ(e.kind(), ErrorKind::Usage) << e.what();
-            EXPECT_NE(std::string(e.what()).find("'" + name + "'"), std::string::npos)
-                << e.what();
+            EXPECT_NE(std::string(e.what()).find("'" + name + "'"), std::string::npos) << e.what();
         }
     }
 }

@@ -1,7 +1,6 @@
 // Loading volumes for the pipeline: every shared NRRD and .vdb file, grid selection by name,
 // polarity, masking of NaN/Inf, dense-to-sparse conversion, and writing .vdb files safely.
 #include <gtest/gtest.h>
-
 #include <openvdb/tools/LevelSetSphere.h>
 
 #include <algorithm>
@@ -97,7 +96,8 @@ DenseVolume oddDense(float background) {
         for (std::size_t j = 0; j < 7; ++j)
             for (std::size_t i = 0; i < 13; ++i) {
                 const bool bg = (i + 2 * j + 3 * k) % 3 == 0;
-                d.at(i, j, k) = bg ? background : float(i) * 100.f + float(j) * 10.f + float(k) - 250.f;
+                d.at(i, j, k) =
+                    bg ? background : float(i) * 100.f + float(j) * 10.f + float(k) - 250.f;
             }
     return d;
 }
@@ -279,7 +279,7 @@ TEST_F(TestVolume, NonFiniteVoxelsAreMaskedAndCounted) {
     EXPECT_EQ(v.maskedVoxels, 3u + 512u);
     auto acc = v.grid->getConstAccessor();
     for (const openvdb::Coord& c : {openvdb::Coord(0, 0, 0), openvdb::Coord(1, 0, 0),
-                                     openvdb::Coord(2, 0, 0), openvdb::Coord(67, 70, 65)}) {
+                                    openvdb::Coord(2, 0, 0), openvdb::Coord(67, 70, 65)}) {
         EXPECT_EQ(acc.getValue(c), -1.0f) << c;
     }
     EXPECT_EQ(acc.getValue(openvdb::Coord(3, 0, 0)), 5.0f);
@@ -289,8 +289,9 @@ TEST_F(TestVolume, NonFiniteVoxelsAreMaskedAndCounted) {
 TEST_F(TestVolume, NonFiniteNrrdVoxelsBecomeTheSmallestValue) {
     DenseVolume d;
     d.dims = {3, 2, 1};
-    d.values = {4.0f, std::numeric_limits<float>::quiet_NaN(), 2.0f,
-                std::numeric_limits<float>::infinity(), 7.0f, 3.0f};
+    d.values = {4.0f, std::numeric_limits<float>::quiet_NaN(),
+                2.0f, std::numeric_limits<float>::infinity(),
+                7.0f, 3.0f};
     const std::string path = mDir.file("nan.nrrd");
     writeNrrd(path, d);
     const Volume v = loadVolume(path);
@@ -321,7 +322,7 @@ TEST_F(TestVolume, GridFromDenseKeepsEveryValueOfAnOddSizedVolume) {
     EXPECT_EQ(grid->activeVoxelCount(), active);
     // Nothing outside the box.
     for (const openvdb::Coord& c : {openvdb::Coord(13, 0, 0), openvdb::Coord(0, 7, 0),
-                                     openvdb::Coord(0, 0, 5), openvdb::Coord(-1, 0, 0)}) {
+                                    openvdb::Coord(0, 0, 5), openvdb::Coord(-1, 0, 0)}) {
         EXPECT_EQ(acc.getValue(c), bg) << c;
         EXPECT_FALSE(acc.isValueOn(c)) << c;
     }
@@ -429,7 +430,7 @@ TEST_F(TestVolume, OtherScalarTypesAreConvertedToFloat) {
 // A double-precision level set keeps its interior as inactive tiles and voxels holding
 // -background; converted to float, the interior must stay negative, or the object turns
 // inside out (the value at the centre of a sphere reads +background, outside).
-TEST_F(TestVolume, DISABLED_DoubleLevelSetKeepsItsInsideNegative) {
+TEST_F(TestVolume, DoubleLevelSetKeepsItsInsideNegative) {
     auto sphere = openvdb::tools::createLevelSetSphere<openvdb::DoubleGrid>(
         10.0, openvdb::Vec3d(0.0), 0.5, 3.0);
     sphere->setName("sphere");
@@ -469,6 +470,20 @@ TEST_F(TestVolume, UnreadableFilesAreInputErrorsNamingThem) {
     const std::string cut = mDir.file("cut.vdb");
     test::writeFile(cut, bytes.substr(0, bytes.size() / 2));
     EXPECT_TRUE(contains(errorMessage([&] { loadVolume(cut); }, ErrorKind::Input), cut));
+}
+
+TEST_F(TestVolume, FrustumTransformsAreRefused) {
+    auto grid = openvdb::FloatGrid::create(0.0f);
+    grid->setName("frustum");
+    grid->tree().setValue(openvdb::Coord(1, 1, 1), 1.0f);
+    grid->setTransform(openvdb::math::Transform::createFrustumTransform(
+        openvdb::BBoxd(openvdb::Vec3d(0), openvdb::Vec3d(10)), 0.5, 2.0, 1.0));
+    ASSERT_FALSE(grid->transform().isLinear());
+    const std::string path = mDir.file("frustum.vdb");
+    writeGrids(path, {grid});
+    const std::string msg = errorMessage([&] { loadVolume(path); }, ErrorKind::Input);
+    EXPECT_TRUE(contains(msg, path));
+    EXPECT_TRUE(contains(msg, "frustum"));
 }
 
 TEST_F(TestVolume, RawThroughLoadOptions) {

@@ -1,6 +1,7 @@
 #include <iostream>
 #include <memory>
 
+#include <vdbhatch/AtomicFile.h>
 #include <vdbhatch/Volume.h>
 
 #include "Commands.h"
@@ -16,6 +17,7 @@ Runner addImportCommand(CLI::App& cmd) {
     cmd.add_option("-o,--output", *out, "output .vdb file")->required();
     cmd.add_option("--name", *name, "name of the written grid")->capture_default_str();
     return [opts, out, name] {
+        checkOutputPath(*out, opts->path);
         Volume v = opts->load();
         v.grid->setName(v.name.empty() ? *name : v.name);
         if (v.polarity == Polarity::LevelSet) v.grid->setGridClass(openvdb::GRID_LEVEL_SET);

@@ -41,6 +41,7 @@ Runner addProbeCommand(CLI::App& cmd) {
         "8 non-finite derivatives. Never NaN: undefined values are written as 0.");
     return [o] {
         const KernelSpec early = o->kernel.empty() ? KernelSpec() : KernelSpec::parse(o->kernel);
+        if (!o->output.empty()) checkOutputPath(o->output, o->volume.path);
         std::vector<openvdb::Vec3d> points;
         if (o->points == "-") {
             points = readPoints(std::cin, "stdin");

@@ -69,6 +69,10 @@ void renameOnto(const std::string& temp, const std::string& path) {
 
 }  // namespace
 
+void checkOutputPath(const std::string& path, const std::string& input) {
+    makeTemporaryName(path, input);
+}
+
 bool sameFile(const std::string& a, const std::string& b) {
     struct stat sa {}, sb {};
     if (::stat(a.c_str(), &sa) != 0 || ::stat(b.c_str(), &sb) != 0) return false;

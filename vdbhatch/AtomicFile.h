@@ -50,6 +50,10 @@ private:
     bool mCommitted = false;
 };
 
+/// Checks, before any work, that @a path can be written (its directory exists, it is not a
+/// directory, it is not the file @a input); throws the error AtomicFile would.
+void checkOutputPath(const std::string& path, const std::string& input = {});
+
 /// Installs SIGINT/SIGTERM handlers that remove every live temporary file, then exit 130.
 void installInterruptCleanup();
 

@@ -107,38 +107,64 @@ std::string readAll(std::istream& in) {
     return ss.str();
 }
 
-/// Inflates gzip (or zlib) data into exactly @a size bytes, refusing short or corrupt streams.
-void inflateInto(const std::string& path, const std::string& compressed, unsigned char* out,
-                 std::size_t size) {
+/// Deflate expands data by at most 1032:1, so a stream shorter than this cannot hold
+/// @a bytes: such headers are refused before the output is allocated.
+constexpr std::size_t kMaxDeflateRatio = 1032;
+
+/// Inflates a whole gzip (or zlib) stream: discards its first @a skip bytes (NRRD's `byte skip`
+/// counts decompressed bytes for gzip), writes the next @a size into @a out, and checks that
+/// the stream then ends with a valid trailer (CRC and length) and nothing more.
+void inflateInto(const std::string& path, const std::string& compressed, std::size_t skip,
+                 unsigned char* out, std::size_t size) {
     z_stream zs{};
     if (inflateInit2(&zs, 15 + 32) != Z_OK) throw inputError(path + ": cannot start gzip decoder");
-    zs.next_in = reinterpret_cast<Bytef*>(const_cast<char*>(compressed.data()));
-    zs.avail_in = static_cast<uInt>(std::min<std::size_t>(compressed.size(), 1u << 30));
-    std::size_t inLeft = compressed.size() - zs.avail_in;
-    std::size_t produced = 0;
-    int rc = Z_OK;
-    while (produced < size) {
-        const std::size_t chunk = std::min<std::size_t>(size - produced, 1u << 30);
-        zs.next_out = out + produced;
-        zs.avail_out = static_cast<uInt>(chunk);
-        rc = inflate(&zs, Z_NO_FLUSH);
-        produced += chunk - zs.avail_out;
-        if (zs.avail_in == 0 && inLeft > 0) {
-            const std::size_t more = std::min<std::size_t>(inLeft, 1u << 30);
+    std::size_t fed = 0;
+    auto feed = [&] {
+        if (zs.avail_in == 0 && fed < compressed.size()) {
+            const std::size_t more = std::min<std::size_t>(compressed.size() - fed, 1u << 30);
+            zs.next_in = reinterpret_cast<Bytef*>(const_cast<char*>(compressed.data() + fed));
             zs.avail_in = static_cast<uInt>(more);
-            inLeft -= more;
+            fed += more;
         }
-        if (rc == Z_STREAM_END) break;
-        if (rc != Z_OK && rc != Z_BUF_ERROR) break;
-        if (rc == Z_BUF_ERROR && zs.avail_in == 0) break;
+    };
+    unsigned char scratch[1 << 14];
+    std::size_t produced = 0;  // bytes of the whole stream, skipped ones included
+    int rc = Z_OK;
+    while (rc == Z_OK) {
+        feed();
+        unsigned char* dst;
+        std::size_t room;
+        if (produced < skip) {
+            dst = scratch;
+            room = std::min(sizeof(scratch), skip - produced);
+        } else if (produced < skip + size) {
+            dst = out + (produced - skip);
+            room = std::min<std::size_t>(skip + size - produced, 1u << 30);
+        } else {
+            dst = scratch;  // past the data: only the trailer should be left
+            room = sizeof(scratch);
+        }
+        zs.next_out = dst;
+        zs.avail_out = static_cast<uInt>(room);
+        rc = inflate(&zs, Z_NO_FLUSH);
+        produced += room - zs.avail_out;
+        if (rc == Z_BUF_ERROR && zs.avail_in == 0 && fed == compressed.size()) break;
+        if (rc == Z_BUF_ERROR) rc = Z_OK;
     }
     inflateEnd(&zs);
-    if (produced < size) {
-        if (rc == Z_DATA_ERROR || rc == Z_NEED_DICT || rc == Z_MEM_ERROR) {
-            throw inputError(path + ": corrupt gzip data");
-        }
-        throw inputError(path + ": gzip data ends after " + std::to_string(produced) + " of " +
+    if (rc == Z_DATA_ERROR || rc == Z_NEED_DICT || rc == Z_MEM_ERROR) {
+        throw inputError(path + ": corrupt gzip data (" + std::string(zs.msg ? zs.msg : "bad stream") +
+                         ")");
+    }
+    if (produced < skip + size) {
+        throw inputError(path + ": gzip data ends after " +
+                         std::to_string(produced > skip ? produced - skip : 0) + " of " +
                          std::to_string(size) + " bytes (truncated file?)");
+    }
+    if (rc != Z_STREAM_END) throw inputError(path + ": gzip stream has no trailer (truncated file?)");
+    if (produced > skip + size) {
+        throw inputError(path + ": gzip data holds " + std::to_string(produced - skip) +
+                         " bytes but sizes need " + std::to_string(size));
     }
 }
 
@@ -252,7 +278,7 @@ DenseVolume readNrrd(const std::string& path) {
         } catch (const std::exception&) {
             throw inputError(path + ": bad NRRD 'byte skip' '" + *b + "'");
         }
-        if (byteSkip < -1 || (byteSkip == -1 && gzip)) {
+        if (byteSkip < -1 || (byteSkip == -1 && gzip) || byteSkip > (1ll << 40)) {
             throw inputError(path + ": unsupported NRRD 'byte skip' " + *b);
         }
     }
@@ -282,12 +308,13 @@ DenseVolume readNrrd(const std::string& path) {
     std::vector<unsigned char> raw;
     const unsigned char* src = nullptr;
     if (gzip) {
-        if (static_cast<std::size_t>(byteSkip) > payload.size()) {
-            throw inputError(dataPath + ": NRRD 'byte skip' is past the end of the data");
+        if (payload.size() * kMaxDeflateRatio + 64 < bytes) {
+            throw inputError(dataPath + ": gzip data of " + std::to_string(payload.size()) +
+                             " bytes cannot hold the " + std::to_string(bytes) +
+                             " bytes the sizes need (truncated file?)");
         }
         raw.resize(bytes);
-        inflateInto(dataPath, payload.substr(static_cast<std::size_t>(byteSkip)), raw.data(),
-                    bytes);
+        inflateInto(dataPath, payload, static_cast<std::size_t>(byteSkip), raw.data(), bytes);
         src = raw.data();
     } else {
         std::size_t offset = byteSkip == -1 ? (payload.size() >= bytes ? payload.size() - bytes : 0)

@@ -75,15 +75,12 @@ bool isScalar(const openvdb::GridBase& grid) {
            grid.isType<openvdb::BoolGrid>();
 }
 
-/// Copies any scalar grid into a float grid with the same topology, transform and metadata.
+/// Converts any scalar grid into a float grid, value by value over the whole tree (active
+/// and inactive values, tiles included), keeping transform, class and name.
 template <typename GridT>
 openvdb::FloatGrid::Ptr convertToFloat(const GridT& grid) {
-    auto out = openvdb::FloatGrid::create(static_cast<float>(grid.background()));
-    out->tree().topologyUnion(grid.tree());
-    auto acc = grid.getConstAccessor();
-    for (auto it = out->beginValueOn(); it; ++it) {
-        it.setValue(static_cast<float>(acc.getValue(it.getCoord())));
-    }
+    auto tree = std::make_shared<openvdb::FloatTree>(grid.tree());
+    auto out = openvdb::FloatGrid::create(tree);
     out->setTransform(grid.transform().copy());
     out->setGridClass(grid.getGridClass());
     out->setName(grid.getName());
