@@ -198,11 +198,13 @@ TEST(Derivatives, QuadraticGradientAndHessianAllKernels) {
             const Errors e = quadraticErrors(s, k, 150, 17u);
             report(s.name + " " + k.name() + " gradient", e.gradient);
             report(s.name + " " + k.name() + " hessian", e.hessian);
-            // Float storage limits these to ~1e-5; Gaussians' truncated tails leave a small
-            // second moment in w1 and first moment in w0 (measured up to ~2e-4 for sigma 1.5).
-            const double gradTol = k.type == KernelType::Gaussian ? 1e-3 : 1e-4;
+            // Float storage of the samples limits these: measured gradient <= 5e-7 and Hessian
+            // <= 5e-5 (Catmull-Rom, whose w2 is largest). Gaussian gradients keep the cut
+            // tail's second moment of w1 and first moment of w0 (measured 1.8e-5 for sigma
+            // 0.8, 2.3e-4 for sigma 1.5; see Kernel.ValueMomentsByKernel).
+            const double gradTol = k.type == KernelType::Gaussian ? 1e-3 : 1e-5;
             EXPECT_LT(e.gradient, gradTol);
-            EXPECT_LT(e.hessian, 1e-4);
+            EXPECT_LT(e.hessian, 2e-4);
         }
     }
 }
@@ -403,10 +405,15 @@ TEST(Derivatives, BulkReproducesQuadratics) {
             },
             false);
         EXPECT_EQ(seen, static_cast<std::size_t>(inner.volume())) << name;
-        report(std::string("bulk quadratic ") + name + " value/grad/hess", std::max({ev, eg, eh}));
-        EXPECT_LT(ev, k.type == KernelType::Gaussian ? 1e-2 : 1e-4) << name;
-        EXPECT_LT(eg, k.type == KernelType::Gaussian ? 1e-3 : 1e-4) << name;
-        EXPECT_LT(eh, 1e-4) << name;
+        report(std::string("bulk quadratic value ") + name, ev);
+        report(std::string("bulk quadratic gradient ") + name, eg);
+        report(std::string("bulk quadratic hessian ") + name, eh);
+        // Voxel stencils are symmetric, so even the Gaussian's moments vanish here; what is
+        // left is float storage of the samples (measured: value <= 2e-5 absolute, gradient
+        // <= 2e-7 and Hessian <= 5e-5 relative).
+        EXPECT_LT(ev, 1e-4) << name;
+        EXPECT_LT(eg, 1e-5) << name;
+        EXPECT_LT(eh, 2e-4) << name;
     }
 }
 

@@ -132,11 +132,15 @@ TEST(Kernel, ValueMomentsByKernel) {
         const Weights l = weightsAt(KernelSpec::parse("central"), t);
         EXPECT_NEAR(moment(l, l.w0, 1), 0.0, 1e-14);
         EXPECT_NEAR(moment(l, l.w1, 2), 0.0, 1e-14);
-        // Gaussians reproduce ramps only up to the truncated tail (below 1e-3 voxel).
-        for (const char* g : {"gauss:0.8", "gauss:1.5"}) {
+        // Gaussians: w2 is corrected for constants, ramps and quadratics, but w0 only for
+        // constants and w1 for constants and ramps. The 2r taps of a point sample are one
+        // short on one side, so w0 keeps a first moment (value of a ramp off by up to
+        // 4 sigma exp(-8) / (sigma sqrt(2 pi)) = 5.4e-4 voxel) and w1 a second moment
+        // (slope of a quadratic off by up to 8e-3 |f''| voxel, measured for sigma >= 1).
+        for (const char* g : {"gauss:0.8", "gauss:1", "gauss:1.5"}) {
             const Weights w = weightsAt(KernelSpec::parse(g), t);
-            EXPECT_NEAR(moment(w, w.w0, 1), 0.0, 1e-3) << g;
-            EXPECT_NEAR(moment(w, w.w1, 2), 0.0, 1e-2) << g;
+            EXPECT_NEAR(moment(w, w.w0, 1), 0.0, 1.5e-3) << g;
+            EXPECT_NEAR(moment(w, w.w1, 2), 0.0, 2.5e-2) << g;
         }
     }
 }
@@ -156,8 +160,9 @@ TEST(Kernel, InterpolatingKernelsAreImpulsesAtVoxels) {
     EXPECT_NEAR(b.w0[2], 1.0 / 6.0, 1e-15);
 }
 
-// The weights vary continuously with the sample position: no jumps inside a cell, and
-// value weights are continuous across cells too (shift by one tap at t = 1).
+// Across a cell boundary (x -> 8 from below, then x = 8 with the taps shifted by one) the
+// weights of the shared taps match: exactly for the cubics, up to the cut tail (~1e-3) for
+// Gaussians, whose end taps enter and leave with weight exp(-8) relative to the peak.
 TEST(Kernel, ValueWeightsContinuousAcrossCells) {
     for (const KernelSpec& k : allKernels()) {
         const Weights lo = weightsAt(k, 1.0 - 1e-10);  // x -> 8 from below

@@ -47,7 +47,8 @@ void LinearMap::toWorld(Derivatives& d) const {
 
 namespace {
 
-constexpr int kMaxTaps = 2 * 16;  // 2 * ceil(kGaussianCut * kMaxGaussianSigma)
+constexpr int kMaxTaps = 2 * 16;
+constexpr int kDim = FloatLeaf::DIM;  // 2 * ceil(kGaussianCut * kMaxGaussianSigma)
 
 /// Per-axis weights for a sample at continuous index x.
 struct AxisWeights {
@@ -67,7 +68,7 @@ void axisWeights(const KernelSpec& kernel, int taps, double x, AxisWeights& a) {
 /// derivative terms, one axis at a time: 3 sums along x, 6 along y, 10 along z. N is a
 /// template argument for the common kernels so the loops unroll; 0 means use @a n.
 template <int N>
-void contract(const double* v, int n, const AxisWeights a[3], Derivatives& d) {
+inline __attribute__((always_inline)) void contract(const double* v, int n, const AxisWeights a[3], Derivatives& d) {
     if constexpr (N > 0) n = N;
     const double *wx0 = a[0].w0, *wx1 = a[0].w1, *wx2 = a[0].w2;
     double ax[3][kMaxTaps * kMaxTaps];  // [order in x][z*n + y]
@@ -122,7 +123,7 @@ void contract(const double* v, int n, const AxisWeights a[3], Derivatives& d) {
 /// most two leaves per axis, so the leaves are looked up once and read directly; voxels in
 /// tiles or outside the tree come from the accessor.
 template <int N>
-void gather(openvdb::FloatGrid::ConstAccessor& acc, const int first[3], int n, double* out) {
+inline __attribute__((always_inline)) void gather(openvdb::FloatGrid::ConstAccessor& acc, const int first[3], int n, double* out) {
     if constexpr (N > 0) n = N;
     if (n > 9) {
         Coord xyz;
@@ -147,19 +148,28 @@ void gather(openvdb::FloatGrid::ConstAccessor& acc, const int first[3], int n, d
             loc[c][j] = v & 7;
         }
     }
-    const FloatLeaf* leaves[2][2][2];
+    // Buffers read through raw pointers: LeafNode::getValue checks for delayed loading on
+    // every call, data() once.
+    const float* data[2][2][2] = {};
+    bool allLeaves = true;
     const int last[3] = {sel[0][n - 1], sel[1][n - 1], sel[2][n - 1]};
     for (int dz = 0; dz <= last[2]; ++dz)
         for (int dy = 0; dy <= last[1]; ++dy)
-            for (int dx = 0; dx <= last[0]; ++dx)
-                leaves[dz][dy][dx] =
+            for (int dx = 0; dx <= last[0]; ++dx) {
+                const FloatLeaf* leaf =
                     acc.probeConstLeaf(Coord(base[0] + 8 * dx, base[1] + 8 * dy, base[2] + 8 * dz));
+                data[dz][dy][dx] = leaf ? leaf->buffer().data() : nullptr;
+                allLeaves = allLeaves && leaf;
+            }
     for (int z = 0; z < n; ++z) {
         for (int y = 0; y < n; ++y) {
+            const int yz = (loc[1][y] << 3) | loc[2][z];
+            const float* row[2] = {data[sel[2][z]][sel[1][y]][0], data[sel[2][z]][sel[1][y]][1]};
             for (int x = 0; x < n; ++x) {
-                const FloatLeaf* leaf = leaves[sel[2][z]][sel[1][y]][sel[0][x]];
-                *out++ = leaf ? leaf->getValue((loc[0][x] << 6) | (loc[1][y] << 3) | loc[2][z])
-                              : acc.getValue(Coord(first[0] + x, first[1] + y, first[2] + z));
+                const float* leaf = row[sel[0][x]];
+                *out++ = allLeaves || leaf
+                             ? leaf[(loc[0][x] << 6) | yz]
+                             : acc.getValue(Coord(first[0] + x, first[1] + y, first[2] + z));
             }
         }
     }
@@ -191,7 +201,7 @@ void gatherBlock(openvdb::FloatGrid::ConstAccessor& acc, const Coord& first, int
 }
 
 template <int N>
-Derivatives sampleAt(openvdb::FloatGrid::ConstAccessor& acc, const KernelSpec& kernel,
+inline __attribute__((always_inline)) Derivatives sampleAt(openvdb::FloatGrid::ConstAccessor& acc, const KernelSpec& kernel,
                      const Vec3d& ijk) {
     const int n = N > 0 ? N : kernel.taps();
     AxisWeights a[3];
@@ -221,12 +231,126 @@ Derivatives DerivativeSampler::atWorld(const Vec3d& p) {
     return d;
 }
 
-Derivatives DerivativeSampler::atIndex(const Vec3d& ijk) {
-    switch (mKernel.taps()) {
-        case 4: return sampleAt<4>(mAccessor, mKernel, ijk);
-        case 6: return sampleAt<6>(mAccessor, mKernel, ijk);
-        default: return sampleAt<0>(mAccessor, mKernel, ijk);
+// The probe path is where tracing spends its time: on x86-64 it is compiled twice, for the
+// baseline and for x86-64-v3 (AVX2, FMA), and the loader picks what the CPU runs.
+#if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__)
+#define VDBHATCH_HOT_CLONES __attribute__((target_clones("arch=x86-64-v3", "default")))
+#else
+#define VDBHATCH_HOT_CLONES
+#endif
+
+VDBHATCH_HOT_CLONES
+Derivatives sampleDispatch(openvdb::FloatGrid::ConstAccessor& acc, const KernelSpec& kernel,
+                           const Vec3d& ijk) {
+    switch (kernel.taps()) {
+        case 4: return sampleAt<4>(acc, kernel, ijk);
+        case 6: return sampleAt<6>(acc, kernel, ijk);
+        default: return sampleAt<0>(acc, kernel, ijk);
     }
+}
+
+/// Scratch and weights of the bulk pass over one leaf: the padded block of values and the
+/// partial sums after contracting x (3 kinds) and then y (6 kinds), reused leaf after leaf.
+struct LeafPass {
+    int r, n, block;
+    std::vector<double> w0, w1, w2;
+    std::vector<double> values, ax, by;
+    const LinearMap& map;
+
+    LeafPass(const KernelSpec& kernel, const LinearMap& m) : map(m) {
+        r = kernel.voxelRadius();
+        n = 2 * r + 1;  // taps per axis at a voxel centre
+        block = kDim + 2 * r;
+        // Weights at a voxel centre are the same everywhere: taps at offsets -r..r.
+        std::vector<double> u(n);
+        w0.resize(n);
+        w1.resize(n);
+        w2.resize(n);
+        for (int j = 0; j < n; ++j) u[j] = static_cast<double>(r - j);
+        kernelWeights(kernel, u.data(), n, w0.data(), w1.data(), w2.data());
+        values.resize(static_cast<size_t>(block) * block * block);
+        ax.resize(3 * kDim * block * block);
+        by.resize(6 * kDim * kDim * block);
+    }
+};
+
+/// The separable passes over one leaf's block (already gathered into c.values), writing
+/// world-space derivatives by the leaf's linear offset.
+VDBHATCH_HOT_CLONES
+void leafPasses(LeafPass& c, Derivatives* out) {
+    const int n = c.n, block = c.block;
+    // x: ax[k][(z*block + y)*D + x]
+    const size_t axStride = static_cast<size_t>(kDim) * block * block;
+    for (int zy = 0; zy < block * block; ++zy) {
+        const double* row = c.values.data() + zy * block;
+        for (int x = 0; x < kDim; ++x) {
+            double s0 = 0, s1 = 0, s2 = 0;
+            for (int j = 0; j < n; ++j) {
+                s0 += c.w0[j] * row[x + j];
+                s1 += c.w1[j] * row[x + j];
+                s2 += c.w2[j] * row[x + j];
+            }
+            const size_t at = static_cast<size_t>(zy) * kDim + x;
+            c.ax[at] = s0;
+            c.ax[axStride + at] = s1;
+            c.ax[2 * axStride + at] = s2;
+        }
+    }
+    // y: by[k][(z*D + y)*D + x], k as in contract().
+    const size_t byStride = static_cast<size_t>(kDim) * kDim * block;
+    for (int z = 0; z < block; ++z) {
+        for (int y = 0; y < kDim; ++y) {
+            for (int x = 0; x < kDim; ++x) {
+                double s[6] = {0, 0, 0, 0, 0, 0};
+                for (int j = 0; j < n; ++j) {
+                    const size_t at = (static_cast<size_t>(z) * block + y + j) * kDim + x;
+                    const double a0 = c.ax[at], a1 = c.ax[axStride + at],
+                                 a2 = c.ax[2 * axStride + at];
+                    s[0] += c.w0[j] * a0;
+                    s[1] += c.w1[j] * a0;
+                    s[2] += c.w2[j] * a0;
+                    s[3] += c.w0[j] * a1;
+                    s[4] += c.w1[j] * a1;
+                    s[5] += c.w0[j] * a2;
+                }
+                const size_t at = (static_cast<size_t>(z) * kDim + y) * kDim + x;
+                for (int k = 0; k < 6; ++k) c.by[k * byStride + at] = s[k];
+            }
+        }
+    }
+    // z, then world space; the leaf's linear offset is x*64 + y*8 + z.
+    for (int z = 0; z < kDim; ++z) {
+        for (int y = 0; y < kDim; ++y) {
+            for (int x = 0; x < kDim; ++x) {
+                double t[10] = {0, 0, 0, 0, 0, 0, 0, 0, 0, 0};
+                for (int j = 0; j < n; ++j) {
+                    const size_t at = (static_cast<size_t>(z + j) * kDim + y) * kDim + x;
+                    const double b0 = c.by[at], b1 = c.by[byStride + at],
+                                 b2 = c.by[2 * byStride + at], b3 = c.by[3 * byStride + at],
+                                 b4 = c.by[4 * byStride + at], b5 = c.by[5 * byStride + at];
+                    t[0] += c.w0[j] * b0;  // value
+                    t[1] += c.w1[j] * b0;  // gz
+                    t[2] += c.w2[j] * b0;  // hzz
+                    t[3] += c.w0[j] * b1;  // gy
+                    t[4] += c.w1[j] * b1;  // hyz
+                    t[5] += c.w0[j] * b2;  // hyy
+                    t[6] += c.w0[j] * b3;  // gx
+                    t[7] += c.w1[j] * b3;  // hxz
+                    t[8] += c.w0[j] * b4;  // hxy
+                    t[9] += c.w0[j] * b5;  // hxx
+                }
+                Derivatives& d = out[(x << 6) | (y << 3) | z];
+                d.value = t[0];
+                d.gradient = Vec3d(t[6], t[3], t[1]);
+                d.hessian = Mat3d(t[9], t[8], t[7], t[8], t[5], t[4], t[7], t[4], t[2]);
+                c.map.toWorld(d);
+            }
+        }
+    }
+}
+
+Derivatives DerivativeSampler::atIndex(const Vec3d& ijk) {
+    return sampleDispatch(mAccessor, mKernel, ijk);
 }
 
 void forEachLeafDerivatives(const openvdb::FloatGrid& grid, const KernelSpec& kernel,
@@ -234,94 +358,15 @@ void forEachLeafDerivatives(const openvdb::FloatGrid& grid, const KernelSpec& ke
                             bool threaded) {
     using Tree = openvdb::FloatGrid::TreeType;
     openvdb::tree::LeafManager<const Tree> leaves(grid.tree());
-    const int r = kernel.voxelRadius();
-    const int n = 2 * r + 1;            // taps per axis at a voxel centre
-    const int block = FloatLeaf::DIM + 2 * r;
-    // Weights at a voxel centre are the same everywhere: taps at offsets -r..r.
-    std::vector<double> u(n), w0(n), w1(n), w2(n);
-    for (int j = 0; j < n; ++j) u[j] = static_cast<double>(r - j);
-    kernelWeights(kernel, u.data(), n, w0.data(), w1.data(), w2.data());
     const LinearMap map(grid.transform());
-
     auto body = [&](const tbb::blocked_range<size_t>& range) {
         auto acc = grid.getConstAccessor();
-        std::vector<double> values(static_cast<size_t>(block) * block * block);
-        // Partial sums after contracting x (3 kinds) and then y (6 kinds), reused per leaf.
-        std::vector<double> ax(3 * FloatLeaf::DIM * block * block);
-        std::vector<double> by(6 * FloatLeaf::DIM * FloatLeaf::DIM * block);
+        LeafPass pass(kernel, map);
         std::vector<Derivatives> out(FloatLeaf::SIZE);
-        const int D = FloatLeaf::DIM;
         for (size_t li = range.begin(); li != range.end(); ++li) {
             const FloatLeaf& leaf = leaves.leaf(li);
-            gatherBlock(acc, leaf.origin() - Coord(r), block, values.data());
-            // x: ax[k][(z*block + y)*D + x]
-            const size_t axStride = static_cast<size_t>(D) * block * block;
-            for (int zy = 0; zy < block * block; ++zy) {
-                const double* row = values.data() + zy * block;
-                for (int x = 0; x < D; ++x) {
-                    double s0 = 0, s1 = 0, s2 = 0;
-                    for (int j = 0; j < n; ++j) {
-                        s0 += w0[j] * row[x + j];
-                        s1 += w1[j] * row[x + j];
-                        s2 += w2[j] * row[x + j];
-                    }
-                    const size_t at = static_cast<size_t>(zy) * D + x;
-                    ax[at] = s0;
-                    ax[axStride + at] = s1;
-                    ax[2 * axStride + at] = s2;
-                }
-            }
-            // y: by[k][(z*D + y)*D + x], k as in contract().
-            const size_t byStride = static_cast<size_t>(D) * D * block;
-            for (int z = 0; z < block; ++z) {
-                for (int y = 0; y < D; ++y) {
-                    for (int x = 0; x < D; ++x) {
-                        double s[6] = {0, 0, 0, 0, 0, 0};
-                        for (int j = 0; j < n; ++j) {
-                            const size_t at = (static_cast<size_t>(z) * block + y + j) * D + x;
-                            const double a0 = ax[at], a1 = ax[axStride + at],
-                                         a2 = ax[2 * axStride + at];
-                            s[0] += w0[j] * a0;
-                            s[1] += w1[j] * a0;
-                            s[2] += w2[j] * a0;
-                            s[3] += w0[j] * a1;
-                            s[4] += w1[j] * a1;
-                            s[5] += w0[j] * a2;
-                        }
-                        const size_t at = (static_cast<size_t>(z) * D + y) * D + x;
-                        for (int k = 0; k < 6; ++k) by[k * byStride + at] = s[k];
-                    }
-                }
-            }
-            // z, then world space; the leaf's linear offset is x*64 + y*8 + z.
-            for (int z = 0; z < D; ++z) {
-                for (int y = 0; y < D; ++y) {
-                    for (int x = 0; x < D; ++x) {
-                        double t[10] = {0, 0, 0, 0, 0, 0, 0, 0, 0, 0};
-                        for (int j = 0; j < n; ++j) {
-                            const size_t at = (static_cast<size_t>(z + j) * D + y) * D + x;
-                            const double b0 = by[at], b1 = by[byStride + at],
-                                         b2 = by[2 * byStride + at], b3 = by[3 * byStride + at],
-                                         b4 = by[4 * byStride + at], b5 = by[5 * byStride + at];
-                            t[0] += w0[j] * b0;  // value
-                            t[1] += w1[j] * b0;  // gz
-                            t[2] += w2[j] * b0;  // hzz
-                            t[3] += w0[j] * b1;  // gy
-                            t[4] += w1[j] * b1;  // hyz
-                            t[5] += w0[j] * b2;  // hyy
-                            t[6] += w0[j] * b3;  // gx
-                            t[7] += w1[j] * b3;  // hxz
-                            t[8] += w0[j] * b4;  // hxy
-                            t[9] += w0[j] * b5;  // hxx
-                        }
-                        Derivatives& d = out[(x << 6) | (y << 3) | z];
-                        d.value = t[0];
-                        d.gradient = Vec3d(t[6], t[3], t[1]);
-                        d.hessian = Mat3d(t[9], t[8], t[7], t[8], t[5], t[4], t[7], t[4], t[2]);
-                        map.toWorld(d);
-                    }
-                }
-            }
+            gatherBlock(acc, leaf.origin() - Coord(pass.r), pass.block, pass.values.data());
+            leafPasses(pass, out.data());
             visit(leaf, out.data());
         }
     };
