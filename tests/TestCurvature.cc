@@ -180,7 +180,7 @@ TEST(Curvature, CylinderDirections) {
 // k1 = k2 = 1/r. Values and gradients are right, so makeLevelSet/makeDensity8 cylinders are
 // fine (see CurvatureSampled.CylinderLevelSet); only code that uses Shape::at() as the exact
 // reference (tests, benchmarks' truth) gets the wrong curvature.
-TEST(Curvature, DISABLED_ShapeCylinderHessian) {
+TEST(Curvature, ShapeCylinderHessian) {
     const Shape cyl = Shape::parse("cylinder");
     for (const Vec3d& p : {Vec3d(20, 0, 3), Vec3d(0, -20, -5), Vec3d(12, 16, 0)}) {
         const Derivatives d = cyl.at(p);
@@ -824,11 +824,10 @@ double largestJump(const Volume& v, const KernelSpec& k) {
     return worst;
 }
 
-// Curvature is continuous across voxel planes: a sample exactly on one and a sample 1e-9
-// below it agree. Gaussian point samples are not: the kernel is cut at 4 sigma without a
-// window, so taps enter and leave with weight ~exp(-8) (second-derivative weight ~15x that),
-// and on a 3-voxel level-set band those taps read clamped values. Measured jumps: 0.4% of k
-// for gauss:1, 1.3% for gauss:1.5; B-spline and central 7e-11.
+// Curvature is continuous across voxel planes for the C2 kernels: a sample exactly on one and
+// a sample 1e-9 below it agree. The Gaussian's window makes taps enter and leave with zero
+// weight (regression: cut without a window it jumped by 0.4% of k for gauss:1). Measured
+// jumps: 7e-11 for all of these.
 TEST(CurvatureSampled, ContinuousAcrossVoxelPlanes) {
     Shape sphere;
     sphere.radius = 20.0;
@@ -837,19 +836,26 @@ TEST(CurvatureSampled, ContinuousAcrossVoxelPlanes) {
                                 KernelSpec::parse("gauss:1"), KernelSpec::parse("gauss:1.5")}) {
         const double jump = largestJump(v, k);
         report("jump across voxel planes (relative to 1/r) " + k.name(), jump);
-        EXPECT_LT(jump, k.type == KernelType::Gaussian ? 4e-2 : 1e-6) << k.name();
+        EXPECT_LT(jump, 1e-6) << k.name();
     }
 }
 
-// LIBRARY BUG (reported, not fixed here): the Catmull-Rom Hessian is wrong wherever a sample
-// coordinate is an integer (see Derivatives.DISABLED_CatmullRomHessianAtVoxels): on a sphere
-// of radius 20 the probe at (20, 0, 0) gives k1 = 0.0999 instead of 0.05, and (12, 16, 0.5)
-// gives 0.0708, while 1e-9 away the answers are right.
-TEST(CurvatureSampled, DISABLED_CatmullRomContinuousAcrossVoxelPlanes) {
+// Catmull-Rom is only C1, so curvature jumps across voxel planes; a sample on a plane is the
+// limit from the right (regression: it was once neither limit, k1 = 0.0999 instead of 0.05
+// at (20, 0, 0) on this sphere).
+TEST(CurvatureSampled, CatmullRomOnVoxelPlanesIsTheRightLimit) {
     Shape sphere;
     sphere.radius = 20.0;
     const Volume v{makeLevelSet(sphere), "sphere", Polarity::LevelSet};
-    EXPECT_LT(largestJump(v, KernelSpec::parse("catmull-rom")), 1e-3);
+    std::vector<Vec3d> pts;
+    for (const Vec3d& p : voxelPlanePoints()) {
+        pts.push_back(p);
+        pts.push_back(p + Vec3d(1e-9));
+    }
+    const auto r = probePoints(v, KernelSpec::parse("catmull-rom"), pts);
+    for (size_t i = 0; i < r.size(); i += 2) {
+        EXPECT_NEAR(r[i].curvature.k1, r[i + 1].curvature.k1, 1e-6) << r[i].position;
+    }
     for (const ProbeResult& p : probePoints(v, KernelSpec::parse("catmull-rom"), voxelPlanePoints())) {
         EXPECT_NEAR(p.curvature.k1, 0.05, 0.005) << p.position;
     }
@@ -905,7 +911,7 @@ TEST(CurvatureSampled, NonFiniteVoxelIsLocal) {
 // fallback max(|hi|, 1e-300) is inf too), so probePoints flags every point of the volume
 // kNoGradient with k1 = k2 = 0. NaN voxels (skipped by minMax) and -Inf voxels (the fallback
 // uses |hi|) do not trigger it.
-TEST(CurvatureSampled, DISABLED_PlusInfVoxelIsLocal) {
+TEST(CurvatureSampled, PlusInfVoxelIsLocal) {
     const Volume v = sphereWithBadVoxel(std::numeric_limits<float>::infinity());
     const CurvatureOptions o = CurvatureOptions::forGrid(*v.grid);
     EXPECT_TRUE(std::isfinite(o.minGradient)) << o.minGradient;

@@ -140,6 +140,17 @@ struct Errors {
 
 /// Samples @a n random points whose kernel footprint lies inside the box and returns the
 /// largest errors, relative to the largest |f| and |gradient| over the box and to |A|.
+/// The second moment sum_j w0_j (tap_j - x)^2 of a kernel's value weights at index x along one
+/// axis: how far a smoothing kernel blurs a quadratic there.
+double valueSecondMoment(const KernelSpec& k, double x, int taps, int first) {
+    std::vector<double> u(taps), w0(taps), w1(taps), w2(taps);
+    for (int j = 0; j < taps; ++j) u[j] = x - (first + j);
+    kernelWeights(k, u.data(), taps, w0.data(), w1.data(), w2.data());
+    double m = 0.0;
+    for (int j = 0; j < taps; ++j) m += w0[j] * u[j] * u[j];
+    return m;
+}
+
 Errors quadraticErrors(const GridSetup& s, const KernelSpec& k, int n, unsigned seed) {
     Quadratic f;
     const Vec3d mid = Vec3d(s.lo.asVec3d()) + Vec3d(0.5 * (s.size - 1));
@@ -167,7 +178,13 @@ Errors quadraticErrors(const GridSetup& s, const KernelSpec& k, int n, unsigned 
         double expected = f.value(w);
         // Smoothing kernels shift the value of a quadratic by its (index-space) curvature.
         if (k.type == KernelType::BSpline) expected += trace(Aindex) / 6.0;
-        if (k.type == KernelType::Gaussian) expected += 0.5 * k.sigma * k.sigma * trace(Aindex);
+        // The windowed Gaussian: by its actual second moment per axis (w0 has no first moment).
+        if (k.type == KernelType::Gaussian) {
+            for (int a = 0; a < 3; ++a) {
+                const int first = static_cast<int>(std::floor(ijk[a])) - k.taps() / 2 + 1;
+                expected += 0.5 * valueSecondMoment(k, ijk[a], k.taps(), first) * Aindex(a, a);
+            }
+        }
         e.value = std::max(e.value, std::abs(d.value - expected) / valueScale);
         e.gradient = std::max(e.gradient, (d.gradient - f.gradient(w)).length() / gradScale);
         e.hessian = std::max(e.hessian, frob(d.hessian - f.A) / frob(f.A));
@@ -199,11 +216,9 @@ TEST(Derivatives, QuadraticGradientAndHessianAllKernels) {
             report(s.name + " " + k.name() + " gradient", e.gradient);
             report(s.name + " " + k.name() + " hessian", e.hessian);
             // Float storage of the samples limits these: measured gradient <= 5e-7 and Hessian
-            // <= 5e-5 (Catmull-Rom, whose w2 is largest). Gaussian gradients keep the cut
-            // tail's second moment of w1 and first moment of w0 (measured 1.8e-5 for sigma
-            // 0.8, 2.3e-4 for sigma 1.5; see Kernel.ValueMomentsByKernel).
-            const double gradTol = k.type == KernelType::Gaussian ? 1e-3 : 1e-5;
-            EXPECT_LT(e.gradient, gradTol);
+            // <= 5e-5 (Catmull-Rom, whose w2 is largest). Gaussian weights are corrected to
+            // reproduce quadratics too (measured gradient <= 2e-8, Hessian <= 4e-7).
+            EXPECT_LT(e.gradient, 1e-5);
             EXPECT_LT(e.hessian, 2e-4);
         }
     }
@@ -350,17 +365,9 @@ TEST(Derivatives, BulkEqualsPointSampling) {
         }
         report("bulk vs atIndex " + k.name() + " (all voxels)", worst);
         report("bulk vs atIndex " + k.name() + " (inner voxels)", worstInner);
-        if (k.type != KernelType::Gaussian) {
-            // Cubics use the same taps (the extra between-voxel tap has zero weight at a voxel).
-            EXPECT_LT(worst, 1e-12);
-        } else {
-            // Gaussians use 2r+1 symmetric taps at voxels but 2r (one side short) for point
-            // samples, so they differ by the cut tail, whose second-derivative weight is
-            // ~(r^2/sigma^2) exp(-r^2/2sigma^2): measured ~1.2e-3 inside the data, ~1.2e-2
-            // next to the jump to the background.
-            EXPECT_LT(worstInner, 5e-3);
-            EXPECT_LT(worst, 5e-2);
-        }
+        // Every kernel reads the same nonzero taps at a voxel in both paths (the extra
+        // between-voxel tap, and the Gaussian's taps at its window's edge, weigh zero).
+        EXPECT_LT(worst, 1e-9);
     }
 }
 
@@ -395,7 +402,9 @@ TEST(Derivatives, BulkReproducesQuadratics) {
                     double expected = f.value(w);
                     if (k.type == KernelType::BSpline) expected += offsetB;
                     if (k.type == KernelType::Gaussian) {
-                        expected += 0.5 * k.sigma * k.sigma * trace(J.transpose() * f.A * J);
+                        const int r = k.voxelRadius();
+                        expected += 0.5 * valueSecondMoment(k, 0.0, 2 * r + 1, -r) *
+                                    trace(J.transpose() * f.A * J);
                     }
                     ev = std::max(ev, std::abs(d[i].value - expected));
                     eg = std::max(eg, (d[i].gradient - f.gradient(w)).length() / gradScale);
@@ -417,11 +426,10 @@ TEST(Derivatives, BulkReproducesQuadratics) {
     }
 }
 
-// LIBRARY BUG (reported, not fixed here): Catmull-Rom's w2 at u = +-1 takes the outer piece
-// (k'' = 2) on both sides, so at voxel positions (atIndex with integer coordinates, and every
-// bulk sample) w2 = {2, -5, 2} sums to -1: the Hessian of a quadratic f comes back as
-// 2 f'' - f per axis instead of f''. Points between voxels are fine.
-TEST(Derivatives, DISABLED_CatmullRomHessianAtVoxels) {
+// Catmull-Rom's second derivative jumps at voxels; samples there take the limit from the
+// right (as points between voxels do), so the Hessian of a quadratic is exact at voxels too,
+// in point samples and in the bulk pass (regression: w2 = {2, -5, 2} once summed to -1).
+TEST(Derivatives, CatmullRomHessianAtVoxels) {
     const GridSetup s = setups()[0];
     Quadratic f;
     f.origin = Vec3d(11.5);
@@ -438,7 +446,8 @@ TEST(Derivatives, DISABLED_CatmullRomHessianAtVoxels) {
         [&](const FloatLeaf& leaf, const Derivatives* d) {
             for (openvdb::Index i = 0; i < FloatLeaf::SIZE; ++i) {
                 const Coord ijk = leaf.offsetToGlobalCoord(i);
-                if (!openvdb::CoordBBox(Coord(1), Coord(22)).isInside(ijk)) continue;
+                const int r = k.voxelRadius();
+                if (!openvdb::CoordBBox(Coord(r), Coord(23 - r)).isInside(ijk)) continue;
                 worst = std::max(worst, frob(d[i].hessian - f.A) / frob(f.A));
             }
         },

@@ -99,7 +99,7 @@ TEST(Kernel, MomentsAtVoxels) {
 // the outer-piece value on both sides of the centre tap (w2 = {2, -5, 2, 0}), so w2 sums to
 // -1 and gives 2 f'' - f instead of f'': the Hessian of a constant field is not zero there.
 // LIBRARY BUG (reported, not fixed here): see DerivativesBug.CatmullRomHessianAtVoxels.
-TEST(Kernel, DISABLED_CatmullRomSecondDerivativeMomentsAtVoxels) {
+TEST(Kernel, CatmullRomSecondDerivativeMomentsAtVoxels) {
     checkMoments(KernelSpec::parse("catmull-rom"), 0.0);
 }
 
@@ -161,27 +161,26 @@ TEST(Kernel, InterpolatingKernelsAreImpulsesAtVoxels) {
 }
 
 // Across a cell boundary (x -> 8 from below, then x = 8 with the taps shifted by one) the
-// weights of the shared taps match: exactly for the cubics, up to the cut tail (~1e-3) for
-// Gaussians, whose end taps enter and leave with weight exp(-8) relative to the peak.
+// weights of the shared taps match: the end taps enter and leave with zero weight (the
+// Gaussian through its window).
 TEST(Kernel, ValueWeightsContinuousAcrossCells) {
     for (const KernelSpec& k : allKernels()) {
         const Weights lo = weightsAt(k, 1.0 - 1e-10);  // x -> 8 from below
         const Weights hi = weightsAt(k, 1.0);           // x = 8: taps shifted by one
         const int n = k.taps();
-        // Gaussian weights are renormalized over each cell's taps: continuous up to the tail.
-        const double tol = k.type == KernelType::Gaussian ? 1e-3 : 1e-8;
+        const double tol = 1e-8;
         // Tap j of hi is tap j+1 of lo; the first tap of lo and the last of hi carry ~0.
         for (int j = 0; j + 1 < n; ++j) {
             EXPECT_NEAR(lo.w0[j + 1], hi.w0[j], tol) << k.name() << " tap " << j;
             EXPECT_NEAR(lo.w1[j + 1], hi.w1[j], tol) << k.name() << " tap " << j;
             // Catmull-Rom is C1: its w2 jumps at the knots by design.
             if (k.type != KernelType::CatmullRom) {
-                EXPECT_NEAR(lo.w2[j + 1], hi.w2[j], k.type == KernelType::Gaussian ? 1e-2 : 1e-8)
+                EXPECT_NEAR(lo.w2[j + 1], hi.w2[j], tol)
                     << k.name() << " tap " << j;
             }
         }
-        EXPECT_NEAR(lo.w0[0], 0.0, 1e-3) << k.name();
-        EXPECT_NEAR(hi.w0[n - 1], 0.0, 1e-3) << k.name();
+        EXPECT_NEAR(lo.w0[0], 0.0, 1e-8) << k.name();
+        EXPECT_NEAR(hi.w0[n - 1], 0.0, 1e-8) << k.name();
     }
 }
 
@@ -191,7 +190,10 @@ TEST(Kernel, TapsAndRadius) {
     EXPECT_EQ(KernelSpec::parse("catmull-rom").taps(), 4);
     EXPECT_EQ(KernelSpec::parse("bspline").voxelRadius(), 1);
     EXPECT_EQ(KernelSpec::parse("gauss:1").taps(), 8);
-    EXPECT_EQ(KernelSpec::parse("gauss:1").voxelRadius(), 4);
+    // The window is zero at the cut (4 voxels), so voxel samples use the 3 taps inside it.
+    EXPECT_EQ(KernelSpec::parse("gauss:1").voxelRadius(), 3);
+    // Catmull-Rom at voxels takes the right-hand limit of its second derivative: taps -2..2.
+    EXPECT_EQ(KernelSpec::parse("catmull-rom").voxelRadius(), 2);
     EXPECT_EQ(KernelSpec::parse("gauss:0.8").taps(), 8);   // 2 * ceil(3.2)
     EXPECT_EQ(KernelSpec::parse("gauss:1.5").taps(), 12);  // 2 * ceil(6)
     EXPECT_EQ(KernelSpec::parse("gauss:4").taps(), 32);

@@ -18,7 +18,10 @@ CurvatureOptions CurvatureOptions::forGrid(const openvdb::FloatGrid& grid) {
     }
     const double voxel = LinearMap(grid.transform()).minVoxelSize();
     double range = static_cast<double>(hi) - static_cast<double>(lo);
-    if (!(range > 0.0) || !std::isfinite(range)) range = std::max(std::abs(double(hi)), 1e-300);
+    // A constant grid scales by its value; Inf values (possible only through the library: files
+    // are masked on load) must not switch every gradient off, so they leave only zero flagged.
+    if (!(range > 0.0)) range = std::abs(double(hi));
+    if (!(range > 0.0) || !std::isfinite(range)) range = 1e-30;
     o.minGradient = 1e-6 * range / voxel;
     o.flatCurvature = 1e-3 / voxel;
     return o;

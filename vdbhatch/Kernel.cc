@@ -14,8 +14,11 @@ int KernelSpec::taps() const {
 }
 
 int KernelSpec::voxelRadius() const {
-    if (type == KernelType::Gaussian) return static_cast<int>(std::ceil(kGaussianCut * sigma));
-    if (type == KernelType::BSplineQI) return 2;
+    // The windowed Gaussian vanishes at its cut, so the taps at +-cut carry no weight.
+    if (type == KernelType::Gaussian) return static_cast<int>(std::ceil(kGaussianCut * sigma)) - 1;
+    // Catmull-Rom's second derivative jumps at the voxels; its right-hand limit (as for
+    // points between voxels) needs the tap at -2 too.
+    if (type == KernelType::BSplineQI || type == KernelType::CatmullRom) return 2;
     return 1;
 }
 
@@ -99,14 +102,19 @@ void bsplineQI(double u, double& k0, double& k1, double& k2) {
     k2 = side * (a2 + c2) + middle * b2;
 }
 
-// Catmull-Rom (Keys' cubic convolution with a = -1/2) and its derivatives.
+// Catmull-Rom (Keys' cubic convolution with a = -1/2) and its derivatives. The kernel is only
+// C1: its second derivative jumps at |u| = 1 and 2. Taking every piece on the side a point
+// just right of a voxel sees (u -> u+) makes samples at voxels the limit of samples between
+// them, and their weights still sum as derivative weights must.
 void catmullRom(double u, double& k0, double& k1, double& k2) {
     const double a = std::abs(u), s = u < 0 ? -1.0 : 1.0;
-    if (a < 1.0) {
+    const bool inner = u < 0 ? a <= 1.0 : a < 1.0;
+    const bool outer = u < 0 ? a <= 2.0 : a < 2.0;
+    if (inner) {
         k0 = 1.5 * a * a * a - 2.5 * a * a + 1.0;
         k1 = s * (4.5 * a * a - 5.0 * a);
         k2 = 9.0 * a - 5.0;
-    } else if (a < 2.0) {
+    } else if (outer) {
         k0 = -0.5 * a * a * a + 2.5 * a * a - 4.0 * a + 2.0;
         k1 = s * (-1.5 * a * a + 5.0 * a - 4.0);
         k2 = -3.0 * a + 5.0;
@@ -124,35 +132,44 @@ void central(double u, double& k0, double& k1, double& k2) {
     k2 = tent(u + 1.0) - 2.0 * tent(u) + tent(u - 1.0);
 }
 
-// Sampled Gaussian derivatives, corrected per sample position so that, despite sampling and
-// the cut, w0 reproduces constants, w1 has no response to constants and unit response to a
-// ramp, and w2 no response to constants or ramps and unit response to u^2/2.
+// Sampled Gaussian derivatives under the window (1 - (u/R)^2)^2, R = ceil(kGaussianCut sigma),
+// so weights fade to zero where taps enter or leave the support and samples vary smoothly
+// across voxel planes. Corrected per sample position so that, despite sampling, window and
+// one-sided taps, w0 reproduces constants and has no first moment, w1 has no response to
+// constants or quadratics and unit response to a ramp, and w2 no response to constants or
+// ramps and unit response to u^2/2.
 void gaussian(double sigma, const double* u, int n, double* w0, double* w1, double* w2) {
     const double inv2s2 = 0.5 / (sigma * sigma);
-    double sum = 0.0;
+    const double R = std::ceil(kGaussianCut * sigma);
     for (int j = 0; j < n; ++j) {
-        const double g = std::exp(-u[j] * u[j] * inv2s2);
+        const double q = u[j] / R;
+        const double window = std::abs(q) < 1.0 ? (1.0 - q * q) * (1.0 - q * q) : 0.0;
+        const double g = window * std::exp(-u[j] * u[j] * inv2s2);
         w0[j] = g;
         w1[j] = -u[j] * g;                          // shape of G'(u)
         w2[j] = (u[j] * u[j] - sigma * sigma) * g;  // shape of G''(u)
-        sum += g;
     }
-    for (int j = 0; j < n; ++j) w0[j] /= sum;
     auto moment = [&](const double* w, int power) {
         double m = 0.0;
         for (int j = 0; j < n; ++j) m += w[j] * std::pow(-u[j], power);
         return m;
     };
-    const double c1 = moment(w1, 0);
-    for (int j = 0; j < n; ++j) w1[j] -= c1 * w0[j];
-    const double r1 = moment(w1, 1);
-    for (int j = 0; j < n; ++j) w1[j] /= r1;
-    const double c2 = moment(w2, 0);
-    for (int j = 0; j < n; ++j) w2[j] -= c2 * w0[j];
-    const double r2 = moment(w2, 1);
-    for (int j = 0; j < n; ++j) w2[j] -= r2 * w1[j];
-    const double q2 = 0.5 * moment(w2, 2);
-    for (int j = 0; j < n; ++j) w2[j] /= q2;
+    auto subtract = [&](double* w, double c, const double* basis) {
+        for (int j = 0; j < n; ++j) w[j] -= c * basis[j];
+    };
+    auto scale = [&](double* w, double c) {
+        for (int j = 0; j < n; ++j) w[j] /= c;
+    };
+    scale(w0, moment(w0, 0));
+    subtract(w1, moment(w1, 0), w0);
+    scale(w1, moment(w1, 1));
+    subtract(w2, moment(w2, 0), w0);
+    subtract(w2, moment(w2, 1), w1);
+    scale(w2, 0.5 * moment(w2, 2));
+    // w2 now has moments (0, 0, 2) and w1 (0, 1, m): remove w1's response to quadratics, then
+    // w0's first moment (w1 has moments (0, 1, 0)).
+    subtract(w1, 0.5 * moment(w1, 2), w2);
+    subtract(w0, moment(w0, 1), w1);
 }
 
 }  // namespace

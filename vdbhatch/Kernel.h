@@ -12,7 +12,7 @@ enum class KernelType {
     BSpline,     ///< cubic B-spline: C2, smoothing, exact derivatives
     BSplineQI,   ///< cubic B-spline quasi-interpolant: C2, 4th-order accurate, 6 taps
     CatmullRom,  ///< Catmull-Rom cubic: interpolating, C1
-    Gaussian,    ///< sampled Gaussian and its derivatives, standard deviation sigma (voxels)
+    Gaussian,    ///< windowed sampled Gaussian and its derivatives, sigma in voxels
 };
 
 struct KernelSpec {
@@ -37,8 +37,8 @@ struct KernelSpec {
     }
 };
 
-/// Gaussians are cut at this many standard deviations (tail mass below 1e-4, so the
-/// tensor-product kernel stays isotropic to that order).
+/// Gaussians are windowed to zero at this many standard deviations (rounded up to whole
+/// voxels), so samples stay smooth as taps enter and leave the support.
 constexpr double kGaussianCut = 4.0;
 /// The largest sigma accepted (voxels): larger kernels would read too many voxels per sample.
 constexpr double kMaxGaussianSigma = 4.0;

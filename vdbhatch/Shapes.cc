@@ -80,8 +80,10 @@ Derivatives saddle(const Vec3d& p, const Vec3d& axes) {
     return d;
 }
 
+// The distance to the z axis minus r: a circle's distance, constant along z.
 Derivatives cylinder(const Vec3d& p, double r) {
     Derivatives d = sphere(Vec3d(p[0], p[1], 0.0), r);
+    d.hessian(2, 2) = 0.0;
     return d;
 }
 
