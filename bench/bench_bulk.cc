@@ -77,7 +77,7 @@ int main(int argc, char** argv) {
     std::printf("{\"bulk\": [\n");
     bool first = true;
     for (auto& [name, v] : volumes) {
-        for (const char* kn : {"central", "bspline", "bspline-qi", "gauss:1"}) {
+        for (const char* kn : {"central", "bspline", "bspline-qi", "gauss:1", "gauss:1.5"}) {
             const KernelSpec k = KernelSpec::parse(kn);
             const double all = medianSeconds(v, k, repeats);
             double one;

@@ -186,6 +186,25 @@ def main():
         lines.append("| %s | %d | %s%% | %s%% |" % (scene, v["voxels"],
                                                     fmt(100 * v["openvdb_k1_rel"]),
                                                     fmt(100 * v["ours_k1_rel"])))
+    print("bench: bulk curvature at every voxel ...", file=sys.stderr)
+    bulk = json.loads(subprocess.run(
+        [os.path.join(args.build, "bench", "bench_bulk"), "--repeat", str(args.repeat), "--foot",
+         os.path.join(ROOT, "..", "shared", "data", "volumes", "foot.nrrd")],
+        check=True, capture_output=True, text=True).stdout)
+    lines.append("")
+    lines.append("### Bulk: k1, k2 and flags at every active voxel (median of %d runs)\n"
+                 % args.repeat)
+    lines.append("`forEachLeafCurvature`: derivatives by separable passes over each leaf's "
+                 "padded block, curvature values from the trace and norm of the geometry "
+                 "tensor (no directions), TBB over leaves, with a per-leaf reduction as the "
+                 "statistics hierarchy does.\n")
+    lines.append("| volume | active voxels | kernel | seconds, all cores | seconds, 1 thread | "
+                 "voxels/s, all cores |")
+    lines.append("|---|---|---|---|---|---|")
+    for b in bulk["bulk"]:
+        lines.append("| %s | %d | %s | %.3f | %.3f | %.3g |" % (
+            b["volume"], b["active_voxels"], b["kernel"], b["seconds_all"],
+            b["seconds_1thread"], b["active_voxels"] / b["seconds_all"]))
     replace_section(args.results, "curvature", "\n".join(lines))
     print("bench: wrote %s" % args.results, file=sys.stderr)
 

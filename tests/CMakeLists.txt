@@ -11,3 +11,8 @@ add_dependencies(vdbhatch_tests vdb_hatch)
 
 include(GoogleTest)
 gtest_discover_tests(vdbhatch_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 300)
+
+# find_package(vdbhatch) on the installed tree, from a separate project.
+add_test(NAME InstallConsumer
+         COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/install_consumer.sh ${PROJECT_BINARY_DIR} ${PROJECT_SOURCE_DIR})
+set_tests_properties(InstallConsumer PROPERTIES TIMEOUT 600)

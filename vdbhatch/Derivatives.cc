@@ -64,68 +64,78 @@ void axisWeights(const KernelSpec& kernel, int taps, double x, AxisWeights& a) {
     kernelWeights(kernel, u, taps, a.w0, a.w1, a.w2);
 }
 
-/// Contracts an N^3 block of values (x fastest) with per-axis weights into the ten
-/// derivative terms, one axis at a time: 3 sums along x, 6 along y, 10 along z. N is a
-/// template argument for the common kernels so the loops unroll; 0 means use @a n.
+/// Contracts an N^3 block of values (x fastest) with per-axis weights into the ten derivative
+/// terms, one axis at a time: z first (3 sums), then y (6), then x (10), so the first two
+/// passes run along contiguous x and vectorise. N is a template argument for the common
+/// kernels so the loops unroll; 0 means use @a n.
 template <int N>
-inline __attribute__((always_inline)) void contract(const double* v, int n, const AxisWeights a[3], Derivatives& d) {
+inline __attribute__((always_inline)) void contract(const double* v, int n,
+                                                    const AxisWeights a[3], Derivatives& d) {
     if constexpr (N > 0) n = N;
-    const double *wx0 = a[0].w0, *wx1 = a[0].w1, *wx2 = a[0].w2;
-    double ax[3][kMaxTaps * kMaxTaps];  // [order in x][z*n + y]
-    for (int zy = 0; zy < n * n; ++zy) {
-        const double* row = v + zy * n;
-        double s0 = 0, s1 = 0, s2 = 0;
-        for (int i = 0; i < n; ++i) {
-            s0 += wx0[i] * row[i];
-            s1 += wx1[i] * row[i];
-            s2 += wx2[i] * row[i];
-        }
-        ax[0][zy] = s0;
-        ax[1][zy] = s1;
-        ax[2][zy] = s2;
-    }
-    // b[k][z]: k = 0:(x0,y0) 1:(x0,y1) 2:(x0,y2) 3:(x1,y0) 4:(x1,y1) 5:(x2,y0)
-    const double *wy0 = a[1].w0, *wy1 = a[1].w1, *wy2 = a[1].w2;
-    double b[6][kMaxTaps];
+    constexpr int M = N > 0 ? N : kMaxTaps;  // row length of the scratch arrays
+    // az[k][y*M + x] = sum_z wz_k[z] v[z][y][x]
+    double az[3][M * M];
+    for (int i = 0; i < n * M; ++i) az[0][i] = az[1][i] = az[2][i] = 0.0;
     for (int z = 0; z < n; ++z) {
-        double s[6] = {0, 0, 0, 0, 0, 0};
+        const double c0 = a[2].w0[z], c1 = a[2].w1[z], c2 = a[2].w2[z];
         for (int y = 0; y < n; ++y) {
-            const int zy = z * n + y;
-            s[0] += wy0[y] * ax[0][zy];
-            s[1] += wy1[y] * ax[0][zy];
-            s[2] += wy2[y] * ax[0][zy];
-            s[3] += wy0[y] * ax[1][zy];
-            s[4] += wy1[y] * ax[1][zy];
-            s[5] += wy0[y] * ax[2][zy];
+            const double* row = v + (z * n + y) * n;
+            double* r0 = az[0] + y * M;
+            double* r1 = az[1] + y * M;
+            double* r2 = az[2] + y * M;
+            for (int x = 0; x < n; ++x) {
+                r0[x] += c0 * row[x];
+                r1[x] += c1 * row[x];
+                r2[x] += c2 * row[x];
+            }
         }
-        for (int k = 0; k < 6; ++k) b[k][z] = s[k];
     }
-    const double *wz0 = a[2].w0, *wz1 = a[2].w1, *wz2 = a[2].w2;
+    // b[(kz, ly)][x]: (0,0) (0,1) (0,2) (1,0) (1,1) (2,0)
+    double b[6][M];
+    for (int k = 0; k < 6; ++k)
+        for (int x = 0; x < n; ++x) b[k][x] = 0.0;
+    for (int y = 0; y < n; ++y) {
+        const double c0 = a[1].w0[y], c1 = a[1].w1[y], c2 = a[1].w2[y];
+        const double* z0 = az[0] + y * M;
+        const double* z1 = az[1] + y * M;
+        const double* z2 = az[2] + y * M;
+        for (int x = 0; x < n; ++x) {
+            b[0][x] += c0 * z0[x];
+            b[1][x] += c1 * z0[x];
+            b[2][x] += c2 * z0[x];
+            b[3][x] += c0 * z1[x];
+            b[4][x] += c1 * z1[x];
+            b[5][x] += c0 * z2[x];
+        }
+    }
     double val = 0, gx = 0, gy = 0, gz = 0, hxx = 0, hyy = 0, hzz = 0, hxy = 0, hxz = 0, hyz = 0;
-    for (int z = 0; z < n; ++z) {
-        val += wz0[z] * b[0][z];
-        gz += wz1[z] * b[0][z];
-        hzz += wz2[z] * b[0][z];
-        gy += wz0[z] * b[1][z];
-        hyz += wz1[z] * b[1][z];
-        hyy += wz0[z] * b[2][z];
-        gx += wz0[z] * b[3][z];
-        hxz += wz1[z] * b[3][z];
-        hxy += wz0[z] * b[4][z];
-        hxx += wz0[z] * b[5][z];
+    for (int x = 0; x < n; ++x) {
+        const double c0 = a[0].w0[x], c1 = a[0].w1[x], c2 = a[0].w2[x];
+        val += c0 * b[0][x];
+        gx += c1 * b[0][x];
+        hxx += c2 * b[0][x];
+        gy += c0 * b[1][x];
+        hxy += c1 * b[1][x];
+        hyy += c0 * b[2][x];
+        gz += c0 * b[3][x];
+        hxz += c1 * b[3][x];
+        hyz += c0 * b[4][x];
+        hzz += c0 * b[5][x];
     }
     d.value = val;
     d.gradient = Vec3d(gx, gy, gz);
     d.hessian = Mat3d(hxx, hxy, hxz, hxy, hyy, hyz, hxz, hyz, hzz);
 }
 
-/// Reads the n^3 voxels starting at @a first (x fastest). A block of at most 9 taps spans at
-/// most two leaves per axis, so the leaves are looked up once and read directly; voxels in
-/// tiles or outside the tree come from the accessor.
+/// Reads the n^3 voxels starting at @a first (x fastest). A block of at most 17 taps spans at
+/// most three leaves per axis, so the leaves are looked up once and their buffers read
+/// directly; voxels in tiles or outside the tree come from the accessor.
 template <int N>
-inline __attribute__((always_inline)) void gather(openvdb::FloatGrid::ConstAccessor& acc, const int first[3], int n, double* out) {
+inline __attribute__((always_inline)) void gather(openvdb::FloatGrid::ConstAccessor& acc,
+                                                  const int first[3], int n, double* out) {
     if constexpr (N > 0) n = N;
-    if (n > 9) {
+    constexpr int kMaxGather = 17;
+    if (n > kMaxGather) {
         Coord xyz;
         for (int z = 0; z < n; ++z) {
             xyz[2] = first[2] + z;
@@ -139,7 +149,8 @@ inline __attribute__((always_inline)) void gather(openvdb::FloatGrid::ConstAcces
         }
         return;
     }
-    int base[3], sel[3][9] = {}, loc[3][9] = {};
+    constexpr int G = N > 0 ? N : kMaxGather;
+    int base[3], sel[3][G], loc[3][G];
     for (int c = 0; c < 3; ++c) {
         base[c] = first[c] & ~7;
         for (int j = 0; j < n; ++j) {
@@ -150,9 +161,10 @@ inline __attribute__((always_inline)) void gather(openvdb::FloatGrid::ConstAcces
     }
     // Buffers read through raw pointers: LeafNode::getValue checks for delayed loading on
     // every call, data() once.
-    const float* data[2][2][2] = {};
+    const float* data[3][3][3] = {};
     bool allLeaves = true;
-    const int last[3] = {sel[0][n - 1], sel[1][n - 1], sel[2][n - 1]};
+    int last[3];
+    for (int c = 0; c < 3; ++c) last[c] = (first[c] + n - 1 - base[c]) >> 3;
     for (int dz = 0; dz <= last[2]; ++dz)
         for (int dy = 0; dy <= last[1]; ++dy)
             for (int dx = 0; dx <= last[0]; ++dx) {
@@ -164,7 +176,7 @@ inline __attribute__((always_inline)) void gather(openvdb::FloatGrid::ConstAcces
     for (int z = 0; z < n; ++z) {
         for (int y = 0; y < n; ++y) {
             const int yz = (loc[1][y] << 3) | loc[2][z];
-            const float* row[2] = {data[sel[2][z]][sel[1][y]][0], data[sel[2][z]][sel[1][y]][1]};
+            const float* const* row = data[sel[2][z]][sel[1][y]];
             for (int x = 0; x < n; ++x) {
                 const float* leaf = row[sel[0][x]];
                 *out++ = allLeaves || leaf
