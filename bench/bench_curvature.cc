@@ -211,7 +211,10 @@ int main(int argc, char** argv) {
     };
     std::vector<Scene> scenes;
     for (const char* s : {"torus", "ellipsoid", "sphere", "saddle"}) {
-        for (const char* f : {"float", "uint8"}) {
+        for (const char* f : {"float", "uint8", "float-band3"}) {
+            // The narrow band of common level sets (3 voxels), on the torus only: it decides
+            // between the kernels for level sets (docs/CURVATURE.md).
+            if (std::string(f) == "float-band3" && std::string(s) != "torus") continue;
             const std::string name = std::string(s) + "_" + f;
             if (only.empty() || only.rfind(name + ":", 0) == 0) scenes.push_back({s, f});
         }
@@ -224,10 +227,10 @@ int main(int argc, char** argv) {
         const Scene& sc = scenes[si];
         Shape shape = Shape::parse(sc.shape);
         ShapeGridOptions g;
-        g.halfWidth = halfWidth;
+        g.halfWidth = sc.form == "float-band3" ? 3.0 : halfWidth;
         g.margin = 8.0;
         Volume volume;
-        if (sc.form == "float") {
+        if (sc.form != "uint8") {
             volume.grid = makeLevelSet(shape, g);
             volume.polarity = Polarity::LevelSet;
         } else {
@@ -254,7 +257,7 @@ int main(int argc, char** argv) {
         std::fprintf(json, "{\"shape\": \"%s\", \"form\": \"%s\", \"volume\": \"%s.nrrd\", "
                            "\"points\": \"%s.pts\", \"truth\": \"%s.truth.csv\", \"kernels\": [\n",
                      sc.shape.c_str(), sc.form.c_str(), base.c_str(), base.c_str(), base.c_str());
-        const bool timed = sc.shape == "torus";
+        const bool timed = sc.shape == "torus" && sc.form != "float-band3";
         std::vector<Vec3d> ratePts;
         if (timed) {
             // The peers time the same, larger list of points: the probe points repeated.

@@ -42,7 +42,7 @@ def angle_deg(a, b):
 def score_teem(truth, teem_csv, form):
     """Teem measures curvature against -grad f and orders k1 >= k2 by value: for a signed
     distance (negative inside) that flips signs; we then name k1 the larger magnitude."""
-    sign = -1.0 if form == "float" else 1.0
+    sign = -1.0 if form.startswith("float") else 1.0
     with open(teem_csv) as f:
         rows = list(csv.DictReader(f))
     angles, k1err, k2err = [], 0.0, 0.0
@@ -118,7 +118,9 @@ def main():
     rates = {}
     voxel_rows = []
     for sc in ours["scenes"]:
-        scene = "%s %s" % (sc["shape"], "float level set" if sc["form"] == "float" else "8-bit")
+        scene = "%s %s" % (sc["shape"], {"float": "float level set",
+                                         "float-band3": "float level set, 3-voxel band",
+                                         "uint8": "8-bit"}[sc["form"]])
         truth = read_truth(sc["truth"])
         for k in sc["kernels"]:
             rows.append((scene, k["kernel"], k, False))
@@ -129,7 +131,7 @@ def main():
             out_csv = os.path.join(args.workdir, "teem_%s_%s_%s.csv" % (sc["shape"], sc["form"], tk))
             run_teem(sc["volume"], sc["points"], tk, out_csv, 1)
             res = score_teem(truth, out_csv, sc["form"])
-            if sc["shape"] == "torus":
+            if sc["shape"] == "torus" and sc["form"] != "float-band3":
                 rate_pts = sc["volume"][:-len(".nrrd")] + ".rate.pts"
                 timing = run_teem(sc["volume"], rate_pts, tk, out_csv + ".rate.csv", args.repeat)
                 # curvdir1 alone makes gage compute gradient, Hessian, k1, k2 and e1: the
@@ -144,7 +146,8 @@ def main():
     lines.append("Written by `python3 bench/run_curvature.py` on %s (%s, %d cores). "
                  "%d points per scene within half a voxel of the iso-surface, off-grid; "
                  "e1 errors over points where |k1| - |k2| >= 5%% of |k1| (none on the sphere). "
-                 "Float shapes are level sets (band half-width 6 voxels), 8-bit shapes are "
+                 "Float shapes are level sets (band half-width 6 voxels, and 3 for the row so "
+                 "marked), 8-bit shapes are "
                  "density ramps round(255 (1 - Phi(phi / 1 voxel))). Torus R = 30, r = 12 voxels; "
                  "ellipsoid semi-axes 30, 22, 15; sphere r = 20; hyperboloid saddle a = b = 12, "
                  "c = 16.\n" % (datetime.date.today().isoformat(), platform.processor() or

@@ -3,6 +3,7 @@
 #include <memory>
 
 #include <openvdb/tools/Statistics.h>
+#include <vdbhatch/KernelChoice.h>
 #include <vdbhatch/Volume.h>
 
 #include "Commands.h"
@@ -60,6 +61,10 @@ Runner addInfoCommand(CLI::App& cmd) {
             std::printf("  active value range: %g .. %g\n", ex.min(), ex.max());
         }
         printBBox(grid.evalActiveVoxelBoundingBox());
+        const DataTraits t = analyzeData(v);
+        std::printf("  values: %s, estimated noise %.3g (step %.3g); default kernel: %s\n",
+                    t.quantized ? "integers" : "not quantized", t.noise, t.step,
+                    chooseKernel(t, v.polarity).name().c_str());
     };
 }
 
