@@ -180,6 +180,37 @@ def main():
             lines.append("| %s | %s | %s | %s | %s |" % (
                 scene, kernel, "%.3g" % one, "%.3g" % allc if allc else "-", ratio))
     lines.append("")
+    lines.append("Paired rounds, for the ratio the issue asks for: each round measures ours "
+                 "(bspline, median of 5 runs in process) and then Teem's (bspline, curvdir1) on "
+                 "the same %d points, so both see the machine in the same state; the ratio is "
+                 "the median over %d rounds.\n" % (args.rate_points, args.repeat))
+    lines.append("| scene | ours probes/s, all cores (median) | ours, 1 thread | Teem probes/s "
+                 "(median) | ratio all cores (median, min..max) | ratio 1 thread (median) |")
+    lines.append("|---|---|---|---|---|---|")
+    for form in ("float", "uint8"):
+        print("bench: paired rate rounds, torus %s ..." % form, file=sys.stderr)
+        rate_dir = os.path.join(args.workdir, "rate")
+        os.makedirs(rate_dir, exist_ok=True)
+        base = os.path.join(rate_dir, "torus_" + form)
+        ours_all, ours_one, teem, ratios, ratios_one = [], [], [], [], []
+        for _ in range(args.repeat):
+            subprocess.run([os.path.join(args.build, "bench", "bench_curvature"), "--workdir",
+                            rate_dir, "--points", str(args.points), "--rate-points",
+                            str(args.rate_points), "--only", "torus_%s:bspline" % form,
+                            "--json", base + ".json"], check=True)
+            k = json.load(open(base + ".json"))["scenes"][0]["kernels"][0]
+            t = run_teem(base + ".nrrd", base + ".rate.pts", "bspline", base + ".teem.csv",
+                         1)["items"]["curvdir1"]["probes_per_second"]
+            ours_all.append(k["rate_all"])
+            ours_one.append(k["rate_1thread"])
+            teem.append(t)
+            ratios.append(k["rate_all"] / t)
+            ratios_one.append(k["rate_1thread"] / t)
+        med = lambda v: sorted(v)[len(v) // 2]
+        lines.append("| torus %s | %.3g | %.3g | %.3g | %.2fx (%.2f..%.2f) | %.2fx |" % (
+            "float level set" if form == "float" else "8-bit", med(ours_all), med(ours_one),
+            med(teem), med(ratios), min(ratios), max(ratios), med(ratios_one)))
+    lines.append("")
     lines.append("### At voxel centres: OpenVDB's CurvatureStencil beside ours\n")
     lines.append("`math::CurvatureStencil::principalCurvatures` gives magnitudes only; both "
                  "scored on max(|k|) at active voxels within half a voxel of the surface.\n")

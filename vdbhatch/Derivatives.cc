@@ -64,20 +64,22 @@ void axisWeights(const KernelSpec& kernel, int taps, double x, AxisWeights& a) {
     kernelWeights(kernel, u, taps, a.w0, a.w1, a.w2);
 }
 
-/// Contracts an N^3 block of values (x fastest) with per-axis weights into the ten derivative
-/// terms, one axis at a time: z first (3 sums), then y (6), then x (10), so the first two
-/// passes run along contiguous x and vectorise. N is a template argument for the common
-/// kernels so the loops unroll; 0 means use @a n.
+/// Contracts an N^3 block of values with per-axis weights into the ten derivative terms, one
+/// axis at a time: the slowest axis first (3 sums), then the middle one (6), then the fastest
+/// (10), so the first two passes run along contiguous memory and vectorise. a[0] weighs the
+/// fastest axis, and the results are in that axis order (a[0] first). N is a template
+/// argument for the common kernels so the loops unroll; 0 means use @a n.
 template <int N>
 inline __attribute__((always_inline)) void contract(const double* v, int n,
-                                                    const AxisWeights a[3], Derivatives& d) {
+                                                    const AxisWeights* const a[3],
+                                                    Derivatives& d) {
     if constexpr (N > 0) n = N;
     constexpr int M = N > 0 ? N : kMaxTaps;  // row length of the scratch arrays
     // az[k][y*M + x] = sum_z wz_k[z] v[z][y][x]
     double az[3][M * M];
     for (int i = 0; i < n * M; ++i) az[0][i] = az[1][i] = az[2][i] = 0.0;
     for (int z = 0; z < n; ++z) {
-        const double c0 = a[2].w0[z], c1 = a[2].w1[z], c2 = a[2].w2[z];
+        const double c0 = a[2]->w0[z], c1 = a[2]->w1[z], c2 = a[2]->w2[z];
         for (int y = 0; y < n; ++y) {
             const double* row = v + (z * n + y) * n;
             double* r0 = az[0] + y * M;
@@ -95,7 +97,7 @@ inline __attribute__((always_inline)) void contract(const double* v, int n,
     for (int k = 0; k < 6; ++k)
         for (int x = 0; x < n; ++x) b[k][x] = 0.0;
     for (int y = 0; y < n; ++y) {
-        const double c0 = a[1].w0[y], c1 = a[1].w1[y], c2 = a[1].w2[y];
+        const double c0 = a[1]->w0[y], c1 = a[1]->w1[y], c2 = a[1]->w2[y];
         const double* z0 = az[0] + y * M;
         const double* z1 = az[1] + y * M;
         const double* z2 = az[2] + y * M;
@@ -110,7 +112,7 @@ inline __attribute__((always_inline)) void contract(const double* v, int n,
     }
     double val = 0, gx = 0, gy = 0, gz = 0, hxx = 0, hyy = 0, hzz = 0, hxy = 0, hxz = 0, hyz = 0;
     for (int x = 0; x < n; ++x) {
-        const double c0 = a[0].w0[x], c1 = a[0].w1[x], c2 = a[0].w2[x];
+        const double c0 = a[0]->w0[x], c1 = a[0]->w1[x], c2 = a[0]->w2[x];
         val += c0 * b[0][x];
         gx += c1 * b[0][x];
         hxx += c2 * b[0][x];
@@ -127,7 +129,7 @@ inline __attribute__((always_inline)) void contract(const double* v, int n,
     d.hessian = Mat3d(hxx, hxy, hxz, hxy, hyy, hyz, hxz, hyz, hzz);
 }
 
-/// Reads the n^3 voxels starting at @a first (x fastest). A block of at most 17 taps spans at
+/// Reads the n^3 voxels starting at @a first (z fastest). A block of at most 17 taps spans at
 /// most three leaves per axis, so the leaves are looked up once and their buffers read
 /// directly; voxels in tiles or outside the tree come from the accessor.
 template <int N>
@@ -137,12 +139,12 @@ inline __attribute__((always_inline)) void gather(openvdb::FloatGrid::ConstAcces
     constexpr int kMaxGather = 17;
     if (n > kMaxGather) {
         Coord xyz;
-        for (int z = 0; z < n; ++z) {
-            xyz[2] = first[2] + z;
+        for (int x = 0; x < n; ++x) {
+            xyz[0] = first[0] + x;
             for (int y = 0; y < n; ++y) {
                 xyz[1] = first[1] + y;
-                for (int x = 0; x < n; ++x) {
-                    xyz[0] = first[0] + x;
+                for (int z = 0; z < n; ++z) {
+                    xyz[2] = first[2] + z;
                     *out++ = acc.getValue(xyz);
                 }
             }
@@ -161,26 +163,27 @@ inline __attribute__((always_inline)) void gather(openvdb::FloatGrid::ConstAcces
     }
     // Buffers read through raw pointers: LeafNode::getValue checks for delayed loading on
     // every call, data() once.
-    const float* data[3][3][3] = {};
+    const float* data[3][3][3] = {};  // [x][y][z] leaf
     bool allLeaves = true;
     int last[3];
     for (int c = 0; c < 3; ++c) last[c] = (first[c] + n - 1 - base[c]) >> 3;
-    for (int dz = 0; dz <= last[2]; ++dz)
+    for (int dx = 0; dx <= last[0]; ++dx)
         for (int dy = 0; dy <= last[1]; ++dy)
-            for (int dx = 0; dx <= last[0]; ++dx) {
+            for (int dz = 0; dz <= last[2]; ++dz) {
                 const FloatLeaf* leaf =
                     acc.probeConstLeaf(Coord(base[0] + 8 * dx, base[1] + 8 * dy, base[2] + 8 * dz));
-                data[dz][dy][dx] = leaf ? leaf->buffer().data() : nullptr;
+                data[dx][dy][dz] = leaf ? leaf->buffer().data() : nullptr;
                 allLeaves = allLeaves && leaf;
             }
-    for (int z = 0; z < n; ++z) {
+    // z fastest, as in the leaf buffers (offset x*64 + y*8 + z): rows are contiguous there.
+    for (int x = 0; x < n; ++x) {
         for (int y = 0; y < n; ++y) {
-            const int yz = (loc[1][y] << 3) | loc[2][z];
-            const float* const* row = data[sel[2][z]][sel[1][y]];
-            for (int x = 0; x < n; ++x) {
-                const float* leaf = row[sel[0][x]];
+            const int xy = (loc[0][x] << 6) | (loc[1][y] << 3);
+            const float* const* row = data[sel[0][x]][sel[1][y]];
+            for (int z = 0; z < n; ++z) {
+                const float* leaf = row[sel[2][z]];
                 *out++ = allLeaves || leaf
-                             ? leaf[(loc[0][x] << 6) | yz]
+                             ? leaf[xy | loc[2][z]]
                              : acc.getValue(Coord(first[0] + x, first[1] + y, first[2] + z));
             }
         }
@@ -221,8 +224,16 @@ inline __attribute__((always_inline)) Derivatives sampleAt(openvdb::FloatGrid::C
     double values[kMaxTaps * kMaxTaps * kMaxTaps];
     const int first[3] = {a[0].first, a[1].first, a[2].first};
     gather<N>(acc, first, n, values);
+    // The block is z fastest: contract with z as the fast axis, then put x, y, z back in order.
+    const AxisWeights* const zyx[3] = {&a[2], &a[1], &a[0]};
+    Derivatives r;
+    contract<N>(values, n, zyx, r);
     Derivatives d;
-    contract<N>(values, n, a, d);
+    d.value = r.value;
+    for (int i = 0; i < 3; ++i) {
+        d.gradient[i] = r.gradient[2 - i];
+        for (int j = 0; j < 3; ++j) d.hessian(i, j) = r.hessian(2 - i, 2 - j);
+    }
     return d;
 }
 
@@ -308,7 +319,7 @@ void leafPasses(LeafPass& c, Derivatives* out) {
             c.ax[2 * axStride + at] = s2;
         }
     }
-    // y: by[k][(z*D + y)*D + x], k as in contract().
+    // y: by[k][(z*D + y)*D + x], k = 0:(x0,y0) 1:(x0,y1) 2:(x0,y2) 3:(x1,y0) 4:(x1,y1) 5:(x2,y0).
     const size_t byStride = static_cast<size_t>(kDim) * kDim * block;
     for (int z = 0; z < block; ++z) {
         for (int y = 0; y < kDim; ++y) {
