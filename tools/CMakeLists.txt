@@ -4,6 +4,7 @@ add_executable(vdb_hatch
     ImportCommand.cc
     MakeCommand.cc
     ProbeCommand.cc
+    StatsCommand.cc
     VolumeOptions.cc
 )
 target_link_libraries(vdb_hatch PRIVATE vdbhatch)

@@ -15,5 +15,6 @@ Runner addInfoCommand(CLI::App& app);
 Runner addImportCommand(CLI::App& app);
 Runner addMakeCommand(CLI::App& app);
 Runner addProbeCommand(CLI::App& app);
+Runner addStatsCommand(CLI::App& app);
 
 }  // namespace vdbhatch::cli

@@ -24,6 +24,8 @@ int main(int argc, char** argv) {
         cli::addMakeCommand);
     add("probe", "principal curvatures and directions at given points, as CSV",
         cli::addProbeCommand);
+    add("stats", "build the statistics hierarchy and print its levels, ranges, memory, time",
+        cli::addStatsCommand);
     try {
         app.parse(argc, argv);
     } catch (const CLI::ParseError& e) {

@@ -10,6 +10,7 @@ add_library(vdbhatch
     Probe.cc
     Raw.cc
     Shapes.cc
+    StatisticsHierarchy.cc
     Volume.cc
 )
 add_library(vdbhatch::vdbhatch ALIAS vdbhatch)

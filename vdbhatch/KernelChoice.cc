@@ -88,3 +88,13 @@ KernelSpec defaultKernel(const Volume& volume) {
 }
 
 }  // namespace vdbhatch
+
+namespace vdbhatch {
+
+KernelSpec statisticsKernel(const Volume& volume) {
+    KernelSpec k = defaultKernel(volume);
+    if (k.type == KernelType::Gaussian) k.sigma = std::min(k.sigma, 1.0);
+    return k;
+}
+
+}  // namespace vdbhatch

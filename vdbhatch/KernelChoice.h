@@ -31,4 +31,10 @@ KernelSpec chooseKernel(const DataTraits& traits, Polarity polarity);
 /// chooseKernel(analyzeData(volume), volume.polarity).
 KernelSpec defaultKernel(const Volume& volume);
 
+/// The kernel for the statistics hierarchy: defaultKernel() with Gaussians capped at sigma 1.
+/// The hierarchy keeps only per-region maxima of |gradient| and |mean curvature|, quantized to
+/// 8 bits for culling and seed probabilities; a wider kernel costs time there, not accuracy
+/// that survives the quantization.
+KernelSpec statisticsKernel(const Volume& volume);
+
 }  // namespace vdbhatch

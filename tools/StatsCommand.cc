@@ -1,0 +1,83 @@
+#include <chrono>
+#include <cstdio>
+#include <memory>
+
+#include <vdbhatch/Error.h>
+#include <vdbhatch/KernelChoice.h>
+#include <vdbhatch/StatisticsHierarchy.h>
+
+#include "Commands.h"
+#include "VolumeOptions.h"
+
+namespace vdbhatch::cli {
+
+namespace {
+
+struct StatsOptions {
+    VolumeOptions volume;
+    std::string kernel;
+    bool json = false;
+};
+
+}  // namespace
+
+Runner addStatsCommand(CLI::App& cmd) {
+    auto o = std::make_shared<StatsOptions>();
+    o->volume.addTo(cmd);
+    cmd.add_option("--kernel", o->kernel,
+                   "derivative kernel for gradient and curvature (default: the data's default kernel, "
+                   "Gaussians capped at sigma 1)");
+    cmd.add_flag("--json", o->json, "print the statistics as JSON");
+    cmd.footer(
+        "Level l holds one region per 2^l x 2^l x 2^l cells: min/max value, max |gradient| and\n"
+        "max |mean curvature| over its voxels, each quantized to 8 bits conservatively (bounds\n"
+        "never tighter than the data; the step is the range / 255).");
+    return [o] {
+        const KernelSpec early = o->kernel.empty() ? KernelSpec() : KernelSpec::parse(o->kernel);
+        const Volume volume = o->volume.load();
+        const KernelSpec kernel = o->kernel.empty() ? statisticsKernel(volume) : early;
+        const auto t0 = std::chrono::steady_clock::now();
+        const StatisticsHierarchy h = StatisticsHierarchy::build(volume, kernel);
+        const double seconds =
+            std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+        const auto& v = h.valueQuantizer();
+        const auto& g = h.gradientQuantizer();
+        const auto& k = h.curvatureQuantizer();
+        const double volumeBytes = double(volume.grid->tree().memUsage());
+        if (o->json) {
+            std::printf("{\"volume\": \"%s\", \"kernel\": \"%s\", \"build_seconds\": %.4f, "
+                        "\"memory_bytes\": %zu, \"volume_memory_bytes\": %.0f, "
+                        "\"value_range\": [%.9g, %.9g], \"value_step\": %.9g, "
+                        "\"max_gradient\": %.9g, \"gradient_step\": %.9g, "
+                        "\"max_mean_curvature\": %.9g, \"curvature_step\": %.9g, \"levels\": [",
+                        o->volume.path.c_str(), kernel.name().c_str(), seconds, h.memoryBytes(),
+                        volumeBytes, v.decode(0), v.decode(255), v.step, g.decode(255), g.step,
+                        k.decode(255), k.step);
+            for (int l = 1; l <= h.levelCount(); ++l) {
+                std::printf("%s{\"level\": %d, \"cells_per_region\": %d, \"regions\": %llu, "
+                            "\"memory_bytes\": %zu}",
+                            l > 1 ? ", " : "", l, 1 << l,
+                            (unsigned long long)h.level(l).activeVoxelCount(),
+                            h.level(l).tree().memUsage());
+            }
+            std::printf("]}\n");
+            return;
+        }
+        std::printf("%s: statistics hierarchy with kernel %s, built in %.3f s\n",
+                    o->volume.path.c_str(), kernel.name().c_str(), seconds);
+        std::printf("  value range %g .. %g (step %g)\n", v.decode(0), v.decode(255), v.step);
+        std::printf("  max |gradient| %g (step %g), max |mean curvature| %g (step %g)\n",
+                    g.decode(255), g.step, k.decode(255), k.step);
+        std::printf("  memory %.2f MiB (%.1f%% of the volume's %.2f MiB)\n",
+                    h.memoryBytes() / 1048576.0, 100.0 * h.memoryBytes() / volumeBytes,
+                    volumeBytes / 1048576.0);
+        std::printf("  level  cells/region  regions     memory\n");
+        for (int l = 1; l <= h.levelCount(); ++l) {
+            std::printf("  %5d  %12d  %9llu  %7.2f MiB\n", l, 1 << l,
+                        (unsigned long long)h.level(l).activeVoxelCount(),
+                        h.level(l).tree().memUsage() / 1048576.0);
+        }
+    };
+}
+
+}  // namespace vdbhatch::cli
