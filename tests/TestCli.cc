@@ -431,5 +431,24 @@ TEST_F(TestCli, ProbeOutputFailuresLeaveNothing) {
     EXPECT_EQ(listDir(mDir.path()), (std::vector<std::string>{"points.txt", "sphere.vdb"}));
 }
 
+
+TEST_F(TestCli, StatsPrintsLevelsAsTextAndJson) {
+    const std::string in = sphereVdb();
+    const auto text = runCli("stats " + q(in) + " --kernel bspline");
+    ASSERT_EQ(text.exitCode, 0) << text.output;
+    EXPECT_NE(text.output.find("cells/region"), std::string::npos) << text.output;
+    const auto json = runCli("stats " + q(in) + " --json");
+    ASSERT_EQ(json.exitCode, 0) << json.output;
+    for (const char* key : {"\"levels\"", "\"build_seconds\"", "\"memory_bytes\"",
+                            "\"value_range\"", "\"max_gradient\"", "\"max_mean_curvature\""}) {
+        EXPECT_NE(json.output.find(key), std::string::npos) << key << "\n" << json.output;
+    }
+}
+
+TEST_F(TestCli, StatsWithBadInputOrKernelFails) {
+    EXPECT_EQ(runCli("stats " + q(mDir.file("missing.vdb"))).exitCode, 3);
+    EXPECT_EQ(runCli("stats " + q(sphereVdb()) + " --kernel nope").exitCode, 2);
+}
+
 }  // namespace
 }  // namespace vdbhatch
