@@ -130,24 +130,6 @@ double probeRate(const Volume& volume, const KernelSpec& kernel,
     return points.size() / median(times);
 }
 
-DenseVolume toDense(const openvdb::FloatGrid& grid) {
-    const auto bbox = grid.evalActiveVoxelBoundingBox();
-    DenseVolume d;
-    for (int a = 0; a < 3; ++a) d.dims[a] = static_cast<std::size_t>(bbox.dim()[a]);
-    const auto vs = grid.voxelSize();
-    const auto o = grid.indexToWorld(bbox.min());
-    for (int a = 0; a < 3; ++a) {
-        d.spacing[a] = vs[a];
-        d.origin[a] = o[a];
-    }
-    d.values.resize(d.voxelCount());
-    auto acc = grid.getConstAccessor();
-    for (std::size_t k = 0; k < d.dims[2]; ++k)
-        for (std::size_t j = 0; j < d.dims[1]; ++j)
-            for (std::size_t i = 0; i < d.dims[0]; ++i)
-                d.at(i, j, k) = acc.getValue(bbox.min() + openvdb::Coord(int(i), int(j), int(k)));
-    return d;
-}
 
 /// OpenVDB's CurvatureStencil at voxel centres within half a voxel of the surface, against
 /// the exact principal curvature magnitudes there; ours (bulk, same voxels) beside it.
@@ -238,7 +220,7 @@ int main(int argc, char** argv) {
             volume.polarity = Polarity::Density;
         }
         const std::string base = workdir + "/" + sc.shape + "_" + sc.form;
-        writeNrrd(base + ".nrrd", toDense(*volume.grid), sc.form == "uint8");
+        writeNrrd(base + ".nrrd", denseFromGrid(*volume.grid), sc.form == "uint8");
         const auto truth = nearSurfacePoints(shape, count, 1234 + si);
         std::vector<Vec3d> points;
         {

@@ -3,6 +3,8 @@
 // points, in world units; the bulk per-leaf path must agree with point sampling.
 #include <gtest/gtest.h>
 
+#include "TestUtil.h"
+
 #include <openvdb/openvdb.h>
 
 #include <cmath>
@@ -22,6 +24,8 @@
 namespace vdbhatch {
 namespace {
 
+using test::allKernels;
+
 using openvdb::Coord;
 using openvdb::Vec3d;
 using openvdb::math::Mat3d;
@@ -31,17 +35,6 @@ void report(const std::string& what, double value) {
     if (std::getenv("VDBHATCH_TEST_VERBOSE")) std::printf("  [measured] %s: %.3g\n", what.c_str(), value);
 }
 
-/// The kernels of `--kernel`, plus any optional ones this build knows (bspline-qi).
-std::vector<KernelSpec> allKernels() {
-    std::vector<KernelSpec> k = {KernelSpec::parse("central"), KernelSpec::parse("bspline"),
-                                 KernelSpec::parse("catmull-rom"), KernelSpec::parse("gauss:0.8"),
-                                 KernelSpec::parse("gauss:1.5")};
-    try {
-        k.push_back(KernelSpec::parse("bspline-qi"));
-    } catch (const Error&) {
-    }
-    return k;
-}
 
 double frob(const Mat3d& m) {
     double s = 0.0;

@@ -2,6 +2,8 @@
 // offsets, interpolation, and the names of `--kernel`.
 #include <gtest/gtest.h>
 
+#include "TestUtil.h"
+
 #include <cmath>
 #include <string>
 #include <vector>
@@ -12,17 +14,8 @@
 namespace vdbhatch {
 namespace {
 
-/// The kernels of `--kernel`, plus any optional ones this build knows (bspline-qi).
-std::vector<KernelSpec> allKernels() {
-    std::vector<KernelSpec> k = {KernelSpec::parse("central"), KernelSpec::parse("bspline"),
-                                 KernelSpec::parse("catmull-rom"), KernelSpec::parse("gauss:0.8"),
-                                 KernelSpec::parse("gauss:1.5")};
-    try {
-        k.push_back(KernelSpec::parse("bspline-qi"));
-    } catch (const Error&) {
-    }
-    return k;
-}
+using test::allKernels;
+
 
 /// The weights of one axis for a sample at x = 7 + t, laid out as DerivativeSampler lays
 /// them out: taps from floor(x) - taps/2 + 1 to floor(x) + taps/2, u_j = x - tap_j.

@@ -23,20 +23,10 @@
 namespace vdbhatch {
 namespace {
 
-/// The bytes of @a values in the given byte order.
-template <typename T>
-std::string encode(const std::vector<T>& values, Endian endian) {
-    std::string out;
-    for (const T& v : values) {
-        char b[sizeof(T)];
-        std::memcpy(b, &v, sizeof(T));
-        if (endian == Endian::Big) {
-            for (std::size_t i = 0; i < sizeof(T) / 2; ++i) std::swap(b[i], b[sizeof(T) - 1 - i]);
-        }
-        out.append(b, sizeof(T));
-    }
-    return out;
-}
+using test::encode;
+using test::errorMessage;
+using test::contains;
+
 
 /// A gzip stream (RFC 1952, as NRRD's `encoding: gzip` holds) of @a data, made by the gzip
 /// program so the test needs no zlib of its own. `-n` keeps the header at its 10 bytes.
@@ -60,25 +50,7 @@ std::string header(const std::vector<std::string>& fields) {
 }
 
 /// Runs @a f, expects it to throw Error of @a kind, and returns the message ("" otherwise).
-template <typename F>
-std::string errorMessage(F&& f, ErrorKind kind = ErrorKind::Input) {
-    try {
-        f();
-    } catch (const Error& e) {
-        EXPECT_EQ(static_cast<int>(e.kind()), static_cast<int>(kind)) << e.what();
-        return e.what();
-    } catch (const std::exception& e) {
-        ADD_FAILURE() << "threw a non-vdbhatch exception: " << e.what();
-        return {};
-    }
-    ADD_FAILURE() << "did not throw";
-    return {};
-}
 
-::testing::AssertionResult contains(const std::string& text, const std::string& part) {
-    if (text.find(part) != std::string::npos) return ::testing::AssertionSuccess();
-    return ::testing::AssertionFailure() << "'" << text << "' does not contain '" << part << "'";
-}
 
 class TestNrrd : public ::testing::Test {
 protected:

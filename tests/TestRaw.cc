@@ -14,19 +14,8 @@
 namespace vdbhatch {
 namespace {
 
-template <typename T>
-std::string encode(const std::vector<T>& values, Endian endian) {
-    std::string out;
-    for (const T& v : values) {
-        char b[sizeof(T)];
-        std::memcpy(b, &v, sizeof(T));
-        if (endian == Endian::Big) {
-            for (std::size_t i = 0; i < sizeof(T) / 2; ++i) std::swap(b[i], b[sizeof(T) - 1 - i]);
-        }
-        out.append(b, sizeof(T));
-    }
-    return out;
-}
+using test::encode;
+
 
 RawSpec spec(std::array<std::size_t, 3> dims, SampleType type, Endian endian = Endian::Little) {
     RawSpec s;

@@ -43,6 +43,15 @@ CommandResult runCli(const std::string& args) {
 
 bool fileExists(const std::string& path) { return std::filesystem::exists(path); }
 
+std::vector<KernelSpec> allKernels() {
+    std::vector<KernelSpec> k;
+    for (const char* name : {"central", "bspline", "bspline-qi", "catmull-rom", "gauss:0.8",
+                             "gauss:1.5"}) {
+        k.push_back(KernelSpec::parse(name));
+    }
+    return k;
+}
+
 void writeFile(const std::string& path, const std::string& bytes) {
     std::ofstream out(path, std::ios::binary);
     out << bytes;

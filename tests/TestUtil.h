@@ -3,7 +3,15 @@
 /// and running the vdb_hatch program.
 #pragma once
 
+#include <gtest/gtest.h>
+
+#include <cstring>
 #include <string>
+#include <vector>
+
+#include <vdbhatch/DenseVolume.h>
+#include <vdbhatch/Error.h>
+#include <vdbhatch/Kernel.h>
 
 namespace vdbhatch::test {
 
@@ -32,5 +40,44 @@ CommandResult runCli(const std::string& args);
 
 bool fileExists(const std::string& path);
 void writeFile(const std::string& path, const std::string& bytes);
+
+/// The bytes of @a values in the given byte order.
+template <typename T>
+std::string encode(const std::vector<T>& values, Endian endian) {
+    std::string out;
+    for (const T& v : values) {
+        char b[sizeof(T)];
+        std::memcpy(b, &v, sizeof(T));
+        if (endian == Endian::Big) {
+            for (std::size_t i = 0; i < sizeof(T) / 2; ++i) std::swap(b[i], b[sizeof(T) - 1 - i]);
+        }
+        out.append(b, sizeof(T));
+    }
+    return out;
+}
+
+/// Runs @a f, expects a vdbhatch::Error of @a kind, and returns its message.
+template <typename F>
+std::string errorMessage(F&& f, ErrorKind kind = ErrorKind::Input) {
+    try {
+        f();
+    } catch (const Error& e) {
+        EXPECT_EQ(static_cast<int>(e.kind()), static_cast<int>(kind)) << e.what();
+        return e.what();
+    } catch (const std::exception& e) {
+        ADD_FAILURE() << "threw a non-vdbhatch exception: " << e.what();
+        return {};
+    }
+    ADD_FAILURE() << "did not throw";
+    return {};
+}
+
+inline ::testing::AssertionResult contains(const std::string& text, const std::string& part) {
+    if (text.find(part) != std::string::npos) return ::testing::AssertionSuccess();
+    return ::testing::AssertionFailure() << "'" << text << "' does not contain '" << part << "'";
+}
+
+/// Every kernel of `--kernel`, Gaussians at two widths.
+std::vector<KernelSpec> allKernels();
 
 }  // namespace vdbhatch::test

@@ -21,6 +21,9 @@
 namespace vdbhatch {
 namespace {
 
+using test::errorMessage;
+using test::contains;
+
 namespace fs = std::filesystem;
 
 /// Files with @a ext in @a dir of the shared data, sorted; empty when the data is absent.
@@ -62,25 +65,7 @@ void writeGrids(const std::string& path, const openvdb::GridPtrVec& grids) {
     file.close();
 }
 
-template <typename F>
-std::string errorMessage(F&& f, ErrorKind kind) {
-    try {
-        f();
-    } catch (const Error& e) {
-        EXPECT_EQ(static_cast<int>(e.kind()), static_cast<int>(kind)) << e.what();
-        return e.what();
-    } catch (const std::exception& e) {
-        ADD_FAILURE() << "threw a non-vdbhatch exception: " << e.what();
-        return {};
-    }
-    ADD_FAILURE() << "did not throw";
-    return {};
-}
 
-::testing::AssertionResult contains(const std::string& text, const std::string& part) {
-    if (text.find(part) != std::string::npos) return ::testing::AssertionSuccess();
-    return ::testing::AssertionFailure() << "'" << text << "' does not contain '" << part << "'";
-}
 
 #define SKIP_WITHOUT_SHARED_DATA() \
     if (test::sharedDataDir().empty()) GTEST_SKIP() << "no shared data folder"

@@ -26,25 +26,6 @@ bool endsWith(const std::string& s, const std::string& suffix) {
     return s.size() >= suffix.size() && s.compare(s.size() - suffix.size(), suffix.size(), suffix) == 0;
 }
 
-/// Densifies the grid's active bounding box (plus its background around it) for NRRD.
-DenseVolume toDense(const openvdb::FloatGrid& grid) {
-    const auto bbox = grid.evalActiveVoxelBoundingBox();
-    DenseVolume d;
-    for (int a = 0; a < 3; ++a) d.dims[a] = static_cast<std::size_t>(bbox.dim()[a]);
-    const auto vs = grid.voxelSize();
-    const auto o = grid.indexToWorld(bbox.min());
-    for (int a = 0; a < 3; ++a) {
-        d.spacing[a] = vs[a];
-        d.origin[a] = o[a];
-    }
-    d.values.resize(d.voxelCount());
-    auto acc = grid.getConstAccessor();
-    for (std::size_t k = 0; k < d.dims[2]; ++k)
-        for (std::size_t j = 0; j < d.dims[1]; ++j)
-            for (std::size_t i = 0; i < d.dims[0]; ++i)
-                d.at(i, j, k) = acc.getValue(bbox.min() + openvdb::Coord(int(i), int(j), int(k)));
-    return d;
-}
 
 }  // namespace
 
@@ -96,7 +77,7 @@ Runner addMakeCommand(CLI::App& cmd) {
             throw usageError("--form must be levelset or density8, not '" + o->form + "'");
         }
         if (endsWith(o->output, ".nrrd")) {
-            writeNrrd(o->output, toDense(*grid), o->form == "density8");
+            writeNrrd(o->output, denseFromGrid(*grid), o->form == "density8");
         } else if (endsWith(o->output, ".vdb")) {
             writeVdb(o->output, grid);
         } else {

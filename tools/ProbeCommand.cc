@@ -16,7 +16,7 @@ namespace {
 
 struct ProbeOptions {
     VolumeOptions volume;
-    std::string kernel;
+    KernelOption kernel;
     std::string points;
     std::string output;
 };
@@ -26,9 +26,7 @@ struct ProbeOptions {
 Runner addProbeCommand(CLI::App& cmd) {
     auto o = std::make_shared<ProbeOptions>();
     o->volume.addTo(cmd);
-    cmd.add_option("--kernel", o->kernel,
-                   "central|bspline|catmull-rom|gauss:SIGMA (sigma in voxels); default chosen "
-                   "from the data (see docs/CURVATURE.md)");
+    o->kernel.addTo(cmd, "chosen from the data");
     cmd.add_option("--points", o->points,
                    "file of world-space points 'x y z', one per line, '#' comments; - for stdin")
         ->required();
@@ -40,7 +38,7 @@ Runner addProbeCommand(CLI::App& cmd) {
         "normal), 2 umbilic (k1 ~ k2, directions arbitrary), 4 flat (|k1| < 1e-3/voxel),\n"
         "8 non-finite derivatives. Never NaN: undefined values are written as 0.");
     return [o] {
-        const KernelSpec early = o->kernel.empty() ? KernelSpec() : KernelSpec::parse(o->kernel);
+        o->kernel.parse();  // a bad name fails before any work
         if (!o->output.empty()) checkOutputPath(o->output, o->volume.path);
         std::vector<openvdb::Vec3d> points;
         if (o->points == "-") {
@@ -51,7 +49,7 @@ Runner addProbeCommand(CLI::App& cmd) {
             points = readPoints(in, o->points);
         }
         const Volume volume = o->volume.load();
-        const KernelSpec kernel = o->kernel.empty() ? defaultKernel(volume) : early;
+        const KernelSpec kernel = o->kernel.resolve(volume, defaultKernel);
         const auto results = probePoints(volume, kernel, points);
         if (o->output.empty()) {
             writeProbeCsv(std::cout, results);

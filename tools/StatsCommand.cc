@@ -15,7 +15,7 @@ namespace {
 
 struct StatsOptions {
     VolumeOptions volume;
-    std::string kernel;
+    KernelOption kernel;
     bool json = false;
 };
 
@@ -24,18 +24,16 @@ struct StatsOptions {
 Runner addStatsCommand(CLI::App& cmd) {
     auto o = std::make_shared<StatsOptions>();
     o->volume.addTo(cmd);
-    cmd.add_option("--kernel", o->kernel,
-                   "derivative kernel for gradient and curvature (default: the data's default kernel, "
-                   "Gaussians capped at sigma 1)");
+    o->kernel.addTo(cmd, "chosen from the data, Gaussians capped at sigma 1");
     cmd.add_flag("--json", o->json, "print the statistics as JSON");
     cmd.footer(
         "Level l holds one region per 2^l x 2^l x 2^l cells: min/max value, max |gradient| and\n"
         "max |mean curvature| over its voxels, each quantized to 8 bits conservatively (bounds\n"
         "never tighter than the data; the step is the range / 255).");
     return [o] {
-        const KernelSpec early = o->kernel.empty() ? KernelSpec() : KernelSpec::parse(o->kernel);
+        o->kernel.parse();  // a bad name fails before any work
         const Volume volume = o->volume.load();
-        const KernelSpec kernel = o->kernel.empty() ? statisticsKernel(volume) : early;
+        const KernelSpec kernel = o->kernel.resolve(volume, statisticsKernel);
         const auto t0 = std::chrono::steady_clock::now();
         const StatisticsHierarchy h = StatisticsHierarchy::build(volume, kernel);
         const double seconds =

@@ -55,4 +55,21 @@ Volume VolumeOptions::load() const {
     return volume;
 }
 
+void KernelOption::addTo(CLI::App& cmd, const std::string& byDefault) {
+    cmd.add_option("--kernel", name,
+                   "derivative kernel: central|bspline|bspline-qi|catmull-rom|gauss:SIGMA (sigma "
+                   "in voxels, 0.5 to 4); default: " + byDefault + " (docs/CURVATURE.md)");
+}
+
+std::optional<KernelSpec> KernelOption::parse() const {
+    if (name.empty()) return std::nullopt;
+    return KernelSpec::parse(name);
+}
+
+KernelSpec KernelOption::resolve(const Volume& volume,
+                                 KernelSpec (*fallback)(const Volume&)) const {
+    const std::optional<KernelSpec> k = parse();
+    return k ? *k : fallback(volume);
+}
+
 }  // namespace vdbhatch::cli

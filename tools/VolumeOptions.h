@@ -5,6 +5,9 @@
 
 #include <CLI/CLI.hpp>
 
+#include <optional>
+
+#include <vdbhatch/Kernel.h>
 #include <vdbhatch/Volume.h>
 
 namespace vdbhatch::cli {
@@ -23,6 +26,18 @@ struct VolumeOptions {
     /// Checks the options and loads the volume, printing a warning for masked NaN/Inf voxels.
     Volume load() const;
     LoadOptions loadOptions() const;
+};
+
+/// --kernel, for the commands that reconstruct derivatives.
+struct KernelOption {
+    std::string name;
+
+    /// Adds --kernel to @a cmd; @a byDefault says what an absent option means.
+    void addTo(CLI::App& cmd, const std::string& byDefault);
+    /// Parses the name, so a bad one fails before any work; nothing when the option is absent.
+    std::optional<KernelSpec> parse() const;
+    /// The parsed kernel, or @a fallback for @a volume when the option is absent.
+    KernelSpec resolve(const Volume& volume, KernelSpec (*fallback)(const Volume&)) const;
 };
 
 }  // namespace vdbhatch::cli

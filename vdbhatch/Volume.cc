@@ -215,6 +215,26 @@ openvdb::FloatGrid::Ptr gridFromDense(const DenseVolume& dense, float background
     return grid;
 }
 
+DenseVolume denseFromGrid(const openvdb::FloatGrid& grid) {
+    const auto bbox = grid.evalActiveVoxelBoundingBox();
+    DenseVolume d;
+    if (bbox.empty()) return d;
+    const auto vs = grid.voxelSize();
+    const auto o = grid.indexToWorld(bbox.min());
+    for (int a = 0; a < 3; ++a) {
+        d.dims[a] = static_cast<std::size_t>(bbox.dim()[a]);
+        d.spacing[a] = vs[a];
+        d.origin[a] = o[a];
+    }
+    d.values.resize(d.voxelCount());
+    auto acc = grid.getConstAccessor();
+    for (std::size_t k = 0; k < d.dims[2]; ++k)
+        for (std::size_t j = 0; j < d.dims[1]; ++j)
+            for (std::size_t i = 0; i < d.dims[0]; ++i)
+                d.at(i, j, k) = acc.getValue(bbox.min() + openvdb::Coord(int(i), int(j), int(k)));
+    return d;
+}
+
 Volume loadVolume(const std::string& path, const LoadOptions& options) {
     initialize();
     Volume volume;

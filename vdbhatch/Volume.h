@@ -59,6 +59,10 @@ std::vector<GridInfo> listGrids(const std::string& path);
 /// and compressed into tiles; the transform carries spacing and origin.
 openvdb::FloatGrid::Ptr gridFromDense(const DenseVolume& dense, float background);
 
+/// The inverse of gridFromDense: the grid's active bounding box as a dense volume, every voxel
+/// read through an accessor (inactive ones and tiles included). Axis-aligned transforms only.
+DenseVolume denseFromGrid(const openvdb::FloatGrid& grid);
+
 /// Writes @a grid to a .vdb file atomically (temporary name, then rename). Refuses to
 /// overwrite @a input.
 void writeVdb(const std::string& path, openvdb::FloatGrid::Ptr grid,
