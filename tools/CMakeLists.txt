@@ -5,6 +5,7 @@ add_executable(vdb_hatch
     MakeCommand.cc
     ProbeCommand.cc
     StatsCommand.cc
+    SeedCommand.cc
     VolumeOptions.cc
 )
 target_link_libraries(vdb_hatch PRIVATE vdbhatch)

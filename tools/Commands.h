@@ -16,5 +16,6 @@ Runner addImportCommand(CLI::App& app);
 Runner addMakeCommand(CLI::App& app);
 Runner addProbeCommand(CLI::App& app);
 Runner addStatsCommand(CLI::App& app);
+Runner addSeedCommand(CLI::App& app);
 
 }  // namespace vdbhatch::cli

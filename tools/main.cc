@@ -26,6 +26,8 @@ int main(int argc, char** argv) {
         cli::addProbeCommand);
     add("stats", "build the statistics hierarchy and print its levels, ranges, memory, time",
         cli::addStatsCommand);
+    add("seed", "place hatching seeds on an iso-surface (data-driven, deterministic), as CSV",
+        cli::addSeedCommand);
     try {
         app.parse(argc, argv);
     } catch (const CLI::ParseError& e) {

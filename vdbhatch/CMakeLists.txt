@@ -9,6 +9,7 @@ add_library(vdbhatch
     Nrrd.cc
     Probe.cc
     Raw.cc
+    SeedPlacer.cc
     Shapes.cc
     StatisticsHierarchy.cc
     Volume.cc
