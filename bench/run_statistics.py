@@ -1,8 +1,10 @@
 #!/usr/bin/env python3
-"""Statistics hierarchy benchmark: build time and memory on real 256^3 CT volumes.
+"""Statistics hierarchy and seeding benchmarks: build time and memory on real 256^3 CT volumes,
+seeding time on engine.nrrd and on one shape in volumes from 64^3 to 512^3.
 
 Runs `vdb_hatch stats --json` (which times the build itself, load excluded) several times per
-volume and kernel and writes the `statistics` section of docs/RESULTS.md.
+volume and kernel, and build/bench/bench_seeding; writes the `statistics` and `seeding`
+sections of docs/RESULTS.md.
 
 Usage: python3 bench/run_statistics.py [--build build] [--repeat 5]
 """
@@ -64,6 +66,29 @@ def main():
                 r["memory_bytes"] / 1048576.0, 100.0 * r["memory_bytes"] / dense,
                 100.0 * r["memory_bytes"] / r["volume_memory_bytes"]))
     replace_section(args.results, "statistics", "\n".join(lines))
+
+    print("bench: seeding ...", file=sys.stderr)
+    out = subprocess.run([os.path.join(args.build, "bench", "bench_seeding"), "--repeat",
+                          str(args.repeat), "--engine", os.path.join(data, "engine.nrrd")],
+                         check=True, capture_output=True, text=True).stdout
+    rows = json.loads(out[:out.rindex("}") + 1])["seeding"]
+    lines = ["## Seeding (issue 4)\n",
+             "Written by `python3 bench/run_statistics.py`: `placeSeeds` for one iso-value with "
+             "default options (B-spline placement), the hierarchy built beforehand, median of "
+             "%d runs, all cores. The sphere volumes have every voxel active (a flat value of 1 "
+             "around an 8-bit sphere), so the volume's size is all data: with the sphere fixed "
+             "the time stays flat while the volume grows 512-fold; with the sphere scaled to "
+             "the volume it grows with the surface's area (4x per doubling), not its volume "
+             "(8x).\n" % args.repeat,
+             "| case | volume | active voxels | seeds | cells on the surface | regions visited | "
+             "ms | ms per 50K seeds |",
+             "|---|---|---|---|---|---|---|---|"]
+    for r in rows:
+        lines.append("| %s | %s | %d | %d | %d | %d | %.2f | %.1f |" % (
+            r["case"], r["dims"], r["active_voxels"], r["seeds"], r["cells_on_surface"],
+            r["regions_visited"], 1000 * r["seconds"],
+            1000 * r["seconds"] * 50000 / max(1, r["seeds"])))
+    replace_section(args.results, "seeding", "\n".join(lines))
     print("bench: wrote %s" % args.results, file=sys.stderr)
 
 
