@@ -233,3 +233,28 @@ TEST(Kernel, BadNamesAreUsageErrors) {
 
 }  // namespace
 }  // namespace vdbhatch
+
+namespace vdbhatch {
+namespace {
+
+// The probe path's per-fraction weights equal the general ones at the same taps, for every
+// kernel (the B-spline's closed form included).
+TEST(Kernel, WeightsAtAFractionMatchTheGeneralForm) {
+    for (const KernelSpec& k : test::allKernels()) {
+        const int n = k.taps();
+        for (double t : {0.0, 1e-9, 0.25, 0.5, 0.731, 1.0 - 1e-9}) {
+            std::vector<double> u(n), a0(n), a1(n), a2(n), b0(n), b1(n), b2(n);
+            for (int j = 0; j < n; ++j) u[j] = t + (n / 2 - 1 - j);
+            kernelWeights(k, u.data(), n, a0.data(), a1.data(), a2.data());
+            kernelWeightsAt(k, t, b0.data(), b1.data(), b2.data());
+            for (int j = 0; j < n; ++j) {
+                EXPECT_NEAR(a0[j], b0[j], 1e-14) << k.name() << " t " << t << " tap " << j;
+                EXPECT_NEAR(a1[j], b1[j], 1e-14) << k.name() << " t " << t << " tap " << j;
+                EXPECT_NEAR(a2[j], b2[j], 1e-13) << k.name() << " t " << t << " tap " << j;
+            }
+        }
+    }
+}
+
+}  // namespace
+}  // namespace vdbhatch

@@ -52,8 +52,8 @@ std::uint32_t outwardNormal(const Derivatives& d, Polarity polarity,
     if (!(gl > options.minGradient) || !(gl > 0.0) || !std::isfinite(gl)) return kNoGradient;
     // Normal out of the object: along +g for level sets, -g for density (DESIGN).
     const double side = polarity == Polarity::LevelSet ? 1.0 : -1.0;
-    n = side * d.gradient / gl;
     scale = side / gl;
+    n = d.gradient * scale;
     return 0;
 }
 
@@ -96,8 +96,9 @@ CurvatureSample principalCurvatures(const Derivatives& d, Polarity polarity,
     double y = a >= c ? b : 0.5 * (c - a) + half;
     const double len = std::sqrt(x * x + y * y);
     if (len > 0.0) {
-        x /= len;
-        y /= len;
+        const double inv = 1.0 / len;
+        x *= inv;
+        y *= inv;
     } else {
         x = 1.0;
         y = 0.0;

@@ -59,9 +59,7 @@ struct AxisWeights {
 void axisWeights(const KernelSpec& kernel, int taps, double x, AxisWeights& a) {
     const double base = std::floor(x);
     a.first = static_cast<int>(base) - taps / 2 + 1;
-    double u[kMaxTaps];
-    for (int j = 0; j < taps; ++j) u[j] = x - (a.first + j);
-    kernelWeights(kernel, u, taps, a.w0, a.w1, a.w2);
+    kernelWeightsAt(kernel, x - base, a.w0, a.w1, a.w2);
 }
 
 /// Contracts an N^3 block of values with per-axis weights into the ten derivative terms, one

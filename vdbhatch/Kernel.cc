@@ -193,4 +193,28 @@ void kernelWeights(const KernelSpec& spec, const double* u, int n, double* w0, d
     }
 }
 
+void kernelWeightsAt(const KernelSpec& spec, double t, double* w0, double* w1, double* w2) {
+    if (spec.type == KernelType::BSpline) {
+        // Taps at u = t + 1, t, t - 1, t - 2: one piece of B(u) each (bspline() above).
+        const double s = 1.0 - t, t2 = t * t, t3 = t2 * t;
+        w0[0] = s * s * s / 6.0;
+        w0[1] = (4.0 - 6.0 * t2 + 3.0 * t3) / 6.0;
+        w0[2] = (1.0 + 3.0 * t + 3.0 * t2 - 3.0 * t3) / 6.0;
+        w0[3] = t3 / 6.0;
+        w1[0] = -0.5 * s * s;
+        w1[1] = -2.0 * t + 1.5 * t2;
+        w1[2] = 2.0 * s - 1.5 * s * s;
+        w1[3] = 0.5 * t2;
+        w2[0] = s;
+        w2[1] = 3.0 * t - 2.0;
+        w2[2] = 1.0 - 3.0 * t;
+        w2[3] = t;
+        return;
+    }
+    const int n = spec.taps();
+    double u[64];
+    for (int j = 0; j < n; ++j) u[j] = t + (n / 2 - 1 - j);
+    kernelWeights(spec, u, n, w0, w1, w2);
+}
+
 }  // namespace vdbhatch

@@ -48,4 +48,9 @@ constexpr double kMaxGaussianSigma = 4.0;
 void kernelWeights(const KernelSpec& spec, const double* u, int n, double* w0, double* w1,
                    double* w2);
 
+/// The same for the spec.taps() taps around a point a fraction @a t (0 <= t < 1) past a voxel:
+/// u[j] = t + taps/2 - 1 - j. The probe path's entry: the cubic B-spline, its most used
+/// kernel, is evaluated there from its four polynomial pieces without branches.
+void kernelWeightsAt(const KernelSpec& spec, double t, double* w0, double* w1, double* w2);
+
 }  // namespace vdbhatch
