@@ -19,6 +19,8 @@ namespace vdbhatch {
 namespace {
 
 namespace fs = std::filesystem;
+using test::listDir;
+using test::readBytes;
 using test::runCli;
 
 /// @a s quoted for the shell.
@@ -28,12 +30,6 @@ std::string q(const std::string& s) {
     return out + "'";
 }
 
-std::string readBytes(const std::string& path) {
-    std::ifstream in(path, std::ios::binary);
-    std::ostringstream ss;
-    ss << in.rdbuf();
-    return ss.str();
-}
 
 std::vector<std::string> lines(const std::string& text) {
     std::vector<std::string> out;
@@ -51,12 +47,6 @@ std::vector<std::string> split(const std::string& row, char sep) {
     return out;
 }
 
-std::vector<std::string> listDir(const std::string& dir) {
-    std::vector<std::string> out;
-    for (const auto& e : fs::directory_iterator(dir)) out.push_back(e.path().filename().string());
-    std::sort(out.begin(), out.end());
-    return out;
-}
 
 /// Names in @a dir that start with '.': the temporaries of AtomicFile and TemporaryPath.
 std::vector<std::string> hiddenFiles(const std::string& dir) {

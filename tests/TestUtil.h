@@ -40,6 +40,9 @@ CommandResult runCli(const std::string& args);
 
 bool fileExists(const std::string& path);
 void writeFile(const std::string& path, const std::string& bytes);
+std::string readBytes(const std::string& path);
+/// Names in @a dir, sorted, for checking that no temporary file was left behind.
+std::vector<std::string> listDir(const std::string& dir);
 
 /// The bytes of @a values in the given byte order.
 template <typename T>

@@ -21,6 +21,8 @@
 namespace vdbhatch {
 namespace {
 
+using test::listDir;
+using test::readBytes;
 using test::errorMessage;
 using test::contains;
 
@@ -43,20 +45,7 @@ std::string sharedVdb(const std::string& name) {
     return root.empty() ? std::string() : root + "/vdb/" + name;
 }
 
-std::string readBytes(const std::string& path) {
-    std::ifstream in(path, std::ios::binary);
-    std::ostringstream ss;
-    ss << in.rdbuf();
-    return ss.str();
-}
 
-/// Names in @a dir, for checking that no temporary file was left behind.
-std::vector<std::string> listDir(const std::string& dir) {
-    std::vector<std::string> out;
-    for (const auto& e : fs::directory_iterator(dir)) out.push_back(e.path().filename().string());
-    std::sort(out.begin(), out.end());
-    return out;
-}
 
 /// Writes grids of any types with OpenVDB itself, as other tools would.
 void writeGrids(const std::string& path, const openvdb::GridPtrVec& grids) {

@@ -17,13 +17,4 @@ void forEachLeafCurvature(
     const Volume& volume, const KernelSpec& kernel,
     const std::function<void(const FloatLeaf&, const CurvatureValues*)>& visit);
 
-/// Per-voxel results with the input's leaves: k1 and k2 and the flags (as float, exact for
-/// these small integers) at each active voxel.
-struct VoxelCurvature {
-    openvdb::FloatGrid::Ptr k1, k2, flags;
-};
-
-/// forEachLeafCurvature() stored in grids, for inspection and export.
-VoxelCurvature curvatureAtVoxels(const Volume& volume, const KernelSpec& kernel);
-
 }  // namespace vdbhatch
