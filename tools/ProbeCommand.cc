@@ -51,13 +51,8 @@ Runner addProbeCommand(CLI::App& cmd) {
         const Volume volume = o->volume.load();
         const KernelSpec kernel = o->kernel.resolve(volume, defaultKernel);
         const auto results = probePoints(volume, kernel, points);
-        if (o->output.empty()) {
-            writeProbeCsv(std::cout, results);
-        } else {
-            AtomicFile file(o->output, o->volume.path);
-            writeProbeCsv(file.stream(), results);
-            file.commit();
-        }
+        writeOutput(o->output, o->volume.path,
+                    [&](std::ostream& out) { writeProbeCsv(out, results); });
         std::cerr << "probed " << results.size() << " points with kernel " << kernel.name()
                   << "\n";
     };

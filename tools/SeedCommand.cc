@@ -66,13 +66,8 @@ Runner addSeedCommand(CLI::App& cmd) {
         SeedStats stats;
         const auto seeds = placeSeeds(volume, h, o->iso, kernel, o->seeds, &stats);
         const double seedSeconds = secondsSince(t0);
-        if (o->output.empty()) {
-            writeSeedsCsv(std::cout, seeds);
-        } else {
-            AtomicFile file(o->output, o->volume.path);
-            writeSeedsCsv(file.stream(), seeds);
-            file.commit();
-        }
+        writeOutput(o->output, o->volume.path,
+                    [&](std::ostream& out) { writeSeedsCsv(out, seeds); });
         std::cerr << seeds.size() << " seeds for iso " << o->iso << " (kernel " << kernel.name()
                   << "): " << stats.cellsWithSurface << " cells on the surface, "
                   << stats.cellsDrawn << " drawn, " << stats.dropped << " dropped, "

@@ -2,6 +2,7 @@
 
 #include <iostream>
 
+#include <vdbhatch/AtomicFile.h>
 #include <vdbhatch/Error.h>
 
 namespace vdbhatch::cli {
@@ -53,6 +54,17 @@ Volume VolumeOptions::load() const {
                   << volume.grid->background() << "\n";
     }
     return volume;
+}
+
+void writeOutput(const std::string& path, const std::string& input,
+                 const std::function<void(std::ostream&)>& write) {
+    if (path.empty()) {
+        write(std::cout);
+        return;
+    }
+    AtomicFile file(path, input);
+    write(file.stream());
+    file.commit();
 }
 
 void KernelOption::addTo(CLI::App& cmd, const std::string& byDefault) {

@@ -5,6 +5,8 @@
 
 #include <CLI/CLI.hpp>
 
+#include <functional>
+#include <iosfwd>
 #include <optional>
 
 #include <vdbhatch/Kernel.h>
@@ -27,6 +29,11 @@ struct VolumeOptions {
     Volume load() const;
     LoadOptions loadOptions() const;
 };
+
+/// Runs @a write on stdout when @a path is empty, otherwise on an AtomicFile at @a path (which
+/// must not be @a input), committed when @a write returns.
+void writeOutput(const std::string& path, const std::string& input,
+                 const std::function<void(std::ostream&)>& write);
 
 /// --kernel, for the commands that reconstruct derivatives.
 struct KernelOption {
