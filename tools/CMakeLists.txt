@@ -6,6 +6,9 @@ add_executable(vdb_hatch
     ProbeCommand.cc
     StatsCommand.cc
     SeedCommand.cc
+    HatchCommand.cc
+    ExportCommand.cc
+    Progress.cc
     VolumeOptions.cc
 )
 target_link_libraries(vdb_hatch PRIVATE vdbhatch)

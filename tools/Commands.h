@@ -17,5 +17,7 @@ Runner addMakeCommand(CLI::App& app);
 Runner addProbeCommand(CLI::App& app);
 Runner addStatsCommand(CLI::App& app);
 Runner addSeedCommand(CLI::App& app);
+Runner addHatchCommand(CLI::App& app);
+Runner addExportCommand(CLI::App& app);
 
 }  // namespace vdbhatch::cli

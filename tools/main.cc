@@ -26,6 +26,9 @@ int main(int argc, char** argv) {
         cli::addProbeCommand);
     add("stats", "build the statistics hierarchy and print its levels, ranges, memory, time",
         cli::addStatsCommand);
+    add("hatch", "trace hatching strokes on an iso-surface into a stroke file (the main job)",
+        cli::addHatchCommand);
+    add("export", "write a stroke file as OBJ or PLY", cli::addExportCommand);
     add("seed", "place hatching seeds on an iso-surface (data-driven, deterministic), as CSV",
         cli::addSeedCommand);
     try {

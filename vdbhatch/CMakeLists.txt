@@ -2,8 +2,10 @@ add_library(vdbhatch
     AtomicFile.cc
     BulkCurvature.cc
     Curvature.cc
+    CurvatureField.cc
     DenseVolume.cc
     Derivatives.cc
+    Hatching.cc
     Kernel.cc
     KernelChoice.cc
     Nrrd.cc
@@ -12,6 +14,10 @@ add_library(vdbhatch
     SeedPlacer.cc
     Shapes.cc
     StatisticsHierarchy.cc
+    StrokeExport.cc
+    StrokeFile.cc
+    StrokeSet.cc
+    StrokeTracer.cc
     Volume.cc
 )
 add_library(vdbhatch::vdbhatch ALIAS vdbhatch)

@@ -370,6 +370,20 @@ void leafPasses(LeafPass& c, Derivatives* out) {
     }
 }
 
+BlockDerivatives::BlockDerivatives(const openvdb::FloatGrid& grid, const KernelSpec& kernel)
+    : mGrid(&grid), mKernel(kernel), mMap(grid.transform()), mAccessor(grid.getConstAccessor()),
+      mPass(std::make_unique<LeafPass>(kernel, mMap)) {}
+
+BlockDerivatives::BlockDerivatives(const BlockDerivatives& other)
+    : BlockDerivatives(*other.mGrid, other.mKernel) {}
+
+BlockDerivatives::~BlockDerivatives() = default;
+
+void BlockDerivatives::compute(const Coord& origin, Derivatives* out) {
+    gatherBlock(mAccessor, origin - Coord(mPass->r), mPass->block, mPass->values.data());
+    leafPasses(*mPass, out);
+}
+
 Derivatives DerivativeSampler::atIndex(const Vec3d& ijk) {
     return sampleDispatch(mAccessor, mKernel, ijk);
 }
@@ -379,15 +393,12 @@ void forEachLeafDerivatives(const openvdb::FloatGrid& grid, const KernelSpec& ke
                             bool threaded) {
     using Tree = openvdb::FloatGrid::TreeType;
     openvdb::tree::LeafManager<const Tree> leaves(grid.tree());
-    const LinearMap map(grid.transform());
     auto body = [&](const tbb::blocked_range<size_t>& range) {
-        auto acc = grid.getConstAccessor();
-        LeafPass pass(kernel, map);
+        BlockDerivatives block(grid, kernel);
         std::vector<Derivatives> out(FloatLeaf::SIZE);
         for (size_t li = range.begin(); li != range.end(); ++li) {
             const FloatLeaf& leaf = leaves.leaf(li);
-            gatherBlock(acc, leaf.origin() - Coord(pass.r), pass.block, pass.values.data());
-            leafPasses(pass, out.data());
+            block.compute(leaf.origin(), out.data());
             visit(leaf, out.data());
         }
     };

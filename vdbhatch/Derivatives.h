@@ -6,6 +6,7 @@
 #include <openvdb/openvdb.h>
 
 #include <functional>
+#include <memory>
 
 #include "Kernel.h"
 
@@ -64,6 +65,30 @@ private:
 };
 
 using FloatLeaf = openvdb::FloatGrid::TreeType::LeafNodeType;
+
+struct LeafPass;
+
+/// Derivatives at the 512 voxel centres of any 8^3 block of the grid (a leaf, part of a tile,
+/// or outside the tree) by separable passes: what forEachLeafDerivatives does per leaf, for
+/// callers that pick their blocks themselves. Holds an accessor and scratch: one per thread.
+class BlockDerivatives {
+public:
+    BlockDerivatives(const openvdb::FloatGrid& grid, const KernelSpec& kernel);
+    BlockDerivatives(const BlockDerivatives& other);
+    BlockDerivatives& operator=(const BlockDerivatives&) = delete;
+    ~BlockDerivatives();
+
+    /// Fills @a out[x * 64 + y * 8 + z] (a leaf's linear offset) for the block whose lowest
+    /// voxel is @a origin (a multiple of 8 on every axis).
+    void compute(const openvdb::Coord& origin, Derivatives* out);
+
+private:
+    const openvdb::FloatGrid* mGrid;
+    KernelSpec mKernel;
+    LinearMap mMap;
+    openvdb::FloatGrid::ConstAccessor mAccessor;
+    std::unique_ptr<LeafPass> mPass;
+};
 
 /// Calls @a visit for every leaf of the grid with the derivatives at its 512 voxels
 /// (indexed by the leaf's linear offset; inactive voxels are filled too). Leaves are

@@ -17,20 +17,6 @@ using openvdb::Vec3d;
 
 namespace {
 
-/// A uniform number in [0, 1) from a cell and the user seed (splitmix64 finaliser): the same
-/// cell always draws the same number, whatever the view, thread count or walk order.
-double cellHash(const Coord& c, std::uint64_t userSeed) {
-    std::uint64_t z = userSeed * 0x9e3779b97f4a7c15ull;
-    for (int a = 0; a < 3; ++a) {
-        z ^= static_cast<std::uint64_t>(static_cast<std::uint32_t>(c[a])) + 0x9e3779b97f4a7c15ull +
-             (z << 6) + (z >> 2);
-        z = (z ^ (z >> 30)) * 0xbf58476d1ce4e5b9ull;
-        z = (z ^ (z >> 27)) * 0x94d049bb133111ebull;
-        z ^= z >> 31;
-    }
-    return double(z >> 11) * (1.0 / 9007199254740992.0);
-}
-
 bool lessCell(const Seed& a, const Seed& b) {
     if (a.cell[0] != b.cell[0]) return a.cell[0] < b.cell[0];
     if (a.cell[1] != b.cell[1]) return a.cell[1] < b.cell[1];
@@ -137,6 +123,18 @@ struct Walker {
 };
 
 }  // namespace
+
+double cellHash(const Coord& c, std::uint64_t userSeed) {
+    std::uint64_t z = userSeed * 0x9e3779b97f4a7c15ull;
+    for (int a = 0; a < 3; ++a) {
+        z ^= static_cast<std::uint64_t>(static_cast<std::uint32_t>(c[a])) + 0x9e3779b97f4a7c15ull +
+             (z << 6) + (z >> 2);
+        z = (z ^ (z >> 30)) * 0xbf58476d1ce4e5b9ull;
+        z = (z ^ (z >> 27)) * 0x94d049bb133111ebull;
+        z ^= z >> 31;
+    }
+    return double(z >> 11) * (1.0 / 9007199254740992.0);
+}
 
 double seedProbability(const RegionStats& region, const StatisticsHierarchy& h, double voxel,
                        const SeedOptions& options) {

@@ -15,7 +15,7 @@ namespace vdbhatch {
 struct SeedOptions {
     /// Multiplies every cell's seed probability (clamped to 1). The default gives tens of
     /// thousands of seeds on a 256^3 CT surface, the paper's range of 20K to 50K strokes.
-    double density = 0.25;
+    double density = 0.15;
     /// Regions whose largest |mean curvature| times the voxel size is below this are skipped:
     /// on (nearly) planar parts no meaningful principal directions exist. 0 keeps them all.
     double minMeanCurvature = 2e-3;
@@ -43,6 +43,10 @@ struct SeedStats {
     std::size_t cellsDrawn = 0;      ///< cells whose hash fell under their probability
     std::size_t dropped = 0;         ///< drawn cells whose seed could not reach the surface
 };
+
+/// A uniform number in [0, 1) from a cell and a user seed (splitmix64 finaliser): the same
+/// cell always draws the same number, whatever the view, thread count or walk order.
+double cellHash(const openvdb::Coord& cell, std::uint64_t userSeed);
 
 /// The probability of a seed in a cell of a level-1 region with these statistics; gradient
 /// normalised by the largest in the volume, mean curvature by 0.2 per voxel (a radius of

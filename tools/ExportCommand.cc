@@ -1,0 +1,56 @@
+// `vdb_hatch export`: a stroke file as OBJ or PLY for other tools.
+#include <iostream>
+#include <memory>
+
+#include <vdbhatch/AtomicFile.h>
+#include <vdbhatch/Error.h>
+#include <vdbhatch/StrokeExport.h>
+#include <vdbhatch/StrokeFile.h>
+
+#include "Commands.h"
+#include "VolumeOptions.h"
+
+namespace vdbhatch::cli {
+
+namespace {
+
+struct ExportCommandOptions {
+    std::string input, output, format;
+};
+
+bool endsWith(const std::string& s, const std::string& suffix) {
+    return s.size() >= suffix.size() &&
+           std::equal(suffix.rbegin(), suffix.rend(), s.rbegin(),
+                      [](char a, char b) { return std::tolower(a) == std::tolower(b); });
+}
+
+}  // namespace
+
+Runner addExportCommand(CLI::App& cmd) {
+    auto o = std::make_shared<ExportCommandOptions>();
+    cmd.add_option("STROKES", o->input, "stroke file written by `vdb_hatch hatch`")->required();
+    cmd.add_option("-o,--output", o->output, "output file: .obj or .ply")->required();
+    cmd.add_option("--format", o->format, "obj or ply (default: from the output's extension)");
+    return [o] {
+        std::string format = o->format;
+        if (format.empty()) {
+            if (endsWith(o->output, ".obj")) format = "obj";
+            else if (endsWith(o->output, ".ply")) format = "ply";
+            else throw usageError("cannot tell the format of '" + o->output +
+                                  "' from its extension: use .obj or .ply, or --format");
+        }
+        if (format != "obj" && format != "ply") {
+            throw usageError("--format must be obj or ply, not '" + format + "'");
+        }
+        checkOutputPath(o->output, o->input);
+        const StrokeSet set = readStrokeFile(o->input);
+        writeOutput(o->output, o->input, [&](std::ostream& out) {
+            if (format == "obj") writeObj(out, set);
+            else writePly(out, set);
+        });
+        std::cerr << set.strokes.size() << " strokes, " << set.positions.size() << " points -> "
+                  << o->output << "\n";
+    };
+}
+
+}  // namespace vdbhatch::cli

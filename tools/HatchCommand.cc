@@ -1,0 +1,289 @@
+// `vdb_hatch hatch`: the converter's main job, volume in, stroke file out.
+#include <tbb/global_control.h>
+
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <iostream>
+#include <memory>
+#include <sstream>
+
+#include <vdbhatch/AtomicFile.h>
+#include <vdbhatch/Error.h>
+#include <vdbhatch/Hatching.h>
+#include <vdbhatch/KernelChoice.h>
+#include <vdbhatch/StrokeFile.h>
+
+#include "Commands.h"
+#include "Progress.h"
+#include "VolumeOptions.h"
+
+namespace vdbhatch::cli {
+
+namespace {
+
+/// Options given in world units; NaN where the user left the voxel-based default.
+struct Lengths {
+    double tolerance = NAN, minStep = NAN, maxStep = NAN, minLength = NAN, maxLength = NAN;
+    double minAnisotropy = NAN;  ///< 1 / world units
+};
+
+struct HatchCommandOptions {
+    VolumeOptions volume;
+    KernelOption kernel;
+    double iso = NAN;
+    std::string output, report;
+    int threads = 0;
+    bool quiet = false, noCross = false;
+    std::vector<double> light;
+    std::string orientation = "seed", field = "cached";
+    SeedOptions seeds;
+    Lengths lengths;
+    TraceOptions trace;  // angles and counts; lengths come from Lengths
+};
+
+double secondsSince(std::chrono::steady_clock::time_point t0) {
+    return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+}
+
+void requirePositive(double v, const char* name) {
+    if (!std::isnan(v) && !(v > 0.0 && std::isfinite(v))) {
+        throw usageError(std::string(name) + " must be a positive number");
+    }
+}
+
+/// Checks every option before any work, so a typo costs nothing.
+void checkOptions(const HatchCommandOptions& o) {
+    if (!std::isfinite(o.iso)) throw usageError("--iso must be a finite number");
+    if (!(o.seeds.density >= 0.0) || !std::isfinite(o.seeds.density)) {
+        throw usageError("--density must be a non-negative number");
+    }
+    if (!(o.seeds.minMeanCurvature >= 0.0)) throw usageError("--min-curvature must be >= 0");
+    const Lengths& l = o.lengths;
+    requirePositive(l.tolerance, "--tolerance");
+    requirePositive(l.minStep, "--min-step");
+    requirePositive(l.maxStep, "--max-step");
+    requirePositive(l.maxLength, "--max-length");
+    if (!std::isnan(l.minLength) && !(l.minLength >= 0.0 && std::isfinite(l.minLength))) {
+        throw usageError("--min-length must be a non-negative number");
+    }
+    if (!std::isnan(l.minAnisotropy) && !(l.minAnisotropy >= 0.0 && std::isfinite(l.minAnisotropy))) {
+        throw usageError("--min-anisotropy must be a non-negative number");
+    }
+    if (!(o.trace.maxTurnDegrees > 0.0 && o.trace.maxTurnDegrees <= 180.0)) {
+        throw usageError("--max-turn must be in (0, 180] degrees");
+    }
+    if (!(o.trace.crossAngleDegrees >= 0.0 && o.trace.crossAngleDegrees <= 180.0)) {
+        throw usageError("--cross-angle must be in [0, 180] degrees");
+    }
+    if (!(o.trace.crossLength > 0.0 && o.trace.crossLength <= 1.0)) {
+        throw usageError("--cross-length must be in (0, 1]");
+    }
+    if (!o.light.empty()) {
+        const openvdb::Vec3d L(o.light[0], o.light[1], o.light[2]);
+        if (!std::isfinite(L.length()) || !(L.length() > 0.0)) {
+            throw usageError("--light must be a non-zero, finite direction");
+        }
+    }
+    if (o.threads < 0) throw usageError("--threads must be >= 0");
+    if (o.orientation != "seed" && o.orientation != "cylindrical") {
+        throw usageError("--orientation must be seed or cylindrical, not '" + o.orientation + "'");
+    }
+    if (o.field != "cached" && o.field != "exact") {
+        throw usageError("--field must be cached or exact, not '" + o.field + "'");
+    }
+    checkOutputPath(o.output, o.volume.path);
+    if (!o.report.empty()) checkOutputPath(o.report, o.volume.path);
+}
+
+/// TraceOptions for the loaded grid: voxel-based defaults, then what the user gave.
+TraceOptions resolveTrace(const HatchCommandOptions& o, const openvdb::FloatGrid& grid) {
+    TraceOptions t = TraceOptions::forGrid(grid);
+    auto set = [](double& field, double v) {
+        if (!std::isnan(v)) field = v;
+    };
+    set(t.tolerance, o.lengths.tolerance);
+    set(t.minStep, o.lengths.minStep);
+    set(t.maxStep, o.lengths.maxStep);
+    set(t.minLength, o.lengths.minLength);
+    set(t.maxLength, o.lengths.maxLength);
+    set(t.minAnisotropy, o.lengths.minAnisotropy);
+    if (t.minStep > t.maxStep) throw usageError("--min-step must not exceed --max-step");
+    t.maxTurnDegrees = o.trace.maxTurnDegrees;
+    t.crossHatch = !o.noCross;
+    if (!o.light.empty()) t.light = openvdb::Vec3d(o.light[0], o.light[1], o.light[2]);
+    t.crossAngleDegrees = o.trace.crossAngleDegrees;
+    t.crossLength = o.trace.crossLength;
+    t.maxSeeds = o.trace.maxSeeds;
+    t.orientation = o.orientation == "cylindrical" ? StrokeOrientation::Cylindrical
+                                                  : StrokeOrientation::Seed;
+    t.field = o.field == "exact" ? FieldMode::Exact : FieldMode::Cached;
+    return t;
+}
+
+struct Summary {
+    std::size_t strokes = 0, crosses = 0, points = 0, bytes = 0;
+    double loadSeconds = 0, writeSeconds = 0, totalSeconds = 0;
+};
+
+std::string jsonString(const std::string& s) {
+    std::string r = "\"";
+    for (char c : s) {
+        if (c == '"' || c == '\\') {
+            r += '\\';
+            r += c;
+        } else if (static_cast<unsigned char>(c) < 0x20) {
+            char buf[8];
+            std::snprintf(buf, sizeof(buf), "\\u%04x", c);
+            r += buf;
+        } else {
+            r += c;
+        }
+    }
+    return r + "\"";
+}
+
+void writeReport(std::ostream& out, const HatchCommandOptions& o, const Volume& volume,
+                 const HatchReport& r, const Summary& s, const std::string& options) {
+    const TraceStats& t = r.traceStats;
+    const double segments = s.strokes ? double(s.points - s.strokes) / double(s.strokes) : 0.0;
+    out << "{\n  \"input\": " << jsonString(o.volume.path) << ",\n  \"grid\": "
+        << jsonString(volume.name) << ",\n  \"iso\": " << o.iso << ",\n  \"polarity\": \""
+        << (volume.polarity == Polarity::LevelSet ? "levelset" : "density") << "\",\n"
+        << "  \"output\": " << jsonString(o.output) << ",\n  \"options\": " << options << ",\n"
+        << "  \"seeds\": " << r.seeds << ",\n  \"strokes\": " << s.strokes
+        << ",\n  \"cross_hatches\": " << s.crosses << ",\n  \"points\": " << s.points
+        << ",\n  \"mean_segments_per_stroke\": " << segments << ",\n  \"bytes\": " << s.bytes
+        << ",\n  \"seeds_without_stroke\": " << t.seedsWithout
+        << ",\n  \"strokes_too_short\": " << t.tooShort << ",\n  \"steps\": " << t.steps
+        << ",\n  \"rejected_steps\": " << t.rejected << ",\n  \"field_samples\": " << t.fieldSamples
+        << ",\n  \"cache_blocks\": " << t.cacheBlocks << ",\n  \"cache_bytes\": " << t.cacheBytes
+        << ",\n  \"stops\": {";
+    for (std::size_t i = 0; i < t.stops.size(); ++i) {
+        out << (i ? ", " : "") << '"' << stopReasonName(StopReason(i)) << "\": " << t.stops[i];
+    }
+    out << "},\n  \"seconds\": {\"load\": " << s.loadSeconds << ", \"hierarchy\": "
+        << r.hierarchySeconds << ", \"seeding\": " << r.seedingSeconds << ", \"tracing\": "
+        << r.tracingSeconds << ", \"write\": " << s.writeSeconds << ", \"total\": "
+        << s.totalSeconds << "}\n}\n";
+}
+
+}  // namespace
+
+Runner addHatchCommand(CLI::App& cmd) {
+    auto o = std::make_shared<HatchCommandOptions>();
+    o->volume.addTo(cmd);
+    o->kernel.addTo(cmd, "chosen from the data, as `vdb_hatch info` prints");
+    cmd.add_option("--iso", o->iso, "iso-value of the surface to hatch")->required();
+    cmd.add_option("-o,--output", o->output, "stroke file to write (.strokes, docs/FORMAT.md)")
+        ->required();
+    cmd.add_option("--report", o->report, "also write the summary as JSON to this file");
+    cmd.add_option("--threads", o->threads, "worker threads (default 0: all cores)")
+        ->capture_default_str();
+    cmd.add_flag("--quiet", o->quiet, "no progress display and no summary");
+    cmd.add_option("--density", o->seeds.density, "multiplier on every cell's seed probability")
+        ->capture_default_str();
+    cmd.add_flag("--dense", o->seeds.dense, "a seed in every cell the surface passes through");
+    cmd.add_option("--min-curvature", o->seeds.minMeanCurvature,
+                   "skip regions whose max |mean curvature| x voxel size is below this")
+        ->capture_default_str();
+    cmd.add_option("--seed", o->seeds.userSeed, "user seed of the per-cell hash")
+        ->capture_default_str();
+    cmd.add_option("--max-strokes", o->trace.maxSeeds,
+                   "trace at most this many seeds, an even and stable subset (0: no limit)")
+        ->capture_default_str();
+    cmd.add_option("--max-length", o->lengths.maxLength,
+                   "longest stroke, world units (default: 12 voxels)");
+    cmd.add_option("--min-length", o->lengths.minLength,
+                   "shorter strokes are dropped, world units (default: 2 voxels)");
+    cmd.add_option("--tolerance", o->lengths.tolerance,
+                   "RK4(3) error bound per step, world units (default: 0.01 voxel)");
+    cmd.add_option("--min-step", o->lengths.minStep, "smallest step, world units (default: 0.05 voxel)");
+    cmd.add_option("--max-step", o->lengths.maxStep, "largest step, world units (default: 2 voxels)");
+    cmd.add_option("--min-anisotropy", o->lengths.minAnisotropy,
+                   "strokes only where |k1 - k2| is at least this, 1 / world units (default: "
+                   "1 / 16 voxels); 0 hatches wherever the directions are defined");
+    cmd.add_option("--max-turn", o->trace.maxTurnDegrees,
+                   "end a stroke where its direction turned this many degrees from the seed's")
+        ->capture_default_str();
+    cmd.add_flag("--no-cross", o->noCross, "no cross-hatches");
+    cmd.add_option("--light", o->light,
+                   "direction towards the light, world space (default 0.4 0.6 0.7)")
+        ->expected(3);
+    cmd.add_option("--cross-angle", o->trace.crossAngleDegrees,
+                   "cross-hatch seeds whose normal is more than this many degrees from the light")
+        ->capture_default_str();
+    cmd.add_option("--cross-length", o->trace.crossLength,
+                   "cross-hatch length as a fraction of --max-length")
+        ->capture_default_str();
+    cmd.add_option("--orientation", o->orientation,
+                   "forward direction of each stroke: seed (the field's sign at the seed) or "
+                   "cylindrical (circles around the world z axis, the paper's reference field)")
+        ->capture_default_str();
+    cmd.add_option("--field", o->field,
+                   "cached (kernel at voxels of the blocks strokes visit, trilinear between) or "
+                   "exact (kernel at every sample; slower)")
+        ->capture_default_str();
+    return [o] {
+        checkOptions(*o);
+        const std::optional<KernelSpec> chosen = o->kernel.parse();
+        std::unique_ptr<tbb::global_control> threads;
+        if (o->threads > 0) {
+            threads = std::make_unique<tbb::global_control>(
+                tbb::global_control::max_allowed_parallelism, static_cast<std::size_t>(o->threads));
+        }
+        const auto start = std::chrono::steady_clock::now();
+        ProgressLine line(o->quiet);
+        line.update("load", 0.0);
+        Summary summary;
+        const Volume volume = o->volume.load();
+        summary.loadSeconds = secondsSince(start);
+
+        HatchOptions options;
+        options.kernel = chosen ? *chosen : defaultKernel(volume);
+        options.seeds = o->seeds;
+        options.trace = resolveTrace(*o, *volume.grid);
+        HatchReport report;
+        StrokeSet set = hatchVolume(volume, o->iso, options, &report,
+                                    [&](HatchStage s, double f) { line.update(hatchStageName(s), f); });
+        line.update("write", 0.0);
+        auto t0 = std::chrono::steady_clock::now();
+        const std::vector<unsigned char> bytes = encodeStrokeFile(set);
+        AtomicFile file(o->output, o->volume.path);
+        file.stream().write(reinterpret_cast<const char*>(bytes.data()),
+                            static_cast<std::streamsize>(bytes.size()));
+        file.commit();
+        summary.writeSeconds = secondsSince(t0);
+        summary.totalSeconds = secondsSince(start);
+        line.finish();
+        summary.strokes = set.strokes.size();
+        summary.crosses = set.crossCount();
+        summary.points = set.positions.size();
+        summary.bytes = bytes.size();
+        if (!o->report.empty()) {
+            writeOutput(o->report, o->volume.path, [&](std::ostream& out) {
+                writeReport(out, *o, volume, report, summary, set.source.options);
+            });
+        }
+        if (report.seeds == 0) {
+            std::cerr << "warning: no seeds on the surface at iso " << o->iso
+                      << " (is it inside the data range? `vdb_hatch info` prints the range)\n";
+        }
+        if (o->quiet) return;
+        const double segments =
+            summary.strokes ? double(summary.points - summary.strokes) / double(summary.strokes) : 0.0;
+        char buf[512];
+        std::snprintf(buf, sizeof(buf),
+                      "%zu strokes (%zu cross-hatches) from %zu seeds, %zu points, %.1f segments "
+                      "per stroke, %zu bytes -> %s\n"
+                      "kernel %s; seconds: load %.3f, hierarchy %.3f, seeding %.3f, tracing %.3f, "
+                      "write %.3f, total %.3f\n",
+                      summary.strokes, summary.crosses, report.seeds, summary.points, segments,
+                      summary.bytes, o->output.c_str(), options.kernel.name().c_str(),
+                      summary.loadSeconds, report.hierarchySeconds, report.seedingSeconds,
+                      report.tracingSeconds, summary.writeSeconds, summary.totalSeconds);
+        std::cerr << buf;
+    };
+}
+
+}  // namespace vdbhatch::cli

@@ -1,0 +1,41 @@
+#include "StrokeSet.h"
+
+#include <algorithm>
+#include <cmath>
+
+namespace vdbhatch {
+
+NormalCone coneOfNormals(const openvdb::Vec3f* normals, std::size_t count) {
+    NormalCone cone;
+    if (count == 0) return cone;
+    openvdb::Vec3d sum(0.0);
+    for (std::size_t i = 0; i < count; ++i) sum += openvdb::Vec3d(normals[i]);
+    const double len = sum.length();
+    if (!(len > 1e-6 * double(count))) {
+        cone.axis = normals[0];
+        cone.cosHalfAngle = -1.f;
+        return cone;
+    }
+    cone.axis = openvdb::Vec3f(sum / len);
+    double lowest = 1.0;
+    for (std::size_t i = 0; i < count; ++i) {
+        lowest = std::min(lowest, double(normals[i].dot(cone.axis)));
+    }
+    // Widen by 1e-5 so a float dot product on either side of this one still passes.
+    cone.cosHalfAngle = static_cast<float>(std::max(-1.0, lowest - 1e-5));
+    return cone;
+}
+
+std::size_t StrokeSet::crossCount() const {
+    return static_cast<std::size_t>(std::count_if(strokes.begin(), strokes.end(), [](const Stroke& s) {
+        return s.kind == StrokeKind::Cross;
+    }));
+}
+
+openvdb::BBoxd StrokeSet::bounds() const {
+    openvdb::BBoxd box;  // empty: min = +max, max = -max
+    for (const openvdb::Vec3d& p : positions) box.expand(p);
+    return box;
+}
+
+}  // namespace vdbhatch
