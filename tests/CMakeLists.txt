@@ -3,7 +3,7 @@ find_package(GTest REQUIRED)
 # One test executable for every suite (STYLE: Tests), run by ctest through gtest discovery.
 file(GLOB TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/Test*.cc)
 add_executable(vdbhatch_tests ${TEST_SOURCES})
-target_link_libraries(vdbhatch_tests PRIVATE vdbhatch GTest::gtest GTest::gtest_main)
+target_link_libraries(vdbhatch_tests PRIVATE vdbhatch GTest::gtest GTest::gtest_main ZLIB::ZLIB)
 target_compile_definitions(vdbhatch_tests PRIVATE
     VDBHATCH_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
     VDBHATCH_CLI="$<TARGET_FILE:vdb_hatch>")

@@ -97,8 +97,8 @@ void checkOptions(const HatchCommandOptions& o) {
 }
 
 /// TraceOptions for the loaded grid: voxel-based defaults, then what the user gave.
-TraceOptions resolveTrace(const HatchCommandOptions& o, const openvdb::FloatGrid& grid) {
-    TraceOptions t = TraceOptions::forGrid(grid);
+TraceOptions resolveTrace(const HatchCommandOptions& o, const Volume& volume) {
+    TraceOptions t = TraceOptions::forVolume(volume);
     auto set = [](double& field, double v) {
         if (!std::isnan(v)) field = v;
     };
@@ -202,7 +202,8 @@ Runner addHatchCommand(CLI::App& cmd) {
     cmd.add_option("--max-step", o->lengths.maxStep, "largest step, world units (default: 2 voxels)");
     cmd.add_option("--min-anisotropy", o->lengths.minAnisotropy,
                    "strokes only where |k1 - k2| is at least this, 1 / world units (default: "
-                   "1 / 16 voxels); 0 hatches wherever the directions are defined");
+                   "1 / 16 voxels for quantized or noisy data, 1 / 256 voxels otherwise); 0 "
+                   "hatches wherever the directions are defined");
     cmd.add_option("--max-turn", o->trace.maxTurnDegrees,
                    "end a stroke where its direction turned this many degrees from the seed's")
         ->capture_default_str();
@@ -242,7 +243,7 @@ Runner addHatchCommand(CLI::App& cmd) {
         HatchOptions options;
         options.kernel = chosen ? *chosen : defaultKernel(volume);
         options.seeds = o->seeds;
-        options.trace = resolveTrace(*o, *volume.grid);
+        options.trace = resolveTrace(*o, volume);
         HatchReport report;
         StrokeSet set = hatchVolume(volume, o->iso, options, &report,
                                     [&](HatchStage s, double f) { line.update(hatchStageName(s), f); });

@@ -8,6 +8,8 @@
 #include <cmath>
 #include <mutex>
 
+#include "KernelChoice.h"
+
 namespace vdbhatch {
 
 using openvdb::Vec3d;
@@ -21,9 +23,18 @@ TraceOptions TraceOptions::forGrid(const openvdb::FloatGrid& grid) {
     o.maxStep = 2.0 * voxel;
     o.maxLength = 12.0 * voxel;
     o.minLength = 2.0 * voxel;
-    o.frontOffset = 0.02 * voxel;
+    o.frontOffset = 0.03 * voxel;
     o.chordTolerance = 0.02 * voxel;
-    o.minAnisotropy = 1.0 / (16.0 * voxel);
+    o.minAnisotropy = 1.0 / (256.0 * voxel);
+    return o;
+}
+
+TraceOptions TraceOptions::forVolume(const Volume& volume) {
+    TraceOptions o = forGrid(*volume.grid);
+    const DataTraits traits = analyzeData(volume);
+    if (traits.quantized || traits.noise > 0.25 * traits.step) {
+        o.minAnisotropy = 1.0 / (16.0 * LinearMap(volume.grid->transform()).minVoxelSize());
+    }
     return o;
 }
 
@@ -87,13 +98,17 @@ struct Side {
 template <class F>
 class Tracer {
 public:
-    Tracer(F field, const Volume& volume, double iso, const TraceOptions& o)
+    Tracer(F field, const Volume& volume, double iso, const KernelSpec& kernel,
+           const TraceOptions& o)
         : mField(std::move(field)), mOptions(o), mIso(iso),
           mOutside(volume.polarity == Polarity::LevelSet ? 1.0 : -1.0),
           mCosTurn(std::cos(o.maxTurnDegrees * M_PI / 180.0)) {
+        // The volume's edge: where the kernel (and the trilinear cell of the cached field)
+        // would reach past the active voxels and see background instead of data.
         const openvdb::CoordBBox box = volume.grid->evalActiveVoxelBoundingBox();
-        mIndexMin = box.min().asVec3d();
-        mIndexMax = box.max().asVec3d();
+        const double margin = kernel.voxelRadius() + 1.0;
+        mIndexMin = box.min().asVec3d() + Vec3d(margin);
+        mIndexMax = box.max().asVec3d() - Vec3d(margin);
         const double l = o.light.length();
         mLight = l > 0.0 ? o.light / l : Vec3d(0, 0, 1);
         mCosCross = std::cos(o.crossAngleDegrees * M_PI / 180.0);
@@ -108,7 +123,7 @@ public:
         mField.sample(p, Principal::Major, Vec3d(0.0), s);
         ++stats.fieldSamples;
         if (s.lost() || !project(p, s, Principal::Major, Vec3d(0.0)) || !s.hasDirection() ||
-            s.anisotropy < mOptions.minAnisotropy) {
+            s.anisotropy < mOptions.minAnisotropy || !insideVolume(p)) {
             ++stats.seedsWithout;
             return;
         }
@@ -169,7 +184,8 @@ private:
     }
 
     /// Newton steps along the gradient onto the offset surface frontOffset outside the
-    /// iso-surface, accepting within half the offset (so strictly outside); @a s is the sample at @a p on
+    /// iso-surface, accepting within a third of it (so at least 2/3 of it outside, which the
+    /// chord tolerance leaves room for); @a s is the sample at @a p on
     /// entry and on exit.
     bool project(Vec3d& p, FieldSample& s, Principal which, const Vec3d& reference) {
         const Vec3d start = p;
@@ -178,7 +194,7 @@ private:
             if (!(g2 > 0.0) || !std::isfinite(g2)) return false;
             const double g = std::sqrt(g2);
             const double miss = s.value - (mIso + mOutside * mOptions.frontOffset * g);
-            if (std::abs(miss) <= 0.5 * mOptions.frontOffset * g) return true;
+            if (std::abs(miss) <= mOptions.frontOffset * g / 3.0) return true;
             const Vec3d delta = s.gradient * (miss / g2);
             p -= delta;
             if ((p - start).length() > mOptions.maxStep) return false;
@@ -308,10 +324,11 @@ void addStroke(const Traced& t, StrokeSet& set) {
 template <class F>
 std::vector<SeedStrokes> traceAll(F prototypeField, const Volume& volume,
                                   const std::vector<Seed>& seeds, double iso,
-                                  const TraceOptions& options, TraceStats& total,
+                                  const KernelSpec& kernel, const TraceOptions& options,
+                                  TraceStats& total,
                                   const std::function<void(double)>& progress) {
     std::vector<SeedStrokes> out(seeds.size());
-    const Tracer<F> prototype(std::move(prototypeField), volume, iso, options);
+    const Tracer<F> prototype(std::move(prototypeField), volume, iso, kernel, options);
     tbb::enumerable_thread_specific<Tracer<F>> tracers(prototype);
     std::atomic<std::size_t> done{0};
     std::mutex progressMutex;
@@ -350,11 +367,11 @@ StrokeSet traceStrokes(const Volume& volume, const std::vector<Seed>& allSeeds, 
     total.seeds = seeds.size();
     std::vector<SeedStrokes> traced;
     if (options.field == FieldMode::Exact) {
-        traced = traceAll(ExactField(volume, kernel, curvature), volume, seeds, iso, options,
-                          total, progress);
+        traced = traceAll(ExactField(volume, kernel, curvature), volume, seeds, iso, kernel,
+                          options, total, progress);
     } else {
         FieldCache cache(volume, kernel, curvature);
-        traced = traceAll(CachedField(cache), volume, seeds, iso, options, total, progress);
+        traced = traceAll(CachedField(cache), volume, seeds, iso, kernel, options, total, progress);
         total.cacheBlocks = cache.blockCount();
         total.cacheBytes = cache.bytes();
     }

@@ -53,9 +53,13 @@ struct TraceOptions {
     std::size_t maxSeeds = 0;  ///< trace at most this many seeds (an even, stable subset); 0 all
 
     /// Defaults for @a grid: tolerance 0.01 voxel, steps 0.05 to 2 voxels, strokes 2 to 12
-    /// voxels, points 0.02 voxel outside, chords within 0.02 voxel, anisotropy at least
-    /// 1 / (16 voxels).
+    /// voxels, points 0.03 voxel outside (0.02 to 0.04), chords within 0.02 voxel, anisotropy
+    /// at least 1 / (256 voxels).
     static TraceOptions forGrid(const openvdb::FloatGrid& grid);
+    /// forGrid() with the anisotropy floor raised to 1 / (16 voxels) where the data is
+    /// quantized or noisy (analyzeData()): there curvature noise, not shape, sets the
+    /// directions on flat and gently curved parts.
+    static TraceOptions forVolume(const Volume& volume);
 };
 
 /// Why strokes ended, per side traced (a stroke has two sides, a closed one one).
