@@ -32,6 +32,9 @@ struct Walker {
     DerivativeSampler sampler;
     openvdb::FloatGrid::ConstAccessor values;
     std::vector<Seed> seeds;
+    std::vector<std::pair<Coord, RegionStats>> candidates;  ///< level-1 regions to seed
+    double gradientScale = 0.0;  ///< the largest |gradient| among all candidates
+    double meanWeight = 0.0;     ///< seedWeight's mean over every surface cell
     SeedStats stats;
 
     Walker(const Volume& v, const StatisticsHierarchy& hh, const SeedOptions& o, double isoValue,
@@ -55,22 +58,21 @@ struct Walker {
         RegionStats s;
         if (!enter(l, r, s)) return;
         if (l == 1) {
-            seedRegion(r, s);
+            candidates.emplace_back(r, s);
             return;
         }
         const Coord c(2 * r[0], 2 * r[1], 2 * r[2]);
         for (int i = 0; i < 8; ++i) walk(l - 1, c.offsetBy(i >> 2, (i >> 1) & 1, i & 1));
     }
 
-    /// The eight cells of a level-1 region: those the iso-surface crosses draw their seed.
-    void seedRegion(const Coord& r, const RegionStats& s) {
+    /// The cells of a level-1 region the iso-surface crosses, as a bit per cell.
+    unsigned surfaceCells(const Coord& r) {
         const Coord v0(2 * r[0], 2 * r[1], 2 * r[2]);
         float corner[3][3][3];
         for (int x = 0; x < 3; ++x)
             for (int y = 0; y < 3; ++y)
                 for (int z = 0; z < 3; ++z) corner[x][y][z] = values.getValue(v0.offsetBy(x, y, z));
-        const double p =
-            options.dense ? 1.0 : seedProbability(s, h, voxel, options);
+        unsigned mask = 0;
         for (int i = 0; i < 8; ++i) {
             const int cx = i >> 2, cy = (i >> 1) & 1, cz = i & 1;
             float lo = corner[cx][cy][cz], hi = lo;
@@ -79,9 +81,21 @@ struct Walker {
                 lo = std::min(lo, v);
                 hi = std::max(hi, v);
             }
-            if (!(lo <= iso && iso <= hi) || lo == hi) continue;
-            ++stats.cellsWithSurface;
-            const Coord cell = v0.offsetBy(cx, cy, cz);
+            if (lo <= iso && iso <= hi && lo != hi) mask |= 1u << i;
+        }
+        return mask;
+    }
+
+    /// Second pass: each surface cell of the region draws its seed.
+    void seedRegion(const Coord& r, const RegionStats& s) {
+        const unsigned mask = surfaceCells(r);
+        if (!mask) return;
+        const double p = options.dense ? 1.0
+                                       : seedProbability(s, gradientScale, meanWeight, voxel, options);
+        const Coord v0(2 * r[0], 2 * r[1], 2 * r[2]);
+        for (int i = 0; i < 8; ++i) {
+            if (!(mask & (1u << i))) continue;
+            const Coord cell = v0.offsetBy(i >> 2, (i >> 1) & 1, i & 1);
             if (cellHash(cell, options.userSeed) >= p) continue;
             ++stats.cellsDrawn;
             Seed seed;
@@ -136,12 +150,17 @@ double cellHash(const Coord& c, std::uint64_t userSeed) {
     return double(z >> 11) * (1.0 / 9007199254740992.0);
 }
 
-double seedProbability(const RegionStats& region, const StatisticsHierarchy& h, double voxel,
-                       const SeedOptions& options) {
-    const double gmax = h.gradientQuantizer().decode(255);
-    const double g = gmax > 0.0 ? std::min(1.0, region.maxGradient / gmax) : 0.0;
+double seedWeight(const RegionStats& region, double gradientScale, double voxel) {
+    const double g = gradientScale > 0.0 ? std::min(1.0, region.maxGradient / gradientScale) : 0.0;
     const double k = std::min(1.0, region.maxMeanCurvature * voxel / 0.2);
-    return std::clamp(options.density * std::sqrt(g) * (0.25 + 0.75 * k), 0.0, 1.0);
+    return std::sqrt(g) * (0.25 + 0.75 * k);
+}
+
+double seedProbability(const RegionStats& region, double gradientScale, double meanWeight,
+                       double voxel, const SeedOptions& options) {
+    if (!(meanWeight > 0.0)) return 0.0;
+    const double w = seedWeight(region, gradientScale, voxel);
+    return std::clamp(options.density * w / meanWeight, 0.0, 1.0);
 }
 
 std::vector<Seed> placeSeeds(const Volume& volume, const StatisticsHierarchy& hierarchy,
@@ -174,12 +193,51 @@ std::vector<Seed> placeSeeds(const Volume& volume, const StatisticsHierarchy& hi
                               w.walk(l, regions[i]);
                           }
                       });
+    // Gradients are weighed against the steepest part of this surface, not of the whole
+    // volume: a faint iso-surface (an orbital's outer shell beside its peak) gets its share.
+    std::vector<std::pair<Coord, RegionStats>> candidates;
+    for (Walker& w : walkers) {
+        candidates.insert(candidates.end(), w.candidates.begin(), w.candidates.end());
+        w.candidates.clear();
+    }
+    double gradientScale = 0.0;
+    for (const auto& c : candidates) gradientScale = std::max(gradientScale, c.second.maxGradient);
+    for (Walker& w : walkers) w.gradientScale = gradientScale;
+    // Density is the mean probability over the surface's cells; the weights shape it. Counts
+    // per candidate in parallel, summed in candidate order so the mean has the same bits for
+    // any thread count.
+    std::vector<unsigned char> counts(candidates.size());
+    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, candidates.size(), 64),
+                      [&](const tbb::blocked_range<std::size_t>& range) {
+                          Walker& w = walkers.local();
+                          for (std::size_t i = range.begin(); i != range.end(); ++i) {
+                              counts[i] = static_cast<unsigned char>(
+                                  __builtin_popcount(w.surfaceCells(candidates[i].first)));
+                          }
+                      });
+    double weightSum = 0.0;
+    std::size_t surfaceCells = 0;
+    for (std::size_t i = 0; i < candidates.size(); ++i) {
+        surfaceCells += counts[i];
+        weightSum += counts[i] * seedWeight(candidates[i].second, gradientScale, top.voxel);
+    }
+    const double meanWeight = surfaceCells ? weightSum / double(surfaceCells) : 0.0;
+    for (Walker& w : walkers) w.meanWeight = meanWeight;
+    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, candidates.size(), 64),
+                      [&](const tbb::blocked_range<std::size_t>& range) {
+                          Walker& w = walkers.local();
+                          w.gradientScale = gradientScale;
+                          w.meanWeight = meanWeight;
+                          for (std::size_t i = range.begin(); i != range.end(); ++i) {
+                              w.seedRegion(candidates[i].first, candidates[i].second);
+                          }
+                      });
     std::vector<Seed> seeds;
     SeedStats total;
+    total.cellsWithSurface = surfaceCells;
     for (Walker& w : walkers) {
         seeds.insert(seeds.end(), w.seeds.begin(), w.seeds.end());
         total.regionsVisited += w.stats.regionsVisited;
-        total.cellsWithSurface += w.stats.cellsWithSurface;
         total.cellsDrawn += w.stats.cellsDrawn;
         total.dropped += w.stats.dropped;
     }

@@ -13,9 +13,10 @@
 namespace vdbhatch {
 
 struct SeedOptions {
-    /// Multiplies every cell's seed probability (clamped to 1). The default gives tens of
-    /// thousands of seeds on a 256^3 CT surface, the paper's range of 20K to 50K strokes.
-    double density = 0.15;
+    /// The mean seed probability over the cells the surface passes through: about this
+    /// fraction of them get a seed, more where the surface is steep and bent, fewer where it
+    /// is faint and flat. 0.1 gives 30K seeds on engine.nrrd, the paper's 20K to 50K strokes.
+    double density = 0.1;
     /// Regions whose largest |mean curvature| times the voxel size is below this are skipped:
     /// on (nearly) planar parts no meaningful principal directions exist. 0 keeps them all.
     double minMeanCurvature = 2e-3;
@@ -48,12 +49,17 @@ struct SeedStats {
 /// cell always draws the same number, whatever the view, thread count or walk order.
 double cellHash(const openvdb::Coord& cell, std::uint64_t userSeed);
 
-/// The probability of a seed in a cell of a level-1 region with these statistics; gradient
-/// normalised by the largest in the volume, mean curvature by 0.2 per voxel (a radius of
-/// curvature of 5 voxels or less gives full weight). Deterministic, documented in
-/// docs/SEEDING.md.
-double seedProbability(const RegionStats& region, const StatisticsHierarchy& h, double voxel,
-                       const SeedOptions& options);
+/// The relative seed weight of a level-1 region: sqrt(g) (0.25 + 0.75 k) with g its largest
+/// |gradient| over @a gradientScale (the largest among the regions the surface passes
+/// through) and k its largest |mean curvature| times the voxel size over 0.2 (a radius of
+/// curvature of 5 voxels or less gives full weight).
+double seedWeight(const RegionStats& region, double gradientScale, double voxel);
+
+/// The probability of a seed in each surface cell of a region: density times its weight over
+/// the mean weight of all surface cells, clamped to 1, so that density is the fraction of the
+/// surface's cells that get a seed (less where clamping bites). Documented in docs/SEEDING.md.
+double seedProbability(const RegionStats& region, double gradientScale, double meanWeight,
+                       double voxel, const SeedOptions& options);
 
 /// Places seeds for @a iso, in parallel over regions; the result is sorted by cell so it is
 /// the same for any thread count.

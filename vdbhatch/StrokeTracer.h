@@ -50,7 +50,10 @@ struct TraceOptions {
     double crossLength = 0.6;         ///< cross-hatch length over maxLength
     StrokeOrientation orientation = StrokeOrientation::Seed;
     FieldMode field = FieldMode::Cached;
-    std::size_t maxSeeds = 0;  ///< trace at most this many seeds (an even, stable subset); 0 all
+    /// Trace at most this many seeds (an even, stable subset; 0: all). The default is the
+    /// paper's upper count: beyond it a drawing turns grey, and noisy surfaces (skin in CT,
+    /// whose speckle has a huge area) would otherwise flood the file.
+    std::size_t maxSeeds = 50000;
 
     /// Defaults for @a grid: tolerance 0.01 voxel, steps 0.05 to 2 voxels, strokes 2 to 12
     /// voxels, points 0.03 voxel outside (0.02 to 0.04), chords within 0.02 voxel, anisotropy
