@@ -140,35 +140,30 @@ void CachedField::sample(const Vec3d& p, Principal which, const Vec3d& reference
         w[i] = ((i >> 2) ? f[0] : 1.0 - f[0]) * (((i >> 1) & 1) ? f[1] : 1.0 - f[1]) *
                ((i & 1) ? f[2] : 1.0 - f[2]);
     }
-    // Value and gradient from every finite voxel (one without a normal still has both).
-    double value = 0.0;
-    Vec3d gradient(0.0);
+    // One pass: value and gradient from every finite voxel (one without a normal still has
+    // both), curvature from those with a normal, e1 from those with a direction, each signed
+    // to agree with the reference. For e2 = n x e1 the e1 reference is ref x n, since
+    // (n x e1).ref = e1.(ref x n); n from the first voxel is close enough for a sign.
+    const bool major = which == Principal::Major;
+    Vec3d ref = reference;
+    if (!major && ref.lengthSqr() > 0.0) {
+        const Vec3d g0(c[0]->gradient[0], c[0]->gradient[1], c[0]->gradient[2]);
+        ref = ref.cross(mSide * g0);
+    }
+    double value = 0.0, curvature = 0.0, gap = 0.0, curvatureWeight = 0.0, weight = 0.0;
+    Vec3d gradient(0.0), direction(0.0);
     for (int i = 0; i < 8; ++i) {
         const FieldCache::Entry& e = *c[i];
-        if ((e.flags & kNonFinite) && w[i] > 0.0) {
-            out.flags = e.flags;
-            return;
+        if (e.flags & kNonFinite) {
+            if (w[i] > 0.0) {
+                out.flags = e.flags;
+                return;
+            }
+            continue;
         }
         value += w[i] * e.value;
         gradient += w[i] * Vec3d(e.gradient[0], e.gradient[1], e.gradient[2]);
-    }
-    out.value = value;
-    out.gradient = gradient;
-    const double gl = gradient.length();
-    if (!(gl > 0.0) || !std::isfinite(gl)) {
-        out.flags = kNoGradient;
-        return;
-    }
-    out.normal = (mSide / gl) * gradient;
-    // Directions: e1 of the voxels that have one, each signed to agree with the reference.
-    // For e2 = n x e1 the e1 reference is ref x n, since (n x e1).ref = e1.(ref x n).
-    const bool major = which == Principal::Major;
-    Vec3d ref = major ? reference : reference.cross(out.normal);
-    double curvature = 0.0, gap = 0.0, curvatureWeight = 0.0, weight = 0.0;
-    Vec3d direction(0.0);
-    for (int i = 0; i < 8; ++i) {
-        const FieldCache::Entry& e = *c[i];
-        if (e.flags & (kNoGradient | kNonFinite)) continue;
+        if (e.flags & kNoGradient) continue;
         curvature += w[i] * (major ? e.k1 : e.k2);
         gap += w[i] * std::abs(e.k1 - e.k2);
         curvatureWeight += w[i];
@@ -178,6 +173,14 @@ void CachedField::sample(const Vec3d& p, Principal which, const Vec3d& reference
         direction += (d.dot(ref) < 0.0 ? -w[i] : w[i]) * d;
         weight += w[i];
     }
+    out.value = value;
+    out.gradient = gradient;
+    const double gl = gradient.length();
+    if (!(gl > 0.0) || !std::isfinite(gl)) {
+        out.flags = kNoGradient;
+        return;
+    }
+    out.normal = (mSide / gl) * gradient;
     out.curvature = curvatureWeight > 0.0 ? curvature / curvatureWeight : 0.0;
     out.anisotropy = curvatureWeight > 0.0 ? gap / curvatureWeight : 0.0;
     direction -= out.normal * direction.dot(out.normal);

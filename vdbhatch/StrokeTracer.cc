@@ -71,27 +71,19 @@ std::vector<Seed> thinSeeds(const std::vector<Seed>& seeds, std::size_t maxSeeds
 
 namespace {
 
-/// One traced stroke before it joins the set.
-struct Traced {
-    std::vector<Vec3d> positions;
-    std::vector<Vec3f> normals;
-    std::size_t seedIndex = 0;  ///< where the seed sits in positions
-    bool closed = false;
-    StrokeKind kind = StrokeKind::Hatch;
-};
-
-/// The strokes of one seed.
-struct SeedStrokes {
-    Traced hatch, cross;
-    bool hasHatch = false, hasCross = false;
-};
-
 /// One side of a stroke as it grows.
 struct Side {
     std::vector<Vec3d> positions;
     std::vector<Vec3f> normals;
     double length = 0.0;
     bool closed = false;
+
+    void clear() {
+        positions.clear();
+        normals.clear();
+        length = 0.0;
+        closed = false;
+    }
 };
 
 /// Everything one thread needs to trace strokes with field type F.
@@ -117,7 +109,9 @@ public:
         mCentre = 0.5 * (lo + hi);
     }
 
-    void traceSeed(const Seed& seed, SeedStrokes& out) {
+    /// The hatch of @a seed, and its cross-hatch where it faces away from the light, appended
+    /// to @a out.
+    void traceSeed(const Seed& seed, StrokeSet& out) {
         FieldSample s;
         Vec3d p = seed.position;
         mField.sample(p, Principal::Major, Vec3d(0.0), s);
@@ -127,17 +121,14 @@ public:
             ++stats.seedsWithout;
             return;
         }
-        out.hasHatch = trace(p, s, Principal::Major, mOptions.maxLength, mOptions.minLength,
-                             out.hatch);
-        out.hatch.kind = StrokeKind::Hatch;
+        trace(p, s, Principal::Major, mOptions.maxLength, mOptions.minLength, StrokeKind::Hatch, out);
         if (mOptions.crossHatch && s.normal.dot(mLight) < mCosCross) {
             FieldSample c;
             mField.sample(p, Principal::Minor, Vec3d(0.0), c);
             ++stats.fieldSamples;
             if (c.hasDirection()) {
-                out.hasCross = trace(p, c, Principal::Minor, mOptions.crossLength * mOptions.maxLength,
-                                     mOptions.crossLength * mOptions.minLength, out.cross);
-                out.cross.kind = StrokeKind::Cross;
+                trace(p, c, Principal::Minor, mOptions.crossLength * mOptions.maxLength,
+                      mOptions.crossLength * mOptions.minLength, StrokeKind::Cross, out);
             }
         }
     }
@@ -145,42 +136,51 @@ public:
     TraceStats stats;
 
 private:
-    /// Both sides from the projected seed point @a p with field sample @a s.
-    bool trace(const Vec3d& p, const FieldSample& s, Principal which, double maxLength,
-               double minLength, Traced& out) {
+    /// Both sides from the projected seed point @a p with field sample @a s, appended to
+    /// @a out as one stroke unless it is shorter than @a minLength.
+    void trace(const Vec3d& p, const FieldSample& s, Principal which, double maxLength,
+               double minLength, StrokeKind kind, StrokeSet& out) {
         Vec3d forward = s.direction;
         if (mOptions.orientation == StrokeOrientation::Cylindrical) {
             Vec3d ref = Vec3d(0, 0, 1).cross(p - mCentre);
             if (ref.lengthSqr() == 0.0) ref = Vec3d(1, 0, 0);
             if (forward.dot(ref) < 0.0) forward = -forward;
         }
-        Side ahead, behind;
+        mAhead.clear();
+        mBehind.clear();
         FieldSample start = s;
         start.direction = forward;
-        traceSide(p, start, which, 0.5 * maxLength, true, ahead);
-        if (!ahead.closed) {
+        traceSide(p, start, which, 0.5 * maxLength, true, mAhead);
+        if (!mAhead.closed) {
             start.direction = -forward;
-            traceSide(p, start, which, 0.5 * maxLength, false, behind);
+            traceSide(p, start, which, 0.5 * maxLength, false, mBehind);
         }
-        const double length = ahead.length + behind.length;
+        const double length = mAhead.length + mBehind.length;
         if (length < minLength || length <= 0.0) {
             ++stats.tooShort;
-            return false;
+            return;
         }
-        const std::size_t n = behind.positions.size() + 1 + ahead.positions.size();
-        out.positions.reserve(n);
-        out.normals.reserve(n);
-        for (std::size_t i = behind.positions.size(); i-- > 0;) {
-            out.positions.push_back(behind.positions[i]);
-            out.normals.push_back(behind.normals[i]);
-        }
-        out.seedIndex = out.positions.size();
-        out.positions.push_back(p);
-        out.normals.push_back(Vec3f(s.normal));
-        out.positions.insert(out.positions.end(), ahead.positions.begin(), ahead.positions.end());
-        out.normals.insert(out.normals.end(), ahead.normals.begin(), ahead.normals.end());
-        out.closed = ahead.closed;
-        return true;
+        Stroke stroke;
+        stroke.first = static_cast<std::uint32_t>(out.positions.size());
+        stroke.count = static_cast<std::uint32_t>(mBehind.positions.size() + 1 + mAhead.positions.size());
+        stroke.kind = kind;
+        stroke.closed = mAhead.closed;
+        // Texture coordinate: signed arc length from the seed over the whole length.
+        double arc = -mBehind.length;
+        Vec3d last = mBehind.positions.empty() ? p : mBehind.positions.back();
+        auto add = [&](const Vec3d& q, const openvdb::Vec3f& n) {
+            arc += (q - last).length();
+            last = q;
+            out.positions.push_back(q);
+            out.normals.push_back(n);
+            out.texcoords.push_back(static_cast<float>(arc / length));
+        };
+        for (std::size_t i = mBehind.positions.size(); i-- > 0;) add(mBehind.positions[i], mBehind.normals[i]);
+        add(p, openvdb::Vec3f(s.normal));
+        out.texcoords.back() = 0.f;  // the seed, exactly
+        for (std::size_t i = 0; i < mAhead.positions.size(); ++i) add(mAhead.positions[i], mAhead.normals[i]);
+        stroke.cone = coneOfNormals(out.normals.data() + stroke.first, stroke.count);
+        out.strokes.push_back(stroke);
     }
 
     /// Newton steps along the gradient onto the offset surface frontOffset outside the
@@ -294,57 +294,67 @@ private:
     }
 
     F mField;
+    Side mAhead, mBehind;  // scratch, reused stroke after stroke
     const TraceOptions& mOptions;
     double mIso, mOutside, mCosTurn, mCosCross;
     Vec3d mIndexMin, mIndexMax, mLight, mCentre;
 };
 
-void addStroke(const Traced& t, StrokeSet& set) {
-    Stroke s;
-    s.first = static_cast<std::uint32_t>(set.positions.size());
-    s.count = static_cast<std::uint32_t>(t.positions.size());
-    s.kind = t.kind;
-    s.closed = t.closed;
-    s.cone = coneOfNormals(t.normals.data(), t.normals.size());
-    // Arc length from the seed, over the whole length.
-    std::vector<double> arc(t.positions.size(), 0.0);
-    for (std::size_t i = 1; i < t.positions.size(); ++i) {
-        arc[i] = arc[i - 1] + (t.positions[i] - t.positions[i - 1]).length();
+/// Seeds are traced in fixed chunks, each into its own arrays, joined in seed order: the
+/// result has the same bytes for any thread count or schedule.
+constexpr std::size_t kChunk = 256;
+
+/// Appends @a part to @a set (the parts in order), rebasing stroke indices.
+void append(StrokeSet& set, const StrokeSet& part) {
+    const auto base = static_cast<std::uint32_t>(set.positions.size());
+    set.positions.insert(set.positions.end(), part.positions.begin(), part.positions.end());
+    set.normals.insert(set.normals.end(), part.normals.begin(), part.normals.end());
+    set.texcoords.insert(set.texcoords.end(), part.texcoords.begin(), part.texcoords.end());
+    for (Stroke s : part.strokes) {
+        s.first += base;
+        set.strokes.push_back(s);
     }
-    const double total = arc.empty() ? 0.0 : arc.back();
-    const double seedArc = arc[t.seedIndex];
-    for (std::size_t i = 0; i < t.positions.size(); ++i) {
-        set.texcoords.push_back(total > 0.0 ? static_cast<float>((arc[i] - seedArc) / total) : 0.f);
-    }
-    set.positions.insert(set.positions.end(), t.positions.begin(), t.positions.end());
-    set.normals.insert(set.normals.end(), t.normals.begin(), t.normals.end());
-    set.strokes.push_back(s);
 }
 
 template <class F>
-std::vector<SeedStrokes> traceAll(F prototypeField, const Volume& volume,
-                                  const std::vector<Seed>& seeds, double iso,
-                                  const KernelSpec& kernel, const TraceOptions& options,
-                                  TraceStats& total,
-                                  const std::function<void(double)>& progress) {
-    std::vector<SeedStrokes> out(seeds.size());
+void traceAll(F prototypeField, const Volume& volume, const std::vector<Seed>& seeds, double iso,
+              const KernelSpec& kernel, const TraceOptions& options, TraceStats& total,
+              const std::function<void(double)>& progress, StrokeSet& set) {
+    const std::size_t chunks = (seeds.size() + kChunk - 1) / kChunk;
+    std::vector<StrokeSet> parts(chunks);
     const Tracer<F> prototype(std::move(prototypeField), volume, iso, kernel, options);
     tbb::enumerable_thread_specific<Tracer<F>> tracers(prototype);
     std::atomic<std::size_t> done{0};
     std::mutex progressMutex;
-    const std::size_t grain = 64;
-    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, seeds.size(), grain),
+    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, chunks),
                       [&](const tbb::blocked_range<std::size_t>& range) {
                           Tracer<F>& t = tracers.local();
-                          for (std::size_t i = range.begin(); i != range.end(); ++i) {
-                              t.traceSeed(seeds[i], out[i]);
-                          }
-                          const std::size_t now = done += range.size();
-                          if (progress) {
-                              std::unique_lock<std::mutex> lock(progressMutex, std::try_to_lock);
-                              if (lock) progress(double(now) / double(seeds.size()));
+                          for (std::size_t c = range.begin(); c != range.end(); ++c) {
+                              const std::size_t end = std::min(seeds.size(), (c + 1) * kChunk);
+                              parts[c].positions.reserve(16 * kChunk);
+                              parts[c].normals.reserve(16 * kChunk);
+                              parts[c].texcoords.reserve(16 * kChunk);
+                              for (std::size_t i = c * kChunk; i < end; ++i) t.traceSeed(seeds[i], parts[c]);
+                              const std::size_t now = done += end - c * kChunk;
+                              if (progress) {
+                                  std::unique_lock<std::mutex> lock(progressMutex, std::try_to_lock);
+                                  if (lock) progress(double(now) / double(seeds.size()));
+                              }
                           }
                       });
+    std::size_t points = 0, strokes = 0;
+    for (const StrokeSet& p : parts) {
+        points += p.positions.size();
+        strokes += p.strokes.size();
+    }
+    set.positions.reserve(points);
+    set.normals.reserve(points);
+    set.texcoords.reserve(points);
+    set.strokes.reserve(strokes);
+    for (StrokeSet& p : parts) {
+        append(set, p);
+        p = StrokeSet();  // release as we go
+    }
     for (const Tracer<F>& t : tracers) {
         total.seedsWithout += t.stats.seedsWithout;
         total.tooShort += t.stats.tooShort;
@@ -353,7 +363,6 @@ std::vector<SeedStrokes> traceAll(F prototypeField, const Volume& volume,
         total.fieldSamples += t.stats.fieldSamples;
         for (std::size_t r = 0; r < total.stops.size(); ++r) total.stops[r] += t.stats.stops[r];
     }
-    return out;
 }
 
 }  // namespace
@@ -365,27 +374,22 @@ StrokeSet traceStrokes(const Volume& volume, const std::vector<Seed>& allSeeds, 
     const CurvatureOptions curvature = CurvatureOptions::forGrid(*volume.grid);
     TraceStats total;
     total.seeds = seeds.size();
-    std::vector<SeedStrokes> traced;
+    StrokeSet set;
     if (options.field == FieldMode::Exact) {
-        traced = traceAll(ExactField(volume, kernel, curvature), volume, seeds, iso, kernel,
-                          options, total, progress);
+        traceAll(ExactField(volume, kernel, curvature), volume, seeds, iso, kernel, options, total,
+                 progress, set);
     } else {
         FieldCache cache(volume, kernel, curvature);
-        traced = traceAll(CachedField(cache), volume, seeds, iso, kernel, options, total, progress);
+        traceAll(CachedField(cache), volume, seeds, iso, kernel, options, total, progress, set);
         total.cacheBlocks = cache.blockCount();
         total.cacheBytes = cache.bytes();
     }
-    StrokeSet set;
     const openvdb::math::Transform& xf = volume.grid->transform();
     set.source.gridName = volume.name;
     set.source.iso = iso;
     set.source.polarity = volume.polarity;
     set.source.indexToWorld = xf.baseMap()->getAffineMap()->getMat4().transpose();
     set.source.indexBox = volume.grid->evalActiveVoxelBoundingBox();
-    for (SeedStrokes& s : traced) {
-        if (s.hasHatch) addStroke(s.hatch, set);
-        if (s.hasCross) addStroke(s.cross, set);
-    }
     if (stats) *stats = total;
     return set;
 }

@@ -1,0 +1,262 @@
+// Tracing benchmark: accuracy of strokes on the analytic float torus against its exact
+// curvature lines, the tolerance's effect on points per stroke, deviation and time, the
+// cached field against the exact one, closed loops around the tube, and tracing speed on a
+// torus with 50K+ seeds and on engine.nrrd (seeding excluded). Prints JSON for
+// bench/run_tracing.py.
+//
+// usage: bench_tracing [--engine PATH] [--repeat N]
+#include <tbb/global_control.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <cstring>
+#include <string>
+#include <vector>
+
+#include <vdbhatch/Hatching.h>
+#include <vdbhatch/KernelChoice.h>
+#include <vdbhatch/Shapes.h>
+#include <vdbhatch/StrokeFile.h>
+
+using namespace vdbhatch;
+using openvdb::Vec3d;
+
+namespace {
+
+struct Scene {
+    Shape shape;
+    Volume volume;
+    StatisticsHierarchy hierarchy;
+    KernelSpec kernel;
+};
+
+Scene torusScene(double major, double minor) {
+    Scene s;
+    s.shape = Shape::parse("torus");
+    s.shape.major = major;
+    s.shape.minor = minor;
+    ShapeGridOptions g;
+    g.halfWidth = 5.0;
+    s.volume = Volume{makeLevelSet(s.shape, g), "torus", Polarity::LevelSet};
+    s.hierarchy = StatisticsHierarchy::build(s.volume, statisticsKernel(s.volume));
+    s.kernel = defaultKernel(s.volume);
+    return s;
+}
+
+Vec3d azimuthal(const Vec3d& p) { return Vec3d(-p[1], p[0], 0.0).unit(); }
+double deg(double r) { return r * 180.0 / M_PI; }
+
+struct Accuracy {
+    double distance = 0, outside = 0, hatchAngle = 0, crossAngle = 0, planeDeviation = 0,
+           worstDip = 0;
+    std::size_t points = 0, strokes = 0, crosses = 0;
+    double segmentsPerStroke = 0;
+};
+
+/// Against the exact torus: distance of points to the surface, share on the front side,
+/// chord angle to the meridian (hatches) or parallel (cross-hatches), distance of hatch
+/// points from their seed's meridian plane (the analytic line), deepest chord midpoint.
+Accuracy measure(const Shape& t, const StrokeSet& set) {
+    Accuracy a;
+    std::size_t hatchSeg = 0, crossSeg = 0, hatchPts = 0;
+    for (const Stroke& s : set.strokes) {
+        ++a.strokes;
+        if (s.kind == StrokeKind::Cross) ++a.crosses;
+        Vec3d seed = set.positions[s.first];
+        for (std::uint32_t i = 0; i < s.count; ++i) {
+            if (set.texcoords[s.first + i] == 0.f) seed = set.positions[s.first + i];
+        }
+        const Vec3d plane = azimuthal(seed);
+        for (std::uint32_t i = 0; i < s.count; ++i) {
+            const Vec3d p = set.positions[s.first + i];
+            const double rho = std::hypot(p[0], p[1]);
+            a.distance += std::abs(std::hypot(rho - t.major, p[2]) - t.minor);
+            a.outside += t.at(p).value > 0.0 ? 1.0 : 0.0;
+            ++a.points;
+            if (s.kind == StrokeKind::Hatch) {
+                a.planeDeviation += std::abs((p - seed).dot(plane));
+                ++hatchPts;
+            }
+            if (i == 0) continue;
+            const Vec3d q = set.positions[s.first + i - 1];
+            const Vec3d m = 0.5 * (p + q);
+            a.worstDip = std::min(a.worstDip, t.at(m).value);
+            const double off = std::min(1.0, std::abs((p - q).unit().dot(azimuthal(m))));
+            if (s.kind == StrokeKind::Hatch) {
+                a.hatchAngle += deg(std::asin(off));
+                ++hatchSeg;
+            } else {
+                a.crossAngle += deg(std::acos(off));
+                ++crossSeg;
+            }
+        }
+    }
+    if (a.points) {
+        a.distance /= a.points;
+        a.outside /= a.points;
+        a.segmentsPerStroke = double(a.points - a.strokes) / double(a.strokes);
+    }
+    if (hatchSeg) a.hatchAngle /= hatchSeg;
+    if (crossSeg) a.crossAngle /= crossSeg;
+    if (hatchPts) a.planeDeviation /= hatchPts;
+    return a;
+}
+
+double median(std::vector<double> v) {
+    std::sort(v.begin(), v.end());
+    return v[v.size() / 2];
+}
+
+/// Median seconds of traceStrokes over @a repeat runs, and the last result.
+double timeTrace(const Volume& v, const std::vector<Seed>& seeds, double iso, const KernelSpec& k,
+                 const TraceOptions& o, int repeat, StrokeSet& out, TraceStats& stats) {
+    std::vector<double> t;
+    for (int r = 0; r < repeat; ++r) {
+        const auto t0 = std::chrono::steady_clock::now();
+        out = traceStrokes(v, seeds, iso, k, o, &stats);
+        t.push_back(std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
+    }
+    return median(t);
+}
+
+void printAccuracy(const Accuracy& a) {
+    std::printf("\"strokes\": %zu, \"cross\": %zu, \"points\": %zu, \"segments_per_stroke\": %.3f, "
+                "\"distance\": %.5f, \"outside\": %.5f, \"hatch_angle\": %.4f, \"cross_angle\": %.4f, "
+                "\"plane_deviation\": %.5f, \"worst_dip\": %.5f",
+                a.strokes, a.crosses, a.points, a.segmentsPerStroke, a.distance, a.outside,
+                a.hatchAngle, a.crossAngle, a.planeDeviation, a.worstDip);
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+    std::string engine;
+    int repeat = 5;
+    for (int i = 1; i < argc; ++i) {
+        if (!std::strcmp(argv[i], "--engine") && i + 1 < argc) engine = argv[++i];
+        else if (!std::strcmp(argv[i], "--repeat") && i + 1 < argc) repeat = std::atoi(argv[++i]);
+    }
+    openvdb::initialize();
+    std::printf("{\n");
+
+    // Accuracy and the tolerance table: the float torus of the issue, default seeds.
+    const Scene torus = torusScene(30.0, 12.0);
+    const std::vector<Seed> seeds =
+        placeSeeds(torus.volume, torus.hierarchy, 0.0, KernelSpec{KernelType::BSpline, 1.0}, SeedOptions{});
+    std::printf("\"torus_seeds\": %zu,\n\"tolerance\": [\n", seeds.size());
+    const double tolerances[] = {0.0025, 0.005, 0.01, 0.02, 0.05, 0.1};
+    for (std::size_t i = 0; i < std::size(tolerances); ++i) {
+        for (FieldMode mode : {FieldMode::Cached, FieldMode::Exact}) {
+            TraceOptions o = TraceOptions::forVolume(torus.volume);
+            o.tolerance = tolerances[i];
+            o.field = mode;
+            StrokeSet set;
+            TraceStats stats;
+            const double s = timeTrace(torus.volume, seeds, 0.0, torus.kernel, o, repeat, set, stats);
+            std::printf("  {\"tolerance\": %g, \"field\": \"%s\", \"seconds\": %.5f, \"rejected\": %zu, ",
+                        tolerances[i], mode == FieldMode::Exact ? "exact" : "cached", s, stats.rejected);
+            printAccuracy(measure(torus.shape, set));
+            std::printf("}%s\n", i + 1 == std::size(tolerances) && mode == FieldMode::Exact ? "" : ",");
+        }
+    }
+    std::printf("],\n");
+
+    // Closed loops: no turn limit and room to go round; drift is the distance from the
+    // seed's meridian plane and the error of the loop's length against 2 pi r.
+    {
+        TraceOptions o = TraceOptions::forVolume(torus.volume);
+        o.maxTurnDegrees = 180.0;
+        o.maxLength = 3.0 * 2.0 * M_PI * 12.0;
+        o.crossHatch = false;
+        const StrokeSet set = traceStrokes(torus.volume, seeds, 0.0, torus.kernel, o);
+        std::size_t closed = 0;
+        double worstPlane = 0, meanPlane = 0, lengthError = 0, gap = 0;
+        for (const Stroke& s : set.strokes) {
+            if (!s.closed) continue;
+            ++closed;
+            const Vec3d first = set.positions[s.first], last = set.positions[s.first + s.count - 1];
+            const Vec3d plane = azimuthal(first);
+            double len = (first - last).length(), worst = 0;
+            for (std::uint32_t i = 0; i < s.count; ++i) {
+                const Vec3d p = set.positions[s.first + i];
+                worst = std::max(worst, std::abs(p.dot(plane)));
+                if (i) len += (p - set.positions[s.first + i - 1]).length();
+            }
+            worstPlane = std::max(worstPlane, worst);
+            meanPlane += worst;
+            lengthError += std::abs(len - 2.0 * M_PI * 12.0);
+            gap += (first - last).length();
+        }
+        if (closed) {
+            meanPlane /= closed;
+            lengthError /= closed;
+            gap /= closed;
+        }
+        std::printf("\"loops\": {\"strokes\": %zu, \"closed\": %zu, \"mean_worst_plane\": %.5f, "
+                    "\"worst_plane\": %.5f, \"length_error\": %.5f, \"closing_step\": %.4f},\n",
+                    set.strokes.size(), closed, meanPlane, worstPlane, lengthError, gap);
+    }
+
+    // Speed: a torus twice the size with a seed in every surface cell (50K+ strokes).
+    std::printf("\"speed\": [\n");
+    {
+        const Scene big = torusScene(60.0, 24.0);
+        SeedOptions dense;
+        dense.dense = true;
+        const std::vector<Seed> many =
+            placeSeeds(big.volume, big.hierarchy, 0.0, KernelSpec{KernelType::BSpline, 1.0}, dense);
+        for (FieldMode mode : {FieldMode::Cached, FieldMode::Exact}) {
+            for (int threads : {0, 1}) {
+                std::unique_ptr<tbb::global_control> limit;
+                if (threads) limit = std::make_unique<tbb::global_control>(
+                    tbb::global_control::max_allowed_parallelism, threads);
+                TraceOptions o = TraceOptions::forVolume(big.volume);
+                o.field = mode;
+                o.maxSeeds = 0;
+                StrokeSet set;
+                TraceStats stats;
+                const double s = timeTrace(big.volume, many, 0.0, big.kernel, o, repeat, set, stats);
+                std::printf("  {\"scene\": \"torus R60 r24 float, a seed per surface cell\", \"kernel\": \"%s\", "
+                            "\"field\": \"%s\", \"threads\": %d, \"seeds\": %zu, \"strokes\": %zu, "
+                            "\"points\": %zu, \"seconds\": %.5f, \"samples\": %zu, \"cache_mib\": %.1f},\n",
+                            big.kernel.name().c_str(), mode == FieldMode::Exact ? "exact" : "cached",
+                            threads, many.size(), set.strokes.size(), set.positions.size(), s,
+                            stats.fieldSamples, stats.cacheBytes / 1048576.0);
+            }
+        }
+    }
+    if (!engine.empty()) {
+        const Volume v = loadVolume(engine, LoadOptions());
+        const StatisticsHierarchy h = StatisticsHierarchy::build(v, statisticsKernel(v));
+        const std::vector<Seed> s =
+            placeSeeds(v, h, 90.0, KernelSpec{KernelType::BSpline, 1.0}, SeedOptions{});
+        const KernelSpec k = defaultKernel(v);
+        bool first = true;
+        for (FieldMode mode : {FieldMode::Cached, FieldMode::Exact}) {
+            for (int threads : {0, 1}) {
+                std::unique_ptr<tbb::global_control> limit;
+                if (threads) limit = std::make_unique<tbb::global_control>(
+                    tbb::global_control::max_allowed_parallelism, threads);
+                TraceOptions o = TraceOptions::forVolume(v);
+                o.field = mode;
+                StrokeSet set;
+                TraceStats stats;
+                const double sec = timeTrace(v, s, 90.0, k, o, repeat, set, stats);
+                std::printf("%s  {\"scene\": \"engine.nrrd iso 90, default seeds\", \"kernel\": \"%s\", "
+                            "\"field\": \"%s\", \"threads\": %d, \"seeds\": %zu, \"strokes\": %zu, "
+                            "\"points\": %zu, \"seconds\": %.5f, \"samples\": %zu, \"cache_mib\": %.1f}",
+                            first ? "" : ",\n", k.name().c_str(), mode == FieldMode::Exact ? "exact" : "cached",
+                            threads, s.size(), set.strokes.size(), set.positions.size(), sec,
+                            stats.fieldSamples, stats.cacheBytes / 1048576.0);
+                first = false;
+            }
+        }
+        std::printf("\n");
+    } else {
+        std::printf("  {}\n");
+    }
+    std::printf("]\n}\n");
+    return 0;
+}
