@@ -141,26 +141,53 @@ int main(int argc, char** argv) {
     openvdb::initialize();
     std::printf("{\n");
 
-    // Accuracy and the tolerance table: the float torus of the issue, default seeds.
+    // Accuracy and the tolerance table: the float torus of the issue and its 8-bit twin (where
+    // noise wakes the error control up), default seeds, scored against the exact torus.
     const Scene torus = torusScene(30.0, 12.0);
     const std::vector<Seed> seeds =
         placeSeeds(torus.volume, torus.hierarchy, 0.0, KernelSpec{KernelType::BSpline, 1.0}, SeedOptions{});
+    Scene torus8;
+    torus8.shape = torus.shape;
+    torus8.volume = Volume{makeDensity8(torus8.shape), "torus8", Polarity::Density};
+    torus8.hierarchy = StatisticsHierarchy::build(torus8.volume, statisticsKernel(torus8.volume));
+    torus8.kernel = defaultKernel(torus8.volume);
+    const std::vector<Seed> seeds8 = placeSeeds(torus8.volume, torus8.hierarchy, 127.5,
+                                                KernelSpec{KernelType::BSpline, 1.0}, SeedOptions{});
     std::printf("\"torus_seeds\": %zu,\n\"tolerance\": [\n", seeds.size());
+    // Each tolerance with the default step bounds (chord tolerance 0.02 voxel, steps up to 2
+    // voxels), and with the RK4(3) error control alone (no chord bound, steps up to 8).
     const double tolerances[] = {0.0025, 0.005, 0.01, 0.02, 0.05, 0.1};
-    for (std::size_t i = 0; i < std::size(tolerances); ++i) {
-        for (FieldMode mode : {FieldMode::Cached, FieldMode::Exact}) {
-            TraceOptions o = TraceOptions::forVolume(torus.volume);
-            o.tolerance = tolerances[i];
-            o.field = mode;
-            StrokeSet set;
-            TraceStats stats;
-            const double s = timeTrace(torus.volume, seeds, 0.0, torus.kernel, o, repeat, set, stats);
-            std::printf("  {\"tolerance\": %g, \"field\": \"%s\", \"seconds\": %.5f, \"rejected\": %zu, ",
-                        tolerances[i], mode == FieldMode::Exact ? "exact" : "cached", s, stats.rejected);
-            printAccuracy(measure(torus.shape, set));
-            std::printf("}%s\n", i + 1 == std::size(tolerances) && mode == FieldMode::Exact ? "" : ",");
+    bool firstRow = true;
+    for (const Scene* sc : {&torus, static_cast<const Scene*>(&torus8)}) {
+    const bool eight = sc == &torus8;
+    for (double tol : tolerances) {
+        for (bool rkOnly : {false, true}) {
+            for (FieldMode mode : {FieldMode::Cached, FieldMode::Exact}) {
+                TraceOptions o = TraceOptions::forVolume(sc->volume);
+                o.tolerance = tol;
+                o.field = mode;
+                if (rkOnly) {
+                    o.chordTolerance = 1e9;
+                    o.maxStep = 8.0;
+                }
+                StrokeSet set;
+                TraceStats stats;
+                const double s = timeTrace(sc->volume, eight ? seeds8 : seeds, eight ? 127.5 : 0.0,
+                                           sc->kernel, o, repeat, set, stats);
+                std::printf("%s  {\"scene\": \"%s\", \"kernel\": \"%s\", \"tolerance\": %g, "
+                            "\"control\": \"%s\", \"field\": \"%s\", "
+                            "\"seconds\": %.5f, \"rejected\": %zu, \"steps\": %zu, ",
+                            firstRow ? "" : ",\n", eight ? "torus 8-bit" : "torus float level set",
+                            sc->kernel.name().c_str(), tol, rkOnly ? "rk" : "default",
+                            mode == FieldMode::Exact ? "exact" : "cached", s, stats.rejected, stats.steps);
+                printAccuracy(measure(sc->shape, set));
+                std::printf("}");
+                firstRow = false;
+            }
         }
     }
+    }
+    std::printf("\n");
     std::printf("],\n");
 
     // Closed loops: no turn limit and room to go round; drift is the distance from the
