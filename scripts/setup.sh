@@ -1,14 +1,23 @@
 #!/usr/bin/env bash
 # Installs what vdbhatch needs on Debian 12 (only the missing packages), then configures and
-# builds it in build/. Usage: scripts/setup.sh [--bench]   (--bench adds Teem for benchmarks)
+# builds it in build/.
+# usage: scripts/setup.sh [--bench] [--fuzz] [--no-build]
+#   --bench adds Teem (the curvature peer) for the benchmarks; --fuzz adds clang-14 and its
+#   libFuzzer runtime; --no-build only installs.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
 packages=(cmake g++ make pkg-config libopenvdb-dev libboost-dev libboost-iostreams-dev
           libtbb-dev zlib1g-dev libgtest-dev libgmock-dev libcli11-dev)
-if [[ "${1:-}" == "--bench" ]]; then
-    packages+=(teem-apps python3)
-fi
+build=1
+for arg in "$@"; do
+    case "$arg" in
+        --bench) packages+=(teem-apps python3) ;;
+        --fuzz) packages+=(clang-14 libclang-rt-14-dev) ;;
+        --no-build) build=0 ;;
+        *) echo "setup: unknown option $arg" >&2; exit 2 ;;
+    esac
+done
 
 missing=()
 for p in "${packages[@]}"; do
@@ -22,5 +31,6 @@ if ((${#missing[@]})); then
     DEBIAN_FRONTEND=noninteractive $sudo apt-get install -y -qq "${missing[@]}" >/dev/null
 fi
 
+((build)) || exit 0
 cmake -S . -B build -DCMAKE_BUILD_TYPE=Release >/dev/null
 cmake --build build -j"$(nproc)"

@@ -1,5 +1,6 @@
-add_executable(vdb_hatch
-    main.cc
+# The subcommands as a library, so the program and the argument-parser fuzz target share them.
+add_library(vdb_hatch_cli STATIC
+    App.cc
     InfoCommand.cc
     ImportCommand.cc
     MakeCommand.cc
@@ -11,5 +12,9 @@ add_executable(vdb_hatch
     Progress.cc
     VolumeOptions.cc
 )
-target_link_libraries(vdb_hatch PRIVATE vdbhatch)
+target_include_directories(vdb_hatch_cli PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(vdb_hatch_cli PUBLIC vdbhatch)
+
+add_executable(vdb_hatch main.cc)
+target_link_libraries(vdb_hatch PRIVATE vdb_hatch_cli)
 install(TARGETS vdb_hatch RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})

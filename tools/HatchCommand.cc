@@ -70,6 +70,9 @@ void checkOptions(const HatchCommandOptions& o) {
     if (!std::isnan(l.minAnisotropy) && !(l.minAnisotropy >= 0.0 && std::isfinite(l.minAnisotropy))) {
         throw usageError("--min-anisotropy must be a non-negative number");
     }
+    if (!(o.trace.minRelativeAnisotropy >= 0.0 && o.trace.minRelativeAnisotropy <= 1.0)) {
+        throw usageError("--min-relative-anisotropy must be in [0, 1]");
+    }
     if (!(o.trace.maxTurnDegrees > 0.0 && o.trace.maxTurnDegrees <= 180.0)) {
         throw usageError("--max-turn must be in (0, 180] degrees");
     }
@@ -110,6 +113,7 @@ TraceOptions resolveTrace(const HatchCommandOptions& o, const Volume& volume) {
     set(t.minAnisotropy, o.lengths.minAnisotropy);
     if (t.minStep > t.maxStep) throw usageError("--min-step must not exceed --max-step");
     t.maxTurnDegrees = o.trace.maxTurnDegrees;
+    t.minRelativeAnisotropy = o.trace.minRelativeAnisotropy;
     t.crossHatch = !o.noCross;
     if (!o.light.empty()) t.light = openvdb::Vec3d(o.light[0], o.light[1], o.light[2]);
     t.crossAngleDegrees = o.trace.crossAngleDegrees;
@@ -204,6 +208,9 @@ Runner addHatchCommand(CLI::App& cmd) {
                    "strokes only where |k1 - k2| is at least this, 1 / world units (default: "
                    "1 / 16 voxels for quantized or noisy data, 1 / 256 voxels otherwise); 0 "
                    "hatches wherever the directions are defined");
+    cmd.add_option("--min-relative-anisotropy", o->trace.minRelativeAnisotropy,
+                   "... and |k1 - k2| at least this fraction of |k1| (0 to 1)")
+        ->capture_default_str();
     cmd.add_option("--max-turn", o->trace.maxTurnDegrees,
                    "end a stroke where its direction turned this many degrees from the seed's")
         ->capture_default_str();

@@ -27,6 +27,7 @@ void ExactField::sample(const Vec3d& p, Principal which, const Vec3d& reference,
     out.direction = major ? c.e1 : c.e2;
     out.curvature = major ? c.k1 : c.k2;
     out.anisotropy = std::abs(c.k1 - c.k2);
+    out.largest = std::abs(c.k1);
     if (out.direction.dot(reference) < 0.0) out.direction = -out.direction;
 }
 
@@ -150,7 +151,8 @@ void CachedField::sample(const Vec3d& p, Principal which, const Vec3d& reference
         const Vec3d g0(c[0]->gradient[0], c[0]->gradient[1], c[0]->gradient[2]);
         ref = ref.cross(mSide * g0);
     }
-    double value = 0.0, curvature = 0.0, gap = 0.0, curvatureWeight = 0.0, weight = 0.0;
+    double value = 0.0, curvature = 0.0, gap = 0.0, largest = 0.0, curvatureWeight = 0.0,
+           weight = 0.0;
     Vec3d gradient(0.0), direction(0.0);
     for (int i = 0; i < 8; ++i) {
         const FieldCache::Entry& e = *c[i];
@@ -166,6 +168,7 @@ void CachedField::sample(const Vec3d& p, Principal which, const Vec3d& reference
         if (e.flags & kNoGradient) continue;
         curvature += w[i] * (major ? e.k1 : e.k2);
         gap += w[i] * std::abs(e.k1 - e.k2);
+        largest += w[i] * std::abs(e.k1);
         curvatureWeight += w[i];
         if (e.flags & (kUmbilic | kFlat)) continue;
         const Vec3d d(e.e1[0], e.e1[1], e.e1[2]);
@@ -183,6 +186,7 @@ void CachedField::sample(const Vec3d& p, Principal which, const Vec3d& reference
     out.normal = (mSide / gl) * gradient;
     out.curvature = curvatureWeight > 0.0 ? curvature / curvatureWeight : 0.0;
     out.anisotropy = curvatureWeight > 0.0 ? gap / curvatureWeight : 0.0;
+    out.largest = curvatureWeight > 0.0 ? largest / curvatureWeight : 0.0;
     direction -= out.normal * direction.dot(out.normal);
     const double dl = direction.length();
     // Most of the weight on voxels without a direction: none here either.

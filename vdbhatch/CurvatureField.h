@@ -30,6 +30,7 @@ struct FieldSample {
     openvdb::Vec3d direction{1, 0, 0};   ///< unit tangent along e1 or e2, signed by the reference
     double curvature = 0.0;              ///< normal curvature along the direction (k1 or k2)
     double anisotropy = 0.0;             ///< |k1 - k2|: how well the directions are defined
+    double largest = 0.0;                ///< |k1|, the larger principal curvature's magnitude
     std::uint32_t flags = 0;             ///< CurvatureFlag bits
 
     /// No normal (kNoGradient, kNonFinite): the surface is lost here.

@@ -31,13 +31,13 @@ std::string hatchOptionsJson(const HatchOptions& o) {
         buf, sizeof(buf),
         "{\"kernel\":\"%s\",\"density\":%.9g,\"dense\":%s,\"min_curvature\":%.9g,\"seed\":%llu,"
         "\"tolerance\":%.9g,\"min_step\":%.9g,\"max_step\":%.9g,\"min_length\":%.9g,"
-        "\"max_length\":%.9g,\"front_offset\":%.9g,\"chord_tolerance\":%.9g,\"min_anisotropy\":%.9g,\"max_turn\":%.9g,"
+        "\"max_length\":%.9g,\"front_offset\":%.9g,\"chord_tolerance\":%.9g,\"min_anisotropy\":%.9g,\"min_relative_anisotropy\":%.9g,\"max_turn\":%.9g,"
         "\"cross\":%s,\"light\":[%.9g,%.9g,%.9g],\"cross_angle\":%.9g,\"cross_length\":%.9g,"
         "\"orientation\":\"%s\",\"field\":\"%s\",\"max_strokes\":%zu}",
         o.kernel.name().c_str(), o.seeds.density, o.seeds.dense ? "true" : "false",
         o.seeds.minMeanCurvature, static_cast<unsigned long long>(o.seeds.userSeed), t.tolerance,
         t.minStep, t.maxStep, t.minLength, t.maxLength, t.frontOffset, t.chordTolerance,
-        t.minAnisotropy, t.maxTurnDegrees, t.crossHatch ? "true" : "false", t.light[0], t.light[1], t.light[2],
+        t.minAnisotropy, t.minRelativeAnisotropy, t.maxTurnDegrees, t.crossHatch ? "true" : "false", t.light[0], t.light[1], t.light[2],
         t.crossAngleDegrees, t.crossLength,
         t.orientation == StrokeOrientation::Cylindrical ? "cylindrical" : "seed",
         t.field == FieldMode::Exact ? "exact" : "cached", t.maxSeeds);

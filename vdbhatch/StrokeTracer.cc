@@ -117,7 +117,7 @@ public:
         mField.sample(p, Principal::Major, Vec3d(0.0), s);
         ++stats.fieldSamples;
         if (s.lost() || !project(p, s, Principal::Major, Vec3d(0.0)) || !s.hasDirection() ||
-            s.anisotropy < mOptions.minAnisotropy || !insideVolume(p)) {
+            weak(s) || !insideVolume(p)) {
             ++stats.seedsWithout;
             return;
         }
@@ -211,6 +211,12 @@ private:
         return false;
     }
 
+    /// Directions too weakly defined to follow (see TraceOptions::minAnisotropy).
+    bool weak(const FieldSample& s) const {
+        return s.anisotropy <
+               std::max(mOptions.minAnisotropy, mOptions.minRelativeAnisotropy * s.largest);
+    }
+
     bool insideVolume(const Vec3d& p) const {
         const Vec3d x = mField.map().worldToIndex(p);
         for (int a = 0; a < 3; ++a) {
@@ -269,7 +275,7 @@ private:
             }
             Vec3d q = y;
             if (!project(q, s5, which, s4.direction)) return stop(StopReason::Lost);
-            if (!s5.hasDirection() || s5.anisotropy < o.minAnisotropy) {
+            if (!s5.hasDirection() || weak(s5)) {
                 return stop(StopReason::NoDirection);
             }
             if (!insideVolume(q)) return stop(StopReason::Edge);

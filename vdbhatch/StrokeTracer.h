@@ -43,6 +43,11 @@ struct TraceOptions {
     /// the two principal curvatures differ by less, noise decides the directions (flat faces
     /// of CT data, near-umbilic regions) and strokes there are scribbles.
     double minAnisotropy = 0.0;
+    /// ... and at least this fraction of |k1|: near-spheres from meshes and simulations (a
+    /// sphere level set made from triangles, an orbital's lobes) have curvature noise of
+    /// 10-30% of their curvature, enough to make scribbles of strokes; a torus, a cylinder or
+    /// an ellipsoid's flanks differ by far more.
+    double minRelativeAnisotropy = 0.2;
     double maxTurnDegrees = 45.0;  ///< stop where the direction turned this far from the seed's
     bool crossHatch = true;
     openvdb::Vec3d light{0.4, 0.6, 0.7};  ///< towards the light (normalised before use)
