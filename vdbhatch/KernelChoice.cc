@@ -27,15 +27,15 @@ DataTraits analyzeData(const Volume& volume) {
     const openvdb::FloatGrid& grid = *volume.grid;
     DataTraits t;
     const double voxel = LinearMap(grid.transform()).minVoxelSize();
-    if (volume.polarity == Polarity::LevelSet) t.bandVoxels = std::abs(grid.background()) / voxel;
     const openvdb::Index64 active = grid.tree().activeLeafVoxelCount();
+    if (volume.polarity == Polarity::LevelSet) t.bandVoxels = std::abs(grid.background()) / voxel;
     if (active == 0) return t;
     const auto range = openvdb::tools::minMax(grid.tree());
     const double span = double(range.max()) - double(range.min());
     // Every stride-th active leaf voxel, in tree order: deterministic and spread out.
     const openvdb::Index64 stride = std::max<openvdb::Index64>(1, active / kSampleVoxels);
     auto acc = grid.getConstAccessor();
-    std::vector<double> residuals;
+    std::vector<double> residuals, steps;
     std::size_t seen = 0, integers = 0;
     openvdb::Index64 n = 0;
     for (auto leaf = grid.tree().cbeginLeaf(); leaf; ++leaf) {
@@ -54,12 +54,23 @@ DataTraits analyzeData(const Volume& volume) {
                 nb[2 * a + 1] = acc.getValue(hi);
             }
             const double gx = nb[1] - nb[0], gy = nb[3] - nb[2], gz = nb[5] - nb[4];
+            steps.push_back(0.5 * std::sqrt(gx * gx + gy * gy + gz * gz));
             if (0.5 * std::sqrt(gx * gx + gy * gy + gz * gz) > 0.02 * span) continue;
             const double mean = (nb[0] + nb[1] + nb[2] + nb[3] + nb[4] + nb[5]) / 6.0;
             residuals.push_back(std::abs(f - mean));
         }
     }
-    t.quantized = seen > 0 && integers == seen;
+    // Integers say "8/16-bit origin" only where a float could hold a fraction: beyond 2^23
+    // every float is an integer (a level set scaled by 1e30 is not quantized data).
+    const double largest = std::max(std::abs(double(range.min())), std::abs(double(range.max())));
+    t.quantized = seen > 0 && integers == seen && largest < 8388608.0;
+    // A level set's band in voxels: its background over the value change per voxel (one
+    // voxel's length for a distance field; the same for one whose values were scaled).
+    if (volume.polarity == Polarity::LevelSet && !steps.empty()) {
+        std::nth_element(steps.begin(), steps.begin() + steps.size() / 2, steps.end());
+        const double perVoxel = steps[steps.size() / 2];
+        if (perVoxel > 0.0 && std::isfinite(perVoxel)) t.bandVoxels = std::abs(grid.background()) / perVoxel;
+    }
     t.step = t.quantized || !(span > 0.0) ? 1.0 : span / 255.0;
     // For white noise of deviation s the residual has deviation s * sqrt(7/6); 1.4826 turns a
     // median absolute value into a deviation.
