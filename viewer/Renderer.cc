@@ -1,0 +1,502 @@
+#include "Renderer.h"
+
+#include <glm/gtc/type_ptr.hpp>
+#include <openvdb/tools/Statistics.h>
+#include <tbb/parallel_for.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstring>
+
+#include <vdbhatch/AtomicFile.h>
+#include <vdbhatch/Error.h>
+
+#include "Gl.h"
+#include "Shaders.h"
+
+#define STB_IMAGE_WRITE_IMPLEMENTATION
+#define STBI_WRITE_NO_STDIO
+#include <stb/stb_image_write.h>
+
+namespace vdbhatch::view {
+
+namespace {
+
+const std::vector<Mode> kModes = {Mode::Phong, Mode::Toon, Mode::Silhouette,
+                                  Mode::White, Mode::Dvr,  Mode::None};
+
+GLuint compile(GLenum type, const char* source, const char* name) {
+    const GLuint s = glCreateShader(type);
+    glShaderSource(s, 1, &source, nullptr);
+    glCompileShader(s);
+    GLint ok = 0;
+    glGetShaderiv(s, GL_COMPILE_STATUS, &ok);
+    if (!ok) {
+        char log[4096];
+        glGetShaderInfoLog(s, sizeof(log), nullptr, log);
+        throw Error(ErrorKind::Internal, std::string("shader ") + name + " does not compile: " + log);
+    }
+    return s;
+}
+
+GLuint link(std::initializer_list<GLuint> shaders, const char* name) {
+    const GLuint p = glCreateProgram();
+    for (GLuint s : shaders) glAttachShader(p, s);
+    glLinkProgram(p);
+    GLint ok = 0;
+    glGetProgramiv(p, GL_LINK_STATUS, &ok);
+    if (!ok) {
+        char log[4096];
+        glGetProgramInfoLog(p, sizeof(log), nullptr, log);
+        throw Error(ErrorKind::Internal, std::string("program ") + name + " does not link: " + log);
+    }
+    for (GLuint s : shaders) glDeleteShader(s);
+    return p;
+}
+
+glm::mat4 toFloat(const glm::dmat4& m) { return glm::mat4(m); }
+
+}  // namespace
+
+const char* modeName(Mode m) {
+    switch (m) {
+        case Mode::Phong: return "phong";
+        case Mode::Toon: return "toon";
+        case Mode::Silhouette: return "silhouette";
+        case Mode::White: return "white";
+        case Mode::Dvr: return "dvr";
+        case Mode::None: return "none";
+    }
+    return "?";
+}
+
+const std::vector<Mode>& allModes() { return kModes; }
+
+Mode parseMode(const std::string& name) {
+    for (Mode m : kModes) {
+        if (name == modeName(m)) return m;
+    }
+    throw usageError("unknown mode '" + name + "': use phong, toon, silhouette, white, dvr or none");
+}
+
+RenderSettings settingsFor(Mode mode) {
+    RenderSettings s;
+    s.mode = mode;
+    switch (mode) {
+        case Mode::None:
+            // The paper's Figure 5: strokes alone, blue in front, yellow behind.
+            s.frontColor = {0.1f, 0.25f, 0.85f};
+            s.backColor = {0.95f, 0.8f, 0.1f};
+            s.cull = false;
+            s.strokeWidth = 1.2f;
+            break;
+        case Mode::Dvr:
+            s.frontColor = {0.1f, 0.2f, 0.7f};
+            s.cull = false;
+            s.surfaceColor = {0.95f, 0.75f, 0.5f};
+            s.background = {0.0f, 0.0f, 0.0f};
+            break;
+        case Mode::Phong:
+            s.frontColor = {0.1f, 0.1f, 0.2f};
+            break;
+        default:
+            break;
+    }
+    return s;
+}
+
+struct StrokeRange {
+    GLsizei indexCount;
+    std::size_t indexOffset;  // bytes
+    NormalCone cone;
+    glm::dvec3 anchor;
+    StrokeKind kind;
+};
+
+struct Renderer::Impl {
+    GLuint strokeProgram = 0, volumeProgram = 0;
+    GLuint vao = 0, emptyVao = 0, vbo = 0, ibo = 0;
+    GLuint texture = 0;
+    GLuint layerFbo = 0, layerColor = 0, layerDepth = 0;
+    int layerW = 0, layerH = 0;
+    std::vector<StrokeRange> strokes;
+    // Volume brick.
+    glm::dmat4 indexToWorld{1.0}, worldToIndex{1.0};
+    glm::dvec3 boxMin{0.0}, boxMax{0.0};
+    glm::dvec3 texOrigin{0.0}, texScale{1.0};
+    double factor = 1.0, lo = 0.0, hi = 1.0, iso = 0.0, minVoxel = 1.0;
+    bool levelSet = true, haveVolume = false;
+    std::vector<GLsizei> counts;
+    std::vector<const void*> offsets;
+
+    void ensureLayer(int w, int h) {
+        if (layerFbo && w == layerW && h == layerH) return;
+        if (layerFbo) {
+            glDeleteFramebuffers(1, &layerFbo);
+            glDeleteTextures(1, &layerColor);
+            glDeleteTextures(1, &layerDepth);
+        }
+        glGenFramebuffers(1, &layerFbo);
+        glBindFramebuffer(GL_FRAMEBUFFER, layerFbo);
+        glGenTextures(1, &layerColor);
+        glBindTexture(GL_TEXTURE_2D, layerColor);
+        glTexImage2D(GL_TEXTURE_2D, 0, GL_RGBA8, w, h, 0, GL_RGBA, GL_UNSIGNED_BYTE, nullptr);
+        glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MIN_FILTER, GL_NEAREST);
+        glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MAG_FILTER, GL_NEAREST);
+        glFramebufferTexture2D(GL_FRAMEBUFFER, GL_COLOR_ATTACHMENT0, GL_TEXTURE_2D, layerColor, 0);
+        glGenTextures(1, &layerDepth);
+        glBindTexture(GL_TEXTURE_2D, layerDepth);
+        glTexImage2D(GL_TEXTURE_2D, 0, GL_DEPTH_COMPONENT24, w, h, 0, GL_DEPTH_COMPONENT,
+                     GL_UNSIGNED_INT, nullptr);
+        glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MIN_FILTER, GL_NEAREST);
+        glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MAG_FILTER, GL_NEAREST);
+        glFramebufferTexture2D(GL_FRAMEBUFFER, GL_DEPTH_ATTACHMENT, GL_TEXTURE_2D, layerDepth, 0);
+        if (glCheckFramebufferStatus(GL_FRAMEBUFFER) != GL_FRAMEBUFFER_COMPLETE) {
+            throw Error(ErrorKind::Internal, "the stroke layer framebuffer is incomplete");
+        }
+        layerW = w;
+        layerH = h;
+    }
+};
+
+Renderer::Renderer() : mImpl(new Impl) {
+    Impl& m = *mImpl;
+    m.strokeProgram = link({compile(GL_VERTEX_SHADER, shaders::strokes_vert, "strokes.vert"),
+                            compile(GL_GEOMETRY_SHADER, shaders::strokes_geom, "strokes.geom"),
+                            compile(GL_FRAGMENT_SHADER, shaders::strokes_frag, "strokes.frag")},
+                           "strokes");
+    m.volumeProgram = link({compile(GL_VERTEX_SHADER, shaders::volume_vert, "volume.vert"),
+                            compile(GL_FRAGMENT_SHADER, shaders::volume_frag, "volume.frag")},
+                           "volume");
+    glGenVertexArrays(1, &m.vao);
+    glGenVertexArrays(1, &m.emptyVao);
+    glGenBuffers(1, &m.vbo);
+    glGenBuffers(1, &m.ibo);
+    glGenTextures(1, &m.texture);
+}
+
+Renderer::~Renderer() {
+    Impl& m = *mImpl;
+    glDeleteProgram(m.strokeProgram);
+    glDeleteProgram(m.volumeProgram);
+    glDeleteVertexArrays(1, &m.vao);
+    glDeleteVertexArrays(1, &m.emptyVao);
+    glDeleteBuffers(1, &m.vbo);
+    glDeleteBuffers(1, &m.ibo);
+    glDeleteTextures(1, &m.texture);
+    if (m.layerFbo) {
+        glDeleteFramebuffers(1, &m.layerFbo);
+        glDeleteTextures(1, &m.layerColor);
+        glDeleteTextures(1, &m.layerDepth);
+    }
+    delete mImpl;
+}
+
+void Renderer::setVolume(const Volume& volume, double iso, std::size_t maxTexels) {
+    Impl& m = *mImpl;
+    const openvdb::FloatGrid& grid = *volume.grid;
+    openvdb::CoordBBox box = grid.evalActiveVoxelBoundingBox();
+    if (box.empty()) box = openvdb::CoordBBox(openvdb::Coord(0), openvdb::Coord(0));
+    const openvdb::Coord dim = box.dim();
+    GLint maxSize = 256;
+    glGetIntegerv(GL_MAX_3D_TEXTURE_SIZE, &maxSize);
+    // Whole-number downsampling so the brick fits the texture limit and the texel budget.
+    int f = 1;
+    auto texels = [&](int k) {
+        return std::size_t((dim[0] + k - 1) / k) * ((dim[1] + k - 1) / k) * ((dim[2] + k - 1) / k);
+    };
+    while ((dim[0] + f - 1) / f > maxSize || (dim[1] + f - 1) / f > maxSize ||
+           (dim[2] + f - 1) / f > maxSize || texels(f) > maxTexels) {
+        ++f;
+    }
+    const int nx = (dim[0] + f - 1) / f, ny = (dim[1] + f - 1) / f, nz = (dim[2] + f - 1) / f;
+    float lo = grid.background(), hi = grid.background();
+    if (grid.activeVoxelCount() > 0) {
+        const auto ex = openvdb::tools::minMax(grid.tree());
+        lo = std::min(lo, ex.min());
+        hi = std::max(hi, ex.max());
+    }
+    if (!(hi > lo)) hi = lo + 1.0f;
+    std::vector<std::uint16_t> texels16(std::size_t(nx) * ny * nz);
+    const double scale = 65535.0 / (double(hi) - double(lo));
+    tbb::parallel_for(0, nz, [&](int z) {
+        auto acc = grid.getConstAccessor();
+        for (int y = 0; y < ny; ++y) {
+            for (int x = 0; x < nx; ++x) {
+                double sum = 0.0;
+                int n = 0;
+                for (int dz = 0; dz < f; ++dz)
+                    for (int dy = 0; dy < f; ++dy)
+                        for (int dx = 0; dx < f; ++dx) {
+                            const openvdb::Coord c = box.min().offsetBy(x * f + dx, y * f + dy, z * f + dz);
+                            if (c[0] > box.max()[0] || c[1] > box.max()[1] || c[2] > box.max()[2]) continue;
+                            sum += acc.getValue(c);
+                            ++n;
+                        }
+                const double v = n ? sum / n : double(grid.background());
+                const double u = std::isfinite(v) ? (v - lo) * scale : 0.0;
+                texels16[(std::size_t(z) * ny + y) * nx + x] =
+                    static_cast<std::uint16_t>(std::lround(std::clamp(u, 0.0, 65535.0)));
+            }
+        }
+    });
+    glBindTexture(GL_TEXTURE_3D, m.texture);
+    glPixelStorei(GL_UNPACK_ALIGNMENT, 1);
+    glTexImage3D(GL_TEXTURE_3D, 0, GL_R16, nx, ny, nz, 0, GL_RED, GL_UNSIGNED_SHORT, texels16.data());
+    glTexParameteri(GL_TEXTURE_3D, GL_TEXTURE_MIN_FILTER, GL_LINEAR);
+    glTexParameteri(GL_TEXTURE_3D, GL_TEXTURE_MAG_FILTER, GL_LINEAR);
+    for (GLenum w : {GL_TEXTURE_WRAP_S, GL_TEXTURE_WRAP_T, GL_TEXTURE_WRAP_R}) {
+        glTexParameteri(GL_TEXTURE_3D, w, GL_CLAMP_TO_EDGE);
+    }
+    const openvdb::math::Mat4d xf =
+        grid.transform().baseMap()->getAffineMap()->getMat4();  // row vectors: p * M
+    for (int r = 0; r < 4; ++r)
+        for (int c = 0; c < 4; ++c) m.indexToWorld[r][c] = xf(r, c);  // glm: [column][row]
+    m.worldToIndex = glm::inverse(m.indexToWorld);
+    m.factor = f;
+    m.boxMin = glm::dvec3(box.min()[0], box.min()[1], box.min()[2]);
+    m.boxMax = glm::dvec3(box.max()[0], box.max()[1], box.max()[2]);
+    // Texel i covers index voxels [min + i f, min + (i + 1) f); its centre is at
+    // min + (i + 0.5) f - 0.5 in voxel-centre coordinates.
+    m.texOrigin = m.boxMin - glm::dvec3(0.5);
+    m.texScale = glm::dvec3(1.0 / (nx * f), 1.0 / (ny * f), 1.0 / (nz * f));
+    m.lo = lo;
+    m.hi = hi;
+    m.levelSet = volume.polarity == Polarity::LevelSet;
+    m.minVoxel = std::min({grid.voxelSize()[0], grid.voxelSize()[1], grid.voxelSize()[2]});
+    m.haveVolume = true;
+    setIso(iso);
+    char buf[160];
+    std::snprintf(buf, sizeof(buf), "brick %dx%dx%d (factor %d), %.1f MiB", nx, ny, nz, f,
+                  texels16.size() * 2.0 / 1048576.0);
+    mBrickInfo = buf;
+}
+
+void Renderer::setIso(double iso) { mImpl->iso = iso; }
+
+Camera Renderer::defaultCamera() const {
+    const Impl& m = *mImpl;
+    Camera c;
+    const glm::dvec3 a = glm::dvec3(m.indexToWorld * glm::dvec4(m.boxMin, 1.0));
+    const glm::dvec3 b = glm::dvec3(m.indexToWorld * glm::dvec4(m.boxMax, 1.0));
+    c.centre = 0.5 * (a + b);
+    c.radius = std::max(1e-9, 0.5 * glm::length(b - a));
+    return c;
+}
+
+void Renderer::setStrokes(const StrokeSet& set) {
+    Impl& m = *mImpl;
+    // Per point: position, normal, tangent (from the neighbours), along (0..1).
+    std::vector<float> vertices;
+    vertices.reserve(set.positions.size() * 10);
+    std::vector<std::uint32_t> indices;
+    m.strokes.clear();
+    for (const Stroke& s : set.strokes) {
+        float tmin = 1.f, tmax = -1.f;
+        for (std::uint32_t i = 0; i < s.count; ++i) {
+            tmin = std::min(tmin, set.texcoords[s.first + i]);
+            tmax = std::max(tmax, set.texcoords[s.first + i]);
+        }
+        const float span = tmax > tmin ? tmax - tmin : 1.f;
+        StrokeRange r;
+        r.indexOffset = indices.size() * sizeof(std::uint32_t);
+        r.cone = s.cone;
+        r.anchor = glm::dvec3(set.positions[s.first][0], set.positions[s.first][1], set.positions[s.first][2]);
+        r.kind = s.kind;
+        for (std::uint32_t i = 0; i < s.count; ++i) {
+            const std::uint32_t a = s.first + (i > 0 ? i - 1 : 0);
+            const std::uint32_t b = s.first + (i + 1 < s.count ? i + 1 : s.count - 1);
+            openvdb::Vec3d t = set.positions[b] - set.positions[a];
+            if (t.length() > 0) t.normalize();
+            const openvdb::Vec3d& p = set.positions[s.first + i];
+            const openvdb::Vec3f& n = set.normals[s.first + i];
+            const float v[10] = {float(p[0]), float(p[1]), float(p[2]), n[0], n[1], n[2],
+                                 float(t[0]), float(t[1]), float(t[2]),
+                                 (set.texcoords[s.first + i] - tmin) / span};
+            vertices.insert(vertices.end(), v, v + 10);
+            if (i + 1 < s.count) {
+                indices.push_back(s.first + i);
+                indices.push_back(s.first + i + 1);
+            }
+        }
+        if (s.closed && s.count > 2) {
+            indices.push_back(s.first + s.count - 1);
+            indices.push_back(s.first);
+        }
+        r.indexCount = static_cast<GLsizei>(indices.size() - r.indexOffset / sizeof(std::uint32_t));
+        if (r.indexCount > 0) m.strokes.push_back(r);
+    }
+    glBindVertexArray(m.vao);
+    glBindBuffer(GL_ARRAY_BUFFER, m.vbo);
+    glBufferData(GL_ARRAY_BUFFER, vertices.size() * sizeof(float), vertices.data(), GL_STATIC_DRAW);
+    glBindBuffer(GL_ELEMENT_ARRAY_BUFFER, m.ibo);
+    glBufferData(GL_ELEMENT_ARRAY_BUFFER, indices.size() * sizeof(std::uint32_t), indices.data(),
+                 GL_STATIC_DRAW);
+    const GLsizei stride = 10 * sizeof(float);
+    glEnableVertexAttribArray(0);
+    glVertexAttribPointer(0, 3, GL_FLOAT, GL_FALSE, stride, reinterpret_cast<void*>(0));
+    glEnableVertexAttribArray(1);
+    glVertexAttribPointer(1, 3, GL_FLOAT, GL_FALSE, stride, reinterpret_cast<void*>(3 * sizeof(float)));
+    glEnableVertexAttribArray(2);
+    glVertexAttribPointer(2, 3, GL_FLOAT, GL_FALSE, stride, reinterpret_cast<void*>(6 * sizeof(float)));
+    glEnableVertexAttribArray(3);
+    glVertexAttribPointer(3, 1, GL_FLOAT, GL_FALSE, stride, reinterpret_cast<void*>(9 * sizeof(float)));
+    glBindVertexArray(0);
+}
+
+void Renderer::render(const Camera& camera, const RenderSettings& s, int width, int height,
+                      unsigned target) {
+    Impl& m = *mImpl;
+    m.ensureLayer(width, height);
+    const double aspect = double(width) / double(height);
+    const glm::dmat4 viewProj = camera.viewProjection(aspect);
+    const glm::dvec3 eye = camera.eye();
+    const glm::vec3 light = glm::normalize(s.light);
+
+    // Pass 1: the stroke layer, colour and depth.
+    glBindFramebuffer(GL_FRAMEBUFFER, m.layerFbo);
+    glViewport(0, 0, width, height);
+    glClearColor(0.f, 0.f, 0.f, 0.f);
+    glClearDepth(1.0);
+    glClear(GL_COLOR_BUFFER_BIT | GL_DEPTH_BUFFER_BIT);
+    mDrawn = 0;
+    if (s.strokes && !m.strokes.empty()) {
+        m.counts.clear();
+        m.offsets.clear();
+        for (const StrokeRange& r : m.strokes) {
+            if (r.kind == StrokeKind::Cross && !s.crossHatches) continue;
+            if (s.cull && r.cone.cosHalfAngle > -1.f) {
+                // Back-facing as a whole: every normal in the cone points away from the eye.
+                const glm::dvec3 v = glm::normalize(eye - r.anchor);
+                const double c = std::clamp(double(r.cone.cosHalfAngle), -1.0, 1.0);
+                const double axisDotV = r.cone.axis[0] * v.x + r.cone.axis[1] * v.y + r.cone.axis[2] * v.z;
+                if (axisDotV < -std::sqrt(std::max(0.0, 1.0 - c * c))) continue;
+            }
+            m.counts.push_back(r.indexCount);
+            m.offsets.push_back(reinterpret_cast<const void*>(r.indexOffset));
+        }
+        mDrawn = m.counts.size();
+        glEnable(GL_DEPTH_TEST);
+        glDepthFunc(GL_LESS);
+        glUseProgram(m.strokeProgram);
+        const glm::mat4 vp = toFloat(viewProj);
+        glUniformMatrix4fv(glGetUniformLocation(m.strokeProgram, "viewProj"), 1, GL_FALSE, glm::value_ptr(vp));
+        glUniform2f(glGetUniformLocation(m.strokeProgram, "viewport"), 0.5f * width, 0.5f * height);
+        glUniform1f(glGetUniformLocation(m.strokeProgram, "width"), s.strokeWidth);
+        glUniform1f(glGetUniformLocation(m.strokeProgram, "taper"), s.taper);
+        glUniform3f(glGetUniformLocation(m.strokeProgram, "eye"), float(eye.x), float(eye.y), float(eye.z));
+        glUniform3fv(glGetUniformLocation(m.strokeProgram, "light"), 1, glm::value_ptr(light));
+        glUniform3fv(glGetUniformLocation(m.strokeProgram, "frontColor"), 1, glm::value_ptr(s.frontColor));
+        glUniform3fv(glGetUniformLocation(m.strokeProgram, "backColor"), 1, glm::value_ptr(s.backColor));
+        const bool lit = s.mode == Mode::None || s.mode == Mode::Phong || s.mode == Mode::Dvr;
+        glUniform1f(glGetUniformLocation(m.strokeProgram, "ambient"), lit ? 0.35f : 1.0f);
+        glUniform1f(glGetUniformLocation(m.strokeProgram, "specular"), lit ? 0.3f : 0.0f);
+        glUniform1f(glGetUniformLocation(m.strokeProgram, "shininess"), 20.0f);
+        glBindVertexArray(m.vao);
+        if (!m.counts.empty()) {
+            glMultiDrawElements(GL_LINES, m.counts.data(), GL_UNSIGNED_INT, m.offsets.data(),
+                                static_cast<GLsizei>(m.counts.size()));
+        }
+        glBindVertexArray(0);
+    }
+
+    // Pass 2: ray cast the brick and composite with the stroke layer.
+    glBindFramebuffer(GL_FRAMEBUFFER, target);
+    glViewport(0, 0, width, height);
+    glEnable(GL_DEPTH_TEST);
+    glDepthFunc(GL_ALWAYS);
+    glClear(GL_DEPTH_BUFFER_BIT);
+    const GLuint p = m.volumeProgram;
+    glUseProgram(p);
+    glActiveTexture(GL_TEXTURE0);
+    glBindTexture(GL_TEXTURE_3D, m.texture);
+    glActiveTexture(GL_TEXTURE1);
+    glBindTexture(GL_TEXTURE_2D, m.layerColor);
+    glActiveTexture(GL_TEXTURE2);
+    glBindTexture(GL_TEXTURE_2D, m.layerDepth);
+    glUniform1i(glGetUniformLocation(p, "volume"), 0);
+    glUniform1i(glGetUniformLocation(p, "strokeColor"), 1);
+    glUniform1i(glGetUniformLocation(p, "strokeDepth"), 2);
+    const glm::mat4 vp = toFloat(viewProj), ivp = toFloat(glm::inverse(viewProj));
+    glUniformMatrix4fv(glGetUniformLocation(p, "viewProj"), 1, GL_FALSE, glm::value_ptr(vp));
+    glUniformMatrix4fv(glGetUniformLocation(p, "invViewProj"), 1, GL_FALSE, glm::value_ptr(ivp));
+    const glm::mat4 w2i = toFloat(m.worldToIndex);
+    glUniformMatrix4fv(glGetUniformLocation(p, "worldToIndex"), 1, GL_FALSE, glm::value_ptr(w2i));
+    const glm::mat3 g2w = glm::mat3(glm::transpose(glm::dmat3(m.worldToIndex)));
+    glUniformMatrix3fv(glGetUniformLocation(p, "gradientToWorld"), 1, GL_FALSE, glm::value_ptr(g2w));
+    auto vec3 = [&](const char* name, const glm::dvec3& v) {
+        glUniform3f(glGetUniformLocation(p, name), float(v.x), float(v.y), float(v.z));
+    };
+    vec3("texOrigin", m.texOrigin);
+    vec3("texScale", m.texScale);
+    vec3("boxMin", m.boxMin - glm::dvec3(0.5));
+    vec3("boxMax", m.boxMax + glm::dvec3(0.5));
+    vec3("eye", eye);
+    glUniform1f(glGetUniformLocation(p, "stepIndex"), float(0.5 * m.factor));
+    glUniform1f(glGetUniformLocation(p, "gradStep"), float(m.factor));
+    glUniform1f(glGetUniformLocation(p, "iso"), float((m.iso - m.lo) / (m.hi - m.lo)));
+    glUniform1f(glGetUniformLocation(p, "outside"), m.levelSet ? 1.0f : -1.0f);
+    glUniform3fv(glGetUniformLocation(p, "light"), 1, glm::value_ptr(light));
+    glUniform1i(glGetUniformLocation(p, "mode"), m.haveVolume ? int(s.mode) : int(Mode::None));
+    glUniform1f(glGetUniformLocation(p, "toonThreshold"), s.toonThreshold);
+    glUniform1f(glGetUniformLocation(p, "toonOffset"), s.toonOffset);
+    glUniform1f(glGetUniformLocation(p, "silhouetteThreshold"), s.silhouetteThreshold);
+    glUniform1i(glGetUniformLocation(p, "silhouetteOverWhite"), s.silhouetteOverWhite ? 1 : 0);
+    glUniform1f(glGetUniformLocation(p, "dvrOpacity"), s.dvrOpacity);
+    glUniform1f(glGetUniformLocation(p, "strokeBias"), float(1.0 * m.minVoxel * m.factor));
+    glUniform3fv(glGetUniformLocation(p, "background"), 1, glm::value_ptr(s.background));
+    glUniform3fv(glGetUniformLocation(p, "surfaceColor"), 1, glm::value_ptr(s.surfaceColor));
+    glBindVertexArray(m.emptyVao);
+    glDrawArrays(GL_TRIANGLES, 0, 3);
+    glBindVertexArray(0);
+    glActiveTexture(GL_TEXTURE0);
+}
+
+Framebuffer::Framebuffer(int width, int height) : mWidth(width), mHeight(height) {
+    glGenFramebuffers(1, &mFbo);
+    glBindFramebuffer(GL_FRAMEBUFFER, mFbo);
+    glGenRenderbuffers(1, &mColor);
+    glBindRenderbuffer(GL_RENDERBUFFER, mColor);
+    glRenderbufferStorage(GL_RENDERBUFFER, GL_RGBA8, width, height);
+    glFramebufferRenderbuffer(GL_FRAMEBUFFER, GL_COLOR_ATTACHMENT0, GL_RENDERBUFFER, mColor);
+    glGenRenderbuffers(1, &mDepth);
+    glBindRenderbuffer(GL_RENDERBUFFER, mDepth);
+    glRenderbufferStorage(GL_RENDERBUFFER, GL_DEPTH_COMPONENT24, width, height);
+    glFramebufferRenderbuffer(GL_FRAMEBUFFER, GL_DEPTH_ATTACHMENT, GL_RENDERBUFFER, mDepth);
+    if (glCheckFramebufferStatus(GL_FRAMEBUFFER) != GL_FRAMEBUFFER_COMPLETE) {
+        throw Error(ErrorKind::Internal, "the offscreen framebuffer is incomplete");
+    }
+}
+
+Framebuffer::~Framebuffer() {
+    glDeleteFramebuffers(1, &mFbo);
+    glDeleteRenderbuffers(1, &mColor);
+    glDeleteRenderbuffers(1, &mDepth);
+}
+
+std::vector<unsigned char> Framebuffer::readRgb() const {
+    std::vector<unsigned char> rgba(std::size_t(mWidth) * mHeight * 4);
+    glBindFramebuffer(GL_FRAMEBUFFER, mFbo);
+    glPixelStorei(GL_PACK_ALIGNMENT, 1);
+    glReadPixels(0, 0, mWidth, mHeight, GL_RGBA, GL_UNSIGNED_BYTE, rgba.data());
+    std::vector<unsigned char> rgb(std::size_t(mWidth) * mHeight * 3);
+    for (int y = 0; y < mHeight; ++y) {
+        const unsigned char* src = &rgba[std::size_t(mHeight - 1 - y) * mWidth * 4];
+        unsigned char* dst = &rgb[std::size_t(y) * mWidth * 3];
+        for (int x = 0; x < mWidth; ++x) std::memcpy(dst + 3 * x, src + 4 * x, 3);
+    }
+    return rgb;
+}
+
+void writePng(const std::string& path, int width, int height, const std::vector<unsigned char>& rgb) {
+    AtomicFile file(path);
+    auto write = [](void* ctx, void* data, int size) {
+        static_cast<std::ofstream*>(ctx)->write(static_cast<const char*>(data), size);
+    };
+    if (!stbi_write_png_to_func(write, &file.stream(), width, height, 3, rgb.data(), width * 3)) {
+        throw outputError("cannot encode '" + path + "' as PNG");
+    }
+    file.commit();
+}
+
+}  // namespace vdbhatch::view

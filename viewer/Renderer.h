@@ -1,0 +1,104 @@
+/// @file Renderer.h
+/// @brief Draws strokes and the volume (a dense 3D-texture brick, ray cast in one pass) into
+/// the current OpenGL context; the same code serves the window and headless renders.
+#pragma once
+
+#include <glm/glm.hpp>
+
+#include <string>
+#include <vector>
+
+#include <vdbhatch/StrokeSet.h>
+#include <vdbhatch/Volume.h>
+
+#include "Camera.h"
+
+namespace vdbhatch::view {
+
+/// Render modes; the names are what --mode takes and other tools rely on.
+enum class Mode { Phong, Toon, Silhouette, White, Dvr, None };
+const char* modeName(Mode m);
+/// Throws a usage Error naming the valid modes for anything else.
+Mode parseMode(const std::string& name);
+const std::vector<Mode>& allModes();
+
+struct RenderSettings {
+    Mode mode = Mode::Phong;
+    bool strokes = true;
+    bool crossHatches = true;
+    float strokeWidth = 1.5f;  ///< pixels
+    float taper = 0.2f;        ///< fraction of a stroke at each end over which it narrows
+    glm::vec3 frontColor{0.05f, 0.05f, 0.1f};
+    glm::vec3 backColor{0.85f, 0.7f, 0.15f};
+    glm::vec3 surfaceColor{0.92f, 0.9f, 0.86f};
+    glm::vec3 background{1.0f, 1.0f, 1.0f};
+    glm::vec3 light{0.4f, 0.6f, 0.7f};  ///< towards the light, world space
+    float toonThreshold = 0.5f;
+    float toonOffset = 0.0f;
+    float silhouetteThreshold = 0.08f;  ///< black where (N.V)^2 is below this
+    bool silhouetteOverWhite = false;
+    float dvrOpacity = 0.25f;
+    /// Strokes wholly facing away (by their cone of normals) are skipped in the opaque modes;
+    /// `none` and `dvr` draw them all (back colour shows the far side).
+    bool cull = true;
+};
+
+/// The settings a mode starts from: the paper's looks (blue/yellow strokes alone in `none`,
+/// dark ink over `white`, illuminated strokes over Phong).
+RenderSettings settingsFor(Mode mode);
+
+class Renderer {
+public:
+    /// Compiles the shaders; a context must be current. Throws an Error on a GL failure.
+    Renderer();
+    ~Renderer();
+    Renderer(const Renderer&) = delete;
+    Renderer& operator=(const Renderer&) = delete;
+
+    /// Builds the 3D texture from the grid's active bounding box, downsampled by whole
+    /// factors where it exceeds the GL 3D-texture limit or @a maxTexels.
+    void setVolume(const Volume& volume, double iso, std::size_t maxTexels = std::size_t(1) << 28);
+    void setIso(double iso);
+    void setStrokes(const StrokeSet& strokes);
+
+    /// A camera framing the volume's active box.
+    Camera defaultCamera() const;
+
+    /// Renders a frame of @a width x @a height into framebuffer @a target (0: the window).
+    void render(const Camera& camera, const RenderSettings& settings, int width, int height,
+                unsigned target = 0);
+
+    /// Strokes drawn in the last frame (after culling).
+    std::size_t drawnStrokes() const { return mDrawn; }
+    /// "brick WxHxD (factor F), N MiB" for reports.
+    const std::string& brickInfo() const { return mBrickInfo; }
+
+private:
+    struct Impl;
+    Impl* mImpl;
+    std::size_t mDrawn = 0;
+    std::string mBrickInfo;
+};
+
+/// An offscreen RGBA8 + depth framebuffer, for headless renders and screenshots.
+class Framebuffer {
+public:
+    Framebuffer(int width, int height);
+    ~Framebuffer();
+    Framebuffer(const Framebuffer&) = delete;
+    Framebuffer& operator=(const Framebuffer&) = delete;
+    unsigned id() const { return mFbo; }
+    int width() const { return mWidth; }
+    int height() const { return mHeight; }
+    /// RGB rows, top row first.
+    std::vector<unsigned char> readRgb() const;
+
+private:
+    unsigned mFbo = 0, mColor = 0, mDepth = 0;
+    int mWidth, mHeight;
+};
+
+/// Writes RGB rows (top first) as PNG through an atomic file; throws an output Error.
+void writePng(const std::string& path, int width, int height, const std::vector<unsigned char>& rgb);
+
+}  // namespace vdbhatch::view

@@ -1,0 +1,44 @@
+/// @file ViewOptions.h
+/// @brief What `vdb_hatch_view` was asked to show, and the shared start-up: load the volume,
+/// take strokes from a file or trace them.
+#pragma once
+
+#include <cmath>
+#include <string>
+#include <vector>
+
+#include <vdbhatch/Hatching.h>
+#include <vdbhatch/Volume.h>
+
+#include "Camera.h"
+#include "Renderer.h"
+
+namespace vdbhatch::view {
+
+struct ViewOptions {
+    std::string volume, grid, strokes, render, mode = "phong", size = "600x600";
+    double iso = NAN;
+    bool noStrokes = false, noCross = false, quiet = false;
+    double azimuth = 30.0, elevation = 20.0, zoom = 1.0;
+    double width = NAN;
+    std::vector<double> light;
+    double density = 0.1;
+    std::size_t maxStrokes = 50000;
+    int benchFrames = 0;
+};
+
+/// The iso-value to use: the option, else 0 for level sets and the middle of the value range
+/// for density volumes.
+double defaultIso(const Volume& volume, double given);
+
+/// Hatching options for run-time tracing, from the view options.
+HatchOptions hatchOptionsFor(const Volume& volume, const ViewOptions& o);
+
+/// Renders one frame headless to o.render (PNG); with o.benchFrames, times that many frames
+/// and prints frames per second. Returns the exit code.
+int renderHeadless(const ViewOptions& o);
+
+/// The interactive window (GLFW + Dear ImGui). Returns the exit code.
+int runWindow(const ViewOptions& o);
+
+}  // namespace vdbhatch::view

@@ -1,0 +1,272 @@
+// The interactive viewer: a GLFW window, mouse orbit/pan/zoom, a Dear ImGui panel, and
+// run-time re-seeding and re-tracing in a background thread when the iso-value or density
+// changes (the paper's run-time seeding): a newer change cancels an older one and the window
+// keeps drawing the old strokes until the new ones are ready.
+#include "Gl.h"  // before GLFW, which must not pull in the legacy GL header
+#define GLFW_INCLUDE_NONE
+#include <GLFW/glfw3.h>
+#include <imgui.h>
+#include <backends/imgui_impl_glfw.h>
+#include <backends/imgui_impl_opengl3.h>
+
+#include <openvdb/tools/Statistics.h>
+
+#include <atomic>
+#include <chrono>
+#include <condition_variable>
+#include <cstdio>
+#include <iostream>
+#include <mutex>
+#include <optional>
+#include <thread>
+
+#include <vdbhatch/Error.h>
+#include <vdbhatch/StrokeFile.h>
+
+#include "ViewOptions.h"
+
+namespace vdbhatch::view {
+
+namespace {
+
+/// Re-traces in the background. Each request bumps a generation; tracing checks it through the
+/// progress callback and gives up as soon as a newer request exists.
+class Retracer {
+public:
+    Retracer(const Volume& volume, const ViewOptions& options) : mVolume(volume), mOptions(options) {
+        mThread = std::thread([this] { loop(); });
+    }
+    ~Retracer() {
+        {
+            std::lock_guard<std::mutex> lock(mMutex);
+            mQuit = true;
+            ++mGeneration;
+        }
+        mWake.notify_all();
+        mThread.join();
+    }
+
+    void request(double iso, double density) {
+        {
+            std::lock_guard<std::mutex> lock(mMutex);
+            mIso = iso;
+            mDensity = density;
+            ++mGeneration;
+        }
+        mWake.notify_all();
+    }
+
+    /// The newest finished strokes, once.
+    std::optional<StrokeSet> take(double& seconds) {
+        std::lock_guard<std::mutex> lock(mMutex);
+        std::optional<StrokeSet> r = std::move(mReady);
+        mReady.reset();
+        seconds = mSeconds;
+        return r;
+    }
+    bool busy() const { return mBusy; }
+
+private:
+    struct Cancelled {};
+
+    void loop() {
+        std::uint64_t done = 0;
+        for (;;) {
+            double iso, density;
+            std::uint64_t gen;
+            {
+                std::unique_lock<std::mutex> lock(mMutex);
+                mWake.wait(lock, [&] { return mQuit || mGeneration != done; });
+                if (mQuit) return;
+                gen = done = mGeneration;
+                iso = mIso;
+                density = mDensity;
+            }
+            mBusy = true;
+            const auto t0 = std::chrono::steady_clock::now();
+            try {
+                ViewOptions o = mOptions;
+                o.density = density;
+                StrokeSet set = hatchVolume(mVolume, iso, hatchOptionsFor(mVolume, o), nullptr,
+                                            [&](HatchStage, double) {
+                                                if (mGeneration != gen) throw Cancelled{};
+                                            });
+                std::lock_guard<std::mutex> lock(mMutex);
+                if (mGeneration == gen) {
+                    mReady = std::move(set);
+                    mSeconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+                }
+            } catch (const Cancelled&) {
+            } catch (const std::exception& e) {
+                std::cerr << "vdb_hatch_view: tracing failed: " << e.what() << "\n";
+            }
+            mBusy = false;
+        }
+    }
+
+    const Volume& mVolume;
+    ViewOptions mOptions;
+    std::mutex mMutex;
+    std::condition_variable mWake;
+    std::atomic<std::uint64_t> mGeneration{0};
+    double mIso = 0.0, mDensity = 0.1, mSeconds = 0.0;
+    bool mQuit = false;
+    std::atomic<bool> mBusy{false};
+    std::optional<StrokeSet> mReady;
+    std::thread mThread;
+};
+
+struct Mouse {
+    bool orbit = false, pan = false;
+    double x = 0, y = 0;
+};
+
+}  // namespace
+
+int runWindow(const ViewOptions& o) {
+    int w = 0, h = 0;
+    if (std::sscanf(o.size.c_str(), "%dx%d", &w, &h) != 2 || w < 16 || h < 16) {
+        throw usageError("--size must be WxH, not '" + o.size + "'");
+    }
+    const Volume volume = loadVolume(o.volume, LoadOptions{o.grid, std::nullopt, std::nullopt});
+    double iso = defaultIso(volume, o.iso);
+    const auto range = openvdb::tools::minMax(volume.grid->tree());
+    if (!glfwInit()) {
+        throw Error(ErrorKind::Internal, "cannot open a window: no display (GLFW could not "
+                                         "initialise); use --render OUT.png for headless images");
+    }
+    glfwWindowHint(GLFW_CONTEXT_VERSION_MAJOR, 3);
+    glfwWindowHint(GLFW_CONTEXT_VERSION_MINOR, 3);
+    glfwWindowHint(GLFW_OPENGL_PROFILE, GLFW_OPENGL_CORE_PROFILE);
+    GLFWwindow* window = glfwCreateWindow(w, h, ("vdb_hatch_view: " + o.volume).c_str(), nullptr, nullptr);
+    if (!window) {
+        glfwTerminate();
+        throw Error(ErrorKind::Internal, "cannot create an OpenGL 3.3 core window");
+    }
+    glfwMakeContextCurrent(window);
+    glfwSwapInterval(1);
+    IMGUI_CHECKVERSION();
+    ImGui::CreateContext();
+    ImGui_ImplGlfw_InitForOpenGL(window, true);
+    ImGui_ImplOpenGL3_Init("#version 330");
+    int exitCode = 0;
+    {
+        Renderer renderer;
+        renderer.setVolume(volume, iso);
+        Retracer retracer(volume, o);
+        if (!o.noStrokes) {
+            if (!o.strokes.empty()) renderer.setStrokes(readStrokeFile(o.strokes));
+            else retracer.request(iso, o.density);
+        }
+        Camera camera = renderer.defaultCamera();
+        camera.azimuth = o.azimuth;
+        camera.elevation = o.elevation;
+        camera.zoom = o.zoom;
+        const Camera home = camera;
+        int modeIndex = int(parseMode(o.mode));
+        RenderSettings settings = settingsFor(Mode(modeIndex));
+        settings.strokes = !o.noStrokes;
+        float isoUi = float(iso), density = float(o.density), lastTrace = 0.f;
+        int shots = 0;
+        Mouse mouse;
+        glfwSetWindowUserPointer(window, &camera);
+        glfwSetScrollCallback(window, [](GLFWwindow* win, double, double dy) {
+            if (ImGui::GetIO().WantCaptureMouse) return;
+            auto* c = static_cast<Camera*>(glfwGetWindowUserPointer(win));
+            c->zoom = std::clamp(c->zoom * std::pow(1.1, dy), 0.05, 50.0);
+        });
+        while (!glfwWindowShouldClose(window)) {
+            glfwPollEvents();
+            double seconds = 0.0;
+            if (auto ready = retracer.take(seconds)) {
+                renderer.setStrokes(*ready);
+                lastTrace = float(seconds);
+            }
+            ImGuiIO& io = ImGui::GetIO();
+            double mx, my;
+            glfwGetCursorPos(window, &mx, &my);
+            if (!io.WantCaptureMouse) {
+                const bool left = glfwGetMouseButton(window, GLFW_MOUSE_BUTTON_LEFT) == GLFW_PRESS;
+                const bool right = glfwGetMouseButton(window, GLFW_MOUSE_BUTTON_RIGHT) == GLFW_PRESS;
+                if (left && mouse.orbit) {
+                    camera.azimuth -= 0.4 * (mx - mouse.x);
+                    camera.elevation = std::clamp(camera.elevation + 0.4 * (my - mouse.y), -89.0, 89.0);
+                }
+                if (right && mouse.pan) {
+                    camera.pan.x -= 2.0 * (mx - mouse.x) / w / camera.zoom;
+                    camera.pan.y += 2.0 * (my - mouse.y) / h / camera.zoom;
+                }
+                mouse.orbit = left;
+                mouse.pan = right;
+            }
+            mouse.x = mx;
+            mouse.y = my;
+            if (!io.WantCaptureKeyboard) {
+                if (ImGui::IsKeyPressed(ImGui::GetKeyIndex(ImGuiKey_Escape))) glfwSetWindowShouldClose(window, 1);
+                if (ImGui::IsKeyPressed('R')) camera = home;
+                if (ImGui::IsKeyPressed('M')) {
+                    modeIndex = (modeIndex + 1) % int(allModes().size());
+                    const RenderSettings fresh = settingsFor(Mode(modeIndex));
+                    settings.mode = fresh.mode;
+                    settings.frontColor = fresh.frontColor;
+                    settings.backColor = fresh.backColor;
+                    settings.cull = fresh.cull;
+                    settings.background = fresh.background;
+                }
+            }
+            ImGui_ImplOpenGL3_NewFrame();
+            ImGui_ImplGlfw_NewFrame();
+            ImGui::NewFrame();
+            ImGui::Begin("vdbhatch");
+            if (ImGui::SliderFloat("iso-value", &isoUi, range.min(), range.max())) {
+                renderer.setIso(isoUi);
+                if (!o.noStrokes) retracer.request(isoUi, density);
+            }
+            if (ImGui::SliderFloat("stroke density", &density, 0.01f, 1.0f, "%.2f")) {
+                if (!o.noStrokes) retracer.request(isoUi, density);
+            }
+            const char* names[] = {"phong", "toon", "silhouette", "white", "dvr", "none"};
+            if (ImGui::Combo("mode", &modeIndex, names, 6)) settings.mode = Mode(modeIndex);
+            ImGui::Checkbox("strokes", &settings.strokes);
+            ImGui::SameLine();
+            ImGui::Checkbox("cross-hatches", &settings.crossHatches);
+            ImGui::SliderFloat("width", &settings.strokeWidth, 0.5f, 5.0f);
+            ImGui::ColorEdit3("front", &settings.frontColor.x);
+            ImGui::ColorEdit3("back", &settings.backColor.x);
+            ImGui::SliderFloat3("light", &settings.light.x, -1.0f, 1.0f);
+            ImGui::SliderFloat("toon threshold", &settings.toonThreshold, -1.0f, 1.0f);
+            ImGui::SliderFloat("toon offset", &settings.toonOffset, -0.5f, 0.5f);
+            ImGui::SliderFloat("silhouette", &settings.silhouetteThreshold, 0.0f, 0.5f);
+            ImGui::SliderFloat("dvr opacity", &settings.dvrOpacity, 0.0f, 1.0f);
+            ImGui::Text("%zu strokes drawn; %s%s", renderer.drawnStrokes(),
+                        retracer.busy() ? "tracing..." : "traced in ", retracer.busy() ? "" : (std::to_string(lastTrace) + " s").c_str());
+            ImGui::Text("%.1f fps", io.Framerate);
+            ImGui::End();
+            ImGui::Render();
+            int fw, fh;
+            glfwGetFramebufferSize(window, &fw, &fh);
+            if (fw > 0 && fh > 0) {
+                renderer.render(camera, settings, fw, fh, 0);
+                if (ImGui::IsKeyPressed('S') && !io.WantCaptureKeyboard) {
+                    Framebuffer fb(fw, fh);
+                    renderer.render(camera, settings, fw, fh, fb.id());
+                    char name[64];
+                    std::snprintf(name, sizeof(name), "vdb_hatch_view_%03d.png", shots++);
+                    writePng(name, fw, fh, fb.readRgb());
+                    std::cerr << "screenshot: " << name << "\n";
+                    glBindFramebuffer(GL_FRAMEBUFFER, 0);
+                }
+            }
+            ImGui_ImplOpenGL3_RenderDrawData(ImGui::GetDrawData());
+            glfwSwapBuffers(window);
+        }
+    }
+    ImGui_ImplOpenGL3_Shutdown();
+    ImGui_ImplGlfw_Shutdown();
+    ImGui::DestroyContext();
+    glfwDestroyWindow(window);
+    glfwTerminate();
+    return exitCode;
+}
+
+}  // namespace vdbhatch::view

@@ -1,0 +1,154 @@
+// vdb_hatch_view: look at a volume with its hatching strokes, in a window or headless.
+#include <CLI/CLI.hpp>
+
+#include <chrono>
+#include <cstdio>
+#include <iostream>
+
+#include <openvdb/tools/Statistics.h>
+
+#include <vdbhatch/AtomicFile.h>
+#include <vdbhatch/Error.h>
+#include <vdbhatch/KernelChoice.h>
+#include <vdbhatch/StrokeFile.h>
+
+#include "Gl.h"
+#include "HeadlessContext.h"
+#include "ViewOptions.h"
+
+namespace vdbhatch::view {
+
+double defaultIso(const Volume& volume, double given) {
+    if (std::isfinite(given)) return given;
+    if (volume.polarity == Polarity::LevelSet) return 0.0;
+    const auto ex = openvdb::tools::minMax(volume.grid->tree());
+    return 0.5 * (double(ex.min()) + double(ex.max()));
+}
+
+HatchOptions hatchOptionsFor(const Volume& volume, const ViewOptions& o) {
+    HatchOptions h;
+    h.kernel = defaultKernel(volume);
+    h.seeds.density = o.density;
+    h.trace = TraceOptions::forVolume(volume);
+    h.trace.maxSeeds = o.maxStrokes;
+    h.trace.crossHatch = !o.noCross;
+    if (o.light.size() == 3) h.trace.light = openvdb::Vec3d(o.light[0], o.light[1], o.light[2]);
+    return h;
+}
+
+namespace {
+
+void parseSize(const std::string& s, int& w, int& h) {
+    if (std::sscanf(s.c_str(), "%dx%d", &w, &h) != 2 || w < 16 || h < 16 || w > 16384 || h > 16384) {
+        throw usageError("--size must be WxH with sides from 16 to 16384, not '" + s + "'");
+    }
+}
+
+}  // namespace
+
+int renderHeadless(const ViewOptions& o) {
+    int w = 0, h = 0;
+    parseSize(o.size, w, h);
+    const Mode mode = parseMode(o.mode);
+    if (!o.render.empty()) checkOutputPath(o.render, o.volume);
+    const Volume volume = loadVolume(o.volume, LoadOptions{o.grid, std::nullopt, std::nullopt});
+    const double iso = defaultIso(volume, o.iso);
+    StrokeSet strokes;
+    if (!o.noStrokes) {
+        strokes = o.strokes.empty() ? hatchVolume(volume, iso, hatchOptionsFor(volume, o))
+                                    : readStrokeFile(o.strokes);
+    }
+    HeadlessContext context;
+    Renderer renderer;
+    renderer.setVolume(volume, iso);
+    renderer.setStrokes(strokes);
+    Camera camera = renderer.defaultCamera();
+    camera.azimuth = o.azimuth;
+    camera.elevation = o.elevation;
+    camera.zoom = o.zoom;
+    RenderSettings settings = settingsFor(mode);
+    settings.strokes = !o.noStrokes;
+    settings.crossHatches = !o.noCross;
+    if (std::isfinite(o.width)) settings.strokeWidth = float(o.width);
+    if (o.light.size() == 3) settings.light = glm::vec3(o.light[0], o.light[1], o.light[2]);
+    Framebuffer fb(w, h);
+    renderer.render(camera, settings, w, h, fb.id());
+    std::vector<unsigned char> rgb = fb.readRgb();  // waits for the frame
+    if (o.benchFrames > 0) {
+        std::vector<double> seconds;
+        for (int i = 0; i < o.benchFrames; ++i) {
+            camera.azimuth = o.azimuth + 360.0 * i / o.benchFrames;
+            const auto t0 = std::chrono::steady_clock::now();
+            renderer.render(camera, settings, w, h, fb.id());
+            glFinish();
+            seconds.push_back(std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
+        }
+        std::sort(seconds.begin(), seconds.end());
+        std::printf("{\"renderer\": \"%s\", \"mode\": \"%s\", \"size\": \"%dx%d\", \"strokes\": %zu, "
+                    "\"drawn_last\": %zu, \"frames\": %d, \"median_seconds\": %.5f, \"fps\": %.2f, "
+                    "\"brick\": \"%s\"}\n",
+                    context.description().c_str(), modeName(mode), w, h, strokes.strokes.size(),
+                    renderer.drawnStrokes(), o.benchFrames, seconds[seconds.size() / 2],
+                    1.0 / seconds[seconds.size() / 2], renderer.brickInfo().c_str());
+    }
+    if (!o.render.empty()) {
+        writePng(o.render, w, h, rgb);
+        if (!o.quiet) {
+            std::cerr << o.render << ": " << w << "x" << h << " " << modeName(mode) << ", "
+                      << strokes.strokes.size() << " strokes (" << renderer.drawnStrokes()
+                      << " drawn), " << renderer.brickInfo() << "; " << context.description() << "\n";
+        }
+    }
+    return 0;
+}
+
+}  // namespace vdbhatch::view
+
+int main(int argc, char** argv) {
+    using namespace vdbhatch;
+    using namespace vdbhatch::view;
+    ViewOptions o;
+    CLI::App app{"vdb_hatch_view: a volume's iso-surface with its hatching strokes, in a window "
+                 "(mouse: left orbits, right pans, wheel zooms; keys: R reset, M next mode, "
+                 "S screenshot, Esc quit) or headless with --render.\n"
+                 "Exit codes: 0 ok, 2 usage, 3 bad input, 4 output not writable, 5 internal "
+                 "(no OpenGL)."};
+    app.add_option("VOLUME", o.volume, "input volume: .vdb, .nrrd/.nhdr")->required();
+    app.add_option("--grid", o.grid, ".vdb: grid name (default: first scalar grid)");
+    app.add_option("--iso", o.iso, "iso-value (default: 0 for level sets, mid-range for density)");
+    app.add_option("--strokes", o.strokes, "stroke file to show (default: trace at start-up)");
+    app.add_option("--render", o.render, "render one frame to this PNG, headless (EGL), and exit");
+    app.add_option("--size", o.size, "image or window size WxH")->capture_default_str();
+    app.add_option("--mode", o.mode, "phong|toon|silhouette|white|dvr|none")->capture_default_str();
+    app.add_flag("--no-strokes", o.noStrokes, "the volume alone");
+    app.add_flag("--no-cross", o.noCross, "no cross-hatches");
+    app.add_option("--azimuth", o.azimuth, "degrees about world z; 0 looks along +y")->capture_default_str();
+    app.add_option("--elevation", o.elevation, "degrees above the xy plane")->capture_default_str();
+    app.add_option("--zoom", o.zoom, "1 fits the volume's bounding sphere")->capture_default_str();
+    app.add_option("--width", o.width, "stroke width in pixels (default: by mode, about 1.5)");
+    app.add_option("--light", o.light, "direction towards the light, world space")->expected(3);
+    app.add_option("--density", o.density, "seed density when tracing at start-up")->capture_default_str();
+    app.add_option("--max-strokes", o.maxStrokes, "seeds traced at most, when tracing")->capture_default_str();
+    app.add_option("--bench", o.benchFrames, "headless: time this many frames orbiting, print JSON");
+    app.add_flag("--quiet", o.quiet, "no summary");
+    try {
+        app.parse(argc, argv);
+    } catch (const CLI::ParseError& e) {
+        const int rc = app.exit(e);
+        return rc == 0 ? 0 : static_cast<int>(ErrorKind::Usage);
+    }
+    installInterruptCleanup();
+    try {
+        if (!(o.zoom > 0.0) || !std::isfinite(o.zoom)) throw usageError("--zoom must be positive");
+        if (std::isnan(o.iso) == false && !std::isfinite(o.iso)) throw usageError("--iso must be finite");
+        parseMode(o.mode);
+        if (!o.render.empty() || o.benchFrames > 0) return renderHeadless(o);
+        return runWindow(o);
+    } catch (const Error& e) {
+        std::cerr << "vdb_hatch_view: " << e.what() << "\n";
+        return e.exitCode();
+    } catch (const std::exception& e) {
+        std::cerr << "vdb_hatch_view: internal error: " << e.what() << "\n";
+        return static_cast<int>(ErrorKind::Internal);
+    }
+}
