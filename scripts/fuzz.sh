@@ -11,7 +11,8 @@ targets=("$@")
 [[ ${#targets[@]} -gt 0 ]] || targets=(nrrd raw strokes cli)
 scripts/setup.sh --fuzz --no-build
 cmake -S . -B build-fuzz -DCMAKE_BUILD_TYPE=RelWithDebInfo -DCMAKE_CXX_COMPILER=clang++-14 \
-    -DVDBHATCH_BUILD_FUZZERS=ON -DVDBHATCH_BUILD_TESTS=OFF -DVDBHATCH_BUILD_BENCH=OFF > /dev/null
+    -DVDBHATCH_BUILD_FUZZERS=ON -DVDBHATCH_BUILD_TESTS=OFF -DVDBHATCH_BUILD_BENCH=OFF \
+    -DVDBHATCH_BUILD_VIEWER=OFF > /dev/null
 cmake --build build-fuzz -j"$(nproc)" --target $(printf 'fuzz_%s ' "${targets[@]}")
 mkdir -p build-fuzz/findings
 for t in "${targets[@]}"; do

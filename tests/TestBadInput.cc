@@ -74,7 +74,7 @@ TEST_F(BadInput, ExportOnTruncatedOrForeignFilesExitsThree) {
     const std::string bytes = readBytes(strokes);
     test::writeFile(out.file("cut.strokes"), bytes.substr(0, bytes.size() - 100));
     test::writeFile(out.file("empty.strokes"), "");
-    for (const std::string& in : {out.file("cut.strokes"), out.file("empty.strokes"), torus}) {
+    for (const std::string& in : {out.file("cut.strokes"), out.file("empty.strokes"), torus, out.path()}) {
         const auto r = runCli("export " + in + " -o " + out.file("x.obj"));
         EXPECT_EQ(r.exitCode, 3) << in << ": " << r.output;
     }

@@ -71,11 +71,15 @@ TEST_F(HatchCli, BadOptionsFailBeforeAnyOutput) {
          {"--iso abc", "--iso nan", "--iso 0 --tolerance -1", "--iso 0 --max-length 0",
           "--iso 0 --max-turn 200", "--iso 0 --kernel cubic", "--iso 0 --light 0 0 0",
           "--iso 0 --orientation spiral", "--iso 0 --field fast", "--iso 0 --threads -2",
-          "--iso 0 --cross-length 2", "--iso 0 --bogus", "--iso 0 --min-step 3 --max-step 1"}) {
+          "--iso 0 --cross-length 2", "--iso 0 --bogus", "--iso 0 --min-step 3 --max-step 1",
+          "--iso 0 --max-length nan", "--iso 0 --min-relative-anisotropy 2"}) {
         const auto r = runCli("hatch " + torus + " " + std::string(args) + o);
         EXPECT_EQ(r.exitCode, 2) << args << ": " << r.output;
         EXPECT_TRUE(listDir(out.path()).empty()) << args;
     }
+    const auto sameReport = runCli("hatch " + torus + " --iso 0" + o + " --report " + out.file("t.strokes"));
+    EXPECT_EQ(sameReport.exitCode, 2) << sameReport.output;
+    EXPECT_TRUE(listDir(out.path()).empty());
     const auto missing = runCli("hatch " + torus + " --iso 0 -o /nonexistent/dir/t.strokes");
     EXPECT_EQ(missing.exitCode, 4) << missing.output;
     const auto same = runCli("hatch " + torus + " --iso 0 -o " + torus);

@@ -45,7 +45,7 @@ std::string decodeError(std::vector<unsigned char> bytes) {
 
 /// Recomputes the trailing CRC so a test reaches the checks behind it.
 void fixCrc(std::vector<unsigned char>& b) {
-    const std::uint32_t crc = static_cast<std::uint32_t>(crc32(0L, b.data(), static_cast<uInt>(b.size() - 4)));
+    const std::uint32_t crc = static_cast<std::uint32_t>(crc32_z(0L, b.data(), b.size() - 4));
     for (int i = 0; i < 4; ++i) b[b.size() - 4 + i] = static_cast<unsigned char>(crc >> (8 * i));
 }
 

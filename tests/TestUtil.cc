@@ -31,8 +31,12 @@ TempDir::~TempDir() {
 }
 
 CommandResult runCli(const std::string& args) {
+    return runCommand(std::string(VDBHATCH_CLI) + " " + args);
+}
+
+CommandResult runCommand(const std::string& command) {
     CommandResult r;
-    const std::string cmd = std::string(VDBHATCH_CLI) + " " + args + " 2>&1";
+    const std::string cmd = command + " 2>&1";
     FILE* pipe = ::popen(cmd.c_str(), "r");
     if (!pipe) return r;
     std::array<char, 4096> buf;

@@ -37,6 +37,8 @@ struct CommandResult {
 
 /// Runs vdb_hatch with @a args (a shell-quoted string) and captures its output.
 CommandResult runCli(const std::string& args);
+/// Runs a shell command line and captures its output.
+CommandResult runCommand(const std::string& command);
 
 bool fileExists(const std::string& path);
 void writeFile(const std::string& path, const std::string& bytes);

@@ -40,6 +40,7 @@ struct HatchCommandOptions {
     SeedOptions seeds;
     Lengths lengths;
     TraceOptions trace;  // angles and counts; lengths come from Lengths
+    std::vector<CLI::Option*> given;  // the length options, to refuse an explicit "nan"
 };
 
 double secondsSince(std::chrono::steady_clock::time_point t0) {
@@ -96,7 +97,12 @@ void checkOptions(const HatchCommandOptions& o) {
         throw usageError("--field must be cached or exact, not '" + o.field + "'");
     }
     checkOutputPath(o.output, o.volume.path);
-    if (!o.report.empty()) checkOutputPath(o.report, o.volume.path);
+    if (!o.report.empty()) {
+        checkOutputPath(o.report, o.volume.path);
+        if (o.report == o.output || sameFile(o.report, o.output)) {
+            throw usageError("--report and -o name the same file '" + o.output + "'");
+        }
+    }
 }
 
 /// TraceOptions for the loaded grid: voxel-based defaults, then what the user gave.
@@ -185,7 +191,9 @@ Runner addHatchCommand(CLI::App& cmd) {
     cmd.add_option("--threads", o->threads, "worker threads (default 0: all cores)")
         ->capture_default_str();
     cmd.add_flag("--quiet", o->quiet, "no progress display and no summary");
-    cmd.add_option("--density", o->seeds.density, "multiplier on every cell's seed probability")
+    cmd.add_option("--density", o->seeds.density,
+                   "mean seed probability over the cells the surface passes through (more where "
+                   "it is steep and bent)")
         ->capture_default_str();
     cmd.add_flag("--dense", o->seeds.dense, "a seed in every cell the surface passes through");
     cmd.add_option("--min-curvature", o->seeds.minMeanCurvature,
@@ -194,20 +202,21 @@ Runner addHatchCommand(CLI::App& cmd) {
     cmd.add_option("--seed", o->seeds.userSeed, "user seed of the per-cell hash")
         ->capture_default_str();
     cmd.add_option("--max-strokes", o->trace.maxSeeds,
-                   "trace at most this many seeds, an even and stable subset (0: no limit)")
+                   "trace at most this many seeds, an even and stable subset (0: no limit); each seed "
+                   "gives a hatch and possibly a cross-hatch")
         ->capture_default_str();
-    cmd.add_option("--max-length", o->lengths.maxLength,
-                   "longest stroke, world units (default: 12 voxels)");
-    cmd.add_option("--min-length", o->lengths.minLength,
-                   "shorter strokes are dropped, world units (default: 2 voxels)");
-    cmd.add_option("--tolerance", o->lengths.tolerance,
-                   "RK4(3) error bound per step, world units (default: 0.01 voxel)");
-    cmd.add_option("--min-step", o->lengths.minStep, "smallest step, world units (default: 0.05 voxel)");
-    cmd.add_option("--max-step", o->lengths.maxStep, "largest step, world units (default: 2 voxels)");
-    cmd.add_option("--min-anisotropy", o->lengths.minAnisotropy,
+    o->given.push_back(cmd.add_option("--max-length", o->lengths.maxLength,
+                   "longest stroke, world units (default: 12 voxels)"));
+    o->given.push_back(cmd.add_option("--min-length", o->lengths.minLength,
+                   "shorter strokes are dropped, world units (default: 2 voxels)"));
+    o->given.push_back(cmd.add_option("--tolerance", o->lengths.tolerance,
+                   "RK4(3) error bound per step, world units (default: 0.01 voxel)"));
+    o->given.push_back(cmd.add_option("--min-step", o->lengths.minStep, "smallest step, world units (default: 0.05 voxel)"));
+    o->given.push_back(cmd.add_option("--max-step", o->lengths.maxStep, "largest step, world units (default: 2 voxels)"));
+    o->given.push_back(cmd.add_option("--min-anisotropy", o->lengths.minAnisotropy,
                    "strokes only where |k1 - k2| is at least this, 1 / world units (default: "
                    "1 / 16 voxels for quantized or noisy data, 1 / 256 voxels otherwise); 0 "
-                   "hatches wherever the directions are defined");
+                   "hatches wherever the directions are defined"));
     cmd.add_option("--min-relative-anisotropy", o->trace.minRelativeAnisotropy,
                    "... and |k1 - k2| at least this fraction of |k1| (0 to 1)")
         ->capture_default_str();
@@ -222,7 +231,7 @@ Runner addHatchCommand(CLI::App& cmd) {
                    "cross-hatch seeds whose normal is more than this many degrees from the light")
         ->capture_default_str();
     cmd.add_option("--cross-length", o->trace.crossLength,
-                   "cross-hatch length as a fraction of --max-length")
+                   "cross-hatch length (and minimum length) as a fraction of the hatch's")
         ->capture_default_str();
     cmd.add_option("--orientation", o->orientation,
                    "forward direction of each stroke: seed (the field's sign at the seed) or "
@@ -233,6 +242,15 @@ Runner addHatchCommand(CLI::App& cmd) {
                    "exact (kernel at every sample; slower)")
         ->capture_default_str();
     return [o] {
+        // NaN marks "not given" in Lengths, so a NaN the user typed must be caught here.
+        const std::vector<double*> values = {&o->lengths.maxLength, &o->lengths.minLength,
+                                             &o->lengths.tolerance, &o->lengths.minStep,
+                                             &o->lengths.maxStep, &o->lengths.minAnisotropy};
+        for (std::size_t i = 0; i < o->given.size(); ++i) {
+            if (o->given[i]->count() > 0 && std::isnan(*values[i])) {
+                throw usageError(o->given[i]->get_name() + " must be a number, not nan");
+            }
+        }
         checkOptions(*o);
         const std::optional<KernelSpec> chosen = o->kernel.parse();
         std::unique_ptr<tbb::global_control> threads;

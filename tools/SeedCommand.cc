@@ -37,7 +37,9 @@ Runner addSeedCommand(CLI::App& cmd) {
     cmd.add_option("--iso", o->iso, "iso-value of the surface to seed")->required();
     cmd.add_option("-o,--output", o->output,
                    "CSV of seeds: x,y,z,nx,ny,nz,i,j,k,probability (default: stdout)");
-    cmd.add_option("--density", o->seeds.density, "multiplier on every cell's seed probability")
+    cmd.add_option("--density", o->seeds.density,
+                   "mean seed probability over the cells the surface passes through (more where "
+                   "it is steep and bent)")
         ->capture_default_str();
     cmd.add_option("--min-curvature", o->seeds.minMeanCurvature,
                    "skip regions whose max |mean curvature| x voxel size is below this")

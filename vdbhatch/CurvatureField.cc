@@ -71,7 +71,7 @@ const FieldCache::Block& FieldCache::block(const Coord& origin, BlockDerivatives
     // The write lock on the new element holds other threads that want this block until it
     // is filled; threads that want other blocks go on.
     decltype(mBlocks)::accessor slot;
-    if (mBlocks.insert(slot, origin)) {
+    if (mBlocks.insert(slot, origin)) try {
         Block* block = allocateBlock();
         derivatives.resize(512);
         scratch.compute(origin, derivatives.data());
@@ -88,13 +88,17 @@ const FieldCache::Block& FieldCache::block(const Coord& origin, BlockDerivatives
             e.k2 = static_cast<float>(c.k2);
             e.flags = c.flags;
             // Float storage can overflow where double did not (values near 1e38).
-            if (!std::isfinite(e.value) || !std::isfinite(e.gradient[0] + e.gradient[1] +
-                                                           e.gradient[2])) {
+            if (!std::isfinite(e.value) ||
+                !std::isfinite(e.gradient[0] + e.gradient[1] + e.gradient[2]) ||
+                !std::isfinite(e.k1 + e.k2 + e.e1[0] + e.e1[1] + e.e1[2])) {
                 e = Entry{0.f, {0.f, 0.f, 0.f}, {1.f, 0.f, 0.f}, 0.f, 0.f,
                           kNonFinite | kNoGradient};
             }
         }
         slot->second = block;
+    } catch (...) {
+        mBlocks.erase(slot);  // no half-made entry for the next thread to find
+        throw;
     }
     return *slot->second;
 }
@@ -144,12 +148,13 @@ void CachedField::sample(const Vec3d& p, Principal which, const Vec3d& reference
     // One pass: value and gradient from every finite voxel (one without a normal still has
     // both), curvature from those with a normal, e1 from those with a direction, each signed
     // to agree with the reference. For e2 = n x e1 the e1 reference is ref x n, since
-    // (n x e1).ref = e1.(ref x n); n from the first voxel is close enough for a sign.
+    // (n x e1).ref = e1.(ref x n).
     const bool major = which == Principal::Major;
     Vec3d ref = reference;
     if (!major && ref.lengthSqr() > 0.0) {
-        const Vec3d g0(c[0]->gradient[0], c[0]->gradient[1], c[0]->gradient[2]);
-        ref = ref.cross(mSide * g0);
+        Vec3d g(0.0);
+        for (int i = 0; i < 8; ++i) g += w[i] * Vec3d(c[i]->gradient[0], c[i]->gradient[1], c[i]->gradient[2]);
+        ref = ref.cross(mSide * g);
     }
     double value = 0.0, curvature = 0.0, gap = 0.0, largest = 0.0, curvatureWeight = 0.0,
            weight = 0.0;

@@ -90,8 +90,9 @@ public:
 private:
     struct CoordHash {
         static std::size_t hash(const openvdb::Coord& c) {
-            return std::size_t(c[0]) * 73856093u ^ std::size_t(c[1]) * 19349663u ^
-                   std::size_t(c[2]) * 83492791u;
+            // Origins are multiples of 8: hash the block index, or the low bits stay zero.
+            return std::size_t(c[0] >> 3) * 73856093u ^ std::size_t(c[1] >> 3) * 19349663u ^
+                   std::size_t(c[2] >> 3) * 83492791u;
         }
         static bool equal(const openvdb::Coord& a, const openvdb::Coord& b) { return a == b; }
     };

@@ -204,8 +204,7 @@ std::vector<Seed> placeSeeds(const Volume& volume, const StatisticsHierarchy& hi
     for (const auto& c : candidates) gradientScale = std::max(gradientScale, c.second.maxGradient);
     for (Walker& w : walkers) w.gradientScale = gradientScale;
     // Density is the mean probability over the surface's cells; the weights shape it. Counts
-    // per candidate in parallel, summed in candidate order so the mean has the same bits for
-    // any thread count.
+    // per candidate in parallel.
     std::vector<unsigned char> counts(candidates.size());
     tbb::parallel_for(tbb::blocked_range<std::size_t>(0, candidates.size(), 64),
                       [&](const tbb::blocked_range<std::size_t>& range) {
@@ -215,13 +214,17 @@ std::vector<Seed> placeSeeds(const Volume& volume, const StatisticsHierarchy& hi
                                   __builtin_popcount(w.surfaceCells(candidates[i].first)));
                           }
                       });
-    double weightSum = 0.0;
+    // In fixed point (weights are in [0, 1]): integer sums do not depend on the order the
+    // threads collected the candidates in.
+    std::uint64_t weightSum = 0;
     std::size_t surfaceCells = 0;
     for (std::size_t i = 0; i < candidates.size(); ++i) {
         surfaceCells += counts[i];
-        weightSum += counts[i] * seedWeight(candidates[i].second, gradientScale, top.voxel);
+        const double w = seedWeight(candidates[i].second, gradientScale, top.voxel);
+        weightSum += counts[i] * static_cast<std::uint64_t>(std::llround(w * 4294967296.0));
     }
-    const double meanWeight = surfaceCells ? weightSum / double(surfaceCells) : 0.0;
+    const double meanWeight =
+        surfaceCells ? double(weightSum) / 4294967296.0 / double(surfaceCells) : 0.0;
     for (Walker& w : walkers) w.meanWeight = meanWeight;
     tbb::parallel_for(tbb::blocked_range<std::size_t>(0, candidates.size(), 64),
                       [&](const tbb::blocked_range<std::size_t>& range) {

@@ -3,6 +3,7 @@
 #include <cstdio>
 #include <cstring>
 #include <ostream>
+#include <string>
 
 namespace vdbhatch {
 
@@ -20,6 +21,15 @@ void putLittle(std::ostream& out, T v) {
     }
 }
 
+/// @a s with control characters replaced, for a comment line that must stay one line.
+std::string commentSafe(const std::string& s) {
+    std::string r = s;
+    for (char& c : r) {
+        if (static_cast<unsigned char>(c) < 0x20 || c == 0x7f) c = '?';
+    }
+    return r;
+}
+
 std::size_t segmentCount(const Stroke& s) { return s.count - 1 + (s.closed && s.count > 2 ? 1 : 0); }
 
 }  // namespace
@@ -27,7 +37,7 @@ std::size_t segmentCount(const Stroke& s) { return s.count - 1 + (s.closed && s.
 void writeObj(std::ostream& out, const StrokeSet& set) {
     out << "# vdbhatch strokes: " << set.strokes.size() << " strokes (" << set.crossCount()
         << " cross-hatches), " << set.positions.size() << " points; grid '"
-        << set.source.gridName << "', iso " << set.source.iso << "\n";
+        << commentSafe(set.source.gridName) << "', iso " << set.source.iso << "\n";
     char buf[128];
     for (const openvdb::Vec3d& p : set.positions) {
         std::snprintf(buf, sizeof(buf), "v %.9g %.9g %.9g\n", p[0], p[1], p[2]);
@@ -36,6 +46,7 @@ void writeObj(std::ostream& out, const StrokeSet& set) {
     StrokeKind group = StrokeKind::Hatch;
     out << "g hatch\n";
     for (const Stroke& s : set.strokes) {
+        if (s.count < 2) continue;  // a line needs two vertices
         if (s.kind != group) {
             group = s.kind;
             out << (group == StrokeKind::Cross ? "g cross\n" : "g hatch\n");
@@ -51,7 +62,7 @@ void writePly(std::ostream& out, const StrokeSet& set) {
     std::size_t edges = 0;
     for (const Stroke& s : set.strokes) edges += segmentCount(s);
     out << "ply\nformat binary_little_endian 1.0\n"
-        << "comment vdbhatch strokes: grid '" << set.source.gridName << "', iso " << set.source.iso
+        << "comment vdbhatch strokes: grid '" << commentSafe(set.source.gridName) << "', iso " << set.source.iso
         << ", " << set.strokes.size() << " strokes\n"
         << "element vertex " << set.positions.size() << "\n"
         << "property float x\nproperty float y\nproperty float z\n"

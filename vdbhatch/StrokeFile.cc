@@ -1,5 +1,6 @@
 #include "StrokeFile.h"
 
+#include <sys/stat.h>
 #include <zlib.h>
 
 #include <algorithm>
@@ -187,6 +188,9 @@ std::vector<unsigned char> encodeStrokeFile(const StrokeSet& set) {
     for (const Stroke& s : set.strokes) {
         if (s.count > 0xffff) throw Error(ErrorKind::Internal, "a stroke has more than 65535 points");
     }
+    if (set.positions.size() >= (std::size_t(1) << 32)) {
+        throw Error(ErrorKind::Internal, "more than 2^32 - 1 points do not fit a stroke file");
+    }
     const PackedStrokes p = packStrokes(set);
     std::vector<unsigned char> out;
     out.reserve(kFixedHeader + set.source.gridName.size() + set.source.options.size() + 8 +
@@ -230,7 +234,7 @@ std::vector<unsigned char> encodeStrokeFile(const StrokeSet& set) {
         w.put(q.t);
     }
     for (std::uint32_t n : p.normals) w.put(n);
-    const std::uint32_t crc = static_cast<std::uint32_t>(crc32(0L, out.data(), static_cast<uInt>(out.size())));
+    const std::uint32_t crc = static_cast<std::uint32_t>(crc32_z(0L, out.data(), out.size()));
     w.put(crc);
     return out;
 }
@@ -263,7 +267,7 @@ PackedStrokes decodePackedStrokeFile(const unsigned char* data, std::size_t size
         kFixedHeader + nameBytes + optionBytes > headerBytes) {
         throw fail("corrupt header (header size " + std::to_string(headerBytes) + ")");
     }
-    if (strokeCount > kMaxCount || pointCount > kMaxCount) {
+    if (strokeCount >= kMaxCount || pointCount >= kMaxCount) {
         throw fail("corrupt header (impossible counts)");
     }
     const std::uint64_t expected = headerBytes + strokeCount * kStrokeBytes +
@@ -273,7 +277,7 @@ PackedStrokes decodePackedStrokeFile(const unsigned char* data, std::size_t size
                    std::to_string(size) + " bytes where the header implies " + std::to_string(expected));
     }
     const std::uint32_t stored = r.get<std::uint32_t>(size - kTrailer);
-    const std::uint32_t crc = static_cast<std::uint32_t>(crc32(0L, data, static_cast<uInt>(size - kTrailer)));
+    const std::uint32_t crc = static_cast<std::uint32_t>(crc32_z(0L, data, size - kTrailer));
     if (stored != crc) throw fail("checksum mismatch: the stroke file is damaged");
 
     StrokeSource source;
@@ -299,6 +303,7 @@ PackedStrokes decodePackedStrokeFile(const unsigned char* data, std::size_t size
     if (!finite) throw fail("corrupt header (a non-finite number)");
     for (int a = 0; a < 3; ++a) {
         if (p.boxMin[a] > p.boxMax[a]) throw fail("corrupt header (quantization box inverted)");
+        if (!std::isfinite(p.boxMax[a] - p.boxMin[a])) throw fail("corrupt header (quantization box too large)");
     }
     source.gridName = r.string(kFixedHeader, nameBytes);
     source.options = r.string(kFixedHeader + nameBytes, optionBytes);
@@ -355,6 +360,9 @@ void writeStrokeFile(const std::string& path, const StrokeSet& set, const std::s
 }
 
 StrokeSet readStrokeFile(const std::string& path) {
+    struct stat st;
+    if (::stat(path.c_str(), &st) != 0) throw inputError("cannot open '" + path + "'");
+    if (!S_ISREG(st.st_mode)) throw inputError("'" + path + "' is not a regular file");
     std::ifstream in(path, std::ios::binary | std::ios::ate);
     if (!in) throw inputError("cannot open '" + path + "'");
     const std::streamoff size = in.tellg();

@@ -235,13 +235,16 @@ private:
         const TraceOptions& o = mOptions;
         const Vec3d origin = p, d0 = s.direction;
         double h = o.maxStep;
-        const int maxIterations = 8 * static_cast<int>(maxLength / o.minStep) + 64;
+        // Both bounds in double: a huge --max-length must not overflow an int.
+        constexpr std::size_t kMaxSidePoints = 32000;  // two sides stay under the file's 65535
+        const double iterations = std::min(8.0 * maxLength / o.minStep, 8.0 * kMaxSidePoints) + 64.0;
+        const int maxIterations = static_cast<int>(iterations);
         FieldSample s2, s3, s4, s5;
         bool rejectedLast = false;
         for (int it = 0;; ++it) {
             // What is left is shorter than a step worth taking.
             if (maxLength - side.length < o.minStep) return stop(StopReason::Length);
-            if (it == maxIterations || side.positions.size() >= 60000) return stop(StopReason::Steps);
+            if (it == maxIterations || side.positions.size() >= kMaxSidePoints) return stop(StopReason::Steps);
             double hMax = std::min(o.maxStep, maxLength - side.length);
             if (std::abs(s.curvature) > 0.0) {
                 hMax = std::min(hMax, std::sqrt(8.0 * o.chordTolerance / std::abs(s.curvature)));

@@ -22,6 +22,8 @@ namespace vdbhatch::view {
 
 namespace {
 
+constexpr int kRangeBlock = 8;  // texels per empty-space-skipping block, per axis
+
 const std::vector<Mode> kModes = {Mode::Phong, Mode::Toon, Mode::Silhouette,
                                   Mode::White, Mode::Dvr,  Mode::None};
 
@@ -100,6 +102,8 @@ RenderSettings settingsFor(Mode mode) {
             s.frontColor = {0.1f, 0.1f, 0.2f};
             break;
         default:
+            // Ink over white or toon: one colour, strokes seen edge-on included.
+            s.backColor = s.frontColor;
             break;
     }
     return s;
@@ -128,6 +132,8 @@ struct Renderer::Impl {
     bool levelSet = true, haveVolume = false;
     std::vector<GLsizei> counts;
     std::vector<const void*> offsets;
+    GLuint rangeTexture = 0;
+    glm::ivec3 blocks{1};
 
     void ensureLayer(int w, int h) {
         if (layerFbo && w == layerW && h == layerH) return;
@@ -173,6 +179,7 @@ Renderer::Renderer() : mImpl(new Impl) {
     glGenBuffers(1, &m.vbo);
     glGenBuffers(1, &m.ibo);
     glGenTextures(1, &m.texture);
+    glGenTextures(1, &m.rangeTexture);
 }
 
 Renderer::~Renderer() {
@@ -184,6 +191,7 @@ Renderer::~Renderer() {
     glDeleteBuffers(1, &m.vbo);
     glDeleteBuffers(1, &m.ibo);
     glDeleteTextures(1, &m.texture);
+    glDeleteTextures(1, &m.rangeTexture);
     if (m.layerFbo) {
         glDeleteFramebuffers(1, &m.layerFbo);
         glDeleteTextures(1, &m.layerColor);
@@ -248,6 +256,32 @@ void Renderer::setVolume(const Volume& volume, double iso, std::size_t maxTexels
     for (GLenum w : {GL_TEXTURE_WRAP_S, GL_TEXTURE_WRAP_T, GL_TEXTURE_WRAP_R}) {
         glTexParameteri(GL_TEXTURE_3D, w, GL_CLAMP_TO_EDGE);
     }
+    // Empty-space skipping: the value range of every 8^3 block of texels, widened by one
+    // texel on each side (trilinear samples near a block's faces read its neighbours).
+    constexpr int B = kRangeBlock;
+    const int bx = (nx + B - 1) / B, by = (ny + B - 1) / B, bz = (nz + B - 1) / B;
+    std::vector<std::uint16_t> ranges(std::size_t(bx) * by * bz * 2);
+    tbb::parallel_for(0, bz, [&](int k) {
+        for (int j = 0; j < by; ++j)
+            for (int i = 0; i < bx; ++i) {
+                std::uint16_t lo16 = 65535, hi16 = 0;
+                for (int z = std::max(0, k * B - 1); z < std::min(nz, (k + 1) * B + 1); ++z)
+                    for (int y = std::max(0, j * B - 1); y < std::min(ny, (j + 1) * B + 1); ++y)
+                        for (int x = std::max(0, i * B - 1); x < std::min(nx, (i + 1) * B + 1); ++x) {
+                            const std::uint16_t v = texels16[(std::size_t(z) * ny + y) * nx + x];
+                            lo16 = std::min(lo16, v);
+                            hi16 = std::max(hi16, v);
+                        }
+                const std::size_t at = ((std::size_t(k) * by + j) * bx + i) * 2;
+                ranges[at] = lo16;
+                ranges[at + 1] = hi16;
+            }
+    });
+    glBindTexture(GL_TEXTURE_3D, m.rangeTexture);
+    glTexImage3D(GL_TEXTURE_3D, 0, GL_RG16, bx, by, bz, 0, GL_RG, GL_UNSIGNED_SHORT, ranges.data());
+    glTexParameteri(GL_TEXTURE_3D, GL_TEXTURE_MIN_FILTER, GL_NEAREST);
+    glTexParameteri(GL_TEXTURE_3D, GL_TEXTURE_MAG_FILTER, GL_NEAREST);
+    m.blocks = glm::ivec3(bx, by, bz);
     const openvdb::math::Mat4d xf =
         grid.transform().baseMap()->getAffineMap()->getMat4();  // row vectors: p * M
     for (int r = 0; r < 4; ++r)
@@ -414,6 +448,12 @@ void Renderer::render(const Camera& camera, const RenderSettings& s, int width, 
     glBindTexture(GL_TEXTURE_2D, m.layerColor);
     glActiveTexture(GL_TEXTURE2);
     glBindTexture(GL_TEXTURE_2D, m.layerDepth);
+    glActiveTexture(GL_TEXTURE3);
+    glBindTexture(GL_TEXTURE_3D, m.rangeTexture);
+    glUniform1i(glGetUniformLocation(p, "ranges"), 3);
+    glUniform1f(glGetUniformLocation(p, "blockTexels"), float(kRangeBlock));
+    glUniform3i(glGetUniformLocation(p, "blocks"), m.blocks.x, m.blocks.y, m.blocks.z);
+    glUniform1f(glGetUniformLocation(p, "factor"), float(m.factor));
     glUniform1i(glGetUniformLocation(p, "volume"), 0);
     glUniform1i(glGetUniformLocation(p, "strokeColor"), 1);
     glUniform1i(glGetUniformLocation(p, "strokeDepth"), 2);

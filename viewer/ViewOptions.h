@@ -25,6 +25,8 @@ struct ViewOptions {
     double density = 0.1;
     std::size_t maxStrokes = 50000;
     int benchFrames = 0;
+    double toonThreshold = NAN, toonOffset = NAN, silhouetteThreshold = NAN;
+    std::string silhouetteBase = "toon";
 };
 
 /// The iso-value to use: the option, else 0 for level sets and the middle of the value range
@@ -33,6 +35,9 @@ double defaultIso(const Volume& volume, double given);
 
 /// Hatching options for run-time tracing, from the view options.
 HatchOptions hatchOptionsFor(const Volume& volume, const ViewOptions& o);
+
+/// The toon and silhouette options onto @a settings.
+void applyLookOptions(const ViewOptions& o, RenderSettings& settings);
 
 /// Renders one frame headless to o.render (PNG); with o.benchFrames, times that many frames
 /// and prints frames per second. Returns the exit code.

@@ -166,6 +166,7 @@ int runWindow(const ViewOptions& o) {
         int modeIndex = int(parseMode(o.mode));
         RenderSettings settings = settingsFor(Mode(modeIndex));
         settings.strokes = !o.noStrokes;
+        applyLookOptions(o, settings);
         float isoUi = float(iso), density = float(o.density), lastTrace = 0.f;
         int shots = 0;
         Mouse mouse;

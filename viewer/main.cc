@@ -46,6 +46,13 @@ void parseSize(const std::string& s, int& w, int& h) {
 
 }  // namespace
 
+void applyLookOptions(const ViewOptions& o, RenderSettings& s) {
+    if (std::isfinite(o.toonThreshold)) s.toonThreshold = float(o.toonThreshold);
+    if (std::isfinite(o.toonOffset)) s.toonOffset = float(o.toonOffset);
+    if (std::isfinite(o.silhouetteThreshold)) s.silhouetteThreshold = float(o.silhouetteThreshold);
+    s.silhouetteOverWhite = o.silhouetteBase == "white";
+}
+
 int renderHeadless(const ViewOptions& o) {
     int w = 0, h = 0;
     parseSize(o.size, w, h);
@@ -71,6 +78,7 @@ int renderHeadless(const ViewOptions& o) {
     settings.crossHatches = !o.noCross;
     if (std::isfinite(o.width)) settings.strokeWidth = float(o.width);
     if (o.light.size() == 3) settings.light = glm::vec3(o.light[0], o.light[1], o.light[2]);
+    applyLookOptions(o, settings);
     Framebuffer fb(w, h);
     renderer.render(camera, settings, w, h, fb.id());
     std::vector<unsigned char> rgb = fb.readRgb();  // waits for the frame
@@ -129,6 +137,13 @@ int main(int argc, char** argv) {
     app.add_option("--light", o.light, "direction towards the light, world space")->expected(3);
     app.add_option("--density", o.density, "seed density when tracing at start-up")->capture_default_str();
     app.add_option("--max-strokes", o.maxStrokes, "seeds traced at most, when tracing")->capture_default_str();
+    app.add_option("--toon-threshold", o.toonThreshold, "toon: light tone where L.N exceeds this (default 0.5)");
+    app.add_option("--toon-offset", o.toonOffset, "toon: added to the threshold (default 0)");
+    app.add_option("--silhouette-threshold", o.silhouetteThreshold,
+                   "silhouette: black where (N.V)^2 is below this (default 0.08)");
+    app.add_option("--silhouette-base", o.silhouetteBase, "silhouette: over toon or white")
+        ->capture_default_str()
+        ->check(CLI::IsMember({"toon", "white"}));
     app.add_option("--bench", o.benchFrames, "headless: time this many frames orbiting, print JSON");
     app.add_flag("--quiet", o.quiet, "no summary");
     try {

@@ -4,6 +4,10 @@
 // volume rendering with view-dependent opacity; strokes show where they are not behind the
 // surface (opaque modes) and under what the rays accumulated in front of them (dvr).
 uniform sampler3D volume;      // values mapped to [0, 1]
+uniform sampler3D ranges;      // per block of blockTexels^3 texels: min, max (with a 1-texel apron)
+uniform ivec3 blocks;
+uniform float blockTexels;
+uniform float factor;          // index units per texel
 uniform sampler2D strokeColor; // alpha 1 where a stroke was drawn
 uniform sampler2D strokeDepth;
 
@@ -85,43 +89,92 @@ void main() {
     }
     float dt = stepIndex / length(d);
 
+    // Blocks along the ray (3D DDA in texel space, u = (x - texOrigin) / factor), so that
+    // empty or uniform blocks are crossed in one step.
+    vec3 uo = (o - texOrigin) / factor, ud = d / factor;
+    vec3 stepDir = sign(ud);
+    vec3 invUd = vec3(ud.x != 0.0 ? 1.0 / ud.x : 1e30, ud.y != 0.0 ? 1.0 / ud.y : 1e30,
+                      ud.z != 0.0 ? 1.0 / ud.z : 1e30);
+    vec3 u0 = uo + t0 * ud;
+    ivec3 cell = clamp(ivec3(floor(u0 / blockTexels)), ivec3(0), blocks - 1);
+    vec3 tMax, tDelta = abs(blockTexels * invUd);
+    for (int a = 0; a < 3; ++a) {
+        float boundary = (float(cell[a]) + (stepDir[a] > 0.0 ? 1.0 : 0.0)) * blockTexels;
+        tMax[a] = ud[a] != 0.0 ? (boundary - uo[a]) * invUd[a] : 1e30;
+    }
+    float lowWant = mode == 4 ? iso - 0.12 : iso, highWant = mode == 4 ? iso + 0.12 : iso;
+
     if (mode == 4) {
         // Front to back; opacity peaks at the iso-value and grows where the surface is seen
         // edge-on (view-dependent enhancement), shading by the local normal.
         vec3 acc = vec3(0.0);
         float alpha = 0.0;
         float tEnd = min(t1, tStroke);
-        for (float t = t0; t < tEnd && alpha < 0.99; t += dt) {
-            vec3 x = o + t * d;
-            float v = value(x);
-            float a = dvrOpacity * exp(-pow((v - iso) / 0.04, 2.0));
-            if (a < 1e-4) continue;
-            vec3 n = normalAt(x);
-            float nv = abs(dot(n, -dir));
-            a = clamp(a * (0.25 + 1.5 * pow(1.0 - nv, 2.0)), 0.0, 1.0);
-            float lit = 0.35 + 0.65 * max(dot(n, light), 0.0);
-            acc += (1.0 - alpha) * a * lit * surfaceColor;
-            alpha += (1.0 - alpha) * a;
+        float t = t0;
+        while (t < tEnd && alpha < 0.99) {
+            float tExit = min(min(min(tMax.x, tMax.y), tMax.z), tEnd);
+            vec2 r = texelFetch(ranges, cell, 0).rg;
+            if (r.y >= lowWant && r.x <= highWant) {
+                for (float s = t; s < tExit && alpha < 0.99; s += dt) {
+                    vec3 x = o + s * d;
+                    float v = value(x);
+                    float a = dvrOpacity * exp(-pow((v - iso) / 0.04, 2.0));
+                    if (a < 1e-4) continue;
+                    vec3 n = normalAt(x);
+                    float nv = abs(dot(n, -dir));
+                    a = clamp(a * (0.25 + 1.5 * pow(1.0 - nv, 2.0)), 0.0, 1.0);
+                    float lit = 0.35 + 0.65 * max(dot(n, light), 0.0);
+                    acc += (1.0 - alpha) * a * lit * surfaceColor;
+                    alpha += (1.0 - alpha) * a;
+                }
+            }
+            t = tExit;
+            if (tMax.x <= tMax.y && tMax.x <= tMax.z) { cell.x += int(stepDir.x); tMax.x += tDelta.x; }
+            else if (tMax.y <= tMax.z) { cell.y += int(stepDir.y); tMax.y += tDelta.y; }
+            else { cell.z += int(stepDir.z); tMax.z += tDelta.z; }
+            if (any(lessThan(cell, ivec3(0))) || any(greaterThanEqual(cell, blocks))) break;
         }
         color = vec4(acc + (1.0 - alpha) * behind, 1.0);
         return;
     }
 
-    // First hit: march, then bisect the last step.
+    // First hit: block by block; a block that holds the iso-value is marched and the crossing
+    // bisected, one wholly inside is hit at its entry, one wholly outside is skipped.
     float prev = t0;
     bool hit = false;
-    for (float t = t0; t <= t1; t += dt) {
-        if (inside(value(o + t * d))) {
+    float t = t0;
+    while (t <= t1 && !hit) {
+        float tExit = min(min(min(tMax.x, tMax.y), tMax.z), t1);
+        vec2 r = texelFetch(ranges, cell, 0).rg;
+        if (inside(r.x) && inside(r.y)) {
             hit = true;
-            float a = prev, b = t;
-            for (int i = 0; i < 8; ++i) {
-                float m = 0.5 * (a + b);
-                if (inside(value(o + m * d))) b = m; else a = m;
-            }
-            prev = a;
+            prev = t;
             break;
         }
-        prev = t;
+        if (r.x <= iso && iso <= r.y) {
+            float last = t;
+            for (float s = t; s <= tExit + dt; s += dt) {
+                float sc = min(s, tExit);
+                if (inside(value(o + sc * d))) {
+                    hit = true;
+                    float a = last, b = sc;
+                    for (int i = 0; i < 8; ++i) {
+                        float m = 0.5 * (a + b);
+                        if (inside(value(o + m * d))) b = m; else a = m;
+                    }
+                    prev = a;
+                    break;
+                }
+                last = sc;
+                if (sc >= tExit) break;
+            }
+        }
+        t = tExit;
+        if (hit || t >= t1) break;
+        if (tMax.x <= tMax.y && tMax.x <= tMax.z) { cell.x += int(stepDir.x); tMax.x += tDelta.x; }
+        else if (tMax.y <= tMax.z) { cell.y += int(stepDir.y); tMax.y += tDelta.y; }
+        else { cell.z += int(stepDir.z); tMax.z += tDelta.z; }
+        if (any(lessThan(cell, ivec3(0))) || any(greaterThanEqual(cell, blocks))) break;
     }
     if (!hit) {
         color = vec4(behind, 1.0);

@@ -1,0 +1,192 @@
+// vdb_hatch_view headless: small analytic scenes rendered through EGL (Mesa's llvmpipe here)
+// and judged by measured properties, not golden images: toon has two tones, silhouettes ring
+// a sphere and widen with their threshold, strokes alone show front and back colours, white
+// hides back strokes, the camera changes the picture, the same input gives the same bytes.
+#include <gtest/gtest.h>
+
+#define STB_IMAGE_IMPLEMENTATION
+#include <stb/stb_image.h>
+
+#include <cmath>
+#include <map>
+#include <set>
+
+#include "TestUtil.h"
+
+namespace vdbhatch {
+namespace {
+
+using test::contains;
+using test::readBytes;
+
+struct Image {
+    int w = 0, h = 0;
+    std::vector<unsigned char> rgb;
+    const unsigned char* at(int x, int y) const { return &rgb[(std::size_t(y) * w + x) * 3]; }
+};
+
+Image readPng(const std::string& path) {
+    Image img;
+    int n = 0;
+    unsigned char* data = stbi_load(path.c_str(), &img.w, &img.h, &n, 3);
+    if (!data) return img;
+    img.rgb.assign(data, data + std::size_t(img.w) * img.h * 3);
+    stbi_image_free(data);
+    return img;
+}
+
+test::CommandResult runView(const std::string& args) {
+    return test::runCommand(std::string(VDBHATCH_VIEW) + " " + args);
+}
+
+class Viewer : public ::testing::Test {
+protected:
+    static void SetUpTestSuite() {
+        dir = new test::TempDir();
+        sphere = dir->file("sphere.vdb");
+        torus = dir->file("torus.vdb");
+        ASSERT_EQ(test::runCli("make sphere --half-width 4 -o " + sphere).exitCode, 0);
+        ASSERT_EQ(test::runCli("make torus --half-width 5 -o " + torus).exitCode, 0);
+        strokes = dir->file("torus.strokes");
+        ASSERT_EQ(test::runCli("hatch " + torus + " --iso 0 --quiet -o " + strokes).exitCode, 0);
+    }
+    static void TearDownTestSuite() { delete dir; }
+
+    /// Renders @a volume with @a args at 160x160 and reads the PNG back.
+    Image render(const std::string& volume, const std::string& args) {
+        const std::string out = mDir.file("r" + std::to_string(mCount++) + ".png");
+        const auto r = runView(volume + " --size 160x160 --quiet --render " + out + " " + args);
+        EXPECT_EQ(r.exitCode, 0) << r.output;
+        return readPng(out);
+    }
+
+    static test::TempDir* dir;
+    static std::string sphere, torus, strokes;
+    test::TempDir mDir;
+    int mCount = 0;
+};
+test::TempDir* Viewer::dir = nullptr;
+std::string Viewer::sphere, Viewer::torus, Viewer::strokes;
+
+bool isWhite(const unsigned char* p) { return p[0] == 255 && p[1] == 255 && p[2] == 255; }
+bool isBlack(const unsigned char* p) { return p[0] < 10 && p[1] < 10 && p[2] < 10; }
+
+TEST_F(Viewer, ToonHasExactlyTwoTonesOnTheObject) {
+    const Image img = render(sphere, "--mode toon --no-strokes");
+    ASSERT_EQ(img.w, 160);
+    std::map<std::array<unsigned char, 3>, int> colours;
+    for (int y = 0; y < img.h; ++y)
+        for (int x = 0; x < img.w; ++x) {
+            const unsigned char* p = img.at(x, y);
+            ++colours[{p[0], p[1], p[2]}];
+        }
+    EXPECT_EQ(colours.size(), 3u) << "background and two tones";
+    EXPECT_EQ(colours.count({255, 255, 255}), 1u);
+    for (const auto& [c, n] : colours) EXPECT_GT(n, 200) << int(c[0]);
+}
+
+/// Black pixels by distance from the image centre: a closed ring has black in every angle
+/// sector; returns the mean ring width in pixels.
+double ringWidth(const Image& img, bool& closed) {
+    const double cx = 0.5 * img.w, cy = 0.5 * img.h;
+    std::vector<int> sectors(36, 0);
+    std::map<int, int> perSector;
+    int black = 0;
+    for (int y = 0; y < img.h; ++y)
+        for (int x = 0; x < img.w; ++x) {
+            if (!isBlack(img.at(x, y))) continue;
+            ++black;
+            const double a = std::atan2(y + 0.5 - cy, x + 0.5 - cx);
+            ++sectors[std::min(35, int((a + M_PI) / (2 * M_PI) * 36))];
+        }
+    closed = std::all_of(sectors.begin(), sectors.end(), [](int n) { return n > 0; });
+    // The ring's circumference is about 2 pi r; width = area / circumference.
+    double r = 0, n = 0;
+    for (int y = 0; y < img.h; ++y)
+        for (int x = 0; x < img.w; ++x) {
+            if (!isBlack(img.at(x, y))) continue;
+            r += std::hypot(x + 0.5 - cx, y + 0.5 - cy);
+            ++n;
+        }
+    return n > 0 ? black / (2 * M_PI * (r / n)) : 0.0;
+}
+
+TEST_F(Viewer, SilhouettesRingTheSphereAndWidenWithTheirThreshold) {
+    bool closedThin = false, closedWide = false;
+    const Image thin = render(sphere, "--mode silhouette --silhouette-base white --no-strokes --silhouette-threshold 0.05");
+    const Image wide = render(sphere, "--mode silhouette --silhouette-base white --no-strokes --silhouette-threshold 0.3");
+    const double wThin = ringWidth(thin, closedThin), wWide = ringWidth(wide, closedWide);
+    EXPECT_TRUE(closedThin);
+    EXPECT_TRUE(closedWide);
+    EXPECT_GT(wThin, 0.5);
+    EXPECT_GT(wWide, 1.8 * wThin) << wThin << " vs " << wWide;
+    // Inside the ring it is white: the centre pixel.
+    EXPECT_TRUE(isWhite(thin.at(80, 80)));
+}
+
+TEST_F(Viewer, StrokesAloneShowFrontAndBackColours) {
+    const Image img = render(torus, "--mode none --strokes " + strokes);
+    int blue = 0, yellow = 0;
+    for (int y = 0; y < img.h; ++y)
+        for (int x = 0; x < img.w; ++x) {
+            const unsigned char* p = img.at(x, y);
+            if (p[2] > p[0] + 60 && p[2] > p[1] + 40) ++blue;       // front colour
+            if (p[0] > p[2] + 60 && p[1] > p[2] + 60) ++yellow;     // back colour
+        }
+    EXPECT_GT(blue, 300);
+    EXPECT_GT(yellow, 100);
+}
+
+TEST_F(Viewer, WhiteHidesStrokesOnTheBack) {
+    const Image img = render(torus, "--mode white --strokes " + strokes);
+    int dark = 0, yellow = 0;
+    for (int y = 0; y < img.h; ++y)
+        for (int x = 0; x < img.w; ++x) {
+            const unsigned char* p = img.at(x, y);
+            if (p[0] > p[2] + 60 && p[1] > p[2] + 60) ++yellow;
+            if (p[0] < 100 && p[1] < 100 && p[2] < 100) ++dark;
+        }
+    EXPECT_GT(dark, 300) << "front strokes are drawn";
+    EXPECT_EQ(yellow, 0) << "no back-facing stroke shows through";
+    // Seen from straight above, the torus hole is empty: no stroke or surface there.
+    const Image top = render(torus, "--mode white --strokes " + strokes + " --elevation 89");
+    EXPECT_TRUE(isWhite(top.at(80, 80)));
+}
+
+TEST_F(Viewer, CameraChangesThePictureAndSameInputSameBytes) {
+    const std::string a = mDir.file("a.png"), b = mDir.file("b.png"), c = mDir.file("c.png");
+    const std::string base = torus + " --size 128x128 --quiet --mode phong --strokes " + strokes;
+    ASSERT_EQ(runView(base + " --render " + a).exitCode, 0);
+    ASSERT_EQ(runView(base + " --render " + b).exitCode, 0);
+    ASSERT_EQ(runView(base + " --azimuth 75 --render " + c).exitCode, 0);
+    EXPECT_EQ(readBytes(a), readBytes(b));
+    EXPECT_NE(readBytes(a), readBytes(c));
+}
+
+TEST_F(Viewer, EveryModeRendersAndBadOptionsAreUsageErrors) {
+    for (const char* mode : {"phong", "toon", "silhouette", "white", "dvr", "none"}) {
+        const Image img = render(torus, std::string("--mode ") + mode + " --strokes " + strokes);
+        EXPECT_EQ(img.w, 160) << mode;
+    }
+    for (const char* args : {"--mode cartoon", "--size 10x10", "--size abc", "--zoom 0",
+                             "--silhouette-base grey", "--bogus"}) {
+        const auto r = runView(torus + " --render " + mDir.file("x.png") + " " + args);
+        EXPECT_EQ(r.exitCode, 2) << args << ": " << r.output;
+    }
+    EXPECT_FALSE(test::fileExists(mDir.file("x.png")));
+    const auto missing = runView(mDir.file("absent.vdb") + " --render " + mDir.file("y.png"));
+    EXPECT_EQ(missing.exitCode, 3) << missing.output;
+}
+
+TEST_F(Viewer, MissingEglIsAClearErrorNotACrash) {
+    // No EGL vendor library: GLVND finds no driver.
+    const auto r = test::runCommand("__EGL_VENDOR_LIBRARY_FILENAMES=/nonexistent.json " +
+                                    std::string(VDBHATCH_VIEW) + " " + torus + " --no-strokes --render " +
+                                    mDir.file("z.png"));
+    EXPECT_EQ(r.exitCode, 5) << r.output;
+    EXPECT_TRUE(contains(r.output, "cannot create a headless OpenGL context")) << r.output;
+    EXPECT_FALSE(test::fileExists(mDir.file("z.png")));
+}
+
+}  // namespace
+}  // namespace vdbhatch
