@@ -225,7 +225,7 @@ Runner addHatchCommand(CLI::App& cmd) {
         ->capture_default_str();
     cmd.add_flag("--no-cross", o->noCross, "no cross-hatches");
     cmd.add_option("--light", o->light,
-                   "direction towards the light, world space (default 0.4 0.6 0.7)")
+                   "direction towards the light, world space (default -0.3 -0.8 0.5, as the viewer's)")
         ->expected(3);
     cmd.add_option("--cross-angle", o->trace.crossAngleDegrees,
                    "cross-hatch seeds whose normal is more than this many degrees from the light")

@@ -46,19 +46,26 @@ std::string hatchOptionsJson(const HatchOptions& o) {
 
 StrokeSet hatchVolume(const Volume& volume, double iso, const HatchOptions& options,
                       HatchReport* report, const HatchProgress& progress) {
+    if (progress) progress(HatchStage::Hierarchy, 0.0);
+    const auto t0 = std::chrono::steady_clock::now();
+    const StatisticsHierarchy h = StatisticsHierarchy::build(volume, statisticsKernel(volume));
+    const double seconds = secondsSince(t0);
+    if (progress) progress(HatchStage::Hierarchy, 1.0);
+    StrokeSet set = hatchVolume(volume, h, iso, options, report, progress);
+    if (report) report->hierarchySeconds = seconds;
+    return set;
+}
+
+StrokeSet hatchVolume(const Volume& volume, const StatisticsHierarchy& h, double iso,
+                      const HatchOptions& options, HatchReport* report,
+                      const HatchProgress& progress) {
     HatchReport r;
     r.kernel = options.kernel;
     auto tell = [&](HatchStage s, double f) {
         if (progress) progress(s, f);
     };
-    tell(HatchStage::Hierarchy, 0.0);
-    auto t0 = std::chrono::steady_clock::now();
-    const StatisticsHierarchy h = StatisticsHierarchy::build(volume, statisticsKernel(volume));
-    r.hierarchySeconds = secondsSince(t0);
-    tell(HatchStage::Hierarchy, 1.0);
-
     tell(HatchStage::Seeding, 0.0);
-    t0 = std::chrono::steady_clock::now();
+    auto t0 = std::chrono::steady_clock::now();
     // Placement needs only value and gradient near the surface, and the tracer re-projects
     // every seed with its own kernel: the cheap B-spline is enough here.
     const std::vector<Seed> seeds = placeSeeds(volume, h, iso, KernelSpec{KernelType::BSpline, 1.0},

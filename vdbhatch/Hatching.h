@@ -36,6 +36,12 @@ using HatchProgress = std::function<void(HatchStage, double)>;
 StrokeSet hatchVolume(const Volume& volume, double iso, const HatchOptions& options,
                       HatchReport* report = nullptr, const HatchProgress& progress = {});
 
+/// Seeds and strokes for @a iso from a hierarchy built beforehand (it does not depend on the
+/// iso-value: the viewer builds it once and re-traces from it at every iso change).
+StrokeSet hatchVolume(const Volume& volume, const StatisticsHierarchy& hierarchy, double iso,
+                      const HatchOptions& options, HatchReport* report = nullptr,
+                      const HatchProgress& progress = {});
+
 /// @a options as a JSON object (what the stroke file's header and the report record).
 std::string hatchOptionsJson(const HatchOptions& options);
 

@@ -28,6 +28,11 @@ enum class StrokeOrientation {
 /// see docs/TRACING.md for the error it adds).
 enum class FieldMode { Cached, Exact };
 
+/// The default direction towards the light, world space: from above and in front of the
+/// default camera (which looks along +y from the -y side, z up), to its left; the viewer
+/// lights with the same one, so cross-hatches fall where its surface is dark.
+inline const openvdb::Vec3d kDefaultLight{-0.3, -0.8, 0.5};
+
 struct TraceOptions {
     // Lengths are world units; forGrid() sets them from the voxel size.
     double tolerance = 0.0;   ///< RK4(3) local error bound per step
@@ -50,7 +55,7 @@ struct TraceOptions {
     double minRelativeAnisotropy = 0.2;
     double maxTurnDegrees = 45.0;  ///< stop where the direction turned this far from the seed's
     bool crossHatch = true;
-    openvdb::Vec3d light{0.4, 0.6, 0.7};  ///< towards the light (normalised before use)
+    openvdb::Vec3d light = kDefaultLight;  ///< towards the light (normalised before use)
     double crossAngleDegrees = 70.0;  ///< cross-hatch where angle(normal, light) exceeds this
     double crossLength = 0.6;         ///< cross-hatch length over maxLength
     StrokeOrientation orientation = StrokeOrientation::Seed;

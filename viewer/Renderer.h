@@ -9,6 +9,7 @@
 #include <vector>
 
 #include <vdbhatch/StrokeSet.h>
+#include <vdbhatch/StrokeTracer.h>
 #include <vdbhatch/Volume.h>
 
 #include "Camera.h"
@@ -32,7 +33,7 @@ struct RenderSettings {
     glm::vec3 backColor{0.85f, 0.7f, 0.15f};
     glm::vec3 surfaceColor{0.92f, 0.9f, 0.86f};
     glm::vec3 background{1.0f, 1.0f, 1.0f};
-    glm::vec3 light{0.4f, 0.6f, 0.7f};  ///< towards the light, world space
+    glm::vec3 light{float(kDefaultLight[0]), float(kDefaultLight[1]), float(kDefaultLight[2])};
     float toonThreshold = 0.5f;
     float toonOffset = 0.0f;
     float silhouetteThreshold = 0.08f;  ///< black where (N.V)^2 is below this

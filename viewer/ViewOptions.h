@@ -25,6 +25,7 @@ struct ViewOptions {
     double density = 0.1;
     std::size_t maxStrokes = 50000;
     int benchFrames = 0;
+    double benchIso = NAN;  ///< with benchFrames: also time a re-trace at this iso-value
     double toonThreshold = NAN, toonOffset = NAN, silhouetteThreshold = NAN;
     std::string silhouetteBase = "toon";
 };

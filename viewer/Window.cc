@@ -21,6 +21,7 @@
 #include <thread>
 
 #include <vdbhatch/Error.h>
+#include <vdbhatch/KernelChoice.h>
 #include <vdbhatch/StrokeFile.h>
 
 #include "ViewOptions.h"
@@ -34,7 +35,11 @@ namespace {
 class Retracer {
 public:
     Retracer(const Volume& volume, const ViewOptions& options) : mVolume(volume), mOptions(options) {
-        mThread = std::thread([this] { loop(); });
+        mThread = std::thread([this] {
+            // The hierarchy does not depend on the iso-value: built once, in the background.
+            mHierarchy = StatisticsHierarchy::build(mVolume, statisticsKernel(mVolume));
+            loop();
+        });
     }
     ~Retracer() {
         {
@@ -87,7 +92,7 @@ private:
             try {
                 ViewOptions o = mOptions;
                 o.density = density;
-                StrokeSet set = hatchVolume(mVolume, iso, hatchOptionsFor(mVolume, o), nullptr,
+                StrokeSet set = hatchVolume(mVolume, mHierarchy, iso, hatchOptionsFor(mVolume, o), nullptr,
                                             [&](HatchStage, double) {
                                                 if (mGeneration != gen) throw Cancelled{};
                                             });
@@ -106,6 +111,7 @@ private:
 
     const Volume& mVolume;
     ViewOptions mOptions;
+    StatisticsHierarchy mHierarchy;
     std::mutex mMutex;
     std::condition_variable mWake;
     std::atomic<std::uint64_t> mGeneration{0};

@@ -92,12 +92,25 @@ int renderHeadless(const ViewOptions& o) {
             seconds.push_back(std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
         }
         std::sort(seconds.begin(), seconds.end());
+        double retrace = NAN;
+        std::size_t retraced = 0;
+        if (std::isfinite(o.benchIso)) {
+            const StatisticsHierarchy hierarchy = StatisticsHierarchy::build(volume, statisticsKernel(volume));
+            const auto t0 = std::chrono::steady_clock::now();
+            const StrokeSet again = hatchVolume(volume, hierarchy, o.benchIso, hatchOptionsFor(volume, o));
+            renderer.setIso(o.benchIso);
+            renderer.setStrokes(again);
+            glFinish();
+            retrace = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+            retraced = again.strokes.size();
+        }
         std::printf("{\"renderer\": \"%s\", \"mode\": \"%s\", \"size\": \"%dx%d\", \"strokes\": %zu, "
                     "\"drawn_last\": %zu, \"frames\": %d, \"median_seconds\": %.5f, \"fps\": %.2f, "
-                    "\"brick\": \"%s\"}\n",
+                    "\"brick\": \"%s\", \"retrace_seconds\": %.4f, \"retraced_strokes\": %zu}\n",
                     context.description().c_str(), modeName(mode), w, h, strokes.strokes.size(),
                     renderer.drawnStrokes(), o.benchFrames, seconds[seconds.size() / 2],
-                    1.0 / seconds[seconds.size() / 2], renderer.brickInfo().c_str());
+                    1.0 / seconds[seconds.size() / 2], renderer.brickInfo().c_str(),
+                    std::isfinite(retrace) ? retrace : -1.0, retraced);
     }
     if (!o.render.empty()) {
         writePng(o.render, w, h, rgb);
@@ -145,6 +158,9 @@ int main(int argc, char** argv) {
         ->capture_default_str()
         ->check(CLI::IsMember({"toon", "white"}));
     app.add_option("--bench", o.benchFrames, "headless: time this many frames orbiting, print JSON");
+    app.add_option("--bench-iso", o.benchIso,
+                   "with --bench: also time re-seeding and re-tracing at this iso-value, from "
+                   "the hierarchy built once, until the new strokes are on the GPU");
     app.add_flag("--quiet", o.quiet, "no summary");
     try {
         app.parse(argc, argv);

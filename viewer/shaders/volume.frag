@@ -153,12 +153,14 @@ void main() {
         }
         if (r.x <= iso && iso <= r.y) {
             float last = t;
-            for (float s = t; s <= tExit + dt; s += dt) {
+            // One texel per step for the first hit (bisection recovers the position); half a
+            // texel for the accumulation above.
+            for (float s = t; s <= tExit + 2.0 * dt; s += 2.0 * dt) {
                 float sc = min(s, tExit);
                 if (inside(value(o + sc * d))) {
                     hit = true;
                     float a = last, b = sc;
-                    for (int i = 0; i < 8; ++i) {
+                    for (int i = 0; i < 7; ++i) {
                         float m = 0.5 * (a + b);
                         if (inside(value(o + m * d))) b = m; else a = m;
                     }
