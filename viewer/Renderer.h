@@ -36,7 +36,7 @@ struct RenderSettings {
     glm::vec3 light{float(kDefaultLight[0]), float(kDefaultLight[1]), float(kDefaultLight[2])};
     float toonThreshold = 0.5f;
     float toonOffset = 0.0f;
-    float silhouetteThreshold = 0.08f;  ///< black where (N.V)^2 is below this
+    float silhouetteThreshold = 0.15f;  ///< black where (N.V)^2 is below this
     bool silhouetteOverWhite = false;
     float dvrOpacity = 0.25f;
     /// Strokes wholly facing away (by their cone of normals) are skipped in the opaque modes;

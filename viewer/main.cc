@@ -153,7 +153,7 @@ int main(int argc, char** argv) {
     app.add_option("--toon-threshold", o.toonThreshold, "toon: light tone where L.N exceeds this (default 0.5)");
     app.add_option("--toon-offset", o.toonOffset, "toon: added to the threshold (default 0)");
     app.add_option("--silhouette-threshold", o.silhouetteThreshold,
-                   "silhouette: black where (N.V)^2 is below this (default 0.08)");
+                   "silhouette: black where (N.V)^2 is below this (default 0.15)");
     app.add_option("--silhouette-base", o.silhouetteBase, "silhouette: over toon or white")
         ->capture_default_str()
         ->check(CLI::IsMember({"toon", "white"}));

@@ -1,0 +1,71 @@
+#!/usr/bin/env python3
+"""Viewer benchmark (issue 6): frames per second of `vdb_hatch_view` headless at 600x600 with
+50K+ strokes and the iso-surface, per mode, and the time from an iso-value change to new
+strokes on the GPU (re-seeding and re-tracing from the hierarchy built once). Writes the
+`viewer` section of docs/RESULTS.md.
+
+Usage: python3 bench/run_viewer.py [--build build] [--frames 9]
+"""
+
+import argparse
+import datetime
+import json
+import os
+import platform
+import subprocess
+import sys
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+ROOT = os.path.dirname(HERE)
+sys.path.insert(0, HERE)
+from run_curvature import replace_section  # noqa: E402
+
+ENGINE = os.path.join(ROOT, "..", "shared", "data", "volumes", "engine.nrrd")
+MODES = ("phong", "toon", "silhouette", "white", "dvr", "none")
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--build", default=os.path.join(ROOT, "build"))
+    ap.add_argument("--frames", type=int, default=9)
+    ap.add_argument("--density", default="0.25", help="seed density giving 50K+ strokes on engine")
+    ap.add_argument("--results", default=os.path.join(ROOT, "docs", "RESULTS.md"))
+    args = ap.parse_args()
+    view = os.path.join(args.build, "viewer", "vdb_hatch_view")
+    if not os.path.exists(ENGINE):
+        print("bench: %s missing" % ENGINE, file=sys.stderr)
+        return 1
+    rows = []
+    for mode in MODES:
+        print("bench: %s ..." % mode, file=sys.stderr)
+        cmd = [view, ENGINE, "--iso", "90", "--density", args.density, "--mode", mode,
+               "--size", "600x600", "--zoom", "1.4", "--bench", str(args.frames), "--quiet"]
+        if mode == "phong":
+            cmd += ["--bench-iso", "100"]
+        out = subprocess.run(cmd, check=True, stdout=subprocess.PIPE, text=True).stdout
+        rows.append(json.loads(out.strip().splitlines()[-1]))
+    r0 = rows[0]
+    lines = ["## Viewer (issue 6)\n",
+             "Written by `python3 bench/run_viewer.py` on %s (%s, %d cores): `vdb_hatch_view "
+             "engine.nrrd --iso 90 --density %s --size 600x600 --bench %d`, headless through %s. "
+             "Each frame is timed to `glFinish` while the camera orbits a full turn; the median "
+             "is shown. Strokes are traced at start-up (cross-hatches included); `drawn` counts "
+             "those left after cone-of-normals culling in the last frame.\n" % (
+                 datetime.date.today().isoformat(), platform.machine(), os.cpu_count(),
+                 args.density, args.frames, r0["renderer"]),
+             "| mode | strokes | drawn | ms per frame (median) | fps |",
+             "|---|---|---|---|---|"]
+    for r in rows:
+        lines.append("| %s | %d | %d | %.1f | %.2f |" % (r["mode"], r["strokes"], r["drawn_last"],
+                                                      1000 * r["median_seconds"], r["fps"]))
+    lines.append("\nVolume brick: %s. Re-trace after an iso change (90 to 100): %.3f s from the "
+                 "request to %d new strokes on the GPU (seeding and tracing from the statistics "
+                 "hierarchy built once at start-up, then the upload)." % (
+                     r0["brick"], r0["retrace_seconds"], r0["retraced_strokes"]))
+    replace_section(args.results, "viewer", "\n".join(lines))
+    print("bench: wrote the viewer section of %s" % args.results, file=sys.stderr)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,23 @@
+#!/usr/bin/env bash
+# Renders the README's gallery from ../shared/data with vdb_hatch_view, headless, into
+# docs/gallery/: the paper's looks (Figures 2 to 6) on the volumes it used or their kin.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+view=build/viewer/vdb_hatch_view
+[[ -x $view ]] || scripts/setup.sh
+data=../shared/data/volumes
+out=docs/gallery
+mkdir -p "$out"
+common=(--size 480x480 --quiet)
+# Figure 4: hatching over a Phong-lit iso-surface.
+"$view" "$data/engine.nrrd" --iso 90 --mode phong --zoom 1.3 --render "$out/engine_phong.png" "${common[@]}"
+"$view" "$data/hydrogen_atom.nrrd" --iso 20 --mode phong --zoom 1.5 --render "$out/hydrogen_phong.png" "${common[@]}"
+# Figure 5: strokes alone, blue in front and yellow behind.
+"$view" "$data/engine.nrrd" --iso 90 --mode none --zoom 1.3 --render "$out/engine_strokes.png" "${common[@]}"
+# Figure 6: pen and ink, cross-hatches over a white iso-surface.
+"$view" "$data/engine.nrrd" --iso 90 --mode white --zoom 1.3 --width 1.3 --render "$out/engine_ink.png" "${common[@]}"
+"$view" "$data/hydrogen_atom.nrrd" --iso 20 --mode white --zoom 1.5 --render "$out/hydrogen_ink.png" "${common[@]}"
+# Figures 2 and 3: toon shading with silhouettes.
+"$view" "$data/aneurism.nrrd" --iso 109 --mode silhouette --no-strokes --zoom 1.2 --render "$out/aneurism_toon.png" "${common[@]}"
+"$view" "$data/foot.nrrd" --iso 38 --mode silhouette --no-strokes --azimuth 60 --render "$out/foot_toon.png" "${common[@]}"
+echo "gallery: images in $(pwd)/$out"
