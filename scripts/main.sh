@@ -1,8 +1,8 @@
 #!/usr/bin/env bash
-# The main job on bundled data: builds vdbhatch, imports a real CT volume into OpenVDB and
+# The main job on bundled data: builds vdbhatch, imports a real CT volume into OpenVDB,
 # hatches its iso-surface into a stroke file (with cross-hatches where it faces away from the
-# light), exports the strokes as OBJ for other tools and renders them headless to PNG. Falls back to an analytic torus
-# when ../shared/data is absent. Outputs go to out/.
+# light), exports the strokes as OBJ for other tools and renders them headless to PNG.
+# Falls back to an analytic torus when ../shared/data is absent. Outputs go to out/.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 scripts/setup.sh
