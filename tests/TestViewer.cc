@@ -190,3 +190,22 @@ TEST_F(Viewer, MissingEglIsAClearErrorNotACrash) {
 
 }  // namespace
 }  // namespace vdbhatch
+
+namespace vdbhatch {
+namespace {
+
+TEST_F(Viewer, WindowOpensDrawsAndClosesUnderXvfb) {
+    // The interactive path with a real GLFW window on a virtual X server.
+    if (test::runCommand("command -v xvfb-run").exitCode != 0) GTEST_SKIP() << "xvfb-run not installed";
+    const auto r = test::runCommand("xvfb-run -a -s '-screen 0 800x600x24' " + std::string(VDBHATCH_VIEW) + " " +
+                                    torus + " --size 320x240 --frames 5");
+    EXPECT_EQ(r.exitCode, 0) << r.output;
+    // Without a display the window path says so and exits 5.
+    const auto none = test::runCommand("env -u DISPLAY -u WAYLAND_DISPLAY " + std::string(VDBHATCH_VIEW) + " " +
+                                       torus + " --frames 1");
+    EXPECT_EQ(none.exitCode, 5) << none.output;
+    EXPECT_TRUE(contains(none.output, "cannot open a window")) << none.output;
+}
+
+}  // namespace
+}  // namespace vdbhatch

@@ -25,6 +25,7 @@ struct ViewOptions {
     double density = 0.1;
     std::size_t maxStrokes = 50000;
     int benchFrames = 0;
+    int windowFrames = 0;   ///< window: close after this many frames (tests); 0 never
     double benchIso = NAN;  ///< with benchFrames: also time a re-trace at this iso-value
     double toonThreshold = NAN, toonOffset = NAN, silhouetteThreshold = NAN;
     std::string silhouetteBase = "toon";

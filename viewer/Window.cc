@@ -182,12 +182,18 @@ int runWindow(const ViewOptions& o) {
             auto* c = static_cast<Camera*>(glfwGetWindowUserPointer(win));
             c->zoom = std::clamp(c->zoom * std::pow(1.1, dy), 0.05, 50.0);
         });
+        int frames = 0;
+        bool strokesIn = o.noStrokes || !o.strokes.empty();
         while (!glfwWindowShouldClose(window)) {
             glfwPollEvents();
             double seconds = 0.0;
             if (auto ready = retracer.take(seconds)) {
                 renderer.setStrokes(*ready);
                 lastTrace = float(seconds);
+                strokesIn = true;
+            }
+            if (o.windowFrames > 0 && strokesIn && frames++ >= o.windowFrames) {
+                glfwSetWindowShouldClose(window, 1);
             }
             ImGuiIO& io = ImGui::GetIO();
             double mx, my;

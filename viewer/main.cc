@@ -162,6 +162,9 @@ int main(int argc, char** argv) {
                    "with --bench: also time re-seeding and re-tracing at this iso-value, from "
                    "the hierarchy built once, until the new strokes are on the GPU");
     app.add_flag("--quiet", o.quiet, "no summary");
+    app.add_option("--frames", o.windowFrames,
+                   "window: close after this many frames, once the start-up strokes are in (for "
+                   "tests and timing)");
     try {
         app.parse(argc, argv);
     } catch (const CLI::ParseError& e) {
