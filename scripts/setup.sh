@@ -11,7 +11,7 @@ packages=(cmake g++ make pkg-config libopenvdb-dev libboost-dev libboost-iostrea
           libtbb-dev zlib1g-dev libgtest-dev libgmock-dev libcli11-dev
           # the viewer: OpenGL through GLVND and EGL (Mesa's llvmpipe renders headless), GLFW,
           # Dear ImGui with its backends, GLM, stb
-          libegl-dev libgl-dev libegl1-mesa-dev libgl1-mesa-dri libglfw3-dev libimgui-dev
+          libegl-dev libgl-dev libegl1-mesa-dev libegl-mesa0 libgl1-mesa-dri libglfw3-dev libimgui-dev
           libglm-dev libstb-dev xvfb xauth)
 build=1
 for arg in "$@"; do
