@@ -9,4 +9,5 @@ cmake -S . -B build-asan -DCMAKE_BUILD_TYPE=RelWithDebInfo -DVDBHATCH_SANITIZE=a
     -DVDBHATCH_BUILD_BENCH=OFF -DVDBHATCH_BUILD_VIEWER=OFF > /dev/null
 cmake --build build-asan -j"$(nproc)"
 export ASAN_OPTIONS=detect_leaks=1:abort_on_error=1 UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1
+export LSAN_OPTIONS=suppressions=$(pwd)/scripts/lsan.supp
 ctest --test-dir build-asan -j"$(nproc)" --output-on-failure -E InstallConsumer

@@ -48,8 +48,11 @@ void expectWellFormed(const StrokeSet& s, const std::string& what) {
 
 /// Probes a lattice through the grid's active box: every output finite.
 void expectFiniteProbes(const Volume& v, const std::string& what) {
-    const openvdb::CoordBBox box = v.grid->evalActiveVoxelBoundingBox();
+    openvdb::CoordBBox box = v.grid->evalActiveVoxelBoundingBox();
+    if (box.empty()) box = openvdb::CoordBBox(openvdb::Coord(-8), openvdb::Coord(8));
     std::vector<Vec3d> points;
+    // Far outside too: two billion voxels away, where integer stencils would overflow.
+    points.push_back(v.grid->indexToWorld(Vec3d(2.1e9, -2.1e9, 3e9)));
     for (int i = 0; i <= 4; ++i)
         for (int j = 0; j <= 4; ++j)
             for (int k = 0; k <= 4; ++k) {

@@ -385,6 +385,14 @@ void BlockDerivatives::compute(const Coord& origin, Derivatives* out) {
 }
 
 Derivatives DerivativeSampler::atIndex(const Vec3d& ijk) {
+    // Beyond a billion voxels from the origin the tree holds nothing but its background, and
+    // the stencil's integer coordinates would overflow: the field there is constant.
+    constexpr double kFar = 1e9;
+    if (!(std::abs(ijk[0]) < kFar && std::abs(ijk[1]) < kFar && std::abs(ijk[2]) < kFar)) {
+        Derivatives d;
+        d.value = std::isnan(ijk[0] + ijk[1] + ijk[2]) ? std::nan("") : mGrid->background();
+        return d;
+    }
     return sampleDispatch(mAccessor, mKernel, ijk);
 }
 
