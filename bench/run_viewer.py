@@ -28,7 +28,7 @@ def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--build", default=os.path.join(ROOT, "build"))
     ap.add_argument("--frames", type=int, default=9)
-    ap.add_argument("--density", default="0.25", help="seed density giving 50K+ strokes on engine")
+    ap.add_argument("--density", default="0.2", help="seed density giving 50K+ strokes on engine")
     ap.add_argument("--results", default=os.path.join(ROOT, "docs", "RESULTS.md"))
     args = ap.parse_args()
     view = os.path.join(args.build, "viewer", "vdb_hatch_view")
@@ -38,16 +38,22 @@ def main():
     rows = []
     for mode in MODES:
         print("bench: %s ..." % mode, file=sys.stderr)
-        cmd = [view, ENGINE, "--iso", "90", "--density", args.density, "--mode", mode,
+        cmd = [view, ENGINE, "--iso", "90", "--density", args.density, "--max-strokes", "70000",
+               "--mode", mode,
                "--size", "600x600", "--zoom", "1.4", "--bench", str(args.frames), "--quiet"]
         if mode == "phong":
             cmd += ["--bench-iso", "100"]
         out = subprocess.run(cmd, check=True, stdout=subprocess.PIPE, text=True).stdout
         rows.append(json.loads(out.strip().splitlines()[-1]))
+    # The re-trace at the default density (about 30K strokes on engine), as a user starts.
+    out = subprocess.run([view, ENGINE, "--iso", "90", "--mode", "phong", "--size", "600x600",
+                          "--zoom", "1.4", "--bench", "1", "--bench-iso", "100", "--quiet"],
+                         check=True, stdout=subprocess.PIPE, text=True).stdout
+    d0 = json.loads(out.strip().splitlines()[-1])
     r0 = rows[0]
     lines = ["## Viewer (issue 6)\n",
              "Written by `python3 bench/run_viewer.py` on %s (%s, %d cores): `vdb_hatch_view "
-             "engine.nrrd --iso 90 --density %s --size 600x600 --bench %d`, headless through %s. "
+             "engine.nrrd --iso 90 --density %s --max-strokes 70000 --size 600x600 --zoom 1.4 --bench %d`, headless through %s. "
              "Each frame is timed to `glFinish` while the camera orbits a full turn; the median "
              "is shown. Strokes are traced at start-up (cross-hatches included); `drawn` counts "
              "those left after cone-of-normals culling in the last frame.\n" % (
@@ -58,10 +64,12 @@ def main():
     for r in rows:
         lines.append("| %s | %d | %d | %.1f | %.2f |" % (r["mode"], r["strokes"], r["drawn_last"],
                                                       1000 * r["median_seconds"], r["fps"]))
-    lines.append("\nVolume brick: %s. Re-trace after an iso change (90 to 100): %.3f s from the "
-                 "request to %d new strokes on the GPU (seeding and tracing from the statistics "
-                 "hierarchy built once at start-up, then the upload)." % (
-                     r0["brick"], r0["retrace_seconds"], r0["retraced_strokes"]))
+    lines.append("\nVolume brick: %s. Re-trace after an iso change (90 to 100), from the request "
+                 "to the new strokes on the GPU (seeding and tracing from the statistics "
+                 "hierarchy built once at start-up, then the upload): %.3f s for %d strokes at "
+                 "the default density, %.3f s for %d strokes at the density above." % (
+                     r0["brick"], d0["retrace_seconds"], d0["retraced_strokes"],
+                     r0["retrace_seconds"], r0["retraced_strokes"]))
     replace_section(args.results, "viewer", "\n".join(lines))
     print("bench: wrote the viewer section of %s" % args.results, file=sys.stderr)
     return 0

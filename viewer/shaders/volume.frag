@@ -160,7 +160,7 @@ void main() {
                 if (inside(value(o + sc * d))) {
                     hit = true;
                     float a = last, b = sc;
-                    for (int i = 0; i < 7; ++i) {
+                    for (int i = 0; i < 5; ++i) {
                         float m = 0.5 * (a + b);
                         if (inside(value(o + m * d))) b = m; else a = m;
                     }
