@@ -117,11 +117,15 @@ void AtomicFile::commit() {
 
 TemporaryPath::TemporaryPath(const std::string& path, const std::string& mustDiffer)
     : mPath(path), mTemp(makeTemporaryName(path, mustDiffer)) {
-    // Probe that the directory is writable now, not after the work is done.
-    std::FILE* probe = std::fopen(mTemp.c_str(), "wb");
-    if (!probe) throw outputError(path + ": cannot write (" + std::strerror(errno) + ")");
-    std::fclose(probe);
+    // Registered before the file exists, so an interrupt can never leave it behind; then a
+    // probe that the directory is writable now, not after the work is done.
     registerTemporary(mTemp.c_str());
+    std::FILE* probe = std::fopen(mTemp.c_str(), "wb");
+    if (!probe) {
+        unregisterTemporary(mTemp.c_str());
+        throw outputError(path + ": cannot write (" + std::strerror(errno) + ")");
+    }
+    std::fclose(probe);
 }
 
 TemporaryPath::~TemporaryPath() {
