@@ -86,9 +86,9 @@ struct Walker {
         return mask;
     }
 
-    /// Second pass: each surface cell of the region draws its seed.
-    void seedRegion(const Coord& r, const RegionStats& s) {
-        const unsigned mask = surfaceCells(r);
+    /// Second pass: each surface cell of the region (a bit of @a mask, from surfaceCells)
+    /// draws its seed.
+    void seedRegion(const Coord& r, const RegionStats& s, unsigned mask) {
         if (!mask) return;
         const double p = options.dense ? 1.0
                                        : seedProbability(s, gradientScale, meanWeight, voxel, options);
@@ -202,16 +202,14 @@ std::vector<Seed> placeSeeds(const Volume& volume, const StatisticsHierarchy& hi
     }
     double gradientScale = 0.0;
     for (const auto& c : candidates) gradientScale = std::max(gradientScale, c.second.maxGradient);
-    for (Walker& w : walkers) w.gradientScale = gradientScale;
-    // Density is the mean probability over the surface's cells; the weights shape it. Counts
-    // per candidate in parallel.
-    std::vector<unsigned char> counts(candidates.size());
+    // Density is the mean probability over the surface's cells; the weights shape it. The
+    // cells each candidate's surface crosses, in parallel, kept for the seeding pass.
+    std::vector<unsigned char> masks(candidates.size());
     tbb::parallel_for(tbb::blocked_range<std::size_t>(0, candidates.size(), 64),
                       [&](const tbb::blocked_range<std::size_t>& range) {
                           Walker& w = walkers.local();
                           for (std::size_t i = range.begin(); i != range.end(); ++i) {
-                              counts[i] = static_cast<unsigned char>(
-                                  __builtin_popcount(w.surfaceCells(candidates[i].first)));
+                              masks[i] = static_cast<unsigned char>(w.surfaceCells(candidates[i].first));
                           }
                       });
     // In fixed point (weights are in [0, 1]): integer sums do not depend on the order the
@@ -219,20 +217,20 @@ std::vector<Seed> placeSeeds(const Volume& volume, const StatisticsHierarchy& hi
     std::uint64_t weightSum = 0;
     std::size_t surfaceCells = 0;
     for (std::size_t i = 0; i < candidates.size(); ++i) {
-        surfaceCells += counts[i];
+        const unsigned n = static_cast<unsigned>(__builtin_popcount(masks[i]));
+        surfaceCells += n;
         const double w = seedWeight(candidates[i].second, gradientScale, top.voxel);
-        weightSum += counts[i] * static_cast<std::uint64_t>(std::llround(w * 4294967296.0));
+        weightSum += n * static_cast<std::uint64_t>(std::llround(w * 4294967296.0));
     }
     const double meanWeight =
         surfaceCells ? double(weightSum) / 4294967296.0 / double(surfaceCells) : 0.0;
-    for (Walker& w : walkers) w.meanWeight = meanWeight;
     tbb::parallel_for(tbb::blocked_range<std::size_t>(0, candidates.size(), 64),
                       [&](const tbb::blocked_range<std::size_t>& range) {
                           Walker& w = walkers.local();
                           w.gradientScale = gradientScale;
                           w.meanWeight = meanWeight;
                           for (std::size_t i = range.begin(); i != range.end(); ++i) {
-                              w.seedRegion(candidates[i].first, candidates[i].second);
+                              w.seedRegion(candidates[i].first, candidates[i].second, masks[i]);
                           }
                       });
     std::vector<Seed> seeds;
