@@ -274,18 +274,13 @@ Runner addHatchCommand(CLI::App& cmd) {
                                     [&](HatchStage s, double f) { line.update(hatchStageName(s), f); });
         line.update("write", 0.0);
         auto t0 = std::chrono::steady_clock::now();
-        const std::vector<unsigned char> bytes = encodeStrokeFile(set);
-        AtomicFile file(o->output, o->volume.path);
-        file.stream().write(reinterpret_cast<const char*>(bytes.data()),
-                            static_cast<std::streamsize>(bytes.size()));
-        file.commit();
+        summary.bytes = writeStrokeFile(o->output, set, o->volume.path);
         summary.writeSeconds = secondsSince(t0);
         summary.totalSeconds = secondsSince(start);
         line.finish();
         summary.strokes = set.strokes.size();
         summary.crosses = set.crossCount();
         summary.points = set.positions.size();
-        summary.bytes = bytes.size();
         if (!o->report.empty()) {
             writeOutput(o->report, o->volume.path, [&](std::ostream& out) {
                 writeReport(out, *o, volume, report, summary, set.source.options);

@@ -351,12 +351,13 @@ StrokeSet decodeStrokeFile(const unsigned char* data, std::size_t size, const st
     return unpackStrokes(p, source);
 }
 
-void writeStrokeFile(const std::string& path, const StrokeSet& set, const std::string& input) {
+std::size_t writeStrokeFile(const std::string& path, const StrokeSet& set, const std::string& input) {
     const std::vector<unsigned char> bytes = encodeStrokeFile(set);
     AtomicFile file(path, input);
     file.stream().write(reinterpret_cast<const char*>(bytes.data()),
                         static_cast<std::streamsize>(bytes.size()));
     file.commit();
+    return bytes.size();
 }
 
 StrokeSet readStrokeFile(const std::string& path) {

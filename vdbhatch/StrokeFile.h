@@ -61,7 +61,8 @@ PackedStrokes decodePackedStrokeFile(const unsigned char* data, std::size_t size
                                      const std::string& what, StrokeSource* source = nullptr);
 
 /// Writes atomically (temp file and rename); @a input, if given, must not be the same file.
-void writeStrokeFile(const std::string& path, const StrokeSet& set, const std::string& input = "");
+/// Returns the file's size in bytes.
+std::size_t writeStrokeFile(const std::string& path, const StrokeSet& set, const std::string& input = "");
 StrokeSet readStrokeFile(const std::string& path);
 
 }  // namespace vdbhatch
