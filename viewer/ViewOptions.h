@@ -31,6 +31,9 @@ struct ViewOptions {
     std::string silhouetteBase = "toon";
 };
 
+/// Parses --size WxH (sides 16 to 16384); throws a usage Error otherwise.
+void parseSize(const std::string& size, int& width, int& height);
+
 /// The iso-value to use: the option, else 0 for level sets and the middle of the value range
 /// for density volumes.
 double defaultIso(const Volume& volume, double given);

@@ -131,9 +131,7 @@ struct Mouse {
 
 int runWindow(const ViewOptions& o) {
     int w = 0, h = 0;
-    if (std::sscanf(o.size.c_str(), "%dx%d", &w, &h) != 2 || w < 16 || h < 16) {
-        throw usageError("--size must be WxH, not '" + o.size + "'");
-    }
+    parseSize(o.size, w, h);
     const Volume volume = loadVolume(o.volume, LoadOptions{o.grid, std::nullopt, std::nullopt});
     double iso = defaultIso(volume, o.iso);
     const auto range = openvdb::tools::minMax(volume.grid->tree());

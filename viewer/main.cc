@@ -36,15 +36,11 @@ HatchOptions hatchOptionsFor(const Volume& volume, const ViewOptions& o) {
     return h;
 }
 
-namespace {
-
 void parseSize(const std::string& s, int& w, int& h) {
     if (std::sscanf(s.c_str(), "%dx%d", &w, &h) != 2 || w < 16 || h < 16 || w > 16384 || h > 16384) {
         throw usageError("--size must be WxH with sides from 16 to 16384, not '" + s + "'");
     }
 }
-
-}  // namespace
 
 void applyLookOptions(const ViewOptions& o, RenderSettings& s) {
     if (std::isfinite(o.toonThreshold)) s.toonThreshold = float(o.toonThreshold);
