@@ -25,19 +25,9 @@ using test::runCli;
 
 class BadInput : public ::testing::Test {
 protected:
-    static void SetUpTestSuite() {
-        dir = new test::TempDir();
-        torus = dir->file("torus.vdb");
-        ASSERT_EQ(runCli("make torus --half-width 5 -o " + torus).exitCode, 0);
-        strokes = dir->file("torus.strokes");
-        ASSERT_EQ(runCli("hatch " + torus + " --iso 0 --quiet -o " + strokes).exitCode, 0);
-    }
-    static void TearDownTestSuite() { delete dir; }
-    static test::TempDir* dir;
-    static std::string torus, strokes;
+    const std::string torus = test::torusScene().volume;
+    const std::string strokes = test::torusScene().strokes;
 };
-test::TempDir* BadInput::dir = nullptr;
-std::string BadInput::torus, BadInput::strokes;
 
 TEST_F(BadInput, UnwritableOutputLocationsExitFour) {
     // /proc does not take new files even for root; a path under a regular file has no directory.

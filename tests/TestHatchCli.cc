@@ -18,17 +18,8 @@ using test::runCli;
 
 class HatchCli : public ::testing::Test {
 protected:
-    static void SetUpTestSuite() {
-        dir = new test::TempDir();
-        torus = dir->file("torus.vdb");
-        ASSERT_EQ(runCli("make torus --half-width 5 -o " + torus).exitCode, 0);
-    }
-    static void TearDownTestSuite() { delete dir; }
-    static test::TempDir* dir;
-    static std::string torus;
+    const std::string torus = test::torusScene().volume;
 };
-test::TempDir* HatchCli::dir = nullptr;
-std::string HatchCli::torus;
 
 TEST_F(HatchCli, WritesStrokesReportAndSummary) {
     test::TempDir out;

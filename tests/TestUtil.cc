@@ -47,6 +47,17 @@ CommandResult runCommand(const std::string& command) {
     return r;
 }
 
+const TorusScene& torusScene() {
+    static TempDir dir;
+    static const TorusScene scene = [] {
+        TorusScene s{dir.file("torus.vdb"), dir.file("torus.strokes")};
+        EXPECT_EQ(runCli("make torus --half-width 5 -o " + s.volume).exitCode, 0);
+        EXPECT_EQ(runCli("hatch " + s.volume + " --iso 0 --quiet -o " + s.strokes).exitCode, 0);
+        return s;
+    }();
+    return scene;
+}
+
 bool fileExists(const std::string& path) { return std::filesystem::exists(path); }
 
 std::vector<KernelSpec> allKernels() {

@@ -40,6 +40,13 @@ CommandResult runCli(const std::string& args);
 /// Runs a shell command line and captures its output.
 CommandResult runCommand(const std::string& command);
 
+/// The scene the command-line suites share, made once per test process: `make torus
+/// --half-width 5` and its strokes from `hatch --iso 0`, in a temporary directory.
+struct TorusScene {
+    std::string volume, strokes;
+};
+const TorusScene& torusScene();
+
 bool fileExists(const std::string& path);
 void writeFile(const std::string& path, const std::string& bytes);
 std::string readBytes(const std::string& path);

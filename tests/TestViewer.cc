@@ -44,11 +44,9 @@ protected:
     static void SetUpTestSuite() {
         dir = new test::TempDir();
         sphere = dir->file("sphere.vdb");
-        torus = dir->file("torus.vdb");
         ASSERT_EQ(test::runCli("make sphere --half-width 4 -o " + sphere).exitCode, 0);
-        ASSERT_EQ(test::runCli("make torus --half-width 5 -o " + torus).exitCode, 0);
-        strokes = dir->file("torus.strokes");
-        ASSERT_EQ(test::runCli("hatch " + torus + " --iso 0 --quiet -o " + strokes).exitCode, 0);
+        torus = test::torusScene().volume;
+        strokes = test::torusScene().strokes;
     }
     static void TearDownTestSuite() { delete dir; }
 
