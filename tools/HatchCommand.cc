@@ -10,6 +10,7 @@
 
 #include <vdbhatch/AtomicFile.h>
 #include <vdbhatch/Error.h>
+#include <vdbhatch/Stopwatch.h>
 #include <vdbhatch/Hatching.h>
 #include <vdbhatch/KernelChoice.h>
 #include <vdbhatch/StrokeFile.h>
@@ -43,9 +44,6 @@ struct HatchCommandOptions {
     std::vector<CLI::Option*> given;  // the length options, to refuse an explicit "nan"
 };
 
-double secondsSince(std::chrono::steady_clock::time_point t0) {
-    return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-}
 
 void requirePositive(double v, const char* name) {
     if (!std::isnan(v) && !(v > 0.0 && std::isfinite(v))) {

@@ -5,6 +5,7 @@
 
 #include <vdbhatch/AtomicFile.h>
 #include <vdbhatch/Error.h>
+#include <vdbhatch/Stopwatch.h>
 #include <vdbhatch/KernelChoice.h>
 #include <vdbhatch/SeedPlacer.h>
 
@@ -22,10 +23,6 @@ struct SeedCommandOptions {
     std::string output;
     SeedOptions seeds;
 };
-
-double secondsSince(std::chrono::steady_clock::time_point t0) {
-    return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-}
 
 }  // namespace
 

@@ -4,16 +4,9 @@
 #include <cstdio>
 
 #include "KernelChoice.h"
+#include "Stopwatch.h"
 
 namespace vdbhatch {
-
-namespace {
-
-double secondsSince(std::chrono::steady_clock::time_point t0) {
-    return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-}
-
-}  // namespace
 
 const char* hatchStageName(HatchStage stage) {
     switch (stage) {
