@@ -8,11 +8,13 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 
 packages=(cmake g++ make pkg-config libopenvdb-dev libboost-dev libboost-iostreams-dev
-          libtbb-dev zlib1g-dev libgtest-dev libgmock-dev libcli11-dev
+          libtbb-dev zlib1g-dev libgtest-dev libgmock-dev libcli11-dev libglm-dev
+          # vector drawings (`vdb_hatch draw`): PDF and PNG through Cairo
+          libcairo2-dev
           # the viewer: OpenGL through GLVND and EGL (Mesa's llvmpipe renders headless), GLFW,
-          # Dear ImGui with its backends, GLM, stb
+          # Dear ImGui with its backends, stb
           libegl-dev libgl-dev libegl1-mesa-dev libegl-mesa0 libgl1-mesa-dri libglfw3-dev libimgui-dev
-          libglm-dev libstb-dev xvfb xauth)
+          libstb-dev xvfb xauth)
 build=1
 for arg in "$@"; do
     case "$arg" in

@@ -19,5 +19,6 @@ Runner addStatsCommand(CLI::App& app);
 Runner addSeedCommand(CLI::App& app);
 Runner addHatchCommand(CLI::App& app);
 Runner addExportCommand(CLI::App& app);
+Runner addDrawCommand(CLI::App& app);
 
 }  // namespace vdbhatch::cli

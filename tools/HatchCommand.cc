@@ -134,23 +134,6 @@ struct Summary {
     double loadSeconds = 0, writeSeconds = 0, totalSeconds = 0;
 };
 
-std::string jsonString(const std::string& s) {
-    std::string r = "\"";
-    for (char c : s) {
-        if (c == '"' || c == '\\') {
-            r += '\\';
-            r += c;
-        } else if (static_cast<unsigned char>(c) < 0x20) {
-            char buf[8];
-            std::snprintf(buf, sizeof(buf), "\\u%04x", c);
-            r += buf;
-        } else {
-            r += c;
-        }
-    }
-    return r + "\"";
-}
-
 void writeReport(std::ostream& out, const HatchCommandOptions& o, const Volume& volume,
                  const HatchReport& r, const Summary& s, const std::string& options) {
     const TraceStats& t = r.traceStats;

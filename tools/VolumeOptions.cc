@@ -1,5 +1,6 @@
 #include "VolumeOptions.h"
 
+#include <cstdio>
 #include <iostream>
 
 #include <vdbhatch/AtomicFile.h>
@@ -54,6 +55,23 @@ Volume VolumeOptions::load() const {
                   << volume.grid->background() << "\n";
     }
     return volume;
+}
+
+std::string jsonString(const std::string& s) {
+    std::string r = "\"";
+    for (char c : s) {
+        if (c == '"' || c == '\\') {
+            r += '\\';
+            r += c;
+        } else if (static_cast<unsigned char>(c) < 0x20) {
+            char buf[8];
+            std::snprintf(buf, sizeof(buf), "\\u%04x", c);
+            r += buf;
+        } else {
+            r += c;
+        }
+    }
+    return r + "\"";
 }
 
 void writeOutput(const std::string& path, const std::string& input,

@@ -30,6 +30,9 @@ struct VolumeOptions {
     LoadOptions loadOptions() const;
 };
 
+/// @a s as a JSON string literal, quoted and escaped.
+std::string jsonString(const std::string& s);
+
 /// Runs @a write on stdout when @a path is empty, otherwise on an AtomicFile at @a path (which
 /// must not be @a input), committed when @a write returns.
 void writeOutput(const std::string& path, const std::string& input,

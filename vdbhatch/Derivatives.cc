@@ -418,4 +418,17 @@ void forEachLeafDerivatives(const openvdb::FloatGrid& grid, const KernelSpec& ke
     }
 }
 
+openvdb::FloatGrid::Ptr reconstructedGrid(const openvdb::FloatGrid& grid, const KernelSpec& kernel) {
+    openvdb::FloatGrid::Ptr out = grid.deepCopy();
+    openvdb::FloatGrid::TreeType& tree = out->tree();
+    forEachLeafDerivatives(grid, kernel, [&](const FloatLeaf& leaf, const Derivatives* d) {
+        // Each leaf is written by one task; probing the tree does not change it.
+        FloatLeaf* target = tree.probeLeaf(leaf.origin());
+        for (openvdb::Index i = 0; i < FloatLeaf::SIZE; ++i) {
+            target->setValueOnly(i, static_cast<float>(d[i].value));
+        }
+    });
+    return out;
+}
+
 }  // namespace vdbhatch

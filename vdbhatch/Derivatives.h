@@ -98,4 +98,10 @@ void forEachLeafDerivatives(const openvdb::FloatGrid& grid, const KernelSpec& ke
                             const std::function<void(const FloatLeaf&, const Derivatives*)>& visit,
                             bool threaded = true);
 
+/// The kernel's reconstructed value at every voxel of @a grid's leaves (tiles kept as they
+/// are): a grid whose trilinear iso-surface is, to a small fraction of a voxel, the one the
+/// kernel sees, so ray marching and meshing follow the surface strokes were traced on (a
+/// Gaussian moves a noisy CT surface by up to a voxel from the raw one).
+openvdb::FloatGrid::Ptr reconstructedGrid(const openvdb::FloatGrid& grid, const KernelSpec& kernel);
+
 }  // namespace vdbhatch

@@ -3,6 +3,7 @@
 #include <chrono>
 #include <cstdio>
 
+#include "Error.h"
 #include "KernelChoice.h"
 #include "Stopwatch.h"
 
@@ -35,6 +36,19 @@ std::string hatchOptionsJson(const HatchOptions& o) {
         t.orientation == StrokeOrientation::Cylindrical ? "cylindrical" : "seed",
         t.field == FieldMode::Exact ? "exact" : "cached", t.maxSeeds);
     return buf;
+}
+
+std::optional<KernelSpec> tracedKernel(const StrokeSource& source) {
+    const std::string key = "\"kernel\":\"";
+    const std::size_t at = source.options.find(key);
+    if (at == std::string::npos) return std::nullopt;
+    const std::size_t end = source.options.find('"', at + key.size());
+    if (end == std::string::npos) return std::nullopt;
+    try {
+        return KernelSpec::parse(source.options.substr(at + key.size(), end - at - key.size()));
+    } catch (const Error&) {
+        return std::nullopt;
+    }
 }
 
 StrokeSet hatchVolume(const Volume& volume, double iso, const HatchOptions& options,

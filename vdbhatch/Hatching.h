@@ -5,6 +5,7 @@
 #pragma once
 
 #include <functional>
+#include <optional>
 #include <string>
 
 #include "SeedPlacer.h"
@@ -44,5 +45,9 @@ StrokeSet hatchVolume(const Volume& volume, const StatisticsHierarchy& hierarchy
 
 /// @a options as a JSON object (what the stroke file's header and the report record).
 std::string hatchOptionsJson(const HatchOptions& options);
+
+/// The kernel a stroke set was traced with, read back from its options; nothing when they
+/// do not name one (strokes from elsewhere).
+std::optional<KernelSpec> tracedKernel(const StrokeSource& source);
 
 }  // namespace vdbhatch

@@ -308,16 +308,6 @@ void Renderer::setVolume(const Volume& volume, double iso, std::size_t maxTexels
 
 void Renderer::setIso(double iso) { mImpl->iso = iso; }
 
-Camera Renderer::defaultCamera() const {
-    const Impl& m = *mImpl;
-    Camera c;
-    const glm::dvec3 a = glm::dvec3(m.indexToWorld * glm::dvec4(m.boxMin, 1.0));
-    const glm::dvec3 b = glm::dvec3(m.indexToWorld * glm::dvec4(m.boxMax, 1.0));
-    c.centre = 0.5 * (a + b);
-    c.radius = std::max(1e-9, 0.5 * glm::length(b - a));
-    return c;
-}
-
 void Renderer::setStrokes(const StrokeSet& set) {
     Impl& m = *mImpl;
     // Per point: position, normal, tangent (from the neighbours), along (0..1).

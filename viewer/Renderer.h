@@ -12,7 +12,7 @@
 #include <vdbhatch/StrokeTracer.h>
 #include <vdbhatch/Volume.h>
 
-#include "Camera.h"
+#include <vdbhatch/Camera.h>
 
 namespace vdbhatch::view {
 
@@ -61,9 +61,6 @@ public:
     void setVolume(const Volume& volume, double iso, std::size_t maxTexels = std::size_t(1) << 28);
     void setIso(double iso);
     void setStrokes(const StrokeSet& strokes);
-
-    /// A camera framing the volume's active box.
-    Camera defaultCamera() const;
 
     /// Renders a frame of @a width x @a height into framebuffer @a target (0: the window).
     void render(const Camera& camera, const RenderSettings& settings, int width, int height,

@@ -10,7 +10,7 @@
 #include <vdbhatch/Hatching.h>
 #include <vdbhatch/Volume.h>
 
-#include "Camera.h"
+#include <vdbhatch/Camera.h>
 #include "Renderer.h"
 
 namespace vdbhatch::view {
@@ -30,9 +30,6 @@ struct ViewOptions {
     double toonThreshold = NAN, toonOffset = NAN, silhouetteThreshold = NAN;
     std::string silhouetteBase = "toon";
 };
-
-/// Parses --size WxH (sides 16 to 16384); throws a usage Error otherwise.
-void parseSize(const std::string& size, int& width, int& height);
 
 /// The iso-value to use: the option, else 0 for level sets and the middle of the value range
 /// for density volumes.

@@ -131,7 +131,7 @@ struct Mouse {
 
 int runWindow(const ViewOptions& o) {
     int w = 0, h = 0;
-    parseSize(o.size, w, h);
+    parseImageSize(o.size, w, h);
     const Volume volume = loadVolume(o.volume, LoadOptions{o.grid, std::nullopt, std::nullopt});
     double iso = defaultIso(volume, o.iso);
     const auto range = openvdb::tools::minMax(volume.grid->tree());
@@ -162,10 +162,7 @@ int runWindow(const ViewOptions& o) {
             if (!o.strokes.empty()) renderer.setStrokes(readStrokeFile(o.strokes));
             else retracer.request(iso, o.density);
         }
-        Camera camera = renderer.defaultCamera();
-        camera.azimuth = o.azimuth;
-        camera.elevation = o.elevation;
-        camera.zoom = o.zoom;
+        Camera camera = orbitCamera(*volume.grid, o.azimuth, o.elevation, o.zoom);
         const Camera home = camera;
         int modeIndex = int(parseMode(o.mode));
         RenderSettings settings = settingsFor(Mode(modeIndex));

@@ -36,12 +36,6 @@ HatchOptions hatchOptionsFor(const Volume& volume, const ViewOptions& o) {
     return h;
 }
 
-void parseSize(const std::string& s, int& w, int& h) {
-    if (std::sscanf(s.c_str(), "%dx%d", &w, &h) != 2 || w < 16 || h < 16 || w > 16384 || h > 16384) {
-        throw usageError("--size must be WxH with sides from 16 to 16384, not '" + s + "'");
-    }
-}
-
 void applyLookOptions(const ViewOptions& o, RenderSettings& s) {
     if (std::isfinite(o.toonThreshold)) s.toonThreshold = float(o.toonThreshold);
     if (std::isfinite(o.toonOffset)) s.toonOffset = float(o.toonOffset);
@@ -51,7 +45,7 @@ void applyLookOptions(const ViewOptions& o, RenderSettings& s) {
 
 int renderHeadless(const ViewOptions& o) {
     int w = 0, h = 0;
-    parseSize(o.size, w, h);
+    parseImageSize(o.size, w, h);
     const Mode mode = parseMode(o.mode);
     if (!o.render.empty()) checkOutputPath(o.render, o.volume);
     const Volume volume = loadVolume(o.volume, LoadOptions{o.grid, std::nullopt, std::nullopt});
@@ -65,10 +59,7 @@ int renderHeadless(const ViewOptions& o) {
     Renderer renderer;
     renderer.setVolume(volume, iso);
     renderer.setStrokes(strokes);
-    Camera camera = renderer.defaultCamera();
-    camera.azimuth = o.azimuth;
-    camera.elevation = o.elevation;
-    camera.zoom = o.zoom;
+    Camera camera = orbitCamera(*volume.grid, o.azimuth, o.elevation, o.zoom);
     RenderSettings settings = settingsFor(mode);
     settings.strokes = !o.noStrokes;
     settings.crossHatches = !o.noCross;
@@ -169,7 +160,7 @@ int main(int argc, char** argv) {
     }
     installInterruptCleanup();
     try {
-        if (!(o.zoom > 0.0) || !std::isfinite(o.zoom)) throw usageError("--zoom must be positive");
+        checkOrbit(o.azimuth, o.elevation, o.zoom);
         if (std::isnan(o.iso) == false && !std::isfinite(o.iso)) throw usageError("--iso must be finite");
         parseMode(o.mode);
         if (!o.render.empty() || o.benchFrames > 0) return renderHeadless(o);

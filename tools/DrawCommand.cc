@@ -1,0 +1,199 @@
+// `vdb_hatch draw`: a stroke file as a vector line drawing (SVG, PDF) or PNG, from the
+// viewer's camera, with hidden lines removed against the volume's iso-surface.
+#include <chrono>
+#include <filesystem>
+#include <cmath>
+#include <iostream>
+#include <memory>
+#include <sstream>
+
+#include <vdbhatch/AtomicFile.h>
+#include <vdbhatch/DrawingWriter.h>
+#include <vdbhatch/Error.h>
+#include <vdbhatch/Hatching.h>
+#include <vdbhatch/KernelChoice.h>
+#include <vdbhatch/LineDrawing.h>
+#include <vdbhatch/Stopwatch.h>
+#include <vdbhatch/StrokeFile.h>
+
+#include "Commands.h"
+#include "Progress.h"
+#include "VolumeOptions.h"
+
+namespace vdbhatch::cli {
+
+namespace {
+
+struct DrawCommandOptions {
+    std::string strokes, output, report, size = "600x600";
+    VolumeOptions volume;
+    KernelOption kernel;
+    double azimuth = 30.0, elevation = 20.0, zoom = 1.0;
+    std::vector<double> light;
+    bool noSilhouettes = false, noCross = false, quiet = false;
+    DrawOptions draw;
+};
+
+/// The strokes must have been traced on this grid: the same index-to-world map.
+void checkSameGrid(const StrokeSet& set, const Volume& volume, const DrawCommandOptions& o) {
+    const openvdb::math::Mat4d xf =
+        volume.grid->transform().baseMap()->getAffineMap()->getMat4().transpose();
+    double scale = 0.0, diff = 0.0;
+    for (int r = 0; r < 4; ++r)
+        for (int c = 0; c < 4; ++c) {
+            scale = std::max(scale, std::abs(xf(r, c)));
+            diff = std::max(diff, std::abs(xf(r, c) - set.source.indexToWorld(r, c)));
+        }
+    const openvdb::CoordBBox box = volume.grid->evalActiveVoxelBoundingBox();
+    const bool sameBox = set.source.indexBox == box || set.strokes.empty();
+    if (diff > 1e-6 * scale || !sameBox) {
+        std::ostringstream why;
+        if (!sameBox) why << "active voxels " << set.source.indexBox << " against " << box;
+        else why << "index-to-world maps differ";
+        throw inputError(o.strokes + ": traced on another grid than " + o.volume.path + "'s (" +
+                         why.str() + "); draw with the volume the strokes came from");
+    }
+}
+
+void writeReport(std::ostream& out, const DrawCommandOptions& o, const Drawing& d,
+                 std::size_t bytes, double loadSeconds, double writeSeconds, double totalSeconds) {
+    const DrawStats& s = d.stats;
+    out << "{\n  \"strokes\": " << jsonString(o.strokes) << ",\n  \"volume\": "
+        << jsonString(o.volume.path) << ",\n  \"output\": " << jsonString(o.output)
+        << ",\n  \"size\": [" << d.width << ", " << d.height << "],\n  \"camera\": {\"azimuth\": "
+        << o.azimuth << ", \"elevation\": " << o.elevation << ", \"zoom\": " << o.zoom << "},\n"
+        << "  \"tolerance\": " << o.draw.tolerance << ",\n  \"strokes_in\": " << s.strokesIn
+        << ",\n  \"contours_in\": " << s.contoursIn << ",\n  \"contour_mesh_faces\": "
+        << s.contourMeshFaces << ",\n  \"hatch_paths\": " << d.hatches.size()
+        << ",\n  \"cross_paths\": " << d.crossHatches.size() << ",\n  \"silhouette_paths\": "
+        << d.silhouettes.size() << ",\n  \"paths\": " << d.pathCount() << ",\n  \"points\": "
+        << d.pointCount() << ",\n  \"points_before_simplify\": " << s.pointsBeforeSimplify
+        << ",\n  \"visibility_tests\": " << s.pointsTested << ",\n  \"bytes\": " << bytes
+        << ",\n  \"seconds\": {\"load\": " << loadSeconds << ", \"surface\": "
+        << s.surfaceSeconds << ", \"strokes\": " << s.strokeSeconds << ", \"contours\": "
+        << s.contourSeconds << ", \"silhouettes\": " << s.silhouetteSeconds << ", \"write\": "
+        << writeSeconds << ", \"total\": " << totalSeconds << "}\n}\n";
+}
+
+}  // namespace
+
+Runner addDrawCommand(CLI::App& cmd) {
+    auto o = std::make_shared<DrawCommandOptions>();
+    cmd.add_option("STROKES", o->strokes, "stroke file written by `vdb_hatch hatch`")->required();
+    cmd.add_option("--volume", o->volume.path,
+                   "the volume the strokes were traced on (.vdb, .nrrd/.nhdr): hides what its "
+                   "iso-surface covers and gives the silhouettes")
+        ->required();
+    cmd.add_option("--grid", o->volume.grid, ".vdb: grid name (default: first scalar grid)");
+    cmd.add_option("-o,--output", o->output, "drawing to write: .svg, .pdf or .png")->required();
+    cmd.add_option("--size", o->size, "page WxH in px (pt in PDF), as the viewer's --size")
+        ->capture_default_str();
+    cmd.add_option("--azimuth", o->azimuth, "degrees about world z; 0 looks along +y (as the viewer)")
+        ->capture_default_str();
+    cmd.add_option("--elevation", o->elevation, "degrees above the xy plane")->capture_default_str();
+    cmd.add_option("--zoom", o->zoom, "1 fits the volume's bounding sphere")->capture_default_str();
+    cmd.add_option("--light", o->light,
+                   "direction towards the light, world space, for the line weights (default "
+                   "-0.3 -0.8 0.5, as hatch and the viewer)")
+        ->expected(3);
+    cmd.add_flag("--no-silhouettes", o->noSilhouettes, "no silhouette and contour curves");
+    cmd.add_flag("--no-cross", o->noCross, "leave the cross-hatches out");
+    cmd.add_flag("--grey", o->draw.grey, "also tone lines by grey: lighter where lit");
+    cmd.add_option("--width", o->draw.lineWidth, "hatch line width in full shadow, px")
+        ->capture_default_str();
+    cmd.add_option("--light-width", o->draw.lightWidth,
+                   "hatch line width in full light, as a fraction of --width")
+        ->capture_default_str();
+    cmd.add_option("--silhouette-width", o->draw.silhouetteWidth, "silhouette line width, px")
+        ->capture_default_str();
+    cmd.add_option("--tolerance", o->draw.tolerance,
+                   "simplification: the farthest a dropped point may lie from the drawn line, px")
+        ->capture_default_str();
+    cmd.add_option("--min-contour", o->draw.minContour,
+                   "contour curves shorter than this on the page are dropped (noise), px")
+        ->capture_default_str();
+    o->kernel.addTo(cmd, "the one the strokes were traced with, from the stroke file");
+    cmd.add_option("--report", o->report, "also write the figures as JSON to this file");
+    cmd.add_flag("--quiet", o->quiet, "no progress display and no summary");
+    return [o] {
+        int w = 0, h = 0;
+        parseImageSize(o->size, w, h);
+        checkOrbit(o->azimuth, o->elevation, o->zoom);
+        DrawOptions& d = o->draw;
+        d.width = w;
+        d.height = h;
+        if (!o->light.empty()) {
+            d.light = openvdb::Vec3d(o->light[0], o->light[1], o->light[2]);
+            if (!std::isfinite(d.light.length()) || !(d.light.length() > 0.0)) {
+                throw usageError("--light must be a non-zero, finite direction");
+            }
+        }
+        auto positive = [](double v, const char* name) {
+            if (!(v > 0.0) || !std::isfinite(v)) throw usageError(std::string(name) + " must be positive");
+        };
+        positive(d.lineWidth, "--width");
+        positive(d.silhouetteWidth, "--silhouette-width");
+        positive(d.tolerance, "--tolerance");
+        if (!(d.lightWidth > 0.0 && d.lightWidth <= 1.0)) throw usageError("--light-width must be in (0, 1]");
+        if (!(d.minContour >= 0.0) || !std::isfinite(d.minContour)) {
+            throw usageError("--min-contour must be >= 0");
+        }
+        d.silhouettes = !o->noSilhouettes;
+        d.crossHatches = !o->noCross;
+        const DrawingFormat format = drawingFormatFor(o->output);
+        const std::optional<KernelSpec> chosen = o->kernel.parse();
+        checkOutputPath(o->output, o->strokes);
+        checkOutputPath(o->output, o->volume.path);
+        if (!o->report.empty()) {
+            checkOutputPath(o->report, o->strokes);
+            if (o->report == o->output || sameFile(o->report, o->output)) {
+                throw usageError("--report and -o name the same file '" + o->output + "'");
+            }
+        }
+
+        const auto start = std::chrono::steady_clock::now();
+        ProgressLine line(o->quiet);
+        line.update("loading", 0.0);
+        const StrokeSet set = readStrokeFile(o->strokes);
+        const Volume volume = o->volume.load();
+        checkSameGrid(set, volume, *o);
+        // The surface the strokes were traced on: their kernel, unless the user names another.
+        if (chosen) d.kernel = *chosen;
+        else if (const auto traced = tracedKernel(set.source)) d.kernel = *traced;
+        else d.kernel = defaultKernel(volume);
+        const double loadSeconds = secondsSince(start);
+        const Camera camera = orbitCamera(*volume.grid, o->azimuth, o->elevation, o->zoom);
+        Drawing drawing = drawStrokes(set, volume, camera, d, [&](const char* stage, double f) {
+            line.update(stage, f);
+        });
+        if (set.source.gridName.empty()) {
+            drawing.title = drawingTitle(std::filesystem::path(o->volume.path).filename().string(),
+                                         set.source.iso);
+        }
+        line.update("writing", 0.0);
+        const auto t0 = std::chrono::steady_clock::now();
+        std::size_t bytes = 0;
+        {
+            AtomicFile file(o->output, o->strokes);
+            writeDrawing(file.stream(), drawing, format);
+            bytes = std::size_t(file.stream().tellp());
+            file.commit();
+        }
+        const double writeSeconds = secondsSince(t0), total = secondsSince(start);
+        line.finish();
+        if (!o->report.empty()) {
+            writeOutput(o->report, o->strokes, [&](std::ostream& out) {
+                writeReport(out, *o, drawing, bytes, loadSeconds, writeSeconds, total);
+            });
+        }
+        if (!o->quiet) {
+            std::cerr << o->output << ": " << drawing.hatches.size() << " hatch, "
+                      << drawing.crossHatches.size() << " cross-hatch and "
+                      << drawing.silhouettes.size() << " silhouette paths, " << drawing.pointCount()
+                      << " points, " << bytes / 1024 << " KiB (" << set.strokes.size()
+                      << " strokes in) in " << total << " s\n";
+        }
+    };
+}
+
+}  // namespace vdbhatch::cli
