@@ -176,6 +176,47 @@ TEST_F(Viewer, EveryModeRendersAndBadOptionsAreUsageErrors) {
     EXPECT_EQ(missing.exitCode, 3) << missing.output;
 }
 
+/// The fraction of @a a's ink pixels (darker than mid-grey) with ink in @a b within @a radius.
+double inkCovered(const Image& a, const Image& b, int radius) {
+    auto ink = [](const Image& img, int x, int y) {
+        const unsigned char* p = img.at(x, y);
+        return p[0] + p[1] + p[2] < 3 * 170;
+    };
+    std::size_t total = 0, covered = 0;
+    for (int y = 0; y < a.h; ++y)
+        for (int x = 0; x < a.w; ++x) {
+            if (!ink(a, x, y)) continue;
+            ++total;
+            bool found = false;
+            for (int dy = -radius; dy <= radius && !found; ++dy)
+                for (int dx = -radius; dx <= radius && !found; ++dx) {
+                    const int u = x + dx, v = y + dy;
+                    found = u >= 0 && v >= 0 && u < b.w && v < b.h && ink(b, u, v);
+                }
+            covered += found;
+        }
+    return total ? double(covered) / double(total) : 0.0;
+}
+
+TEST_F(Viewer, DrawingShowsWhatTheDepthTestedRenderShows) {
+    // The same camera and line width: `vdb_hatch draw` (CPU ray marching, vectors) against the
+    // viewer's white mode (GPU depth test), both at 300x300.
+    const std::string view = mDir.file("view.png"), drawing = mDir.file("drawing.png");
+    const std::string camera = " --size 300x300 --azimuth 30 --elevation 15 --width 1.5";
+    const auto v = runView(torus + " --quiet --mode white --strokes " + strokes + camera + " --render " + view);
+    ASSERT_EQ(v.exitCode, 0) << v.output;
+    const auto d = test::runCli("draw " + strokes + " --volume " + torus + camera +
+                                " --light-width 1 --no-silhouettes --quiet -o " + drawing);
+    ASSERT_EQ(d.exitCode, 0) << d.output;
+    const Image a = readPng(view), b = readPng(drawing);
+    ASSERT_EQ(a.w, 300);
+    ASSERT_EQ(b.w, 300);
+    // Tolerance: each picture's ink has the other's within 1 px (pixel centres versus
+    // antialiased coverage, and bisected versus per-pixel split points), for 98% of pixels.
+    EXPECT_GT(inkCovered(b, a, 1), 0.98) << "drawn where the viewer shows nothing";
+    EXPECT_GT(inkCovered(a, b, 1), 0.98) << "the viewer shows what the drawing lacks";
+}
+
 TEST_F(Viewer, MissingEglIsAClearErrorNotACrash) {
     // No EGL vendor library: GLVND finds no driver.
     const auto r = test::runCommand("__EGL_VENDOR_LIBRARY_FILENAMES=/nonexistent.json " +
