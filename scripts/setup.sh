@@ -9,8 +9,8 @@ cd "$(dirname "$0")/.."
 
 packages=(cmake g++ make pkg-config libopenvdb-dev libboost-dev libboost-iostreams-dev
           libtbb-dev zlib1g-dev libgtest-dev libgmock-dev libcli11-dev libglm-dev
-          # vector drawings (`vdb_hatch draw`): PDF and PNG through Cairo
-          libcairo2-dev
+          # vector drawings (`vdb_hatch draw`): PDF and PNG through Cairo; xmllint checks the SVG
+          libcairo2-dev libxml2-utils
           # the viewer: OpenGL through GLVND and EGL (Mesa's llvmpipe renders headless), GLFW,
           # Dear ImGui with its backends, stb
           libegl-dev libgl-dev libegl1-mesa-dev libegl-mesa0 libgl1-mesa-dri libglfw3-dev libimgui-dev

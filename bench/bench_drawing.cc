@@ -1,0 +1,191 @@
+// Drawing benchmark: how the occlusion ray march's step trades speed against agreement with
+// a fine reference on engine.nrrd's strokes, and how well hidden lines are removed on the
+// analytic torus (drawn points on the hidden side, clearly visible points left out). Prints
+// JSON for bench/run_drawing.py.
+//
+// usage: bench_drawing [--engine PATH] [--repeat N]
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <cstring>
+#include <set>
+#include <string>
+#include <tuple>
+#include <vector>
+
+#include <tbb/parallel_for.h>
+
+#include <vdbhatch/Derivatives.h>
+#include <vdbhatch/Hatching.h>
+#include <vdbhatch/KernelChoice.h>
+#include <vdbhatch/LineDrawing.h>
+#include <vdbhatch/Occlusion.h>
+#include <vdbhatch/Shapes.h>
+#include <vdbhatch/Stopwatch.h>
+
+using namespace vdbhatch;
+using openvdb::Vec3d;
+
+namespace {
+
+StrokeSet hatch(const Volume& volume, double iso, KernelSpec& kernel) {
+    HatchOptions h;
+    h.kernel = kernel = defaultKernel(volume);
+    h.trace = TraceOptions::forVolume(volume);
+    return hatchVolume(volume, iso, h);
+}
+
+Vec3d eyeOf(const Camera& c) {
+    const glm::dvec3 e = c.eye();
+    return Vec3d(e.x, e.y, e.z);
+}
+
+/// Occlusion of every front-facing stroke point at march step @a step: the answers and the
+/// median seconds over @a repeat runs.
+std::vector<char> classify(const openvdb::FloatGrid& surface, const RegionRanges& ranges,
+                           const StrokeSet& s, const Vec3d& eye, double step, int repeat,
+                           double& seconds, std::size_t& rays) {
+    std::vector<std::size_t> facing;
+    for (std::size_t i = 0; i < s.positions.size(); ++i) {
+        if (Vec3d(s.normals[i]).dot(eye - s.positions[i]) > 0.0) facing.push_back(i);
+    }
+    rays = facing.size();
+    std::vector<char> hidden(facing.size());
+    std::vector<double> times;
+    OcclusionOptions o;
+    o.step = step;
+    const Occluder prototype(surface, ranges, s.source.iso, s.source.polarity, o);
+    for (int r = 0; r < repeat; ++r) {
+        const auto t0 = std::chrono::steady_clock::now();
+        tbb::parallel_for(tbb::blocked_range<std::size_t>(0, facing.size(), 256), [&](const auto& range) {
+            Occluder occ(prototype);
+            for (std::size_t i = range.begin(); i != range.end(); ++i) {
+                hidden[i] = occ.hidden(s.positions[facing[i]], eye);
+            }
+        });
+        times.push_back(secondsSince(t0));
+    }
+    std::sort(times.begin(), times.end());
+    seconds = times[times.size() / 2];
+    return hidden;
+}
+
+void marchTable(const std::string& path, int repeat) {
+    initialize();
+    const Volume volume = loadVolume(path);
+    KernelSpec kernel;
+    const StrokeSet s = hatch(volume, 90.0, kernel);
+    const Camera camera = orbitCamera(*volume.grid, 30.0, 20.0, 1.3);
+    const Vec3d eye = eyeOf(camera);
+    auto t0 = std::chrono::steady_clock::now();
+    const openvdb::FloatGrid::Ptr surface = reconstructedGrid(*volume.grid, kernel);
+    const double reconstruct = secondsSince(t0);
+    t0 = std::chrono::steady_clock::now();
+    const RegionRanges ranges(*surface);
+    const double rangeSeconds = secondsSince(t0);
+    double refSeconds = 0.0;
+    std::size_t rays = 0;
+    const std::vector<char> ref = classify(*surface, ranges, s, eye, 0.0625, 1, refSeconds, rays);
+    std::printf("\"engine\": {\"strokes\": %zu, \"points\": %zu, \"rays\": %zu, \"reconstruct_seconds\": %.4f, "
+                "\"range_seconds\": %.4f, \"stored_regions\": %zu, \"reference_step\": 0.0625, \"march\": [",
+                s.strokes.size(), s.positions.size(), rays, reconstruct, rangeSeconds, ranges.storedRegions());
+    bool first = true;
+    for (double step : {0.25, 0.5, 1.0, 2.0}) {
+        double seconds = 0.0;
+        const std::vector<char> h = classify(*surface, ranges, s, eye, step, repeat, seconds, rays);
+        std::size_t differ = 0, hiddenCount = 0;
+        for (std::size_t i = 0; i < h.size(); ++i) {
+            differ += h[i] != ref[i];
+            hiddenCount += h[i];
+        }
+        std::printf("%s{\"step\": %g, \"seconds\": %.5f, \"rays_per_second\": %.0f, \"hidden\": %zu, "
+                    "\"disagree\": %zu, \"disagree_fraction\": %.6f}",
+                    first ? "" : ", ", step, seconds, double(rays) / seconds, hiddenCount, differ,
+                    double(differ) / double(rays));
+        first = false;
+    }
+    std::printf("]}");
+}
+
+void torusAccuracy() {
+    Shape shape = Shape::parse("torus");
+    ShapeGridOptions g;
+    g.halfWidth = 5.0;
+    const Volume volume{makeLevelSet(shape, g), "torus", Polarity::LevelSet};
+    KernelSpec kernel;
+    const StrokeSet s = hatch(volume, 0.0, kernel);
+    std::printf("\"torus\": [");
+    bool first = true;
+    for (double elevation : {15.0, 35.0, 60.0}) {
+        const Camera camera = orbitCamera(*volume.grid, 30.0, elevation, 1.0);
+        const Vec3d eye = eyeOf(camera);
+        DrawOptions o;
+        o.kernel = kernel;
+        o.tolerance = 1e-9;
+        const auto t0 = std::chrono::steady_clock::now();
+        const Drawing d = drawStrokes(s, volume, camera, o);
+        const double seconds = secondsSince(t0);
+        auto deepest = [&](const Vec3d& p, double skip) {
+            const Vec3d dir = eye - p;
+            const double l = dir.length();
+            double lowest = 1e30;
+            for (double t = skip; t < l; t += 0.25) lowest = std::min(lowest, shape.at(p + dir * (t / l)).value);
+            return lowest;
+        };
+        auto nv = [&](const Vec3d& p) {
+            Vec3d n = shape.at(p).gradient;
+            return (n / n.length()).dot((eye - p) / (eye - p).length());
+        };
+        std::size_t drawn = 0, behind = 0, away = 0, clear = 0, missed = 0, silhouettePoints = 0;
+        double worstContour = 0.0;
+        std::set<std::tuple<double, double, double>> seen;
+        for (const auto* group : {&d.hatches, &d.crossHatches}) {
+            for (const DrawnPath& p : *group) {
+                for (const Vec3d& x : p.world) {
+                    ++drawn;
+                    seen.insert({x[0], x[1], x[2]});
+                    behind += deepest(x, 1.5) < -0.25;
+                    away += nv(x) < -0.05;
+                }
+            }
+        }
+        for (const DrawnPath& p : d.silhouettes) {
+            for (const Vec3d& x : p.world) {
+                ++silhouettePoints;
+                worstContour = std::max(worstContour, std::abs(nv(x)));
+            }
+        }
+        for (const Vec3d& x : s.positions) {
+            if (nv(x) < 0.2 || deepest(x, 1.5) < 0.5) continue;
+            ++clear;
+            missed += !seen.count({x[0], x[1], x[2]});
+        }
+        std::printf("%s{\"elevation\": %g, \"stroke_points\": %zu, \"drawn\": %zu, \"drawn_behind\": %zu, "
+                    "\"drawn_facing_away\": %zu, \"clear\": %zu, \"missed\": %zu, \"silhouette_points\": %zu, "
+                    "\"worst_contour_nv\": %.4f, \"seconds\": %.4f}",
+                    first ? "" : ", ", elevation, s.positions.size(), drawn, behind, away, clear, missed,
+                    silhouettePoints, worstContour, seconds);
+        first = false;
+    }
+    std::printf("]");
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+    std::string engine;
+    int repeat = 5;
+    for (int i = 1; i < argc; ++i) {
+        if (!std::strcmp(argv[i], "--engine") && i + 1 < argc) engine = argv[++i];
+        else if (!std::strcmp(argv[i], "--repeat") && i + 1 < argc) repeat = std::atoi(argv[++i]);
+    }
+    std::printf("{");
+    torusAccuracy();
+    if (!engine.empty()) {
+        std::printf(", ");
+        marchTable(engine, repeat);
+    }
+    std::printf("}\n");
+    return 0;
+}
