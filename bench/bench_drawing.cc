@@ -14,6 +14,7 @@
 #include <tuple>
 #include <vector>
 
+#include <openvdb/tools/Interpolation.h>
 #include <tbb/parallel_for.h>
 
 #include <vdbhatch/Derivatives.h>
@@ -84,12 +85,29 @@ void marchTable(const std::string& path, int repeat) {
     t0 = std::chrono::steady_clock::now();
     const RegionRanges ranges(*surface);
     const double rangeSeconds = secondsSince(t0);
+    // Which surface the strokes lie on: front-facing points inside the raw trilinear surface
+    // against inside the kernel's reconstruction.
+    std::size_t facing = 0, insideRaw = 0, insideSurface = 0;
+    {
+        const float sign = s.source.polarity == Polarity::Density ? 1.f : -1.f;
+        auto raw = volume.grid->getConstAccessor();
+        auto rec = surface->getConstAccessor();
+        for (std::size_t i = 0; i < s.positions.size(); ++i) {
+            if (Vec3d(s.normals[i]).dot(eye - s.positions[i]) <= 0.0) continue;
+            ++facing;
+            const Vec3d ijk = volume.grid->worldToIndex(s.positions[i]);
+            insideRaw += sign * (openvdb::tools::BoxSampler::sample(raw, ijk) - 90.f) > 0.f;
+            insideSurface += sign * (openvdb::tools::BoxSampler::sample(rec, ijk) - 90.f) > 0.f;
+        }
+    }
     double refSeconds = 0.0;
     std::size_t rays = 0;
     const std::vector<char> ref = classify(*surface, ranges, s, eye, 0.0625, 1, refSeconds, rays);
     std::printf("\"engine\": {\"strokes\": %zu, \"points\": %zu, \"rays\": %zu, \"reconstruct_seconds\": %.4f, "
-                "\"range_seconds\": %.4f, \"stored_regions\": %zu, \"reference_step\": 0.0625, \"march\": [",
-                s.strokes.size(), s.positions.size(), rays, reconstruct, rangeSeconds, ranges.storedRegions());
+                "\"range_seconds\": %.4f, \"stored_regions\": %zu, \"facing\": %zu, \"inside_raw\": %zu, "
+                "\"inside_reconstructed\": %zu, \"reference_step\": 0.0625, \"march\": [",
+                s.strokes.size(), s.positions.size(), rays, reconstruct, rangeSeconds, ranges.storedRegions(),
+                facing, insideRaw, insideSurface);
     bool first = true;
     for (double step : {0.25, 0.5, 1.0, 2.0}) {
         double seconds = 0.0;

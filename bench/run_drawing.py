@@ -127,9 +127,12 @@ def main():
               "Occlusion march step on engine (its %d front-facing stroke points from the default "
               "camera at zoom 1.3, each a ray to the eye through the reconstructed gauss:1 surface, "
               "%d stored 8^3 regions): disagreement with a %g-voxel reference; medians of %d runs. "
-              "Reconstructing the surface took %.3f s and the region ranges %.3f s.\n" % (
+              "Reconstructing the surface took %.3f s and the region ranges %.3f s. Of those points, "
+              "%d lie inside the raw trilinear surface and %d inside the reconstructed one the "
+              "strokes were traced on: why the drawing hides lines by the reconstruction.\n" % (
                   e["rays"], e["stored_regions"], e["reference_step"], args.repeat,
-                  e["reconstruct_seconds"], e["range_seconds"]),
+                  e["reconstruct_seconds"], e["range_seconds"], e["inside_raw"],
+                  e["inside_reconstructed"]),
               "| step voxels | rays/s | hidden | disagree | fraction |", "|---|---|---|---|---|"]
     for m in e["march"]:
         lines.append("| %g%s | %.2fM | %d | %d | %.4f%% |" % (

@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # Renders the README's gallery from ../shared/data with vdb_hatch_view, headless, into
-# docs/gallery/: the paper's looks (Figures 2 to 6) on the volumes it used or their kin.
+# docs/gallery/: the paper's looks (Figures 2 to 6) on the volumes it used or their kin, and
+# vector line drawings from `vdb_hatch draw` next to the viewer's renders from the same camera.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 view=build/viewer/vdb_hatch_view
@@ -20,4 +21,16 @@ common=(--size 480x480 --quiet)
 # Figures 2 and 3: toon shading with silhouettes.
 "$view" "$data/aneurism.nrrd" --iso 109 --mode silhouette --no-strokes --zoom 1.2 --render "$out/aneurism_toon.png" "${common[@]}"
 "$view" "$data/foot.nrrd" --iso 38 --mode silhouette --no-strokes --azimuth 60 --render "$out/foot_toon.png" "${common[@]}"
+# Line art: the same strokes drawn as SVG and rendered in white mode, one camera for both.
+hatch=build/tools/vdb_hatch
+strokes=$(mktemp -d)
+trap 'rm -rf "$strokes"' EXIT
+for spec in "engine 90 1.3" "hydrogen_atom 20 1.5" "neghip 40 1.2"; do
+    read -r name iso zoom <<<"$spec"
+    "$hatch" hatch "$data/$name.nrrd" --iso "$iso" -o "$strokes/$name.strokes" --quiet
+    "$hatch" draw "$strokes/$name.strokes" --volume "$data/$name.nrrd" --zoom "$zoom" --size 480x480 \
+        -o "$out/${name}_drawing.svg" --quiet
+    "$view" "$data/$name.nrrd" --iso "$iso" --strokes "$strokes/$name.strokes" --mode white \
+        --zoom "$zoom" --render "$out/${name}_white.png" "${common[@]}"
+done
 echo "gallery: images in $(pwd)/$out"

@@ -316,11 +316,13 @@ Drawing drawStrokes(const StrokeSet& strokes, const Volume& volume, const Camera
         drawing.stats.contoursIn = lines.size();
         drawing.stats.contourSeconds = secondsSince(t0);
 
-        // Contour points lie on the surface, their rays graze it: they are tested a quarter
-        // voxel out along the normal, which moves them across the view, not towards the eye.
+        // Contour points lie on the surface, their rays graze it: they are tested 0.4 voxel out
+        // along the normal, which moves them across the view, not towards the eye. A quarter
+        // voxel left engine's contours along its rounded creases dashed; 0.6 let contour
+        // points just behind the analytic torus's tube show (TestDrawing).
         t0 = std::chrono::steady_clock::now();
         const openvdb::Vec3d voxel = volume.grid->voxelSize();
-        const double lift = 0.25 * std::min({voxel[0], voxel[1], voxel[2]});
+        const double lift = 0.4 * std::min({voxel[0], voxel[1], voxel[2]});
         std::vector<std::vector<DrawnPath>> perLine(lines.size());
         std::vector<std::size_t> lineTested(lines.size(), 0), lineBefore(lines.size(), 0);
         forEachInParallel(lines.size(), [&](const tbb::blocked_range<std::size_t>& range) {
