@@ -3,9 +3,11 @@
 #include <tbb/parallel_for.h>
 
 #include <algorithm>
+#include <atomic>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <mutex>
 
 #include "Contours.h"
 #include "Derivatives.h"
@@ -220,8 +222,11 @@ std::vector<std::size_t> simplifyPath(const std::vector<openvdb::Vec2d>& page,
 
 Drawing drawStrokes(const StrokeSet& strokes, const Volume& volume, const Camera& camera,
                     const DrawOptions& o, const DrawProgress& progress) {
+    std::mutex progressMutex;  // worker threads report; the callback need not be thread-safe
     auto report = [&](const char* stage, double f) {
-        if (progress) progress(stage, f);
+        if (!progress) return;
+        const std::lock_guard<std::mutex> lock(progressMutex);
+        progress(stage, f);
     };
     Drawing drawing;
     drawing.width = o.width;

@@ -69,7 +69,7 @@ std::string drawingTitle(const std::string& name, double iso);
 bool projectToPage(const glm::dmat4& viewProjection, int width, int height,
                    const openvdb::Vec3d& p, openvdb::Vec2d& page);
 
-/// Called with a stage name and the fraction of it done.
+/// Called with a stage name and the fraction of it done, from any thread but one at a time.
 using DrawProgress = std::function<void(const char*, double)>;
 
 /// The visible parts of @a strokes (traced on @a volume at the iso-value their source names)
