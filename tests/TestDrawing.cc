@@ -196,6 +196,70 @@ TEST(Drawing, OutlinesHoldTheLineWidth) {
     EXPECT_EQ(outlineRings(loop).size(), 2u);  // outer and inner ring
 }
 
+/// The points of SVG path data written as "M x y l dx dy ... z", absolute again.
+std::vector<std::vector<openvdb::Vec2d>> parsePathData(const std::string& d) {
+    std::vector<std::vector<openvdb::Vec2d>> rings;
+    std::size_t i = 0;
+    auto number = [&]() {
+        std::size_t used = 0;
+        const double v = std::stod(d.substr(i), &used);
+        i += used;
+        while (i < d.size() && d[i] == ' ') ++i;
+        return v;
+    };
+    openvdb::Vec2d at(0.0);
+    while (i < d.size()) {
+        const char c = d[i++];
+        if (c == 'M') {
+            at[0] = number();
+            at[1] = number();
+            rings.push_back({at});
+        } else if (c == 'l') {
+            while (i < d.size() && d[i] != 'z' && d[i] != 'M') {
+                const double dx = number(), dy = number();
+                at += openvdb::Vec2d(dx, dy);
+                rings.back().push_back(at);
+            }
+        } else if (c != 'z') {
+            ADD_FAILURE() << "unexpected '" << c << "' in " << d;
+            break;
+        }
+    }
+    return rings;
+}
+
+TEST(Drawing, SvgPathDataHoldsTheOutlinesToAHundredthOfAPixel) {
+    const TorusDrawing& t = torus();
+    const Drawing d = drawStrokes(t.strokes, t.volume, t.camera, t.options());
+    std::ostringstream out;
+    writeDrawing(out, d, DrawingFormat::Svg);
+    const std::string svg = out.str();
+    // The paths in file order: hatches, cross-hatches, silhouettes.
+    std::vector<std::vector<std::vector<openvdb::Vec2d>>> expected;
+    for (const DrawnPath& p : d.hatches) expected.push_back(outlineRings(p));
+    for (const DrawnPath& p : d.crossHatches) expected.push_back(outlineRings(p));
+    for (const DrawnPath& p : d.silhouettes) expected.push_back({p.page});
+    std::size_t at = 0, paths = 0;
+    double worst = 0.0;
+    while ((at = svg.find("<path d=\"", at)) != std::string::npos) {
+        at += 9;
+        const std::size_t end = svg.find('"', at);
+        const auto rings = parsePathData(svg.substr(at, end - at));
+        ASSERT_LT(paths, expected.size());
+        const auto& want = expected[paths++];
+        ASSERT_EQ(rings.size(), want.size());
+        for (std::size_t r = 0; r < rings.size(); ++r) {
+            ASSERT_EQ(rings[r].size(), want[r].size());
+            for (std::size_t k = 0; k < rings[r].size(); ++k) {
+                worst = std::max(worst, (rings[r][k] - want[r][k]).length());
+            }
+        }
+    }
+    EXPECT_EQ(paths, expected.size());
+    EXPECT_GT(paths, 100u);
+    EXPECT_LE(worst, 0.5e-2 * std::sqrt(2.0) + 1e-9);  // rounding to 1/100 px, never accumulated
+}
+
 TEST(Drawing, FormatsFromExtensions) {
     EXPECT_EQ(drawingFormatFor("a.SVG"), DrawingFormat::Svg);
     EXPECT_EQ(drawingFormatFor("a.pdf"), DrawingFormat::Pdf);
