@@ -321,6 +321,28 @@ double difference(const Derivatives& a, const Derivatives& b) {
                      frob(a.hessian - b.hessian)});
 }
 
+// The reconstructed grid (value passes alone) holds the full bulk pass's values at every
+// voxel of every leaf, and keeps the grid's topology.
+TEST(Derivatives, ReconstructedGridHoldsTheKernelsValues) {
+    auto grid = smoothField(setups()[2].xform);
+    for (const KernelSpec& k : allKernels()) {
+        SCOPED_TRACE(k.name());
+        const openvdb::FloatGrid::Ptr rec = reconstructedGrid(*grid, k);
+        EXPECT_EQ(rec->tree().leafCount(), grid->tree().leafCount());
+        EXPECT_EQ(rec->activeVoxelCount(), grid->activeVoxelCount());
+        double worst = 0.0, scale = 0.0;
+        forEachLeafDerivatives(*grid, k, [&](const FloatLeaf& leaf, const Derivatives* d) {
+            const FloatLeaf* r = rec->tree().probeConstLeaf(leaf.origin());
+            ASSERT_NE(r, nullptr);
+            for (openvdb::Index i = 0; i < FloatLeaf::SIZE; ++i) {
+                worst = std::max(worst, std::abs(double(r->getValue(i)) - d[i].value));
+                scale = std::max(scale, std::abs(d[i].value));
+            }
+        }, false);
+        EXPECT_LE(worst, 1e-6 * scale);
+    }
+}
+
 // Bulk derivatives at the voxels of every leaf equal point sampling at those integer
 // positions (converted to world), threaded or not; threading does not change one bit.
 TEST(Derivatives, BulkEqualsPointSampling) {

@@ -1,5 +1,7 @@
 #include "Derivatives.h"
 
+#include <array>
+
 #include <openvdb/tree/LeafManager.h>
 #include <tbb/parallel_for.h>
 
@@ -384,6 +386,35 @@ void BlockDerivatives::compute(const Coord& origin, Derivatives* out) {
     leafPasses(*mPass, out);
 }
 
+void BlockDerivatives::computeValues(const Coord& origin, float* out) {
+    LeafPass& c = *mPass;
+    gatherBlock(mAccessor, origin - Coord(c.r), c.block, c.values.data());
+    const int n = c.n, block = c.block;
+    // x into ax[(z*block + y)*D + x], y into by[(z*D + y)*D + x], then z into out.
+    for (int zy = 0; zy < block * block; ++zy) {
+        const double* row = c.values.data() + zy * block;
+        for (int x = 0; x < kDim; ++x) {
+            double s = 0;
+            for (int j = 0; j < n; ++j) s += c.w0[j] * row[x + j];
+            c.ax[static_cast<size_t>(zy) * kDim + x] = s;
+        }
+    }
+    for (int z = 0; z < block; ++z)
+        for (int y = 0; y < kDim; ++y)
+            for (int x = 0; x < kDim; ++x) {
+                double s = 0;
+                for (int j = 0; j < n; ++j) s += c.w0[j] * c.ax[(static_cast<size_t>(z) * block + y + j) * kDim + x];
+                c.by[(static_cast<size_t>(z) * kDim + y) * kDim + x] = s;
+            }
+    for (int z = 0; z < kDim; ++z)
+        for (int y = 0; y < kDim; ++y)
+            for (int x = 0; x < kDim; ++x) {
+                double s = 0;
+                for (int j = 0; j < n; ++j) s += c.w0[j] * c.by[(static_cast<size_t>(z + j) * kDim + y) * kDim + x];
+                out[x * 64 + y * 8 + z] = static_cast<float>(s);
+            }
+}
+
 Derivatives DerivativeSampler::atIndex(const Vec3d& ijk) {
     // Beyond a billion voxels from the origin the tree holds nothing but its background, and
     // the stencil's integer coordinates would overflow: the field there is constant.
@@ -420,12 +451,15 @@ void forEachLeafDerivatives(const openvdb::FloatGrid& grid, const KernelSpec& ke
 
 openvdb::FloatGrid::Ptr reconstructedGrid(const openvdb::FloatGrid& grid, const KernelSpec& kernel) {
     openvdb::FloatGrid::Ptr out = grid.deepCopy();
-    openvdb::FloatGrid::TreeType& tree = out->tree();
-    forEachLeafDerivatives(grid, kernel, [&](const FloatLeaf& leaf, const Derivatives* d) {
-        // Each leaf is written by one task; probing the tree does not change it.
-        FloatLeaf* target = tree.probeLeaf(leaf.origin());
-        for (openvdb::Index i = 0; i < FloatLeaf::SIZE; ++i) {
-            target->setValueOnly(i, static_cast<float>(d[i].value));
+    // The copy's leaves, each written by one task from the original's voxels.
+    openvdb::tree::LeafManager<openvdb::FloatGrid::TreeType> leaves(out->tree());
+    tbb::parallel_for(tbb::blocked_range<size_t>(0, leaves.leafCount()), [&](const auto& range) {
+        BlockDerivatives block(grid, kernel);
+        std::array<float, FloatLeaf::SIZE> values;
+        for (size_t li = range.begin(); li != range.end(); ++li) {
+            FloatLeaf& leaf = leaves.leaf(li);
+            block.computeValues(leaf.origin(), values.data());
+            for (openvdb::Index i = 0; i < FloatLeaf::SIZE; ++i) leaf.setValueOnly(i, values[i]);
         }
     });
     return out;

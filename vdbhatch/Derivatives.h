@@ -81,6 +81,9 @@ public:
     /// Fills @a out[x * 64 + y * 8 + z] (a leaf's linear offset) for the block whose lowest
     /// voxel is @a origin (a multiple of 8 on every axis).
     void compute(const openvdb::Coord& origin, Derivatives* out);
+    /// The reconstructed values alone, in the same order: three one-weight passes instead of
+    /// the ten outputs of compute().
+    void computeValues(const openvdb::Coord& origin, float* out);
 
 private:
     const openvdb::FloatGrid* mGrid;

@@ -59,10 +59,10 @@ private:
     std::vector<unsigned char>& mOut;
 };
 
-/// Little-endian reader over validated bounds.
+/// Little-endian reader; callers check bounds before reading.
 class Reader {
 public:
-    Reader(const unsigned char* data, std::size_t size) : mData(data), mSize(size) {}
+    explicit Reader(const unsigned char* data) : mData(data) {}
     template <class T>
     T get(std::size_t at) const {
         unsigned char b[sizeof(T)];
@@ -82,7 +82,6 @@ public:
 
 private:
     const unsigned char* mData;
-    std::size_t mSize;
 };
 
 int snorm10(float v) {
@@ -251,7 +250,7 @@ PackedStrokes decodePackedStrokeFile(const unsigned char* data, std::size_t size
         throw fail("truncated stroke file: " + std::to_string(size) + " bytes, the header alone needs " +
                    std::to_string(kFixedHeader + kTrailer));
     }
-    const Reader r(data, size);
+    const Reader r(data);
     const std::uint32_t version = r.get<std::uint32_t>(8);
     if (version != kStrokeFileVersion) {
         throw fail("stroke file version " + std::to_string(version) + "; this build reads version " +
