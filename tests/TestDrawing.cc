@@ -137,6 +137,25 @@ TEST(Drawing, SilhouettesLieOnTheAnalyticContourAndInSight) {
                             [](const DrawnPath& p) { return p.closed && p.page.size() > 50; }));
 }
 
+TEST(Drawing, LinesAreCutAtThePageEdge) {
+    const TorusDrawing& t = torus();
+    const Camera close = orbitCamera(*t.volume.grid, 30.0, 30.0, 3.0);
+    const Drawing d = drawStrokes(t.strokes, t.volume, close, t.options());
+    ASSERT_GT(d.hatches.size(), 100u);
+    std::size_t nearEdge = 0;
+    for (const auto* group : {&d.hatches, &d.crossHatches, &d.silhouettes}) {
+        for (const DrawnPath& p : *group) {
+            for (const openvdb::Vec2d& q : p.page) {
+                // A 4 px margin, and the bisected cut within a fraction of a segment of it.
+                EXPECT_TRUE(q[0] > -6.0 && q[1] > -6.0 && q[0] < d.width + 6.0 && q[1] < d.height + 6.0)
+                    << q[0] << " " << q[1];
+                nearEdge += q[0] < 0.0 || q[1] < 0.0 || q[0] > d.width || q[1] > d.height;
+            }
+        }
+    }
+    EXPECT_GT(nearEdge, 0u);  // the torus is cut by the page, not shrunk onto it
+}
+
 TEST(Drawing, SameBytesForAnyThreadCount) {
     const TorusDrawing& t = torus();
     auto svg = [&](int threads) {

@@ -11,6 +11,7 @@
 
 #include "Contours.h"
 #include "Derivatives.h"
+#include "Error.h"
 #include "Occlusion.h"
 #include "Stopwatch.h"
 
@@ -61,7 +62,9 @@ std::vector<std::vector<Vertex>> visibleRuns(const std::vector<Vertex>& line, bo
     for (std::size_t i = 1; i < n; ++i) {
         const Vertex& a = at(i - 1);
         const Vertex& b = at(i);
-        const int k = std::max(1, int(std::ceil(pageLength(a, b) / spacing)));
+        // Capped: a segment right in front of the eye spans a huge length on the page.
+        const double pieces = std::ceil(pageLength(a, b) / spacing);
+        const int k = std::isfinite(pieces) ? int(std::clamp(pieces, 1.0, 64.0)) : 64;
         for (int j = 1; j <= k; ++j) {
             const Vertex x = j == k ? b : lerp(a, b, double(j) / k);
             const bool xVisible = visible(x);
@@ -146,6 +149,14 @@ struct View {
     bool page(const openvdb::Vec3d& p, openvdb::Vec2d& out) const {
         return projectToPage(viewProjection, width, height, p, out);
     }
+    /// In front of the eye and on the page or within a few px of it: lines are cut at the
+    /// page's edge, so a zoomed-in drawing holds nothing nobody sees.
+    bool onPage(const openvdb::Vec3d& p) const {
+        constexpr double kMargin = 4.0;
+        openvdb::Vec2d q;
+        return page(p, q) && q[0] >= -kMargin && q[1] >= -kMargin && q[0] <= width + kMargin &&
+               q[1] <= height + kMargin;
+    }
     double pageLength(const Vertex& a, const Vertex& b) const {
         openvdb::Vec2d pa, pb;
         return page(a.p, pa) && page(b.p, pb) ? (pb - pa).length() : 0.0;
@@ -228,6 +239,10 @@ Drawing drawStrokes(const StrokeSet& strokes, const Volume& volume, const Camera
         const std::lock_guard<std::mutex> lock(progressMutex);
         progress(stage, f);
     };
+    if (o.width < 1 || o.height < 1 || !(o.sampleSpacing > 0.0) || !(o.tolerance >= 0.0)) {
+        throw usageError("drawStrokes: the page must be at least 1x1 px, the sample spacing "
+                         "positive and the tolerance not negative");
+    }
     Drawing drawing;
     drawing.width = o.width;
     drawing.height = o.height;
@@ -270,8 +285,7 @@ Drawing drawStrokes(const StrokeSet& strokes, const Volume& volume, const Camera
             }
             auto visible = [&](const Vertex& v) {
                 ++tested[si];
-                openvdb::Vec2d unused;
-                return openvdb::Vec3d(v.n).dot(view.eye - v.p) > 0.0 && view.page(v.p, unused) &&
+                return openvdb::Vec3d(v.n).dot(view.eye - v.p) > 0.0 && view.onPage(v.p) &&
                        !occluder.hidden(v.p, view.eye);
             };
             bool wholeLoop = false;
@@ -343,8 +357,7 @@ Drawing drawStrokes(const StrokeSet& strokes, const Volume& volume, const Camera
                 if (length < o.minContour) continue;  // noise loops and specks
                 auto visible = [&](const Vertex& v) {
                     ++lineTested[li];
-                    openvdb::Vec2d unused;
-                    return view.page(v.p, unused) &&
+                    return view.onPage(v.p) &&
                            !occluder.hidden(v.p + lift * openvdb::Vec3d(v.n), view.eye);
                 };
                 bool wholeLoop = false;
