@@ -163,9 +163,62 @@ struct View {
     }
 };
 
-template <typename Each>
-void forEachInParallel(std::size_t count, const Each& each) {
-    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, count, 16), each);
+/// What one line gave: its paths and the counts the statistics add up.
+struct LinePaths {
+    std::vector<DrawnPath> paths;
+    std::size_t tested = 0, before = 0;
+};
+
+/// The visible runs of @a line as simplified page paths; @a widthAt gives a vertex's width and
+/// @a greyOf a run's grey. Runs shorter than @a minLength px are dropped.
+template <typename Visible, typename WidthAt, typename GreyOf>
+void addVisiblePaths(const std::vector<Vertex>& line, bool closed, const View& view,
+                     const DrawOptions& o, double minLength, Visible&& visible, WidthAt&& widthAt,
+                     GreyOf&& greyOf, LinePaths& out) {
+    auto counted = [&](const Vertex& v) {
+        ++out.tested;
+        return visible(v);
+    };
+    auto pageLength = [&](const Vertex& a, const Vertex& b) { return view.pageLength(a, b); };
+    bool wholeLoop = false;
+    for (const std::vector<Vertex>& run :
+         visibleRuns(line, closed, o.sampleSpacing, counted, pageLength, wholeLoop)) {
+        DrawnPath path;
+        path.closed = wholeLoop;
+        for (const Vertex& v : run) {
+            openvdb::Vec2d q;
+            view.page(v.p, q);
+            path.page.push_back(q);
+            path.widths.push_back(float(widthAt(v)));
+            path.world.push_back(v.p);
+        }
+        if (pathLength(path.page, path.closed) < minLength) continue;
+        path.grey = greyOf(run);
+        out.before += path.page.size();
+        simplifyInPlace(path, o.tolerance);
+        out.paths.push_back(std::move(path));
+    }
+}
+
+/// Calls @a draw(i, occluder, paths) for lines 0 .. count-1 in parallel, with one occluder per
+/// task, and returns the paths by line so that joining them in order is deterministic.
+template <typename Draw, typename Report>
+std::vector<LinePaths> drawEach(std::size_t count, const Occluder& prototype, Draw&& draw,
+                                Report&& report) {
+    std::vector<LinePaths> out(count);
+    std::atomic<std::size_t> done{0};
+    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, count, 16), [&](const auto& range) {
+        Occluder occluder(prototype);
+        for (std::size_t i = range.begin(); i != range.end(); ++i) draw(i, occluder, out[i]);
+        report(double(done += range.size()) / double(count));
+    });
+    return out;
+}
+
+void append(LinePaths& from, std::vector<DrawnPath>& to, DrawStats& stats) {
+    for (DrawnPath& p : from.paths) to.push_back(std::move(p));
+    stats.pointsTested += from.tested;
+    stats.pointsBeforeSimplify += from.before;
 }
 
 }  // namespace
@@ -262,19 +315,14 @@ Drawing drawStrokes(const StrokeSet& strokes, const Volume& volume, const Camera
     const RegionRanges ranges(*surface);
     const Occluder prototype(*surface, ranges, iso, polarity);
     drawing.stats.surfaceSeconds = secondsSince(t0);
-    auto pageLength = [&](const Vertex& a, const Vertex& b) { return view.pageLength(a, b); };
-
     // Strokes: visible where they face the eye and nothing lies between.
     t0 = std::chrono::steady_clock::now();
     drawing.stats.strokesIn = strokes.strokes.size();
-    std::vector<std::vector<DrawnPath>> perStroke(strokes.strokes.size());
-    std::vector<std::size_t> tested(strokes.strokes.size(), 0), before(strokes.strokes.size(), 0);
-    std::atomic<std::size_t> done{0};
-    forEachInParallel(strokes.strokes.size(), [&](const tbb::blocked_range<std::size_t>& range) {
-        Occluder occluder(prototype);
-        for (std::size_t si = range.begin(); si != range.end(); ++si) {
+    std::vector<LinePaths> perStroke = drawEach(
+        strokes.strokes.size(), prototype,
+        [&](std::size_t si, Occluder& occluder, LinePaths& out) {
             const Stroke& s = strokes.strokes[si];
-            if (s.kind == StrokeKind::Cross && !o.crossHatches) continue;
+            if (s.kind == StrokeKind::Cross && !o.crossHatches) return;
             std::vector<Vertex> line(s.count);
             float tmin = 1.f, tmax = -1.f;
             for (std::uint32_t i = 0; i < s.count; ++i) {
@@ -283,45 +331,33 @@ Drawing drawStrokes(const StrokeSet& strokes, const Volume& volume, const Camera
                 tmin = std::min(tmin, line[i].t);
                 tmax = std::max(tmax, line[i].t);
             }
+            auto lit = [&](const Vertex& v) { return std::max(0.0, light.dot(openvdb::Vec3d(v.n))); };
             auto visible = [&](const Vertex& v) {
-                ++tested[si];
                 return openvdb::Vec3d(v.n).dot(view.eye - v.p) > 0.0 && view.onPage(v.p) &&
                        !occluder.hidden(v.p, view.eye);
             };
-            bool wholeLoop = false;
-            for (const std::vector<Vertex>& run :
-                 visibleRuns(line, s.closed, o.sampleSpacing, visible, pageLength, wholeLoop)) {
-                DrawnPath path;
-                path.closed = wholeLoop;
-                double litSum = 0.0;
-                for (const Vertex& v : run) {
-                    openvdb::Vec2d q;
-                    view.page(v.p, q);
-                    const double lit = std::max(0.0, light.dot(openvdb::Vec3d(v.n)));
-                    litSum += lit;
-                    double w = o.lineWidth * (o.lightWidth + (1.0 - o.lightWidth) * (1.0 - lit));
-                    if (!s.closed && tmax > tmin) {
-                        const double along = (v.t - tmin) / (tmax - tmin);
-                        w *= 0.15 + 0.85 * smoothstep(0.0, o.taper, std::min(along, 1.0 - along));
-                    }
-                    path.page.push_back(q);
-                    path.widths.push_back(float(w));
-                    path.world.push_back(v.p);
+            // Tone by width: thin in light, full in shadow; tapered towards the ends.
+            auto widthAt = [&](const Vertex& v) {
+                double w = o.lineWidth * (o.lightWidth + (1.0 - o.lightWidth) * (1.0 - lit(v)));
+                if (!s.closed && tmax > tmin) {
+                    const double along = (v.t - tmin) / (tmax - tmin);
+                    w *= 0.15 + 0.85 * smoothstep(0.0, o.taper, std::min(along, 1.0 - along));
                 }
-                if (pathLength(path.page, path.closed) < 0.5) continue;
-                if (o.grey) path.grey = float(0.7 * litSum / double(run.size()));
-                before[si] += path.page.size();
-                simplifyInPlace(path, o.tolerance);
-                perStroke[si].push_back(std::move(path));
-            }
-        }
-        report("strokes", double(done += range.size()) / double(strokes.strokes.size()));
-    });
+                return w;
+            };
+            auto greyOf = [&](const std::vector<Vertex>& run) {
+                if (!o.grey) return 0.f;
+                double sum = 0.0;
+                for (const Vertex& v : run) sum += lit(v);
+                return float(0.7 * sum / double(run.size()));
+            };
+            addVisiblePaths(line, s.closed, view, o, 0.5, visible, widthAt, greyOf, out);
+        },
+        [&](double f) { report("strokes", f); });
     for (std::size_t si = 0; si < perStroke.size(); ++si) {
-        auto& group = strokes.strokes[si].kind == StrokeKind::Cross ? drawing.crossHatches : drawing.hatches;
-        for (DrawnPath& p : perStroke[si]) group.push_back(std::move(p));
-        drawing.stats.pointsTested += tested[si];
-        drawing.stats.pointsBeforeSimplify += before[si];
+        append(perStroke[si],
+               strokes.strokes[si].kind == StrokeKind::Cross ? drawing.crossHatches : drawing.hatches,
+               drawing.stats);
     }
     drawing.stats.strokeSeconds = secondsSince(t0);
 
@@ -330,7 +366,8 @@ Drawing drawStrokes(const StrokeSet& strokes, const Volume& volume, const Camera
         report("contours", 0.0);
         ContourStats cs;
         const DerivativeSampler normals(*volume.grid, o.kernel);
-        std::vector<ContourLine> lines = traceContours(*surface, iso, polarity, normals, view.eye, &cs);
+        const std::vector<ContourLine> lines =
+            traceContours(*surface, iso, polarity, normals, view.eye, &cs);
         drawing.stats.contourMeshFaces = cs.meshFaces;
         drawing.stats.contoursIn = lines.size();
         drawing.stats.contourSeconds = secondsSince(t0);
@@ -342,11 +379,9 @@ Drawing drawStrokes(const StrokeSet& strokes, const Volume& volume, const Camera
         t0 = std::chrono::steady_clock::now();
         const openvdb::Vec3d voxel = volume.grid->voxelSize();
         const double lift = 0.4 * std::min({voxel[0], voxel[1], voxel[2]});
-        std::vector<std::vector<DrawnPath>> perLine(lines.size());
-        std::vector<std::size_t> lineTested(lines.size(), 0), lineBefore(lines.size(), 0);
-        forEachInParallel(lines.size(), [&](const tbb::blocked_range<std::size_t>& range) {
-            Occluder occluder(prototype);
-            for (std::size_t li = range.begin(); li != range.end(); ++li) {
+        std::vector<LinePaths> perLine = drawEach(
+            lines.size(), prototype,
+            [&](std::size_t li, Occluder& occluder, LinePaths& out) {
                 const ContourLine& c = lines[li];
                 std::vector<Vertex> line(c.points.size());
                 double length = 0.0;
@@ -354,36 +389,18 @@ Drawing drawStrokes(const StrokeSet& strokes, const Volume& volume, const Camera
                     line[i] = {c.points[i], c.normals[i], 0.f};
                     if (i > 0) length += view.pageLength(line[i - 1], line[i]);
                 }
-                if (length < o.minContour) continue;  // noise loops and specks
+                if (length < o.minContour) return;  // noise loops and specks
                 auto visible = [&](const Vertex& v) {
-                    ++lineTested[li];
                     return view.onPage(v.p) &&
                            !occluder.hidden(v.p + lift * openvdb::Vec3d(v.n), view.eye);
                 };
-                bool wholeLoop = false;
-                for (const std::vector<Vertex>& run :
-                     visibleRuns(line, c.closed, o.sampleSpacing, visible, pageLength, wholeLoop)) {
-                    DrawnPath path;
-                    path.closed = wholeLoop;
-                    for (const Vertex& v : run) {
-                        openvdb::Vec2d q;
-                        view.page(v.p, q);
-                        path.page.push_back(q);
-                        path.widths.push_back(float(o.silhouetteWidth));
-                        path.world.push_back(v.p);
-                    }
-                    if (pathLength(path.page, path.closed) < 1.0) continue;
-                    lineBefore[li] += path.page.size();
-                    simplifyInPlace(path, o.tolerance);
-                    perLine[li].push_back(std::move(path));
-                }
-            }
-        });
-        for (std::size_t li = 0; li < perLine.size(); ++li) {
-            for (DrawnPath& p : perLine[li]) drawing.silhouettes.push_back(std::move(p));
-            drawing.stats.pointsTested += lineTested[li];
-            drawing.stats.pointsBeforeSimplify += lineBefore[li];
-        }
+                addVisiblePaths(
+                    line, c.closed, view, o, 1.0, visible,
+                    [&](const Vertex&) { return o.silhouetteWidth; },
+                    [](const std::vector<Vertex>&) { return 0.f; }, out);
+            },
+            [&](double f) { report("silhouettes", f); });
+        for (LinePaths& l : perLine) append(l, drawing.silhouettes, drawing.stats);
         drawing.stats.silhouetteSeconds = secondsSince(t0);
     }
     drawing.stats.pointsAfterSimplify = drawing.pointCount();
