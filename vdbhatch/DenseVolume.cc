@@ -3,6 +3,7 @@
 #include <cstring>
 
 #include "Error.h"
+#include "LittleEndian.h"
 
 namespace vdbhatch {
 
@@ -72,7 +73,7 @@ void decodeAs(const unsigned char* bytes, std::size_t count, bool swap, float* o
 
 void decodeSamples(const unsigned char* bytes, std::size_t count, SampleType type, Endian endian,
                    float* out) {
-    const bool swap = (endian == Endian::Big) != (__BYTE_ORDER__ == __ORDER_BIG_ENDIAN__);
+    const bool swap = (endian == Endian::Big) == kHostIsLittleEndian;
     switch (type) {
         case SampleType::UInt8: decodeAs<std::uint8_t>(bytes, count, false, out); break;
         case SampleType::Int8: decodeAs<std::int8_t>(bytes, count, false, out); break;

@@ -5,6 +5,8 @@
 #include <ostream>
 #include <string>
 
+#include "LittleEndian.h"
+
 namespace vdbhatch {
 
 namespace {
@@ -12,13 +14,8 @@ namespace {
 template <class T>
 void putLittle(std::ostream& out, T v) {
     unsigned char b[sizeof(T)];
-    std::memcpy(b, &v, sizeof(T));
-    const std::uint16_t probe = 1;
-    unsigned char first;
-    std::memcpy(&first, &probe, 1);
-    for (std::size_t i = 0; i < sizeof(T); ++i) {
-        out.put(static_cast<char>(b[first == 1 ? i : sizeof(T) - 1 - i]));
-    }
+    toLittleEndian(v, b);
+    out.write(reinterpret_cast<const char*>(b), sizeof(T));
 }
 
 /// @a s with control characters replaced, for a comment line that must stay one line.

@@ -10,6 +10,7 @@
 
 #include "AtomicFile.h"
 #include "Error.h"
+#include "LittleEndian.h"
 
 namespace vdbhatch {
 
@@ -39,8 +40,8 @@ public:
     template <class T>
     void put(T v) {
         unsigned char b[sizeof(T)];
-        std::memcpy(b, &v, sizeof(T));
-        for (std::size_t i = 0; i < sizeof(T); ++i) mOut.push_back(b[littleIndex(i, sizeof(T))]);
+        toLittleEndian(v, b);
+        mOut.insert(mOut.end(), b, b + sizeof(T));
     }
     void bytes(const std::string& s) {
         for (char c : s) mOut.push_back(static_cast<unsigned char>(c));
@@ -50,12 +51,6 @@ public:
     }
 
 private:
-    static std::size_t littleIndex(std::size_t i, std::size_t n) {
-        const std::uint16_t probe = 1;
-        unsigned char first;
-        std::memcpy(&first, &probe, 1);
-        return first == 1 ? i : n - 1 - i;
-    }
     std::vector<unsigned char>& mOut;
 };
 
@@ -65,16 +60,7 @@ public:
     explicit Reader(const unsigned char* data) : mData(data) {}
     template <class T>
     T get(std::size_t at) const {
-        unsigned char b[sizeof(T)];
-        const std::uint16_t probe = 1;
-        unsigned char first;
-        std::memcpy(&first, &probe, 1);
-        for (std::size_t i = 0; i < sizeof(T); ++i) {
-            b[first == 1 ? i : sizeof(T) - 1 - i] = mData[at + i];
-        }
-        T v;
-        std::memcpy(&v, b, sizeof(T));
-        return v;
+        return fromLittleEndian<T>(mData + at);
     }
     std::string string(std::size_t at, std::size_t n) const {
         return std::string(reinterpret_cast<const char*>(mData + at), n);
