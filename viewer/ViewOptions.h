@@ -38,8 +38,9 @@ double defaultIso(const Volume& volume, double given);
 /// Hatching options for run-time tracing, from the view options.
 HatchOptions hatchOptionsFor(const Volume& volume, const ViewOptions& o);
 
-/// The toon and silhouette options onto @a settings.
-void applyLookOptions(const ViewOptions& o, RenderSettings& settings);
+/// The render settings the options ask for: the mode's look, then strokes, cross-hatches,
+/// width, light, toon and silhouette options; the window starts from these too.
+RenderSettings renderSettingsFor(const ViewOptions& o);
 
 /// Renders one frame headless to o.render (PNG); with o.benchFrames, times that many frames
 /// and prints frames per second. Returns the exit code.

@@ -165,9 +165,7 @@ int runWindow(const ViewOptions& o) {
         Camera camera = orbitCamera(*volume.grid, o.azimuth, o.elevation, o.zoom);
         const Camera home = camera;
         int modeIndex = int(parseMode(o.mode));
-        RenderSettings settings = settingsFor(Mode(modeIndex));
-        settings.strokes = !o.noStrokes;
-        applyLookOptions(o, settings);
+        RenderSettings settings = renderSettingsFor(o);
         float isoUi = float(iso), density = float(o.density), lastTrace = 0.f;
         int shots = 0;
         Mouse mouse;

@@ -36,11 +36,17 @@ HatchOptions hatchOptionsFor(const Volume& volume, const ViewOptions& o) {
     return h;
 }
 
-void applyLookOptions(const ViewOptions& o, RenderSettings& s) {
+RenderSettings renderSettingsFor(const ViewOptions& o) {
+    RenderSettings s = settingsFor(parseMode(o.mode));
+    s.strokes = !o.noStrokes;
+    s.crossHatches = !o.noCross;
+    if (std::isfinite(o.width)) s.strokeWidth = float(o.width);
+    if (o.light.size() == 3) s.light = glm::vec3(o.light[0], o.light[1], o.light[2]);
     if (std::isfinite(o.toonThreshold)) s.toonThreshold = float(o.toonThreshold);
     if (std::isfinite(o.toonOffset)) s.toonOffset = float(o.toonOffset);
     if (std::isfinite(o.silhouetteThreshold)) s.silhouetteThreshold = float(o.silhouetteThreshold);
     s.silhouetteOverWhite = o.silhouetteBase == "white";
+    return s;
 }
 
 int renderHeadless(const ViewOptions& o) {
@@ -60,12 +66,7 @@ int renderHeadless(const ViewOptions& o) {
     renderer.setVolume(volume, iso);
     renderer.setStrokes(strokes);
     Camera camera = orbitCamera(*volume.grid, o.azimuth, o.elevation, o.zoom);
-    RenderSettings settings = settingsFor(mode);
-    settings.strokes = !o.noStrokes;
-    settings.crossHatches = !o.noCross;
-    if (std::isfinite(o.width)) settings.strokeWidth = float(o.width);
-    if (o.light.size() == 3) settings.light = glm::vec3(o.light[0], o.light[1], o.light[2]);
-    applyLookOptions(o, settings);
+    const RenderSettings settings = renderSettingsFor(o);
     Framebuffer fb(w, h);
     renderer.render(camera, settings, w, h, fb.id());
     std::vector<unsigned char> rgb = fb.readRgb();  // waits for the frame
