@@ -217,6 +217,21 @@ TEST_F(Viewer, DrawingShowsWhatTheDepthTestedRenderShows) {
     EXPECT_GT(inkCovered(a, b, 1), 0.98) << "the viewer shows what the drawing lacks";
 }
 
+TEST_F(Viewer, DrawOptionWritesWhatVdbHatchDrawWrites) {
+    const std::string fromView = mDir.file("view.svg"), fromDraw = mDir.file("draw.svg");
+    const std::string camera = " --size 240x180 --azimuth 50 --elevation 25 --zoom 1.2";
+    const auto v = runView(torus + " --quiet --strokes " + strokes + camera + " --render " +
+                           mDir.file("view.png") + " --draw " + fromView);
+    ASSERT_EQ(v.exitCode, 0) << v.output;
+    const auto d = test::runCli("draw " + strokes + " --volume " + torus + camera + " --quiet -o " + fromDraw);
+    ASSERT_EQ(d.exitCode, 0) << d.output;
+    EXPECT_GT(readBytes(fromView).size(), 1000u);
+    EXPECT_EQ(readBytes(fromView), readBytes(fromDraw));
+    const auto bad = runView(torus + " --render " + mDir.file("x.png") + " --draw " + mDir.file("x.eps"));
+    EXPECT_EQ(bad.exitCode, 2) << bad.output;
+    EXPECT_FALSE(test::fileExists(mDir.file("x.png")));
+}
+
 TEST_F(Viewer, MissingEglIsAClearErrorNotACrash) {
     // No EGL vendor library: GLVND finds no driver.
     const auto r = test::runCommand("__EGL_VENDOR_LIBRARY_FILENAMES=/nonexistent.json " +

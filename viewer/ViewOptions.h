@@ -8,6 +8,7 @@
 #include <vector>
 
 #include <vdbhatch/Hatching.h>
+#include <vdbhatch/StrokeSet.h>
 #include <vdbhatch/Volume.h>
 
 #include <vdbhatch/Camera.h>
@@ -16,7 +17,7 @@
 namespace vdbhatch::view {
 
 struct ViewOptions {
-    std::string volume, grid, strokes, render, mode = "phong", size = "600x600";
+    std::string volume, grid, strokes, render, draw, mode = "phong", size = "600x600";
     double iso = NAN;
     bool noStrokes = false, noCross = false, quiet = false;
     double azimuth = 30.0, elevation = 20.0, zoom = 1.0;
@@ -42,7 +43,13 @@ HatchOptions hatchOptionsFor(const Volume& volume, const ViewOptions& o);
 /// width, light, toon and silhouette options; the window starts from these too.
 RenderSettings renderSettingsFor(const ViewOptions& o);
 
-/// Renders one frame headless to o.render (PNG); with o.benchFrames, times that many frames
+/// Writes the vector drawing (`vdb_hatch draw`'s, with its defaults) of @a strokes seen
+/// through @a camera on a @a width x @a height page to @a path (.svg, .pdf or .png).
+void writeDrawingOfView(const std::string& path, const StrokeSet& strokes, const Volume& volume,
+                        const Camera& camera, int width, int height, const openvdb::Vec3d& light,
+                        bool crossHatches);
+
+/// Renders one frame headless to o.render (PNG) and its drawing to o.draw; with o.benchFrames, times that many frames
 /// and prints frames per second. Returns the exit code.
 int renderHeadless(const ViewOptions& o);
 

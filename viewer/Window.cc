@@ -158,16 +158,21 @@ int runWindow(const ViewOptions& o) {
         Renderer renderer;
         renderer.setVolume(volume, iso);
         Retracer retracer(volume, o);
+        StrokeSet shown;  // the strokes on screen, for line drawings of the view (key D)
         if (!o.noStrokes) {
-            if (!o.strokes.empty()) renderer.setStrokes(readStrokeFile(o.strokes));
-            else retracer.request(iso, o.density);
+            if (!o.strokes.empty()) {
+                shown = readStrokeFile(o.strokes);
+                renderer.setStrokes(shown);
+            } else {
+                retracer.request(iso, o.density);
+            }
         }
         Camera camera = orbitCamera(*volume.grid, o.azimuth, o.elevation, o.zoom);
         const Camera home = camera;
         int modeIndex = int(parseMode(o.mode));
         RenderSettings settings = renderSettingsFor(o);
         float isoUi = float(iso), density = float(o.density), lastTrace = 0.f;
-        int shots = 0;
+        int shots = 0, drawings = 0;
         Mouse mouse;
         glfwSetWindowUserPointer(window, &camera);
         glfwSetScrollCallback(window, [](GLFWwindow* win, double, double dy) {
@@ -181,7 +186,8 @@ int runWindow(const ViewOptions& o) {
             glfwPollEvents();
             double seconds = 0.0;
             if (auto ready = retracer.take(seconds)) {
-                renderer.setStrokes(*ready);
+                shown = std::move(*ready);
+                renderer.setStrokes(shown);
                 lastTrace = float(seconds);
                 strokesIn = true;
             }
@@ -261,6 +267,18 @@ int runWindow(const ViewOptions& o) {
                     writePng(name, fw, fh, fb.readRgb());
                     std::cerr << "screenshot: " << name << "\n";
                     glBindFramebuffer(GL_FRAMEBUFFER, 0);
+                }
+                if (ImGui::IsKeyPressed('D') && !io.WantCaptureKeyboard) {
+                    char name[64];
+                    std::snprintf(name, sizeof(name), "vdb_hatch_view_%03d.svg", drawings++);
+                    const glm::vec3 l = settings.light;
+                    try {
+                        writeDrawingOfView(name, shown, volume, camera, fw, fh,
+                                           openvdb::Vec3d(l.x, l.y, l.z), settings.crossHatches);
+                        std::cerr << "drawing: " << name << "\n";
+                    } catch (const Error& e) {
+                        std::cerr << "vdb_hatch_view: " << e.what() << "\n";  // the session goes on
+                    }
                 }
             }
             ImGui_ImplOpenGL3_RenderDrawData(ImGui::GetDrawData());

@@ -8,8 +8,10 @@
 #include <openvdb/tools/Statistics.h>
 
 #include <vdbhatch/AtomicFile.h>
+#include <vdbhatch/DrawingWriter.h>
 #include <vdbhatch/Error.h>
 #include <vdbhatch/KernelChoice.h>
+#include <vdbhatch/LineDrawing.h>
 #include <vdbhatch/StrokeFile.h>
 
 #include "Gl.h"
@@ -49,11 +51,34 @@ RenderSettings renderSettingsFor(const ViewOptions& o) {
     return s;
 }
 
+void writeDrawingOfView(const std::string& path, const StrokeSet& strokes, const Volume& volume,
+                        const Camera& camera, int width, int height, const openvdb::Vec3d& light,
+                        bool crossHatches) {
+    DrawOptions d;
+    d.width = width;
+    d.height = height;
+    d.light = light;
+    d.crossHatches = crossHatches;
+    const std::optional<KernelSpec> traced = tracedKernel(strokes.source);
+    d.kernel = traced ? *traced : defaultKernel(volume);
+    const Drawing drawing = drawStrokes(strokes, volume, camera, d);
+    AtomicFile file(path);
+    writeDrawing(file.stream(), drawing, drawingFormatFor(path));
+    file.commit();
+}
+
 int renderHeadless(const ViewOptions& o) {
     int w = 0, h = 0;
     parseImageSize(o.size, w, h);
     const Mode mode = parseMode(o.mode);
     if (!o.render.empty()) checkOutputPath(o.render, o.volume);
+    if (!o.draw.empty()) {
+        drawingFormatFor(o.draw);
+        checkOutputPath(o.draw, o.volume);
+        if (o.draw == o.render || sameFile(o.draw, o.render)) {
+            throw usageError("--draw and --render name the same file '" + o.draw + "'");
+        }
+    }
     const Volume volume = loadVolume(o.volume, LoadOptions{o.grid, std::nullopt, std::nullopt});
     const double iso = defaultIso(volume, o.iso);
     StrokeSet strokes;
@@ -100,6 +125,12 @@ int renderHeadless(const ViewOptions& o) {
                     1.0 / seconds[seconds.size() / 2], renderer.brickInfo().c_str(),
                     std::isfinite(retrace) ? retrace : -1.0, retraced);
     }
+    if (!o.draw.empty()) {
+        const openvdb::Vec3d light = o.light.size() == 3 ? openvdb::Vec3d(o.light[0], o.light[1], o.light[2])
+                                                         : kDefaultLight;
+        writeDrawingOfView(o.draw, strokes, volume, camera, w, h, light, !o.noCross);
+        if (!o.quiet) std::cerr << o.draw << ": the same view as a line drawing\n";
+    }
     if (!o.render.empty()) {
         writePng(o.render, w, h, rgb);
         if (!o.quiet) {
@@ -119,7 +150,7 @@ int main(int argc, char** argv) {
     ViewOptions o;
     CLI::App app{"vdb_hatch_view: a volume's iso-surface with its hatching strokes, in a window "
                  "(mouse: left orbits, right pans, wheel zooms; keys: R reset, M next mode, "
-                 "S screenshot, Esc quit) or headless with --render.\n"
+                 "S screenshot, D line drawing as SVG, Esc quit) or headless with --render.\n"
                  "Exit codes: 0 ok, 2 usage, 3 bad input, 4 output not writable, 5 internal "
                  "(no OpenGL)."};
     app.add_option("VOLUME", o.volume, "input volume: .vdb, .nrrd/.nhdr")->required();
@@ -127,6 +158,9 @@ int main(int argc, char** argv) {
     app.add_option("--iso", o.iso, "iso-value (default: 0 for level sets, mid-range for density)");
     app.add_option("--strokes", o.strokes, "stroke file to show (default: trace at start-up)");
     app.add_option("--render", o.render, "render one frame to this PNG, headless (EGL), and exit");
+    app.add_option("--draw", o.draw,
+                   "headless: also write this view as a vector line drawing (.svg, .pdf or .png; "
+                   "what `vdb_hatch draw` makes with the same camera)");
     app.add_option("--size", o.size, "image or window size WxH")->capture_default_str();
     app.add_option("--mode", o.mode, "phong|toon|silhouette|white|dvr|none")->capture_default_str();
     app.add_flag("--no-strokes", o.noStrokes, "the volume alone");
@@ -164,7 +198,7 @@ int main(int argc, char** argv) {
         checkOrbit(o.azimuth, o.elevation, o.zoom);
         if (std::isnan(o.iso) == false && !std::isfinite(o.iso)) throw usageError("--iso must be finite");
         parseMode(o.mode);
-        if (!o.render.empty() || o.benchFrames > 0) return renderHeadless(o);
+        if (!o.render.empty() || !o.draw.empty() || o.benchFrames > 0) return renderHeadless(o);
         return runWindow(o);
     } catch (const Error& e) {
         std::cerr << "vdb_hatch_view: " << e.what() << "\n";
