@@ -10,8 +10,6 @@
 #include <vdbhatch/AtomicFile.h>
 #include <vdbhatch/DrawingWriter.h>
 #include <vdbhatch/Error.h>
-#include <vdbhatch/Hatching.h>
-#include <vdbhatch/KernelChoice.h>
 #include <vdbhatch/LineDrawing.h>
 #include <vdbhatch/Stopwatch.h>
 #include <vdbhatch/StrokeFile.h>
@@ -157,10 +155,7 @@ Runner addDrawCommand(CLI::App& cmd) {
         const StrokeSet set = readStrokeFile(o->strokes);
         const Volume volume = o->volume.load();
         checkSameGrid(set, volume, *o);
-        // The surface the strokes were traced on: their kernel, unless the user names another.
-        if (chosen) d.kernel = *chosen;
-        else if (const auto traced = tracedKernel(set.source)) d.kernel = *traced;
-        else d.kernel = defaultKernel(volume);
+        d.kernel = chosen;
         const double loadSeconds = secondsSince(start);
         const Camera camera = orbitCamera(*volume.grid, o->azimuth, o->elevation, o->zoom);
         Drawing drawing = drawStrokes(set, volume, camera, d, [&](const char* stage, double f) {

@@ -12,6 +12,8 @@
 #include "Contours.h"
 #include "Derivatives.h"
 #include "Error.h"
+#include "Hatching.h"
+#include "KernelChoice.h"
 #include "Occlusion.h"
 #include "Stopwatch.h"
 
@@ -311,7 +313,9 @@ Drawing drawStrokes(const StrokeSet& strokes, const Volume& volume, const Camera
     report("surface", 0.0);
     // Strokes lie on the surface the kernel reconstructs; lines are hidden by that surface,
     // and contours are found on it, not on the raw samples'.
-    const openvdb::FloatGrid::Ptr surface = reconstructedGrid(*volume.grid, o.kernel);
+    const std::optional<KernelSpec> traced = tracedKernel(strokes.source);
+    const KernelSpec kernel = o.kernel ? *o.kernel : traced ? *traced : defaultKernel(volume);
+    const openvdb::FloatGrid::Ptr surface = reconstructedGrid(*volume.grid, kernel);
     const RegionRanges ranges(*surface);
     const Occluder prototype(*surface, ranges, iso, polarity);
     drawing.stats.surfaceSeconds = secondsSince(t0);
@@ -365,7 +369,7 @@ Drawing drawStrokes(const StrokeSet& strokes, const Volume& volume, const Camera
         t0 = std::chrono::steady_clock::now();
         report("contours", 0.0);
         ContourStats cs;
-        const DerivativeSampler normals(*volume.grid, o.kernel);
+        const DerivativeSampler normals(*volume.grid, kernel);
         const std::vector<ContourLine> lines =
             traceContours(*surface, iso, polarity, normals, view.eye, &cs);
         drawing.stats.contourMeshFaces = cs.meshFaces;

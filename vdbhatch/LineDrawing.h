@@ -8,6 +8,7 @@
 #include <openvdb/openvdb.h>
 
 #include <functional>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -32,7 +33,9 @@ struct DrawOptions {
     bool crossHatches = true;
     bool silhouettes = true;
     bool grey = false;              ///< also tone each line by grey (lighter in light)
-    KernelSpec kernel;              ///< the strokes' kernel: it reconstructs the surface
+    /// The kernel that reconstructs the surface; by default the one the strokes were traced
+    /// with (tracedKernel), else the volume's default (defaultKernel).
+    std::optional<KernelSpec> kernel;
 };
 
 /// One drawn line: a centreline in page coordinates with a width at each point.

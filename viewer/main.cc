@@ -59,8 +59,6 @@ void writeDrawingOfView(const std::string& path, const StrokeSet& strokes, const
     d.height = height;
     d.light = light;
     d.crossHatches = crossHatches;
-    const std::optional<KernelSpec> traced = tracedKernel(strokes.source);
-    d.kernel = traced ? *traced : defaultKernel(volume);
     const Drawing drawing = drawStrokes(strokes, volume, camera, d);
     AtomicFile file(path);
     writeDrawing(file.stream(), drawing, drawingFormatFor(path));
