@@ -5,7 +5,6 @@
 #include <cmath>
 #include <iostream>
 #include <memory>
-#include <sstream>
 
 #include <vdbhatch/AtomicFile.h>
 #include <vdbhatch/DrawingWriter.h>
@@ -32,24 +31,12 @@ struct DrawCommandOptions {
     DrawOptions draw;
 };
 
-/// The strokes must have been traced on this grid: the same index-to-world map.
+/// The strokes must have been traced on this grid (an empty set has no box to compare).
 void checkSameGrid(const StrokeSet& set, const Volume& volume, const DrawCommandOptions& o) {
-    const openvdb::math::Mat4d xf =
-        volume.grid->transform().baseMap()->getAffineMap()->getMat4().transpose();
-    double scale = 0.0, diff = 0.0;
-    for (int r = 0; r < 4; ++r)
-        for (int c = 0; c < 4; ++c) {
-            scale = std::max(scale, std::abs(xf(r, c)));
-            diff = std::max(diff, std::abs(xf(r, c) - set.source.indexToWorld(r, c)));
-        }
-    const openvdb::CoordBBox box = volume.grid->evalActiveVoxelBoundingBox();
-    const bool sameBox = set.source.indexBox == box || set.strokes.empty();
-    if (diff > 1e-6 * scale || !sameBox) {
-        std::ostringstream why;
-        if (!sameBox) why << "active voxels " << set.source.indexBox << " against " << box;
-        else why << "index-to-world maps differ";
+    const std::string why = gridMismatch(set.source, *volume.grid, !set.strokes.empty());
+    if (!why.empty()) {
         throw inputError(o.strokes + ": traced on another grid than " + o.volume.path + "'s (" +
-                         why.str() + "); draw with the volume the strokes came from");
+                         why + "); draw with the volume the strokes came from");
     }
 }
 

@@ -2,8 +2,47 @@
 
 #include <algorithm>
 #include <cmath>
+#include <sstream>
 
 namespace vdbhatch {
+
+namespace {
+
+/// The grid's affine index-to-world map with column vectors (OpenVDB's Mat4 is row-vector).
+openvdb::math::Mat4d indexToWorldOf(const openvdb::FloatGrid& grid) {
+    return grid.transform().baseMap()->getAffineMap()->getMat4().transpose();
+}
+
+}  // namespace
+
+StrokeSource strokeSourceFor(const Volume& volume, double iso) {
+    StrokeSource s;
+    s.gridName = volume.name;
+    s.iso = iso;
+    s.polarity = volume.polarity;
+    s.indexToWorld = indexToWorldOf(*volume.grid);
+    s.indexBox = volume.grid->evalActiveVoxelBoundingBox();
+    return s;
+}
+
+std::string gridMismatch(const StrokeSource& source, const openvdb::FloatGrid& grid,
+                         bool compareBoxes) {
+    const openvdb::math::Mat4d xf = indexToWorldOf(grid);
+    double scale = 0.0, diff = 0.0;
+    for (int r = 0; r < 4; ++r)
+        for (int c = 0; c < 4; ++c) {
+            scale = std::max(scale, std::abs(xf(r, c)));
+            diff = std::max(diff, std::abs(xf(r, c) - source.indexToWorld(r, c)));
+        }
+    const openvdb::CoordBBox box = grid.evalActiveVoxelBoundingBox();
+    std::ostringstream why;
+    if (compareBoxes && !(source.indexBox == box)) {
+        why << "active voxels " << source.indexBox << " against " << box;
+    } else if (diff > 1e-6 * scale) {
+        why << "index-to-world maps differ";
+    }
+    return why.str();
+}
 
 NormalCone coneOfNormals(const openvdb::Vec3f* normals, std::size_t count) {
     NormalCone cone;

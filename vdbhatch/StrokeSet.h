@@ -45,6 +45,15 @@ struct StrokeSource {
     std::string options;          ///< the options used, as a JSON object
 };
 
+/// The source of strokes traced on @a volume at @a iso (options left empty).
+StrokeSource strokeSourceFor(const Volume& volume, double iso);
+
+/// Empty when @a source names a grid placed as @a grid is: the same index-to-world map (to
+/// 1e-6 of its largest entry) and, with @a compareBoxes, the same active box. Otherwise what
+/// differs, for a message.
+std::string gridMismatch(const StrokeSource& source, const openvdb::FloatGrid& grid,
+                         bool compareBoxes = true);
+
 struct StrokeSet {
     StrokeSource source;
     std::vector<Stroke> strokes;

@@ -393,12 +393,7 @@ StrokeSet traceStrokes(const Volume& volume, const std::vector<Seed>& allSeeds, 
         total.cacheBlocks = cache.blockCount();
         total.cacheBytes = cache.bytes();
     }
-    const openvdb::math::Transform& xf = volume.grid->transform();
-    set.source.gridName = volume.name;
-    set.source.iso = iso;
-    set.source.polarity = volume.polarity;
-    set.source.indexToWorld = xf.baseMap()->getAffineMap()->getMat4().transpose();
-    set.source.indexBox = volume.grid->evalActiveVoxelBoundingBox();
+    set.source = strokeSourceFor(volume, iso);
     if (stats) *stats = total;
     return set;
 }
