@@ -131,9 +131,7 @@ Runner addDrawCommand(CLI::App& cmd) {
         checkOutputPath(o->output, o->volume.path);
         if (!o->report.empty()) {
             checkOutputPath(o->report, o->strokes);
-            if (o->report == o->output || sameFile(o->report, o->output)) {
-                throw usageError("--report and -o name the same file '" + o->output + "'");
-            }
+            checkDistinctOutputs(o->report, o->output, "--report and -o");
         }
 
         const auto start = std::chrono::steady_clock::now();

@@ -18,12 +18,6 @@ struct ExportCommandOptions {
     std::string input, output, format;
 };
 
-bool endsWith(const std::string& s, const std::string& suffix) {
-    return s.size() >= suffix.size() &&
-           std::equal(suffix.rbegin(), suffix.rend(), s.rbegin(),
-                      [](char a, char b) { return std::tolower(a) == std::tolower(b); });
-}
-
 }  // namespace
 
 Runner addExportCommand(CLI::App& cmd) {
@@ -34,8 +28,8 @@ Runner addExportCommand(CLI::App& cmd) {
     return [o] {
         std::string format = o->format;
         if (format.empty()) {
-            if (endsWith(o->output, ".obj")) format = "obj";
-            else if (endsWith(o->output, ".ply")) format = "ply";
+            if (hasExtension(o->output, ".obj")) format = "obj";
+            else if (hasExtension(o->output, ".ply")) format = "ply";
             else throw usageError("cannot tell the format of '" + o->output +
                                   "' from its extension: use .obj or .ply, or --format");
         }

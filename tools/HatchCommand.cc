@@ -97,9 +97,7 @@ void checkOptions(const HatchCommandOptions& o) {
     checkOutputPath(o.output, o.volume.path);
     if (!o.report.empty()) {
         checkOutputPath(o.report, o.volume.path);
-        if (o.report == o.output || sameFile(o.report, o.output)) {
-            throw usageError("--report and -o name the same file '" + o.output + "'");
-        }
+        checkDistinctOutputs(o.report, o.output, "--report and -o");
     }
 }
 

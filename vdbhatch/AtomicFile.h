@@ -60,4 +60,12 @@ void installInterruptCleanup();
 /// True when both paths name the same existing file (same device and inode).
 bool sameFile(const std::string& a, const std::string& b);
 
+/// True when @a path ends with @a extension (".svg"), ignoring ASCII case: how commands tell
+/// an output's format from its name.
+bool hasExtension(const std::string& path, const std::string& extension);
+
+/// For a command with two outputs: throws a usage Error "NAMES name the same file 'B'" when
+/// @a a and @a b are the same path or the same existing file.
+void checkDistinctOutputs(const std::string& a, const std::string& b, const std::string& names);
+
 }  // namespace vdbhatch

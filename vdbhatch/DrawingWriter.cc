@@ -3,25 +3,15 @@
 #include <cairo-pdf.h>
 #include <cairo.h>
 
-#include <cctype>
 #include <cmath>
 #include <cstdio>
 
+#include "AtomicFile.h"
 #include "Error.h"
 
 namespace vdbhatch {
 
 namespace {
-
-bool endsWith(const std::string& s, const std::string& suffix) {
-    if (s.size() < suffix.size()) return false;
-    for (std::size_t i = 0; i < suffix.size(); ++i) {
-        if (std::tolower(static_cast<unsigned char>(s[s.size() - suffix.size() + i])) != suffix[i]) {
-            return false;
-        }
-    }
-    return true;
-}
 
 /// Page coordinates in hundredths of a px: SVG paths hold differences of these rounded
 /// values, so relative coordinates never accumulate rounding.
@@ -208,9 +198,9 @@ void writeCairo(std::ostream& out, const Drawing& d, DrawingFormat format) {
 }  // namespace
 
 DrawingFormat drawingFormatFor(const std::string& path) {
-    if (endsWith(path, ".svg")) return DrawingFormat::Svg;
-    if (endsWith(path, ".pdf")) return DrawingFormat::Pdf;
-    if (endsWith(path, ".png")) return DrawingFormat::Png;
+    if (hasExtension(path, ".svg")) return DrawingFormat::Svg;
+    if (hasExtension(path, ".pdf")) return DrawingFormat::Pdf;
+    if (hasExtension(path, ".png")) return DrawingFormat::Png;
     throw usageError("cannot tell the drawing format of '" + path + "': use .svg, .pdf or .png");
 }
 

@@ -73,9 +73,7 @@ int renderHeadless(const ViewOptions& o) {
     if (!o.draw.empty()) {
         drawingFormatFor(o.draw);
         checkOutputPath(o.draw, o.volume);
-        if (o.draw == o.render || sameFile(o.draw, o.render)) {
-            throw usageError("--draw and --render name the same file '" + o.draw + "'");
-        }
+        checkDistinctOutputs(o.render, o.draw, "--draw and --render");
     }
     const Volume volume = loadVolume(o.volume, LoadOptions{o.grid, std::nullopt, std::nullopt});
     const double iso = defaultIso(volume, o.iso);
