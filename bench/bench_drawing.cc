@@ -25,6 +25,8 @@
 #include <vdbhatch/Shapes.h>
 #include <vdbhatch/Stopwatch.h>
 
+#include "BenchArgs.h"
+
 using namespace vdbhatch;
 using openvdb::Vec3d;
 
@@ -192,12 +194,9 @@ void torusAccuracy() {
 }  // namespace
 
 int main(int argc, char** argv) {
-    std::string engine;
-    int repeat = 5;
-    for (int i = 1; i < argc; ++i) {
-        if (!std::strcmp(argv[i], "--engine") && i + 1 < argc) engine = argv[++i];
-        else if (!std::strcmp(argv[i], "--repeat") && i + 1 < argc) repeat = std::atoi(argv[++i]);
-    }
+    const bench::BenchArgs args = bench::parseBenchArgs(argc, argv);
+    const std::string& engine = args.engine;
+    const int repeat = args.repeat;
     std::printf("{");
     torusAccuracy();
     if (!engine.empty()) {

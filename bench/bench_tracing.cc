@@ -20,6 +20,8 @@
 #include <vdbhatch/Shapes.h>
 #include <vdbhatch/StrokeFile.h>
 
+#include "BenchArgs.h"
+
 using namespace vdbhatch;
 using openvdb::Vec3d;
 
@@ -132,12 +134,9 @@ void printAccuracy(const Accuracy& a) {
 }  // namespace
 
 int main(int argc, char** argv) {
-    std::string engine;
-    int repeat = 5;
-    for (int i = 1; i < argc; ++i) {
-        if (!std::strcmp(argv[i], "--engine") && i + 1 < argc) engine = argv[++i];
-        else if (!std::strcmp(argv[i], "--repeat") && i + 1 < argc) repeat = std::atoi(argv[++i]);
-    }
+    const bench::BenchArgs args = bench::parseBenchArgs(argc, argv);
+    const std::string& engine = args.engine;
+    const int repeat = args.repeat;
     openvdb::initialize();
     std::printf("{\n");
 
