@@ -227,6 +227,14 @@ TEST_F(Viewer, DrawOptionWritesWhatVdbHatchDrawWrites) {
     ASSERT_EQ(d.exitCode, 0) << d.output;
     EXPECT_GT(readBytes(fromView).size(), 1000u);
     EXPECT_EQ(readBytes(fromView), readBytes(fromDraw));
+    // An unnamed grid (NRRD) is named by its file in both titles.
+    const std::string nrrd = mDir.file("t.nrrd"), nrrdStrokes = mDir.file("t.strokes");
+    ASSERT_EQ(test::runCli("make torus --half-width 5 -o " + nrrd).exitCode, 0);
+    ASSERT_EQ(test::runCli("hatch " + nrrd + " --iso 0 --quiet -o " + nrrdStrokes).exitCode, 0);
+    ASSERT_EQ(runView(nrrd + " --quiet --strokes " + nrrdStrokes + camera + " --draw " + fromView).exitCode, 0);
+    ASSERT_EQ(test::runCli("draw " + nrrdStrokes + " --volume " + nrrd + camera + " --quiet -o " + fromDraw).exitCode, 0);
+    EXPECT_TRUE(contains(readBytes(fromView), "<title>t.nrrd at iso 0</title>"));
+    EXPECT_EQ(readBytes(fromView), readBytes(fromDraw));
     const auto bad = runView(torus + " --render " + mDir.file("x.png") + " --draw " + mDir.file("x.eps"));
     EXPECT_EQ(bad.exitCode, 2) << bad.output;
     EXPECT_FALSE(test::fileExists(mDir.file("x.png")));

@@ -143,13 +143,10 @@ Runner addDrawCommand(CLI::App& cmd) {
         d.kernel = chosen;
         const double loadSeconds = secondsSince(start);
         const Camera camera = orbitCamera(*volume.grid, o->azimuth, o->elevation, o->zoom);
-        Drawing drawing = drawStrokes(set, volume, camera, d, [&](const char* stage, double f) {
+        d.volumeName = std::filesystem::path(o->volume.path).filename().string();
+        const Drawing drawing = drawStrokes(set, volume, camera, d, [&](const char* stage, double f) {
             line.update(stage, f);
         });
-        if (set.source.gridName.empty()) {
-            drawing.title = drawingTitle(std::filesystem::path(o->volume.path).filename().string(),
-                                         set.source.iso);
-        }
         line.update("writing", 0.0);
         const auto t0 = std::chrono::steady_clock::now();
         std::size_t bytes = 0;

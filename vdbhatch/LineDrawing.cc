@@ -142,6 +142,13 @@ double smoothstep(double e0, double e1, double x) {
     return t * t * (3.0 - 2.0 * t);
 }
 
+/// "NAME at iso V": the title drawings carry (SVG <title>, PDF metadata).
+std::string drawingTitle(const std::string& name, double iso) {
+    char buf[32];
+    std::snprintf(buf, sizeof(buf), "%.9g", iso);
+    return name + " at iso " + buf;
+}
+
 /// What every line of the drawing needs: the camera's projection and eye, and an occluder.
 struct View {
     glm::dmat4 viewProjection;
@@ -232,12 +239,6 @@ std::size_t Drawing::pointCount() const {
     return n;
 }
 
-std::string drawingTitle(const std::string& name, double iso) {
-    char buf[32];
-    std::snprintf(buf, sizeof(buf), "%.9g", iso);
-    return name + " at iso " + buf;
-}
-
 bool projectToPage(const glm::dmat4& vp, int width, int height, const openvdb::Vec3d& p,
                    openvdb::Vec2d& page) {
     const glm::dvec4 c = vp * glm::dvec4(p[0], p[1], p[2], 1.0);
@@ -303,7 +304,7 @@ Drawing drawStrokes(const StrokeSet& strokes, const Volume& volume, const Camera
     drawing.height = o.height;
     const double iso = strokes.source.iso;
     const Polarity polarity = strokes.source.polarity;
-    drawing.title = drawingTitle(strokes.source.gridName.empty() ? "volume" : strokes.source.gridName, iso);
+    drawing.title = drawingTitle(strokes.source.gridName.empty() ? o.volumeName : strokes.source.gridName, iso);
     const glm::dvec3 e = camera.eye();
     const View view{camera.viewProjection(double(o.width) / double(o.height)),
                     openvdb::Vec3d(e.x, e.y, e.z), o.width, o.height};

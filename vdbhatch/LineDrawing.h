@@ -36,6 +36,8 @@ struct DrawOptions {
     /// The kernel that reconstructs the surface; by default the one the strokes were traced
     /// with (tracedKernel), else the volume's default (defaultKernel).
     std::optional<KernelSpec> kernel;
+    /// The volume's name in the drawing's title ("NAME at iso V") when its grid has none.
+    std::string volumeName = "volume";
 };
 
 /// One drawn line: a centreline in page coordinates with a width at each point.
@@ -64,9 +66,6 @@ struct Drawing {
     std::size_t pathCount() const { return hatches.size() + crossHatches.size() + silhouettes.size(); }
     std::size_t pointCount() const;
 };
-
-/// "NAME at iso V": the title drawings carry (SVG <title>, PDF metadata).
-std::string drawingTitle(const std::string& name, double iso);
 
 /// Page position (px, y down) of world point @a p, false when it is behind the eye.
 bool projectToPage(const glm::dmat4& viewProjection, int width, int height,

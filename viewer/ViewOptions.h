@@ -44,8 +44,10 @@ HatchOptions hatchOptionsFor(const Volume& volume, const ViewOptions& o);
 RenderSettings renderSettingsFor(const ViewOptions& o);
 
 /// Writes the vector drawing (`vdb_hatch draw`'s, with its defaults) of @a strokes seen
-/// through @a camera on a @a width x @a height page to @a path (.svg, .pdf or .png).
+/// through @a camera on a @a width x @a height page to @a path (.svg, .pdf or .png);
+/// @a volumePath names the volume in the title as draw does.
 void writeDrawingOfView(const std::string& path, const StrokeSet& strokes, const Volume& volume,
+                        const std::string& volumePath,
                         const Camera& camera, int width, int height, const openvdb::Vec3d& light,
                         bool crossHatches);
 

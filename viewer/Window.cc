@@ -273,7 +273,7 @@ int runWindow(const ViewOptions& o) {
                     std::snprintf(name, sizeof(name), "vdb_hatch_view_%03d.svg", drawings++);
                     const glm::vec3 l = settings.light;
                     try {
-                        writeDrawingOfView(name, shown, volume, camera, fw, fh,
+                        writeDrawingOfView(name, shown, volume, o.volume, camera, fw, fh,
                                            openvdb::Vec3d(l.x, l.y, l.z), settings.crossHatches);
                         std::cerr << "drawing: " << name << "\n";
                     } catch (const Error& e) {

@@ -2,6 +2,7 @@
 #include <CLI/CLI.hpp>
 
 #include <chrono>
+#include <filesystem>
 #include <cstdio>
 #include <iostream>
 
@@ -52,6 +53,7 @@ RenderSettings renderSettingsFor(const ViewOptions& o) {
 }
 
 void writeDrawingOfView(const std::string& path, const StrokeSet& strokes, const Volume& volume,
+                        const std::string& volumePath,
                         const Camera& camera, int width, int height, const openvdb::Vec3d& light,
                         bool crossHatches) {
     DrawOptions d;
@@ -59,6 +61,7 @@ void writeDrawingOfView(const std::string& path, const StrokeSet& strokes, const
     d.height = height;
     d.light = light;
     d.crossHatches = crossHatches;
+    d.volumeName = std::filesystem::path(volumePath).filename().string();
     const Drawing drawing = drawStrokes(strokes, volume, camera, d);
     AtomicFile file(path);
     writeDrawing(file.stream(), drawing, drawingFormatFor(path));
@@ -124,7 +127,7 @@ int renderHeadless(const ViewOptions& o) {
     if (!o.draw.empty()) {
         const openvdb::Vec3d light = o.light.size() == 3 ? openvdb::Vec3d(o.light[0], o.light[1], o.light[2])
                                                          : kDefaultLight;
-        writeDrawingOfView(o.draw, strokes, volume, camera, w, h, light, !o.noCross);
+        writeDrawingOfView(o.draw, strokes, volume, o.volume, camera, w, h, light, !o.noCross);
         if (!o.quiet) std::cerr << o.draw << ": the same view as a line drawing\n";
     }
     if (!o.render.empty()) {
