@@ -1,5 +1,5 @@
 cmake_minimum_required(VERSION 3.25)
-project(vdbhatch VERSION 0.1.0 LANGUAGES CXX)
+project(vdbhatch VERSION 0.2.0 LANGUAGES CXX)
 
 option(VDBHATCH_BUILD_TESTS "Build the GoogleTest suite" ON)
 option(VDBHATCH_BUILD_BENCH "Build the benchmarks" ON)
@@ -14,15 +14,23 @@ if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
     set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
 endif()
 set(CMAKE_POSITION_INDEPENDENT_CODE ON)
+# compile_commands.json for clang-tidy (scripts/tidy.sh) and editors.
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
 
-# Debian's OpenVDB ships a find module, not a config package (DESIGN: Dependencies).
+# Debian's OpenVDB ships a find module, not a config package (docs/ARCHITECTURE.md).
 list(APPEND CMAKE_MODULE_PATH /usr/lib/x86_64-linux-gnu/cmake/OpenVDB)
 find_package(OpenVDB REQUIRED)
 find_package(TBB REQUIRED)
 find_package(ZLIB REQUIRED)
 find_package(Threads REQUIRED)
+find_package(glm REQUIRED)
+find_package(nlohmann_json 3 REQUIRED)
 
 add_compile_options(-Wall -Wextra)
+option(VDBHATCH_STRICT "Warnings are errors, with -Wshadow -Wconversion -Wpedantic (CI builds this way)" OFF)
+if(VDBHATCH_STRICT)
+    add_compile_options(-Werror -Wshadow -Wconversion -Wpedantic)
+endif()
 if(VDBHATCH_SANITIZE)
     add_compile_options(-fsanitize=${VDBHATCH_SANITIZE} -fno-omit-frame-pointer -fno-sanitize-recover=all)
     add_link_options(-fsanitize=${VDBHATCH_SANITIZE})

@@ -11,8 +11,8 @@
 #include <string>
 #include <vector>
 
-#include <vdbhatch/BulkCurvature.h>
-#include <vdbhatch/Volume.h>
+#include <vdbhatch/geometry/BulkCurvature.h>
+#include <vdbhatch/io/VolumeFile.h>
 
 using namespace vdbhatch;
 

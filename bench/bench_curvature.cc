@@ -13,10 +13,11 @@
 #include <string>
 #include <vector>
 
-#include <vdbhatch/Curvature.h>
-#include <vdbhatch/Nrrd.h>
-#include <vdbhatch/Probe.h>
-#include <vdbhatch/Shapes.h>
+#include <vdbhatch/io/VolumeFile.h>
+#include <vdbhatch/geometry/Curvature.h>
+#include <vdbhatch/io/Nrrd.h>
+#include <vdbhatch/geometry/Probe.h>
+#include <vdbhatch/geometry/Shapes.h>
 
 using namespace vdbhatch;
 using openvdb::Vec3d;
@@ -186,8 +187,8 @@ int main(int argc, char** argv) {
         else if (a == "--half-width") halfWidth = std::atof(argv[i + 1]);
     }
     initialize();
-    std::vector<std::string> kernels = {"central", "catmull-rom", "bspline", "bspline-qi", "gauss:0.7",
-                                              "gauss:1", "gauss:1.5", "gauss:2"};
+    std::vector<std::string> kernels;
+    for (const KernelSpec& k : benchmarkedKernels()) kernels.push_back(k.name());
     struct Scene {
         std::string shape, form;
     };

@@ -17,13 +17,14 @@
 #include <openvdb/tools/Interpolation.h>
 #include <tbb/parallel_for.h>
 
-#include <vdbhatch/Derivatives.h>
-#include <vdbhatch/Hatching.h>
-#include <vdbhatch/KernelChoice.h>
-#include <vdbhatch/LineDrawing.h>
-#include <vdbhatch/Occlusion.h>
-#include <vdbhatch/Shapes.h>
-#include <vdbhatch/Stopwatch.h>
+#include <vdbhatch/io/VolumeFile.h>
+#include <vdbhatch/geometry/Derivatives.h>
+#include <vdbhatch/trace/Hatching.h>
+#include <vdbhatch/geometry/KernelChoice.h>
+#include <vdbhatch/draw/LineDrawing.h>
+#include <vdbhatch/draw/Occlusion.h>
+#include <vdbhatch/geometry/Shapes.h>
+#include <vdbhatch/util/Stopwatch.h>
 
 #include "BenchArgs.h"
 
@@ -160,7 +161,7 @@ void torusAccuracy() {
         std::size_t drawn = 0, behind = 0, away = 0, clear = 0, missed = 0, silhouettePoints = 0;
         double worstContour = 0.0;
         std::set<std::tuple<double, double, double>> seen;
-        for (const auto* group : {&d.hatches, &d.crossHatches}) {
+        for (const auto* group : {&d.paths(LineKind::Hatch), &d.paths(LineKind::Cross)}) {
             for (const DrawnPath& p : *group) {
                 for (const Vec3d& x : p.world) {
                     ++drawn;
@@ -170,7 +171,7 @@ void torusAccuracy() {
                 }
             }
         }
-        for (const DrawnPath& p : d.silhouettes) {
+        for (const DrawnPath& p : d.paths(LineKind::Silhouette)) {
             for (const Vec3d& x : p.world) {
                 ++silhouettePoints;
                 worstContour = std::max(worstContour, std::abs(nv(x)));

@@ -8,7 +8,8 @@
 #include <string>
 #include <vector>
 
-#include <vdbhatch/SeedPlacer.h>
+#include <vdbhatch/io/VolumeFile.h>
+#include <vdbhatch/hierarchy/SeedPlacer.h>
 
 using namespace vdbhatch;
 

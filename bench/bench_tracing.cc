@@ -15,10 +15,11 @@
 #include <string>
 #include <vector>
 
-#include <vdbhatch/Hatching.h>
-#include <vdbhatch/KernelChoice.h>
-#include <vdbhatch/Shapes.h>
-#include <vdbhatch/StrokeFile.h>
+#include <vdbhatch/io/VolumeFile.h>
+#include <vdbhatch/trace/Hatching.h>
+#include <vdbhatch/geometry/KernelChoice.h>
+#include <vdbhatch/geometry/Shapes.h>
+#include <vdbhatch/trace/StrokeFile.h>
 
 #include "BenchArgs.h"
 
@@ -65,7 +66,7 @@ Accuracy measure(const Shape& t, const StrokeSet& set) {
     std::size_t hatchSeg = 0, crossSeg = 0, hatchPts = 0;
     for (const Stroke& s : set.strokes) {
         ++a.strokes;
-        if (s.kind == StrokeKind::Cross) ++a.crosses;
+        if (s.kind == LineKind::Cross) ++a.crosses;
         Vec3d seed = set.positions[s.first];
         for (std::uint32_t i = 0; i < s.count; ++i) {
             if (set.texcoords[s.first + i] == 0.f) seed = set.positions[s.first + i];
@@ -77,7 +78,7 @@ Accuracy measure(const Shape& t, const StrokeSet& set) {
             a.distance += std::abs(std::hypot(rho - t.major, p[2]) - t.minor);
             a.outside += t.at(p).value > 0.0 ? 1.0 : 0.0;
             ++a.points;
-            if (s.kind == StrokeKind::Hatch) {
+            if (s.kind == LineKind::Hatch) {
                 a.planeDeviation += std::abs((p - seed).dot(plane));
                 ++hatchPts;
             }
@@ -86,7 +87,7 @@ Accuracy measure(const Shape& t, const StrokeSet& set) {
             const Vec3d m = 0.5 * (p + q);
             a.worstDip = std::min(a.worstDip, t.at(m).value);
             const double off = std::min(1.0, std::abs((p - q).unit().dot(azimuthal(m))));
-            if (s.kind == StrokeKind::Hatch) {
+            if (s.kind == LineKind::Hatch) {
                 a.hatchAngle += deg(std::asin(off));
                 ++hatchSeg;
             } else {

@@ -1,7 +1,7 @@
 // libFuzzer target: the NRRD reader on arbitrary bytes. Anything but a clean vdbhatch::Error
 // (a crash, a sanitizer report, another exception, a huge allocation) is a finding.
 #include <vdbhatch/Error.h>
-#include <vdbhatch/Nrrd.h>
+#include <vdbhatch/io/Nrrd.h>
 
 #include "FuzzUtil.h"
 

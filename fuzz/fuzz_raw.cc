@@ -1,7 +1,7 @@
 // libFuzzer target: the raw importer. The first 8 bytes choose the layout (dims, sample type,
 // byte order, spacing); the rest is the file.
 #include <vdbhatch/Error.h>
-#include <vdbhatch/Raw.h>
+#include <vdbhatch/io/Raw.h>
 
 #include "FuzzUtil.h"
 

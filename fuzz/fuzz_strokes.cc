@@ -3,7 +3,7 @@
 // indices, kinds, boxes, are what the repaired copy reaches). What the reader accepts must be
 // consistent: strokes cover the points in order, positions are finite, and it re-encodes.
 #include <vdbhatch/Error.h>
-#include <vdbhatch/StrokeFile.h>
+#include <vdbhatch/trace/StrokeFile.h>
 
 #include <zlib.h>
 

@@ -8,7 +8,7 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 
 packages=(cmake g++ make pkg-config libopenvdb-dev libboost-dev libboost-iostreams-dev
-          libtbb-dev zlib1g-dev libgtest-dev libgmock-dev libcli11-dev libglm-dev
+          libtbb-dev zlib1g-dev libgtest-dev libgmock-dev libcli11-dev libglm-dev nlohmann-json3-dev
           # vector drawings (`vdb_hatch draw`): PDF and PNG through Cairo; xmllint checks the SVG
           libcairo2-dev libxml2-utils
           # the viewer: OpenGL through GLVND and EGL (Mesa's llvmpipe renders headless), GLFW,

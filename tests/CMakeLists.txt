@@ -1,12 +1,15 @@
 find_package(GTest REQUIRED)
 
-# One test executable for every suite (STYLE: Tests), run by ctest through gtest discovery.
-file(GLOB TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/Test*.cc)
+# One test executable for every suite (docs/ARCHITECTURE.md), run by ctest through gtest discovery.
+# The folders mirror the library's stages (tests/io for vdbhatch/io, ...), plus cli and viewer.
+file(GLOB_RECURSE TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/Test*.cc)
+list(FILTER TEST_SOURCES EXCLUDE REGEX "/consumer/")
 if(NOT VDBHATCH_BUILD_VIEWER)
-    list(REMOVE_ITEM TEST_SOURCES ${CMAKE_CURRENT_SOURCE_DIR}/TestViewer.cc)
+    list(FILTER TEST_SOURCES EXCLUDE REGEX "/viewer/")
 endif()
 add_executable(vdbhatch_tests ${TEST_SOURCES})
-target_link_libraries(vdbhatch_tests PRIVATE vdbhatch GTest::gtest GTest::gtest_main ZLIB::ZLIB)
+target_include_directories(vdbhatch_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(vdbhatch_tests PRIVATE vdbhatch_draw GTest::gtest GTest::gtest_main ZLIB::ZLIB)
 target_compile_definitions(vdbhatch_tests PRIVATE
     VDBHATCH_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
     VDBHATCH_CLI="$<TARGET_FILE:vdb_hatch>")
@@ -23,3 +26,6 @@ gtest_discover_tests(vdbhatch_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 300)
 add_test(NAME InstallConsumer
          COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/install_consumer.sh ${PROJECT_BINARY_DIR} ${PROJECT_SOURCE_DIR})
 set_tests_properties(InstallConsumer PROPERTIES TIMEOUT 600)
+
+# The library's dependency direction and include form (docs/ARCHITECTURE.md).
+add_test(NAME Layers COMMAND ${PROJECT_SOURCE_DIR}/scripts/check_layers.sh ${PROJECT_SOURCE_DIR})

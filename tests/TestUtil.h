@@ -9,9 +9,9 @@
 #include <string>
 #include <vector>
 
-#include <vdbhatch/DenseVolume.h>
+#include <vdbhatch/io/DenseVolume.h>
 #include <vdbhatch/Error.h>
-#include <vdbhatch/Kernel.h>
+#include <vdbhatch/geometry/Kernel.h>
 
 namespace vdbhatch::test {
 

@@ -1,5 +1,7 @@
 #include "App.h"
 
+#include <vdbhatch/Version.h>
+
 namespace vdbhatch::cli {
 
 void App::run() {
@@ -12,7 +14,7 @@ std::unique_ptr<App> makeApp() {
     auto a = std::make_unique<App>();
     CLI::App& app = a->app;
     app.require_subcommand(1);
-    app.set_version_flag("--version", "vdb_hatch 0.2.0");
+    app.set_version_flag("--version", std::string("vdb_hatch ") + kVersion);
     auto add = [&](const char* name, const char* help, Runner (*make)(CLI::App&)) {
         CLI::App* sub = app.add_subcommand(name, help);
         a->commands.emplace_back(sub, make(*sub));

@@ -14,7 +14,7 @@ add_library(vdb_hatch_cli STATIC
     VolumeOptions.cc
 )
 target_include_directories(vdb_hatch_cli PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
-target_link_libraries(vdb_hatch_cli PUBLIC vdbhatch)
+target_link_libraries(vdb_hatch_cli PUBLIC vdbhatch_draw PRIVATE nlohmann_json::nlohmann_json)
 
 add_executable(vdb_hatch main.cc)
 target_link_libraries(vdb_hatch PRIVATE vdb_hatch_cli)

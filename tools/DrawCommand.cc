@@ -6,12 +6,13 @@
 #include <iostream>
 #include <memory>
 
-#include <vdbhatch/AtomicFile.h>
-#include <vdbhatch/DrawingWriter.h>
+#include <vdbhatch/util/AtomicFile.h>
+#include <vdbhatch/draw/DrawingWriter.h>
 #include <vdbhatch/Error.h>
-#include <vdbhatch/LineDrawing.h>
-#include <vdbhatch/Stopwatch.h>
-#include <vdbhatch/StrokeFile.h>
+#include <vdbhatch/draw/LineDrawing.h>
+#include <vdbhatch/util/Json.h>
+#include <vdbhatch/util/Stopwatch.h>
+#include <vdbhatch/trace/StrokeFile.h>
 
 #include "Commands.h"
 #include "Progress.h"
@@ -43,21 +44,29 @@ void checkSameGrid(const StrokeSet& set, const Volume& volume, const DrawCommand
 void writeReport(std::ostream& out, const DrawCommandOptions& o, const Drawing& d,
                  std::size_t bytes, double loadSeconds, double writeSeconds, double totalSeconds) {
     const DrawStats& s = d.stats;
-    out << "{\n  \"strokes\": " << jsonString(o.strokes) << ",\n  \"volume\": "
-        << jsonString(o.volume.path) << ",\n  \"output\": " << jsonString(o.output)
-        << ",\n  \"size\": [" << d.width << ", " << d.height << "],\n  \"camera\": {\"azimuth\": "
-        << o.azimuth << ", \"elevation\": " << o.elevation << ", \"zoom\": " << o.zoom << "},\n"
-        << "  \"tolerance\": " << o.draw.tolerance << ",\n  \"strokes_in\": " << s.strokesIn
-        << ",\n  \"contours_in\": " << s.contoursIn << ",\n  \"contour_mesh_faces\": "
-        << s.contourMeshFaces << ",\n  \"hatch_paths\": " << d.hatches.size()
-        << ",\n  \"cross_paths\": " << d.crossHatches.size() << ",\n  \"silhouette_paths\": "
-        << d.silhouettes.size() << ",\n  \"paths\": " << d.pathCount() << ",\n  \"points\": "
-        << d.pointCount() << ",\n  \"points_before_simplify\": " << s.pointsBeforeSimplify
-        << ",\n  \"visibility_tests\": " << s.pointsTested << ",\n  \"bytes\": " << bytes
-        << ",\n  \"seconds\": {\"load\": " << loadSeconds << ", \"surface\": "
-        << s.surfaceSeconds << ", \"strokes\": " << s.strokeSeconds << ", \"contours\": "
-        << s.contourSeconds << ", \"silhouettes\": " << s.silhouetteSeconds << ", \"write\": "
-        << writeSeconds << ", \"total\": " << totalSeconds << "}\n}\n";
+    Json j;
+    j["strokes"] = o.strokes;
+    j["volume"] = o.volume.path;
+    j["output"] = o.output;
+    j["size"] = {d.width, d.height};
+    j["camera"] = {{"azimuth", o.azimuth}, {"elevation", o.elevation}, {"zoom", o.zoom}};
+    j["tolerance"] = o.draw.tolerance;
+    j["strokes_in"] = s.strokesIn;
+    j["contours_in"] = s.contoursIn;
+    j["contour_mesh_faces"] = s.contourMeshFaces;
+    for (const LineKindInfo& kind : lineKinds()) {
+        j[std::string(kind.name) + "_paths"] = d.paths(kind.kind).size();
+    }
+    j["paths"] = d.pathCount();
+    j["points"] = d.pointCount();
+    j["points_before_simplify"] = s.pointsBeforeSimplify;
+    j["visibility_tests"] = s.pointsTested;
+    j["bytes"] = bytes;
+    j["seconds"] = {{"load", loadSeconds},          {"surface", s.surfaceSeconds},
+                    {"strokes", s.strokeSeconds},   {"contours", s.contourSeconds},
+                    {"silhouettes", s.silhouetteSeconds}, {"write", writeSeconds},
+                    {"total", totalSeconds}};
+    out << j.dump(2) << "\n";
 }
 
 }  // namespace
@@ -123,8 +132,8 @@ Runner addDrawCommand(CLI::App& cmd) {
         if (!(d.minContour >= 0.0) || !std::isfinite(d.minContour)) {
             throw usageError("--min-contour must be >= 0");
         }
-        d.silhouettes = !o->noSilhouettes;
-        d.crossHatches = !o->noCross;
+        d.kinds[lineKindIndex(LineKind::Silhouette)] = !o->noSilhouettes;
+        d.kinds[lineKindIndex(LineKind::Cross)] = !o->noCross;
         const DrawingFormat format = drawingFormatFor(o->output);
         const std::optional<KernelSpec> chosen = o->kernel.parse();
         checkOutputPath(o->output, o->strokes);
@@ -164,10 +173,11 @@ Runner addDrawCommand(CLI::App& cmd) {
             });
         }
         if (!o->quiet) {
-            std::cerr << o->output << ": " << drawing.hatches.size() << " hatch, "
-                      << drawing.crossHatches.size() << " cross-hatch and "
-                      << drawing.silhouettes.size() << " silhouette paths, " << drawing.pointCount()
-                      << " points, " << bytes / 1024 << " KiB (" << set.strokes.size()
+            std::cerr << o->output << ": ";
+            for (const LineKindInfo& kind : lineKinds()) {
+                std::cerr << drawing.paths(kind.kind).size() << " " << kind.countNoun << ", ";
+            }
+            std::cerr << drawing.pointCount() << " points, " << bytes / 1024 << " KiB (" << set.strokes.size()
                       << " strokes in) in " << total << " s\n";
         }
     };

@@ -2,10 +2,11 @@
 #include <iostream>
 #include <memory>
 
-#include <vdbhatch/AtomicFile.h>
+#include <vdbhatch/util/Path.h>
+#include <vdbhatch/util/AtomicFile.h>
 #include <vdbhatch/Error.h>
-#include <vdbhatch/StrokeExport.h>
-#include <vdbhatch/StrokeFile.h>
+#include <vdbhatch/trace/StrokeExport.h>
+#include <vdbhatch/trace/StrokeFile.h>
 
 #include "Commands.h"
 #include "VolumeOptions.h"

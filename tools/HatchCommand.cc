@@ -8,12 +8,13 @@
 #include <memory>
 #include <sstream>
 
-#include <vdbhatch/AtomicFile.h>
+#include <vdbhatch/util/AtomicFile.h>
 #include <vdbhatch/Error.h>
-#include <vdbhatch/Stopwatch.h>
-#include <vdbhatch/Hatching.h>
-#include <vdbhatch/KernelChoice.h>
-#include <vdbhatch/StrokeFile.h>
+#include <vdbhatch/util/Json.h>
+#include <vdbhatch/util/Stopwatch.h>
+#include <vdbhatch/trace/Hatching.h>
+#include <vdbhatch/geometry/KernelChoice.h>
+#include <vdbhatch/trace/StrokeFile.h>
 
 #include "Commands.h"
 #include "Progress.h"
@@ -136,25 +137,32 @@ void writeReport(std::ostream& out, const HatchCommandOptions& o, const Volume& 
                  const HatchReport& r, const Summary& s, const std::string& options) {
     const TraceStats& t = r.traceStats;
     const double segments = s.strokes ? double(s.points - s.strokes) / double(s.strokes) : 0.0;
-    out << "{\n  \"input\": " << jsonString(o.volume.path) << ",\n  \"grid\": "
-        << jsonString(volume.name) << ",\n  \"iso\": " << o.iso << ",\n  \"polarity\": \""
-        << (volume.polarity == Polarity::LevelSet ? "levelset" : "density") << "\",\n"
-        << "  \"output\": " << jsonString(o.output) << ",\n  \"options\": " << options << ",\n"
-        << "  \"seeds\": " << r.seeds << ",\n  \"strokes\": " << s.strokes
-        << ",\n  \"cross_hatches\": " << s.crosses << ",\n  \"points\": " << s.points
-        << ",\n  \"mean_segments_per_stroke\": " << segments << ",\n  \"bytes\": " << s.bytes
-        << ",\n  \"seeds_without_stroke\": " << t.seedsWithout
-        << ",\n  \"strokes_too_short\": " << t.tooShort << ",\n  \"steps\": " << t.steps
-        << ",\n  \"rejected_steps\": " << t.rejected << ",\n  \"field_samples\": " << t.fieldSamples
-        << ",\n  \"cache_blocks\": " << t.cacheBlocks << ",\n  \"cache_bytes\": " << t.cacheBytes
-        << ",\n  \"stops\": {";
-    for (std::size_t i = 0; i < t.stops.size(); ++i) {
-        out << (i ? ", " : "") << '"' << stopReasonName(StopReason(i)) << "\": " << t.stops[i];
-    }
-    out << "},\n  \"seconds\": {\"load\": " << s.loadSeconds << ", \"hierarchy\": "
-        << r.hierarchySeconds << ", \"seeding\": " << r.seedingSeconds << ", \"tracing\": "
-        << r.tracingSeconds << ", \"write\": " << s.writeSeconds << ", \"total\": "
-        << s.totalSeconds << "}\n}\n";
+    Json j;
+    j["input"] = o.volume.path;
+    j["grid"] = volume.name;
+    j["iso"] = o.iso;
+    j["polarity"] = polarityName(volume.polarity);
+    j["output"] = o.output;
+    j["options"] = Json::parse(options);
+    j["seeds"] = r.seeds;
+    j["strokes"] = s.strokes;
+    j["cross_hatches"] = s.crosses;
+    j["points"] = s.points;
+    j["mean_segments_per_stroke"] = segments;
+    j["bytes"] = s.bytes;
+    j["seeds_without_stroke"] = t.seedsWithout;
+    j["strokes_too_short"] = t.tooShort;
+    j["steps"] = t.steps;
+    j["rejected_steps"] = t.rejected;
+    j["field_samples"] = t.fieldSamples;
+    j["cache_blocks"] = t.cacheBlocks;
+    j["cache_bytes"] = t.cacheBytes;
+    Json& stops = j["stops"] = Json::object();
+    for (std::size_t i = 0; i < t.stops.size(); ++i) stops[stopReasonName(StopReason(i))] = t.stops[i];
+    j["seconds"] = {{"load", s.loadSeconds},       {"hierarchy", r.hierarchySeconds},
+                    {"seeding", r.seedingSeconds}, {"tracing", r.tracingSeconds},
+                    {"write", s.writeSeconds},     {"total", s.totalSeconds}};
+    out << j.dump(2) << "\n";
 }
 
 }  // namespace

@@ -1,8 +1,8 @@
 #include <iostream>
 #include <memory>
 
-#include <vdbhatch/AtomicFile.h>
-#include <vdbhatch/Volume.h>
+#include <vdbhatch/util/AtomicFile.h>
+#include <vdbhatch/io/VolumeFile.h>
 
 #include "Commands.h"
 #include "VolumeOptions.h"

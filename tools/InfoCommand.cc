@@ -3,8 +3,9 @@
 #include <memory>
 
 #include <openvdb/tools/Statistics.h>
-#include <vdbhatch/KernelChoice.h>
-#include <vdbhatch/Volume.h>
+#include <vdbhatch/util/Path.h>
+#include <vdbhatch/geometry/KernelChoice.h>
+#include <vdbhatch/io/VolumeFile.h>
 
 #include "Commands.h"
 #include "VolumeOptions.h"
@@ -12,10 +13,6 @@
 namespace vdbhatch::cli {
 
 namespace {
-
-bool isVdbFile(const std::string& path) {
-    return path.size() >= 4 && path.compare(path.size() - 4, 4, ".vdb") == 0;
-}
 
 void printBBox(const openvdb::CoordBBox& b) {
     if (b.empty()) {
@@ -32,7 +29,7 @@ Runner addInfoCommand(CLI::App& cmd) {
     auto opts = std::make_shared<VolumeOptions>();
     opts->addTo(cmd);
     return [opts] {
-        if (isVdbFile(opts->path) && opts->dims.empty()) {
+        if (hasExtension(opts->path, ".vdb") && opts->dims.empty()) {
             const auto grids = listGrids(opts->path);
             std::printf("%s: %zu grid%s\n", opts->path.c_str(), grids.size(),
                         grids.size() == 1 ? "" : "s");

@@ -1,10 +1,11 @@
 #include <iostream>
 #include <memory>
 
+#include <vdbhatch/util/Path.h>
 #include <vdbhatch/Error.h>
-#include <vdbhatch/Nrrd.h>
-#include <vdbhatch/Shapes.h>
-#include <vdbhatch/Volume.h>
+#include <vdbhatch/io/Nrrd.h>
+#include <vdbhatch/geometry/Shapes.h>
+#include <vdbhatch/io/VolumeFile.h>
 
 #include "Commands.h"
 
@@ -21,11 +22,6 @@ struct MakeOptions {
     double radius = 0, major = 0, minor = 0, blur = 1.0, halfWidth = 3.0;
     std::vector<double> axes;
 };
-
-bool endsWith(const std::string& s, const std::string& suffix) {
-    return s.size() >= suffix.size() && s.compare(s.size() - suffix.size(), suffix.size(), suffix) == 0;
-}
-
 
 }  // namespace
 
@@ -76,9 +72,9 @@ Runner addMakeCommand(CLI::App& cmd) {
         } else {
             throw usageError("--form must be levelset or density8, not '" + o->form + "'");
         }
-        if (endsWith(o->output, ".nrrd")) {
+        if (hasExtension(o->output, ".nrrd")) {
             writeNrrd(o->output, denseFromGrid(*grid), o->form == "density8");
-        } else if (endsWith(o->output, ".vdb")) {
+        } else if (hasExtension(o->output, ".vdb")) {
             writeVdb(o->output, grid);
         } else {
             throw usageError(o->output + ": output must end in .vdb or .nrrd");

@@ -2,10 +2,10 @@
 #include <iostream>
 #include <memory>
 
-#include <vdbhatch/AtomicFile.h>
+#include <vdbhatch/util/AtomicFile.h>
 #include <vdbhatch/Error.h>
-#include <vdbhatch/KernelChoice.h>
-#include <vdbhatch/Probe.h>
+#include <vdbhatch/geometry/KernelChoice.h>
+#include <vdbhatch/geometry/Probe.h>
 
 #include "Commands.h"
 #include "VolumeOptions.h"

@@ -3,11 +3,11 @@
 #include <iostream>
 #include <memory>
 
-#include <vdbhatch/AtomicFile.h>
+#include <vdbhatch/util/AtomicFile.h>
 #include <vdbhatch/Error.h>
-#include <vdbhatch/Stopwatch.h>
-#include <vdbhatch/KernelChoice.h>
-#include <vdbhatch/SeedPlacer.h>
+#include <vdbhatch/util/Stopwatch.h>
+#include <vdbhatch/geometry/KernelChoice.h>
+#include <vdbhatch/hierarchy/SeedPlacer.h>
 
 #include "Commands.h"
 #include "VolumeOptions.h"

@@ -3,8 +3,9 @@
 #include <memory>
 
 #include <vdbhatch/Error.h>
-#include <vdbhatch/KernelChoice.h>
-#include <vdbhatch/StatisticsHierarchy.h>
+#include <vdbhatch/geometry/KernelChoice.h>
+#include <vdbhatch/hierarchy/StatisticsHierarchy.h>
+#include <vdbhatch/util/Json.h>
 
 #include "Commands.h"
 #include "VolumeOptions.h"
@@ -43,22 +44,26 @@ Runner addStatsCommand(CLI::App& cmd) {
         const auto& k = h.curvatureQuantizer();
         const double volumeBytes = double(volume.grid->tree().memUsage());
         if (o->json) {
-            std::printf("{\"volume\": \"%s\", \"kernel\": \"%s\", \"build_seconds\": %.4f, "
-                        "\"memory_bytes\": %zu, \"volume_memory_bytes\": %.0f, "
-                        "\"value_range\": [%.9g, %.9g], \"value_step\": %.9g, "
-                        "\"max_gradient\": %.9g, \"gradient_step\": %.9g, "
-                        "\"max_mean_curvature\": %.9g, \"curvature_step\": %.9g, \"levels\": [",
-                        o->volume.path.c_str(), kernel.name().c_str(), seconds, h.memoryBytes(),
-                        volumeBytes, v.decode(0), v.decode(255), v.step, g.decode(255), g.step,
-                        k.decode(255), k.step);
+            Json j;
+            j["volume"] = o->volume.path;
+            j["kernel"] = kernel.name();
+            j["build_seconds"] = seconds;
+            j["memory_bytes"] = h.memoryBytes();
+            j["volume_memory_bytes"] = volume.grid->tree().memUsage();
+            j["value_range"] = {jsonNumber(v.decode(0)), jsonNumber(v.decode(255))};
+            j["value_step"] = jsonNumber(v.step);
+            j["max_gradient"] = jsonNumber(g.decode(255));
+            j["gradient_step"] = jsonNumber(g.step);
+            j["max_mean_curvature"] = jsonNumber(k.decode(255));
+            j["curvature_step"] = jsonNumber(k.step);
+            Json& levels = j["levels"] = Json::array();
             for (int l = 1; l <= h.levelCount(); ++l) {
-                std::printf("%s{\"level\": %d, \"cells_per_region\": %d, \"regions\": %llu, "
-                            "\"memory_bytes\": %zu}",
-                            l > 1 ? ", " : "", l, 1 << l,
-                            (unsigned long long)h.level(l).activeVoxelCount(),
-                            h.level(l).tree().memUsage());
+                levels.push_back({{"level", l},
+                                  {"cells_per_region", 1 << l},
+                                  {"regions", h.level(l).activeVoxelCount()},
+                                  {"memory_bytes", h.level(l).tree().memUsage()}});
             }
-            std::printf("]}\n");
+            std::printf("%s\n", j.dump().c_str());
             return;
         }
         std::printf("%s: statistics hierarchy with kernel %s, built in %.3f s\n",

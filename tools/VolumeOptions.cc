@@ -3,7 +3,8 @@
 #include <cstdio>
 #include <iostream>
 
-#include <vdbhatch/AtomicFile.h>
+#include <vdbhatch/io/VolumeFile.h>
+#include <vdbhatch/util/AtomicFile.h>
 #include <vdbhatch/Error.h>
 
 namespace vdbhatch::cli {
@@ -57,23 +58,6 @@ Volume VolumeOptions::load() const {
     return volume;
 }
 
-std::string jsonString(const std::string& s) {
-    std::string r = "\"";
-    for (char c : s) {
-        if (c == '"' || c == '\\') {
-            r += '\\';
-            r += c;
-        } else if (static_cast<unsigned char>(c) < 0x20) {
-            char buf[8];
-            std::snprintf(buf, sizeof(buf), "\\u%04x", c);
-            r += buf;
-        } else {
-            r += c;
-        }
-    }
-    return r + "\"";
-}
-
 void writeOutput(const std::string& path, const std::string& input,
                  const std::function<void(std::ostream&)>& write) {
     if (path.empty()) {
@@ -87,8 +71,8 @@ void writeOutput(const std::string& path, const std::string& input,
 
 void KernelOption::addTo(CLI::App& cmd, const std::string& byDefault) {
     cmd.add_option("--kernel", name,
-                   "derivative kernel: central|bspline|bspline-qi|catmull-rom|gauss:SIGMA (sigma "
-                   "in voxels, 0.5 to 4); default: " + byDefault + " (docs/CURVATURE.md)");
+                   "derivative kernel: " + kernelChoices("|") +
+                       " (sigma in voxels, 0.5 to 4); default: " + byDefault + " (docs/CURVATURE.md)");
 }
 
 std::optional<KernelSpec> KernelOption::parse() const {

@@ -9,8 +9,8 @@
 #include <iosfwd>
 #include <optional>
 
-#include <vdbhatch/Kernel.h>
-#include <vdbhatch/Volume.h>
+#include <vdbhatch/geometry/Kernel.h>
+#include <vdbhatch/io/VolumeFile.h>
 
 namespace vdbhatch::cli {
 
@@ -29,9 +29,6 @@ struct VolumeOptions {
     Volume load() const;
     LoadOptions loadOptions() const;
 };
-
-/// @a s as a JSON string literal, quoted and escaped.
-std::string jsonString(const std::string& s);
 
 /// Runs @a write on stdout when @a path is empty, otherwise on an AtomicFile at @a path (which
 /// must not be @a input), committed when @a write returns.

@@ -2,7 +2,7 @@
 // into hatching strokes. Errors map to documented exit codes.
 #include <iostream>
 
-#include <vdbhatch/AtomicFile.h>
+#include <vdbhatch/util/AtomicFile.h>
 #include <vdbhatch/Error.h>
 
 #include "App.h"

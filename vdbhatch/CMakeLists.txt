@@ -1,45 +1,73 @@
-add_library(vdbhatch
-    AtomicFile.cc
-    Camera.cc
-    Contours.cc
-    BulkCurvature.cc
-    Curvature.cc
-    CurvatureField.cc
-    DenseVolume.cc
-    DrawingWriter.cc
-    Derivatives.cc
-    Hatching.cc
-    Kernel.cc
-    KernelChoice.cc
-    LineDrawing.cc
-    Nrrd.cc
-    Occlusion.cc
-    Probe.cc
-    Raw.cc
-    SeedPlacer.cc
-    Shapes.cc
-    StatisticsHierarchy.cc
-    StrokeExport.cc
-    StrokeFile.cc
-    StrokeSet.cc
-    StrokeTracer.cc
+# The library, one folder per stage of the data flow (docs/ARCHITECTURE.md). Two targets:
+# vdbhatch (util, io, geometry, hierarchy, trace and the shared vocabulary at the top) and
+# vdbhatch_draw (draw), the only one that links Cairo.
+
+set(VDBHATCH_CORE_SOURCES
+    LineKind.cc
     Volume.cc
-)
+    util/AtomicFile.cc
+    util/Path.cc
+    io/DenseVolume.cc
+    io/Nrrd.cc
+    io/Raw.cc
+    io/VolumeFile.cc
+    geometry/BulkCurvature.cc
+    geometry/Curvature.cc
+    geometry/Derivatives.cc
+    geometry/Kernel.cc
+    geometry/KernelChoice.cc
+    geometry/Probe.cc
+    geometry/Shapes.cc
+    hierarchy/SeedPlacer.cc
+    hierarchy/StatisticsHierarchy.cc
+    trace/CurvatureField.cc
+    trace/Hatching.cc
+    trace/StrokeExport.cc
+    trace/StrokeFile.cc
+    trace/StrokeSet.cc
+    trace/StrokeTracer.cc)
+set(VDBHATCH_DRAW_SOURCES
+    draw/Camera.cc
+    draw/Contours.cc
+    draw/DrawingWriter.cc
+    draw/LineDrawing.cc
+    draw/Occlusion.cc)
+# Headers only the library's own sources (and the in-tree programs) include: not installed.
+set(VDBHATCH_PRIVATE_HEADERS
+    util/Json.h
+    util/LittleEndian.h)
+
+# The one version: vdb_hatch --version, the stroke file's header and the installed package.
+configure_file(Version.h.in ${PROJECT_BINARY_DIR}/include/vdbhatch/Version.h @ONLY)
+
+
+add_library(vdbhatch ${VDBHATCH_CORE_SOURCES})
 add_library(vdbhatch::vdbhatch ALIAS vdbhatch)
 target_include_directories(vdbhatch PUBLIC
     $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}>
+    $<BUILD_INTERFACE:${PROJECT_BINARY_DIR}/include>
     $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
-find_package(glm REQUIRED)
+target_link_libraries(vdbhatch PUBLIC OpenVDB::openvdb TBB::tbb
+                      PRIVATE ZLIB::ZLIB nlohmann_json::nlohmann_json)
+target_compile_features(vdbhatch PUBLIC cxx_std_17)
+
 # Cairo writes the PDF and PNG drawings; an absolute library path exports cleanly.
 find_path(CAIRO_INCLUDE_DIR cairo.h PATH_SUFFIXES cairo REQUIRED)
 find_library(CAIRO_LIBRARY cairo REQUIRED)
-target_link_libraries(vdbhatch PUBLIC OpenVDB::openvdb TBB::tbb glm::glm PRIVATE ZLIB::ZLIB ${CAIRO_LIBRARY})
-target_include_directories(vdbhatch PRIVATE ${CAIRO_INCLUDE_DIR})
-target_compile_features(vdbhatch PUBLIC cxx_std_17)
+add_library(vdbhatch_draw ${VDBHATCH_DRAW_SOURCES})
+add_library(vdbhatch::draw ALIAS vdbhatch_draw)
+set_target_properties(vdbhatch_draw PROPERTIES EXPORT_NAME draw)
+target_link_libraries(vdbhatch_draw PUBLIC vdbhatch glm::glm PRIVATE ${CAIRO_LIBRARY})
+target_include_directories(vdbhatch_draw PRIVATE ${CAIRO_INCLUDE_DIR})
 
-file(GLOB VDBHATCH_HEADERS ${CMAKE_CURRENT_SOURCE_DIR}/*.h)
-install(TARGETS vdbhatch EXPORT vdbhatchTargets
+install(TARGETS vdbhatch vdbhatch_draw EXPORT vdbhatchTargets
     ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR}
     LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR})
-install(FILES ${VDBHATCH_HEADERS} DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/vdbhatch)
+foreach(stage . util io geometry hierarchy trace draw)
+    file(GLOB headers RELATIVE ${CMAKE_CURRENT_SOURCE_DIR} ${CMAKE_CURRENT_SOURCE_DIR}/${stage}/*.h)
+    list(REMOVE_ITEM headers ${VDBHATCH_PRIVATE_HEADERS})
+    install(FILES ${headers} DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/vdbhatch/${stage})
+endforeach()
+install(FILES ${PROJECT_BINARY_DIR}/include/vdbhatch/Version.h
+        DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/vdbhatch)
 install(EXPORT vdbhatchTargets NAMESPACE vdbhatch:: DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/vdbhatch)

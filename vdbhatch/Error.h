@@ -8,7 +8,7 @@
 
 namespace vdbhatch {
 
-/// Exit codes of the programs, one per kind of failure (docs/CLI.md).
+/// Exit codes of the programs, one per kind of failure (docs/INPUT.md: errors and exit codes).
 enum class ErrorKind {
     Usage = 2,     ///< wrong options or arguments
     Input = 3,     ///< a file is missing, unreadable, malformed or not what was asked for

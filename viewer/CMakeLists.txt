@@ -1,7 +1,6 @@
 # vdb_hatch_view and the render library it shares with the headless tests and benchmarks.
 find_package(OpenGL REQUIRED COMPONENTS OpenGL EGL)
 find_package(glfw3 REQUIRED)
-find_package(glm REQUIRED)
 find_library(IMGUI_LIBRARY imgui REQUIRED)
 find_path(IMGUI_INCLUDE_DIR imgui.h PATH_SUFFIXES imgui REQUIRED)
 find_library(STB_LIBRARY stb REQUIRED)  # Debian's Dear ImGui uses the shared stb
@@ -21,9 +20,9 @@ add_custom_command(
 add_library(vdbhatch_render STATIC HeadlessContext.cc Renderer.cc ${SHADER_HEADER})
 target_include_directories(vdbhatch_render PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}
                            PRIVATE ${CMAKE_CURRENT_BINARY_DIR}/generated)
-target_link_libraries(vdbhatch_render PUBLIC vdbhatch glm::glm OpenGL::OpenGL OpenGL::EGL)
+target_link_libraries(vdbhatch_render PUBLIC vdbhatch_draw glm::glm OpenGL::OpenGL OpenGL::EGL)
 
 add_executable(vdb_hatch_view main.cc Window.cc)
 target_include_directories(vdb_hatch_view PRIVATE ${IMGUI_INCLUDE_DIR})
-target_link_libraries(vdb_hatch_view PRIVATE vdbhatch_render ${IMGUI_LIBRARY} ${STB_LIBRARY} glfw ${CMAKE_DL_LIBS})
+target_link_libraries(vdb_hatch_view PRIVATE vdbhatch_render nlohmann_json::nlohmann_json ${IMGUI_LIBRARY} ${STB_LIBRARY} glfw ${CMAKE_DL_LIBS})
 install(TARGETS vdb_hatch_view RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})

@@ -8,7 +8,7 @@
 #include <cmath>
 #include <cstring>
 
-#include <vdbhatch/AtomicFile.h>
+#include <vdbhatch/util/AtomicFile.h>
 #include <vdbhatch/Error.h>
 
 #include "Gl.h"
@@ -114,7 +114,7 @@ struct StrokeRange {
     std::size_t indexOffset;  // bytes
     NormalCone cone;
     glm::dvec3 anchor;
-    StrokeKind kind;
+    LineKind kind;
 };
 
 struct Renderer::Impl {
@@ -388,7 +388,7 @@ void Renderer::render(const Camera& camera, const RenderSettings& s, int width, 
         m.counts.clear();
         m.offsets.clear();
         for (const StrokeRange& r : m.strokes) {
-            if (r.kind == StrokeKind::Cross && !s.crossHatches) continue;
+            if (r.kind == LineKind::Cross && !s.crossHatches) continue;
             if (s.cull && r.cone.cosHalfAngle > -1.f) {
                 // Back-facing as a whole: every normal in the cone points away from the eye.
                 const glm::dvec3 v = glm::normalize(eye - r.anchor);

@@ -8,11 +8,11 @@
 #include <string>
 #include <vector>
 
-#include <vdbhatch/StrokeSet.h>
-#include <vdbhatch/StrokeTracer.h>
+#include <vdbhatch/trace/StrokeSet.h>
+#include <vdbhatch/trace/StrokeTracer.h>
 #include <vdbhatch/Volume.h>
 
-#include <vdbhatch/Camera.h>
+#include <vdbhatch/draw/Camera.h>
 
 namespace vdbhatch::view {
 

@@ -7,11 +7,11 @@
 #include <string>
 #include <vector>
 
-#include <vdbhatch/Hatching.h>
-#include <vdbhatch/StrokeSet.h>
+#include <vdbhatch/trace/Hatching.h>
+#include <vdbhatch/trace/StrokeSet.h>
 #include <vdbhatch/Volume.h>
 
-#include <vdbhatch/Camera.h>
+#include <vdbhatch/draw/Camera.h>
 #include "Renderer.h"
 
 namespace vdbhatch::view {

@@ -20,9 +20,10 @@
 #include <optional>
 #include <thread>
 
+#include <vdbhatch/io/VolumeFile.h>
 #include <vdbhatch/Error.h>
-#include <vdbhatch/KernelChoice.h>
-#include <vdbhatch/StrokeFile.h>
+#include <vdbhatch/geometry/KernelChoice.h>
+#include <vdbhatch/trace/StrokeFile.h>
 
 #include "ViewOptions.h"
 

@@ -8,12 +8,14 @@
 
 #include <openvdb/tools/Statistics.h>
 
-#include <vdbhatch/AtomicFile.h>
-#include <vdbhatch/DrawingWriter.h>
+#include <vdbhatch/io/VolumeFile.h>
+#include <vdbhatch/util/AtomicFile.h>
+#include <vdbhatch/draw/DrawingWriter.h>
 #include <vdbhatch/Error.h>
-#include <vdbhatch/KernelChoice.h>
-#include <vdbhatch/LineDrawing.h>
-#include <vdbhatch/StrokeFile.h>
+#include <vdbhatch/geometry/KernelChoice.h>
+#include <vdbhatch/draw/LineDrawing.h>
+#include <vdbhatch/trace/StrokeFile.h>
+#include <vdbhatch/util/Json.h>
 
 #include "Gl.h"
 #include "HeadlessContext.h"
@@ -60,7 +62,7 @@ void writeDrawingOfView(const std::string& path, const StrokeSet& strokes, const
     d.width = width;
     d.height = height;
     d.light = light;
-    d.crossHatches = crossHatches;
+    d.kinds[lineKindIndex(LineKind::Cross)] = crossHatches;
     d.volumeName = std::filesystem::path(volumePath).filename().string();
     const Drawing drawing = drawStrokes(strokes, volume, camera, d);
     AtomicFile file(path);
@@ -116,13 +118,20 @@ int renderHeadless(const ViewOptions& o) {
             retrace = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
             retraced = again.strokes.size();
         }
-        std::printf("{\"renderer\": \"%s\", \"mode\": \"%s\", \"size\": \"%dx%d\", \"strokes\": %zu, "
-                    "\"drawn_last\": %zu, \"frames\": %d, \"median_seconds\": %.5f, \"fps\": %.2f, "
-                    "\"brick\": \"%s\", \"retrace_seconds\": %.4f, \"retraced_strokes\": %zu}\n",
-                    context.description().c_str(), modeName(mode), w, h, strokes.strokes.size(),
-                    renderer.drawnStrokes(), o.benchFrames, seconds[seconds.size() / 2],
-                    1.0 / seconds[seconds.size() / 2], renderer.brickInfo().c_str(),
-                    std::isfinite(retrace) ? retrace : -1.0, retraced);
+        const double median = seconds[seconds.size() / 2];
+        Json j;
+        j["renderer"] = context.description();
+        j["mode"] = modeName(mode);
+        j["size"] = std::to_string(w) + "x" + std::to_string(h);
+        j["strokes"] = strokes.strokes.size();
+        j["drawn_last"] = renderer.drawnStrokes();
+        j["frames"] = o.benchFrames;
+        j["median_seconds"] = median;
+        j["fps"] = 1.0 / median;
+        j["brick"] = renderer.brickInfo();
+        j["retrace_seconds"] = std::isfinite(retrace) ? retrace : -1.0;
+        j["retraced_strokes"] = retraced;
+        std::printf("%s\n", j.dump().c_str());
     }
     if (!o.draw.empty()) {
         const openvdb::Vec3d light = o.light.size() == 3 ? openvdb::Vec3d(o.light[0], o.light[1], o.light[2])

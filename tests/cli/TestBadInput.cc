@@ -1,0 +1,116 @@
+// Bad input everywhere a file or option comes in, as docs/ROBUSTNESS.md lists it: one clear
+// message, the documented exit code, and no output file (the rows not already covered by the
+// reader and CLI suites).
+#include <gtest/gtest.h>
+
+#include <signal.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <thread>
+
+#include <vdbhatch/io/Nrrd.h>
+
+#include "TestUtil.h"
+
+namespace vdbhatch {
+namespace {
+
+using test::contains;
+using test::fileExists;
+using test::listDir;
+using test::readBytes;
+using test::runCli;
+
+class BadInput : public ::testing::Test {
+protected:
+    const std::string torus = test::torusScene().volume;
+    const std::string strokes = test::torusScene().strokes;
+};
+
+TEST_F(BadInput, UnwritableOutputLocationsExitFour) {
+    // /proc does not take new files even for root; a path under a regular file has no directory.
+    for (const std::string& out : {std::string("/proc/vdbhatch-test.strokes"), torus + "/x.strokes"}) {
+        const auto r = runCli("hatch " + torus + " --iso 0 -o " + out);
+        EXPECT_EQ(r.exitCode, 4) << out << ": " << r.output;
+        EXPECT_TRUE(contains(r.output, "vdb_hatch:")) << r.output;
+        EXPECT_FALSE(fileExists(out));
+    }
+    const auto e = runCli("export " + strokes + " -o /proc/vdbhatch-test.obj");
+    EXPECT_EQ(e.exitCode, 4) << e.output;
+}
+
+TEST_F(BadInput, HatchOnBadVolumesExitsThree) {
+    test::TempDir out;
+    test::writeFile(out.file("garbage.vdb"), "not a vdb at all, just text");
+    test::writeFile(out.file("huge.nrrd"), "NRRD0004\ntype: float\ndimension: 3\nsizes: 100000 100000 "
+                                           "100000\nencoding: raw\n\nabcd");
+    test::writeFile(out.file("short.raw"), std::string(100, '\1'));
+    const std::string o = " --iso 0 -o " + out.file("x.strokes");
+    for (const std::string& args :
+         {out.file("garbage.vdb") + o, out.file("huge.nrrd") + o,
+          out.file("short.raw") + " --dims 8 8 8" + o, torus + " --grid nosuchgrid" + o,
+          out.file("absent.vdb") + o}) {
+        const auto r = runCli("hatch " + args);
+        EXPECT_EQ(r.exitCode, 3) << args << ": " << r.output;
+        EXPECT_EQ(std::count(r.output.begin(), r.output.end(), '\n'), 1) << "one message: " << r.output;
+    }
+    EXPECT_FALSE(fileExists(out.file("x.strokes")));
+}
+
+TEST_F(BadInput, ExportOnTruncatedOrForeignFilesExitsThree) {
+    test::TempDir out;
+    const std::string bytes = readBytes(strokes);
+    test::writeFile(out.file("cut.strokes"), bytes.substr(0, bytes.size() - 100));
+    test::writeFile(out.file("empty.strokes"), "");
+    for (const std::string& in : {out.file("cut.strokes"), out.file("empty.strokes"), torus, out.path()}) {
+        const auto r = runCli("export " + in + " -o " + out.file("x.obj"));
+        EXPECT_EQ(r.exitCode, 3) << in << ": " << r.output;
+    }
+    EXPECT_FALSE(fileExists(out.file("x.obj")));
+}
+
+TEST_F(BadInput, InterruptRemovesTheTemporaryFile) {
+    // A volume big enough that writing its .vdb takes a while: import it, wait until the
+    // temporary output appears, interrupt, and expect it gone and exit code 130.
+    test::TempDir out;
+    DenseVolume d;
+    d.dims = {256, 256, 160};
+    d.values.resize(d.voxelCount());
+    for (std::size_t i = 0; i < d.values.size(); ++i) d.values[i] = float((i * 2654435761u) % 1000);
+    writeNrrd(out.file("big.nrrd"), d);
+    const pid_t pid = fork();
+    ASSERT_GE(pid, 0);
+    if (pid == 0) {
+        const std::string target = out.file("big.vdb");
+        execl(VDBHATCH_CLI, VDBHATCH_CLI, "import", out.file("big.nrrd").c_str(), "-o", target.c_str(),
+              static_cast<char*>(nullptr));
+        _exit(127);
+    }
+    bool sawTemporary = false;
+    const auto start = std::chrono::steady_clock::now();
+    while (!sawTemporary && std::chrono::steady_clock::now() - start < std::chrono::seconds(60)) {
+        for (const std::string& n : listDir(out.path())) sawTemporary |= n[0] == '.';
+        if (!sawTemporary) std::this_thread::sleep_for(std::chrono::microseconds(200));
+        int status;
+        if (waitpid(pid, &status, WNOHANG) == pid) {
+            GTEST_SKIP() << "the import finished before its temporary file was seen";
+        }
+    }
+    ASSERT_TRUE(sawTemporary);
+    kill(pid, SIGINT);
+    int status = 0;
+    ASSERT_EQ(waitpid(pid, &status, 0), pid);
+    if (WIFEXITED(status) && WEXITSTATUS(status) == 0) {
+        GTEST_SKIP() << "the import finished before the interrupt arrived";
+    }
+    EXPECT_TRUE(WIFEXITED(status) && WEXITSTATUS(status) == 130) << status;
+    for (const std::string& n : listDir(out.path())) {
+        EXPECT_NE(n[0], '.') << "temporary file left behind: " << n;
+        EXPECT_NE(n, "big.vdb");
+    }
+}
+
+}  // namespace
+}  // namespace vdbhatch

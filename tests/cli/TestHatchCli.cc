@@ -1,0 +1,109 @@
+// `vdb_hatch hatch` and `vdb_hatch export` as a user runs them.
+#include <gtest/gtest.h>
+
+#include <string>
+
+#include <vdbhatch/trace/StrokeFile.h>
+
+#include "TestUtil.h"
+
+namespace vdbhatch {
+namespace {
+
+using test::contains;
+using test::fileExists;
+using test::listDir;
+using test::readBytes;
+using test::runCli;
+
+class HatchCli : public ::testing::Test {
+protected:
+    const std::string torus = test::torusScene().volume;
+};
+
+TEST_F(HatchCli, WritesStrokesReportAndSummary) {
+    test::TempDir out;
+    const auto r = runCli("hatch " + torus + " --iso 0 -o " + out.file("t.strokes") +
+                          " --report " + out.file("r.json"));
+    ASSERT_EQ(r.exitCode, 0) << r.output;
+    EXPECT_TRUE(contains(r.output, "strokes ("));
+    EXPECT_TRUE(contains(r.output, "segments per stroke"));
+    EXPECT_TRUE(contains(r.output, "tracing"));
+    const StrokeSet set = readStrokeFile(out.file("t.strokes"));
+    EXPECT_GT(set.strokes.size(), 1000u);
+    const std::string report = readBytes(out.file("r.json"));
+    for (const char* key : {"\"strokes\"", "\"cross_hatches\"", "\"points\"", "\"bytes\"",
+                            "\"mean_segments_per_stroke\"", "\"hierarchy\"", "\"tracing\"",
+                            "\"write\"", "\"stops\""}) {
+        EXPECT_TRUE(contains(report, key)) << key;
+    }
+    EXPECT_TRUE(contains(report, "\"strokes\": " + std::to_string(set.strokes.size())));
+}
+
+TEST_F(HatchCli, SameFileForAnyThreadCount) {
+    test::TempDir out;
+    ASSERT_EQ(runCli("hatch " + torus + " --iso 0 --quiet --threads 1 -o " + out.file("1.strokes")).exitCode, 0);
+    ASSERT_EQ(runCli("hatch " + torus + " --iso 0 --quiet --threads 2 -o " + out.file("2.strokes")).exitCode, 0);
+    ASSERT_EQ(runCli("hatch " + torus + " --iso 0 --quiet -o " + out.file("n.strokes")).exitCode, 0);
+    EXPECT_EQ(readBytes(out.file("1.strokes")), readBytes(out.file("2.strokes")));
+    EXPECT_EQ(readBytes(out.file("1.strokes")), readBytes(out.file("n.strokes")));
+}
+
+TEST_F(HatchCli, NoCrossMeansNoCrossHatches) {
+    test::TempDir out;
+    ASSERT_EQ(runCli("hatch " + torus + " --iso 0 --quiet --no-cross -o " + out.file("t.strokes")).exitCode, 0);
+    EXPECT_EQ(readBytes(out.file("t.strokes")).substr(32, 8), std::string(8, '\0'));
+}
+
+TEST_F(HatchCli, BadOptionsFailBeforeAnyOutput) {
+    test::TempDir out;
+    const std::string o = " -o " + out.file("t.strokes");
+    for (const char* args :
+         {"--iso abc", "--iso nan", "--iso 0 --tolerance -1", "--iso 0 --max-length 0",
+          "--iso 0 --max-turn 200", "--iso 0 --kernel cubic", "--iso 0 --light 0 0 0",
+          "--iso 0 --orientation spiral", "--iso 0 --field fast", "--iso 0 --threads -2",
+          "--iso 0 --cross-length 2", "--iso 0 --bogus", "--iso 0 --min-step 3 --max-step 1",
+          "--iso 0 --max-length nan", "--iso 0 --min-relative-anisotropy 2"}) {
+        const auto r = runCli("hatch " + torus + " " + std::string(args) + o);
+        EXPECT_EQ(r.exitCode, 2) << args << ": " << r.output;
+        EXPECT_TRUE(listDir(out.path()).empty()) << args;
+    }
+    const auto sameReport = runCli("hatch " + torus + " --iso 0" + o + " --report " + out.file("t.strokes"));
+    EXPECT_EQ(sameReport.exitCode, 2) << sameReport.output;
+    EXPECT_TRUE(listDir(out.path()).empty());
+    const auto missing = runCli("hatch " + torus + " --iso 0 -o /nonexistent/dir/t.strokes");
+    EXPECT_EQ(missing.exitCode, 4) << missing.output;
+    const auto same = runCli("hatch " + torus + " --iso 0 -o " + torus);
+    EXPECT_EQ(same.exitCode, 2) << same.output;  // a usage error, as for every command
+    EXPECT_TRUE(fileExists(torus));
+}
+
+TEST_F(HatchCli, IsoOutsideTheDataWarnsAndWritesAnEmptyFile) {
+    test::TempDir out;
+    const auto r = runCli("hatch " + torus + " --iso 1000 -o " + out.file("t.strokes"));
+    ASSERT_EQ(r.exitCode, 0) << r.output;
+    EXPECT_TRUE(contains(r.output, "no seeds"));
+    EXPECT_TRUE(readStrokeFile(out.file("t.strokes")).strokes.empty());
+}
+
+TEST_F(HatchCli, ExportObjAndPly) {
+    test::TempDir out;
+    ASSERT_EQ(runCli("hatch " + torus + " --iso 0 --quiet -o " + out.file("t.strokes")).exitCode, 0);
+    const auto obj = runCli("export " + out.file("t.strokes") + " -o " + out.file("t.obj"));
+    ASSERT_EQ(obj.exitCode, 0) << obj.output;
+    EXPECT_TRUE(contains(readBytes(out.file("t.obj")), "\nl "));
+    ASSERT_EQ(runCli("export " + out.file("t.strokes") + " -o " + out.file("t.ply")).exitCode, 0);
+    EXPECT_EQ(readBytes(out.file("t.ply")).rfind("ply\nformat binary_little_endian 1.0\n", 0), 0u);
+    EXPECT_EQ(runCli("export " + out.file("t.strokes") + " -o " + out.file("t.svg")).exitCode, 2);
+    // A damaged stroke file: input error, and no output appears.
+    std::string bytes = readBytes(out.file("t.strokes"));
+    bytes[bytes.size() / 2] ^= 1;
+    test::writeFile(out.file("bad.strokes"), bytes);
+    const auto bad = runCli("export " + out.file("bad.strokes") + " -o " + out.file("bad.obj"));
+    EXPECT_EQ(bad.exitCode, 3);
+    EXPECT_TRUE(contains(bad.output, "checksum"));
+    EXPECT_FALSE(fileExists(out.file("bad.obj")));
+}
+
+}  // namespace
+}  // namespace vdbhatch

@@ -1,0 +1,207 @@
+// Grid statistics: every stored region bound against brute force on the same grid.
+#include <gtest/gtest.h>
+
+#include <openvdb/tools/Statistics.h>
+
+#include <cmath>
+#include <random>
+
+#include <vdbhatch/geometry/Curvature.h>
+#include <vdbhatch/geometry/Derivatives.h>
+#include <vdbhatch/geometry/Shapes.h>
+#include <vdbhatch/hierarchy/StatisticsHierarchy.h>
+#include <vdbhatch/io/VolumeFile.h>
+
+using namespace vdbhatch;
+using openvdb::Coord;
+
+namespace {
+
+/// Brute-force statistics of level-l region r: min/max over its corner voxels r 2^l ..
+/// (r+1) 2^l (read through an accessor, tiles and background included) and the largest
+/// |gradient| and |mean curvature| at those voxels that lie in leaves.
+RegionStats bruteForce(const Volume& v, const KernelSpec& k, int l, const Coord& r) {
+    RegionStats s;
+    s.minValue = std::numeric_limits<double>::infinity();
+    s.maxValue = -s.minValue;
+    auto acc = v.grid->getConstAccessor();
+    DerivativeSampler sampler(*v.grid, k);
+    const CurvatureOptions options = CurvatureOptions::forGrid(*v.grid);
+    const int size = 1 << l;
+    for (int x = 0; x <= size; ++x)
+        for (int y = 0; y <= size; ++y)
+            for (int z = 0; z <= size; ++z) {
+                const Coord c(r[0] * size + x, r[1] * size + y, r[2] * size + z);
+                const double value = acc.getValue(c);
+                s.minValue = std::min(s.minValue, value);
+                s.maxValue = std::max(s.maxValue, value);
+                if (!acc.probeConstLeaf(c)) continue;
+                const Derivatives d = sampler.atIndex(c.asVec3d());
+                Derivatives w = d;
+                sampler.map().toWorld(w);
+                s.maxGradient = std::max(s.maxGradient, w.gradient.length());
+                const CurvatureValues cv = principalCurvatureValues(w, v.polarity, options);
+                s.maxMeanCurvature = std::max(s.maxMeanCurvature, std::abs(cv.meanCurvature()));
+            }
+    return s;
+}
+
+/// Checks every active region of every level (all of them at the finest levels of small
+/// grids, a deterministic sample of at most @a maxPerLevel otherwise).
+void checkAgainstBruteForce(const Volume& v, const KernelSpec& k, std::size_t maxPerLevel = 400) {
+    const StatisticsHierarchy h = StatisticsHierarchy::build(v, k);
+    ASSERT_GE(h.levelCount(), 1);
+    const double vstep = h.valueQuantizer().step, gstep = h.gradientQuantizer().step,
+                 kstep = h.curvatureQuantizer().step;
+    for (int l = 1; l <= h.levelCount(); ++l) {
+        const auto& level = h.level(l);
+        const std::size_t count = level.activeVoxelCount();
+        const std::size_t stride = std::max<std::size_t>(1, count / maxPerLevel);
+        std::size_t n = 0;
+        for (auto it = level.cbeginValueOn(); it; ++it, ++n) {
+            if (n % stride) continue;
+            const RegionStats got = h.decode(*it);
+            const RegionStats truth = bruteForce(v, k, l, it.getCoord());
+            const Coord c = it.getCoord();
+            SCOPED_TRACE("level " + std::to_string(l) + " region " + std::to_string(c[0]) + " " +
+                         std::to_string(c[1]) + " " + std::to_string(c[2]));
+            // Conservative: never tighter than the data, and within one step (plus the
+            // derivative paths' 1e-9 agreement) of it.
+            EXPECT_LE(got.minValue, truth.minValue);
+            EXPECT_GE(got.maxValue, truth.maxValue);
+            EXPECT_GT(got.minValue, truth.minValue - vstep * 1.000001);
+            EXPECT_LT(got.maxValue, truth.maxValue + vstep * 1.000001);
+            EXPECT_GE(got.maxGradient, truth.maxGradient * (1 - 1e-6) - 1e-9);
+            EXPECT_LT(got.maxGradient, truth.maxGradient + gstep * 1.000001 + 1e-9);
+            EXPECT_GE(got.maxMeanCurvature, truth.maxMeanCurvature * (1 - 1e-6) - 1e-9);
+            EXPECT_LT(got.maxMeanCurvature, truth.maxMeanCurvature + kstep * 1.000001 + 1e-9);
+            if (::testing::Test::HasFailure()) return;
+        }
+    }
+}
+
+Volume denseRandom(std::size_t nx, std::size_t ny, std::size_t nz, unsigned seed) {
+    DenseVolume d;
+    d.dims = {nx, ny, nz};
+    d.values.resize(d.voxelCount());
+    std::mt19937 rng(seed);
+    std::uniform_int_distribution<int> u(0, 255);
+    for (float& v : d.values) v = float(u(rng));
+    Volume v;
+    v.grid = gridFromDense(d, 0.0f);
+    v.polarity = Polarity::Density;
+    return v;
+}
+
+}  // namespace
+
+TEST(TestStatistics, QuantizerIsConservative) {
+    const Quantizer q(-3.0, 7.0);
+    std::mt19937 rng(5);
+    std::uniform_real_distribution<double> u(-3.0, 7.0);
+    for (int i = 0; i < 10000; ++i) {
+        const double v = u(rng);
+        EXPECT_LE(q.decode(q.down(v)), v);
+        EXPECT_GE(q.decode(q.up(v)), v);
+        EXPECT_LT(v - q.decode(q.down(v)), q.step * 1.000001);
+        EXPECT_LT(q.decode(q.up(v)) - v, q.step * 1.000001);
+    }
+    EXPECT_EQ(q.down(-3.0), 0);
+    EXPECT_EQ(q.up(7.0), 255);
+    // A constant range still encodes.
+    const Quantizer flat(2.0, 2.0);
+    EXPECT_LE(flat.decode(flat.down(2.0)), 2.0);
+    EXPECT_GE(flat.decode(flat.up(2.0)), 2.0);
+}
+
+TEST(TestStatistics, MergeTakesMinAndMaxima) {
+    const auto a = StatisticsHierarchy::pack(10, 20, 30, 40);
+    const auto b = StatisticsHierarchy::pack(5, 25, 3, 50);
+    EXPECT_EQ(StatisticsHierarchy::merge(a, b), StatisticsHierarchy::pack(5, 25, 30, 50));
+}
+
+// Random 8-bit data with odd sizes (not multiples of 8): every region of every level.
+TEST(TestStatistics, RandomOddSizedVolume) {
+    checkAgainstBruteForce(denseRandom(13, 7, 5, 1), KernelSpec::parse("bspline"), 100000);
+    checkAgainstBruteForce(denseRandom(21, 9, 17, 2), KernelSpec::parse("central"), 100000);
+}
+
+TEST(TestStatistics, LevelSetSphere) {
+    Shape sphere;
+    sphere.radius = 9.0;
+    const Volume v{makeLevelSet(sphere), "sphere", Polarity::LevelSet};
+    checkAgainstBruteForce(v, KernelSpec::parse("bspline"));
+}
+
+TEST(TestStatistics, FogTorus) {
+    Shape torus;
+    torus.major = 10.0;
+    torus.minor = 4.0;
+    const Volume v{makeDensity8(torus), "torus", Polarity::Density};
+    checkAgainstBruteForce(v, KernelSpec::parse("gauss:1"));
+}
+
+// Tiles and inactive regions: a constant active tile beside voxel data, and background gaps.
+TEST(TestStatistics, SparseGridWithTiles) {
+    auto grid = openvdb::FloatGrid::create(0.0f);
+    grid->tree().addTile(1, Coord(0), 100.0f, true);  // an 8^3 active tile
+    grid->tree().setValue(Coord(8, 3, 3), 200.0f);    // a leaf beside it
+    grid->tree().setValue(Coord(40, 40, 40), 50.0f);  // far away, alone
+    const Volume v{grid, "sparse", Polarity::Density};
+    checkAgainstBruteForce(v, KernelSpec::parse("bspline"), 100000);
+    // The region between the tile (100) and the voxel (200) holds both values.
+    const StatisticsHierarchy h = StatisticsHierarchy::build(v, KernelSpec::parse("bspline"));
+    RegionStats s;
+    ASSERT_TRUE(h.region(1, Coord(3, 1, 1), s));  // voxels 6..8: tile and leaf
+    EXPECT_LE(s.minValue, 0.0 + 1e-9);            // the leaf's inactive voxels are background
+    EXPECT_GE(s.maxValue, 200.0);
+    EXPECT_TRUE(s.mayContain(150.0));
+}
+
+TEST(TestStatistics, SingleVoxel) {
+    auto grid = openvdb::FloatGrid::create(0.0f);
+    grid->tree().setValue(Coord(-5, 2, 9), 1.0f);
+    const Volume v{grid, "one", Polarity::Density};
+    checkAgainstBruteForce(v, KernelSpec::parse("bspline"), 100000);
+    const StatisticsHierarchy h = StatisticsHierarchy::build(v, KernelSpec::parse("bspline"));
+    // The top level is a handful of regions at most.
+    EXPECT_LE(h.level(h.levelCount()).activeVoxelCount(), 8u);
+}
+
+TEST(TestStatistics, EmptyGrid) {
+    const Volume v{openvdb::FloatGrid::create(0.0f), "empty", Polarity::Density};
+    const StatisticsHierarchy h = StatisticsHierarchy::build(v, KernelSpec::parse("bspline"));
+    EXPECT_EQ(h.levelCount(), 1);
+    EXPECT_EQ(h.level(1).activeVoxelCount(), 0u);
+    RegionStats s;
+    EXPECT_FALSE(h.region(1, Coord(0), s));
+}
+
+// Work follows the active region: a small shape far from the origin in a huge index space
+// builds as quickly, and with as many regions, as the same shape at the origin.
+TEST(TestStatistics, FarFromOriginMatchesNear) {
+    Shape near, far;
+    near.radius = far.radius = 6.0;
+    far.center = openvdb::Vec3d(1e5, -2e5, 3e5);
+    const Volume a{makeLevelSet(near), "near", Polarity::LevelSet};
+    const Volume b{makeLevelSet(far), "far", Polarity::LevelSet};
+    const auto ha = StatisticsHierarchy::build(a, KernelSpec::parse("bspline"));
+    const auto hb = StatisticsHierarchy::build(b, KernelSpec::parse("bspline"));
+    EXPECT_EQ(ha.level(1).activeVoxelCount(), hb.level(1).activeVoxelCount());
+    checkAgainstBruteForce(b, KernelSpec::parse("bspline"), 200);
+}
+
+// The same input gives the same hierarchy, value for value, for any thread count.
+TEST(TestStatistics, Deterministic) {
+    const Volume v = denseRandom(40, 33, 19, 3);
+    const auto a = StatisticsHierarchy::build(v, KernelSpec::parse("bspline"));
+    const auto b = StatisticsHierarchy::build(v, KernelSpec::parse("bspline"));
+    ASSERT_EQ(a.levelCount(), b.levelCount());
+    for (int l = 1; l <= a.levelCount(); ++l) {
+        ASSERT_EQ(a.level(l).activeVoxelCount(), b.level(l).activeVoxelCount());
+        auto bacc = b.level(l).getConstAccessor();
+        for (auto it = a.level(l).cbeginValueOn(); it; ++it) {
+            EXPECT_EQ(*it, bacc.getValue(it.getCoord()));
+        }
+    }
+}

@@ -1,0 +1,480 @@
+// Loading volumes for the pipeline: every shared NRRD and .vdb file, grid selection by name,
+// polarity, masking of NaN/Inf, dense-to-sparse conversion, and writing .vdb files safely.
+#include <gtest/gtest.h>
+#include <openvdb/tools/LevelSetSphere.h>
+
+#include <algorithm>
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <limits>
+#include <map>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include "TestUtil.h"
+#include <vdbhatch/Error.h>
+#include <vdbhatch/io/Nrrd.h>
+#include <vdbhatch/io/VolumeFile.h>
+
+namespace vdbhatch {
+namespace {
+
+using test::listDir;
+using test::readBytes;
+using test::errorMessage;
+using test::contains;
+
+namespace fs = std::filesystem;
+
+/// Files with @a ext in @a dir of the shared data, sorted; empty when the data is absent.
+std::vector<std::string> sharedFiles(const std::string& dir, const std::string& ext) {
+    std::vector<std::string> out;
+    const std::string root = test::sharedDataDir();
+    if (root.empty() || !fs::is_directory(root + "/" + dir)) return out;
+    for (const auto& e : fs::directory_iterator(root + "/" + dir)) {
+        if (e.path().extension() == ext) out.push_back(e.path().string());
+    }
+    std::sort(out.begin(), out.end());
+    return out;
+}
+
+std::string sharedVdb(const std::string& name) {
+    const std::string root = test::sharedDataDir();
+    return root.empty() ? std::string() : root + "/vdb/" + name;
+}
+
+
+
+/// Writes grids of any types with OpenVDB itself, as other tools would.
+void writeGrids(const std::string& path, const openvdb::GridPtrVec& grids) {
+    openvdb::io::File file(path);
+    file.write(grids);
+    file.close();
+}
+
+
+
+#define SKIP_WITHOUT_SHARED_DATA() \
+    if (test::sharedDataDir().empty()) GTEST_SKIP() << "no shared data folder"
+
+/// 13 x 7 x 5 voxels, a third of them at @a background, the rest distinct.
+DenseVolume oddDense(float background) {
+    DenseVolume d;
+    d.dims = {13, 7, 5};
+    d.spacing = {0.5, 2.0, 1.25};
+    d.origin = {1.0, -2.0, 3.5};
+    d.values.resize(d.voxelCount());
+    for (std::size_t k = 0; k < 5; ++k)
+        for (std::size_t j = 0; j < 7; ++j)
+            for (std::size_t i = 0; i < 13; ++i) {
+                const bool bg = (i + 2 * j + 3 * k) % 3 == 0;
+                d.at(i, j, k) =
+                    bg ? background : float(i) * 100.f + float(j) * 10.f + float(k) - 250.f;
+            }
+    return d;
+}
+
+class TestVolume : public ::testing::Test {
+protected:
+    void SetUp() override { initialize(); }
+    test::TempDir mDir;
+};
+
+TEST_F(TestVolume, EverySharedNrrdLoadsAsDensity) {
+    const auto files = sharedFiles("volumes", ".nrrd");
+    if (files.empty()) GTEST_SKIP() << "no shared volumes";
+    // From shared/data/README.md.
+    const std::map<std::string, std::pair<openvdb::Coord, openvdb::Vec3d>> expected = {
+        {"blunt_fin.nrrd", {openvdb::Coord(256, 128, 64), openvdb::Vec3d(1, 0.75, 1)}},
+        {"tooth.nrrd", {openvdb::Coord(103, 94, 161), openvdb::Vec3d(1, 1, 1)}},
+        {"silicium.nrrd", {openvdb::Coord(98, 34, 34), openvdb::Vec3d(1, 1, 1)}},
+        {"shockwave.nrrd", {openvdb::Coord(64, 64, 512), openvdb::Vec3d(1, 1, 1)}},
+        {"bucky.nrrd", {openvdb::Coord(32, 32, 32), openvdb::Vec3d(1, 1, 1)}},
+    };
+    for (const std::string& path : files) {
+        SCOPED_TRACE(path);
+        const Volume v = loadVolume(path);
+        ASSERT_TRUE(v.grid);
+        EXPECT_GT(v.grid->activeVoxelCount(), 0u);
+        EXPECT_EQ(v.polarity, Polarity::Density);
+        EXPECT_EQ(v.maskedVoxels, 0u);
+        EXPECT_TRUE(v.grid->transform().isLinear());
+        const auto bbox = v.grid->evalActiveVoxelBoundingBox();
+        EXPECT_GE(bbox.min().x(), 0);
+        EXPECT_GE(bbox.min().y(), 0);
+        EXPECT_GE(bbox.min().z(), 0);
+        const auto it = expected.find(fs::path(path).filename().string());
+        if (it == expected.end()) continue;
+        const openvdb::Coord dims = it->second.first;
+        const openvdb::Vec3d spacing = it->second.second;
+        EXPECT_LT(bbox.max().x(), dims.x());
+        EXPECT_LT(bbox.max().y(), dims.y());
+        EXPECT_LT(bbox.max().z(), dims.z());
+        const openvdb::Vec3d vs = v.grid->voxelSize();
+        for (int a = 0; a < 3; ++a) EXPECT_DOUBLE_EQ(vs[a], spacing[a]) << a;
+        // Voxel (i, j, k) sits at (i*sx, j*sy, k*sz): no half-voxel shift.
+        const openvdb::Vec3d w = v.grid->indexToWorld(openvdb::Coord(4, 8, 2));
+        EXPECT_DOUBLE_EQ(w.x(), 4 * spacing[0]);
+        EXPECT_DOUBLE_EQ(w.y(), 8 * spacing[1]);
+        EXPECT_DOUBLE_EQ(w.z(), 2 * spacing[2]);
+    }
+}
+
+TEST_F(TestVolume, SharedNrrdValuesMatchTheDenseFile) {
+    SKIP_WITHOUT_SHARED_DATA();
+    const std::string path = test::sharedDataDir() + "/volumes/bucky.nrrd";
+    if (!test::fileExists(path)) GTEST_SKIP() << "no bucky.nrrd";
+    const DenseVolume dense = readNrrd(path);
+    const Volume v = loadVolume(path);
+    auto acc = v.grid->getConstAccessor();
+    for (std::size_t k = 0; k < dense.dims[2]; ++k)
+        for (std::size_t j = 0; j < dense.dims[1]; ++j)
+            for (std::size_t i = 0; i < dense.dims[0]; ++i) {
+                const openvdb::Coord c{int(i), int(j), int(k)};
+                ASSERT_EQ(acc.getValue(c), dense.at(i, j, k)) << c;
+            }
+}
+
+TEST_F(TestVolume, EverySharedVdbLoadsExceptTheVelocityField) {
+    const auto files = sharedFiles("vdb", ".vdb");
+    if (files.empty()) GTEST_SKIP() << "no shared .vdb files";
+    for (const std::string& path : files) {
+        SCOPED_TRACE(path);
+        if (fs::path(path).filename() == "zeno_vel_bound.vdb") {
+            const std::string msg = errorMessage([&] { loadVolume(path); }, ErrorKind::Input);
+            EXPECT_TRUE(contains(msg, path));
+            EXPECT_TRUE(contains(msg, "vec3s"));
+            EXPECT_TRUE(contains(msg, "'vel'"));
+            continue;
+        }
+        const Volume v = loadVolume(path);
+        ASSERT_TRUE(v.grid);
+        EXPECT_GT(v.grid->activeVoxelCount(), 0u);
+        EXPECT_EQ(v.name, v.grid->getName());
+        const bool levelSet = v.grid->getGridClass() == openvdb::GRID_LEVEL_SET;
+        EXPECT_EQ(v.polarity, levelSet ? Polarity::LevelSet : Polarity::Density);
+    }
+}
+
+TEST_F(TestVolume, VelocityFieldByNameIsRefusedNamingItsType) {
+    SKIP_WITHOUT_SHARED_DATA();
+    LoadOptions o;
+    o.gridName = "vel";
+    const std::string path = sharedVdb("zeno_vel_bound.vdb");
+    const std::string msg = errorMessage([&] { loadVolume(path, o); }, ErrorKind::Input);
+    EXPECT_TRUE(contains(msg, path));
+    EXPECT_TRUE(contains(msg, "vec3s"));
+}
+
+TEST_F(TestVolume, UnnamedZenoGridsLoadByDefault) {
+    SKIP_WITHOUT_SHARED_DATA();
+    for (const std::string name : {"zeno_sphere.vdb", "zeno_res.vdb"}) {
+        SCOPED_TRACE(name);
+        const Volume v = loadVolume(sharedVdb(name));
+        ASSERT_TRUE(v.grid);
+        EXPECT_EQ(v.name, "");
+        EXPECT_EQ(v.polarity, Polarity::LevelSet);
+        EXPECT_GT(v.grid->activeVoxelCount(), 0u);
+    }
+}
+
+TEST_F(TestVolume, PolarityFollowsTheGridClass) {
+    SKIP_WITHOUT_SHARED_DATA();
+    const std::map<std::string, Polarity> expected = {
+        {"openvdb_cube.vdb", Polarity::LevelSet}, {"openvdb_icosahedron.vdb", Polarity::LevelSet},
+        {"zeno_sphere.vdb", Polarity::LevelSet},  {"elyg_fogTommy.vdb", Polarity::Density},
+        {"elyg_pyro.vdb", Polarity::Density},
+    };
+    for (const auto& [name, polarity] : expected) {
+        EXPECT_EQ(loadVolume(sharedVdb(name)).polarity, polarity) << name;
+    }
+    LoadOptions o;
+    o.polarity = Polarity::Density;
+    EXPECT_EQ(loadVolume(sharedVdb("zeno_sphere.vdb"), o).polarity, Polarity::Density);
+}
+
+TEST_F(TestVolume, GridByName) {
+    SKIP_WITHOUT_SHARED_DATA();
+    LoadOptions o;
+    o.gridName = "ls_icosahedron";
+    const Volume v = loadVolume(sharedVdb("openvdb_icosahedron.vdb"), o);
+    EXPECT_EQ(v.name, "ls_icosahedron");
+
+    o.gridName = "density";
+    const std::string path = sharedVdb("openvdb_icosahedron.vdb");
+    const std::string msg = errorMessage([&] { loadVolume(path, o); }, ErrorKind::Input);
+    EXPECT_TRUE(contains(msg, path));
+    EXPECT_TRUE(contains(msg, "'density' not found"));
+    EXPECT_TRUE(contains(msg, "'ls_icosahedron'"));
+}
+
+TEST_F(TestVolume, MissingGridNameListsEveryGridInTheFile) {
+    auto a = openvdb::FloatGrid::create(0.0f);
+    a->setName("alpha");
+    a->tree().setValue(openvdb::Coord(1, 2, 3), 1.0f);
+    auto b = openvdb::DoubleGrid::create(0.0);
+    b->setName("beta");
+    b->tree().setValue(openvdb::Coord(0), 2.0);
+    auto c = openvdb::Vec3SGrid::create();
+    c->setName("gamma");
+    const std::string path = mDir.file("three.vdb");
+    writeGrids(path, {a, b, c});
+
+    LoadOptions o;
+    o.gridName = "delta";
+    const std::string msg = errorMessage([&] { loadVolume(path, o); }, ErrorKind::Input);
+    EXPECT_TRUE(contains(msg, path));
+    for (const char* name : {"'delta'", "'alpha'", "'beta'", "'gamma'"}) {
+        EXPECT_TRUE(contains(msg, name));
+    }
+    o.gridName = "beta";
+    const Volume v = loadVolume(path, o);
+    EXPECT_EQ(v.name, "beta");
+    EXPECT_EQ(v.grid->tree().getValue(openvdb::Coord(0)), 2.0f);
+}
+
+TEST_F(TestVolume, NonFiniteVoxelsAreMaskedAndCounted) {
+    auto grid = openvdb::FloatGrid::create(-1.0f);
+    grid->setName("nan");
+    const float nan = std::numeric_limits<float>::quiet_NaN();
+    const float inf = std::numeric_limits<float>::infinity();
+    grid->tree().setValue(openvdb::Coord(0, 0, 0), nan);
+    grid->tree().setValue(openvdb::Coord(1, 0, 0), inf);
+    grid->tree().setValue(openvdb::Coord(2, 0, 0), -inf);
+    grid->tree().setValue(openvdb::Coord(3, 0, 0), 5.0f);
+    // A NaN tile of a whole leaf: 8^3 voxels.
+    grid->tree().addTile(1, openvdb::Coord(64, 64, 64), nan, true);
+    const std::string path = mDir.file("nan.vdb");
+    writeVdb(path, grid);
+
+    const Volume v = loadVolume(path);
+    EXPECT_EQ(v.maskedVoxels, 3u + 512u);
+    auto acc = v.grid->getConstAccessor();
+    for (const openvdb::Coord& c : {openvdb::Coord(0, 0, 0), openvdb::Coord(1, 0, 0),
+                                    openvdb::Coord(2, 0, 0), openvdb::Coord(67, 70, 65)}) {
+        EXPECT_EQ(acc.getValue(c), -1.0f) << c;
+    }
+    EXPECT_EQ(acc.getValue(openvdb::Coord(3, 0, 0)), 5.0f);
+    for (auto it = v.grid->cbeginValueAll(); it; ++it) ASSERT_TRUE(std::isfinite(*it));
+}
+
+TEST_F(TestVolume, NonFiniteNrrdVoxelsBecomeTheSmallestValue) {
+    DenseVolume d;
+    d.dims = {3, 2, 1};
+    d.values = {4.0f, std::numeric_limits<float>::quiet_NaN(),
+                2.0f, std::numeric_limits<float>::infinity(),
+                7.0f, 3.0f};
+    const std::string path = mDir.file("nan.nrrd");
+    writeNrrd(path, d);
+    const Volume v = loadVolume(path);
+    EXPECT_EQ(v.maskedVoxels, 2u);
+    EXPECT_EQ(v.grid->background(), 2.0f);
+    auto acc = v.grid->getConstAccessor();
+    EXPECT_EQ(acc.getValue(openvdb::Coord(1, 0, 0)), 2.0f);
+    EXPECT_EQ(acc.getValue(openvdb::Coord(0, 1, 0)), 2.0f);
+    EXPECT_EQ(acc.getValue(openvdb::Coord(1, 1, 0)), 7.0f);
+}
+
+TEST_F(TestVolume, GridFromDenseKeepsEveryValueOfAnOddSizedVolume) {
+    const float bg = 0.0f;
+    const DenseVolume d = oddDense(bg);
+    const auto grid = gridFromDense(d, bg);
+    ASSERT_TRUE(grid);
+    EXPECT_EQ(grid->background(), bg);
+    auto acc = grid->getConstAccessor();
+    std::size_t active = 0;
+    for (std::size_t k = 0; k < d.dims[2]; ++k)
+        for (std::size_t j = 0; j < d.dims[1]; ++j)
+            for (std::size_t i = 0; i < d.dims[0]; ++i) {
+                const openvdb::Coord c{int(i), int(j), int(k)};
+                EXPECT_EQ(acc.getValue(c), d.at(i, j, k)) << c;
+                EXPECT_EQ(acc.isValueOn(c), d.at(i, j, k) != bg) << c;
+                active += d.at(i, j, k) != bg;
+            }
+    EXPECT_EQ(grid->activeVoxelCount(), active);
+    // Nothing outside the box.
+    for (const openvdb::Coord& c : {openvdb::Coord(13, 0, 0), openvdb::Coord(0, 7, 0),
+                                    openvdb::Coord(0, 0, 5), openvdb::Coord(-1, 0, 0)}) {
+        EXPECT_EQ(acc.getValue(c), bg) << c;
+        EXPECT_FALSE(acc.isValueOn(c)) << c;
+    }
+    EXPECT_EQ(grid->evalActiveVoxelBoundingBox(),
+              openvdb::CoordBBox(openvdb::Coord(0), openvdb::Coord(12, 6, 4)));
+    // World = origin + index * spacing.
+    const openvdb::Vec3d w = grid->indexToWorld(openvdb::Coord(12, 6, 4));
+    EXPECT_DOUBLE_EQ(w.x(), 1.0 + 12 * 0.5);
+    EXPECT_DOUBLE_EQ(w.y(), -2.0 + 6 * 2.0);
+    EXPECT_DOUBLE_EQ(w.z(), 3.5 + 4 * 1.25);
+}
+
+TEST_F(TestVolume, GridFromDenseKeepsConstantRegionsAndNonZeroBackground) {
+    DenseVolume d;
+    d.dims = {20, 17, 9};
+    d.values.assign(d.voxelCount(), 7.5f);  // whole leaves of one non-background value
+    d.at(19, 16, 8) = -3.0f;
+    d.at(0, 0, 0) = 10.0f;  // background
+    const auto grid = gridFromDense(d, 10.0f);
+    auto acc = grid->getConstAccessor();
+    for (std::size_t k = 0; k < d.dims[2]; ++k)
+        for (std::size_t j = 0; j < d.dims[1]; ++j)
+            for (std::size_t i = 0; i < d.dims[0]; ++i) {
+                const openvdb::Coord c{int(i), int(j), int(k)};
+                ASSERT_EQ(acc.getValue(c), d.at(i, j, k)) << c;
+                ASSERT_EQ(acc.isValueOn(c), d.at(i, j, k) != 10.0f) << c;
+            }
+    EXPECT_EQ(grid->activeVoxelCount(), d.voxelCount() - 1);
+    EXPECT_EQ(acc.getValue(openvdb::Coord(20, 0, 0)), 10.0f);
+}
+
+TEST_F(TestVolume, WriteVdbThenLoadRoundTrips) {
+    const DenseVolume d = oddDense(0.0f);
+    auto grid = gridFromDense(d, 0.0f);
+    grid->setName("density");
+    const std::string path = mDir.file("rt.vdb");
+    writeVdb(path, grid);
+    EXPECT_EQ(listDir(mDir.path()), std::vector<std::string>{"rt.vdb"});
+
+    const Volume v = loadVolume(path);
+    EXPECT_EQ(v.name, "density");
+    EXPECT_EQ(v.polarity, Polarity::Density);
+    EXPECT_EQ(v.grid->activeVoxelCount(), grid->activeVoxelCount());
+    EXPECT_EQ(v.grid->transform(), grid->transform());
+    auto acc = v.grid->getConstAccessor();
+    for (std::size_t k = 0; k < d.dims[2]; ++k)
+        for (std::size_t j = 0; j < d.dims[1]; ++j)
+            for (std::size_t i = 0; i < d.dims[0]; ++i) {
+                const openvdb::Coord c{int(i), int(j), int(k)};
+                ASSERT_EQ(acc.getValue(c), d.at(i, j, k)) << c;
+            }
+    // A level-set class survives the trip and gives the level-set polarity.
+    grid->setGridClass(openvdb::GRID_LEVEL_SET);
+    writeVdb(path, grid);  // overwriting an output that is not the input is fine
+    EXPECT_EQ(loadVolume(path).polarity, Polarity::LevelSet);
+}
+
+TEST_F(TestVolume, WriteVdbRefusesToOverwriteItsInput) {
+    auto grid = gridFromDense(oddDense(0.0f), 0.0f);
+    const std::string path = mDir.file("in.vdb");
+    writeVdb(path, grid);
+    const std::string before = readBytes(path);
+    ASSERT_FALSE(before.empty());
+
+    auto other = openvdb::FloatGrid::create(1.0f);
+    for (const std::string& spelling : {path, mDir.path() + "/./in.vdb"}) {
+        const std::string msg =
+            errorMessage([&] { writeVdb(spelling, other, path); }, ErrorKind::Usage);
+        EXPECT_TRUE(contains(msg, "input"));
+    }
+    EXPECT_EQ(readBytes(path), before);
+    EXPECT_EQ(listDir(mDir.path()), std::vector<std::string>{"in.vdb"});
+}
+
+TEST_F(TestVolume, WriteVdbIntoMissingDirectoryIsAnOutputErrorAndLeavesNothing) {
+    auto grid = gridFromDense(oddDense(0.0f), 0.0f);
+    const std::string path = mDir.file("missing/out.vdb");
+    const std::string msg = errorMessage([&] { writeVdb(path, grid); }, ErrorKind::Output);
+    EXPECT_TRUE(contains(msg, path));
+    EXPECT_FALSE(test::fileExists(path));
+    EXPECT_TRUE(listDir(mDir.path()).empty());
+
+    fs::create_directory(mDir.file("adir"));
+    errorMessage([&] { writeVdb(mDir.file("adir"), grid); }, ErrorKind::Output);
+    EXPECT_EQ(listDir(mDir.path()), std::vector<std::string>{"adir"});
+}
+
+TEST_F(TestVolume, OtherScalarTypesAreConvertedToFloat) {
+    auto grid = openvdb::Int32Grid::create(0);
+    grid->setName("labels");
+    grid->tree().setValue(openvdb::Coord(1, 2, 3), 42);
+    grid->tree().setValue(openvdb::Coord(-5, 0, 9), -7);
+    grid->setTransform(openvdb::math::Transform::createLinearTransform(0.25));
+    const std::string path = mDir.file("int.vdb");
+    writeGrids(path, {grid});
+
+    const Volume v = loadVolume(path);
+    EXPECT_EQ(v.name, "labels");
+    EXPECT_EQ(v.grid->activeVoxelCount(), 2u);
+    EXPECT_EQ(v.grid->tree().getValue(openvdb::Coord(1, 2, 3)), 42.0f);
+    EXPECT_EQ(v.grid->tree().getValue(openvdb::Coord(-5, 0, 9)), -7.0f);
+    EXPECT_DOUBLE_EQ(v.grid->voxelSize()[0], 0.25);
+}
+
+// A double-precision level set keeps its interior as inactive tiles and voxels holding
+// -background; converted to float, the interior must stay negative, or the object turns
+// inside out (the value at the centre of a sphere reads +background, outside).
+TEST_F(TestVolume, DoubleLevelSetKeepsItsInsideNegative) {
+    auto sphere = openvdb::tools::createLevelSetSphere<openvdb::DoubleGrid>(
+        10.0, openvdb::Vec3d(0.0), 0.5, 3.0);
+    sphere->setName("sphere");
+    const std::string path = mDir.file("double.vdb");
+    writeGrids(path, {sphere});
+    ASSERT_LT(sphere->tree().getValue(openvdb::Coord(0)), 0.0);
+
+    const Volume v = loadVolume(path);
+    EXPECT_EQ(v.polarity, Polarity::LevelSet);
+    auto acc = v.grid->getConstAccessor();
+    EXPECT_LT(acc.getValue(openvdb::Coord(0)), 0.0f) << "centre of the sphere";
+    EXPECT_LT(acc.getValue(openvdb::Coord(15, 0, 0)), 0.0f) << "inside, off the band";
+    EXPECT_GT(acc.getValue(openvdb::Coord(30, 0, 0)), 0.0f) << "outside";
+}
+
+TEST_F(TestVolume, UnreadableFilesAreInputErrorsNamingThem) {
+    const std::string missing = mDir.file("absent.vdb");
+    EXPECT_TRUE(contains(errorMessage([&] { loadVolume(missing); }, ErrorKind::Input), missing));
+
+    const std::string garbage = mDir.file("garbage.vdb");
+    test::writeFile(garbage, "this is not a vdb file at all");
+    EXPECT_TRUE(contains(errorMessage([&] { loadVolume(garbage); }, ErrorKind::Input), garbage));
+
+    const std::string unknown = mDir.file("thing.xyz");
+    test::writeFile(unknown, "1234567");
+    EXPECT_TRUE(contains(errorMessage([&] { loadVolume(unknown); }, ErrorKind::Input), unknown));
+
+    const std::string raw = mDir.file("volume.raw");
+    test::writeFile(raw, "12345678");
+    EXPECT_TRUE(contains(errorMessage([&] { loadVolume(raw); }, ErrorKind::Usage), "--dims"));
+
+    // A real .vdb cut short.
+    auto grid = gridFromDense(oddDense(0.0f), 0.0f);
+    const std::string whole = mDir.file("whole.vdb");
+    writeVdb(whole, grid);
+    const std::string bytes = readBytes(whole);
+    const std::string cut = mDir.file("cut.vdb");
+    test::writeFile(cut, bytes.substr(0, bytes.size() / 2));
+    EXPECT_TRUE(contains(errorMessage([&] { loadVolume(cut); }, ErrorKind::Input), cut));
+}
+
+TEST_F(TestVolume, FrustumTransformsAreRefused) {
+    auto grid = openvdb::FloatGrid::create(0.0f);
+    grid->setName("frustum");
+    grid->tree().setValue(openvdb::Coord(1, 1, 1), 1.0f);
+    grid->setTransform(openvdb::math::Transform::createFrustumTransform(
+        openvdb::BBoxd(openvdb::Vec3d(0), openvdb::Vec3d(10)), 0.5, 2.0, 1.0));
+    ASSERT_FALSE(grid->transform().isLinear());
+    const std::string path = mDir.file("frustum.vdb");
+    writeGrids(path, {grid});
+    const std::string msg = errorMessage([&] { loadVolume(path); }, ErrorKind::Input);
+    EXPECT_TRUE(contains(msg, path));
+    EXPECT_TRUE(contains(msg, "frustum"));
+}
+
+TEST_F(TestVolume, RawThroughLoadOptions) {
+    const std::string path = mDir.file("v.bin");
+    test::writeFile(path, std::string("\x00\x10\x20\x30\x40\x50\x60\x70", 8));
+    LoadOptions o;
+    RawSpec raw;
+    raw.dims = {2, 2, 2};
+    raw.spacing = {1.0, 2.0, 3.0};
+    o.raw = raw;
+    const Volume v = loadVolume(path, o);
+    EXPECT_EQ(v.polarity, Polarity::Density);
+    EXPECT_EQ(v.grid->background(), 0.0f);
+    EXPECT_EQ(v.grid->activeVoxelCount(), 7u);
+    EXPECT_EQ(v.grid->tree().getValue(openvdb::Coord(1, 1, 1)), float(0x70));
+    EXPECT_DOUBLE_EQ(v.grid->voxelSize()[2], 3.0);
+}
+
+}  // namespace
+}  // namespace vdbhatch

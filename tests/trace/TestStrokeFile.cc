@@ -1,0 +1,226 @@
+// The stroke file: round trip within the stated quantization, and every corrupt or
+// truncated file refused with a clear message; OBJ and PLY exports.
+#include <gtest/gtest.h>
+
+#include <zlib.h>
+
+#include <cmath>
+#include <sstream>
+
+#include <vdbhatch/trace/Hatching.h>
+#include <vdbhatch/geometry/KernelChoice.h>
+#include <vdbhatch/geometry/Shapes.h>
+#include <vdbhatch/trace/StrokeExport.h>
+#include <vdbhatch/trace/StrokeFile.h>
+
+#include "TestUtil.h"
+
+using namespace vdbhatch;
+using openvdb::Vec3d;
+using test::contains;
+using test::errorMessage;
+
+namespace {
+
+const StrokeSet& torusStrokes() {
+    static const StrokeSet set = [] {
+        const Shape torus = Shape::parse("torus");
+        ShapeGridOptions g;
+        g.halfWidth = 5.0;
+        const Volume v{makeLevelSet(torus, g), "torus", Polarity::LevelSet};
+        HatchOptions o;
+        o.kernel = defaultKernel(v);
+        o.trace = TraceOptions::forVolume(v);
+        o.trace.maxSeeds = 800;
+        return hatchVolume(v, 0.0, o);
+    }();
+    return set;
+}
+
+std::vector<unsigned char> encoded() { return encodeStrokeFile(torusStrokes()); }
+
+std::string decodeError(std::vector<unsigned char> bytes) {
+    return errorMessage([&] { decodeStrokeFile(bytes.data(), bytes.size(), "test.strokes"); });
+}
+
+/// Recomputes the trailing CRC so a test reaches the checks behind it.
+void fixCrc(std::vector<unsigned char>& b) {
+    const std::uint32_t crc = static_cast<std::uint32_t>(crc32_z(0L, b.data(), b.size() - 4));
+    for (int i = 0; i < 4; ++i) b[b.size() - 4 + i] = static_cast<unsigned char>(crc >> (8 * i));
+}
+
+std::uint32_t headerBytes(const std::vector<unsigned char>& b) {
+    return b[12] | (b[13] << 8) | (b[14] << 16) | (std::uint32_t(b[15]) << 24);
+}
+
+}  // namespace
+
+TEST(TestStrokeFile, RoundTripWithinTheStatedQuantization) {
+    const StrokeSet& a = torusStrokes();
+    ASSERT_GT(a.strokes.size(), 500u);
+    const std::vector<unsigned char> bytes = encodeStrokeFile(a);
+    const StrokeSet b = decodeStrokeFile(bytes.data(), bytes.size(), "mem");
+    ASSERT_EQ(b.strokes.size(), a.strokes.size());
+    ASSERT_EQ(b.positions.size(), a.positions.size());
+    EXPECT_EQ(b.source.gridName, "torus");
+    EXPECT_EQ(b.source.iso, 0.0);
+    EXPECT_EQ(b.source.polarity, Polarity::LevelSet);
+    EXPECT_EQ(b.source.options, a.source.options);
+    EXPECT_TRUE(contains(b.source.options, "\"kernel\":\"bspline-qi\""));
+    EXPECT_EQ(b.source.indexBox, a.source.indexBox);
+    EXPECT_EQ(b.source.indexToWorld, a.source.indexToWorld);
+    EXPECT_EQ(b.crossCount(), a.crossCount());
+    const openvdb::BBoxd box = a.bounds();
+    const Vec3d quantum = (box.max() - box.min()) / 65535.0;
+    double worstNormal = 0.0;
+    for (std::size_t i = 0; i < a.positions.size(); ++i) {
+        for (int k = 0; k < 3; ++k) {
+            EXPECT_LE(std::abs(b.positions[i][k] - a.positions[i][k]), 0.5 * quantum[k] + 1e-9);
+        }
+        const double c = std::min(1.0, double(b.normals[i].dot(a.normals[i])));
+        worstNormal = std::max(worstNormal, std::acos(c) * 180.0 / M_PI);
+        EXPECT_LE(std::abs(b.texcoords[i] - a.texcoords[i]), 1.0 / 65535.0 + 1e-7);
+    }
+    EXPECT_LT(worstNormal, 0.12);
+    for (std::size_t s = 0; s < a.strokes.size(); ++s) {
+        EXPECT_EQ(b.strokes[s].first, a.strokes[s].first);
+        EXPECT_EQ(b.strokes[s].count, a.strokes[s].count);
+        EXPECT_EQ(b.strokes[s].kind, a.strokes[s].kind);
+        EXPECT_EQ(b.strokes[s].closed, a.strokes[s].closed);
+        // The stored cone holds the stored normals.
+        for (std::uint32_t i = 0; i < b.strokes[s].count; ++i) {
+            EXPECT_TRUE(b.strokes[s].cone.contains(b.normals[b.strokes[s].first + i]));
+        }
+    }
+}
+
+TEST(TestStrokeFile, EmptySetRoundTrips) {
+    StrokeSet empty;
+    empty.source.gridName = "nothing";
+    const auto bytes = encodeStrokeFile(empty);
+    const StrokeSet back = decodeStrokeFile(bytes.data(), bytes.size(), "mem");
+    EXPECT_TRUE(back.strokes.empty());
+    EXPECT_TRUE(back.positions.empty());
+    EXPECT_EQ(back.source.gridName, "nothing");
+}
+
+TEST(TestStrokeFile, TruncatedFilesAreRefused) {
+    const auto bytes = encoded();
+    for (std::size_t size : {std::size_t(0), std::size_t(7), std::size_t(100), std::size_t(267),
+                             std::size_t(headerBytes(bytes) + 10), bytes.size() / 2, bytes.size() - 1}) {
+        const std::vector<unsigned char> cut(bytes.begin(), bytes.begin() + size);
+        const std::string m = decodeError(cut);
+        EXPECT_TRUE(contains(m, "test.strokes")) << m;
+        if (size >= 8) {
+            EXPECT_TRUE(contains(m, "truncated")) << size << ": " << m;
+        }
+    }
+    auto longer = bytes;
+    longer.push_back(0);
+    EXPECT_TRUE(contains(decodeError(longer), "trailing bytes"));
+}
+
+TEST(TestStrokeFile, CorruptFilesAreRefused) {
+    const auto good = encoded();
+    {
+        auto b = good;
+        b[0] = 'X';
+        EXPECT_TRUE(contains(decodeError(b), "not a vdbhatch stroke file"));
+    }
+    {
+        auto b = good;
+        b[8] = 2;
+        EXPECT_TRUE(contains(decodeError(b), "version 2"));
+    }
+    {
+        auto b = good;
+        b[b.size() / 2] ^= 0x40;  // a flipped bit in the point data
+        EXPECT_TRUE(contains(decodeError(b), "checksum"));
+    }
+    {
+        auto b = good;
+        b[16] += 1;  // one stroke more than there is room for
+        EXPECT_TRUE(contains(decodeError(b), "truncated"));
+    }
+    {
+        auto b = good;  // header size not a multiple of 8
+        b[12] += 1;
+        fixCrc(b);
+        EXPECT_TRUE(contains(decodeError(b), "corrupt header"));
+    }
+    {
+        auto b = good;  // polarity 7
+        b[48] = 7;
+        fixCrc(b);
+        EXPECT_TRUE(contains(decodeError(b), "polarity"));
+    }
+    {
+        auto b = good;  // the second stroke starts past its place
+        const std::size_t at = headerBytes(b) + 16;
+        b[at] += 1;
+        fixCrc(b);
+        EXPECT_TRUE(contains(decodeError(b), "stroke 1 has points out of range"));
+    }
+    {
+        auto b = good;  // a kind that does not exist
+        b[headerBytes(b) + 6] = 9;
+        fixCrc(b);
+        EXPECT_TRUE(contains(decodeError(b), "unknown kind"));
+    }
+    {
+        auto b = good;  // cross-hatch count off by one
+        b[32] += 1;
+        fixCrc(b);
+        EXPECT_TRUE(contains(decodeError(b), "cross-hatch count"));
+    }
+    {
+        auto b = good;  // a NaN iso-value
+        for (int i = 0; i < 8; ++i) b[40 + i] = 0xff;
+        fixCrc(b);
+        EXPECT_TRUE(contains(decodeError(b), "non-finite"));
+    }
+}
+
+TEST(TestStrokeFile, MissingFileIsAnInputError) {
+    const std::string m = errorMessage([] { readStrokeFile("/nonexistent/x.strokes"); });
+    EXPECT_TRUE(contains(m, "cannot open"));
+}
+
+TEST(TestStrokeFile, ObjHasOneLinePerStrokeInOrder) {
+    const StrokeSet& set = torusStrokes();
+    std::ostringstream out;
+    writeObj(out, set);
+    std::istringstream in(out.str());
+    std::string line;
+    std::size_t vertices = 0, lines = 0, expectedNext = 1;
+    while (std::getline(in, line)) {
+        if (line.rfind("v ", 0) == 0) ++vertices;
+        if (line.rfind("l ", 0) != 0) continue;
+        std::istringstream l(line.substr(2));
+        const Stroke& s = set.strokes[lines++];
+        std::size_t index, count = 0;
+        while (l >> index) {
+            if (count < s.count) {
+                EXPECT_EQ(index, expectedNext++);
+            }
+            ++count;
+        }
+        EXPECT_EQ(count, s.count + (s.closed ? 1 : 0));
+    }
+    EXPECT_EQ(vertices, set.positions.size());
+    EXPECT_EQ(lines, set.strokes.size());
+}
+
+TEST(TestStrokeFile, PlyHeaderMatchesItsBody) {
+    const StrokeSet& set = torusStrokes();
+    std::ostringstream out;
+    writePly(out, set);
+    const std::string s = out.str();
+    const std::size_t end = s.find("end_header\n");
+    ASSERT_NE(end, std::string::npos);
+    std::size_t edges = 0;
+    for (const Stroke& st : set.strokes) edges += st.count - 1 + (st.closed ? 1 : 0);
+    EXPECT_TRUE(contains(s.substr(0, end), "element vertex " + std::to_string(set.positions.size())));
+    EXPECT_TRUE(contains(s.substr(0, end), "element edge " + std::to_string(edges)));
+    EXPECT_EQ(s.size() - end - 11, set.positions.size() * 28 + edges * 8);
+}

@@ -1,0 +1,38 @@
+/// @file Contours.h
+/// @brief Occluding contours of an iso-surface seen from an eye: where the surface normal is
+/// perpendicular to the view ray, found in object space on the iso-surface's mesh (after
+/// Burns et al. 2005, "Line drawings from volume data"), so they are resolution-independent
+/// curves a vector drawing can hold.
+#pragma once
+
+#include <openvdb/openvdb.h>
+
+#include <vector>
+
+#include <vdbhatch/geometry/Derivatives.h>
+#include <vdbhatch/Volume.h>
+
+namespace vdbhatch {
+
+/// One contour curve: world points on the surface with the outward normals there.
+struct ContourLine {
+    std::vector<openvdb::Vec3d> points;
+    std::vector<openvdb::Vec3f> normals;
+    bool closed = false;  ///< the last point joins the first
+};
+
+struct ContourStats {
+    std::size_t meshVertices = 0, meshFaces = 0, segments = 0;
+};
+
+/// The zero set of n.v (n the outward normal from @a normals' gradient, v towards @a eye) on
+/// the triangles of @a surface's iso-surface mesh (OpenVDB's volumeToMesh), linear on each
+/// triangle and chained across shared edges into curves. @a surface is what the strokes'
+/// kernel reconstructs (reconstructedGrid); @a normals samples the original grid with that
+/// kernel and is copied per thread. Deterministic for any thread count. Includes the
+/// contours behind the surface; hiding them is the caller's job.
+std::vector<ContourLine> traceContours(const openvdb::FloatGrid& surface, double iso,
+                                       Polarity polarity, const DerivativeSampler& normals,
+                                       const openvdb::Vec3d& eye, ContourStats* stats = nullptr);
+
+}  // namespace vdbhatch

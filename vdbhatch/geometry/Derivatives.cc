@@ -1,0 +1,468 @@
+#include <vdbhatch/geometry/Derivatives.h>
+
+#include <array>
+
+#include <openvdb/tree/LeafManager.h>
+#include <tbb/parallel_for.h>
+
+#include <algorithm>
+#include <cmath>
+#include <vector>
+
+namespace vdbhatch {
+
+using openvdb::Coord;
+using openvdb::Vec3d;
+using openvdb::math::Mat3d;
+
+LinearMap::LinearMap(const openvdb::math::Transform& transform) {
+    mOrigin = transform.indexToWorld(Vec3d(0.0));
+    for (int c = 0; c < 3; ++c) {
+        Vec3d e(0.0);
+        e[c] = 1.0;
+        const Vec3d col = transform.indexToWorld(e) - mOrigin;
+        for (int r = 0; r < 3; ++r) mJac(r, c) = col[r];
+    }
+    mInv = mJac.inverse();
+    mInvT = mInv.transpose();
+    mMinVoxel = std::min({mJac.col(0).length(), mJac.col(1).length(), mJac.col(2).length()});
+    mDiagonal = true;
+    for (int r = 0; r < 3; ++r) {
+        for (int c = 0; c < 3; ++c) {
+            if (r != c && mJac(r, c) != 0.0) mDiagonal = false;
+        }
+        mInvScale[r] = mInv(r, r);
+    }
+}
+
+void LinearMap::toWorld(Derivatives& d) const {
+    if (mDiagonal) {
+        for (int r = 0; r < 3; ++r) {
+            d.gradient[r] *= mInvScale[r];
+            for (int c = 0; c < 3; ++c) d.hessian(r, c) *= mInvScale[r] * mInvScale[c];
+        }
+        return;
+    }
+    d.gradient = mInvT * d.gradient;
+    d.hessian = mInvT * d.hessian * mInv;
+}
+
+namespace {
+
+constexpr int kMaxTaps = 2 * 16;
+constexpr int kDim = FloatLeaf::DIM;  // 2 * ceil(kGaussianCut * kMaxGaussianSigma)
+
+/// Per-axis weights for a sample at continuous index x.
+struct AxisWeights {
+    int first;  ///< index of the first tap
+    double w0[kMaxTaps], w1[kMaxTaps], w2[kMaxTaps];
+};
+
+void axisWeights(const KernelSpec& kernel, int taps, double x, AxisWeights& a) {
+    const double base = std::floor(x);
+    a.first = static_cast<int>(base) - taps / 2 + 1;
+    kernelWeightsAt(kernel, x - base, a.w0, a.w1, a.w2);
+}
+
+/// Contracts an N^3 block of values with per-axis weights into the ten derivative terms, one
+/// axis at a time: the slowest axis first (3 sums), then the middle one (6), then the fastest
+/// (10), so the first two passes run along contiguous memory and vectorise. a[0] weighs the
+/// fastest axis, and the results are in that axis order (a[0] first). N is a template
+/// argument for the common kernels so the loops unroll; 0 means use @a n.
+template <int N>
+inline __attribute__((always_inline)) void contract(const double* v, int n,
+                                                    const AxisWeights* const a[3],
+                                                    Derivatives& d) {
+    if constexpr (N > 0) n = N;
+    constexpr int M = N > 0 ? N : kMaxTaps;  // row length of the scratch arrays
+    // az[k][y*M + x] = sum_z wz_k[z] v[z][y][x]
+    double az[3][M * M];
+    for (int i = 0; i < n * M; ++i) az[0][i] = az[1][i] = az[2][i] = 0.0;
+    for (int z = 0; z < n; ++z) {
+        const double c0 = a[2]->w0[z], c1 = a[2]->w1[z], c2 = a[2]->w2[z];
+        for (int y = 0; y < n; ++y) {
+            const double* row = v + (z * n + y) * n;
+            double* r0 = az[0] + y * M;
+            double* r1 = az[1] + y * M;
+            double* r2 = az[2] + y * M;
+            for (int x = 0; x < n; ++x) {
+                r0[x] += c0 * row[x];
+                r1[x] += c1 * row[x];
+                r2[x] += c2 * row[x];
+            }
+        }
+    }
+    // b[(kz, ly)][x]: (0,0) (0,1) (0,2) (1,0) (1,1) (2,0)
+    double b[6][M];
+    for (int k = 0; k < 6; ++k)
+        for (int x = 0; x < n; ++x) b[k][x] = 0.0;
+    for (int y = 0; y < n; ++y) {
+        const double c0 = a[1]->w0[y], c1 = a[1]->w1[y], c2 = a[1]->w2[y];
+        const double* z0 = az[0] + y * M;
+        const double* z1 = az[1] + y * M;
+        const double* z2 = az[2] + y * M;
+        for (int x = 0; x < n; ++x) {
+            b[0][x] += c0 * z0[x];
+            b[1][x] += c1 * z0[x];
+            b[2][x] += c2 * z0[x];
+            b[3][x] += c0 * z1[x];
+            b[4][x] += c1 * z1[x];
+            b[5][x] += c0 * z2[x];
+        }
+    }
+    double val = 0, gx = 0, gy = 0, gz = 0, hxx = 0, hyy = 0, hzz = 0, hxy = 0, hxz = 0, hyz = 0;
+    for (int x = 0; x < n; ++x) {
+        const double c0 = a[0]->w0[x], c1 = a[0]->w1[x], c2 = a[0]->w2[x];
+        val += c0 * b[0][x];
+        gx += c1 * b[0][x];
+        hxx += c2 * b[0][x];
+        gy += c0 * b[1][x];
+        hxy += c1 * b[1][x];
+        hyy += c0 * b[2][x];
+        gz += c0 * b[3][x];
+        hxz += c1 * b[3][x];
+        hyz += c0 * b[4][x];
+        hzz += c0 * b[5][x];
+    }
+    d.value = val;
+    d.gradient = Vec3d(gx, gy, gz);
+    d.hessian = Mat3d(hxx, hxy, hxz, hxy, hyy, hyz, hxz, hyz, hzz);
+}
+
+/// Reads the n^3 voxels starting at @a first (z fastest). A block of at most 17 taps spans at
+/// most three leaves per axis, so the leaves are looked up once and their buffers read
+/// directly; voxels in tiles or outside the tree come from the accessor.
+template <int N>
+inline __attribute__((always_inline)) void gather(openvdb::FloatGrid::ConstAccessor& acc,
+                                                  const int first[3], int n, double* out) {
+    if constexpr (N > 0) n = N;
+    constexpr int kMaxGather = 17;
+    if (n > kMaxGather) {
+        Coord xyz;
+        for (int x = 0; x < n; ++x) {
+            xyz[0] = first[0] + x;
+            for (int y = 0; y < n; ++y) {
+                xyz[1] = first[1] + y;
+                for (int z = 0; z < n; ++z) {
+                    xyz[2] = first[2] + z;
+                    *out++ = acc.getValue(xyz);
+                }
+            }
+        }
+        return;
+    }
+    constexpr int G = N > 0 ? N : kMaxGather;
+    int base[3], sel[3][G], loc[3][G];
+    for (int c = 0; c < 3; ++c) {
+        base[c] = first[c] & ~7;
+        for (int j = 0; j < n; ++j) {
+            const int v = first[c] + j;
+            sel[c][j] = (v - base[c]) >> 3;
+            loc[c][j] = v & 7;
+        }
+    }
+    // Buffers read through raw pointers: LeafNode::getValue checks for delayed loading on
+    // every call, data() once.
+    const float* data[3][3][3] = {};  // [x][y][z] leaf
+    bool allLeaves = true;
+    int last[3];
+    for (int c = 0; c < 3; ++c) last[c] = (first[c] + n - 1 - base[c]) >> 3;
+    for (int dx = 0; dx <= last[0]; ++dx)
+        for (int dy = 0; dy <= last[1]; ++dy)
+            for (int dz = 0; dz <= last[2]; ++dz) {
+                const FloatLeaf* leaf =
+                    acc.probeConstLeaf(Coord(base[0] + 8 * dx, base[1] + 8 * dy, base[2] + 8 * dz));
+                data[dx][dy][dz] = leaf ? leaf->buffer().data() : nullptr;
+                allLeaves = allLeaves && leaf;
+            }
+    // z fastest, as in the leaf buffers (offset x*64 + y*8 + z): rows are contiguous there.
+    for (int x = 0; x < n; ++x) {
+        for (int y = 0; y < n; ++y) {
+            const int xy = (loc[0][x] << 6) | (loc[1][y] << 3);
+            const float* const* row = data[sel[0][x]][sel[1][y]];
+            for (int z = 0; z < n; ++z) {
+                const float* leaf = row[sel[2][z]];
+                *out++ = allLeaves || leaf
+                             ? leaf[xy | loc[2][z]]
+                             : acc.getValue(Coord(first[0] + x, first[1] + y, first[2] + z));
+            }
+        }
+    }
+}
+
+/// Reads the block^3 voxels starting at @a first (x fastest) for the bulk path: row by row,
+/// straight from each leaf's buffer where the row lies in a leaf, through the accessor in
+/// tiles and outside the tree.
+void gatherBlock(openvdb::FloatGrid::ConstAccessor& acc, const Coord& first, int block,
+                 double* out) {
+    for (int z = 0; z < block; ++z) {
+        for (int y = 0; y < block; ++y) {
+            int x = 0;
+            while (x < block) {
+                const Coord c(first[0] + x, first[1] + y, first[2] + z);
+                const int run = std::min(block - x, 8 - (c[0] & 7));  // voxels left in this leaf row
+                if (const FloatLeaf* leaf = acc.probeConstLeaf(c)) {
+                    const float* buf = leaf->buffer().data();
+                    const int off = ((c[0] & 7) << 6) | ((c[1] & 7) << 3) | (c[2] & 7);
+                    for (int i = 0; i < run; ++i) out[i] = buf[off + (i << 6)];
+                } else {
+                    for (int i = 0; i < run; ++i) out[i] = acc.getValue(c.offsetBy(i, 0, 0));
+                }
+                out += run;
+                x += run;
+            }
+        }
+    }
+}
+
+template <int N>
+inline __attribute__((always_inline)) Derivatives sampleAt(openvdb::FloatGrid::ConstAccessor& acc, const KernelSpec& kernel,
+                     const Vec3d& ijk) {
+    const int n = N > 0 ? N : kernel.taps();
+    AxisWeights a[3];
+    for (int c = 0; c < 3; ++c) axisWeights(kernel, n, ijk[c], a[c]);
+    double values[kMaxTaps * kMaxTaps * kMaxTaps];
+    const int first[3] = {a[0].first, a[1].first, a[2].first};
+    gather<N>(acc, first, n, values);
+    // The block is z fastest: contract with z as the fast axis, then put x, y, z back in order.
+    const AxisWeights* const zyx[3] = {&a[2], &a[1], &a[0]};
+    Derivatives r;
+    contract<N>(values, n, zyx, r);
+    Derivatives d;
+    d.value = r.value;
+    for (int i = 0; i < 3; ++i) {
+        d.gradient[i] = r.gradient[2 - i];
+        for (int j = 0; j < 3; ++j) d.hessian(i, j) = r.hessian(2 - i, 2 - j);
+    }
+    return d;
+}
+
+}  // namespace
+
+DerivativeSampler::DerivativeSampler(const openvdb::FloatGrid& grid, const KernelSpec& kernel)
+    : mGrid(&grid), mKernel(kernel), mMap(grid.transform()), mAccessor(grid.getConstAccessor()) {}
+
+DerivativeSampler::DerivativeSampler(const DerivativeSampler& other)
+    : mGrid(other.mGrid),
+      mKernel(other.mKernel),
+      mMap(other.mMap),
+      mAccessor(other.mGrid->getConstAccessor()) {}
+
+Derivatives DerivativeSampler::atWorld(const Vec3d& p) {
+    Derivatives d = atIndex(mMap.worldToIndex(p));
+    mMap.toWorld(d);
+    return d;
+}
+
+// The probe path is where tracing spends its time: on x86-64 it is compiled twice, for the
+// baseline and for x86-64-v3 (AVX2, FMA), and the loader picks what the CPU runs.
+#if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__)
+#define VDBHATCH_HOT_CLONES __attribute__((target_clones("arch=x86-64-v3", "default")))
+#else
+#define VDBHATCH_HOT_CLONES
+#endif
+
+VDBHATCH_HOT_CLONES
+Derivatives sampleDispatch(openvdb::FloatGrid::ConstAccessor& acc, const KernelSpec& kernel,
+                           const Vec3d& ijk) {
+    switch (kernel.taps()) {
+        case 4: return sampleAt<4>(acc, kernel, ijk);
+        case 6: return sampleAt<6>(acc, kernel, ijk);
+        default: return sampleAt<0>(acc, kernel, ijk);
+    }
+}
+
+/// Scratch and weights of the bulk pass over one leaf: the padded block of values and the
+/// partial sums after contracting x (3 kinds) and then y (6 kinds), reused leaf after leaf.
+struct LeafPass {
+    int r, n, block;
+    std::vector<double> w0, w1, w2;
+    std::vector<double> values, ax, by;
+    const LinearMap& map;
+
+    LeafPass(const KernelSpec& kernel, const LinearMap& m) : map(m) {
+        r = kernel.voxelRadius();
+        n = 2 * r + 1;  // taps per axis at a voxel centre
+        block = kDim + 2 * r;
+        // Weights at a voxel centre are the same everywhere: taps at offsets -r..r.
+        std::vector<double> u(n);
+        w0.resize(n);
+        w1.resize(n);
+        w2.resize(n);
+        for (int j = 0; j < n; ++j) u[j] = static_cast<double>(r - j);
+        kernelWeights(kernel, u.data(), n, w0.data(), w1.data(), w2.data());
+        values.resize(static_cast<size_t>(block) * block * block);
+        ax.resize(3 * kDim * block * block);
+        by.resize(6 * kDim * kDim * block);
+    }
+};
+
+/// The separable passes over one leaf's block (already gathered into c.values), writing
+/// world-space derivatives by the leaf's linear offset.
+VDBHATCH_HOT_CLONES
+void leafPasses(LeafPass& c, Derivatives* out) {
+    const int n = c.n, block = c.block;
+    // x: ax[k][(z*block + y)*D + x]
+    const size_t axStride = static_cast<size_t>(kDim) * block * block;
+    for (int zy = 0; zy < block * block; ++zy) {
+        const double* row = c.values.data() + zy * block;
+        for (int x = 0; x < kDim; ++x) {
+            double s0 = 0, s1 = 0, s2 = 0;
+            for (int j = 0; j < n; ++j) {
+                s0 += c.w0[j] * row[x + j];
+                s1 += c.w1[j] * row[x + j];
+                s2 += c.w2[j] * row[x + j];
+            }
+            const size_t at = static_cast<size_t>(zy) * kDim + x;
+            c.ax[at] = s0;
+            c.ax[axStride + at] = s1;
+            c.ax[2 * axStride + at] = s2;
+        }
+    }
+    // y: by[k][(z*D + y)*D + x], k = 0:(x0,y0) 1:(x0,y1) 2:(x0,y2) 3:(x1,y0) 4:(x1,y1) 5:(x2,y0).
+    const size_t byStride = static_cast<size_t>(kDim) * kDim * block;
+    for (int z = 0; z < block; ++z) {
+        for (int y = 0; y < kDim; ++y) {
+            for (int x = 0; x < kDim; ++x) {
+                double s[6] = {0, 0, 0, 0, 0, 0};
+                for (int j = 0; j < n; ++j) {
+                    const size_t at = (static_cast<size_t>(z) * block + y + j) * kDim + x;
+                    const double a0 = c.ax[at], a1 = c.ax[axStride + at],
+                                 a2 = c.ax[2 * axStride + at];
+                    s[0] += c.w0[j] * a0;
+                    s[1] += c.w1[j] * a0;
+                    s[2] += c.w2[j] * a0;
+                    s[3] += c.w0[j] * a1;
+                    s[4] += c.w1[j] * a1;
+                    s[5] += c.w0[j] * a2;
+                }
+                const size_t at = (static_cast<size_t>(z) * kDim + y) * kDim + x;
+                for (int k = 0; k < 6; ++k) c.by[k * byStride + at] = s[k];
+            }
+        }
+    }
+    // z, then world space; the leaf's linear offset is x*64 + y*8 + z.
+    for (int z = 0; z < kDim; ++z) {
+        for (int y = 0; y < kDim; ++y) {
+            for (int x = 0; x < kDim; ++x) {
+                double t[10] = {0, 0, 0, 0, 0, 0, 0, 0, 0, 0};
+                for (int j = 0; j < n; ++j) {
+                    const size_t at = (static_cast<size_t>(z + j) * kDim + y) * kDim + x;
+                    const double b0 = c.by[at], b1 = c.by[byStride + at],
+                                 b2 = c.by[2 * byStride + at], b3 = c.by[3 * byStride + at],
+                                 b4 = c.by[4 * byStride + at], b5 = c.by[5 * byStride + at];
+                    t[0] += c.w0[j] * b0;  // value
+                    t[1] += c.w1[j] * b0;  // gz
+                    t[2] += c.w2[j] * b0;  // hzz
+                    t[3] += c.w0[j] * b1;  // gy
+                    t[4] += c.w1[j] * b1;  // hyz
+                    t[5] += c.w0[j] * b2;  // hyy
+                    t[6] += c.w0[j] * b3;  // gx
+                    t[7] += c.w1[j] * b3;  // hxz
+                    t[8] += c.w0[j] * b4;  // hxy
+                    t[9] += c.w0[j] * b5;  // hxx
+                }
+                Derivatives& d = out[(x << 6) | (y << 3) | z];
+                d.value = t[0];
+                d.gradient = Vec3d(t[6], t[3], t[1]);
+                d.hessian = Mat3d(t[9], t[8], t[7], t[8], t[5], t[4], t[7], t[4], t[2]);
+                c.map.toWorld(d);
+            }
+        }
+    }
+}
+
+BlockDerivatives::BlockDerivatives(const openvdb::FloatGrid& grid, const KernelSpec& kernel)
+    : mGrid(&grid), mKernel(kernel), mMap(grid.transform()), mAccessor(grid.getConstAccessor()),
+      mPass(std::make_unique<LeafPass>(kernel, mMap)) {}
+
+BlockDerivatives::BlockDerivatives(const BlockDerivatives& other)
+    : BlockDerivatives(*other.mGrid, other.mKernel) {}
+
+BlockDerivatives::~BlockDerivatives() = default;
+
+void BlockDerivatives::compute(const Coord& origin, Derivatives* out) {
+    gatherBlock(mAccessor, origin - Coord(mPass->r), mPass->block, mPass->values.data());
+    leafPasses(*mPass, out);
+}
+
+void BlockDerivatives::computeValues(const Coord& origin, float* out) {
+    LeafPass& c = *mPass;
+    gatherBlock(mAccessor, origin - Coord(c.r), c.block, c.values.data());
+    const int n = c.n, block = c.block;
+    // x into ax[(z*block + y)*D + x], y into by[(z*D + y)*D + x], then z into out.
+    for (int zy = 0; zy < block * block; ++zy) {
+        const double* row = c.values.data() + zy * block;
+        for (int x = 0; x < kDim; ++x) {
+            double s = 0;
+            for (int j = 0; j < n; ++j) s += c.w0[j] * row[x + j];
+            c.ax[static_cast<size_t>(zy) * kDim + x] = s;
+        }
+    }
+    for (int z = 0; z < block; ++z)
+        for (int y = 0; y < kDim; ++y)
+            for (int x = 0; x < kDim; ++x) {
+                double s = 0;
+                for (int j = 0; j < n; ++j) s += c.w0[j] * c.ax[(static_cast<size_t>(z) * block + y + j) * kDim + x];
+                c.by[(static_cast<size_t>(z) * kDim + y) * kDim + x] = s;
+            }
+    for (int z = 0; z < kDim; ++z)
+        for (int y = 0; y < kDim; ++y)
+            for (int x = 0; x < kDim; ++x) {
+                double s = 0;
+                for (int j = 0; j < n; ++j) s += c.w0[j] * c.by[(static_cast<size_t>(z + j) * kDim + y) * kDim + x];
+                out[x * 64 + y * 8 + z] = static_cast<float>(s);
+            }
+}
+
+Derivatives DerivativeSampler::atIndex(const Vec3d& ijk) {
+    // Beyond a billion voxels from the origin the tree holds nothing but its background, and
+    // the stencil's integer coordinates would overflow: the field there is constant.
+    constexpr double kFar = 1e9;
+    if (!(std::abs(ijk[0]) < kFar && std::abs(ijk[1]) < kFar && std::abs(ijk[2]) < kFar)) {
+        Derivatives d;
+        d.value = std::isnan(ijk[0] + ijk[1] + ijk[2]) ? std::nan("") : mGrid->background();
+        return d;
+    }
+    return sampleDispatch(mAccessor, mKernel, ijk);
+}
+
+void forEachLeafDerivatives(const openvdb::FloatGrid& grid, const KernelSpec& kernel,
+                            const std::function<void(const FloatLeaf&, const Derivatives*)>& visit,
+                            bool threaded) {
+    using Tree = openvdb::FloatGrid::TreeType;
+    openvdb::tree::LeafManager<const Tree> leaves(grid.tree());
+    auto body = [&](const tbb::blocked_range<size_t>& range) {
+        BlockDerivatives block(grid, kernel);
+        std::vector<Derivatives> out(FloatLeaf::SIZE);
+        for (size_t li = range.begin(); li != range.end(); ++li) {
+            const FloatLeaf& leaf = leaves.leaf(li);
+            block.compute(leaf.origin(), out.data());
+            visit(leaf, out.data());
+        }
+    };
+    const tbb::blocked_range<size_t> all(0, leaves.leafCount());
+    if (threaded) {
+        tbb::parallel_for(all, body);
+    } else {
+        body(all);
+    }
+}
+
+openvdb::FloatGrid::Ptr reconstructedGrid(const openvdb::FloatGrid& grid, const KernelSpec& kernel) {
+    openvdb::FloatGrid::Ptr out = grid.deepCopy();
+    // The copy's leaves, each written by one task from the original's voxels.
+    openvdb::tree::LeafManager<openvdb::FloatGrid::TreeType> leaves(out->tree());
+    tbb::parallel_for(tbb::blocked_range<size_t>(0, leaves.leafCount()), [&](const auto& range) {
+        BlockDerivatives block(grid, kernel);
+        std::array<float, FloatLeaf::SIZE> values;
+        for (size_t li = range.begin(); li != range.end(); ++li) {
+            FloatLeaf& leaf = leaves.leaf(li);
+            block.computeValues(leaf.origin(), values.data());
+            for (openvdb::Index i = 0; i < FloatLeaf::SIZE; ++i) leaf.setValueOnly(i, values[i]);
+        }
+    });
+    return out;
+}
+
+}  // namespace vdbhatch

@@ -1,0 +1,110 @@
+/// @file Derivatives.h
+/// @brief Value, gradient and Hessian of a float grid reconstructed with a chosen kernel, at
+/// any world-space point or in bulk at the active voxels; all in world units.
+#pragma once
+
+#include <openvdb/openvdb.h>
+
+#include <functional>
+#include <memory>
+
+#include <vdbhatch/geometry/Kernel.h>
+
+namespace vdbhatch {
+
+/// The local second-order picture of the field at one point, in world units.
+struct Derivatives {
+    double value = 0.0;
+    openvdb::Vec3d gradient{0.0};
+    openvdb::math::Mat3d hessian = openvdb::math::Mat3d::zero();  ///< symmetric
+};
+
+/// The grid's index-to-world map as an affine matrix, so samples need no virtual calls.
+/// Any linear OpenVDB transform (scale, anisotropic scale, rotation) is handled.
+class LinearMap {
+public:
+    explicit LinearMap(const openvdb::math::Transform& transform);
+    openvdb::Vec3d worldToIndex(const openvdb::Vec3d& p) const { return mInv * (p - mOrigin); }
+    openvdb::Vec3d indexToWorld(const openvdb::Vec3d& ijk) const { return mJac * ijk + mOrigin; }
+    /// Turns index-space derivatives into world-space ones (g_w = J^-T g, H_w = J^-T H J^-1).
+    void toWorld(Derivatives& d) const;
+    /// The smallest voxel edge, in world units.
+    double minVoxelSize() const { return mMinVoxel; }
+    /// True for scale (and translate) maps, where toWorld is a per-axis scaling.
+    bool isDiagonal() const { return mDiagonal; }
+
+private:
+    openvdb::math::Mat3d mJac, mInv, mInvT;
+    openvdb::Vec3d mOrigin;
+    openvdb::Vec3d mInvScale;  ///< 1 / voxel size per axis, for diagonal maps
+    double mMinVoxel;
+    bool mDiagonal;
+};
+
+/// Reconstructs derivatives at arbitrary points. Holds an accessor, so each thread makes its
+/// own copy (copies start with a fresh accessor); the grid must outlive the sampler.
+class DerivativeSampler {
+public:
+    DerivativeSampler(const openvdb::FloatGrid& grid, const KernelSpec& kernel);
+    DerivativeSampler(const DerivativeSampler& other);
+    DerivativeSampler& operator=(const DerivativeSampler&) = delete;
+
+    Derivatives atWorld(const openvdb::Vec3d& p);
+    /// @a ijk is a continuous index-space position (voxel centres at integers).
+    Derivatives atIndex(const openvdb::Vec3d& ijk);
+
+    const KernelSpec& kernel() const { return mKernel; }
+    const LinearMap& map() const { return mMap; }
+    const openvdb::FloatGrid& grid() const { return *mGrid; }
+
+private:
+    const openvdb::FloatGrid* mGrid;
+    KernelSpec mKernel;
+    LinearMap mMap;
+    openvdb::FloatGrid::ConstAccessor mAccessor;
+};
+
+using FloatLeaf = openvdb::FloatGrid::TreeType::LeafNodeType;
+
+struct LeafPass;
+
+/// Derivatives at the 512 voxel centres of any 8^3 block of the grid (a leaf, part of a tile,
+/// or outside the tree) by separable passes: what forEachLeafDerivatives does per leaf, for
+/// callers that pick their blocks themselves. Holds an accessor and scratch: one per thread.
+class BlockDerivatives {
+public:
+    BlockDerivatives(const openvdb::FloatGrid& grid, const KernelSpec& kernel);
+    BlockDerivatives(const BlockDerivatives& other);
+    BlockDerivatives& operator=(const BlockDerivatives&) = delete;
+    ~BlockDerivatives();
+
+    /// Fills @a out[x * 64 + y * 8 + z] (a leaf's linear offset) for the block whose lowest
+    /// voxel is @a origin (a multiple of 8 on every axis).
+    void compute(const openvdb::Coord& origin, Derivatives* out);
+    /// The reconstructed values alone, in the same order: three one-weight passes instead of
+    /// the ten outputs of compute().
+    void computeValues(const openvdb::Coord& origin, float* out);
+
+private:
+    const openvdb::FloatGrid* mGrid;
+    KernelSpec mKernel;
+    LinearMap mMap;
+    openvdb::FloatGrid::ConstAccessor mAccessor;
+    std::unique_ptr<LeafPass> mPass;
+};
+
+/// Calls @a visit for every leaf of the grid with the derivatives at its 512 voxels
+/// (indexed by the leaf's linear offset; inactive voxels are filled too). Leaves are
+/// processed in parallel with TBB when @a threaded, so @a visit must be safe to call
+/// concurrently for different leaves.
+void forEachLeafDerivatives(const openvdb::FloatGrid& grid, const KernelSpec& kernel,
+                            const std::function<void(const FloatLeaf&, const Derivatives*)>& visit,
+                            bool threaded = true);
+
+/// The kernel's reconstructed value at every voxel of @a grid's leaves (tiles kept as they
+/// are): a grid whose trilinear iso-surface is, to a small fraction of a voxel, the one the
+/// kernel sees, so ray marching and meshing follow the surface strokes were traced on (a
+/// Gaussian moves a noisy CT surface by up to a voxel from the raw one).
+openvdb::FloatGrid::Ptr reconstructedGrid(const openvdb::FloatGrid& grid, const KernelSpec& kernel);
+
+}  // namespace vdbhatch

@@ -1,0 +1,99 @@
+#include <vdbhatch/geometry/Probe.h>
+
+#include <tbb/parallel_for.h>
+#include <tbb/enumerable_thread_specific.h>
+
+#include <cmath>
+#include <cstdio>
+#include <istream>
+#include <ostream>
+#include <sstream>
+
+#include <vdbhatch/Error.h>
+
+namespace vdbhatch {
+
+const char* const kProbeCsvHeader = "x,y,z,value,gx,gy,gz,k1,k2,e1x,e1y,e1z,e2x,e2y,e2z,flags";
+
+std::vector<openvdb::Vec3d> readPoints(std::istream& in, const std::string& what) {
+    std::vector<openvdb::Vec3d> points;
+    std::string line;
+    std::size_t lineNo = 0;
+    while (std::getline(in, line)) {
+        ++lineNo;
+        const auto hash = line.find('#');
+        if (hash != std::string::npos) line.erase(hash);
+        std::istringstream fields(line);
+        std::string token;
+        double v[3];
+        int n = 0;
+        while (fields >> token) {
+            if (n == 3) {
+                throw inputError(what + ":" + std::to_string(lineNo) + ": more than 3 numbers");
+            }
+            char* end = nullptr;
+            v[n] = std::strtod(token.c_str(), &end);
+            if (end == token.c_str() || *end != '\0' || !std::isfinite(v[n])) {
+                throw inputError(what + ":" + std::to_string(lineNo) + ": '" + token +
+                                 "' is not a finite number");
+            }
+            ++n;
+        }
+        if (n == 0) continue;
+        if (n != 3) {
+            throw inputError(what + ":" + std::to_string(lineNo) + ": expected 3 numbers 'x y z'");
+        }
+        points.emplace_back(v[0], v[1], v[2]);
+    }
+    if (in.bad()) throw inputError(what + ": read error");
+    return points;
+}
+
+std::vector<ProbeResult> probePoints(const Volume& volume, const KernelSpec& kernel,
+                                     const std::vector<openvdb::Vec3d>& points) {
+    std::vector<ProbeResult> results;
+    probePoints(volume, kernel, points, results);
+    return results;
+}
+
+void probePoints(const Volume& volume, const KernelSpec& kernel,
+                 const std::vector<openvdb::Vec3d>& points, std::vector<ProbeResult>& results) {
+    results.resize(points.size());
+    const DerivativeSampler prototype(*volume.grid, kernel);
+    const CurvatureOptions options = CurvatureOptions::forGrid(*volume.grid);
+    tbb::enumerable_thread_specific<DerivativeSampler> samplers(prototype);
+    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, points.size(), 256),
+                      [&](const tbb::blocked_range<std::size_t>& r) {
+                          DerivativeSampler& sampler = samplers.local();
+                          for (std::size_t i = r.begin(); i != r.end(); ++i) {
+                              const Derivatives d = sampler.atWorld(points[i]);
+                              ProbeResult& out = results[i];
+                              out.position = points[i];
+                              out.value = d.value;
+                              out.gradient = d.gradient;
+                              out.curvature = principalCurvatures(d, volume.polarity, options);
+                              if (out.curvature.flags & kNonFinite) {
+                                  out.value = 0.0;  // never NaN in any output
+                                  out.gradient = openvdb::Vec3d(0.0);
+                              }
+                          }
+                      });
+}
+
+void writeProbeCsv(std::ostream& out, const std::vector<ProbeResult>& results) {
+    out << kProbeCsvHeader << '\n';
+    char buf[512];
+    for (const ProbeResult& r : results) {
+        const CurvatureSample& c = r.curvature;
+        const bool finiteValue = std::isfinite(r.value);
+        std::snprintf(buf, sizeof(buf),
+                      "%.17g,%.17g,%.17g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,"
+                      "%.9g,%u\n",
+                      r.position[0], r.position[1], r.position[2], finiteValue ? r.value : 0.0,
+                      r.gradient[0], r.gradient[1], r.gradient[2], c.k1, c.k2, c.e1[0], c.e1[1],
+                      c.e1[2], c.e2[0], c.e2[1], c.e2[2], c.flags);
+        out << buf;
+    }
+}
+
+}  // namespace vdbhatch

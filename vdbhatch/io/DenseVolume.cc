@@ -1,0 +1,89 @@
+#include <vdbhatch/io/DenseVolume.h>
+
+#include <cstring>
+
+#include <vdbhatch/Error.h>
+#include <vdbhatch/util/LittleEndian.h>
+
+namespace vdbhatch {
+
+std::size_t sampleSize(SampleType type) {
+    switch (type) {
+        case SampleType::UInt8:
+        case SampleType::Int8: return 1;
+        case SampleType::UInt16:
+        case SampleType::Int16: return 2;
+        case SampleType::UInt32:
+        case SampleType::Int32:
+        case SampleType::Float32: return 4;
+        case SampleType::Float64: return 8;
+    }
+    return 1;
+}
+
+const char* sampleTypeName(SampleType type) {
+    switch (type) {
+        case SampleType::UInt8: return "uint8";
+        case SampleType::Int8: return "int8";
+        case SampleType::UInt16: return "uint16";
+        case SampleType::Int16: return "int16";
+        case SampleType::UInt32: return "uint32";
+        case SampleType::Int32: return "int32";
+        case SampleType::Float32: return "float32";
+        case SampleType::Float64: return "float64";
+    }
+    return "?";
+}
+
+void checkDims(const std::array<std::size_t, 3>& dims, const std::string& what) {
+    std::size_t count = 1;
+    for (std::size_t d : dims) {
+        if (d == 0) throw inputError(what + ": a size is zero");
+        if (d > kMaxVoxels || count > kMaxVoxels / d) {
+            throw inputError(what + ": sizes " + std::to_string(dims[0]) + " x " +
+                             std::to_string(dims[1]) + " x " + std::to_string(dims[2]) +
+                             " exceed the limit of " + std::to_string(kMaxVoxels) + " voxels");
+        }
+        count *= d;
+    }
+}
+
+namespace {
+
+template <typename T>
+T loadSample(const unsigned char* p, bool swap) {
+    unsigned char b[sizeof(T)];
+    std::memcpy(b, p, sizeof(T));
+    if (swap) {
+        for (std::size_t i = 0; i < sizeof(T) / 2; ++i) std::swap(b[i], b[sizeof(T) - 1 - i]);
+    }
+    T v;
+    std::memcpy(&v, b, sizeof(T));
+    return v;
+}
+
+template <typename T>
+void decodeAs(const unsigned char* bytes, std::size_t count, bool swap, float* out) {
+    for (std::size_t i = 0; i < count; ++i) {
+        out[i] = static_cast<float>(loadSample<T>(bytes + i * sizeof(T), swap));
+    }
+}
+
+}  // namespace
+
+void decodeSamples(const unsigned char* bytes, std::size_t count, SampleType type, Endian endian,
+                   float* out) {
+    const bool swap = (endian == Endian::Big) == kHostIsLittleEndian;
+    switch (type) {
+        case SampleType::UInt8: decodeAs<std::uint8_t>(bytes, count, false, out); break;
+        case SampleType::Int8: decodeAs<std::int8_t>(bytes, count, false, out); break;
+        case SampleType::UInt16: decodeAs<std::uint16_t>(bytes, count, swap, out); break;
+        case SampleType::Int16: decodeAs<std::int16_t>(bytes, count, swap, out); break;
+        case SampleType::UInt32: decodeAs<std::uint32_t>(bytes, count, swap, out); break;
+        case SampleType::Int32: decodeAs<std::int32_t>(bytes, count, swap, out); break;
+        case SampleType::Float32: decodeAs<float>(bytes, count, swap, out); break;
+        case SampleType::Float64: decodeAs<double>(bytes, count, swap, out); break;
+    }
+}
+
+}  // namespace vdbhatch

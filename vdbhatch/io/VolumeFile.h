@@ -1,0 +1,78 @@
+/// @file VolumeFile.h
+/// @brief Volumes from and to files: loading any registered format (VolumeFormats.h) into a
+/// float grid, listing a .vdb file's grids, writing .vdb, and dense <-> sparse conversion.
+#pragma once
+
+#include <openvdb/openvdb.h>
+
+#include <optional>
+#include <string>
+#include <vector>
+
+#include <vdbhatch/Error.h>
+#include <vdbhatch/Volume.h>
+#include <vdbhatch/io/Raw.h>
+
+namespace vdbhatch {
+
+struct LoadOptions {
+    std::string gridName;                ///< .vdb: grid to open; empty = first scalar grid
+    std::optional<RawSpec> raw;          ///< set to read a headerless raw file
+    std::optional<Polarity> polarity;    ///< overrides the polarity detected from the grid
+};
+
+/// Loads @a path (.vdb, .nrrd, .nhdr, or raw with LoadOptions::raw). Scalar grids of other
+/// types are converted to float. NaN and Inf voxels are replaced by the grid's background
+/// and counted in Volume::maskedVoxels. Throws Error with a message naming the file.
+Volume loadVolume(const std::string& path, const LoadOptions& options = {});
+
+/// An input format: how a file is recognised and read. volumeFormats() is the one table of
+/// them; adding a format is adding an entry there (docs/ARCHITECTURE.md).
+struct VolumeFormat {
+    std::string name;                     ///< "OpenVDB", "NRRD", "raw"
+    std::vector<std::string> extensions;  ///< file-name endings, matched ignoring case
+    std::string magic;                    ///< the file's first bytes; empty when it has none
+    ErrorKind noMagicKind;                ///< how a file with the extension but not the magic
+    std::string noMagic;                  ///< fails, and what it is told
+    Volume (*read)(const std::string& path, const LoadOptions& options);
+};
+
+/// Every input format, most specific magic first; raw (no magic) is last.
+const std::vector<VolumeFormat>& volumeFormats();
+
+/// The format of @a path: raw when @a options describe one, else the format whose magic the
+/// file starts with. Throws Error when no magic matches (naming the format the extension
+/// promised, if any).
+const VolumeFormat& detectVolumeFormat(const std::string& path, const LoadOptions& options);
+
+/// What `vdb_hatch info` shows for each grid of a .vdb file.
+struct GridInfo {
+    std::string name;
+    std::string gridClass;   ///< "level set", "fog volume", "staggered", "unknown"
+    std::string valueType;   ///< OpenVDB's type name: float, double, vec3s, ...
+    bool scalar = false;
+    openvdb::Vec3d voxelSize{1.0};
+    openvdb::Index64 activeVoxels = 0;
+    openvdb::CoordBBox indexBBox;
+};
+
+/// Lists the grids of a .vdb file (reads metadata and trees).
+std::vector<GridInfo> listGrids(const std::string& path);
+
+/// Makes a sparse float grid from a dense volume: voxels equal to @a background are inactive
+/// and compressed into tiles; the transform carries spacing and origin.
+openvdb::FloatGrid::Ptr gridFromDense(const DenseVolume& dense, float background);
+
+/// The inverse of gridFromDense: the grid's active bounding box as a dense volume, every voxel
+/// read through an accessor (inactive ones and tiles included). Axis-aligned transforms only.
+DenseVolume denseFromGrid(const openvdb::FloatGrid& grid);
+
+/// Writes @a grid to a .vdb file atomically (temporary name, then rename). Refuses to
+/// overwrite @a input.
+void writeVdb(const std::string& path, openvdb::FloatGrid::Ptr grid,
+              const std::string& input = {});
+
+/// Initializes OpenVDB once; every entry point that reads or writes grids calls it.
+void initialize();
+
+}  // namespace vdbhatch

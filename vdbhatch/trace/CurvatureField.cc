@@ -1,0 +1,206 @@
+#include <vdbhatch/trace/CurvatureField.h>
+
+#include <sys/mman.h>
+
+#include <cmath>
+#include <cstdlib>
+#include <new>
+
+namespace vdbhatch {
+
+using openvdb::Coord;
+using openvdb::Vec3d;
+
+ExactField::ExactField(const Volume& volume, const KernelSpec& kernel,
+                       const CurvatureOptions& options)
+    : mSampler(*volume.grid, kernel), mPolarity(volume.polarity), mOptions(options) {}
+
+void ExactField::sample(const Vec3d& p, Principal which, const Vec3d& reference,
+                        FieldSample& out) {
+    const Derivatives d = mSampler.atWorld(p);
+    const CurvatureSample c = principalCurvatures(d, mPolarity, mOptions);
+    out.value = d.value;
+    out.gradient = d.gradient;
+    out.normal = c.normal;
+    out.flags = c.flags;
+    const bool major = which == Principal::Major;
+    out.direction = major ? c.e1 : c.e2;
+    out.curvature = major ? c.k1 : c.k2;
+    out.anisotropy = std::abs(c.k1 - c.k2);
+    out.largest = std::abs(c.k1);
+    if (out.direction.dot(reference) < 0.0) out.direction = -out.direction;
+}
+
+namespace {
+constexpr std::size_t kChunkBytes = std::size_t(4) << 20;
+constexpr std::size_t kHugePage = std::size_t(2) << 20;
+}  // namespace
+
+FieldCache::FieldCache(const Volume& volume, const KernelSpec& kernel,
+                       const CurvatureOptions& options)
+    : mVolume(volume), mKernel(kernel), mOptions(options) {}
+
+FieldCache::~FieldCache() {
+    for (void* c : mChunks) std::free(c);
+}
+
+std::size_t FieldCache::bytes() const { return mChunks.size() * kChunkBytes; }
+
+FieldCache::Block* FieldCache::allocateBlock() {
+    std::lock_guard<std::mutex> lock(mArenaMutex);
+    if (mChunks.empty() || mChunkUsed + sizeof(Block) > kChunkBytes) {
+        void* chunk = std::aligned_alloc(kHugePage, kChunkBytes);
+        if (!chunk) throw std::bad_alloc();
+#ifdef MADV_HUGEPAGE
+        madvise(chunk, kChunkBytes, MADV_HUGEPAGE);  // a hint; fine if refused
+#endif
+        mChunks.push_back(chunk);
+        mChunkUsed = 0;
+    }
+    void* at = static_cast<char*>(mChunks.back()) + mChunkUsed;
+    mChunkUsed += sizeof(Block);
+    return new (at) Block;  // Entry is trivial: nothing to destroy later
+}
+
+const FieldCache::Block& FieldCache::block(const Coord& origin, BlockDerivatives& scratch,
+                                           std::vector<Derivatives>& derivatives) {
+    {
+        decltype(mBlocks)::const_accessor found;
+        if (mBlocks.find(found, origin)) return *found->second;
+    }
+    // The write lock on the new element holds other threads that want this block until it
+    // is filled; threads that want other blocks go on.
+    decltype(mBlocks)::accessor slot;
+    if (mBlocks.insert(slot, origin)) try {
+        Block* block = allocateBlock();
+        derivatives.resize(512);
+        scratch.compute(origin, derivatives.data());
+        for (int i = 0; i < 512; ++i) {
+            const Derivatives& d = derivatives[i];
+            const CurvatureSample c = principalCurvatures(d, mVolume.polarity, mOptions);
+            Entry& e = (*block)[i];
+            e.value = static_cast<float>(d.value);
+            for (int a = 0; a < 3; ++a) {
+                e.gradient[a] = static_cast<float>(d.gradient[a]);
+                e.e1[a] = static_cast<float>(c.e1[a]);
+            }
+            e.k1 = static_cast<float>(c.k1);
+            e.k2 = static_cast<float>(c.k2);
+            e.flags = c.flags;
+            // Float storage can overflow where double did not (values near 1e38).
+            if (!std::isfinite(e.value) ||
+                !std::isfinite(e.gradient[0] + e.gradient[1] + e.gradient[2]) ||
+                !std::isfinite(e.k1 + e.k2 + e.e1[0] + e.e1[1] + e.e1[2])) {
+                e = Entry{0.f, {0.f, 0.f, 0.f}, {1.f, 0.f, 0.f}, 0.f, 0.f,
+                          kNonFinite | kNoGradient};
+            }
+        }
+        slot->second = block;
+    } catch (...) {
+        mBlocks.erase(slot);  // no half-made entry for the next thread to find
+        throw;
+    }
+    return *slot->second;
+}
+
+CachedField::CachedField(FieldCache& cache)
+    : mCache(&cache),
+      mMap(cache.volume().grid->transform()),
+      mSide(cache.polarity() == Polarity::LevelSet ? 1.0 : -1.0),
+      mScratch(*cache.volume().grid, cache.kernel()) {}
+
+CachedField::CachedField(const CachedField& other) : CachedField(*other.mCache) {}
+
+const FieldCache::Entry& CachedField::entry(const Coord& ijk) {
+    const Coord origin(ijk[0] & ~7, ijk[1] & ~7, ijk[2] & ~7);
+    const int slot = ((origin[0] >> 3) * 5 + (origin[1] >> 3) * 3 + (origin[2] >> 3)) & (kMemo - 1);
+    if (mMemo[slot] == nullptr || mMemoKey[slot] != origin) {
+        mMemo[slot] = &mCache->block(origin, mScratch, mDerivatives);
+        mMemoKey[slot] = origin;
+    }
+    return (*mMemo[slot])[((ijk[0] & 7) << 6) | ((ijk[1] & 7) << 3) | (ijk[2] & 7)];
+}
+
+void CachedField::sample(const Vec3d& p, Principal which, const Vec3d& reference,
+                         FieldSample& out) {
+    const Vec3d x = mMap.worldToIndex(p);
+    if (!(std::abs(x[0]) < 1e9 && std::abs(x[1]) < 1e9 && std::abs(x[2]) < 1e9)) {
+        out.flags = kNoGradient | kNonFinite;
+        return;
+    }
+    const Coord base(static_cast<int>(std::floor(x[0])), static_cast<int>(std::floor(x[1])),
+                     static_cast<int>(std::floor(x[2])));
+    const Vec3d f = x - base.asVec3d();
+    // The eight corners, from one block when the cell does not straddle two.
+    const FieldCache::Entry* c[8];
+    if ((base[0] & 7) != 7 && (base[1] & 7) != 7 && (base[2] & 7) != 7) {
+        const FieldCache::Entry* first = &entry(base);
+        static constexpr int kOffset[8] = {0, 1, 8, 9, 64, 65, 72, 73};
+        for (int i = 0; i < 8; ++i) c[i] = first + kOffset[i];
+    } else {
+        for (int i = 0; i < 8; ++i) c[i] = &entry(base.offsetBy(i >> 2, (i >> 1) & 1, i & 1));
+    }
+    double w[8];
+    for (int i = 0; i < 8; ++i) {
+        w[i] = ((i >> 2) ? f[0] : 1.0 - f[0]) * (((i >> 1) & 1) ? f[1] : 1.0 - f[1]) *
+               ((i & 1) ? f[2] : 1.0 - f[2]);
+    }
+    // One pass: value and gradient from every finite voxel (one without a normal still has
+    // both), curvature from those with a normal, e1 from those with a direction, each signed
+    // to agree with the reference. For e2 = n x e1 the e1 reference is ref x n, since
+    // (n x e1).ref = e1.(ref x n).
+    const bool major = which == Principal::Major;
+    Vec3d ref = reference;
+    if (!major && ref.lengthSqr() > 0.0) {
+        Vec3d g(0.0);
+        for (int i = 0; i < 8; ++i) g += w[i] * Vec3d(c[i]->gradient[0], c[i]->gradient[1], c[i]->gradient[2]);
+        ref = ref.cross(mSide * g);
+    }
+    double value = 0.0, curvature = 0.0, gap = 0.0, largest = 0.0, curvatureWeight = 0.0,
+           weight = 0.0;
+    Vec3d gradient(0.0), direction(0.0);
+    for (int i = 0; i < 8; ++i) {
+        const FieldCache::Entry& e = *c[i];
+        if (e.flags & kNonFinite) {
+            if (w[i] > 0.0) {
+                out.flags = e.flags;
+                return;
+            }
+            continue;
+        }
+        value += w[i] * e.value;
+        gradient += w[i] * Vec3d(e.gradient[0], e.gradient[1], e.gradient[2]);
+        if (e.flags & kNoGradient) continue;
+        curvature += w[i] * (major ? e.k1 : e.k2);
+        gap += w[i] * std::abs(e.k1 - e.k2);
+        largest += w[i] * std::abs(e.k1);
+        curvatureWeight += w[i];
+        if (e.flags & (kUmbilic | kFlat)) continue;
+        const Vec3d d(e.e1[0], e.e1[1], e.e1[2]);
+        if (ref.lengthSqr() == 0.0) ref = d;  // no reference: agree with the first voxel
+        direction += (d.dot(ref) < 0.0 ? -w[i] : w[i]) * d;
+        weight += w[i];
+    }
+    out.value = value;
+    out.gradient = gradient;
+    const double gl = gradient.length();
+    if (!(gl > 0.0) || !std::isfinite(gl)) {
+        out.flags = kNoGradient;
+        return;
+    }
+    out.normal = (mSide / gl) * gradient;
+    out.curvature = curvatureWeight > 0.0 ? curvature / curvatureWeight : 0.0;
+    out.anisotropy = curvatureWeight > 0.0 ? gap / curvatureWeight : 0.0;
+    out.largest = curvatureWeight > 0.0 ? largest / curvatureWeight : 0.0;
+    direction -= out.normal * direction.dot(out.normal);
+    const double dl = direction.length();
+    // Most of the weight on voxels without a direction: none here either.
+    if (weight < 0.5 || !(dl > 1e-6 * weight)) {
+        out.flags = kUmbilic;
+        return;
+    }
+    out.flags = 0;
+    out.direction = major ? direction / dl : out.normal.cross(direction / dl);
+}
+
+}  // namespace vdbhatch

@@ -1,0 +1,102 @@
+#include <vdbhatch/trace/Hatching.h>
+
+#include <chrono>
+
+#include <vdbhatch/Error.h>
+#include <vdbhatch/geometry/KernelChoice.h>
+#include <vdbhatch/util/Json.h>
+#include <vdbhatch/util/Stopwatch.h>
+
+namespace vdbhatch {
+
+const char* hatchStageName(HatchStage stage) {
+    switch (stage) {
+        case HatchStage::Hierarchy: return "hierarchy";
+        case HatchStage::Seeding: return "seeding";
+        case HatchStage::Tracing: return "tracing";
+    }
+    return "?";
+}
+
+std::string hatchOptionsJson(const HatchOptions& o) {
+    const TraceOptions& t = o.trace;
+    Json j;
+    j["kernel"] = o.kernel.name();
+    j["density"] = jsonNumber(o.seeds.density);
+    j["dense"] = o.seeds.dense;
+    j["min_curvature"] = jsonNumber(o.seeds.minMeanCurvature);
+    j["seed"] = o.seeds.userSeed;
+    j["tolerance"] = jsonNumber(t.tolerance);
+    j["min_step"] = jsonNumber(t.minStep);
+    j["max_step"] = jsonNumber(t.maxStep);
+    j["min_length"] = jsonNumber(t.minLength);
+    j["max_length"] = jsonNumber(t.maxLength);
+    j["front_offset"] = jsonNumber(t.frontOffset);
+    j["chord_tolerance"] = jsonNumber(t.chordTolerance);
+    j["min_anisotropy"] = jsonNumber(t.minAnisotropy);
+    j["min_relative_anisotropy"] = jsonNumber(t.minRelativeAnisotropy);
+    j["max_turn"] = jsonNumber(t.maxTurnDegrees);
+    j["cross"] = t.crossHatch;
+    j["light"] = {jsonNumber(t.light[0]), jsonNumber(t.light[1]), jsonNumber(t.light[2])};
+    j["cross_angle"] = jsonNumber(t.crossAngleDegrees);
+    j["cross_length"] = jsonNumber(t.crossLength);
+    j["orientation"] = t.orientation == StrokeOrientation::Cylindrical ? "cylindrical" : "seed";
+    j["field"] = t.field == FieldMode::Exact ? "exact" : "cached";
+    j["max_strokes"] = t.maxSeeds;
+    return j.dump();
+}
+
+std::optional<KernelSpec> tracedKernel(const StrokeSource& source) {
+    const Json options = Json::parse(source.options, nullptr, /*allow_exceptions=*/false);
+    if (!options.is_object() || !options.contains("kernel") || !options.at("kernel").is_string()) {
+        return std::nullopt;
+    }
+    try {
+        return KernelSpec::parse(options.at("kernel").get<std::string>());
+    } catch (const Error&) {
+        return std::nullopt;
+    }
+}
+
+StrokeSet hatchVolume(const Volume& volume, double iso, const HatchOptions& options,
+                      HatchReport* report, const HatchProgress& progress) {
+    if (progress) progress(HatchStage::Hierarchy, 0.0);
+    const auto t0 = std::chrono::steady_clock::now();
+    const StatisticsHierarchy h = StatisticsHierarchy::build(volume, statisticsKernel(volume));
+    const double seconds = secondsSince(t0);
+    if (progress) progress(HatchStage::Hierarchy, 1.0);
+    StrokeSet set = hatchVolume(volume, h, iso, options, report, progress);
+    if (report) report->hierarchySeconds = seconds;
+    return set;
+}
+
+StrokeSet hatchVolume(const Volume& volume, const StatisticsHierarchy& h, double iso,
+                      const HatchOptions& options, HatchReport* report,
+                      const HatchProgress& progress) {
+    HatchReport r;
+    r.kernel = options.kernel;
+    auto tell = [&](HatchStage s, double f) {
+        if (progress) progress(s, f);
+    };
+    tell(HatchStage::Seeding, 0.0);
+    auto t0 = std::chrono::steady_clock::now();
+    // Placement needs only value and gradient near the surface, and the tracer re-projects
+    // every seed with its own kernel: the cheap B-spline is enough here.
+    const std::vector<Seed> seeds = placeSeeds(volume, h, iso, KernelSpec{KernelType::BSpline, 1.0},
+                                               options.seeds, &r.seedStats);
+    r.seeds = seeds.size();
+    r.seedingSeconds = secondsSince(t0);
+    tell(HatchStage::Seeding, 1.0);
+
+    tell(HatchStage::Tracing, 0.0);
+    t0 = std::chrono::steady_clock::now();
+    StrokeSet set = traceStrokes(volume, seeds, iso, options.kernel, options.trace,
+                                 &r.traceStats, [&](double f) { tell(HatchStage::Tracing, f); });
+    r.tracingSeconds = secondsSince(t0);
+    tell(HatchStage::Tracing, 1.0);
+    set.source.options = hatchOptionsJson(options);
+    if (report) *report = r;
+    return set;
+}
+
+}  // namespace vdbhatch

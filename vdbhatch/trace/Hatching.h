@@ -1,0 +1,53 @@
+/// @file Hatching.h
+/// @brief The converter's pipeline in one call, for `vdb_hatch hatch` and the viewer's
+/// run-time re-tracing: statistics hierarchy, seeds for the iso-value, strokes; with the time
+/// each stage took and what it produced.
+#pragma once
+
+#include <functional>
+#include <optional>
+#include <string>
+
+#include <vdbhatch/hierarchy/SeedPlacer.h>
+#include <vdbhatch/trace/StrokeTracer.h>
+
+namespace vdbhatch {
+
+struct HatchOptions {
+    KernelSpec kernel;     ///< tracing kernel (defaultKernel(volume) when the caller has none)
+    SeedOptions seeds;
+    TraceOptions trace;    ///< lengths already in world units (TraceOptions::forGrid)
+};
+
+struct HatchReport {
+    KernelSpec kernel;
+    std::size_t seeds = 0;
+    SeedStats seedStats;
+    TraceStats traceStats;
+    double hierarchySeconds = 0.0, seedingSeconds = 0.0, tracingSeconds = 0.0;
+};
+
+/// The stages a progress callback hears about.
+enum class HatchStage { Hierarchy, Seeding, Tracing };
+const char* hatchStageName(HatchStage stage);
+/// Called with a stage and the fraction of it done (0 at its start, 1 at its end).
+using HatchProgress = std::function<void(HatchStage, double)>;
+
+/// Hierarchy, seeds and strokes for @a iso. The source's options field records @a options.
+StrokeSet hatchVolume(const Volume& volume, double iso, const HatchOptions& options,
+                      HatchReport* report = nullptr, const HatchProgress& progress = {});
+
+/// Seeds and strokes for @a iso from a hierarchy built beforehand (it does not depend on the
+/// iso-value: the viewer builds it once and re-traces from it at every iso change).
+StrokeSet hatchVolume(const Volume& volume, const StatisticsHierarchy& hierarchy, double iso,
+                      const HatchOptions& options, HatchReport* report = nullptr,
+                      const HatchProgress& progress = {});
+
+/// @a options as a JSON object (what the stroke file's header and the report record).
+std::string hatchOptionsJson(const HatchOptions& options);
+
+/// The kernel a stroke set was traced with, read back from its options; nothing when they
+/// do not name one (strokes from elsewhere).
+std::optional<KernelSpec> tracedKernel(const StrokeSource& source);
+
+}  // namespace vdbhatch

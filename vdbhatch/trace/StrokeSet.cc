@@ -1,0 +1,80 @@
+#include <vdbhatch/trace/StrokeSet.h>
+
+#include <algorithm>
+#include <cmath>
+#include <sstream>
+
+namespace vdbhatch {
+
+namespace {
+
+/// The grid's affine index-to-world map with column vectors (OpenVDB's Mat4 is row-vector).
+openvdb::math::Mat4d indexToWorldOf(const openvdb::FloatGrid& grid) {
+    return grid.transform().baseMap()->getAffineMap()->getMat4().transpose();
+}
+
+}  // namespace
+
+StrokeSource strokeSourceFor(const Volume& volume, double iso) {
+    StrokeSource s;
+    s.gridName = volume.name;
+    s.iso = iso;
+    s.polarity = volume.polarity;
+    s.indexToWorld = indexToWorldOf(*volume.grid);
+    s.indexBox = volume.grid->evalActiveVoxelBoundingBox();
+    return s;
+}
+
+std::string gridMismatch(const StrokeSource& source, const openvdb::FloatGrid& grid,
+                         bool compareBoxes) {
+    const openvdb::math::Mat4d xf = indexToWorldOf(grid);
+    double scale = 0.0, diff = 0.0;
+    for (int r = 0; r < 4; ++r)
+        for (int c = 0; c < 4; ++c) {
+            scale = std::max(scale, std::abs(xf(r, c)));
+            diff = std::max(diff, std::abs(xf(r, c) - source.indexToWorld(r, c)));
+        }
+    const openvdb::CoordBBox box = grid.evalActiveVoxelBoundingBox();
+    std::ostringstream why;
+    if (compareBoxes && !(source.indexBox == box)) {
+        why << "active voxels " << source.indexBox << " against " << box;
+    } else if (diff > 1e-6 * scale) {
+        why << "index-to-world maps differ";
+    }
+    return why.str();
+}
+
+NormalCone coneOfNormals(const openvdb::Vec3f* normals, std::size_t count) {
+    NormalCone cone;
+    if (count == 0) return cone;
+    openvdb::Vec3d sum(0.0);
+    for (std::size_t i = 0; i < count; ++i) sum += openvdb::Vec3d(normals[i]);
+    const double len = sum.length();
+    if (!(len > 1e-6 * double(count))) {
+        cone.axis = normals[0];
+        cone.cosHalfAngle = -1.f;
+        return cone;
+    }
+    cone.axis = openvdb::Vec3f(sum / len);
+    double lowest = 1.0;
+    for (std::size_t i = 0; i < count; ++i) {
+        lowest = std::min(lowest, double(normals[i].dot(cone.axis)));
+    }
+    // Widen by 1e-5 so a float dot product on either side of this one still passes.
+    cone.cosHalfAngle = static_cast<float>(std::max(-1.0, lowest - 1e-5));
+    return cone;
+}
+
+std::size_t StrokeSet::crossCount() const {
+    return static_cast<std::size_t>(std::count_if(strokes.begin(), strokes.end(), [](const Stroke& s) {
+        return s.kind == LineKind::Cross;
+    }));
+}
+
+openvdb::BBoxd StrokeSet::bounds() const {
+    openvdb::BBoxd box;  // empty: min = +max, max = -max
+    for (const openvdb::Vec3d& p : positions) box.expand(p);
+    return box;
+}
+
+}  // namespace vdbhatch

@@ -1,0 +1,401 @@
+#include <vdbhatch/trace/StrokeTracer.h>
+
+#include <tbb/enumerable_thread_specific.h>
+#include <tbb/parallel_for.h>
+
+#include <algorithm>
+#include <atomic>
+#include <cmath>
+#include <mutex>
+
+#include <vdbhatch/geometry/KernelChoice.h>
+
+namespace vdbhatch {
+
+using openvdb::Vec3d;
+using openvdb::Vec3f;
+
+TraceOptions TraceOptions::forGrid(const openvdb::FloatGrid& grid) {
+    const double voxel = LinearMap(grid.transform()).minVoxelSize();
+    TraceOptions o;
+    o.tolerance = 0.01 * voxel;
+    o.minStep = 0.05 * voxel;
+    o.maxStep = 2.0 * voxel;
+    o.maxLength = 12.0 * voxel;
+    o.minLength = 2.0 * voxel;
+    o.frontOffset = 0.03 * voxel;
+    o.chordTolerance = 0.02 * voxel;
+    o.minAnisotropy = 1.0 / (256.0 * voxel);
+    return o;
+}
+
+TraceOptions TraceOptions::forVolume(const Volume& volume) {
+    TraceOptions o = forGrid(*volume.grid);
+    const DataTraits traits = analyzeData(volume);
+    if (traits.quantized || traits.noise > 0.25 * traits.step) {
+        o.minAnisotropy = 1.0 / (16.0 * LinearMap(volume.grid->transform()).minVoxelSize());
+    }
+    return o;
+}
+
+const char* stopReasonName(StopReason r) {
+    switch (r) {
+        case StopReason::Length: return "length";
+        case StopReason::Turn: return "turn";
+        case StopReason::NoDirection: return "no-direction";
+        case StopReason::Lost: return "lost";
+        case StopReason::Edge: return "edge";
+        case StopReason::Closed: return "closed";
+        case StopReason::Steps: return "steps";
+        case StopReason::Count: break;
+    }
+    return "?";
+}
+
+std::vector<Seed> thinSeeds(const std::vector<Seed>& seeds, std::size_t maxSeeds) {
+    if (maxSeeds == 0 || seeds.size() <= maxSeeds) return seeds;
+    // A hash salted apart from the placement's, which already favoured low values per cell.
+    std::vector<std::pair<double, std::size_t>> order(seeds.size());
+    for (std::size_t i = 0; i < seeds.size(); ++i) {
+        order[i] = {cellHash(seeds[i].cell, 0x7468696eull), i};
+    }
+    std::nth_element(order.begin(), order.begin() + maxSeeds, order.end());
+    order.resize(maxSeeds);
+    std::sort(order.begin(), order.end(),
+              [](const auto& a, const auto& b) { return a.second < b.second; });
+    std::vector<Seed> kept;
+    kept.reserve(maxSeeds);
+    for (const auto& o : order) kept.push_back(seeds[o.second]);
+    return kept;
+}
+
+namespace {
+
+/// One side of a stroke as it grows.
+struct Side {
+    std::vector<Vec3d> positions;
+    std::vector<Vec3f> normals;
+    double length = 0.0;
+    bool closed = false;
+
+    void clear() {
+        positions.clear();
+        normals.clear();
+        length = 0.0;
+        closed = false;
+    }
+};
+
+/// Everything one thread needs to trace strokes with field type F.
+template <class F>
+class Tracer {
+public:
+    Tracer(F field, const Volume& volume, double iso, const KernelSpec& kernel,
+           const TraceOptions& o)
+        : mField(std::move(field)), mOptions(o), mIso(iso),
+          mOutside(volume.polarity == Polarity::LevelSet ? 1.0 : -1.0),
+          mCosTurn(std::cos(o.maxTurnDegrees * M_PI / 180.0)) {
+        // The volume's edge: where the kernel (and the trilinear cell of the cached field)
+        // would reach past the active voxels and see background instead of data.
+        const openvdb::CoordBBox box = volume.grid->evalActiveVoxelBoundingBox();
+        const double margin = kernel.voxelRadius() + 1.0;
+        mIndexMin = box.min().asVec3d() + Vec3d(margin);
+        mIndexMax = box.max().asVec3d() - Vec3d(margin);
+        const double l = o.light.length();
+        mLight = l > 0.0 ? o.light / l : Vec3d(0, 0, 1);
+        mCosCross = std::cos(o.crossAngleDegrees * M_PI / 180.0);
+        const Vec3d lo = mField.map().indexToWorld(mIndexMin),
+                    hi = mField.map().indexToWorld(mIndexMax);
+        mCentre = 0.5 * (lo + hi);
+    }
+
+    /// The hatch of @a seed, and its cross-hatch where it faces away from the light, appended
+    /// to @a out.
+    void traceSeed(const Seed& seed, StrokeSet& out) {
+        FieldSample s;
+        Vec3d p = seed.position;
+        mField.sample(p, Principal::Major, Vec3d(0.0), s);
+        ++stats.fieldSamples;
+        if (s.lost() || !project(p, s, Principal::Major, Vec3d(0.0)) || !s.hasDirection() ||
+            weak(s) || !insideVolume(p)) {
+            ++stats.seedsWithout;
+            return;
+        }
+        trace(p, s, Principal::Major, mOptions.maxLength, mOptions.minLength, LineKind::Hatch, out);
+        if (mOptions.crossHatch && s.normal.dot(mLight) < mCosCross) {
+            FieldSample c;
+            mField.sample(p, Principal::Minor, Vec3d(0.0), c);
+            ++stats.fieldSamples;
+            if (c.hasDirection()) {
+                trace(p, c, Principal::Minor, mOptions.crossLength * mOptions.maxLength,
+                      mOptions.crossLength * mOptions.minLength, LineKind::Cross, out);
+            }
+        }
+    }
+
+    TraceStats stats;
+
+private:
+    /// Both sides from the projected seed point @a p with field sample @a s, appended to
+    /// @a out as one stroke unless it is shorter than @a minLength.
+    void trace(const Vec3d& p, const FieldSample& s, Principal which, double maxLength,
+               double minLength, LineKind kind, StrokeSet& out) {
+        Vec3d forward = s.direction;
+        if (mOptions.orientation == StrokeOrientation::Cylindrical) {
+            Vec3d ref = Vec3d(0, 0, 1).cross(p - mCentre);
+            if (ref.lengthSqr() == 0.0) ref = Vec3d(1, 0, 0);
+            if (forward.dot(ref) < 0.0) forward = -forward;
+        }
+        mAhead.clear();
+        mBehind.clear();
+        FieldSample start = s;
+        start.direction = forward;
+        traceSide(p, start, which, 0.5 * maxLength, true, mAhead);
+        if (!mAhead.closed) {
+            start.direction = -forward;
+            traceSide(p, start, which, 0.5 * maxLength, false, mBehind);
+        }
+        const double length = mAhead.length + mBehind.length;
+        if (length < minLength || length <= 0.0) {
+            ++stats.tooShort;
+            return;
+        }
+        Stroke stroke;
+        stroke.first = static_cast<std::uint32_t>(out.positions.size());
+        stroke.count = static_cast<std::uint32_t>(mBehind.positions.size() + 1 + mAhead.positions.size());
+        stroke.kind = kind;
+        stroke.closed = mAhead.closed;
+        // Texture coordinate: signed arc length from the seed over the whole length.
+        double arc = -mBehind.length;
+        Vec3d last = mBehind.positions.empty() ? p : mBehind.positions.back();
+        auto add = [&](const Vec3d& q, const openvdb::Vec3f& n) {
+            arc += (q - last).length();
+            last = q;
+            out.positions.push_back(q);
+            out.normals.push_back(n);
+            out.texcoords.push_back(static_cast<float>(arc / length));
+        };
+        for (std::size_t i = mBehind.positions.size(); i-- > 0;) add(mBehind.positions[i], mBehind.normals[i]);
+        add(p, openvdb::Vec3f(s.normal));
+        out.texcoords.back() = 0.f;  // the seed, exactly
+        for (std::size_t i = 0; i < mAhead.positions.size(); ++i) add(mAhead.positions[i], mAhead.normals[i]);
+        stroke.cone = coneOfNormals(out.normals.data() + stroke.first, stroke.count);
+        out.strokes.push_back(stroke);
+    }
+
+    /// Newton steps along the gradient onto the offset surface frontOffset outside the
+    /// iso-surface, accepting within a third of it (so at least 2/3 of it outside, which the
+    /// chord tolerance leaves room for); @a s is the sample at @a p on
+    /// entry and on exit.
+    bool project(Vec3d& p, FieldSample& s, Principal which, const Vec3d& reference) {
+        const Vec3d start = p;
+        for (int it = 0; it < 4; ++it) {
+            const double g2 = s.gradient.lengthSqr();
+            if (!(g2 > 0.0) || !std::isfinite(g2)) return false;
+            const double g = std::sqrt(g2);
+            const double miss = s.value - (mIso + mOutside * mOptions.frontOffset * g);
+            if (std::abs(miss) <= mOptions.frontOffset * g / 3.0) return true;
+            const Vec3d delta = s.gradient * (miss / g2);
+            p -= delta;
+            if ((p - start).length() > mOptions.maxStep) return false;
+            // A small correction (the usual case after an RK step) lands where the linear
+            // model says to within its square: take the model's value, keep the sample.
+            if (delta.length() <= 4.0 * mOptions.frontOffset) {
+                s.value -= miss;
+                return true;
+            }
+            mField.sample(p, which, reference, s);
+            ++stats.fieldSamples;
+            if (s.lost()) return false;
+        }
+        return false;
+    }
+
+    /// Directions too weakly defined to follow (see TraceOptions::minAnisotropy).
+    bool weak(const FieldSample& s) const {
+        return s.anisotropy <
+               std::max(mOptions.minAnisotropy, mOptions.minRelativeAnisotropy * s.largest);
+    }
+
+    bool insideVolume(const Vec3d& p) const {
+        const Vec3d x = mField.map().worldToIndex(p);
+        for (int a = 0; a < 3; ++a) {
+            if (!(x[a] >= mIndexMin[a] && x[a] <= mIndexMax[a])) return false;
+        }
+        return true;
+    }
+
+    void stop(StopReason r) { ++stats.stops[std::size_t(r)]; }
+
+    /// One side: embedded RK4(3) (classical RK4, with the third-order solution from the
+    /// first-same-as-last stage: error h/6 |k4 - k5|), every stage's direction signed to agree
+    /// with the step's first.
+    void traceSide(Vec3d p, FieldSample s, Principal which, double maxLength, bool forward,
+                   Side& side) {
+        const TraceOptions& o = mOptions;
+        const Vec3d origin = p, d0 = s.direction;
+        double h = o.maxStep;
+        // Both bounds in double: a huge --max-length must not overflow an int.
+        constexpr std::size_t kMaxSidePoints = 32000;  // two sides stay under the file's 65535
+        const double iterations = std::min(8.0 * maxLength / o.minStep, 8.0 * kMaxSidePoints) + 64.0;
+        const int maxIterations = static_cast<int>(iterations);
+        FieldSample s2, s3, s4, s5;
+        bool rejectedLast = false;
+        for (int it = 0;; ++it) {
+            // What is left is shorter than a step worth taking.
+            if (maxLength - side.length < o.minStep) return stop(StopReason::Length);
+            if (it == maxIterations || side.positions.size() >= kMaxSidePoints) return stop(StopReason::Steps);
+            double hMax = std::min(o.maxStep, maxLength - side.length);
+            if (std::abs(s.curvature) > 0.0) {
+                hMax = std::min(hMax, std::sqrt(8.0 * o.chordTolerance / std::abs(s.curvature)));
+            }
+            h = std::min(std::max(h, std::min(o.minStep, hMax)), hMax);
+            const Vec3d k1 = s.direction;
+            mField.sample(p + 0.5 * h * k1, which, k1, s2);
+            mField.sample(p + 0.5 * h * s2.direction, which, k1, s3);
+            mField.sample(p + h * s3.direction, which, k1, s4);
+            const Vec3d y = p + (h / 6.0) * (k1 + 2.0 * s2.direction + 2.0 * s3.direction + s4.direction);
+            mField.sample(y, which, s4.direction, s5);
+            stats.fieldSamples += 4;
+            const bool stagesOk = s2.hasDirection() && s3.hasDirection() && s4.hasDirection();
+            if (!stagesOk || !s5.hasDirection()) {
+                // Walk up to where the direction ends, in smaller steps.
+                if (h > 4.0 * o.minStep) {
+                    h *= 0.5;
+                    ++stats.rejected;
+                    rejectedLast = true;
+                    continue;
+                }
+                const FieldSample& bad = !stagesOk ? (!s2.hasDirection() ? s2 : !s3.hasDirection() ? s3 : s4) : s5;
+                return stop(bad.lost() ? StopReason::Lost : StopReason::NoDirection);
+            }
+            const double err = (h / 6.0) * (s4.direction - s5.direction).length();
+            if (err > o.tolerance && h > o.minStep * (1.0 + 1e-9)) {
+                h = std::max(o.minStep, h * std::max(0.2, 0.9 * std::pow(o.tolerance / err, 0.25)));
+                ++stats.rejected;
+                rejectedLast = true;
+                continue;
+            }
+            Vec3d q = y;
+            if (!project(q, s5, which, s4.direction)) return stop(StopReason::Lost);
+            if (!s5.hasDirection() || weak(s5)) {
+                return stop(StopReason::NoDirection);
+            }
+            if (!insideVolume(q)) return stop(StopReason::Edge);
+            if (s5.direction.dot(d0) < mCosTurn) return stop(StopReason::Turn);
+            const double step = (q - p).length();
+            side.length += step;
+            side.positions.push_back(q);
+            side.normals.push_back(Vec3f(s5.normal));
+            ++stats.steps;
+            // Back at the seed after going round (a meridian of a torus, a cylinder's circle).
+            if (forward && side.length > 4.0 * step && (q - origin).length() < step) {
+                side.closed = true;
+                return stop(StopReason::Closed);
+            }
+            p = q;
+            s = s5;
+            // No growth right after a rejection: the size that just worked is the estimate.
+            const double grow = err > 0.0 ? 0.9 * std::pow(o.tolerance / err, 0.25) : 2.0;
+            if (!rejectedLast) h = std::min(o.maxStep, h * std::min(2.0, std::max(1.0, grow)));
+            rejectedLast = false;
+        }
+    }
+
+    F mField;
+    Side mAhead, mBehind;  // scratch, reused stroke after stroke
+    const TraceOptions& mOptions;
+    double mIso, mOutside, mCosTurn, mCosCross;
+    Vec3d mIndexMin, mIndexMax, mLight, mCentre;
+};
+
+/// Seeds are traced in fixed chunks, each into its own arrays, joined in seed order: the
+/// result has the same bytes for any thread count or schedule.
+constexpr std::size_t kChunk = 256;
+
+/// Appends @a part to @a set (the parts in order), rebasing stroke indices.
+void append(StrokeSet& set, const StrokeSet& part) {
+    const auto base = static_cast<std::uint32_t>(set.positions.size());
+    set.positions.insert(set.positions.end(), part.positions.begin(), part.positions.end());
+    set.normals.insert(set.normals.end(), part.normals.begin(), part.normals.end());
+    set.texcoords.insert(set.texcoords.end(), part.texcoords.begin(), part.texcoords.end());
+    for (Stroke s : part.strokes) {
+        s.first += base;
+        set.strokes.push_back(s);
+    }
+}
+
+template <class F>
+void traceAll(F prototypeField, const Volume& volume, const std::vector<Seed>& seeds, double iso,
+              const KernelSpec& kernel, const TraceOptions& options, TraceStats& total,
+              const std::function<void(double)>& progress, StrokeSet& set) {
+    const std::size_t chunks = (seeds.size() + kChunk - 1) / kChunk;
+    std::vector<StrokeSet> parts(chunks);
+    const Tracer<F> prototype(std::move(prototypeField), volume, iso, kernel, options);
+    tbb::enumerable_thread_specific<Tracer<F>> tracers(prototype);
+    std::atomic<std::size_t> done{0};
+    std::mutex progressMutex;
+    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, chunks),
+                      [&](const tbb::blocked_range<std::size_t>& range) {
+                          Tracer<F>& t = tracers.local();
+                          for (std::size_t c = range.begin(); c != range.end(); ++c) {
+                              const std::size_t end = std::min(seeds.size(), (c + 1) * kChunk);
+                              parts[c].positions.reserve(16 * kChunk);
+                              parts[c].normals.reserve(16 * kChunk);
+                              parts[c].texcoords.reserve(16 * kChunk);
+                              for (std::size_t i = c * kChunk; i < end; ++i) t.traceSeed(seeds[i], parts[c]);
+                              const std::size_t now = done += end - c * kChunk;
+                              if (progress) {
+                                  std::unique_lock<std::mutex> lock(progressMutex, std::try_to_lock);
+                                  if (lock) progress(double(now) / double(seeds.size()));
+                              }
+                          }
+                      });
+    std::size_t points = 0, strokes = 0;
+    for (const StrokeSet& p : parts) {
+        points += p.positions.size();
+        strokes += p.strokes.size();
+    }
+    set.positions.reserve(points);
+    set.normals.reserve(points);
+    set.texcoords.reserve(points);
+    set.strokes.reserve(strokes);
+    for (StrokeSet& p : parts) {
+        append(set, p);
+        p = StrokeSet();  // release as we go
+    }
+    for (const Tracer<F>& t : tracers) {
+        total.seedsWithout += t.stats.seedsWithout;
+        total.tooShort += t.stats.tooShort;
+        total.steps += t.stats.steps;
+        total.rejected += t.stats.rejected;
+        total.fieldSamples += t.stats.fieldSamples;
+        for (std::size_t r = 0; r < total.stops.size(); ++r) total.stops[r] += t.stats.stops[r];
+    }
+}
+
+}  // namespace
+
+StrokeSet traceStrokes(const Volume& volume, const std::vector<Seed>& allSeeds, double iso,
+                       const KernelSpec& kernel, const TraceOptions& options, TraceStats* stats,
+                       const std::function<void(double)>& progress) {
+    const std::vector<Seed> seeds = thinSeeds(allSeeds, options.maxSeeds);
+    const CurvatureOptions curvature = CurvatureOptions::forGrid(*volume.grid);
+    TraceStats total;
+    total.seeds = seeds.size();
+    StrokeSet set;
+    if (options.field == FieldMode::Exact) {
+        traceAll(ExactField(volume, kernel, curvature), volume, seeds, iso, kernel, options, total,
+                 progress, set);
+    } else {
+        FieldCache cache(volume, kernel, curvature);
+        traceAll(CachedField(cache), volume, seeds, iso, kernel, options, total, progress, set);
+        total.cacheBlocks = cache.blockCount();
+        total.cacheBytes = cache.bytes();
+    }
+    set.source = strokeSourceFor(volume, iso);
+    if (stats) *stats = total;
+    return set;
+}
+
+}  // namespace vdbhatch

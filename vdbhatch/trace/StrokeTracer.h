@@ -1,0 +1,107 @@
+/// @file StrokeTracer.h
+/// @brief Hatching strokes from seeds (the paper's section 4.2): integrate forward and
+/// backward along e1 with an embedded RK4(3) pair and adaptive steps, keep every point just
+/// outside the object, stop where the field turns, loses its direction or leaves the volume;
+/// cross-hatches along e2 where the surface faces away from the light. TBB over seeds; the
+/// result does not depend on the thread count.
+#pragma once
+
+#include <array>
+#include <functional>
+#include <vector>
+
+#include <vdbhatch/trace/CurvatureField.h>
+#include <vdbhatch/hierarchy/SeedPlacer.h>
+#include <vdbhatch/trace/StrokeSet.h>
+
+namespace vdbhatch {
+
+/// How the forward direction of each stroke (the side with positive texture coordinates)
+/// is chosen. Either way the tracer keeps it consistent step to step.
+enum class StrokeOrientation {
+    Seed,         ///< whatever sign the field has at the seed (deterministic)
+    Cylindrical,  ///< agree with circles around the volume's world z axis (the paper's field)
+};
+
+/// Where the field comes from: exact kernel samples everywhere, or kernel samples at the
+/// voxels of the touched blocks, interpolated trilinearly (the default: several times faster,
+/// see docs/TRACING.md for the error it adds).
+enum class FieldMode { Cached, Exact };
+
+/// The default direction towards the light, world space: from above and in front of the
+/// default camera (which looks along +y from the -y side, z up), to its left; the viewer
+/// lights with the same one, so cross-hatches fall where its surface is dark.
+inline const openvdb::Vec3d kDefaultLight{-0.3, -0.8, 0.5};
+
+struct TraceOptions {
+    // Lengths are world units; forGrid() sets them from the voxel size.
+    double tolerance = 0.0;   ///< RK4(3) local error bound per step
+    double minStep = 0.0;
+    double maxStep = 0.0;
+    double maxLength = 0.0;   ///< whole stroke, both sides of the seed
+    double minLength = 0.0;   ///< shorter strokes are dropped
+    double frontOffset = 0.0; ///< points sit this far outside the surface
+    /// Segments are short enough that their chord stays within this of the curved surface
+    /// (sagitta h^2 |k| / 8), so the line between two points stays on the front side too.
+    double chordTolerance = 0.0;
+    /// Strokes start and go on only where |k1 - k2| is at least this (1 / world units): where
+    /// the two principal curvatures differ by less, noise decides the directions (flat faces
+    /// of CT data, near-umbilic regions) and strokes there are scribbles.
+    double minAnisotropy = 0.0;
+    /// ... and at least this fraction of |k1|: near-spheres from meshes and simulations (a
+    /// sphere level set made from triangles, an orbital's lobes) have curvature noise of
+    /// 10-30% of their curvature, enough to make scribbles of strokes; a torus, a cylinder or
+    /// an ellipsoid's flanks differ by far more.
+    double minRelativeAnisotropy = 0.2;
+    double maxTurnDegrees = 45.0;  ///< stop where the direction turned this far from the seed's
+    bool crossHatch = true;
+    openvdb::Vec3d light = kDefaultLight;  ///< towards the light (normalised before use)
+    double crossAngleDegrees = 70.0;  ///< cross-hatch where angle(normal, light) exceeds this
+    double crossLength = 0.6;         ///< cross-hatch length over maxLength
+    StrokeOrientation orientation = StrokeOrientation::Seed;
+    FieldMode field = FieldMode::Cached;
+    /// Trace at most this many seeds (an even, stable subset; 0: all). The default is the
+    /// paper's upper count: beyond it a drawing turns grey, and noisy surfaces (skin in CT,
+    /// whose speckle has a huge area) would otherwise flood the file.
+    std::size_t maxSeeds = 50000;
+
+    /// Defaults for @a grid: tolerance 0.01 voxel, steps 0.05 to 2 voxels, strokes 2 to 12
+    /// voxels, points 0.03 voxel outside (0.02 to 0.04), chords within 0.02 voxel, anisotropy
+    /// at least 1 / (256 voxels).
+    static TraceOptions forGrid(const openvdb::FloatGrid& grid);
+    /// forGrid() with the anisotropy floor raised to 1 / (16 voxels) where the data is
+    /// quantized or noisy (analyzeData()): there curvature noise, not shape, sets the
+    /// directions on flat and gently curved parts.
+    static TraceOptions forVolume(const Volume& volume);
+};
+
+/// Why strokes ended, per side traced (a stroke has two sides, a closed one one).
+enum class StopReason { Length, Turn, NoDirection, Lost, Edge, Closed, Steps, Count };
+const char* stopReasonName(StopReason r);
+
+struct TraceStats {
+    std::size_t seeds = 0;          ///< seeds traced (after maxSeeds)
+    std::size_t seedsWithout = 0;   ///< seeds with no direction or off the surface
+    std::size_t tooShort = 0;       ///< strokes dropped under minLength
+    std::size_t steps = 0;          ///< accepted RK steps
+    std::size_t rejected = 0;       ///< steps redone with a smaller size
+    std::size_t fieldSamples = 0;
+    std::size_t cacheBlocks = 0;    ///< 8^3 blocks the cached field computed
+    std::size_t cacheBytes = 0;
+    std::array<std::size_t, std::size_t(StopReason::Count)> stops{};
+};
+
+/// Traces a hatch from every seed (and a cross-hatch from those facing away from the light),
+/// in parallel; strokes come out in seed order, each seed's hatch before its cross-hatch.
+/// @a progress, if set, is called now and then with the fraction of seeds done, from any
+/// thread (one call at a time).
+StrokeSet traceStrokes(const Volume& volume, const std::vector<Seed>& seeds, double iso,
+                       const KernelSpec& kernel, const TraceOptions& options,
+                       TraceStats* stats = nullptr,
+                       const std::function<void(double)>& progress = {});
+
+/// The deterministic subset traceStrokes keeps under maxSeeds: the seeds whose cell hashes
+/// lowest, back in their original order.
+std::vector<Seed> thinSeeds(const std::vector<Seed>& seeds, std::size_t maxSeeds);
+
+}  // namespace vdbhatch

@@ -1,0 +1,147 @@
+#include <vdbhatch/util/AtomicFile.h>
+
+#include <sys/stat.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <array>
+#include <cctype>
+#include <atomic>
+#include <csignal>
+#include <cstdio>
+#include <cstring>
+
+#include <vdbhatch/Error.h>
+
+namespace vdbhatch {
+
+namespace {
+
+// A fixed table, so the signal handler reads it without locks or allocation.
+constexpr int kMaxTemporaries = 64;
+std::array<std::atomic<const char*>, kMaxTemporaries> gTemporaries{};
+
+void registerTemporary(const char* name) {
+    for (auto& slot : gTemporaries) {
+        const char* expected = nullptr;
+        if (slot.compare_exchange_strong(expected, name)) return;
+    }
+}
+
+void unregisterTemporary(const char* name) {
+    for (auto& slot : gTemporaries) {
+        const char* expected = name;
+        if (slot.compare_exchange_strong(expected, nullptr)) return;
+    }
+}
+
+extern "C" void removeTemporariesAndExit(int) {
+    for (auto& slot : gTemporaries) {
+        if (const char* name = slot.load()) ::unlink(name);
+    }
+    ::_exit(130);
+}
+
+std::string makeTemporaryName(const std::string& path, const std::string& mustDiffer) {
+    if (path.empty()) throw outputError("output path is empty");
+    if (!mustDiffer.empty() && sameFile(path, mustDiffer)) {
+        throw usageError(path + ": output would overwrite the input; choose another name");
+    }
+    const auto slash = path.find_last_of('/');
+    const std::string dir = slash == std::string::npos ? "." : path.substr(0, slash);
+    const std::string base = slash == std::string::npos ? path : path.substr(slash + 1);
+    struct stat st {};
+    if (::stat(dir.empty() ? "/" : dir.c_str(), &st) != 0 || !S_ISDIR(st.st_mode)) {
+        throw outputError(path + ": directory '" + dir + "' does not exist");
+    }
+    if (::stat(path.c_str(), &st) == 0 && S_ISDIR(st.st_mode)) {
+        throw outputError(path + ": is a directory");
+    }
+    return (slash == std::string::npos ? std::string() : dir + "/") + "." + base + ".tmp" +
+           std::to_string(::getpid());
+}
+
+void renameOnto(const std::string& temp, const std::string& path) {
+    if (std::rename(temp.c_str(), path.c_str()) != 0) {
+        const std::string why = std::strerror(errno);
+        ::unlink(temp.c_str());
+        throw outputError(path + ": cannot write (" + why + ")");
+    }
+}
+
+}  // namespace
+
+void checkOutputPath(const std::string& path, const std::string& input) {
+    makeTemporaryName(path, input);
+}
+
+bool sameFile(const std::string& a, const std::string& b) {
+    struct stat sa {}, sb {};
+    if (::stat(a.c_str(), &sa) != 0 || ::stat(b.c_str(), &sb) != 0) return false;
+    return sa.st_dev == sb.st_dev && sa.st_ino == sb.st_ino;
+}
+
+void checkDistinctOutputs(const std::string& a, const std::string& b, const std::string& names) {
+    if (a == b || sameFile(a, b)) throw usageError(names + " name the same file '" + b + "'");
+}
+
+void installInterruptCleanup() {
+    std::signal(SIGINT, removeTemporariesAndExit);
+    std::signal(SIGTERM, removeTemporariesAndExit);
+}
+
+AtomicFile::AtomicFile(const std::string& path, const std::string& mustDiffer)
+    : mPath(path), mTemp(makeTemporaryName(path, mustDiffer)) {
+    registerTemporary(mTemp.c_str());
+    mStream.open(mTemp, std::ios::binary | std::ios::trunc);
+    if (!mStream) {
+        unregisterTemporary(mTemp.c_str());
+        throw outputError(path + ": cannot write (" + std::strerror(errno) + ")");
+    }
+}
+
+AtomicFile::~AtomicFile() {
+    if (!mCommitted) {
+        mStream.close();
+        ::unlink(mTemp.c_str());
+    }
+    unregisterTemporary(mTemp.c_str());
+}
+
+void AtomicFile::commit() {
+    mStream.flush();
+    const bool ok = static_cast<bool>(mStream);
+    mStream.close();
+    if (!ok || mStream.fail()) {
+        ::unlink(mTemp.c_str());
+        mCommitted = true;
+        throw outputError(mPath + ": write failed (disk full?)");
+    }
+    mCommitted = true;
+    renameOnto(mTemp, mPath);
+}
+
+TemporaryPath::TemporaryPath(const std::string& path, const std::string& mustDiffer)
+    : mPath(path), mTemp(makeTemporaryName(path, mustDiffer)) {
+    // Registered before the file exists, so an interrupt can never leave it behind; then a
+    // probe that the directory is writable now, not after the work is done.
+    registerTemporary(mTemp.c_str());
+    std::FILE* probe = std::fopen(mTemp.c_str(), "wb");
+    if (!probe) {
+        unregisterTemporary(mTemp.c_str());
+        throw outputError(path + ": cannot write (" + std::strerror(errno) + ")");
+    }
+    std::fclose(probe);
+}
+
+TemporaryPath::~TemporaryPath() {
+    if (!mCommitted) ::unlink(mTemp.c_str());
+    unregisterTemporary(mTemp.c_str());
+}
+
+void TemporaryPath::commit() {
+    mCommitted = true;
+    renameOnto(mTemp, mPath);
+}
+
+}  // namespace vdbhatch
