@@ -16,8 +16,10 @@ struct BenchArgs {
 inline BenchArgs parseBenchArgs(int argc, char** argv) {
     BenchArgs a;
     for (int i = 1; i < argc; ++i) {
-        if (!std::strcmp(argv[i], "--engine") && i + 1 < argc) a.engine = argv[++i];
-        else if (!std::strcmp(argv[i], "--repeat") && i + 1 < argc) a.repeat = std::atoi(argv[++i]);
+        if (!std::strcmp(argv[i], "--engine") && i + 1 < argc)
+            a.engine = argv[++i];
+        else if (!std::strcmp(argv[i], "--repeat") && i + 1 < argc)
+            a.repeat = std::atoi(argv[++i]);
     }
     return a;
 }

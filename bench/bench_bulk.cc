@@ -2,6 +2,8 @@
 // (a real CT scan and a synthetic grid with every voxel active), per kernel, median of runs.
 // Prints JSON; bench/run_curvature.py puts it in docs/RESULTS.md.
 #include <tbb/global_control.h>
+#include <vdbhatch/geometry/BulkCurvature.h>
+#include <vdbhatch/io/VolumeFile.h>
 
 #include <algorithm>
 #include <atomic>
@@ -10,9 +12,6 @@
 #include <cstdio>
 #include <string>
 #include <vector>
-
-#include <vdbhatch/geometry/BulkCurvature.h>
-#include <vdbhatch/io/VolumeFile.h>
 
 using namespace vdbhatch;
 
@@ -85,10 +84,11 @@ int main(int argc, char** argv) {
                 tbb::global_control limit(tbb::global_control::max_allowed_parallelism, 1);
                 one = medianSeconds(v, k, std::max(1, repeats / 2));
             }
-            std::printf("%s  {\"volume\": \"%s\", \"active_voxels\": %llu, \"kernel\": \"%s\", "
-                        "\"seconds_all\": %.4f, \"seconds_1thread\": %.4f}",
-                        first ? "" : ",\n", name.c_str(),
-                        (unsigned long long)v.grid->activeVoxelCount(), kn, all, one);
+            std::printf(
+                "%s  {\"volume\": \"%s\", \"active_voxels\": %llu, \"kernel\": \"%s\", "
+                "\"seconds_all\": %.4f, \"seconds_1thread\": %.4f}",
+                first ? "" : ",\n", name.c_str(), (unsigned long long)v.grid->activeVoxelCount(),
+                kn, all, one);
             first = false;
             std::fflush(stdout);
         }

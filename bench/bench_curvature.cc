@@ -4,6 +4,11 @@
 // adds Teem's gage and writes docs/RESULTS.md.
 #include <openvdb/math/Stencils.h>
 #include <tbb/global_control.h>
+#include <vdbhatch/geometry/Curvature.h>
+#include <vdbhatch/geometry/Probe.h>
+#include <vdbhatch/geometry/Shapes.h>
+#include <vdbhatch/io/Nrrd.h>
+#include <vdbhatch/io/VolumeFile.h>
 
 #include <algorithm>
 #include <chrono>
@@ -12,12 +17,6 @@
 #include <fstream>
 #include <string>
 #include <vector>
-
-#include <vdbhatch/io/VolumeFile.h>
-#include <vdbhatch/geometry/Curvature.h>
-#include <vdbhatch/io/Nrrd.h>
-#include <vdbhatch/geometry/Probe.h>
-#include <vdbhatch/geometry/Shapes.h>
 
 using namespace vdbhatch;
 using openvdb::Vec3d;
@@ -47,8 +46,8 @@ std::vector<Truth> nearSurfacePoints(const Shape& shape, int count, std::uint64_
     CurvatureOptions exact;
     exact.flatCurvature = 1e-9;
     while (static_cast<int>(out.size()) < count) {
-        Vec3d p = shape.center + Vec3d(2 * uniform(seed) - 1, 2 * uniform(seed) - 1,
-                                       2 * uniform(seed) - 1) * e;
+        Vec3d p = shape.center +
+                  Vec3d(2 * uniform(seed) - 1, 2 * uniform(seed) - 1, 2 * uniform(seed) - 1) * e;
         bool ok = false;
         for (int it = 0; it < 50; ++it) {
             const Derivatives d = shape.at(p);
@@ -61,7 +60,8 @@ std::vector<Truth> nearSurfacePoints(const Shape& shape, int count, std::uint64_
             }
         }
         const Vec3d rel = p - shape.center;
-        if (!ok || std::max({std::abs(rel[0]), std::abs(rel[1]), std::abs(rel[2])}) > keep) continue;
+        if (!ok || std::max({std::abs(rel[0]), std::abs(rel[1]), std::abs(rel[2])}) > keep)
+            continue;
         const Derivatives d = shape.at(p);
         p += d.gradient.unitSafe() * (uniform(seed) - 0.5);
         Truth t;
@@ -117,8 +117,8 @@ double median(std::vector<double> v) {
 }
 
 /// Probes per second, median of @a repeats runs over @a points with @a threads threads.
-double probeRate(const Volume& volume, const KernelSpec& kernel,
-                 const std::vector<Vec3d>& points, int threads, int repeats) {
+double probeRate(const Volume& volume, const KernelSpec& kernel, const std::vector<Vec3d>& points,
+                 int threads, int repeats) {
     tbb::global_control limit(tbb::global_control::max_allowed_parallelism, threads);
     std::vector<double> times;
     std::vector<ProbeResult> results;
@@ -130,7 +130,6 @@ double probeRate(const Volume& volume, const KernelSpec& kernel,
     }
     return points.size() / median(times);
 }
-
 
 /// OpenVDB's CurvatureStencil at voxel centres within half a voxel of the surface, against
 /// the exact principal curvature magnitudes there; ours (bulk, same voxels) beside it.
@@ -156,15 +155,15 @@ void voxelCentreComparison(const Shape& shape, const Volume& volume, const Kerne
         const auto [kmin, kmax] = stencil.principalCurvatures();
         const double ta = std::max(std::abs(t.k1), std::abs(t.k2));
         const double va = std::max(std::abs(double(kmin)), std::abs(double(kmax)));
-        const CurvatureSample o =
-            principalCurvatures(sampler.atIndex(Vec3d(it.getCoord().asVec3d())), volume.polarity,
-                                options);
+        const CurvatureSample o = principalCurvatures(
+            sampler.atIndex(Vec3d(it.getCoord().asVec3d())), volume.polarity, options);
         vdbErr += std::abs(va - ta) / ta;
         ourErr += std::abs(std::abs(o.k1) - ta) / ta;
         ++n;
     }
-    std::fprintf(json, "{\"voxels\": %d, \"openvdb_k1_rel\": %.6g, \"ours_k1_rel\": %.6g, "
-                       "\"ours_kernel\": \"%s\"}",
+    std::fprintf(json,
+                 "{\"voxels\": %d, \"openvdb_k1_rel\": %.6g, \"ours_k1_rel\": %.6g, "
+                 "\"ours_kernel\": \"%s\"}",
                  n, vdbErr / std::max(n, 1), ourErr / std::max(n, 1), ours.name().c_str());
 }
 
@@ -173,18 +172,24 @@ void voxelCentreComparison(const Shape& shape, const Volume& volume, const Kerne
 int main(int argc, char** argv) {
     std::string workdir = "out/bench";
     std::string jsonPath;
-    std::string only;  // "SHAPE_FORM:KERNEL" to profile one case
+    std::string only;        // "SHAPE_FORM:KERNEL" to profile one case
     double halfWidth = 6.0;  // level-set band; room for the widest kernel of the table
     int count = 4000;
     int ratePoints = 200000;
     for (int i = 1; i + 1 < argc; i += 2) {
         const std::string a = argv[i];
-        if (a == "--workdir") workdir = argv[i + 1];
-        else if (a == "--points") count = std::atoi(argv[i + 1]);
-        else if (a == "--rate-points") ratePoints = std::atoi(argv[i + 1]);
-        else if (a == "--json") jsonPath = argv[i + 1];
-        else if (a == "--only") only = argv[i + 1];
-        else if (a == "--half-width") halfWidth = std::atof(argv[i + 1]);
+        if (a == "--workdir")
+            workdir = argv[i + 1];
+        else if (a == "--points")
+            count = std::atoi(argv[i + 1]);
+        else if (a == "--rate-points")
+            ratePoints = std::atoi(argv[i + 1]);
+        else if (a == "--json")
+            jsonPath = argv[i + 1];
+        else if (a == "--only")
+            only = argv[i + 1];
+        else if (a == "--half-width")
+            halfWidth = std::atof(argv[i + 1]);
     }
     initialize();
     std::vector<std::string> kernels;
@@ -237,8 +242,9 @@ int main(int argc, char** argv) {
                     << (t.directional ? 1 : 0) << "\n";
             }
         }
-        std::fprintf(json, "{\"shape\": \"%s\", \"form\": \"%s\", \"volume\": \"%s.nrrd\", "
-                           "\"points\": \"%s.pts\", \"truth\": \"%s.truth.csv\", \"kernels\": [\n",
+        std::fprintf(json,
+                     "{\"shape\": \"%s\", \"form\": \"%s\", \"volume\": \"%s.nrrd\", "
+                     "\"points\": \"%s.pts\", \"truth\": \"%s.truth.csv\", \"kernels\": [\n",
                      sc.shape.c_str(), sc.form.c_str(), base.c_str(), base.c_str(), base.c_str());
         const bool timed = sc.shape == "torus" && sc.form != "float-band3";
         std::vector<Vec3d> ratePts;
@@ -255,8 +261,9 @@ int main(int argc, char** argv) {
         for (size_t ki = 0; ki < kernels.size(); ++ki) {
             const KernelSpec kernel = KernelSpec::parse(kernels[ki]);
             const Errors e = compare(truth, probePoints(volume, kernel, points));
-            std::fprintf(json, "  {\"kernel\": \"%s\", \"e1_mean_deg\": %.6g, \"e1_p95_deg\": %.6g, "
-                               "\"k1_rel\": %.6g, \"k2_abs\": %.6g, \"directional\": %d",
+            std::fprintf(json,
+                         "  {\"kernel\": \"%s\", \"e1_mean_deg\": %.6g, \"e1_p95_deg\": %.6g, "
+                         "\"k1_rel\": %.6g, \"k2_abs\": %.6g, \"directional\": %d",
                          kernel.name().c_str(), e.e1Mean, e.e1P95, e.k1Rel, e.k2Abs, e.directional);
             if (timed) {
                 std::fprintf(json, ", \"rate_1thread\": %.6g, \"rate_all\": %.6g",

@@ -4,6 +4,17 @@
 // JSON for bench/run_drawing.py.
 //
 // usage: bench_drawing [--engine PATH] [--repeat N]
+#include <openvdb/tools/Interpolation.h>
+#include <tbb/parallel_for.h>
+#include <vdbhatch/draw/LineDrawing.h>
+#include <vdbhatch/draw/Occlusion.h>
+#include <vdbhatch/geometry/Derivatives.h>
+#include <vdbhatch/geometry/KernelChoice.h>
+#include <vdbhatch/geometry/Shapes.h>
+#include <vdbhatch/io/VolumeFile.h>
+#include <vdbhatch/trace/Hatching.h>
+#include <vdbhatch/util/Stopwatch.h>
+
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -13,18 +24,6 @@
 #include <string>
 #include <tuple>
 #include <vector>
-
-#include <openvdb/tools/Interpolation.h>
-#include <tbb/parallel_for.h>
-
-#include <vdbhatch/io/VolumeFile.h>
-#include <vdbhatch/geometry/Derivatives.h>
-#include <vdbhatch/trace/Hatching.h>
-#include <vdbhatch/geometry/KernelChoice.h>
-#include <vdbhatch/draw/LineDrawing.h>
-#include <vdbhatch/draw/Occlusion.h>
-#include <vdbhatch/geometry/Shapes.h>
-#include <vdbhatch/util/Stopwatch.h>
 
 #include "BenchArgs.h"
 
@@ -62,12 +61,13 @@ std::vector<char> classify(const openvdb::FloatGrid& surface, const RegionRanges
     const Occluder prototype(surface, ranges, s.source.iso, s.source.polarity, o);
     for (int r = 0; r < repeat; ++r) {
         const auto t0 = std::chrono::steady_clock::now();
-        tbb::parallel_for(tbb::blocked_range<std::size_t>(0, facing.size(), 256), [&](const auto& range) {
-            Occluder occ(prototype);
-            for (std::size_t i = range.begin(); i != range.end(); ++i) {
-                hidden[i] = occ.hidden(s.positions[facing[i]], eye);
-            }
-        });
+        tbb::parallel_for(tbb::blocked_range<std::size_t>(0, facing.size(), 256),
+                          [&](const auto& range) {
+                              Occluder occ(prototype);
+                              for (std::size_t i = range.begin(); i != range.end(); ++i) {
+                                  hidden[i] = occ.hidden(s.positions[facing[i]], eye);
+                              }
+                          });
         times.push_back(secondsSince(t0));
     }
     std::sort(times.begin(), times.end());
@@ -106,11 +106,13 @@ void marchTable(const std::string& path, int repeat) {
     double refSeconds = 0.0;
     std::size_t rays = 0;
     const std::vector<char> ref = classify(*surface, ranges, s, eye, 0.0625, 1, refSeconds, rays);
-    std::printf("\"engine\": {\"strokes\": %zu, \"points\": %zu, \"rays\": %zu, \"reconstruct_seconds\": %.4f, "
-                "\"range_seconds\": %.4f, \"stored_regions\": %zu, \"facing\": %zu, \"inside_raw\": %zu, "
-                "\"inside_reconstructed\": %zu, \"reference_step\": 0.0625, \"march\": [",
-                s.strokes.size(), s.positions.size(), rays, reconstruct, rangeSeconds, ranges.storedRegions(),
-                facing, insideRaw, insideSurface);
+    std::printf(
+        "\"engine\": {\"strokes\": %zu, \"points\": %zu, \"rays\": %zu, \"reconstruct_seconds\": "
+        "%.4f, "
+        "\"range_seconds\": %.4f, \"stored_regions\": %zu, \"facing\": %zu, \"inside_raw\": %zu, "
+        "\"inside_reconstructed\": %zu, \"reference_step\": 0.0625, \"march\": [",
+        s.strokes.size(), s.positions.size(), rays, reconstruct, rangeSeconds,
+        ranges.storedRegions(), facing, insideRaw, insideSurface);
     bool first = true;
     for (double step : {0.25, 0.5, 1.0, 2.0}) {
         double seconds = 0.0;
@@ -120,10 +122,11 @@ void marchTable(const std::string& path, int repeat) {
             differ += h[i] != ref[i];
             hiddenCount += h[i];
         }
-        std::printf("%s{\"step\": %g, \"seconds\": %.5f, \"rays_per_second\": %.0f, \"hidden\": %zu, "
-                    "\"disagree\": %zu, \"disagree_fraction\": %.6f}",
-                    first ? "" : ", ", step, seconds, double(rays) / seconds, hiddenCount, differ,
-                    double(differ) / double(rays));
+        std::printf(
+            "%s{\"step\": %g, \"seconds\": %.5f, \"rays_per_second\": %.0f, \"hidden\": %zu, "
+            "\"disagree\": %zu, \"disagree_fraction\": %.6f}",
+            first ? "" : ", ", step, seconds, double(rays) / seconds, hiddenCount, differ,
+            double(differ) / double(rays));
         first = false;
     }
     std::printf("]}");
@@ -151,7 +154,8 @@ void torusAccuracy() {
             const Vec3d dir = eye - p;
             const double l = dir.length();
             double lowest = 1e30;
-            for (double t = skip; t < l; t += 0.25) lowest = std::min(lowest, shape.at(p + dir * (t / l)).value);
+            for (double t = skip; t < l; t += 0.25)
+                lowest = std::min(lowest, shape.at(p + dir * (t / l)).value);
             return lowest;
         };
         auto nv = [&](const Vec3d& p) {
@@ -182,11 +186,13 @@ void torusAccuracy() {
             ++clear;
             missed += !seen.count({x[0], x[1], x[2]});
         }
-        std::printf("%s{\"elevation\": %g, \"stroke_points\": %zu, \"drawn\": %zu, \"drawn_behind\": %zu, "
-                    "\"drawn_facing_away\": %zu, \"clear\": %zu, \"missed\": %zu, \"silhouette_points\": %zu, "
-                    "\"worst_contour_nv\": %.4f, \"seconds\": %.4f}",
-                    first ? "" : ", ", elevation, s.positions.size(), drawn, behind, away, clear, missed,
-                    silhouettePoints, worstContour, seconds);
+        std::printf(
+            "%s{\"elevation\": %g, \"stroke_points\": %zu, \"drawn\": %zu, \"drawn_behind\": %zu, "
+            "\"drawn_facing_away\": %zu, \"clear\": %zu, \"missed\": %zu, \"silhouette_points\": "
+            "%zu, "
+            "\"worst_contour_nv\": %.4f, \"seconds\": %.4f}",
+            first ? "" : ", ", elevation, s.positions.size(), drawn, behind, away, clear, missed,
+            silhouettePoints, worstContour, seconds);
         first = false;
     }
     std::printf("]");

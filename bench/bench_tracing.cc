@@ -6,6 +6,11 @@
 //
 // usage: bench_tracing [--engine PATH] [--repeat N]
 #include <tbb/global_control.h>
+#include <vdbhatch/geometry/KernelChoice.h>
+#include <vdbhatch/geometry/Shapes.h>
+#include <vdbhatch/io/VolumeFile.h>
+#include <vdbhatch/trace/Hatching.h>
+#include <vdbhatch/trace/StrokeFile.h>
 
 #include <algorithm>
 #include <chrono>
@@ -14,12 +19,6 @@
 #include <cstring>
 #include <string>
 #include <vector>
-
-#include <vdbhatch/io/VolumeFile.h>
-#include <vdbhatch/trace/Hatching.h>
-#include <vdbhatch/geometry/KernelChoice.h>
-#include <vdbhatch/geometry/Shapes.h>
-#include <vdbhatch/trace/StrokeFile.h>
 
 #include "BenchArgs.h"
 
@@ -125,11 +124,12 @@ double timeTrace(const Volume& v, const std::vector<Seed>& seeds, double iso, co
 }
 
 void printAccuracy(const Accuracy& a) {
-    std::printf("\"strokes\": %zu, \"cross\": %zu, \"points\": %zu, \"segments_per_stroke\": %.3f, "
-                "\"distance\": %.5f, \"outside\": %.5f, \"hatch_angle\": %.4f, \"cross_angle\": %.4f, "
-                "\"plane_deviation\": %.5f, \"worst_dip\": %.5f",
-                a.strokes, a.crosses, a.points, a.segmentsPerStroke, a.distance, a.outside,
-                a.hatchAngle, a.crossAngle, a.planeDeviation, a.worstDip);
+    std::printf(
+        "\"strokes\": %zu, \"cross\": %zu, \"points\": %zu, \"segments_per_stroke\": %.3f, "
+        "\"distance\": %.5f, \"outside\": %.5f, \"hatch_angle\": %.4f, \"cross_angle\": %.4f, "
+        "\"plane_deviation\": %.5f, \"worst_dip\": %.5f",
+        a.strokes, a.crosses, a.points, a.segmentsPerStroke, a.distance, a.outside, a.hatchAngle,
+        a.crossAngle, a.planeDeviation, a.worstDip);
 }
 
 }  // namespace
@@ -144,48 +144,52 @@ int main(int argc, char** argv) {
     // Accuracy and the tolerance table: the float torus of the issue and its 8-bit twin (where
     // noise wakes the error control up), default seeds, scored against the exact torus.
     const Scene torus = torusScene(30.0, 12.0);
-    const std::vector<Seed> seeds =
-        placeSeeds(torus.volume, torus.hierarchy, 0.0, KernelSpec{KernelType::BSpline, 1.0}, SeedOptions{});
+    const std::vector<Seed> seeds = placeSeeds(torus.volume, torus.hierarchy, 0.0,
+                                               KernelSpec{KernelType::BSpline, 1.0}, SeedOptions{});
     Scene torus8;
     torus8.shape = torus.shape;
     torus8.volume = Volume{makeDensity8(torus8.shape), "torus8", Polarity::Density};
     torus8.hierarchy = StatisticsHierarchy::build(torus8.volume, statisticsKernel(torus8.volume));
     torus8.kernel = defaultKernel(torus8.volume);
-    const std::vector<Seed> seeds8 = placeSeeds(torus8.volume, torus8.hierarchy, 127.5,
-                                                KernelSpec{KernelType::BSpline, 1.0}, SeedOptions{});
+    const std::vector<Seed> seeds8 =
+        placeSeeds(torus8.volume, torus8.hierarchy, 127.5, KernelSpec{KernelType::BSpline, 1.0},
+                   SeedOptions{});
     std::printf("\"torus_seeds\": %zu,\n\"tolerance\": [\n", seeds.size());
     // Each tolerance with the default step bounds (chord tolerance 0.02 voxel, steps up to 2
     // voxels), and with the RK4(3) error control alone (no chord bound, steps up to 8).
     const double tolerances[] = {0.0025, 0.005, 0.01, 0.02, 0.05, 0.1};
     bool firstRow = true;
     for (const Scene* sc : {&torus, static_cast<const Scene*>(&torus8)}) {
-    const bool eight = sc == &torus8;
-    for (double tol : tolerances) {
-        for (bool rkOnly : {false, true}) {
-            for (FieldMode mode : {FieldMode::Cached, FieldMode::Exact}) {
-                TraceOptions o = TraceOptions::forVolume(sc->volume);
-                o.tolerance = tol;
-                o.field = mode;
-                if (rkOnly) {
-                    o.chordTolerance = 1e9;
-                    o.maxStep = 8.0;
+        const bool eight = sc == &torus8;
+        for (double tol : tolerances) {
+            for (bool rkOnly : {false, true}) {
+                for (FieldMode mode : {FieldMode::Cached, FieldMode::Exact}) {
+                    TraceOptions o = TraceOptions::forVolume(sc->volume);
+                    o.tolerance = tol;
+                    o.field = mode;
+                    if (rkOnly) {
+                        o.chordTolerance = 1e9;
+                        o.maxStep = 8.0;
+                    }
+                    StrokeSet set;
+                    TraceStats stats;
+                    const double s =
+                        timeTrace(sc->volume, eight ? seeds8 : seeds, eight ? 127.5 : 0.0,
+                                  sc->kernel, o, repeat, set, stats);
+                    std::printf(
+                        "%s  {\"scene\": \"%s\", \"kernel\": \"%s\", \"tolerance\": %g, "
+                        "\"control\": \"%s\", \"field\": \"%s\", "
+                        "\"seconds\": %.5f, \"rejected\": %zu, \"steps\": %zu, ",
+                        firstRow ? "" : ",\n", eight ? "torus 8-bit" : "torus float level set",
+                        sc->kernel.name().c_str(), tol, rkOnly ? "rk" : "default",
+                        mode == FieldMode::Exact ? "exact" : "cached", s, stats.rejected,
+                        stats.steps);
+                    printAccuracy(measure(sc->shape, set));
+                    std::printf("}");
+                    firstRow = false;
                 }
-                StrokeSet set;
-                TraceStats stats;
-                const double s = timeTrace(sc->volume, eight ? seeds8 : seeds, eight ? 127.5 : 0.0,
-                                           sc->kernel, o, repeat, set, stats);
-                std::printf("%s  {\"scene\": \"%s\", \"kernel\": \"%s\", \"tolerance\": %g, "
-                            "\"control\": \"%s\", \"field\": \"%s\", "
-                            "\"seconds\": %.5f, \"rejected\": %zu, \"steps\": %zu, ",
-                            firstRow ? "" : ",\n", eight ? "torus 8-bit" : "torus float level set",
-                            sc->kernel.name().c_str(), tol, rkOnly ? "rk" : "default",
-                            mode == FieldMode::Exact ? "exact" : "cached", s, stats.rejected, stats.steps);
-                printAccuracy(measure(sc->shape, set));
-                std::printf("}");
-                firstRow = false;
             }
         }
-    }
     }
     std::printf("\n");
     std::printf("],\n");
@@ -221,9 +225,10 @@ int main(int argc, char** argv) {
             lengthError /= closed;
             gap /= closed;
         }
-        std::printf("\"loops\": {\"strokes\": %zu, \"closed\": %zu, \"mean_worst_plane\": %.5f, "
-                    "\"worst_plane\": %.5f, \"length_error\": %.5f, \"closing_step\": %.4f},\n",
-                    set.strokes.size(), closed, meanPlane, worstPlane, lengthError, gap);
+        std::printf(
+            "\"loops\": {\"strokes\": %zu, \"closed\": %zu, \"mean_worst_plane\": %.5f, "
+            "\"worst_plane\": %.5f, \"length_error\": %.5f, \"closing_step\": %.4f},\n",
+            set.strokes.size(), closed, meanPlane, worstPlane, lengthError, gap);
     }
 
     // Speed: a torus twice the size with a seed in every surface cell (50K+ strokes).
@@ -237,20 +242,24 @@ int main(int argc, char** argv) {
         for (FieldMode mode : {FieldMode::Cached, FieldMode::Exact}) {
             for (int threads : {0, 1}) {
                 std::unique_ptr<tbb::global_control> limit;
-                if (threads) limit = std::make_unique<tbb::global_control>(
-                    tbb::global_control::max_allowed_parallelism, threads);
+                if (threads)
+                    limit = std::make_unique<tbb::global_control>(
+                        tbb::global_control::max_allowed_parallelism, threads);
                 TraceOptions o = TraceOptions::forVolume(big.volume);
                 o.field = mode;
                 o.maxSeeds = 0;
                 StrokeSet set;
                 TraceStats stats;
-                const double s = timeTrace(big.volume, many, 0.0, big.kernel, o, repeat, set, stats);
-                std::printf("  {\"scene\": \"torus R60 r24 float, a seed per surface cell\", \"kernel\": \"%s\", "
-                            "\"field\": \"%s\", \"threads\": %d, \"seeds\": %zu, \"strokes\": %zu, "
-                            "\"points\": %zu, \"seconds\": %.5f, \"samples\": %zu, \"cache_mib\": %.1f},\n",
-                            big.kernel.name().c_str(), mode == FieldMode::Exact ? "exact" : "cached",
-                            threads, many.size(), set.strokes.size(), set.positions.size(), s,
-                            stats.fieldSamples, stats.cacheBytes / 1048576.0);
+                const double s =
+                    timeTrace(big.volume, many, 0.0, big.kernel, o, repeat, set, stats);
+                std::printf(
+                    "  {\"scene\": \"torus R60 r24 float, a seed per surface cell\", \"kernel\": "
+                    "\"%s\", "
+                    "\"field\": \"%s\", \"threads\": %d, \"seeds\": %zu, \"strokes\": %zu, "
+                    "\"points\": %zu, \"seconds\": %.5f, \"samples\": %zu, \"cache_mib\": %.1f},\n",
+                    big.kernel.name().c_str(), mode == FieldMode::Exact ? "exact" : "cached",
+                    threads, many.size(), set.strokes.size(), set.positions.size(), s,
+                    stats.fieldSamples, stats.cacheBytes / 1048576.0);
             }
         }
     }
@@ -264,19 +273,22 @@ int main(int argc, char** argv) {
         for (FieldMode mode : {FieldMode::Cached, FieldMode::Exact}) {
             for (int threads : {0, 1}) {
                 std::unique_ptr<tbb::global_control> limit;
-                if (threads) limit = std::make_unique<tbb::global_control>(
-                    tbb::global_control::max_allowed_parallelism, threads);
+                if (threads)
+                    limit = std::make_unique<tbb::global_control>(
+                        tbb::global_control::max_allowed_parallelism, threads);
                 TraceOptions o = TraceOptions::forVolume(v);
                 o.field = mode;
                 StrokeSet set;
                 TraceStats stats;
                 const double sec = timeTrace(v, s, 90.0, k, o, repeat, set, stats);
-                std::printf("%s  {\"scene\": \"engine.nrrd iso 90, default seeds\", \"kernel\": \"%s\", "
-                            "\"field\": \"%s\", \"threads\": %d, \"seeds\": %zu, \"strokes\": %zu, "
-                            "\"points\": %zu, \"seconds\": %.5f, \"samples\": %zu, \"cache_mib\": %.1f}",
-                            first ? "" : ",\n", k.name().c_str(), mode == FieldMode::Exact ? "exact" : "cached",
-                            threads, s.size(), set.strokes.size(), set.positions.size(), sec,
-                            stats.fieldSamples, stats.cacheBytes / 1048576.0);
+                std::printf(
+                    "%s  {\"scene\": \"engine.nrrd iso 90, default seeds\", \"kernel\": \"%s\", "
+                    "\"field\": \"%s\", \"threads\": %d, \"seeds\": %zu, \"strokes\": %zu, "
+                    "\"points\": %zu, \"seconds\": %.5f, \"samples\": %zu, \"cache_mib\": %.1f}",
+                    first ? "" : ",\n", k.name().c_str(),
+                    mode == FieldMode::Exact ? "exact" : "cached", threads, s.size(),
+                    set.strokes.size(), set.positions.size(), sec, stats.fieldSamples,
+                    stats.cacheBytes / 1048576.0);
                 first = false;
             }
         }

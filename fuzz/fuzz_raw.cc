@@ -9,7 +9,7 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
     if (size < 8) return 0;
     vdbhatch::RawSpec spec;
     for (int a = 0; a < 3; ++a) spec.dims[a] = data[a] | (std::size_t(data[3] >> (2 * a) & 3) << 8);
-    static const char* const types[] = {"uint8", "int8", "uint16", "int16",
+    static const char* const types[] = {"uint8",  "int8",  "uint16",  "int16",
                                         "uint32", "int32", "float32", "float64"};
     const std::string& path = vdbhatch::fuzz::scratchPath(".raw");
     vdbhatch::fuzz::writeScratch(path, data + 8, size - 8);

@@ -4,7 +4,6 @@
 // consistent: strokes cover the points in order, positions are finite, and it re-encodes.
 #include <vdbhatch/Error.h>
 #include <vdbhatch/trace/StrokeFile.h>
-
 #include <zlib.h>
 
 #include <cmath>
@@ -25,7 +24,8 @@ void check(const unsigned char* data, size_t size) {
             if (!std::isfinite(p[0] + p[1] + p[2])) __builtin_trap();
         }
         const auto bytes = vdbhatch::encodeStrokeFile(set);
-        const vdbhatch::StrokeSet again = vdbhatch::decodeStrokeFile(bytes.data(), bytes.size(), "again");
+        const vdbhatch::StrokeSet again =
+            vdbhatch::decodeStrokeFile(bytes.data(), bytes.size(), "again");
         if (again.strokes.size() != set.strokes.size()) __builtin_trap();
     } catch (const vdbhatch::Error&) {
     }
@@ -38,7 +38,8 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
     if (size >= 4) {
         std::vector<unsigned char> fixed(data, data + size);
         const uLong crc = crc32_z(0L, fixed.data(), size - 4);
-        for (int i = 0; i < 4; ++i) fixed[size - 4 + i] = static_cast<unsigned char>(crc >> (8 * i));
+        for (int i = 0; i < 4; ++i)
+            fixed[size - 4 + i] = static_cast<unsigned char>(crc >> (8 * i));
         check(fixed.data(), size);
     }
     return 0;

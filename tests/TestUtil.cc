@@ -62,8 +62,8 @@ bool fileExists(const std::string& path) { return std::filesystem::exists(path);
 
 std::vector<KernelSpec> allKernels() {
     std::vector<KernelSpec> k;
-    for (const char* name : {"central", "bspline", "bspline-qi", "catmull-rom", "gauss:0.8",
-                             "gauss:1.5"}) {
+    for (const char* name :
+         {"central", "bspline", "bspline-qi", "catmull-rom", "gauss:0.8", "gauss:1.5"}) {
         k.push_back(KernelSpec::parse(name));
     }
     return k;

@@ -4,14 +4,13 @@
 #pragma once
 
 #include <gtest/gtest.h>
+#include <vdbhatch/Error.h>
+#include <vdbhatch/geometry/Kernel.h>
+#include <vdbhatch/io/DenseVolume.h>
 
 #include <cstring>
 #include <string>
 #include <vector>
-
-#include <vdbhatch/io/DenseVolume.h>
-#include <vdbhatch/Error.h>
-#include <vdbhatch/geometry/Kernel.h>
 
 namespace vdbhatch::test {
 

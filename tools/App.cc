@@ -26,7 +26,8 @@ std::unique_ptr<App> makeApp() {
     add("hatch", "trace hatching strokes on an iso-surface into a stroke file (the main job)",
         addHatchCommand);
     add("export", "write a stroke file as OBJ or PLY", addExportCommand);
-    add("draw", "draw a stroke file as SVG, PDF or PNG line art, hidden lines removed", addDrawCommand);
+    add("draw", "draw a stroke file as SVG, PDF or PNG line art, hidden lines removed",
+        addDrawCommand);
     add("probe", "principal curvatures and directions at given points, as CSV", addProbeCommand);
     add("stats", "build the statistics hierarchy and print its levels, ranges, memory, time",
         addStatsCommand);

@@ -4,7 +4,6 @@
 #pragma once
 
 #include <CLI/CLI.hpp>
-
 #include <memory>
 #include <utility>
 #include <vector>
@@ -14,8 +13,9 @@
 namespace vdbhatch::cli {
 
 struct App {
-    CLI::App app{"vdb_hatch: pen-and-ink hatching of iso-surfaces in volumes (OpenVDB, NRRD, raw)."
-                 "\nExit codes: 0 ok, 2 usage, 3 bad input, 4 output not writable, 5 internal."};
+    CLI::App app{
+        "vdb_hatch: pen-and-ink hatching of iso-surfaces in volumes (OpenVDB, NRRD, raw)."
+        "\nExit codes: 0 ok, 2 usage, 3 bad input, 4 output not writable, 5 internal."};
     std::vector<std::pair<CLI::App*, Runner>> commands;
 
     /// Runs the subcommand that was parsed.

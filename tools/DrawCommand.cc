@@ -1,18 +1,18 @@
 // `vdb_hatch draw`: a stroke file as a vector line drawing (SVG, PDF) or PNG, from the
 // viewer's camera, with hidden lines removed against the volume's iso-surface.
-#include <chrono>
-#include <filesystem>
-#include <cmath>
-#include <iostream>
-#include <memory>
-
-#include <vdbhatch/util/AtomicFile.h>
-#include <vdbhatch/draw/DrawingWriter.h>
 #include <vdbhatch/Error.h>
+#include <vdbhatch/draw/DrawingWriter.h>
 #include <vdbhatch/draw/LineDrawing.h>
+#include <vdbhatch/trace/StrokeFile.h>
+#include <vdbhatch/util/AtomicFile.h>
 #include <vdbhatch/util/Json.h>
 #include <vdbhatch/util/Stopwatch.h>
-#include <vdbhatch/trace/StrokeFile.h>
+
+#include <chrono>
+#include <cmath>
+#include <filesystem>
+#include <iostream>
+#include <memory>
 
 #include "Commands.h"
 #include "Progress.h"
@@ -62,9 +62,12 @@ void writeReport(std::ostream& out, const DrawCommandOptions& o, const Drawing& 
     j["points_before_simplify"] = s.pointsBeforeSimplify;
     j["visibility_tests"] = s.pointsTested;
     j["bytes"] = bytes;
-    j["seconds"] = {{"load", loadSeconds},          {"surface", s.surfaceSeconds},
-                    {"strokes", s.strokeSeconds},   {"contours", s.contourSeconds},
-                    {"silhouettes", s.silhouetteSeconds}, {"write", writeSeconds},
+    j["seconds"] = {{"load", loadSeconds},
+                    {"surface", s.surfaceSeconds},
+                    {"strokes", s.strokeSeconds},
+                    {"contours", s.contourSeconds},
+                    {"silhouettes", s.silhouetteSeconds},
+                    {"write", writeSeconds},
                     {"total", totalSeconds}};
     out << j.dump(2) << "\n";
 }
@@ -82,9 +85,11 @@ Runner addDrawCommand(CLI::App& cmd) {
     cmd.add_option("-o,--output", o->output, "drawing to write: .svg, .pdf or .png")->required();
     cmd.add_option("--size", o->size, "page WxH in px (pt in PDF), as the viewer's --size")
         ->capture_default_str();
-    cmd.add_option("--azimuth", o->azimuth, "degrees about world z; 0 looks along +y (as the viewer)")
+    cmd.add_option("--azimuth", o->azimuth,
+                   "degrees about world z; 0 looks along +y (as the viewer)")
         ->capture_default_str();
-    cmd.add_option("--elevation", o->elevation, "degrees above the xy plane")->capture_default_str();
+    cmd.add_option("--elevation", o->elevation, "degrees above the xy plane")
+        ->capture_default_str();
     cmd.add_option("--zoom", o->zoom, "1 fits the volume's bounding sphere")->capture_default_str();
     cmd.add_option("--light", o->light,
                    "direction towards the light, world space, for the line weights (default "
@@ -123,12 +128,14 @@ Runner addDrawCommand(CLI::App& cmd) {
             }
         }
         auto positive = [](double v, const char* name) {
-            if (!(v > 0.0) || !std::isfinite(v)) throw usageError(std::string(name) + " must be positive");
+            if (!(v > 0.0) || !std::isfinite(v))
+                throw usageError(std::string(name) + " must be positive");
         };
         positive(d.lineWidth, "--width");
         positive(d.silhouetteWidth, "--silhouette-width");
         positive(d.tolerance, "--tolerance");
-        if (!(d.lightWidth > 0.0 && d.lightWidth <= 1.0)) throw usageError("--light-width must be in (0, 1]");
+        if (!(d.lightWidth > 0.0 && d.lightWidth <= 1.0))
+            throw usageError("--light-width must be in (0, 1]");
         if (!(d.minContour >= 0.0) || !std::isfinite(d.minContour)) {
             throw usageError("--min-contour must be >= 0");
         }
@@ -153,9 +160,8 @@ Runner addDrawCommand(CLI::App& cmd) {
         const double loadSeconds = secondsSince(start);
         const Camera camera = orbitCamera(*volume.grid, o->azimuth, o->elevation, o->zoom);
         d.volumeName = std::filesystem::path(o->volume.path).filename().string();
-        const Drawing drawing = drawStrokes(set, volume, camera, d, [&](const char* stage, double f) {
-            line.update(stage, f);
-        });
+        const Drawing drawing = drawStrokes(
+            set, volume, camera, d, [&](const char* stage, double f) { line.update(stage, f); });
         line.update("writing", 0.0);
         const auto t0 = std::chrono::steady_clock::now();
         std::size_t bytes = 0;
@@ -177,8 +183,8 @@ Runner addDrawCommand(CLI::App& cmd) {
             for (const LineKindInfo& kind : lineKinds()) {
                 std::cerr << drawing.paths(kind.kind).size() << " " << kind.countNoun << ", ";
             }
-            std::cerr << drawing.pointCount() << " points, " << bytes / 1024 << " KiB (" << set.strokes.size()
-                      << " strokes in) in " << total << " s\n";
+            std::cerr << drawing.pointCount() << " points, " << bytes / 1024 << " KiB ("
+                      << set.strokes.size() << " strokes in) in " << total << " s\n";
         }
     };
 }

@@ -1,12 +1,12 @@
 // `vdb_hatch export`: a stroke file as OBJ or PLY for other tools.
-#include <iostream>
-#include <memory>
-
-#include <vdbhatch/util/Path.h>
-#include <vdbhatch/util/AtomicFile.h>
 #include <vdbhatch/Error.h>
 #include <vdbhatch/trace/StrokeExport.h>
 #include <vdbhatch/trace/StrokeFile.h>
+#include <vdbhatch/util/AtomicFile.h>
+#include <vdbhatch/util/Path.h>
+
+#include <iostream>
+#include <memory>
 
 #include "Commands.h"
 #include "VolumeOptions.h"
@@ -29,10 +29,13 @@ Runner addExportCommand(CLI::App& cmd) {
     return [o] {
         std::string format = o->format;
         if (format.empty()) {
-            if (hasExtension(o->output, ".obj")) format = "obj";
-            else if (hasExtension(o->output, ".ply")) format = "ply";
-            else throw usageError("cannot tell the format of '" + o->output +
-                                  "' from its extension: use .obj or .ply, or --format");
+            if (hasExtension(o->output, ".obj"))
+                format = "obj";
+            else if (hasExtension(o->output, ".ply"))
+                format = "ply";
+            else
+                throw usageError("cannot tell the format of '" + o->output +
+                                 "' from its extension: use .obj or .ply, or --format");
         }
         if (format != "obj" && format != "ply") {
             throw usageError("--format must be obj or ply, not '" + format + "'");
@@ -40,8 +43,10 @@ Runner addExportCommand(CLI::App& cmd) {
         checkOutputPath(o->output, o->input);
         const StrokeSet set = readStrokeFile(o->input);
         writeOutput(o->output, o->input, [&](std::ostream& out) {
-            if (format == "obj") writeObj(out, set);
-            else writePly(out, set);
+            if (format == "obj")
+                writeObj(out, set);
+            else
+                writePly(out, set);
         });
         std::cerr << set.strokes.size() << " strokes, " << set.positions.size() << " points -> "
                   << o->output << "\n";

@@ -1,5 +1,12 @@
 // `vdb_hatch hatch`: the converter's main job, volume in, stroke file out.
 #include <tbb/global_control.h>
+#include <vdbhatch/Error.h>
+#include <vdbhatch/geometry/KernelChoice.h>
+#include <vdbhatch/trace/Hatching.h>
+#include <vdbhatch/trace/StrokeFile.h>
+#include <vdbhatch/util/AtomicFile.h>
+#include <vdbhatch/util/Json.h>
+#include <vdbhatch/util/Stopwatch.h>
 
 #include <chrono>
 #include <cmath>
@@ -7,14 +14,6 @@
 #include <iostream>
 #include <memory>
 #include <sstream>
-
-#include <vdbhatch/util/AtomicFile.h>
-#include <vdbhatch/Error.h>
-#include <vdbhatch/util/Json.h>
-#include <vdbhatch/util/Stopwatch.h>
-#include <vdbhatch/trace/Hatching.h>
-#include <vdbhatch/geometry/KernelChoice.h>
-#include <vdbhatch/trace/StrokeFile.h>
 
 #include "Commands.h"
 #include "Progress.h"
@@ -41,10 +40,9 @@ struct HatchCommandOptions {
     std::string orientation = "seed", field = "cached";
     SeedOptions seeds;
     Lengths lengths;
-    TraceOptions trace;  // angles and counts; lengths come from Lengths
+    TraceOptions trace;               // angles and counts; lengths come from Lengths
     std::vector<CLI::Option*> given;  // the length options, to refuse an explicit "nan"
 };
-
 
 void requirePositive(double v, const char* name) {
     if (!std::isnan(v) && !(v > 0.0 && std::isfinite(v))) {
@@ -67,7 +65,8 @@ void checkOptions(const HatchCommandOptions& o) {
     if (!std::isnan(l.minLength) && !(l.minLength >= 0.0 && std::isfinite(l.minLength))) {
         throw usageError("--min-length must be a non-negative number");
     }
-    if (!std::isnan(l.minAnisotropy) && !(l.minAnisotropy >= 0.0 && std::isfinite(l.minAnisotropy))) {
+    if (!std::isnan(l.minAnisotropy) &&
+        !(l.minAnisotropy >= 0.0 && std::isfinite(l.minAnisotropy))) {
         throw usageError("--min-anisotropy must be a non-negative number");
     }
     if (!(o.trace.minRelativeAnisotropy >= 0.0 && o.trace.minRelativeAnisotropy <= 1.0)) {
@@ -122,8 +121,8 @@ TraceOptions resolveTrace(const HatchCommandOptions& o, const Volume& volume) {
     t.crossAngleDegrees = o.trace.crossAngleDegrees;
     t.crossLength = o.trace.crossLength;
     t.maxSeeds = o.trace.maxSeeds;
-    t.orientation = o.orientation == "cylindrical" ? StrokeOrientation::Cylindrical
-                                                  : StrokeOrientation::Seed;
+    t.orientation =
+        o.orientation == "cylindrical" ? StrokeOrientation::Cylindrical : StrokeOrientation::Seed;
     t.field = o.field == "exact" ? FieldMode::Exact : FieldMode::Cached;
     return t;
 }
@@ -158,7 +157,8 @@ void writeReport(std::ostream& out, const HatchCommandOptions& o, const Volume& 
     j["cache_blocks"] = t.cacheBlocks;
     j["cache_bytes"] = t.cacheBytes;
     Json& stops = j["stops"] = Json::object();
-    for (std::size_t i = 0; i < t.stops.size(); ++i) stops[stopReasonName(StopReason(i))] = t.stops[i];
+    for (std::size_t i = 0; i < t.stops.size(); ++i)
+        stops[stopReasonName(StopReason(i))] = t.stops[i];
     j["seconds"] = {{"load", s.loadSeconds},       {"hierarchy", r.hierarchySeconds},
                     {"seeding", r.seedingSeconds}, {"tracing", r.tracingSeconds},
                     {"write", s.writeSeconds},     {"total", s.totalSeconds}};
@@ -188,22 +188,28 @@ Runner addHatchCommand(CLI::App& cmd) {
         ->capture_default_str();
     cmd.add_option("--seed", o->seeds.userSeed, "user seed of the per-cell hash")
         ->capture_default_str();
-    cmd.add_option("--max-strokes", o->trace.maxSeeds,
-                   "trace at most this many seeds, an even and stable subset (0: no limit); each seed "
-                   "gives a hatch and possibly a cross-hatch")
+    cmd.add_option(
+           "--max-strokes", o->trace.maxSeeds,
+           "trace at most this many seeds, an even and stable subset (0: no limit); each seed "
+           "gives a hatch and possibly a cross-hatch")
         ->capture_default_str();
     o->given.push_back(cmd.add_option("--max-length", o->lengths.maxLength,
-                   "longest stroke, world units (default: 12 voxels)"));
-    o->given.push_back(cmd.add_option("--min-length", o->lengths.minLength,
-                   "shorter strokes are dropped, world units (default: 2 voxels)"));
-    o->given.push_back(cmd.add_option("--tolerance", o->lengths.tolerance,
-                   "RK4(3) error bound per step, world units (default: 0.01 voxel)"));
-    o->given.push_back(cmd.add_option("--min-step", o->lengths.minStep, "smallest step, world units (default: 0.05 voxel)"));
-    o->given.push_back(cmd.add_option("--max-step", o->lengths.maxStep, "largest step, world units (default: 2 voxels)"));
-    o->given.push_back(cmd.add_option("--min-anisotropy", o->lengths.minAnisotropy,
-                   "strokes only where |k1 - k2| is at least this, 1 / world units (default: "
-                   "1 / 16 voxels for quantized or noisy data, 1 / 256 voxels otherwise); 0 "
-                   "hatches wherever the directions are defined"));
+                                      "longest stroke, world units (default: 12 voxels)"));
+    o->given.push_back(
+        cmd.add_option("--min-length", o->lengths.minLength,
+                       "shorter strokes are dropped, world units (default: 2 voxels)"));
+    o->given.push_back(
+        cmd.add_option("--tolerance", o->lengths.tolerance,
+                       "RK4(3) error bound per step, world units (default: 0.01 voxel)"));
+    o->given.push_back(cmd.add_option("--min-step", o->lengths.minStep,
+                                      "smallest step, world units (default: 0.05 voxel)"));
+    o->given.push_back(cmd.add_option("--max-step", o->lengths.maxStep,
+                                      "largest step, world units (default: 2 voxels)"));
+    o->given.push_back(
+        cmd.add_option("--min-anisotropy", o->lengths.minAnisotropy,
+                       "strokes only where |k1 - k2| is at least this, 1 / world units (default: "
+                       "1 / 16 voxels for quantized or noisy data, 1 / 256 voxels otherwise); 0 "
+                       "hatches wherever the directions are defined"));
     cmd.add_option("--min-relative-anisotropy", o->trace.minRelativeAnisotropy,
                    "... and |k1 - k2| at least this fraction of |k1| (0 to 1)")
         ->capture_default_str();
@@ -211,8 +217,9 @@ Runner addHatchCommand(CLI::App& cmd) {
                    "end a stroke where its direction turned this many degrees from the seed's")
         ->capture_default_str();
     cmd.add_flag("--no-cross", o->noCross, "no cross-hatches");
-    cmd.add_option("--light", o->light,
-                   "direction towards the light, world space (default -0.3 -0.8 0.5, as the viewer's)")
+    cmd.add_option(
+           "--light", o->light,
+           "direction towards the light, world space (default -0.3 -0.8 0.5, as the viewer's)")
         ->expected(3);
     cmd.add_option("--cross-angle", o->trace.crossAngleDegrees,
                    "cross-hatch seeds whose normal is more than this many degrees from the light")
@@ -232,7 +239,7 @@ Runner addHatchCommand(CLI::App& cmd) {
         // NaN marks "not given" in Lengths, so a NaN the user typed must be caught here.
         const std::vector<double*> values = {&o->lengths.maxLength, &o->lengths.minLength,
                                              &o->lengths.tolerance, &o->lengths.minStep,
-                                             &o->lengths.maxStep, &o->lengths.minAnisotropy};
+                                             &o->lengths.maxStep,   &o->lengths.minAnisotropy};
         for (std::size_t i = 0; i < o->given.size(); ++i) {
             if (o->given[i]->count() > 0 && std::isnan(*values[i])) {
                 throw usageError(o->given[i]->get_name() + " must be a number, not nan");
@@ -257,8 +264,9 @@ Runner addHatchCommand(CLI::App& cmd) {
         options.seeds = o->seeds;
         options.trace = resolveTrace(*o, volume);
         HatchReport report;
-        StrokeSet set = hatchVolume(volume, o->iso, options, &report,
-                                    [&](HatchStage s, double f) { line.update(hatchStageName(s), f); });
+        StrokeSet set = hatchVolume(volume, o->iso, options, &report, [&](HatchStage s, double f) {
+            line.update(hatchStageName(s), f);
+        });
         line.update("write", 0.0);
         auto t0 = std::chrono::steady_clock::now();
         summary.bytes = writeStrokeFile(o->output, set, o->volume.path);
@@ -279,7 +287,8 @@ Runner addHatchCommand(CLI::App& cmd) {
         }
         if (o->quiet) return;
         const double segments =
-            summary.strokes ? double(summary.points - summary.strokes) / double(summary.strokes) : 0.0;
+            summary.strokes ? double(summary.points - summary.strokes) / double(summary.strokes)
+                            : 0.0;
         char buf[512];
         std::snprintf(buf, sizeof(buf),
                       "%zu strokes (%zu cross-hatches) from %zu seeds, %zu points, %.1f segments "

@@ -1,8 +1,8 @@
+#include <vdbhatch/io/VolumeFile.h>
+#include <vdbhatch/util/AtomicFile.h>
+
 #include <iostream>
 #include <memory>
-
-#include <vdbhatch/util/AtomicFile.h>
-#include <vdbhatch/io/VolumeFile.h>
 
 #include "Commands.h"
 #include "VolumeOptions.h"

@@ -1,11 +1,11 @@
+#include <openvdb/tools/Statistics.h>
+#include <vdbhatch/geometry/KernelChoice.h>
+#include <vdbhatch/io/VolumeFile.h>
+#include <vdbhatch/util/Path.h>
+
 #include <cstdio>
 #include <iostream>
 #include <memory>
-
-#include <openvdb/tools/Statistics.h>
-#include <vdbhatch/util/Path.h>
-#include <vdbhatch/geometry/KernelChoice.h>
-#include <vdbhatch/io/VolumeFile.h>
 
 #include "Commands.h"
 #include "VolumeOptions.h"

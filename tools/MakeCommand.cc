@@ -1,11 +1,11 @@
+#include <vdbhatch/Error.h>
+#include <vdbhatch/geometry/Shapes.h>
+#include <vdbhatch/io/Nrrd.h>
+#include <vdbhatch/io/VolumeFile.h>
+#include <vdbhatch/util/Path.h>
+
 #include <iostream>
 #include <memory>
-
-#include <vdbhatch/util/Path.h>
-#include <vdbhatch/Error.h>
-#include <vdbhatch/io/Nrrd.h>
-#include <vdbhatch/geometry/Shapes.h>
-#include <vdbhatch/io/VolumeFile.h>
 
 #include "Commands.h"
 
@@ -51,7 +51,8 @@ Runner addMakeCommand(CLI::App& cmd) {
         if (o->major > 0) shape.major = o->major;
         if (o->minor > 0) shape.minor = o->minor;
         if (!o->axes.empty()) shape.axes = openvdb::Vec3d(o->axes[0], o->axes[1], o->axes[2]);
-        if (!o->center.empty()) shape.center = openvdb::Vec3d(o->center[0], o->center[1], o->center[2]);
+        if (!o->center.empty())
+            shape.center = openvdb::Vec3d(o->center[0], o->center[1], o->center[2]);
         ShapeGridOptions g;
         if (!o->spacing.empty()) {
             g.voxelSize = openvdb::Vec3d(o->spacing[0], o->spacing[1], o->spacing[2]);

@@ -1,11 +1,11 @@
-#include <fstream>
-#include <iostream>
-#include <memory>
-
-#include <vdbhatch/util/AtomicFile.h>
 #include <vdbhatch/Error.h>
 #include <vdbhatch/geometry/KernelChoice.h>
 #include <vdbhatch/geometry/Probe.h>
+#include <vdbhatch/util/AtomicFile.h>
+
+#include <fstream>
+#include <iostream>
+#include <memory>
 
 #include "Commands.h"
 #include "VolumeOptions.h"
@@ -53,8 +53,7 @@ Runner addProbeCommand(CLI::App& cmd) {
         const auto results = probePoints(volume, kernel, points);
         writeOutput(o->output, o->volume.path,
                     [&](std::ostream& out) { writeProbeCsv(out, results); });
-        std::cerr << "probed " << results.size() << " points with kernel " << kernel.name()
-                  << "\n";
+        std::cerr << "probed " << results.size() << " points with kernel " << kernel.name() << "\n";
     };
 }
 

@@ -1,13 +1,13 @@
+#include <vdbhatch/Error.h>
+#include <vdbhatch/geometry/KernelChoice.h>
+#include <vdbhatch/hierarchy/SeedPlacer.h>
+#include <vdbhatch/util/AtomicFile.h>
+#include <vdbhatch/util/Stopwatch.h>
+
 #include <chrono>
 #include <cmath>
 #include <iostream>
 #include <memory>
-
-#include <vdbhatch/util/AtomicFile.h>
-#include <vdbhatch/Error.h>
-#include <vdbhatch/util/Stopwatch.h>
-#include <vdbhatch/geometry/KernelChoice.h>
-#include <vdbhatch/hierarchy/SeedPlacer.h>
 
 #include "Commands.h"
 #include "VolumeOptions.h"
@@ -29,8 +29,9 @@ struct SeedCommandOptions {
 Runner addSeedCommand(CLI::App& cmd) {
     auto o = std::make_shared<SeedCommandOptions>();
     o->volume.addTo(cmd);
-    o->kernel.addTo(cmd, "bspline: placement needs only value and gradient, and the tracer "
-                         "re-projects with its own kernel");
+    o->kernel.addTo(cmd,
+                    "bspline: placement needs only value and gradient, and the tracer "
+                    "re-projects with its own kernel");
     cmd.add_option("--iso", o->iso, "iso-value of the surface to seed")->required();
     cmd.add_option("-o,--output", o->output,
                    "CSV of seeds: x,y,z,nx,ny,nz,i,j,k,probability (default: stdout)");
@@ -56,8 +57,9 @@ Runner addSeedCommand(CLI::App& cmd) {
         o->kernel.parse();  // a bad name fails before any work
         if (!o->output.empty()) checkOutputPath(o->output, o->volume.path);
         const Volume volume = o->volume.load();
-        const KernelSpec kernel = o->kernel.resolve(
-            volume, [](const Volume&) { return KernelSpec{KernelType::BSpline, 1.0}; });
+        const KernelSpec kernel = o->kernel.resolve(volume, [](const Volume&) {
+            return KernelSpec{KernelType::BSpline, 1.0};
+        });
         auto t0 = std::chrono::steady_clock::now();
         const StatisticsHierarchy h = StatisticsHierarchy::build(volume, statisticsKernel(volume));
         const double hierarchySeconds = secondsSince(t0);

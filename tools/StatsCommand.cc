@@ -1,11 +1,11 @@
-#include <chrono>
-#include <cstdio>
-#include <memory>
-
 #include <vdbhatch/Error.h>
 #include <vdbhatch/geometry/KernelChoice.h>
 #include <vdbhatch/hierarchy/StatisticsHierarchy.h>
 #include <vdbhatch/util/Json.h>
+
+#include <chrono>
+#include <cstdio>
+#include <memory>
 
 #include "Commands.h"
 #include "VolumeOptions.h"

@@ -1,11 +1,11 @@
 #include "VolumeOptions.h"
 
-#include <cstdio>
-#include <iostream>
-
+#include <vdbhatch/Error.h>
 #include <vdbhatch/io/VolumeFile.h>
 #include <vdbhatch/util/AtomicFile.h>
-#include <vdbhatch/Error.h>
+
+#include <cstdio>
+#include <iostream>
 
 namespace vdbhatch::cli {
 
@@ -42,8 +42,9 @@ LoadOptions VolumeOptions::loadOptions() const {
         }
         options.raw = raw;
     } else if (!spacing.empty()) {
-        throw usageError("--spacing applies to raw input (with --dims); NRRD and .vdb files "
-                         "carry their own spacing");
+        throw usageError(
+            "--spacing applies to raw input (with --dims); NRRD and .vdb files "
+            "carry their own spacing");
     }
     return options;
 }
@@ -72,7 +73,8 @@ void writeOutput(const std::string& path, const std::string& input,
 void KernelOption::addTo(CLI::App& cmd, const std::string& byDefault) {
     cmd.add_option("--kernel", name,
                    "derivative kernel: " + kernelChoices("|") +
-                       " (sigma in voxels, 0.5 to 4); default: " + byDefault + " (docs/CURVATURE.md)");
+                       " (sigma in voxels, 0.5 to 4); default: " + byDefault +
+                       " (docs/CURVATURE.md)");
 }
 
 std::optional<KernelSpec> KernelOption::parse() const {

@@ -3,14 +3,13 @@
 /// polarity override; one place so they read and behave the same everywhere.
 #pragma once
 
-#include <CLI/CLI.hpp>
+#include <vdbhatch/geometry/Kernel.h>
+#include <vdbhatch/io/VolumeFile.h>
 
+#include <CLI/CLI.hpp>
 #include <functional>
 #include <iosfwd>
 #include <optional>
-
-#include <vdbhatch/geometry/Kernel.h>
-#include <vdbhatch/io/VolumeFile.h>
 
 namespace vdbhatch::cli {
 

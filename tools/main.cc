@@ -1,9 +1,9 @@
 // vdb_hatch: the converter. Subcommands read volumes, inspect them, and turn iso-surfaces
 // into hatching strokes. Errors map to documented exit codes.
-#include <iostream>
-
-#include <vdbhatch/util/AtomicFile.h>
 #include <vdbhatch/Error.h>
+#include <vdbhatch/util/AtomicFile.h>
+
+#include <iostream>
 
 #include "App.h"
 

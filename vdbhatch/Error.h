@@ -18,8 +18,7 @@ enum class ErrorKind {
 
 class Error : public std::runtime_error {
 public:
-    Error(ErrorKind kind, const std::string& message)
-        : std::runtime_error(message), mKind(kind) {}
+    Error(ErrorKind kind, const std::string& message) : std::runtime_error(message), mKind(kind) {}
     ErrorKind kind() const { return mKind; }
     int exitCode() const { return static_cast<int>(mKind); }
 

@@ -21,7 +21,7 @@ Polarity parsePolarity(const std::string& name);
 
 struct Volume {
     openvdb::FloatGrid::Ptr grid;
-    std::string name;            ///< grid name, empty for unnamed grids
+    std::string name;  ///< grid name, empty for unnamed grids
     Polarity polarity = Polarity::Density;
     std::size_t maskedVoxels = 0;  ///< NaN/Inf voxels replaced by the background value
 };

@@ -2,11 +2,10 @@
 
 #include <EGL/egl.h>
 #include <EGL/eglext.h>
+#include <vdbhatch/Error.h>
 
 #include <cstring>
 #include <vector>
-
-#include <vdbhatch/Error.h>
 
 #include "Gl.h"
 
@@ -30,9 +29,12 @@ EGLDisplay deviceDisplay(std::string& platform) {
         !hasExtension(client, "EGL_EXT_platform_device")) {
         return EGL_NO_DISPLAY;
     }
-    auto queryDevices = reinterpret_cast<PFNEGLQUERYDEVICESEXTPROC>(eglGetProcAddress("eglQueryDevicesEXT"));
-    auto queryString = reinterpret_cast<PFNEGLQUERYDEVICESTRINGEXTPROC>(eglGetProcAddress("eglQueryDeviceStringEXT"));
-    auto platformDisplay = reinterpret_cast<PFNEGLGETPLATFORMDISPLAYEXTPROC>(eglGetProcAddress("eglGetPlatformDisplayEXT"));
+    auto queryDevices =
+        reinterpret_cast<PFNEGLQUERYDEVICESEXTPROC>(eglGetProcAddress("eglQueryDevicesEXT"));
+    auto queryString = reinterpret_cast<PFNEGLQUERYDEVICESTRINGEXTPROC>(
+        eglGetProcAddress("eglQueryDeviceStringEXT"));
+    auto platformDisplay = reinterpret_cast<PFNEGLGETPLATFORMDISPLAYEXTPROC>(
+        eglGetProcAddress("eglGetPlatformDisplayEXT"));
     if (!queryDevices || !queryString || !platformDisplay) return EGL_NO_DISPLAY;
     EGLint count = 0;
     if (!queryDevices(0, nullptr, &count) || count <= 0) return EGL_NO_DISPLAY;
@@ -53,16 +55,18 @@ EGLDisplay deviceDisplay(std::string& platform) {
 EGLDisplay surfacelessDisplay(std::string& platform) {
     const char* client = eglQueryString(EGL_NO_DISPLAY, EGL_EXTENSIONS);
     if (!hasExtension(client, "EGL_MESA_platform_surfaceless")) return EGL_NO_DISPLAY;
-    auto platformDisplay = reinterpret_cast<PFNEGLGETPLATFORMDISPLAYEXTPROC>(eglGetProcAddress("eglGetPlatformDisplayEXT"));
+    auto platformDisplay = reinterpret_cast<PFNEGLGETPLATFORMDISPLAYEXTPROC>(
+        eglGetProcAddress("eglGetPlatformDisplayEXT"));
     if (!platformDisplay) return EGL_NO_DISPLAY;
     platform = "surfaceless";
     return platformDisplay(EGL_PLATFORM_SURFACELESS_MESA, EGL_DEFAULT_DISPLAY, nullptr);
 }
 
 Error noContext(const std::string& why) {
-    return Error(ErrorKind::Internal,
-                 "cannot create a headless OpenGL context: " + why +
-                     " (needs EGL with a GPU driver or Mesa's surfaceless platform, and OpenGL 3.3 core)");
+    return Error(
+        ErrorKind::Internal,
+        "cannot create a headless OpenGL context: " + why +
+            " (needs EGL with a GPU driver or Mesa's surfaceless platform, and OpenGL 3.3 core)");
 }
 
 }  // namespace
@@ -84,24 +88,29 @@ HeadlessContext::HeadlessContext() {
     mDisplay = dpy;
     if (!eglBindAPI(EGL_OPENGL_API)) throw noContext("EGL has no desktop OpenGL");
     // Surface type "any": the default (window) matches nothing without a display.
-    const EGLint configAttribs[] = {EGL_RENDERABLE_TYPE, EGL_OPENGL_BIT, EGL_SURFACE_TYPE, EGL_DONT_CARE,
-                                    EGL_NONE};
+    const EGLint configAttribs[] = {EGL_RENDERABLE_TYPE, EGL_OPENGL_BIT, EGL_SURFACE_TYPE,
+                                    EGL_DONT_CARE, EGL_NONE};
     EGLConfig config;
     EGLint configs = 0;
     if (!eglChooseConfig(dpy, configAttribs, &config, 1, &configs) || configs < 1) {
         throw noContext("no EGL config for OpenGL");
     }
-    const EGLint contextAttribs[] = {EGL_CONTEXT_MAJOR_VERSION, 3, EGL_CONTEXT_MINOR_VERSION, 3,
+    const EGLint contextAttribs[] = {EGL_CONTEXT_MAJOR_VERSION,
+                                     3,
+                                     EGL_CONTEXT_MINOR_VERSION,
+                                     3,
                                      EGL_CONTEXT_OPENGL_PROFILE_MASK,
-                                     EGL_CONTEXT_OPENGL_CORE_PROFILE_BIT, EGL_NONE};
+                                     EGL_CONTEXT_OPENGL_CORE_PROFILE_BIT,
+                                     EGL_NONE};
     EGLContext ctx = eglCreateContext(dpy, config, EGL_NO_CONTEXT, contextAttribs);
     if (ctx == EGL_NO_CONTEXT) throw noContext("eglCreateContext failed for OpenGL 3.3 core");
     mContext = ctx;
     if (!eglMakeCurrent(dpy, EGL_NO_SURFACE, EGL_NO_SURFACE, ctx)) {
         throw noContext("the driver cannot make a context current without a surface");
     }
-    mDescription = "EGL " + platform + ": " + reinterpret_cast<const char*>(glGetString(GL_RENDERER)) +
-                   ", OpenGL " + reinterpret_cast<const char*>(glGetString(GL_VERSION));
+    mDescription = "EGL " + platform + ": " +
+                   reinterpret_cast<const char*>(glGetString(GL_RENDERER)) + ", OpenGL " +
+                   reinterpret_cast<const char*>(glGetString(GL_VERSION));
 }
 
 HeadlessContext::~HeadlessContext() {

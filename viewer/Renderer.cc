@@ -1,15 +1,14 @@
 #include "Renderer.h"
 
-#include <glm/gtc/type_ptr.hpp>
 #include <openvdb/tools/Statistics.h>
 #include <tbb/parallel_for.h>
+#include <vdbhatch/Error.h>
+#include <vdbhatch/util/AtomicFile.h>
 
 #include <algorithm>
 #include <cmath>
 #include <cstring>
-
-#include <vdbhatch/util/AtomicFile.h>
-#include <vdbhatch/Error.h>
+#include <glm/gtc/type_ptr.hpp>
 
 #include "Gl.h"
 #include "Shaders.h"
@@ -36,7 +35,8 @@ GLuint compile(GLenum type, const char* source, const char* name) {
     if (!ok) {
         char log[4096];
         glGetShaderInfoLog(s, sizeof(log), nullptr, log);
-        throw Error(ErrorKind::Internal, std::string("shader ") + name + " does not compile: " + log);
+        throw Error(ErrorKind::Internal,
+                    std::string("shader ") + name + " does not compile: " + log);
     }
     return s;
 }
@@ -62,12 +62,18 @@ glm::mat4 toFloat(const glm::dmat4& m) { return glm::mat4(m); }
 
 const char* modeName(Mode m) {
     switch (m) {
-        case Mode::Phong: return "phong";
-        case Mode::Toon: return "toon";
-        case Mode::Silhouette: return "silhouette";
-        case Mode::White: return "white";
-        case Mode::Dvr: return "dvr";
-        case Mode::None: return "none";
+        case Mode::Phong:
+            return "phong";
+        case Mode::Toon:
+            return "toon";
+        case Mode::Silhouette:
+            return "silhouette";
+        case Mode::White:
+            return "white";
+        case Mode::Dvr:
+            return "dvr";
+        case Mode::None:
+            return "none";
     }
     return "?";
 }
@@ -78,7 +84,8 @@ Mode parseMode(const std::string& name) {
     for (Mode m : kModes) {
         if (name == modeName(m)) return m;
     }
-    throw usageError("unknown mode '" + name + "': use phong, toon, silhouette, white, dvr or none");
+    throw usageError("unknown mode '" + name +
+                     "': use phong, toon, silhouette, white, dvr or none");
 }
 
 RenderSettings settingsFor(Mode mode) {
@@ -236,8 +243,10 @@ void Renderer::setVolume(const Volume& volume, double iso, std::size_t maxTexels
                 for (int dz = 0; dz < f; ++dz)
                     for (int dy = 0; dy < f; ++dy)
                         for (int dx = 0; dx < f; ++dx) {
-                            const openvdb::Coord c = box.min().offsetBy(x * f + dx, y * f + dy, z * f + dz);
-                            if (c[0] > box.max()[0] || c[1] > box.max()[1] || c[2] > box.max()[2]) continue;
+                            const openvdb::Coord c =
+                                box.min().offsetBy(x * f + dx, y * f + dy, z * f + dz);
+                            if (c[0] > box.max()[0] || c[1] > box.max()[1] || c[2] > box.max()[2])
+                                continue;
                             sum += acc.getValue(c);
                             ++n;
                         }
@@ -250,7 +259,8 @@ void Renderer::setVolume(const Volume& volume, double iso, std::size_t maxTexels
     });
     glBindTexture(GL_TEXTURE_3D, m.texture);
     glPixelStorei(GL_UNPACK_ALIGNMENT, 1);
-    glTexImage3D(GL_TEXTURE_3D, 0, GL_R16, nx, ny, nz, 0, GL_RED, GL_UNSIGNED_SHORT, texels16.data());
+    glTexImage3D(GL_TEXTURE_3D, 0, GL_R16, nx, ny, nz, 0, GL_RED, GL_UNSIGNED_SHORT,
+                 texels16.data());
     glTexParameteri(GL_TEXTURE_3D, GL_TEXTURE_MIN_FILTER, GL_LINEAR);
     glTexParameteri(GL_TEXTURE_3D, GL_TEXTURE_MAG_FILTER, GL_LINEAR);
     for (GLenum w : {GL_TEXTURE_WRAP_S, GL_TEXTURE_WRAP_T, GL_TEXTURE_WRAP_R}) {
@@ -267,7 +277,8 @@ void Renderer::setVolume(const Volume& volume, double iso, std::size_t maxTexels
                 std::uint16_t lo16 = 65535, hi16 = 0;
                 for (int z = std::max(0, k * B - 1); z < std::min(nz, (k + 1) * B + 1); ++z)
                     for (int y = std::max(0, j * B - 1); y < std::min(ny, (j + 1) * B + 1); ++y)
-                        for (int x = std::max(0, i * B - 1); x < std::min(nx, (i + 1) * B + 1); ++x) {
+                        for (int x = std::max(0, i * B - 1); x < std::min(nx, (i + 1) * B + 1);
+                             ++x) {
                             const std::uint16_t v = texels16[(std::size_t(z) * ny + y) * nx + x];
                             lo16 = std::min(lo16, v);
                             hi16 = std::max(hi16, v);
@@ -325,7 +336,8 @@ void Renderer::setStrokes(const StrokeSet& set) {
         StrokeRange r;
         r.indexOffset = indices.size() * sizeof(std::uint32_t);
         r.cone = s.cone;
-        r.anchor = glm::dvec3(set.positions[s.first][0], set.positions[s.first][1], set.positions[s.first][2]);
+        r.anchor = glm::dvec3(set.positions[s.first][0], set.positions[s.first][1],
+                              set.positions[s.first][2]);
         r.kind = s.kind;
         for (std::uint32_t i = 0; i < s.count; ++i) {
             const std::uint32_t a = s.first + (i > 0 ? i - 1 : 0);
@@ -334,9 +346,11 @@ void Renderer::setStrokes(const StrokeSet& set) {
             if (t.length() > 0) t.normalize();
             const openvdb::Vec3d& p = set.positions[s.first + i];
             const openvdb::Vec3f& n = set.normals[s.first + i];
-            const float v[10] = {float(p[0]), float(p[1]), float(p[2]), n[0], n[1], n[2],
-                                 float(t[0]), float(t[1]), float(t[2]),
-                                 (set.texcoords[s.first + i] - tmin) / span};
+            const float v[10] = {float(p[0]), float(p[1]),
+                                 float(p[2]), n[0],
+                                 n[1],        n[2],
+                                 float(t[0]), float(t[1]),
+                                 float(t[2]), (set.texcoords[s.first + i] - tmin) / span};
             vertices.insert(vertices.end(), v, v + 10);
             if (i + 1 < s.count) {
                 indices.push_back(s.first + i);
@@ -360,11 +374,14 @@ void Renderer::setStrokes(const StrokeSet& set) {
     glEnableVertexAttribArray(0);
     glVertexAttribPointer(0, 3, GL_FLOAT, GL_FALSE, stride, reinterpret_cast<void*>(0));
     glEnableVertexAttribArray(1);
-    glVertexAttribPointer(1, 3, GL_FLOAT, GL_FALSE, stride, reinterpret_cast<void*>(3 * sizeof(float)));
+    glVertexAttribPointer(1, 3, GL_FLOAT, GL_FALSE, stride,
+                          reinterpret_cast<void*>(3 * sizeof(float)));
     glEnableVertexAttribArray(2);
-    glVertexAttribPointer(2, 3, GL_FLOAT, GL_FALSE, stride, reinterpret_cast<void*>(6 * sizeof(float)));
+    glVertexAttribPointer(2, 3, GL_FLOAT, GL_FALSE, stride,
+                          reinterpret_cast<void*>(6 * sizeof(float)));
     glEnableVertexAttribArray(3);
-    glVertexAttribPointer(3, 1, GL_FLOAT, GL_FALSE, stride, reinterpret_cast<void*>(9 * sizeof(float)));
+    glVertexAttribPointer(3, 1, GL_FLOAT, GL_FALSE, stride,
+                          reinterpret_cast<void*>(9 * sizeof(float)));
     glBindVertexArray(0);
 }
 
@@ -393,7 +410,8 @@ void Renderer::render(const Camera& camera, const RenderSettings& s, int width, 
                 // Back-facing as a whole: every normal in the cone points away from the eye.
                 const glm::dvec3 v = glm::normalize(eye - r.anchor);
                 const double c = std::clamp(double(r.cone.cosHalfAngle), -1.0, 1.0);
-                const double axisDotV = r.cone.axis[0] * v.x + r.cone.axis[1] * v.y + r.cone.axis[2] * v.z;
+                const double axisDotV =
+                    r.cone.axis[0] * v.x + r.cone.axis[1] * v.y + r.cone.axis[2] * v.z;
                 if (axisDotV < -std::sqrt(std::max(0.0, 1.0 - c * c))) continue;
             }
             m.counts.push_back(r.indexCount);
@@ -404,14 +422,18 @@ void Renderer::render(const Camera& camera, const RenderSettings& s, int width, 
         glDepthFunc(GL_LESS);
         glUseProgram(m.strokeProgram);
         const glm::mat4 vp = toFloat(viewProj);
-        glUniformMatrix4fv(glGetUniformLocation(m.strokeProgram, "viewProj"), 1, GL_FALSE, glm::value_ptr(vp));
+        glUniformMatrix4fv(glGetUniformLocation(m.strokeProgram, "viewProj"), 1, GL_FALSE,
+                           glm::value_ptr(vp));
         glUniform2f(glGetUniformLocation(m.strokeProgram, "viewport"), 0.5f * width, 0.5f * height);
         glUniform1f(glGetUniformLocation(m.strokeProgram, "width"), s.strokeWidth);
         glUniform1f(glGetUniformLocation(m.strokeProgram, "taper"), s.taper);
-        glUniform3f(glGetUniformLocation(m.strokeProgram, "eye"), float(eye.x), float(eye.y), float(eye.z));
+        glUniform3f(glGetUniformLocation(m.strokeProgram, "eye"), float(eye.x), float(eye.y),
+                    float(eye.z));
         glUniform3fv(glGetUniformLocation(m.strokeProgram, "light"), 1, glm::value_ptr(light));
-        glUniform3fv(glGetUniformLocation(m.strokeProgram, "frontColor"), 1, glm::value_ptr(s.frontColor));
-        glUniform3fv(glGetUniformLocation(m.strokeProgram, "backColor"), 1, glm::value_ptr(s.backColor));
+        glUniform3fv(glGetUniformLocation(m.strokeProgram, "frontColor"), 1,
+                     glm::value_ptr(s.frontColor));
+        glUniform3fv(glGetUniformLocation(m.strokeProgram, "backColor"), 1,
+                     glm::value_ptr(s.backColor));
         const bool lit = s.mode == Mode::None || s.mode == Mode::Phong || s.mode == Mode::Dvr;
         glUniform1f(glGetUniformLocation(m.strokeProgram, "ambient"), lit ? 0.35f : 1.0f);
         glUniform1f(glGetUniformLocation(m.strokeProgram, "specular"), lit ? 0.3f : 0.0f);
@@ -453,7 +475,8 @@ void Renderer::render(const Camera& camera, const RenderSettings& s, int width, 
     const glm::mat4 w2i = toFloat(m.worldToIndex);
     glUniformMatrix4fv(glGetUniformLocation(p, "worldToIndex"), 1, GL_FALSE, glm::value_ptr(w2i));
     const glm::mat3 g2w = glm::mat3(glm::transpose(glm::dmat3(m.worldToIndex)));
-    glUniformMatrix3fv(glGetUniformLocation(p, "gradientToWorld"), 1, GL_FALSE, glm::value_ptr(g2w));
+    glUniformMatrix3fv(glGetUniformLocation(p, "gradientToWorld"), 1, GL_FALSE,
+                       glm::value_ptr(g2w));
     auto vec3 = [&](const char* name, const glm::dvec3& v) {
         glUniform3f(glGetUniformLocation(p, name), float(v.x), float(v.y), float(v.z));
     };
@@ -518,7 +541,8 @@ std::vector<unsigned char> Framebuffer::readRgb() const {
     return rgb;
 }
 
-void writePng(const std::string& path, int width, int height, const std::vector<unsigned char>& rgb) {
+void writePng(const std::string& path, int width, int height,
+              const std::vector<unsigned char>& rgb) {
     AtomicFile file(path);
     auto write = [](void* ctx, void* data, int size) {
         static_cast<std::ofstream*>(ctx)->write(static_cast<const char*>(data), size);

@@ -3,16 +3,14 @@
 /// the current OpenGL context; the same code serves the window and headless renders.
 #pragma once
 
-#include <glm/glm.hpp>
-
-#include <string>
-#include <vector>
-
+#include <vdbhatch/Volume.h>
+#include <vdbhatch/draw/Camera.h>
 #include <vdbhatch/trace/StrokeSet.h>
 #include <vdbhatch/trace/StrokeTracer.h>
-#include <vdbhatch/Volume.h>
 
-#include <vdbhatch/draw/Camera.h>
+#include <glm/glm.hpp>
+#include <string>
+#include <vector>
 
 namespace vdbhatch::view {
 
@@ -97,6 +95,7 @@ private:
 };
 
 /// Writes RGB rows (top first) as PNG through an atomic file; throws an output Error.
-void writePng(const std::string& path, int width, int height, const std::vector<unsigned char>& rgb);
+void writePng(const std::string& path, int width, int height,
+              const std::vector<unsigned char>& rgb);
 
 }  // namespace vdbhatch::view

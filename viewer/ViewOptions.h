@@ -3,15 +3,15 @@
 /// take strokes from a file or trace them.
 #pragma once
 
+#include <vdbhatch/Volume.h>
+#include <vdbhatch/draw/Camera.h>
+#include <vdbhatch/trace/Hatching.h>
+#include <vdbhatch/trace/StrokeSet.h>
+
 #include <cmath>
 #include <string>
 #include <vector>
 
-#include <vdbhatch/trace/Hatching.h>
-#include <vdbhatch/trace/StrokeSet.h>
-#include <vdbhatch/Volume.h>
-
-#include <vdbhatch/draw/Camera.h>
 #include "Renderer.h"
 
 namespace vdbhatch::view {
@@ -47,12 +47,11 @@ RenderSettings renderSettingsFor(const ViewOptions& o);
 /// through @a camera on a @a width x @a height page to @a path (.svg, .pdf or .png);
 /// @a volumePath names the volume in the title as draw does.
 void writeDrawingOfView(const std::string& path, const StrokeSet& strokes, const Volume& volume,
-                        const std::string& volumePath,
-                        const Camera& camera, int width, int height, const openvdb::Vec3d& light,
-                        bool crossHatches);
+                        const std::string& volumePath, const Camera& camera, int width, int height,
+                        const openvdb::Vec3d& light, bool crossHatches);
 
-/// Renders one frame headless to o.render (PNG) and its drawing to o.draw; with o.benchFrames, times that many frames
-/// and prints frames per second. Returns the exit code.
+/// Renders one frame headless to o.render (PNG) and its drawing to o.draw; with o.benchFrames,
+/// times that many frames and prints frames per second. Returns the exit code.
 int renderHeadless(const ViewOptions& o);
 
 /// The interactive window (GLFW + Dear ImGui). Returns the exit code.

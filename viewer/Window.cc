@@ -5,11 +5,14 @@
 #include "Gl.h"  // before GLFW, which must not pull in the legacy GL header
 #define GLFW_INCLUDE_NONE
 #include <GLFW/glfw3.h>
-#include <imgui.h>
 #include <backends/imgui_impl_glfw.h>
 #include <backends/imgui_impl_opengl3.h>
-
+#include <imgui.h>
 #include <openvdb/tools/Statistics.h>
+#include <vdbhatch/Error.h>
+#include <vdbhatch/geometry/KernelChoice.h>
+#include <vdbhatch/io/VolumeFile.h>
+#include <vdbhatch/trace/StrokeFile.h>
 
 #include <atomic>
 #include <chrono>
@@ -19,11 +22,6 @@
 #include <mutex>
 #include <optional>
 #include <thread>
-
-#include <vdbhatch/io/VolumeFile.h>
-#include <vdbhatch/Error.h>
-#include <vdbhatch/geometry/KernelChoice.h>
-#include <vdbhatch/trace/StrokeFile.h>
 
 #include "ViewOptions.h"
 
@@ -35,7 +33,8 @@ namespace {
 /// progress callback and gives up as soon as a newer request exists.
 class Retracer {
 public:
-    Retracer(const Volume& volume, const ViewOptions& options) : mVolume(volume), mOptions(options) {
+    Retracer(const Volume& volume, const ViewOptions& options)
+        : mVolume(volume), mOptions(options) {
         mThread = std::thread([this] {
             // The hierarchy does not depend on the iso-value: built once, in the background.
             mHierarchy = StatisticsHierarchy::build(mVolume, statisticsKernel(mVolume));
@@ -93,14 +92,15 @@ private:
             try {
                 ViewOptions o = mOptions;
                 o.density = density;
-                StrokeSet set = hatchVolume(mVolume, mHierarchy, iso, hatchOptionsFor(mVolume, o), nullptr,
-                                            [&](HatchStage, double) {
+                StrokeSet set = hatchVolume(mVolume, mHierarchy, iso, hatchOptionsFor(mVolume, o),
+                                            nullptr, [&](HatchStage, double) {
                                                 if (mGeneration != gen) throw Cancelled{};
                                             });
                 std::lock_guard<std::mutex> lock(mMutex);
                 if (mGeneration == gen) {
                     mReady = std::move(set);
-                    mSeconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+                    mSeconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0)
+                                   .count();
                 }
             } catch (const Cancelled&) {
             } catch (const std::exception& e) {
@@ -137,13 +137,15 @@ int runWindow(const ViewOptions& o) {
     double iso = defaultIso(volume, o.iso);
     const auto range = openvdb::tools::minMax(volume.grid->tree());
     if (!glfwInit()) {
-        throw Error(ErrorKind::Internal, "cannot open a window: no display (GLFW could not "
-                                         "initialise); use --render OUT.png for headless images");
+        throw Error(ErrorKind::Internal,
+                    "cannot open a window: no display (GLFW could not "
+                    "initialise); use --render OUT.png for headless images");
     }
     glfwWindowHint(GLFW_CONTEXT_VERSION_MAJOR, 3);
     glfwWindowHint(GLFW_CONTEXT_VERSION_MINOR, 3);
     glfwWindowHint(GLFW_OPENGL_PROFILE, GLFW_OPENGL_CORE_PROFILE);
-    GLFWwindow* window = glfwCreateWindow(w, h, ("vdb_hatch_view: " + o.volume).c_str(), nullptr, nullptr);
+    GLFWwindow* window =
+        glfwCreateWindow(w, h, ("vdb_hatch_view: " + o.volume).c_str(), nullptr, nullptr);
     if (!window) {
         glfwTerminate();
         throw Error(ErrorKind::Internal, "cannot create an OpenGL 3.3 core window");
@@ -200,10 +202,12 @@ int runWindow(const ViewOptions& o) {
             glfwGetCursorPos(window, &mx, &my);
             if (!io.WantCaptureMouse) {
                 const bool left = glfwGetMouseButton(window, GLFW_MOUSE_BUTTON_LEFT) == GLFW_PRESS;
-                const bool right = glfwGetMouseButton(window, GLFW_MOUSE_BUTTON_RIGHT) == GLFW_PRESS;
+                const bool right =
+                    glfwGetMouseButton(window, GLFW_MOUSE_BUTTON_RIGHT) == GLFW_PRESS;
                 if (left && mouse.orbit) {
                     camera.azimuth -= 0.4 * (mx - mouse.x);
-                    camera.elevation = std::clamp(camera.elevation + 0.4 * (my - mouse.y), -89.0, 89.0);
+                    camera.elevation =
+                        std::clamp(camera.elevation + 0.4 * (my - mouse.y), -89.0, 89.0);
                 }
                 if (right && mouse.pan) {
                     camera.pan.x -= 2.0 * (mx - mouse.x) / w / camera.zoom;
@@ -215,7 +219,8 @@ int runWindow(const ViewOptions& o) {
             mouse.x = mx;
             mouse.y = my;
             if (!io.WantCaptureKeyboard) {
-                if (ImGui::IsKeyPressed(ImGui::GetKeyIndex(ImGuiKey_Escape))) glfwSetWindowShouldClose(window, 1);
+                if (ImGui::IsKeyPressed(ImGui::GetKeyIndex(ImGuiKey_Escape)))
+                    glfwSetWindowShouldClose(window, 1);
                 if (ImGui::IsKeyPressed('R')) camera = home;
                 if (ImGui::IsKeyPressed('M')) {
                     modeIndex = (modeIndex + 1) % int(allModes().size());
@@ -252,7 +257,8 @@ int runWindow(const ViewOptions& o) {
             ImGui::SliderFloat("silhouette", &settings.silhouetteThreshold, 0.0f, 0.5f);
             ImGui::SliderFloat("dvr opacity", &settings.dvrOpacity, 0.0f, 1.0f);
             ImGui::Text("%zu strokes drawn; %s%s", renderer.drawnStrokes(),
-                        retracer.busy() ? "tracing..." : "traced in ", retracer.busy() ? "" : (std::to_string(lastTrace) + " s").c_str());
+                        retracer.busy() ? "tracing..." : "traced in ",
+                        retracer.busy() ? "" : (std::to_string(lastTrace) + " s").c_str());
             ImGui::Text("%.1f fps", io.Framerate);
             ImGui::End();
             ImGui::Render();

@@ -1,21 +1,19 @@
 // vdb_hatch_view: look at a volume with its hatching strokes, in a window or headless.
-#include <CLI/CLI.hpp>
-
-#include <chrono>
-#include <filesystem>
-#include <cstdio>
-#include <iostream>
-
 #include <openvdb/tools/Statistics.h>
-
-#include <vdbhatch/io/VolumeFile.h>
-#include <vdbhatch/util/AtomicFile.h>
-#include <vdbhatch/draw/DrawingWriter.h>
 #include <vdbhatch/Error.h>
-#include <vdbhatch/geometry/KernelChoice.h>
+#include <vdbhatch/draw/DrawingWriter.h>
 #include <vdbhatch/draw/LineDrawing.h>
+#include <vdbhatch/geometry/KernelChoice.h>
+#include <vdbhatch/io/VolumeFile.h>
 #include <vdbhatch/trace/StrokeFile.h>
+#include <vdbhatch/util/AtomicFile.h>
 #include <vdbhatch/util/Json.h>
+
+#include <CLI/CLI.hpp>
+#include <chrono>
+#include <cstdio>
+#include <filesystem>
+#include <iostream>
 
 #include "Gl.h"
 #include "HeadlessContext.h"
@@ -55,9 +53,8 @@ RenderSettings renderSettingsFor(const ViewOptions& o) {
 }
 
 void writeDrawingOfView(const std::string& path, const StrokeSet& strokes, const Volume& volume,
-                        const std::string& volumePath,
-                        const Camera& camera, int width, int height, const openvdb::Vec3d& light,
-                        bool crossHatches) {
+                        const std::string& volumePath, const Camera& camera, int width, int height,
+                        const openvdb::Vec3d& light, bool crossHatches) {
     DrawOptions d;
     d.width = width;
     d.height = height;
@@ -103,15 +100,18 @@ int renderHeadless(const ViewOptions& o) {
             const auto t0 = std::chrono::steady_clock::now();
             renderer.render(camera, settings, w, h, fb.id());
             glFinish();
-            seconds.push_back(std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
+            seconds.push_back(
+                std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
         }
         std::sort(seconds.begin(), seconds.end());
         double retrace = NAN;
         std::size_t retraced = 0;
         if (std::isfinite(o.benchIso)) {
-            const StatisticsHierarchy hierarchy = StatisticsHierarchy::build(volume, statisticsKernel(volume));
+            const StatisticsHierarchy hierarchy =
+                StatisticsHierarchy::build(volume, statisticsKernel(volume));
             const auto t0 = std::chrono::steady_clock::now();
-            const StrokeSet again = hatchVolume(volume, hierarchy, o.benchIso, hatchOptionsFor(volume, o));
+            const StrokeSet again =
+                hatchVolume(volume, hierarchy, o.benchIso, hatchOptionsFor(volume, o));
             renderer.setIso(o.benchIso);
             renderer.setStrokes(again);
             glFinish();
@@ -134,8 +134,9 @@ int renderHeadless(const ViewOptions& o) {
         std::printf("%s\n", j.dump().c_str());
     }
     if (!o.draw.empty()) {
-        const openvdb::Vec3d light = o.light.size() == 3 ? openvdb::Vec3d(o.light[0], o.light[1], o.light[2])
-                                                         : kDefaultLight;
+        const openvdb::Vec3d light = o.light.size() == 3
+                                         ? openvdb::Vec3d(o.light[0], o.light[1], o.light[2])
+                                         : kDefaultLight;
         writeDrawingOfView(o.draw, strokes, volume, o.volume, camera, w, h, light, !o.noCross);
         if (!o.quiet) std::cerr << o.draw << ": the same view as a line drawing\n";
     }
@@ -144,7 +145,8 @@ int renderHeadless(const ViewOptions& o) {
         if (!o.quiet) {
             std::cerr << o.render << ": " << w << "x" << h << " " << modeName(mode) << ", "
                       << strokes.strokes.size() << " strokes (" << renderer.drawnStrokes()
-                      << " drawn), " << renderer.brickInfo() << "; " << context.description() << "\n";
+                      << " drawn), " << renderer.brickInfo() << "; " << context.description()
+                      << "\n";
         }
     }
     return 0;
@@ -156,11 +158,12 @@ int main(int argc, char** argv) {
     using namespace vdbhatch;
     using namespace vdbhatch::view;
     ViewOptions o;
-    CLI::App app{"vdb_hatch_view: a volume's iso-surface with its hatching strokes, in a window "
-                 "(mouse: left orbits, right pans, wheel zooms; keys: R reset, M next mode, "
-                 "S screenshot, D line drawing as SVG, Esc quit) or headless with --render.\n"
-                 "Exit codes: 0 ok, 2 usage, 3 bad input, 4 output not writable, 5 internal "
-                 "(no OpenGL)."};
+    CLI::App app{
+        "vdb_hatch_view: a volume's iso-surface with its hatching strokes, in a window "
+        "(mouse: left orbits, right pans, wheel zooms; keys: R reset, M next mode, "
+        "S screenshot, D line drawing as SVG, Esc quit) or headless with --render.\n"
+        "Exit codes: 0 ok, 2 usage, 3 bad input, 4 output not writable, 5 internal "
+        "(no OpenGL)."};
     app.add_option("VOLUME", o.volume, "input volume: .vdb, .nrrd/.nhdr")->required();
     app.add_option("--grid", o.grid, ".vdb: grid name (default: first scalar grid)");
     app.add_option("--iso", o.iso, "iso-value (default: 0 for level sets, mid-range for density)");
@@ -173,21 +176,26 @@ int main(int argc, char** argv) {
     app.add_option("--mode", o.mode, "phong|toon|silhouette|white|dvr|none")->capture_default_str();
     app.add_flag("--no-strokes", o.noStrokes, "the volume alone");
     app.add_flag("--no-cross", o.noCross, "no cross-hatches");
-    app.add_option("--azimuth", o.azimuth, "degrees about world z; 0 looks along +y")->capture_default_str();
+    app.add_option("--azimuth", o.azimuth, "degrees about world z; 0 looks along +y")
+        ->capture_default_str();
     app.add_option("--elevation", o.elevation, "degrees above the xy plane")->capture_default_str();
     app.add_option("--zoom", o.zoom, "1 fits the volume's bounding sphere")->capture_default_str();
     app.add_option("--width", o.width, "stroke width in pixels (default: by mode, about 1.5)");
     app.add_option("--light", o.light, "direction towards the light, world space")->expected(3);
-    app.add_option("--density", o.density, "seed density when tracing at start-up")->capture_default_str();
-    app.add_option("--max-strokes", o.maxStrokes, "seeds traced at most, when tracing")->capture_default_str();
-    app.add_option("--toon-threshold", o.toonThreshold, "toon: light tone where L.N exceeds this (default 0.5)");
+    app.add_option("--density", o.density, "seed density when tracing at start-up")
+        ->capture_default_str();
+    app.add_option("--max-strokes", o.maxStrokes, "seeds traced at most, when tracing")
+        ->capture_default_str();
+    app.add_option("--toon-threshold", o.toonThreshold,
+                   "toon: light tone where L.N exceeds this (default 0.5)");
     app.add_option("--toon-offset", o.toonOffset, "toon: added to the threshold (default 0)");
     app.add_option("--silhouette-threshold", o.silhouetteThreshold,
                    "silhouette: black where (N.V)^2 is below this (default 0.15)");
     app.add_option("--silhouette-base", o.silhouetteBase, "silhouette: over toon or white")
         ->capture_default_str()
         ->check(CLI::IsMember({"toon", "white"}));
-    app.add_option("--bench", o.benchFrames, "headless: time this many frames orbiting, print JSON");
+    app.add_option("--bench", o.benchFrames,
+                   "headless: time this many frames orbiting, print JSON");
     app.add_option("--bench-iso", o.benchIso,
                    "with --bench: also time re-seeding and re-tracing at this iso-value, from "
                    "the hierarchy built once, until the new strokes are on the GPU");
@@ -204,7 +212,8 @@ int main(int argc, char** argv) {
     installInterruptCleanup();
     try {
         checkOrbit(o.azimuth, o.elevation, o.zoom);
-        if (std::isnan(o.iso) == false && !std::isfinite(o.iso)) throw usageError("--iso must be finite");
+        if (std::isnan(o.iso) == false && !std::isfinite(o.iso))
+            throw usageError("--iso must be finite");
         parseMode(o.mode);
         if (!o.render.empty() || !o.draw.empty() || o.benchFrames > 0) return renderHeadless(o);
         return runWindow(o);

@@ -2,15 +2,13 @@
 // message, the documented exit code, and no output file (the rows not already covered by the
 // reader and CLI suites).
 #include <gtest/gtest.h>
-
 #include <signal.h>
 #include <sys/wait.h>
 #include <unistd.h>
+#include <vdbhatch/io/Nrrd.h>
 
 #include <chrono>
 #include <thread>
-
-#include <vdbhatch/io/Nrrd.h>
 
 #include "TestUtil.h"
 
@@ -31,7 +29,8 @@ protected:
 
 TEST_F(BadInput, UnwritableOutputLocationsExitFour) {
     // /proc does not take new files even for root; a path under a regular file has no directory.
-    for (const std::string& out : {std::string("/proc/vdbhatch-test.strokes"), torus + "/x.strokes"}) {
+    for (const std::string& out :
+         {std::string("/proc/vdbhatch-test.strokes"), torus + "/x.strokes"}) {
         const auto r = runCli("hatch " + torus + " --iso 0 -o " + out);
         EXPECT_EQ(r.exitCode, 4) << out << ": " << r.output;
         EXPECT_TRUE(contains(r.output, "vdb_hatch:")) << r.output;
@@ -44,17 +43,18 @@ TEST_F(BadInput, UnwritableOutputLocationsExitFour) {
 TEST_F(BadInput, HatchOnBadVolumesExitsThree) {
     test::TempDir out;
     test::writeFile(out.file("garbage.vdb"), "not a vdb at all, just text");
-    test::writeFile(out.file("huge.nrrd"), "NRRD0004\ntype: float\ndimension: 3\nsizes: 100000 100000 "
-                                           "100000\nencoding: raw\n\nabcd");
+    test::writeFile(out.file("huge.nrrd"),
+                    "NRRD0004\ntype: float\ndimension: 3\nsizes: 100000 100000 "
+                    "100000\nencoding: raw\n\nabcd");
     test::writeFile(out.file("short.raw"), std::string(100, '\1'));
     const std::string o = " --iso 0 -o " + out.file("x.strokes");
-    for (const std::string& args :
-         {out.file("garbage.vdb") + o, out.file("huge.nrrd") + o,
-          out.file("short.raw") + " --dims 8 8 8" + o, torus + " --grid nosuchgrid" + o,
-          out.file("absent.vdb") + o}) {
+    for (const std::string& args : {out.file("garbage.vdb") + o, out.file("huge.nrrd") + o,
+                                    out.file("short.raw") + " --dims 8 8 8" + o,
+                                    torus + " --grid nosuchgrid" + o, out.file("absent.vdb") + o}) {
         const auto r = runCli("hatch " + args);
         EXPECT_EQ(r.exitCode, 3) << args << ": " << r.output;
-        EXPECT_EQ(std::count(r.output.begin(), r.output.end(), '\n'), 1) << "one message: " << r.output;
+        EXPECT_EQ(std::count(r.output.begin(), r.output.end(), '\n'), 1)
+            << "one message: " << r.output;
     }
     EXPECT_FALSE(fileExists(out.file("x.strokes")));
 }
@@ -64,7 +64,8 @@ TEST_F(BadInput, ExportOnTruncatedOrForeignFilesExitsThree) {
     const std::string bytes = readBytes(strokes);
     test::writeFile(out.file("cut.strokes"), bytes.substr(0, bytes.size() - 100));
     test::writeFile(out.file("empty.strokes"), "");
-    for (const std::string& in : {out.file("cut.strokes"), out.file("empty.strokes"), torus, out.path()}) {
+    for (const std::string& in :
+         {out.file("cut.strokes"), out.file("empty.strokes"), torus, out.path()}) {
         const auto r = runCli("export " + in + " -o " + out.file("x.obj"));
         EXPECT_EQ(r.exitCode, 3) << in << ": " << r.output;
     }
@@ -84,8 +85,8 @@ TEST_F(BadInput, InterruptRemovesTheTemporaryFile) {
     ASSERT_GE(pid, 0);
     if (pid == 0) {
         const std::string target = out.file("big.vdb");
-        execl(VDBHATCH_CLI, VDBHATCH_CLI, "import", out.file("big.nrrd").c_str(), "-o", target.c_str(),
-              static_cast<char*>(nullptr));
+        execl(VDBHATCH_CLI, VDBHATCH_CLI, "import", out.file("big.nrrd").c_str(), "-o",
+              target.c_str(), static_cast<char*>(nullptr));
         _exit(127);
     }
     bool sawTemporary = false;

@@ -1,6 +1,9 @@
 // The `vdb_hatch` program as a user runs it: exit codes for each kind of failure, what each
 // subcommand prints and writes, and that failures leave no output or temporary file behind.
 #include <gtest/gtest.h>
+#include <vdbhatch/geometry/Shapes.h>
+#include <vdbhatch/io/Nrrd.h>
+#include <vdbhatch/io/VolumeFile.h>
 
 #include <algorithm>
 #include <cmath>
@@ -11,9 +14,6 @@
 #include <vector>
 
 #include "TestUtil.h"
-#include <vdbhatch/io/Nrrd.h>
-#include <vdbhatch/geometry/Shapes.h>
-#include <vdbhatch/io/VolumeFile.h>
 
 namespace vdbhatch {
 namespace {
@@ -30,7 +30,6 @@ std::string q(const std::string& s) {
     return out + "'";
 }
 
-
 std::vector<std::string> lines(const std::string& text) {
     std::vector<std::string> out;
     std::istringstream in(text);
@@ -46,7 +45,6 @@ std::vector<std::string> split(const std::string& row, char sep) {
     while (std::getline(in, field, sep)) out.push_back(field);
     return out;
 }
-
 
 /// Names in @a dir that start with '.': the temporaries of AtomicFile and TemporaryPath.
 std::vector<std::string> hiddenFiles(const std::string& dir) {
@@ -420,7 +418,6 @@ TEST_F(TestCli, ProbeOutputFailuresLeaveNothing) {
     EXPECT_EQ(readBytes(sphere), before);
     EXPECT_EQ(listDir(mDir.path()), (std::vector<std::string>{"points.txt", "sphere.vdb"}));
 }
-
 
 TEST_F(TestCli, StatsPrintsLevelsAsTextAndJson) {
     const std::string in = sphereVdb();

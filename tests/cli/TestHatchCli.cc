@@ -1,9 +1,8 @@
 // `vdb_hatch hatch` and `vdb_hatch export` as a user runs them.
 #include <gtest/gtest.h>
+#include <vdbhatch/trace/StrokeFile.h>
 
 #include <string>
-
-#include <vdbhatch/trace/StrokeFile.h>
 
 #include "TestUtil.h"
 
@@ -23,8 +22,8 @@ protected:
 
 TEST_F(HatchCli, WritesStrokesReportAndSummary) {
     test::TempDir out;
-    const auto r = runCli("hatch " + torus + " --iso 0 -o " + out.file("t.strokes") +
-                          " --report " + out.file("r.json"));
+    const auto r = runCli("hatch " + torus + " --iso 0 -o " + out.file("t.strokes") + " --report " +
+                          out.file("r.json"));
     ASSERT_EQ(r.exitCode, 0) << r.output;
     EXPECT_TRUE(contains(r.output, "strokes ("));
     EXPECT_TRUE(contains(r.output, "segments per stroke"));
@@ -42,16 +41,23 @@ TEST_F(HatchCli, WritesStrokesReportAndSummary) {
 
 TEST_F(HatchCli, SameFileForAnyThreadCount) {
     test::TempDir out;
-    ASSERT_EQ(runCli("hatch " + torus + " --iso 0 --quiet --threads 1 -o " + out.file("1.strokes")).exitCode, 0);
-    ASSERT_EQ(runCli("hatch " + torus + " --iso 0 --quiet --threads 2 -o " + out.file("2.strokes")).exitCode, 0);
-    ASSERT_EQ(runCli("hatch " + torus + " --iso 0 --quiet -o " + out.file("n.strokes")).exitCode, 0);
+    ASSERT_EQ(runCli("hatch " + torus + " --iso 0 --quiet --threads 1 -o " + out.file("1.strokes"))
+                  .exitCode,
+              0);
+    ASSERT_EQ(runCli("hatch " + torus + " --iso 0 --quiet --threads 2 -o " + out.file("2.strokes"))
+                  .exitCode,
+              0);
+    ASSERT_EQ(runCli("hatch " + torus + " --iso 0 --quiet -o " + out.file("n.strokes")).exitCode,
+              0);
     EXPECT_EQ(readBytes(out.file("1.strokes")), readBytes(out.file("2.strokes")));
     EXPECT_EQ(readBytes(out.file("1.strokes")), readBytes(out.file("n.strokes")));
 }
 
 TEST_F(HatchCli, NoCrossMeansNoCrossHatches) {
     test::TempDir out;
-    ASSERT_EQ(runCli("hatch " + torus + " --iso 0 --quiet --no-cross -o " + out.file("t.strokes")).exitCode, 0);
+    ASSERT_EQ(runCli("hatch " + torus + " --iso 0 --quiet --no-cross -o " + out.file("t.strokes"))
+                  .exitCode,
+              0);
     EXPECT_EQ(readBytes(out.file("t.strokes")).substr(32, 8), std::string(8, '\0'));
 }
 
@@ -68,7 +74,8 @@ TEST_F(HatchCli, BadOptionsFailBeforeAnyOutput) {
         EXPECT_EQ(r.exitCode, 2) << args << ": " << r.output;
         EXPECT_TRUE(listDir(out.path()).empty()) << args;
     }
-    const auto sameReport = runCli("hatch " + torus + " --iso 0" + o + " --report " + out.file("t.strokes"));
+    const auto sameReport =
+        runCli("hatch " + torus + " --iso 0" + o + " --report " + out.file("t.strokes"));
     EXPECT_EQ(sameReport.exitCode, 2) << sameReport.output;
     EXPECT_TRUE(listDir(out.path()).empty());
     const auto missing = runCli("hatch " + torus + " --iso 0 -o /nonexistent/dir/t.strokes");
@@ -88,7 +95,8 @@ TEST_F(HatchCli, IsoOutsideTheDataWarnsAndWritesAnEmptyFile) {
 
 TEST_F(HatchCli, ExportObjAndPly) {
     test::TempDir out;
-    ASSERT_EQ(runCli("hatch " + torus + " --iso 0 --quiet -o " + out.file("t.strokes")).exitCode, 0);
+    ASSERT_EQ(runCli("hatch " + torus + " --iso 0 --quiet -o " + out.file("t.strokes")).exitCode,
+              0);
     const auto obj = runCli("export " + out.file("t.strokes") + " -o " + out.file("t.obj"));
     ASSERT_EQ(obj.exitCode, 0) << obj.output;
     EXPECT_TRUE(contains(readBytes(out.file("t.obj")), "\nl "));

@@ -22,8 +22,9 @@ int main() {
     openvdb::Vec2d page;
     const bool inFront =
         vdbhatch::projectToPage(camera.viewProjection(1.0), 100, 100, openvdb::Vec3d(0.0), page);
-    std::printf("vdbhatch %s: k1 = %g, centre at (%g, %g)\n", vdbhatch::kVersion,
-                r[0].curvature.k1, page[0], page[1]);
-    const bool centred = inFront && std::abs(page[0] - 50.0) < 2.0 && std::abs(page[1] - 50.0) < 2.0;
+    std::printf("vdbhatch %s: k1 = %g, centre at (%g, %g)\n", vdbhatch::kVersion, r[0].curvature.k1,
+                page[0], page[1]);
+    const bool centred =
+        inFront && std::abs(page[0] - 50.0) < 2.0 && std::abs(page[1] - 50.0) < 2.0;
     return std::abs(r[0].curvature.k1 - 0.1) < 0.005 && centred ? 0 : 1;
 }

@@ -2,19 +2,17 @@
 // the hidden side, every clearly visible point drawn), the SVG checked by a real XML parser,
 // empty input, bad input, determinism, and the simplification and outline helpers.
 #include <gtest/gtest.h>
-
 #include <tbb/global_control.h>
+#include <vdbhatch/draw/DrawingWriter.h>
+#include <vdbhatch/draw/LineDrawing.h>
+#include <vdbhatch/geometry/KernelChoice.h>
+#include <vdbhatch/geometry/Shapes.h>
+#include <vdbhatch/trace/Hatching.h>
 
 #include <cmath>
 #include <random>
 #include <set>
 #include <sstream>
-
-#include <vdbhatch/draw/DrawingWriter.h>
-#include <vdbhatch/trace/Hatching.h>
-#include <vdbhatch/geometry/KernelChoice.h>
-#include <vdbhatch/draw/LineDrawing.h>
-#include <vdbhatch/geometry/Shapes.h>
 
 #include "TestUtil.h"
 
@@ -65,7 +63,8 @@ struct TorusDrawing {
         const openvdb::Vec3d d = eye - p;
         const double l = d.length();
         double lowest = 1e30;
-        for (double s = skip; s < l; s += 0.25) lowest = std::min(lowest, shape.at(p + d * (s / l)).value);
+        for (double s = skip; s < l; s += 0.25)
+            lowest = std::min(lowest, shape.at(p + d * (s / l)).value);
         return lowest;
     }
 };
@@ -109,7 +108,8 @@ TEST(Drawing, NoDrawnPointLiesOnTheHiddenSideOfTheAnalyticTorus) {
         if (!drawnPoints.count({x[0], x[1], x[2]})) ++missed;
     }
     EXPECT_GT(clear, 1000u);
-    EXPECT_LE(missed, clear / 200) << missed << " of " << clear << " clearly visible points not drawn";
+    EXPECT_LE(missed, clear / 200)
+        << missed << " of " << clear << " clearly visible points not drawn";
 }
 
 TEST(Drawing, SilhouettesLieOnTheAnalyticContourAndInSight) {
@@ -133,7 +133,8 @@ TEST(Drawing, SilhouettesLieOnTheAnalyticContourAndInSight) {
     EXPECT_EQ(offSurface, 0u);
     EXPECT_EQ(behind, 0u);
     // The outer rim is one closed loop seen whole from above.
-    EXPECT_TRUE(std::any_of(d.paths(LineKind::Silhouette).begin(), d.paths(LineKind::Silhouette).end(),
+    EXPECT_TRUE(std::any_of(d.paths(LineKind::Silhouette).begin(),
+                            d.paths(LineKind::Silhouette).end(),
                             [](const DrawnPath& p) { return p.closed && p.page.size() > 50; }));
 }
 
@@ -143,11 +144,13 @@ TEST(Drawing, LinesAreCutAtThePageEdge) {
     const Drawing d = drawStrokes(t.strokes, t.volume, close, t.options());
     ASSERT_GT(d.paths(LineKind::Hatch).size(), 100u);
     std::size_t nearEdge = 0;
-    for (const auto* group : {&d.paths(LineKind::Hatch), &d.paths(LineKind::Cross), &d.paths(LineKind::Silhouette)}) {
+    for (const auto* group :
+         {&d.paths(LineKind::Hatch), &d.paths(LineKind::Cross), &d.paths(LineKind::Silhouette)}) {
         for (const DrawnPath& p : *group) {
             for (const openvdb::Vec2d& q : p.page) {
                 // A 4 px margin, and the bisected cut within a fraction of a segment of it.
-                EXPECT_TRUE(q[0] > -6.0 && q[1] > -6.0 && q[0] < d.width + 6.0 && q[1] < d.height + 6.0)
+                EXPECT_TRUE(q[0] > -6.0 && q[1] > -6.0 && q[0] < d.width + 6.0 &&
+                            q[1] < d.height + 6.0)
                     << q[0] << " " << q[1];
                 nearEdge += q[0] < 0.0 || q[1] < 0.0 || q[0] > d.width || q[1] > d.height;
             }
@@ -161,7 +164,8 @@ TEST(Drawing, SameBytesForAnyThreadCount) {
     auto svg = [&](int threads) {
         tbb::global_control limit(tbb::global_control::max_allowed_parallelism, threads);
         std::ostringstream out;
-        writeDrawing(out, drawStrokes(t.strokes, t.volume, t.camera, t.options()), DrawingFormat::Svg);
+        writeDrawing(out, drawStrokes(t.strokes, t.volume, t.camera, t.options()),
+                     DrawingFormat::Svg);
         return out.str();
     };
     const std::string one = svg(1);
@@ -300,8 +304,8 @@ TEST(DrawCli, SvgParsesAsXmlWithItsLayers) {
     test::TempDir dir;
     const auto& scene = test::torusScene();
     const std::string svg = dir.file("t.svg");
-    const auto r = test::runCli("draw " + scene.strokes + " --volume " + scene.volume + " -o " + svg +
-                                " --elevation 35 --size 300x200");
+    const auto r = test::runCli("draw " + scene.strokes + " --volume " + scene.volume + " -o " +
+                                svg + " --elevation 35 --size 300x200");
     ASSERT_EQ(r.exitCode, 0) << r.output;
     EXPECT_TRUE(contains(r.output, "silhouette paths"));
     const auto lint = test::runCommand("xmllint --noout " + svg);
@@ -337,7 +341,8 @@ TEST(DrawCli, PdfAndPngAreWhatTheySayTheyAre) {
     ASSERT_GT(png.size(), 24u);
     EXPECT_EQ(png.substr(1, 3), "PNG");
     auto be32 = [&](std::size_t at) {
-        return (unsigned(std::uint8_t(png[at])) << 24) | (unsigned(std::uint8_t(png[at + 1])) << 16) |
+        return (unsigned(std::uint8_t(png[at])) << 24) |
+               (unsigned(std::uint8_t(png[at + 1])) << 16) |
                (unsigned(std::uint8_t(png[at + 2])) << 8) | unsigned(std::uint8_t(png[at + 3]));
     };
     EXPECT_EQ(be32(16), 320u);
@@ -348,7 +353,8 @@ TEST(DrawCli, EmptyStrokeFileGivesAnEmptyValidDrawing) {
     test::TempDir dir;
     const auto& scene = test::torusScene();
     const std::string strokes = dir.file("none.strokes"), svg = dir.file("none.svg");
-    ASSERT_EQ(test::runCli("hatch " + scene.volume + " --iso 100 --quiet -o " + strokes).exitCode, 0);
+    ASSERT_EQ(test::runCli("hatch " + scene.volume + " --iso 100 --quiet -o " + strokes).exitCode,
+              0);
     for (const std::string& out : {svg, dir.file("none.pdf"), dir.file("none.png")}) {
         const auto r = test::runCli("draw " + strokes + " --volume " + scene.volume + " -o " + out);
         ASSERT_EQ(r.exitCode, 0) << r.output;
@@ -377,14 +383,17 @@ TEST(DrawCli, BadInputGetsOneClearMessageAndNoFile) {
         {base + "-o " + dir.file("a.svg") + " --size 10x10", 2, "--size must be WxH"},
         {base + "-o " + dir.file("a.svg") + " --tolerance -1", 2, "--tolerance must be positive"},
         {base + "-o " + dir.file("a.svg") + " --light 0 0 0", 2, "--light must be a non-zero"},
-        {base + "-o " + dir.file("a.svg") + " --light-width 2", 2, "--light-width must be in (0, 1]"},
-        {base + "-o " + dir.file("a.svg") + " --report " + dir.file("a.svg"), 2, "name the same file"},
+        {base + "-o " + dir.file("a.svg") + " --light-width 2", 2,
+         "--light-width must be in (0, 1]"},
+        {base + "-o " + dir.file("a.svg") + " --report " + dir.file("a.svg"), 2,
+         "name the same file"},
         {base + "-o " + dir.file("no/a.svg"), 4, "does not exist"},
         {"draw " + scene.strokes + " --volume " + sphere + " -o " + dir.file("a.svg"), 3,
          "traced on another grid"},
         {"draw " + scene.volume + " --volume " + scene.volume + " -o " + dir.file("a.svg"), 3, ""},
         {"draw " + dir.file("missing.strokes") + " --volume " + scene.volume + " -o " +
-             dir.file("a.svg"), 3, "missing.strokes"},
+             dir.file("a.svg"),
+         3, "missing.strokes"},
     };
     for (const Case& c : cases) {
         const auto r = test::runCli(c.args);

@@ -1,11 +1,10 @@
 // Bulk curvature at every active voxel equals the point path at the same voxels.
 #include <gtest/gtest.h>
+#include <vdbhatch/geometry/BulkCurvature.h>
+#include <vdbhatch/geometry/Shapes.h>
 
 #include <atomic>
 #include <cmath>
-
-#include <vdbhatch/geometry/BulkCurvature.h>
-#include <vdbhatch/geometry/Shapes.h>
 
 using namespace vdbhatch;
 
@@ -28,11 +27,11 @@ TEST(TestBulkCurvature, MatchesPointSamplesAtActiveVoxels) {
                     const CurvatureValues& b = c[it.pos()];
                     // The trace form gets the half-difference from a difference of squares:
                     // at umbilics (k1 = k2) it is only good to sqrt(epsilon) of k.
-                    const double tol =
-                        (s.flags & kUmbilic ? 1e-6 : 1e-9) * (1.0 + std::abs(s.k1));
+                    const double tol = (s.flags & kUmbilic ? 1e-6 : 1e-9) * (1.0 + std::abs(s.k1));
                     if (b.flags != s.flags || std::abs(b.k1 - s.k1) > tol ||
                         std::abs(b.k2 - s.k2) > tol ||
-                        std::abs(b.meanCurvature() - s.meanCurvature()) > 1e-9 * (1 + std::abs(s.k1))) {
+                        std::abs(b.meanCurvature() - s.meanCurvature()) >
+                            1e-9 * (1 + std::abs(s.k1))) {
                         ++bad;
                     }
                     ++checked;

@@ -2,8 +2,14 @@
 // flags, polarity, scale, bad input), then measured on sampled level sets and 8-bit density
 // volumes through probePoints, where each tolerance is a few times the error observed.
 #include <gtest/gtest.h>
-
 #include <openvdb/openvdb.h>
+#include <vdbhatch/Error.h>
+#include <vdbhatch/geometry/Curvature.h>
+#include <vdbhatch/geometry/Derivatives.h>
+#include <vdbhatch/geometry/KernelChoice.h>
+#include <vdbhatch/geometry/Probe.h>
+#include <vdbhatch/geometry/Shapes.h>
+#include <vdbhatch/io/VolumeFile.h>
 
 #include <cmath>
 #include <cstdint>
@@ -13,14 +19,6 @@
 #include <random>
 #include <string>
 #include <vector>
-
-#include <vdbhatch/geometry/Curvature.h>
-#include <vdbhatch/geometry/Derivatives.h>
-#include <vdbhatch/Error.h>
-#include <vdbhatch/geometry/KernelChoice.h>
-#include <vdbhatch/geometry/Probe.h>
-#include <vdbhatch/geometry/Shapes.h>
-#include <vdbhatch/io/VolumeFile.h>
 
 namespace vdbhatch {
 namespace {
@@ -33,7 +31,8 @@ constexpr double kPi = 3.14159265358979323846;
 
 /// Prints measured errors when VDBHATCH_TEST_VERBOSE is set (how the tolerances were chosen).
 void report(const std::string& what, double value) {
-    if (std::getenv("VDBHATCH_TEST_VERBOSE")) std::printf("  [measured] %s: %.4g\n", what.c_str(), value);
+    if (std::getenv("VDBHATCH_TEST_VERBOSE"))
+        std::printf("  [measured] %s: %.4g\n", what.c_str(), value);
 }
 
 /// Thresholds like forGrid() gives a unit-voxel grid, so kFlat can fire on analytic input.
@@ -188,7 +187,8 @@ TEST(Curvature, ShapeCylinderHessian) {
         EXPECT_NEAR(d.value, e.value, 1e-12);
         EXPECT_LT((d.gradient - e.gradient).length(), 1e-12);
         for (int i = 0; i < 9; ++i) {
-            EXPECT_NEAR(d.hessian.asPointer()[i], e.hessian.asPointer()[i], 1e-12) << p << " entry " << i;
+            EXPECT_NEAR(d.hessian.asPointer()[i], e.hessian.asPointer()[i], 1e-12)
+                << p << " entry " << i;
         }
         const CurvatureSample s = principalCurvatures(d, Polarity::LevelSet, analyticOptions());
         EXPECT_NEAR(s.k2, 0.0, 1e-12) << p;
@@ -207,8 +207,10 @@ TorusPoint torusPoint(double R, double r, double theta, double phi, double offse
     const double rr = r + offset;
     const double ring = R + rr * std::cos(theta);
     t.p = Vec3d(ring * std::cos(phi), ring * std::sin(phi), rr * std::sin(theta));
-    t.normal = Vec3d(std::cos(theta) * std::cos(phi), std::cos(theta) * std::sin(phi), std::sin(theta));
-    t.meridian = Vec3d(-std::sin(theta) * std::cos(phi), -std::sin(theta) * std::sin(phi), std::cos(theta));
+    t.normal =
+        Vec3d(std::cos(theta) * std::cos(phi), std::cos(theta) * std::sin(phi), std::sin(theta));
+    t.meridian =
+        Vec3d(-std::sin(theta) * std::cos(phi), -std::sin(theta) * std::sin(phi), std::cos(theta));
     t.parallel = Vec3d(-std::sin(phi), std::cos(phi), 0.0);
     t.k1 = 1.0 / rr;
     t.k2 = std::cos(theta) / ring;
@@ -267,7 +269,8 @@ TEST(Curvature, EllipsoidGaussianAndMeanCurvature) {
         expectEigenpairs(d, Polarity::LevelSet, s);
     }
     // At the tip of the long axis the larger curvature a/c^2 runs along the short axis z.
-    const CurvatureSample tip = principalCurvatures(e.at(Vec3d(a, 0, 0)), Polarity::LevelSet, analyticOptions());
+    const CurvatureSample tip =
+        principalCurvatures(e.at(Vec3d(a, 0, 0)), Polarity::LevelSet, analyticOptions());
     EXPECT_NEAR(tip.k1, a / (c * c), 1e-12);
     EXPECT_NEAR(tip.k2, a / (b * b), 1e-12);
     EXPECT_LT(axisAngleDeg(tip.e1, Vec3d(0, 0, 1)), 1e-6);
@@ -280,9 +283,11 @@ TEST(Curvature, SaddleHasNegativeGaussianCurvature) {
     for (int i = 0; i < 12; ++i) {
         for (int j = -3; j <= 3; ++j) {
             const double u = 2.0 * kPi * i / 12.0 + 0.05, v = 0.3 * j;
-            const Vec3d p(a * std::cosh(v) * std::cos(u), b * std::cosh(v) * std::sin(u), c * std::sinh(v));
-            const double h = std::sqrt(p[0] * p[0] / (a * a * a * a) + p[1] * p[1] / (b * b * b * b) +
-                                       p[2] * p[2] / (c * c * c * c));
+            const Vec3d p(a * std::cosh(v) * std::cos(u), b * std::cosh(v) * std::sin(u),
+                          c * std::sinh(v));
+            const double h =
+                std::sqrt(p[0] * p[0] / (a * a * a * a) + p[1] * p[1] / (b * b * b * b) +
+                          p[2] * p[2] / (c * c * c * c));
             const double K = -1.0 / (abc2 * h * h * h * h);
             const Derivatives d = s.at(p);
             const CurvatureSample k = principalCurvatures(d, Polarity::LevelSet, analyticOptions());
@@ -294,7 +299,8 @@ TEST(Curvature, SaddleHasNegativeGaussianCurvature) {
         }
     }
     // On the waist: around it convex (1/a along y), along the axis concave (-a/c^2 along z).
-    const CurvatureSample w = principalCurvatures(s.at(Vec3d(a, 0, 0)), Polarity::LevelSet, analyticOptions());
+    const CurvatureSample w =
+        principalCurvatures(s.at(Vec3d(a, 0, 0)), Polarity::LevelSet, analyticOptions());
     EXPECT_NEAR(w.k1, 1.0 / a, 1e-12);
     EXPECT_NEAR(w.k2, -a / (c * c), 1e-12);
     EXPECT_LT(axisAngleDeg(w.e1, Vec3d(0, 1, 0)), 1e-6);
@@ -398,9 +404,11 @@ TEST(Curvature, PlaneIsFlat) {
     // A gently curved surface below the flat threshold is flat too, above it not.
     Shape big;
     big.radius = 2000.0;
-    EXPECT_TRUE(principalCurvatures(big.at(Vec3d(2000, 0, 0)), Polarity::LevelSet, o).flags & kFlat);
+    EXPECT_TRUE(principalCurvatures(big.at(Vec3d(2000, 0, 0)), Polarity::LevelSet, o).flags &
+                kFlat);
     big.radius = 500.0;
-    EXPECT_FALSE(principalCurvatures(big.at(Vec3d(500, 0, 0)), Polarity::LevelSet, o).flags & kFlat);
+    EXPECT_FALSE(principalCurvatures(big.at(Vec3d(500, 0, 0)), Polarity::LevelSet, o).flags &
+                 kFlat);
 }
 
 TEST(Curvature, NoGradient) {
@@ -478,7 +486,8 @@ TEST(Curvature, ValueScaleInvariance) {
             if (ref.hasDirections()) {
                 EXPECT_LT(axisAngleDeg(s.e1, ref.e1), 1e-6) << scale;
             }
-            const CurvatureValues v = principalCurvatureValues(scaled(d, scale), Polarity::LevelSet, o);
+            const CurvatureValues v =
+                principalCurvatureValues(scaled(d, scale), Polarity::LevelSet, o);
             EXPECT_EQ(v.flags & ~kUmbilic, ref.flags & ~kUmbilic) << scale;
         }
     }
@@ -506,9 +515,9 @@ TEST(Curvature, OptionsForGrid) {
 // Sampled grids through probePoints
 
 struct Accuracy {
-    double meanK1 = 0, maxK1 = 0;   ///< |k1 - truth| / |truth k1|
-    double meanK2 = 0, maxK2 = 0;   ///< |k2 - truth| / |truth k1|
-    double meanE1 = 0, maxE1 = 0;   ///< degrees, over points with directions on both sides
+    double meanK1 = 0, maxK1 = 0;  ///< |k1 - truth| / |truth k1|
+    double meanK2 = 0, maxK2 = 0;  ///< |k2 - truth| / |truth k1|
+    double meanE1 = 0, maxE1 = 0;  ///< degrees, over points with directions on both sides
     int directions = 0, count = 0;
 };
 
@@ -520,7 +529,8 @@ Accuracy measure(const Volume& v, const KernelSpec& k, const Shape& shape,
     a.count = static_cast<int>(points.size());
     int withDir = 0;
     for (size_t i = 0; i < points.size(); ++i) {
-        const CurvatureSample truth = principalCurvatures(shape.at(points[i]), Polarity::LevelSet, CurvatureOptions());
+        const CurvatureSample truth =
+            principalCurvatures(shape.at(points[i]), Polarity::LevelSet, CurvatureOptions());
         const CurvatureSample& s = results[i].curvature;
         EXPECT_TRUE(allFinite(s));
         EXPECT_FALSE(s.flags & (kNoGradient | kNonFinite)) << points[i];
@@ -635,17 +645,17 @@ TEST(CurvatureSampled, TorusAllKernels) {
         double meanK1, meanE1;
     };
     const Bound bounds[] = {
-        {"central", false, 0.004, 0.15},      // 0.0011 / 0.039
-        {"bspline", false, 0.002, 0.08},      // 0.0005 / 0.021
-        {"catmull-rom", false, 0.07, 1.0},    // 0.0237 / 0.32
-        {"gauss:0.8", false, 0.003, 0.15},    // 0.0008 / 0.041
-        {"gauss:1.5", false, 0.013, 0.5},     // 0.0043 / 0.154
-        {"bspline-qi", false, 0.004, 0.1},    // 0.0012 / 0.027
-        {"bspline", true, 0.15, 3.6},         // 0.051 / 1.2
-        {"gauss:0.8", true, 0.035, 1.0},      // 0.011 / 0.35
-        {"gauss:1.5", true, 0.013, 0.5},      // 0.0042 / 0.17
-        {"central", true, 1e9, 90.0},         // 0.22 / 5.2: finite output only
-        {"catmull-rom", true, 1e9, 90.0},     // 0.84 / 23: finite output only
+        {"central", false, 0.004, 0.15},    // 0.0011 / 0.039
+        {"bspline", false, 0.002, 0.08},    // 0.0005 / 0.021
+        {"catmull-rom", false, 0.07, 1.0},  // 0.0237 / 0.32
+        {"gauss:0.8", false, 0.003, 0.15},  // 0.0008 / 0.041
+        {"gauss:1.5", false, 0.013, 0.5},   // 0.0043 / 0.154
+        {"bspline-qi", false, 0.004, 0.1},  // 0.0012 / 0.027
+        {"bspline", true, 0.15, 3.6},       // 0.051 / 1.2
+        {"gauss:0.8", true, 0.035, 1.0},    // 0.011 / 0.35
+        {"gauss:1.5", true, 0.013, 0.5},    // 0.0042 / 0.17
+        {"central", true, 1e9, 90.0},       // 0.22 / 5.2: finite output only
+        {"catmull-rom", true, 1e9, 90.0},   // 0.84 / 23: finite output only
     };
     const Shape torus = torusShape();
     const std::vector<Vec3d> pts = torusPoints(torus, 200, 0.5, 10);
@@ -656,9 +666,11 @@ TEST(CurvatureSampled, TorusAllKernels) {
         } catch (const Error&) {
             continue;  // an optional kernel this build does not have
         }
-        const std::string label = std::string(b.density ? "torus density8 " : "torus levelset ") + b.kernel;
+        const std::string label =
+            std::string(b.density ? "torus density8 " : "torus levelset ") + b.kernel;
         SCOPED_TRACE(label);
-        const Accuracy a = measure(b.density ? torusDensity8() : torusLevelSet(), k, torus, pts, label);
+        const Accuracy a =
+            measure(b.density ? torusDensity8() : torusLevelSet(), k, torus, pts, label);
         EXPECT_LT(a.meanK1, b.meanK1);
         EXPECT_LT(a.meanE1, b.meanE1);
     }
@@ -735,7 +747,8 @@ TEST(CurvatureSampled, FarFromOriginSameAsNear) {
                               std::abs(a[i].curvature.k2 - b[i].curvature.k2) * 20.0,
                               (a[i].curvature.normal - b[i].curvature.normal).length()});
             if (a[i].curvature.hasDirections()) {
-                worst = std::max(worst, axisAngleDeg(a[i].curvature.e1, b[i].curvature.e1) * kPi / 180.0);
+                worst = std::max(worst,
+                                 axisAngleDeg(a[i].curvature.e1, b[i].curvature.e1) * kPi / 180.0);
             }
         }
         report(std::string("far vs near sphere ") + name, worst);
@@ -856,7 +869,8 @@ TEST(CurvatureSampled, CatmullRomOnVoxelPlanesIsTheRightLimit) {
     for (size_t i = 0; i < r.size(); i += 2) {
         EXPECT_NEAR(r[i].curvature.k1, r[i + 1].curvature.k1, 1e-6) << r[i].position;
     }
-    for (const ProbeResult& p : probePoints(v, KernelSpec::parse("catmull-rom"), voxelPlanePoints())) {
+    for (const ProbeResult& p :
+         probePoints(v, KernelSpec::parse("catmull-rom"), voxelPlanePoints())) {
         EXPECT_NEAR(p.curvature.k1, 0.05, 0.005) << p.position;
     }
 }
@@ -875,8 +889,9 @@ Volume sphereWithBadVoxel(float bad) {
 TEST(CurvatureSampled, NonFiniteVoxelsGiveFlagsNotNaN) {
     const std::vector<Vec3d> pts = {Vec3d(12.2, 0.1, 0.3), Vec3d(11.6, -0.4, 0.2),
                                     Vec3d(0, 0, 12.0), Vec3d(-12.0, 0.5, 0)};
-    for (float bad : {std::numeric_limits<float>::quiet_NaN(), std::numeric_limits<float>::infinity(),
-                      -std::numeric_limits<float>::infinity()}) {
+    for (float bad :
+         {std::numeric_limits<float>::quiet_NaN(), std::numeric_limits<float>::infinity(),
+          -std::numeric_limits<float>::infinity()}) {
         const Volume v = sphereWithBadVoxel(bad);
         for (const char* name : {"bspline", "gauss:1", "central", "catmull-rom"}) {
             const auto r = probePoints(v, KernelSpec::parse(name), pts);
@@ -896,11 +911,14 @@ TEST(CurvatureSampled, NonFiniteVoxelsGiveFlagsNotNaN) {
 
 // Away from a NaN or -Inf voxel the rest of the volume keeps its curvature.
 TEST(CurvatureSampled, NonFiniteVoxelIsLocal) {
-    for (float bad : {std::numeric_limits<float>::quiet_NaN(), -std::numeric_limits<float>::infinity()}) {
+    for (float bad :
+         {std::numeric_limits<float>::quiet_NaN(), -std::numeric_limits<float>::infinity()}) {
         const Volume v = sphereWithBadVoxel(bad);
-        const auto r = probePoints(v, KernelSpec::parse("bspline"), {Vec3d(0, 0, 12.0), Vec3d(-12.0, 0.5, 0)});
+        const auto r =
+            probePoints(v, KernelSpec::parse("bspline"), {Vec3d(0, 0, 12.0), Vec3d(-12.0, 0.5, 0)});
         for (const ProbeResult& p : r) {
-            EXPECT_TRUE(p.curvature.hasDirections() || (p.curvature.flags & kUmbilic)) << p.curvature.flags;
+            EXPECT_TRUE(p.curvature.hasDirections() || (p.curvature.flags & kUmbilic))
+                << p.curvature.flags;
             EXPECT_NEAR(p.curvature.k1, 1.0 / 12.0, 0.005) << bad;
         }
     }
@@ -915,7 +933,8 @@ TEST(CurvatureSampled, PlusInfVoxelIsLocal) {
     const Volume v = sphereWithBadVoxel(std::numeric_limits<float>::infinity());
     const CurvatureOptions o = CurvatureOptions::forGrid(*v.grid);
     EXPECT_TRUE(std::isfinite(o.minGradient)) << o.minGradient;
-    const auto r = probePoints(v, KernelSpec::parse("bspline"), {Vec3d(0, 0, 12.0), Vec3d(-12.0, 0.5, 0)});
+    const auto r =
+        probePoints(v, KernelSpec::parse("bspline"), {Vec3d(0, 0, 12.0), Vec3d(-12.0, 0.5, 0)});
     for (const ProbeResult& p : r) {
         EXPECT_FALSE(p.curvature.flags & kNoGradient) << p.curvature.flags;
         EXPECT_NEAR(p.curvature.k1, 1.0 / 12.0, 0.005);
@@ -930,7 +949,8 @@ TEST(CurvatureSampled, ConstantVolumeAndSphereCentreHaveNoGradient) {
         grid->tree().voxelizeActiveTiles();
         for (Polarity pol : {Polarity::LevelSet, Polarity::Density}) {
             const Volume v{grid, "constant", pol};
-            const std::vector<Vec3d> pts = {Vec3d(0.3, 0.7, 5.1), Vec3d(10, 10, 10), Vec3d(2.5, -1.25, 7.75)};
+            const std::vector<Vec3d> pts = {Vec3d(0.3, 0.7, 5.1), Vec3d(10, 10, 10),
+                                            Vec3d(2.5, -1.25, 7.75)};
             for (const char* name : {"bspline", "catmull-rom", "central", "gauss:1.5"}) {
                 for (const ProbeResult& p : probePoints(v, KernelSpec::parse(name), pts)) {
                     EXPECT_TRUE(p.curvature.flags & kNoGradient) << name << " " << p.position;
@@ -947,7 +967,8 @@ TEST(CurvatureSampled, ConstantVolumeAndSphereCentreHaveNoGradient) {
     const Volume dens{makeDensity8(sphere), "dens", Polarity::Density};
     for (const Volume* v : {&ls, &dens}) {
         for (const char* name : {"bspline", "catmull-rom", "central", "gauss:1"}) {
-            const auto r = probePoints(*v, KernelSpec::parse(name), {sphere.center, sphere.center + Vec3d(0.3, -0.2, 0.1)});
+            const auto r = probePoints(*v, KernelSpec::parse(name),
+                                       {sphere.center, sphere.center + Vec3d(0.3, -0.2, 0.1)});
             for (const ProbeResult& p : r) {
                 EXPECT_TRUE(p.curvature.flags & kNoGradient) << v->name << " " << name;
                 EXPECT_TRUE(allFinite(p.curvature));
@@ -978,7 +999,8 @@ TEST(CurvatureSampled, ThinSheet) {
                     // The sheet's middle: symmetric stencils see no gradient. (Gaussian point
                     // samples use 2r taps, one short on the + side, so they see a tiny one.)
                     if (KernelSpec::parse(name).type != KernelType::Gaussian) {
-                        EXPECT_TRUE(s.flags & kNoGradient) << v.name << " " << name << " " << p.position;
+                        EXPECT_TRUE(s.flags & kNoGradient)
+                            << v.name << " " << name << " " << p.position;
                     }
                 } else if (!(s.flags & kNoGradient)) {
                     // Off the middle: a flat surface with the normal away from the sheet.
@@ -1017,7 +1039,8 @@ TEST(CurvatureSampled, DefaultKernelChoice) {
     const Volume sd{smooth, "smooth", Polarity::Density};
     EXPECT_NE(defaultKernel(sd).type, KernelType::Gaussian) << defaultKernel(sd).name();
     // The chosen kernels meet the accuracy the sampled tests above ask for.
-    const Accuracy a = measure(ls, kl, torus, torusPoints(torus, 100, 0.3, 9), "torus default " + kl.name());
+    const Accuracy a =
+        measure(ls, kl, torus, torusPoints(torus, 100, 0.3, 9), "torus default " + kl.name());
     EXPECT_LT(a.meanK1, 0.02);
     const Accuracy b = measure(torusDensity8(), kd, torus, torusPoints(torus, 100, 0.3, 9),
                                "torus density8 default " + kd.name());

@@ -2,10 +2,11 @@
 // must come back (gradient, Hessian, and value where the kernel interpolates) at arbitrary
 // points, in world units; the bulk per-leaf path must agree with point sampling.
 #include <gtest/gtest.h>
-
-#include "TestUtil.h"
-
 #include <openvdb/openvdb.h>
+#include <vdbhatch/Error.h>
+#include <vdbhatch/geometry/Derivatives.h>
+#include <vdbhatch/geometry/Kernel.h>
+#include <vdbhatch/io/VolumeFile.h>
 
 #include <cmath>
 #include <cstdio>
@@ -16,10 +17,7 @@
 #include <string>
 #include <vector>
 
-#include <vdbhatch/geometry/Derivatives.h>
-#include <vdbhatch/Error.h>
-#include <vdbhatch/geometry/Kernel.h>
-#include <vdbhatch/io/VolumeFile.h>
+#include "TestUtil.h"
 
 namespace vdbhatch {
 namespace {
@@ -32,9 +30,9 @@ using openvdb::math::Mat3d;
 
 /// Prints measured errors when VDBHATCH_TEST_VERBOSE is set (how the tolerances were chosen).
 void report(const std::string& what, double value) {
-    if (std::getenv("VDBHATCH_TEST_VERBOSE")) std::printf("  [measured] %s: %.3g\n", what.c_str(), value);
+    if (std::getenv("VDBHATCH_TEST_VERBOSE"))
+        std::printf("  [measured] %s: %.3g\n", what.c_str(), value);
 }
-
 
 double frob(const Mat3d& m) {
     double s = 0.0;
@@ -47,9 +45,9 @@ struct Quadratic {
     Vec3d origin{0.0};
     double c = 0.7;
     Vec3d g{0.9, -0.6, 0.35};
-    Mat3d A{0.30, 0.12, -0.07,  //
-            0.12, -0.22, 0.09,  //
-            -0.07, 0.09, 0.17};
+    Mat3d A{0.30,  0.12,  -0.07,  //
+            0.12,  -0.22, 0.09,   //
+            -0.07, 0.09,  0.17};
 
     double value(const Vec3d& w) const {
         const Vec3d p = w - origin;
@@ -217,8 +215,9 @@ TEST(Derivatives, QuadraticGradientAndHessianAllKernels) {
     }
 }
 
-// Values: Catmull-Rom (and bspline-qi) reproduce quadratics; the B-spline offsets them by trace(H_index)/6
-// and the Gaussian by sigma^2 trace(H_index)/2, which tests both against the same truth.
+// Values: Catmull-Rom (and bspline-qi) reproduce quadratics; the B-spline offsets them by
+// trace(H_index)/6 and the Gaussian by sigma^2 trace(H_index)/2, which tests both against the same
+// truth.
 TEST(Derivatives, QuadraticValues) {
     for (const GridSetup& s : setups()) {
         for (const KernelSpec& k : allKernels()) {
@@ -263,7 +262,8 @@ TEST(Derivatives, FarFromOriginMatchesNear) {
         Quadratic fn, ff;
         fn.origin = nearS.xform->indexToWorld(nearS.lo.asVec3d() + Vec3d(11.5));
         ff.origin = farS.xform->indexToWorld(farS.lo.asVec3d() + Vec3d(11.5));
-        auto gn = sampleQuadratic(fn, nearS.xform, openvdb::CoordBBox(nearS.lo, nearS.lo + Coord(23)));
+        auto gn =
+            sampleQuadratic(fn, nearS.xform, openvdb::CoordBBox(nearS.lo, nearS.lo + Coord(23)));
         auto gf = sampleQuadratic(ff, farS.xform, openvdb::CoordBBox(farS.lo, farS.lo + Coord(23)));
         DerivativeSampler sn(*gn, k), sf(*gf, k);
         std::mt19937 rng(9);
@@ -331,14 +331,17 @@ TEST(Derivatives, ReconstructedGridHoldsTheKernelsValues) {
         EXPECT_EQ(rec->tree().leafCount(), grid->tree().leafCount());
         EXPECT_EQ(rec->activeVoxelCount(), grid->activeVoxelCount());
         double worst = 0.0, scale = 0.0;
-        forEachLeafDerivatives(*grid, k, [&](const FloatLeaf& leaf, const Derivatives* d) {
-            const FloatLeaf* r = rec->tree().probeConstLeaf(leaf.origin());
-            ASSERT_NE(r, nullptr);
-            for (openvdb::Index i = 0; i < FloatLeaf::SIZE; ++i) {
-                worst = std::max(worst, std::abs(double(r->getValue(i)) - d[i].value));
-                scale = std::max(scale, std::abs(d[i].value));
-            }
-        }, false);
+        forEachLeafDerivatives(
+            *grid, k,
+            [&](const FloatLeaf& leaf, const Derivatives* d) {
+                const FloatLeaf* r = rec->tree().probeConstLeaf(leaf.origin());
+                ASSERT_NE(r, nullptr);
+                for (openvdb::Index i = 0; i < FloatLeaf::SIZE; ++i) {
+                    worst = std::max(worst, std::abs(double(r->getValue(i)) - d[i].value));
+                    scale = std::max(scale, std::abs(d[i].value));
+                }
+            },
+            false);
         EXPECT_LE(worst, 1e-6 * scale);
     }
 }
@@ -372,8 +375,8 @@ TEST(Derivatives, BulkEqualsPointSampling) {
                 const Coord ijk = origin + FloatLeaf::offsetToLocalCoord(i);
                 Derivatives p = sampler.atIndex(ijk.asVec3d());
                 sampler.map().toWorld(p);
-                const double e = difference(values[i], p) /
-                                 (1.0 + std::abs(p.value) + p.gradient.length());
+                const double e =
+                    difference(values[i], p) / (1.0 + std::abs(p.value) + p.gradient.length());
                 worst = std::max(worst, e);
                 if (inner.isInside(ijk)) worstInner = std::max(worstInner, e);
             }

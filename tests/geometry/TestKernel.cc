@@ -1,21 +1,19 @@
 // Reconstruction kernels: moment conditions of the per-axis weights at many fractional
 // offsets, interpolation, and the names of `--kernel`.
 #include <gtest/gtest.h>
-
-#include "TestUtil.h"
+#include <vdbhatch/Error.h>
+#include <vdbhatch/geometry/Kernel.h>
 
 #include <cmath>
 #include <string>
 #include <vector>
 
-#include <vdbhatch/Error.h>
-#include <vdbhatch/geometry/Kernel.h>
+#include "TestUtil.h"
 
 namespace vdbhatch {
 namespace {
 
 using test::allKernels;
-
 
 /// The weights of one axis for a sample at x = 7 + t, laid out as DerivativeSampler lays
 /// them out: taps from floor(x) - taps/2 + 1 to floor(x) + taps/2, u_j = x - tap_j.
@@ -159,7 +157,7 @@ TEST(Kernel, InterpolatingKernelsAreImpulsesAtVoxels) {
 TEST(Kernel, ValueWeightsContinuousAcrossCells) {
     for (const KernelSpec& k : allKernels()) {
         const Weights lo = weightsAt(k, 1.0 - 1e-10);  // x -> 8 from below
-        const Weights hi = weightsAt(k, 1.0);           // x = 8: taps shifted by one
+        const Weights hi = weightsAt(k, 1.0);          // x = 8: taps shifted by one
         const int n = k.taps();
         const double tol = 1e-8;
         // Tap j of hi is tap j+1 of lo; the first tap of lo and the last of hi carry ~0.
@@ -168,8 +166,7 @@ TEST(Kernel, ValueWeightsContinuousAcrossCells) {
             EXPECT_NEAR(lo.w1[j + 1], hi.w1[j], tol) << k.name() << " tap " << j;
             // Catmull-Rom is C1: its w2 jumps at the knots by design.
             if (k.type != KernelType::CatmullRom) {
-                EXPECT_NEAR(lo.w2[j + 1], hi.w2[j], tol)
-                    << k.name() << " tap " << j;
+                EXPECT_NEAR(lo.w2[j + 1], hi.w2[j], tol) << k.name() << " tap " << j;
             }
         }
         EXPECT_NEAR(lo.w0[0], 0.0, 1e-8) << k.name();
@@ -194,9 +191,8 @@ TEST(Kernel, TapsAndRadius) {
 }
 
 TEST(Kernel, NamesRoundTrip) {
-    for (const char* name :
-         {"central", "bspline", "catmull-rom", "gauss:0.8", "gauss:1.5", "gauss:1", "gauss:4",
-          "gauss:0.5", "gauss:2.25"}) {
+    for (const char* name : {"central", "bspline", "catmull-rom", "gauss:0.8", "gauss:1.5",
+                             "gauss:1", "gauss:4", "gauss:0.5", "gauss:2.25"}) {
         const KernelSpec k = KernelSpec::parse(name);
         EXPECT_EQ(k.name(), name);
         EXPECT_EQ(KernelSpec::parse(k.name()), k) << name;
@@ -215,9 +211,9 @@ TEST(Kernel, NamesRoundTrip) {
 }
 
 TEST(Kernel, BadNamesAreUsageErrors) {
-    for (const char* bad : {"gauss:", "gauss:0.1", "gauss:abc", "foo", "", "gauss:1.5x",
-                            "gauss:4.5", "gauss:-1", "gauss:nan", "gauss:inf", "Bspline",
-                            "bspline ", "gauss"}) {
+    for (const char* bad :
+         {"gauss:", "gauss:0.1", "gauss:abc", "foo", "", "gauss:1.5x", "gauss:4.5", "gauss:-1",
+          "gauss:nan", "gauss:inf", "Bspline", "bspline ", "gauss"}) {
         try {
             KernelSpec::parse(bad);
             ADD_FAILURE() << "'" << bad << "' was accepted";

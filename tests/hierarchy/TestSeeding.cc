@@ -1,13 +1,11 @@
 // Seed placement: on the front side, deterministic, denser where the surface is more curved.
 #include <gtest/gtest.h>
-
 #include <tbb/global_control.h>
+#include <vdbhatch/geometry/Derivatives.h>
+#include <vdbhatch/geometry/Shapes.h>
+#include <vdbhatch/hierarchy/SeedPlacer.h>
 
 #include <cmath>
-
-#include <vdbhatch/geometry/Derivatives.h>
-#include <vdbhatch/hierarchy/SeedPlacer.h>
-#include <vdbhatch/geometry/Shapes.h>
 
 using namespace vdbhatch;
 using openvdb::Vec3d;
@@ -67,7 +65,7 @@ TEST(TestSeeding, DensityVolumesSeedOnTheLowSide) {
     ASSERT_GT(seeds.size(), 100u);
     DerivativeSampler sampler(*v.grid, k);
     for (const Seed& seed : seeds) {
-        EXPECT_LT(sampler.atWorld(seed.position).value, 127.5);  // outside: lower values
+        EXPECT_LT(sampler.atWorld(seed.position).value, 127.5);      // outside: lower values
         EXPECT_GT(seed.normal.dot(seed.position.unitSafe()), 0.99);  // out of the sphere
     }
 }
@@ -95,7 +93,8 @@ TEST(TestSeeding, SameSeedsForAnyThreadCount) {
     const auto three = placeSeeds(s.volume, s.hierarchy, 0.0, k, other);
     EXPECT_NEAR(double(three.size()), double(one.size()), 0.1 * one.size());
     size_t same = 0;
-    for (size_t i = 0; i < std::min(one.size(), three.size()); ++i) same += one[i].cell == three[i].cell;
+    for (size_t i = 0; i < std::min(one.size(), three.size()); ++i)
+        same += one[i].cell == three[i].cell;
     EXPECT_LT(same, one.size() / 2);
 }
 

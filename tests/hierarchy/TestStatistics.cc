@@ -1,16 +1,14 @@
 // Grid statistics: every stored region bound against brute force on the same grid.
 #include <gtest/gtest.h>
-
 #include <openvdb/tools/Statistics.h>
-
-#include <cmath>
-#include <random>
-
 #include <vdbhatch/geometry/Curvature.h>
 #include <vdbhatch/geometry/Derivatives.h>
 #include <vdbhatch/geometry/Shapes.h>
 #include <vdbhatch/hierarchy/StatisticsHierarchy.h>
 #include <vdbhatch/io/VolumeFile.h>
+
+#include <cmath>
+#include <random>
 
 using namespace vdbhatch;
 using openvdb::Coord;

@@ -4,6 +4,8 @@
 #include <gtest/gtest.h>
 #include <sys/resource.h>
 #include <unistd.h>
+#include <vdbhatch/Error.h>
+#include <vdbhatch/io/Nrrd.h>
 
 #include <cmath>
 #include <cstdint>
@@ -17,16 +19,13 @@
 #include <vector>
 
 #include "TestUtil.h"
-#include <vdbhatch/Error.h>
-#include <vdbhatch/io/Nrrd.h>
 
 namespace vdbhatch {
 namespace {
 
+using test::contains;
 using test::encode;
 using test::errorMessage;
-using test::contains;
-
 
 /// A gzip stream (RFC 1952, as NRRD's `encoding: gzip` holds) of @a data, made by the gzip
 /// program so the test needs no zlib of its own. `-n` keeps the header at its 10 bytes.
@@ -50,7 +49,6 @@ std::string header(const std::vector<std::string>& fields) {
 }
 
 /// Runs @a f, expects it to throw Error of @a kind, and returns the message ("" otherwise).
-
 
 class TestNrrd : public ::testing::Test {
 protected:

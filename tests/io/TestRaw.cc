@@ -1,6 +1,8 @@
 // Headerless raw volumes: every sample type the user may name, both byte orders, and files
 // whose size does not match what the user said they hold.
 #include <gtest/gtest.h>
+#include <vdbhatch/Error.h>
+#include <vdbhatch/io/Raw.h>
 
 #include <cstdint>
 #include <cstring>
@@ -8,14 +10,11 @@
 #include <vector>
 
 #include "TestUtil.h"
-#include <vdbhatch/Error.h>
-#include <vdbhatch/io/Raw.h>
 
 namespace vdbhatch {
 namespace {
 
 using test::encode;
-
 
 RawSpec spec(std::array<std::size_t, 3> dims, SampleType type, Endian endian = Endian::Little) {
     RawSpec s;

@@ -2,6 +2,9 @@
 // polarity, masking of NaN/Inf, dense-to-sparse conversion, and writing .vdb files safely.
 #include <gtest/gtest.h>
 #include <openvdb/tools/LevelSetSphere.h>
+#include <vdbhatch/Error.h>
+#include <vdbhatch/io/Nrrd.h>
+#include <vdbhatch/io/VolumeFile.h>
 
 #include <algorithm>
 #include <cmath>
@@ -14,17 +17,14 @@
 #include <vector>
 
 #include "TestUtil.h"
-#include <vdbhatch/Error.h>
-#include <vdbhatch/io/Nrrd.h>
-#include <vdbhatch/io/VolumeFile.h>
 
 namespace vdbhatch {
 namespace {
 
+using test::contains;
+using test::errorMessage;
 using test::listDir;
 using test::readBytes;
-using test::errorMessage;
-using test::contains;
 
 namespace fs = std::filesystem;
 
@@ -45,16 +45,12 @@ std::string sharedVdb(const std::string& name) {
     return root.empty() ? std::string() : root + "/vdb/" + name;
 }
 
-
-
 /// Writes grids of any types with OpenVDB itself, as other tools would.
 void writeGrids(const std::string& path, const openvdb::GridPtrVec& grids) {
     openvdb::io::File file(path);
     file.write(grids);
     file.close();
 }
-
-
 
 #define SKIP_WITHOUT_SHARED_DATA() \
     if (test::sharedDataDir().empty()) GTEST_SKIP() << "no shared data folder"

@@ -2,18 +2,16 @@
 // finite output and a sensible number of strokes, often zero; strokes do not change with the
 // value scale, the index offset or the voxel shape where the shape is the same.
 #include <gtest/gtest.h>
-
-#include <cmath>
-#include <random>
-
 #include <openvdb/tools/ValueTransformer.h>
-
-#include <vdbhatch/io/VolumeFile.h>
-#include <vdbhatch/trace/Hatching.h>
 #include <vdbhatch/geometry/KernelChoice.h>
 #include <vdbhatch/geometry/Probe.h>
 #include <vdbhatch/geometry/Shapes.h>
+#include <vdbhatch/io/VolumeFile.h>
+#include <vdbhatch/trace/Hatching.h>
 #include <vdbhatch/trace/StrokeFile.h>
+
+#include <cmath>
+#include <random>
 
 #include "TestUtil.h"
 
@@ -39,7 +37,8 @@ void expectWellFormed(const StrokeSet& s, const std::string& what) {
     }
     EXPECT_EQ(covered, s.positions.size()) << what;
     for (std::size_t i = 0; i < s.positions.size(); ++i) {
-        ASSERT_TRUE(std::isfinite(s.positions[i][0] + s.positions[i][1] + s.positions[i][2])) << what;
+        ASSERT_TRUE(std::isfinite(s.positions[i][0] + s.positions[i][1] + s.positions[i][2]))
+            << what;
         ASSERT_NEAR(s.normals[i].length(), 1.f, 1e-4f) << what;
         ASSERT_LE(std::abs(s.texcoords[i]), 1.f) << what;
     }
@@ -58,7 +57,9 @@ void expectFiniteProbes(const Volume& v, const std::string& what) {
         for (int j = 0; j <= 4; ++j)
             for (int k = 0; k <= 4; ++k) {
                 const Vec3d f(i / 4.0, j / 4.0, k / 4.0);
-                const Vec3d ijk = box.min().asVec3d() + Vec3d(f[0] * box.dim()[0], f[1] * box.dim()[1], f[2] * box.dim()[2]);
+                const Vec3d ijk =
+                    box.min().asVec3d() +
+                    Vec3d(f[0] * box.dim()[0], f[1] * box.dim()[1], f[2] * box.dim()[2]);
                 points.push_back(v.grid->indexToWorld(ijk));
             }
     for (const ProbeResult& r : probePoints(v, defaultKernel(v), points)) {
@@ -76,9 +77,9 @@ Volume levelSet(const Shape& s, ShapeGridOptions g = {}) {
 Volume scaled(const Volume& v, float scale) {
     Volume out = v;
     out.grid = v.grid->deepCopy();
-    openvdb::tools::foreach(out.grid->beginValueAll(), [scale](const openvdb::FloatGrid::ValueAllIter& it) {
-        it.setValue(*it * scale);
-    });
+    openvdb::tools::foreach (
+        out.grid->beginValueAll(),
+        [scale](const openvdb::FloatGrid::ValueAllIter& it) { it.setValue(*it * scale); });
     out.grid->tree().root().setBackground(v.grid->background() * scale, false);
     return out;
 }
@@ -138,7 +139,8 @@ TEST(TestHardCases, ValueScaleDoesNotChangeTheStrokes) {
         EXPECT_NEAR(ratio, 1.0, 0.02) << scale;
         const std::size_t n = std::min(set.positions.size(), reference.positions.size());
         std::size_t same = 0;
-        for (std::size_t i = 0; i < n; ++i) same += (set.positions[i] - reference.positions[i]).length() < 1e-3;
+        for (std::size_t i = 0; i < n; ++i)
+            same += (set.positions[i] - reference.positions[i]).length() < 1e-3;
         EXPECT_GT(double(same) / n, 0.9) << scale;
     }
 }
@@ -161,7 +163,8 @@ std::pair<double, double> torusErrors(const Shape& t, const StrokeSet& set) {
             ++segments;
         }
     }
-    return {distance / std::max<std::size_t>(1, points), angle / std::max<std::size_t>(1, segments)};
+    return {distance / std::max<std::size_t>(1, points),
+            angle / std::max<std::size_t>(1, segments)};
 }
 
 TEST(TestHardCases, FarFromTheOriginMatchesTheOrigin) {
@@ -235,7 +238,10 @@ TEST(TestHardCases, IsoValuesAtAndBeyondTheData) {
 TEST(TestHardCases, RealVdbFilesFromOtherTools) {
     const std::string dir = test::sharedDataDir();
     if (dir.empty()) GTEST_SKIP() << "../shared/data not present";
-    struct Case { const char* file; double iso; };
+    struct Case {
+        const char* file;
+        double iso;
+    };
     for (const Case& c : {Case{"openvdb_cube.vdb", 0.0}, Case{"openvdb_icosahedron.vdb", 0.0},
                           Case{"elyg_fogTommy.vdb", 0.5}, Case{"zeno_res.vdb", 0.0},
                           Case{"zeno_sphere.vdb", 0.0}}) {

@@ -1,17 +1,15 @@
 // The stroke file: round trip within the stated quantization, and every corrupt or
 // truncated file refused with a clear message; OBJ and PLY exports.
 #include <gtest/gtest.h>
-
+#include <vdbhatch/geometry/KernelChoice.h>
+#include <vdbhatch/geometry/Shapes.h>
+#include <vdbhatch/trace/Hatching.h>
+#include <vdbhatch/trace/StrokeExport.h>
+#include <vdbhatch/trace/StrokeFile.h>
 #include <zlib.h>
 
 #include <cmath>
 #include <sstream>
-
-#include <vdbhatch/trace/Hatching.h>
-#include <vdbhatch/geometry/KernelChoice.h>
-#include <vdbhatch/geometry/Shapes.h>
-#include <vdbhatch/trace/StrokeExport.h>
-#include <vdbhatch/trace/StrokeFile.h>
 
 #include "TestUtil.h"
 
@@ -106,8 +104,9 @@ TEST(TestStrokeFile, EmptySetRoundTrips) {
 
 TEST(TestStrokeFile, TruncatedFilesAreRefused) {
     const auto bytes = encoded();
-    for (std::size_t size : {std::size_t(0), std::size_t(7), std::size_t(100), std::size_t(267),
-                             std::size_t(headerBytes(bytes) + 10), bytes.size() / 2, bytes.size() - 1}) {
+    for (std::size_t size :
+         {std::size_t(0), std::size_t(7), std::size_t(100), std::size_t(267),
+          std::size_t(headerBytes(bytes) + 10), bytes.size() / 2, bytes.size() - 1}) {
         const std::vector<unsigned char> cut(bytes.begin(), bytes.begin() + size);
         const std::string m = decodeError(cut);
         EXPECT_TRUE(contains(m, "test.strokes")) << m;
@@ -220,7 +219,8 @@ TEST(TestStrokeFile, PlyHeaderMatchesItsBody) {
     ASSERT_NE(end, std::string::npos);
     std::size_t edges = 0;
     for (const Stroke& st : set.strokes) edges += st.count - 1 + (st.closed ? 1 : 0);
-    EXPECT_TRUE(contains(s.substr(0, end), "element vertex " + std::to_string(set.positions.size())));
+    EXPECT_TRUE(
+        contains(s.substr(0, end), "element vertex " + std::to_string(set.positions.size())));
     EXPECT_TRUE(contains(s.substr(0, end), "element edge " + std::to_string(edges)));
     EXPECT_EQ(s.size() - end - 11, set.positions.size() * 28 + edges * 8);
 }

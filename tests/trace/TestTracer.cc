@@ -1,15 +1,13 @@
 // Stroke tracing: strokes follow known curvature lines, stay just outside the surface, stop
 // where directions vanish, and come out the same for any thread count.
 #include <gtest/gtest.h>
-
 #include <tbb/global_control.h>
-
-#include <cmath>
-
-#include <vdbhatch/trace/Hatching.h>
 #include <vdbhatch/geometry/KernelChoice.h>
 #include <vdbhatch/geometry/Shapes.h>
+#include <vdbhatch/trace/Hatching.h>
 #include <vdbhatch/trace/StrokeFile.h>
+
+#include <cmath>
 
 using namespace vdbhatch;
 using openvdb::Vec3d;
@@ -124,13 +122,15 @@ TEST(TestTracer, StrokesAroundTheTubeCloseWithoutDrift) {
 TEST(TestTracer, CylinderStrokesFollowItsCircles) {
     // A band wide enough to hold the whole inside: the cylinder is open at the box's ends,
     // where a narrow band's sign flood fill has no closed surface to go by.
-    const Traced t = traceLevelSet("cylinder", [](HatchOptions& o) { o.trace.crossHatch = false; }, 24.0);
+    const Traced t = traceLevelSet(
+        "cylinder", [](HatchOptions& o) { o.trace.crossHatch = false; }, 24.0);
     ASSERT_GT(t.strokes.strokes.size(), 50u);
     double worst = 0.0, radius = 0.0;
     std::size_t n = 0;
     for (const Stroke& s : t.strokes.strokes) {
         for (std::uint32_t i = 1; i < s.count; ++i) {
-            const Vec3d a = t.strokes.positions[s.first + i - 1], b = t.strokes.positions[s.first + i];
+            const Vec3d a = t.strokes.positions[s.first + i - 1],
+                        b = t.strokes.positions[s.first + i];
             worst = std::max(worst, degrees(std::asin(std::min(1.0, std::abs((b - a).unit()[2])))));
             radius += std::hypot(b[0], b[1]);
             ++n;
@@ -155,7 +155,8 @@ TEST(TestTracer, SameStrokesForAnyThreadCountAndFieldMode) {
         std::vector<unsigned char> reference;
         for (int threads : {1, 2, 3}) {
             tbb::global_control limit(tbb::global_control::max_allowed_parallelism, threads);
-            const Traced t = traceLevelSet("ellipsoid", [&](HatchOptions& o) { o.trace.field = mode; });
+            const Traced t =
+                traceLevelSet("ellipsoid", [&](HatchOptions& o) { o.trace.field = mode; });
             const std::vector<unsigned char> bytes = encodeStrokeFile(t.strokes);
             if (reference.empty()) {
                 reference = bytes;
@@ -200,7 +201,8 @@ TEST(TestTracer, CrossHatchesOnlyWhereTheSurfaceFacesAwayFromTheLight) {
     for (const Stroke& s : t.strokes.strokes) {
         double length = 0.0;
         for (std::uint32_t i = 1; i < s.count; ++i) {
-            length += (t.strokes.positions[s.first + i] - t.strokes.positions[s.first + i - 1]).length();
+            length +=
+                (t.strokes.positions[s.first + i] - t.strokes.positions[s.first + i - 1]).length();
         }
         if (s.kind != LineKind::Cross) continue;
         ++crosses;
@@ -208,7 +210,8 @@ TEST(TestTracer, CrossHatchesOnlyWhereTheSurfaceFacesAwayFromTheLight) {
         // The seed (texcoord 0) faces away from the light by more than 100 degrees.
         for (std::uint32_t i = 0; i < s.count; ++i) {
             if (t.strokes.texcoords[s.first + i] != 0.f) continue;
-            EXPECT_LT(Vec3d(t.strokes.normals[s.first + i]).dot(light), std::cos(100.0 * M_PI / 180.0) + 1e-3);
+            EXPECT_LT(Vec3d(t.strokes.normals[s.first + i]).dot(light),
+                      std::cos(100.0 * M_PI / 180.0) + 1e-3);
         }
     }
     EXPECT_GT(crosses, 100u);
@@ -247,7 +250,8 @@ TEST(TestTracer, EightBitTorusStaysOnItsSurface) {
             ++n;
             if (i == 0 || s.kind != LineKind::Hatch) continue;
             const Vec3d a = set.positions[s.first + i - 1];
-            angle += degrees(std::asin(std::min(1.0, std::abs((p - a).unit().dot(azimuthal(0.5 * (a + p)))))));
+            angle += degrees(
+                std::asin(std::min(1.0, std::abs((p - a).unit().dot(azimuthal(0.5 * (a + p)))))));
             ++segments;
         }
     }

@@ -111,8 +111,12 @@ double ringWidth(const Image& img, bool& closed) {
 
 TEST_F(Viewer, SilhouettesRingTheSphereAndWidenWithTheirThreshold) {
     bool closedThin = false, closedWide = false;
-    const Image thin = render(sphere, "--mode silhouette --silhouette-base white --no-strokes --silhouette-threshold 0.05");
-    const Image wide = render(sphere, "--mode silhouette --silhouette-base white --no-strokes --silhouette-threshold 0.3");
+    const Image thin = render(
+        sphere,
+        "--mode silhouette --silhouette-base white --no-strokes --silhouette-threshold 0.05");
+    const Image wide =
+        render(sphere,
+               "--mode silhouette --silhouette-base white --no-strokes --silhouette-threshold 0.3");
     const double wThin = ringWidth(thin, closedThin), wWide = ringWidth(wide, closedWide);
     EXPECT_TRUE(closedThin);
     EXPECT_TRUE(closedWide);
@@ -128,8 +132,8 @@ TEST_F(Viewer, StrokesAloneShowFrontAndBackColours) {
     for (int y = 0; y < img.h; ++y)
         for (int x = 0; x < img.w; ++x) {
             const unsigned char* p = img.at(x, y);
-            if (p[2] > p[0] + 60 && p[2] > p[1] + 40) ++blue;       // front colour
-            if (p[0] > p[2] + 60 && p[1] > p[2] + 60) ++yellow;     // back colour
+            if (p[2] > p[0] + 60 && p[2] > p[1] + 40) ++blue;    // front colour
+            if (p[0] > p[2] + 60 && p[1] > p[2] + 60) ++yellow;  // back colour
         }
     EXPECT_GT(blue, 300);
     EXPECT_GT(yellow, 100);
@@ -203,7 +207,8 @@ TEST_F(Viewer, DrawingShowsWhatTheDepthTestedRenderShows) {
     // viewer's white mode (GPU depth test), both at 300x300.
     const std::string view = mDir.file("view.png"), drawing = mDir.file("drawing.png");
     const std::string camera = " --size 300x300 --azimuth 30 --elevation 15 --width 1.5";
-    const auto v = runView(torus + " --quiet --mode white --strokes " + strokes + camera + " --render " + view);
+    const auto v = runView(torus + " --quiet --mode white --strokes " + strokes + camera +
+                           " --render " + view);
     ASSERT_EQ(v.exitCode, 0) << v.output;
     const auto d = test::runCli("draw " + strokes + " --volume " + torus + camera +
                                 " --light-width 1 --no-silhouettes --quiet -o " + drawing);
@@ -223,7 +228,8 @@ TEST_F(Viewer, DrawOptionWritesWhatVdbHatchDrawWrites) {
     const auto v = runView(torus + " --quiet --strokes " + strokes + camera + " --render " +
                            mDir.file("view.png") + " --draw " + fromView);
     ASSERT_EQ(v.exitCode, 0) << v.output;
-    const auto d = test::runCli("draw " + strokes + " --volume " + torus + camera + " --quiet -o " + fromDraw);
+    const auto d =
+        test::runCli("draw " + strokes + " --volume " + torus + camera + " --quiet -o " + fromDraw);
     ASSERT_EQ(d.exitCode, 0) << d.output;
     EXPECT_GT(readBytes(fromView).size(), 1000u);
     EXPECT_EQ(readBytes(fromView), readBytes(fromDraw));
@@ -231,11 +237,17 @@ TEST_F(Viewer, DrawOptionWritesWhatVdbHatchDrawWrites) {
     const std::string nrrd = mDir.file("t.nrrd"), nrrdStrokes = mDir.file("t.strokes");
     ASSERT_EQ(test::runCli("make torus --half-width 5 -o " + nrrd).exitCode, 0);
     ASSERT_EQ(test::runCli("hatch " + nrrd + " --iso 0 --quiet -o " + nrrdStrokes).exitCode, 0);
-    ASSERT_EQ(runView(nrrd + " --quiet --strokes " + nrrdStrokes + camera + " --draw " + fromView).exitCode, 0);
-    ASSERT_EQ(test::runCli("draw " + nrrdStrokes + " --volume " + nrrd + camera + " --quiet -o " + fromDraw).exitCode, 0);
+    ASSERT_EQ(runView(nrrd + " --quiet --strokes " + nrrdStrokes + camera + " --draw " + fromView)
+                  .exitCode,
+              0);
+    ASSERT_EQ(test::runCli("draw " + nrrdStrokes + " --volume " + nrrd + camera + " --quiet -o " +
+                           fromDraw)
+                  .exitCode,
+              0);
     EXPECT_TRUE(contains(readBytes(fromView), "<title>t.nrrd at iso 0</title>"));
     EXPECT_EQ(readBytes(fromView), readBytes(fromDraw));
-    const auto bad = runView(torus + " --render " + mDir.file("x.png") + " --draw " + mDir.file("x.eps"));
+    const auto bad =
+        runView(torus + " --render " + mDir.file("x.png") + " --draw " + mDir.file("x.eps"));
     EXPECT_EQ(bad.exitCode, 2) << bad.output;
     EXPECT_FALSE(test::fileExists(mDir.file("x.png")));
 }
@@ -243,8 +255,8 @@ TEST_F(Viewer, DrawOptionWritesWhatVdbHatchDrawWrites) {
 TEST_F(Viewer, MissingEglIsAClearErrorNotACrash) {
     // No EGL vendor library: GLVND finds no driver.
     const auto r = test::runCommand("__EGL_VENDOR_LIBRARY_FILENAMES=/nonexistent.json " +
-                                    std::string(VDBHATCH_VIEW) + " " + torus + " --no-strokes --render " +
-                                    mDir.file("z.png"));
+                                    std::string(VDBHATCH_VIEW) + " " + torus +
+                                    " --no-strokes --render " + mDir.file("z.png"));
     EXPECT_EQ(r.exitCode, 5) << r.output;
     EXPECT_TRUE(contains(r.output, "cannot create a headless OpenGL context")) << r.output;
     EXPECT_FALSE(test::fileExists(mDir.file("z.png")));
@@ -258,13 +270,15 @@ namespace {
 
 TEST_F(Viewer, WindowOpensDrawsAndClosesUnderXvfb) {
     // The interactive path with a real GLFW window on a virtual X server.
-    if (test::runCommand("command -v xvfb-run").exitCode != 0) GTEST_SKIP() << "xvfb-run not installed";
-    const auto r = test::runCommand("xvfb-run -a -s '-screen 0 800x600x24' " + std::string(VDBHATCH_VIEW) + " " +
-                                    torus + " --size 320x240 --frames 5");
+    if (test::runCommand("command -v xvfb-run").exitCode != 0)
+        GTEST_SKIP() << "xvfb-run not installed";
+    const auto r =
+        test::runCommand("xvfb-run -a -s '-screen 0 800x600x24' " + std::string(VDBHATCH_VIEW) +
+                         " " + torus + " --size 320x240 --frames 5");
     EXPECT_EQ(r.exitCode, 0) << r.output;
     // Without a display the window path says so and exits 5.
-    const auto none = test::runCommand("env -u DISPLAY -u WAYLAND_DISPLAY " + std::string(VDBHATCH_VIEW) + " " +
-                                       torus + " --frames 1");
+    const auto none = test::runCommand("env -u DISPLAY -u WAYLAND_DISPLAY " +
+                                       std::string(VDBHATCH_VIEW) + " " + torus + " --frames 1");
     EXPECT_EQ(none.exitCode, 5) << none.output;
     EXPECT_TRUE(contains(none.output, "cannot open a window")) << none.output;
 }

@@ -1,12 +1,10 @@
+#include <vdbhatch/Error.h>
 #include <vdbhatch/draw/Camera.h>
-
-#include <glm/gtc/matrix_transform.hpp>
 
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
-
-#include <vdbhatch/Error.h>
+#include <glm/gtc/matrix_transform.hpp>
 
 namespace vdbhatch {
 

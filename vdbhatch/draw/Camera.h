@@ -3,10 +3,9 @@
 /// same --azimuth/--elevation/--zoom give the same picture everywhere.
 #pragma once
 
-#include <glm/glm.hpp>
-
 #include <openvdb/openvdb.h>
 
+#include <glm/glm.hpp>
 #include <string>
 
 namespace vdbhatch {
@@ -20,7 +19,7 @@ struct Camera {
     double azimuth = 30.0;    ///< degrees
     double elevation = 20.0;  ///< degrees, clamped to (-89, 89)
     double zoom = 1.0;
-    glm::dvec2 pan{0.0};      ///< in units of the radius, in the view plane
+    glm::dvec2 pan{0.0};  ///< in units of the radius, in the view plane
     double fovDegrees = 30.0;
 
     glm::dvec3 eye() const;

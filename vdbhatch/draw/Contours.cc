@@ -1,12 +1,10 @@
-#include <vdbhatch/draw/Contours.h>
-
 #include <openvdb/tools/VolumeToMesh.h>
 #include <tbb/parallel_for.h>
+#include <vdbhatch/draw/Contours.h>
 
 #include <array>
 #include <cmath>
 #include <unordered_map>
-
 
 namespace vdbhatch {
 
@@ -26,11 +24,13 @@ struct ZeroSet {
 
     std::uint32_t crossing(std::uint32_t a, std::uint32_t b, const std::vector<openvdb::Vec3s>& x,
                            const std::vector<openvdb::Vec3f>& n, const std::vector<float>& g) {
-        const auto [it, fresh] = pointOfEdge.try_emplace(edgeKey(a, b), std::uint32_t(points.size()));
+        const auto [it, fresh] =
+            pointOfEdge.try_emplace(edgeKey(a, b), std::uint32_t(points.size()));
         if (fresh) {
             if (a > b) std::swap(a, b);  // the same point whichever triangle asks
             const double s = g[a] / (double(g[a]) - double(g[b]));
-            points.push_back(openvdb::Vec3d(x[a]) + s * (openvdb::Vec3d(x[b]) - openvdb::Vec3d(x[a])));
+            points.push_back(openvdb::Vec3d(x[a]) +
+                             s * (openvdb::Vec3d(x[b]) - openvdb::Vec3d(x[a])));
             openvdb::Vec3f m = n[a] + float(s) * (n[b] - n[a]);
             const float l = m.length();
             normals.push_back(l > 0.f ? m / l : n[a]);
@@ -59,8 +59,10 @@ std::vector<ContourLine> chain(const ZeroSet& z) {
     for (std::size_t s = 0; s < z.segments.size(); ++s) {
         for (std::uint32_t p : z.segments[s]) {
             auto& l = link[p];
-            if (l[0] < 0) l[0] = std::int64_t(s);
-            else if (l[1] < 0) l[1] = std::int64_t(s);
+            if (l[0] < 0)
+                l[0] = std::int64_t(s);
+            else if (l[1] < 0)
+                l[1] = std::int64_t(s);
             // A third segment at a point (a non-manifold edge) starts a chain of its own.
         }
     }

@@ -6,11 +6,10 @@
 #pragma once
 
 #include <openvdb/openvdb.h>
+#include <vdbhatch/Volume.h>
+#include <vdbhatch/geometry/Derivatives.h>
 
 #include <vector>
-
-#include <vdbhatch/geometry/Derivatives.h>
-#include <vdbhatch/Volume.h>
 
 namespace vdbhatch {
 

@@ -1,14 +1,12 @@
-#include <vdbhatch/util/Path.h>
-#include <vdbhatch/draw/DrawingWriter.h>
-
 #include <cairo-pdf.h>
 #include <cairo.h>
+#include <vdbhatch/Error.h>
+#include <vdbhatch/draw/DrawingWriter.h>
+#include <vdbhatch/util/AtomicFile.h>
+#include <vdbhatch/util/Path.h>
 
 #include <cmath>
 #include <cstdio>
-
-#include <vdbhatch/util/AtomicFile.h>
-#include <vdbhatch/Error.h>
 
 namespace vdbhatch {
 
@@ -21,9 +19,12 @@ long centi(double v) { return std::lround(v * 100.0); }
 void appendCenti(std::string& out, long v) {
     char buf[32];
     const long a = std::labs(v);
-    if (a % 100 == 0) std::snprintf(buf, sizeof(buf), "%s%ld", v < 0 ? "-" : "", a / 100);
-    else if (a % 10 == 0) std::snprintf(buf, sizeof(buf), "%s%ld.%ld", v < 0 ? "-" : "", a / 100, (a % 100) / 10);
-    else std::snprintf(buf, sizeof(buf), "%s%ld.%02ld", v < 0 ? "-" : "", a / 100, a % 100);
+    if (a % 100 == 0)
+        std::snprintf(buf, sizeof(buf), "%s%ld", v < 0 ? "-" : "", a / 100);
+    else if (a % 10 == 0)
+        std::snprintf(buf, sizeof(buf), "%s%ld.%ld", v < 0 ? "-" : "", a / 100, (a % 100) / 10);
+    else
+        std::snprintf(buf, sizeof(buf), "%s%ld.%02ld", v < 0 ? "-" : "", a / 100, a % 100);
     out += buf;
 }
 
@@ -54,14 +55,24 @@ std::string xmlEscape(const std::string& s) {
     std::string out;
     for (char c : s) {
         switch (c) {
-            case '&': out += "&amp;"; break;
-            case '<': out += "&lt;"; break;
-            case '>': out += "&gt;"; break;
-            case '"': out += "&quot;"; break;
+            case '&':
+                out += "&amp;";
+                break;
+            case '<':
+                out += "&lt;";
+                break;
+            case '>':
+                out += "&gt;";
+                break;
+            case '"':
+                out += "&quot;";
+                break;
             default:
                 // Control characters are not allowed in XML 1.0; grid names may hold anything.
-                if (static_cast<unsigned char>(c) < 0x20 && c != '\t' && c != '\n') out += '?';
-                else out += c;
+                if (static_cast<unsigned char>(c) < 0x20 && c != '\t' && c != '\n')
+                    out += '?';
+                else
+                    out += c;
         }
     }
     return out;
@@ -107,7 +118,8 @@ void writeSvg(std::ostream& out, const Drawing& d) {
                 appendPathData(data, p.page, p.closed);
             }
             out << "<path d=\"" << data << "\"";
-            if (p.grey > 0.f) out << (kind.toned ? " fill=\"" : " stroke=\"") << greyColour(p.grey) << "\"";
+            if (p.grey > 0.f)
+                out << (kind.toned ? " fill=\"" : " stroke=\"") << greyColour(p.grey) << "\"";
             out << "/>\n";
         }
         out << "</g>\n";
@@ -117,7 +129,8 @@ void writeSvg(std::ostream& out, const Drawing& d) {
 
 void cairoCheck(cairo_status_t status, const char* what) {
     if (status != CAIRO_STATUS_SUCCESS) {
-        throw outputError(std::string("cannot write the ") + what + ": " + cairo_status_to_string(status));
+        throw outputError(std::string("cannot write the ") + what + ": " +
+                          cairo_status_to_string(status));
     }
 }
 
@@ -133,8 +146,10 @@ void paint(cairo_t* cr, const Drawing& d) {
     cairo_set_line_join(cr, CAIRO_LINE_JOIN_ROUND);
     auto addPolyline = [&](const std::vector<openvdb::Vec2d>& pts, bool close) {
         for (std::size_t i = 0; i < pts.size(); ++i) {
-            if (i == 0) cairo_move_to(cr, pts[i][0], pts[i][1]);
-            else cairo_line_to(cr, pts[i][0], pts[i][1]);
+            if (i == 0)
+                cairo_move_to(cr, pts[i][0], pts[i][1]);
+            else
+                cairo_line_to(cr, pts[i][0], pts[i][1]);
         }
         if (close) cairo_close_path(cr);
     };
@@ -200,9 +215,12 @@ DrawingFormat drawingFormatFor(const std::string& path) {
 
 const char* drawingFormatName(DrawingFormat f) {
     switch (f) {
-        case DrawingFormat::Svg: return "svg";
-        case DrawingFormat::Pdf: return "pdf";
-        case DrawingFormat::Png: return "png";
+        case DrawingFormat::Svg:
+            return "svg";
+        case DrawingFormat::Pdf:
+            return "pdf";
+        case DrawingFormat::Png:
+            return "png";
     }
     return "?";
 }
@@ -228,8 +246,10 @@ std::vector<std::vector<openvdb::Vec2d>> outlineRings(const DrawnPath& p) {
 }
 
 void writeDrawing(std::ostream& out, const Drawing& d, DrawingFormat format) {
-    if (format == DrawingFormat::Svg) writeSvg(out, d);
-    else writeCairo(out, d, format);
+    if (format == DrawingFormat::Svg)
+        writeSvg(out, d);
+    else
+        writeCairo(out, d, format);
     if (!out) throw outputError("cannot write the drawing");
 }
 

@@ -3,11 +3,11 @@
 /// an editor can select all cross-hatches at once), or as PDF or PNG through Cairo.
 #pragma once
 
+#include <vdbhatch/draw/LineDrawing.h>
+
 #include <ostream>
 #include <string>
 #include <vector>
-
-#include <vdbhatch/draw/LineDrawing.h>
 
 namespace vdbhatch {
 

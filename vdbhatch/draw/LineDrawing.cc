@@ -1,6 +1,12 @@
-#include <vdbhatch/draw/LineDrawing.h>
-
 #include <tbb/parallel_for.h>
+#include <vdbhatch/Error.h>
+#include <vdbhatch/draw/Contours.h>
+#include <vdbhatch/draw/LineDrawing.h>
+#include <vdbhatch/draw/Occlusion.h>
+#include <vdbhatch/geometry/Derivatives.h>
+#include <vdbhatch/geometry/KernelChoice.h>
+#include <vdbhatch/trace/Hatching.h>
+#include <vdbhatch/util/Stopwatch.h>
 
 #include <algorithm>
 #include <atomic>
@@ -8,14 +14,6 @@
 #include <cmath>
 #include <cstdio>
 #include <mutex>
-
-#include <vdbhatch/draw/Contours.h>
-#include <vdbhatch/geometry/Derivatives.h>
-#include <vdbhatch/Error.h>
-#include <vdbhatch/trace/Hatching.h>
-#include <vdbhatch/geometry/KernelChoice.h>
-#include <vdbhatch/draw/Occlusion.h>
-#include <vdbhatch/util/Stopwatch.h>
 
 namespace vdbhatch {
 
@@ -302,15 +300,17 @@ Drawing drawStrokes(const StrokeSet& strokes, const Volume& volume, const Camera
         progress(stage, f);
     };
     if (o.width < 1 || o.height < 1 || !(o.sampleSpacing > 0.0) || !(o.tolerance >= 0.0)) {
-        throw usageError("drawStrokes: the page must be at least 1x1 px, the sample spacing "
-                         "positive and the tolerance not negative");
+        throw usageError(
+            "drawStrokes: the page must be at least 1x1 px, the sample spacing "
+            "positive and the tolerance not negative");
     }
     Drawing drawing;
     drawing.width = o.width;
     drawing.height = o.height;
     const double iso = strokes.source.iso;
     const Polarity polarity = strokes.source.polarity;
-    drawing.title = drawingTitle(strokes.source.gridName.empty() ? o.volumeName : strokes.source.gridName, iso);
+    drawing.title =
+        drawingTitle(strokes.source.gridName.empty() ? o.volumeName : strokes.source.gridName, iso);
     const glm::dvec3 e = camera.eye();
     const View view{camera.viewProjection(double(o.width) / double(o.height)),
                     openvdb::Vec3d(e.x, e.y, e.z), o.width, o.height};
@@ -342,7 +342,9 @@ Drawing drawStrokes(const StrokeSet& strokes, const Volume& volume, const Camera
                 tmin = std::min(tmin, line[i].t);
                 tmax = std::max(tmax, line[i].t);
             }
-            auto lit = [&](const Vertex& v) { return std::max(0.0, light.dot(openvdb::Vec3d(v.n))); };
+            auto lit = [&](const Vertex& v) {
+                return std::max(0.0, light.dot(openvdb::Vec3d(v.n)));
+            };
             auto visible = [&](const Vertex& v) {
                 return openvdb::Vec3d(v.n).dot(view.eye - v.p) > 0.0 && view.onPage(v.p) &&
                        !occluder.hidden(v.p, view.eye);

@@ -6,19 +6,18 @@
 #pragma once
 
 #include <openvdb/openvdb.h>
+#include <vdbhatch/LineKind.h>
+#include <vdbhatch/Volume.h>
+#include <vdbhatch/draw/Camera.h>
+#include <vdbhatch/geometry/Kernel.h>
+#include <vdbhatch/trace/StrokeSet.h>
+#include <vdbhatch/trace/StrokeTracer.h>
 
 #include <array>
 #include <functional>
 #include <optional>
 #include <string>
 #include <vector>
-
-#include <vdbhatch/LineKind.h>
-#include <vdbhatch/draw/Camera.h>
-#include <vdbhatch/geometry/Kernel.h>
-#include <vdbhatch/trace/StrokeSet.h>
-#include <vdbhatch/trace/StrokeTracer.h>
-#include <vdbhatch/Volume.h>
 
 namespace vdbhatch {
 
@@ -30,18 +29,18 @@ constexpr std::array<bool, kLineKindCount> allLineKinds() {
 }
 
 struct DrawOptions {
-    int width = 600, height = 600;  ///< the page, in px (pt in PDF)
+    int width = 600, height = 600;         ///< the page, in px (pt in PDF)
     openvdb::Vec3d light = kDefaultLight;  ///< towards the light, world space
-    double lineWidth = 1.2;         ///< a hatch line in full shadow, px
-    double lightWidth = 0.3;        ///< its width in full light, as a fraction of lineWidth
-    double taper = 0.2;             ///< fraction of a stroke at each end over which it narrows
-    double silhouetteWidth = 1.6;   ///< px
-    double tolerance = 0.2;         ///< simplification: largest distance a point moves, px
-    double minContour = 6.0;        ///< contour curves shorter on screen are dropped, px
-    double sampleSpacing = 4.0;     ///< visibility is tested at least this often along a line, px
+    double lineWidth = 1.2;                ///< a hatch line in full shadow, px
+    double lightWidth = 0.3;               ///< its width in full light, as a fraction of lineWidth
+    double taper = 0.2;            ///< fraction of a stroke at each end over which it narrows
+    double silhouetteWidth = 1.6;  ///< px
+    double tolerance = 0.2;        ///< simplification: largest distance a point moves, px
+    double minContour = 6.0;       ///< contour curves shorter on screen are dropped, px
+    double sampleSpacing = 4.0;    ///< visibility is tested at least this often along a line, px
     /// The kinds drawn, indexed by lineKindIndex: every kind unless switched off.
     std::array<bool, kLineKindCount> kinds = allLineKinds();
-    bool grey = false;              ///< also tone each line by grey (lighter in light)
+    bool grey = false;  ///< also tone each line by grey (lighter in light)
     /// The kernel that reconstructs the surface; by default the one the strokes were traced
     /// with (tracedKernel), else the volume's default (defaultKernel).
     std::optional<KernelSpec> kernel;
@@ -55,15 +54,14 @@ struct DrawnPath {
     std::vector<float> widths;          ///< px
     std::vector<openvdb::Vec3d> world;  ///< the surface points the page points show
     bool closed = false;
-    float grey = 0.f;                   ///< 0 black .. 1 white
+    float grey = 0.f;  ///< 0 black .. 1 white
 };
 
 struct DrawStats {
     std::size_t strokesIn = 0, contoursIn = 0, pointsTested = 0;
     std::size_t contourMeshFaces = 0;
     std::size_t pointsBeforeSimplify = 0, pointsAfterSimplify = 0;
-    double surfaceSeconds = 0.0, contourSeconds = 0.0, strokeSeconds = 0.0,
-           silhouetteSeconds = 0.0;
+    double surfaceSeconds = 0.0, contourSeconds = 0.0, strokeSeconds = 0.0, silhouetteSeconds = 0.0;
 };
 
 struct Drawing {
@@ -80,8 +78,8 @@ struct Drawing {
 };
 
 /// Page position (px, y down) of world point @a p, false when it is behind the eye.
-bool projectToPage(const glm::dmat4& viewProjection, int width, int height,
-                   const openvdb::Vec3d& p, openvdb::Vec2d& page);
+bool projectToPage(const glm::dmat4& viewProjection, int width, int height, const openvdb::Vec3d& p,
+                   openvdb::Vec2d& page);
 
 /// Called with a stage name and the fraction of it done, from any thread but one at a time.
 using DrawProgress = std::function<void(const char*, double)>;

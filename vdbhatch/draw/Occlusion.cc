@@ -1,7 +1,6 @@
-#include <vdbhatch/draw/Occlusion.h>
-
 #include <openvdb/tools/Interpolation.h>
 #include <tbb/parallel_for.h>
+#include <vdbhatch/draw/Occlusion.h>
 
 #include <algorithm>
 #include <cmath>
@@ -29,7 +28,8 @@ openvdb::Vec2f cornerRange(const openvdb::Coord& r, openvdb::FloatGrid::ConstAcc
     float lo = std::numeric_limits<float>::max(), hi = -lo;
     const openvdb::Coord o = originOf(r);
     for (int c = 0; c < 8; ++c) {
-        const float v = acc.getValue(o.offsetBy(c & 1 ? kRegion : 0, c & 2 ? kRegion : 0, c & 4 ? kRegion : 0));
+        const float v =
+            acc.getValue(o.offsetBy(c & 1 ? kRegion : 0, c & 2 ? kRegion : 0, c & 4 ? kRegion : 0));
         lo = std::min(lo, v);
         hi = std::max(hi, v);
     }
@@ -50,21 +50,22 @@ RegionRanges::RegionRanges(const openvdb::FloatGrid& grid) {
     std::sort(regions.begin(), regions.end());
     regions.erase(std::unique(regions.begin(), regions.end()), regions.end());
     std::vector<openvdb::Vec2f> ranges(regions.size());
-    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, regions.size(), 64), [&](const auto& range) {
-        auto acc = grid.getConstAccessor();
-        for (std::size_t i = range.begin(); i != range.end(); ++i) {
-            const openvdb::Coord o = originOf(regions[i]);
-            float lo = std::numeric_limits<float>::max(), hi = -lo;
-            for (int x = 0; x <= kRegion; ++x)
-                for (int y = 0; y <= kRegion; ++y)
-                    for (int z = 0; z <= kRegion; ++z) {
-                        const float v = acc.getValue(o.offsetBy(x, y, z));
-                        lo = std::min(lo, v);
-                        hi = std::max(hi, v);
-                    }
-            ranges[i] = {lo, hi};
-        }
-    });
+    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, regions.size(), 64),
+                      [&](const auto& range) {
+                          auto acc = grid.getConstAccessor();
+                          for (std::size_t i = range.begin(); i != range.end(); ++i) {
+                              const openvdb::Coord o = originOf(regions[i]);
+                              float lo = std::numeric_limits<float>::max(), hi = -lo;
+                              for (int x = 0; x <= kRegion; ++x)
+                                  for (int y = 0; y <= kRegion; ++y)
+                                      for (int z = 0; z <= kRegion; ++z) {
+                                          const float v = acc.getValue(o.offsetBy(x, y, z));
+                                          lo = std::min(lo, v);
+                                          hi = std::max(hi, v);
+                                      }
+                              ranges[i] = {lo, hi};
+                          }
+                      });
     // Background (lo > hi) marks "not stored".
     auto tree = std::make_shared<RangeTree>(openvdb::Vec2f(1.f, -1.f));
     auto acc = openvdb::tree::ValueAccessor<RangeTree>(*tree);
@@ -84,19 +85,28 @@ RegionRanges::RegionRanges(const openvdb::FloatGrid& grid) {
     }
 }
 
-openvdb::Vec2f RegionRanges::range(const openvdb::Coord& r, openvdb::FloatGrid::ConstAccessor& acc) const {
+openvdb::Vec2f RegionRanges::range(const openvdb::Coord& r,
+                                   openvdb::FloatGrid::ConstAccessor& acc) const {
     const openvdb::Vec2f stored = mTree->getValue(r);
     return stored[0] <= stored[1] ? stored : cornerRange(r, acc);
 }
 
 Occluder::Occluder(const openvdb::FloatGrid& grid, const RegionRanges& ranges, double iso,
                    Polarity polarity, const OcclusionOptions& options)
-    : mGrid(&grid), mRanges(&ranges), mAcc(grid.getConstAccessor()), mIso(float(iso)),
-      mSign(polarity == Polarity::Density ? 1.f : -1.f), mOptions(options) {}
+    : mGrid(&grid),
+      mRanges(&ranges),
+      mAcc(grid.getConstAccessor()),
+      mIso(float(iso)),
+      mSign(polarity == Polarity::Density ? 1.f : -1.f),
+      mOptions(options) {}
 
 Occluder::Occluder(const Occluder& o)
-    : mGrid(o.mGrid), mRanges(o.mRanges), mAcc(o.mGrid->getConstAccessor()), mIso(o.mIso),
-      mSign(o.mSign), mOptions(o.mOptions) {}
+    : mGrid(o.mGrid),
+      mRanges(o.mRanges),
+      mAcc(o.mGrid->getConstAccessor()),
+      mIso(o.mIso),
+      mSign(o.mSign),
+      mOptions(o.mOptions) {}
 
 bool Occluder::hidden(const openvdb::Vec3d& pWorld, const openvdb::Vec3d& eyeWorld) {
     const openvdb::BBoxd& box = mRanges->marchBox();

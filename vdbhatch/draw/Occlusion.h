@@ -5,10 +5,9 @@
 #pragma once
 
 #include <openvdb/openvdb.h>
+#include <vdbhatch/Volume.h>
 
 #include <memory>
-
-#include <vdbhatch/Volume.h>
 
 namespace vdbhatch {
 

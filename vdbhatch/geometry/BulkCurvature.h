@@ -2,9 +2,9 @@
 /// @brief Principal curvatures at every active voxel of a volume, in parallel over its leaves.
 #pragma once
 
-#include <functional>
-
 #include <vdbhatch/geometry/Curvature.h>
+
+#include <functional>
 
 namespace vdbhatch {
 

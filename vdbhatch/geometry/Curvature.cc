@@ -1,6 +1,5 @@
-#include <vdbhatch/geometry/Curvature.h>
-
 #include <openvdb/tools/Statistics.h>
+#include <vdbhatch/geometry/Curvature.h>
 
 #include <cmath>
 
@@ -50,7 +49,8 @@ std::uint32_t outwardNormal(const Derivatives& d, Polarity polarity,
     if (!finite(d)) return kNonFinite | kNoGradient;
     const double gl = d.gradient.length();
     if (!(gl > options.minGradient) || !(gl > 0.0) || !std::isfinite(gl)) return kNoGradient;
-    // Normal out of the object: along +g for level sets, -g for density (docs/ARCHITECTURE.md: conventions).
+    // Normal out of the object: along +g for level sets, -g for density (docs/ARCHITECTURE.md:
+    // conventions).
     const double side = polarity == Polarity::LevelSet ? 1.0 : -1.0;
     scale = side / gl;
     n = d.gradient * scale;

@@ -4,10 +4,10 @@
 /// cases where they are undefined.
 #pragma once
 
-#include <cstdint>
-
-#include <vdbhatch/geometry/Derivatives.h>
 #include <vdbhatch/Volume.h>
+#include <vdbhatch/geometry/Derivatives.h>
+
+#include <cstdint>
 
 namespace vdbhatch {
 
@@ -28,7 +28,9 @@ struct CurvatureSample {
     std::uint32_t flags = 0;
 
     double meanCurvature() const { return 0.5 * (k1 + k2); }
-    bool hasDirections() const { return (flags & (kNoGradient | kUmbilic | kFlat | kNonFinite)) == 0; }
+    bool hasDirections() const {
+        return (flags & (kNoGradient | kUmbilic | kFlat | kNonFinite)) == 0;
+    }
 };
 
 /// The principal curvatures without their directions: what bulk per-voxel passes need.

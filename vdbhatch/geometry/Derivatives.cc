@@ -1,11 +1,9 @@
-#include <vdbhatch/geometry/Derivatives.h>
-
-#include <array>
-
 #include <openvdb/tree/LeafManager.h>
 #include <tbb/parallel_for.h>
+#include <vdbhatch/geometry/Derivatives.h>
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <vector>
 
@@ -71,8 +69,7 @@ void axisWeights(const KernelSpec& kernel, int taps, double x, AxisWeights& a) {
 /// argument for the common kernels so the loops unroll; 0 means use @a n.
 template <int N>
 inline __attribute__((always_inline)) void contract(const double* v, int n,
-                                                    const AxisWeights* const a[3],
-                                                    Derivatives& d) {
+                                                    const AxisWeights* const a[3], Derivatives& d) {
     if constexpr (N > 0) n = N;
     constexpr int M = N > 0 ? N : kMaxTaps;  // row length of the scratch arrays
     // az[k][y*M + x] = sum_z wz_k[z] v[z][y][x]
@@ -200,7 +197,8 @@ void gatherBlock(openvdb::FloatGrid::ConstAccessor& acc, const Coord& first, int
             int x = 0;
             while (x < block) {
                 const Coord c(first[0] + x, first[1] + y, first[2] + z);
-                const int run = std::min(block - x, 8 - (c[0] & 7));  // voxels left in this leaf row
+                const int run =
+                    std::min(block - x, 8 - (c[0] & 7));  // voxels left in this leaf row
                 if (const FloatLeaf* leaf = acc.probeConstLeaf(c)) {
                     const float* buf = leaf->buffer().data();
                     const int off = ((c[0] & 7) << 6) | ((c[1] & 7) << 3) | (c[2] & 7);
@@ -216,8 +214,9 @@ void gatherBlock(openvdb::FloatGrid::ConstAccessor& acc, const Coord& first, int
 }
 
 template <int N>
-inline __attribute__((always_inline)) Derivatives sampleAt(openvdb::FloatGrid::ConstAccessor& acc, const KernelSpec& kernel,
-                     const Vec3d& ijk) {
+inline __attribute__((always_inline)) Derivatives sampleAt(openvdb::FloatGrid::ConstAccessor& acc,
+                                                           const KernelSpec& kernel,
+                                                           const Vec3d& ijk) {
     const int n = N > 0 ? N : kernel.taps();
     AxisWeights a[3];
     for (int c = 0; c < 3; ++c) axisWeights(kernel, n, ijk[c], a[c]);
@@ -266,9 +265,12 @@ VDBHATCH_HOT_CLONES
 Derivatives sampleDispatch(openvdb::FloatGrid::ConstAccessor& acc, const KernelSpec& kernel,
                            const Vec3d& ijk) {
     switch (kernel.taps()) {
-        case 4: return sampleAt<4>(acc, kernel, ijk);
-        case 6: return sampleAt<6>(acc, kernel, ijk);
-        default: return sampleAt<0>(acc, kernel, ijk);
+        case 4:
+            return sampleAt<4>(acc, kernel, ijk);
+        case 6:
+            return sampleAt<6>(acc, kernel, ijk);
+        default:
+            return sampleAt<0>(acc, kernel, ijk);
     }
 }
 
@@ -373,7 +375,10 @@ void leafPasses(LeafPass& c, Derivatives* out) {
 }
 
 BlockDerivatives::BlockDerivatives(const openvdb::FloatGrid& grid, const KernelSpec& kernel)
-    : mGrid(&grid), mKernel(kernel), mMap(grid.transform()), mAccessor(grid.getConstAccessor()),
+    : mGrid(&grid),
+      mKernel(kernel),
+      mMap(grid.transform()),
+      mAccessor(grid.getConstAccessor()),
       mPass(std::make_unique<LeafPass>(kernel, mMap)) {}
 
 BlockDerivatives::BlockDerivatives(const BlockDerivatives& other)
@@ -403,14 +408,16 @@ void BlockDerivatives::computeValues(const Coord& origin, float* out) {
         for (int y = 0; y < kDim; ++y)
             for (int x = 0; x < kDim; ++x) {
                 double s = 0;
-                for (int j = 0; j < n; ++j) s += c.w0[j] * c.ax[(static_cast<size_t>(z) * block + y + j) * kDim + x];
+                for (int j = 0; j < n; ++j)
+                    s += c.w0[j] * c.ax[(static_cast<size_t>(z) * block + y + j) * kDim + x];
                 c.by[(static_cast<size_t>(z) * kDim + y) * kDim + x] = s;
             }
     for (int z = 0; z < kDim; ++z)
         for (int y = 0; y < kDim; ++y)
             for (int x = 0; x < kDim; ++x) {
                 double s = 0;
-                for (int j = 0; j < n; ++j) s += c.w0[j] * c.by[(static_cast<size_t>(z + j) * kDim + y) * kDim + x];
+                for (int j = 0; j < n; ++j)
+                    s += c.w0[j] * c.by[(static_cast<size_t>(z + j) * kDim + y) * kDim + x];
                 out[x * 64 + y * 8 + z] = static_cast<float>(s);
             }
 }
@@ -449,7 +456,8 @@ void forEachLeafDerivatives(const openvdb::FloatGrid& grid, const KernelSpec& ke
     }
 }
 
-openvdb::FloatGrid::Ptr reconstructedGrid(const openvdb::FloatGrid& grid, const KernelSpec& kernel) {
+openvdb::FloatGrid::Ptr reconstructedGrid(const openvdb::FloatGrid& grid,
+                                          const KernelSpec& kernel) {
     openvdb::FloatGrid::Ptr out = grid.deepCopy();
     // The copy's leaves, each written by one task from the original's voxels.
     openvdb::tree::LeafManager<openvdb::FloatGrid::TreeType> leaves(out->tree());

@@ -4,11 +4,10 @@
 #pragma once
 
 #include <openvdb/openvdb.h>
+#include <vdbhatch/geometry/Kernel.h>
 
 #include <functional>
 #include <memory>
-
-#include <vdbhatch/geometry/Kernel.h>
 
 namespace vdbhatch {
 

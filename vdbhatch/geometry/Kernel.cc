@@ -1,9 +1,8 @@
+#include <vdbhatch/Error.h>
 #include <vdbhatch/geometry/Kernel.h>
 
 #include <cmath>
 #include <cstdlib>
-
-#include <vdbhatch/Error.h>
 
 namespace vdbhatch {
 
@@ -130,20 +129,46 @@ const std::vector<KernelInfo>& kernelTable() {
     // between voxels) needs the tap at -2 too, hence a voxel radius of 2. The windowed Gaussian
     // vanishes at its cut, so the taps at +-cut carry no weight.
     static const std::vector<KernelInfo> table = {
-        {KernelType::Central, "central", nullptr,
+        {KernelType::Central,
+         "central",
+         nullptr,
          "central differences, trilinearly interpolated between voxels",
-         [](double) { return 4; }, [](double) { return 1; }, pointwise<central>, {}},
-        {KernelType::BSpline, "bspline", nullptr, "cubic B-spline: C2, smoothing",
-         [](double) { return 4; }, [](double) { return 1; }, pointwise<bspline>, {}},
-        {KernelType::BSplineQI, "bspline-qi", nullptr,
+         [](double) { return 4; },
+         [](double) { return 1; },
+         pointwise<central>,
+         {}},
+        {KernelType::BSpline,
+         "bspline",
+         nullptr,
+         "cubic B-spline: C2, smoothing",
+         [](double) { return 4; },
+         [](double) { return 1; },
+         pointwise<bspline>,
+         {}},
+        {KernelType::BSplineQI,
+         "bspline-qi",
+         nullptr,
          "cubic B-spline quasi-interpolant: C2, 4th-order accurate",
-         [](double) { return 6; }, [](double) { return 2; }, pointwise<bsplineQI>, {}},
-        {KernelType::CatmullRom, "catmull-rom", nullptr, "Catmull-Rom cubic: interpolating, C1",
-         [](double) { return 4; }, [](double) { return 2; }, pointwise<catmullRom>, {}},
-        {KernelType::Gaussian, "gauss", "SIGMA",
+         [](double) { return 6; },
+         [](double) { return 2; },
+         pointwise<bsplineQI>,
+         {}},
+        {KernelType::CatmullRom,
+         "catmull-rom",
+         nullptr,
+         "Catmull-Rom cubic: interpolating, C1",
+         [](double) { return 4; },
+         [](double) { return 2; },
+         pointwise<catmullRom>,
+         {}},
+        {KernelType::Gaussian,
+         "gauss",
+         "SIGMA",
          "windowed Gaussian derivatives, sigma in voxels (0.5 to 4)",
          [](double sigma) { return 2 * gaussianRadius(sigma); },
-         [](double sigma) { return gaussianRadius(sigma) - 1; }, gaussian, {0.7, 1.0, 1.5, 2.0}},
+         [](double sigma) { return gaussianRadius(sigma) - 1; },
+         gaussian,
+         {0.7, 1.0, 1.5, 2.0}},
     };
     return table;
 }

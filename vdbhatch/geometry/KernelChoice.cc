@@ -1,12 +1,10 @@
-#include <vdbhatch/geometry/KernelChoice.h>
-
 #include <openvdb/tools/Statistics.h>
+#include <vdbhatch/geometry/Derivatives.h>
+#include <vdbhatch/geometry/KernelChoice.h>
 
 #include <algorithm>
 #include <cmath>
 #include <vector>
-
-#include <vdbhatch/geometry/Derivatives.h>
 
 namespace vdbhatch {
 
@@ -69,7 +67,8 @@ DataTraits analyzeData(const Volume& volume) {
     if (volume.polarity == Polarity::LevelSet && !steps.empty()) {
         std::nth_element(steps.begin(), steps.begin() + steps.size() / 2, steps.end());
         const double perVoxel = steps[steps.size() / 2];
-        if (perVoxel > 0.0 && std::isfinite(perVoxel)) t.bandVoxels = std::abs(grid.background()) / perVoxel;
+        if (perVoxel > 0.0 && std::isfinite(perVoxel))
+            t.bandVoxels = std::abs(grid.background()) / perVoxel;
     }
     t.step = t.quantized || !(span > 0.0) ? 1.0 : span / 255.0;
     // For white noise of deviation s the residual has deviation s * sqrt(7/6); 1.4826 turns a

@@ -3,17 +3,17 @@
 /// gives the measurements behind each choice).
 #pragma once
 
-#include <vdbhatch/geometry/Kernel.h>
 #include <vdbhatch/Volume.h>
+#include <vdbhatch/geometry/Kernel.h>
 
 namespace vdbhatch {
 
 /// What the data looks like to the kernel choice.
 struct DataTraits {
-    bool quantized = false;  ///< every sampled value is an integer (8/16-bit origin)
-    double noise = 0.0;      ///< estimated noise standard deviation, in value units
-    double step = 1.0;       ///< quantization step: 1 for integer data, range/255 otherwise
-    double bandVoxels = 0.0; ///< level sets: narrow-band half-width (background / voxel size)
+    bool quantized = false;   ///< every sampled value is an integer (8/16-bit origin)
+    double noise = 0.0;       ///< estimated noise standard deviation, in value units
+    double step = 1.0;        ///< quantization step: 1 for integer data, range/255 otherwise
+    double bandVoxels = 0.0;  ///< level sets: narrow-band half-width (background / voxel size)
 };
 
 /// Describes the data from a deterministic sample of at most 20000 active voxels: whether

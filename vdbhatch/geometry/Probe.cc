@@ -1,15 +1,13 @@
-#include <vdbhatch/geometry/Probe.h>
-
-#include <tbb/parallel_for.h>
 #include <tbb/enumerable_thread_specific.h>
+#include <tbb/parallel_for.h>
+#include <vdbhatch/Error.h>
+#include <vdbhatch/geometry/Probe.h>
 
 #include <cmath>
 #include <cstdio>
 #include <istream>
 #include <ostream>
 #include <sstream>
-
-#include <vdbhatch/Error.h>
 
 namespace vdbhatch {
 

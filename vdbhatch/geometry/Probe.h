@@ -2,11 +2,11 @@
 /// @brief Curvature at a list of world-space points: what `vdb_hatch probe` computes.
 #pragma once
 
+#include <vdbhatch/geometry/Curvature.h>
+
 #include <iosfwd>
 #include <string>
 #include <vector>
-
-#include <vdbhatch/geometry/Curvature.h>
 
 namespace vdbhatch {
 

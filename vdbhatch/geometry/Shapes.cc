@@ -1,12 +1,10 @@
-#include <vdbhatch/geometry/Shapes.h>
-
 #include <openvdb/tools/SignedFloodFill.h>
 #include <tbb/parallel_for.h>
+#include <vdbhatch/Error.h>
+#include <vdbhatch/geometry/Shapes.h>
+#include <vdbhatch/io/VolumeFile.h>
 
 #include <cmath>
-
-#include <vdbhatch/Error.h>
-#include <vdbhatch/io/VolumeFile.h>
 
 namespace vdbhatch {
 
@@ -62,8 +60,8 @@ Derivatives ellipsoid(const Vec3d& p, const Vec3d& axes) {
     d.value = m * (s - 1.0);
     if (s == 0.0) return d;
     d.gradient = Dp * (m / s);
-    const Mat3d D(1.0 / (axes[0] * axes[0]), 0.0, 0.0, 0.0, 1.0 / (axes[1] * axes[1]), 0.0, 0.0, 0.0,
-                  1.0 / (axes[2] * axes[2]));
+    const Mat3d D(1.0 / (axes[0] * axes[0]), 0.0, 0.0, 0.0, 1.0 / (axes[1] * axes[1]), 0.0, 0.0,
+                  0.0, 1.0 / (axes[2] * axes[2]));
     d.hessian = (D - outer(Dp, Dp) * (1.0 / (s * s))) * (m / s);
     return d;
 }
@@ -99,12 +97,18 @@ Derivatives sheet(const Vec3d& p, double halfThickness) {
 Derivatives Shape::at(const Vec3d& world) const {
     const Vec3d p = world - center;
     switch (kind) {
-        case ShapeKind::Sphere: return sphere(p, radius);
-        case ShapeKind::Torus: return torus(p, major, minor);
-        case ShapeKind::Ellipsoid: return ellipsoid(p, axes);
-        case ShapeKind::Saddle: return saddle(p, axes);
-        case ShapeKind::Cylinder: return cylinder(p, radius);
-        case ShapeKind::Sheet: return sheet(p, thickness);
+        case ShapeKind::Sphere:
+            return sphere(p, radius);
+        case ShapeKind::Torus:
+            return torus(p, major, minor);
+        case ShapeKind::Ellipsoid:
+            return ellipsoid(p, axes);
+        case ShapeKind::Saddle:
+            return saddle(p, axes);
+        case ShapeKind::Cylinder:
+            return cylinder(p, radius);
+        case ShapeKind::Sheet:
+            return sheet(p, thickness);
         case ShapeKind::Plane: {
             Derivatives d;
             d.value = p[2];
@@ -118,12 +122,17 @@ Derivatives Shape::at(const Vec3d& world) const {
 double Shape::halfExtent() const {
     switch (kind) {
         case ShapeKind::Sphere:
-        case ShapeKind::Cylinder: return radius;
-        case ShapeKind::Torus: return major + minor;
-        case ShapeKind::Ellipsoid: return std::max({axes[0], axes[1], axes[2]});
-        case ShapeKind::Saddle: return 1.6 * std::max(axes[0], axes[1]);
+        case ShapeKind::Cylinder:
+            return radius;
+        case ShapeKind::Torus:
+            return major + minor;
+        case ShapeKind::Ellipsoid:
+            return std::max({axes[0], axes[1], axes[2]});
+        case ShapeKind::Saddle:
+            return 1.6 * std::max(axes[0], axes[1]);
         case ShapeKind::Plane:
-        case ShapeKind::Sheet: return 16.0;
+        case ShapeKind::Sheet:
+            return 16.0;
     }
     return 16.0;
 }
@@ -154,8 +163,8 @@ namespace {
 /// Samples phi over the index box around the shape in parallel and hands each voxel's value
 /// to @a store, which decides what the grid keeps. Per-slab grids are merged in z order.
 template <typename StoreT>
-openvdb::FloatGrid::Ptr sampleShape(const Shape& shape, const ShapeGridOptions& o,
-                                    float background, StoreT store) {
+openvdb::FloatGrid::Ptr sampleShape(const Shape& shape, const ShapeGridOptions& o, float background,
+                                    StoreT store) {
     initialize();
     openvdb::math::Mat4d m = openvdb::math::Mat4d::identity();
     m.preScale(o.voxelSize);

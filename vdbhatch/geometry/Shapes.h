@@ -4,11 +4,10 @@
 #pragma once
 
 #include <openvdb/openvdb.h>
+#include <vdbhatch/geometry/Derivatives.h>
 
 #include <string>
 #include <vector>
-
-#include <vdbhatch/geometry/Derivatives.h>
 
 namespace vdbhatch {
 
@@ -19,10 +18,10 @@ enum class ShapeKind { Sphere, Torus, Ellipsoid, Saddle, Plane, Cylinder, Sheet 
 struct Shape {
     ShapeKind kind = ShapeKind::Sphere;
     openvdb::Vec3d center{0.0};
-    double radius = 20.0;                  ///< sphere, cylinder; torus tube radius is minor
-    double major = 30.0, minor = 12.0;     ///< torus (axis z)
-    openvdb::Vec3d axes{30.0, 22.0, 15.0}; ///< ellipsoid semi-axes; saddle a, b, c
-    double thickness = 1.0;                ///< sheet: half-thickness (plane z = 0 widened)
+    double radius = 20.0;                   ///< sphere, cylinder; torus tube radius is minor
+    double major = 30.0, minor = 12.0;      ///< torus (axis z)
+    openvdb::Vec3d axes{30.0, 22.0, 15.0};  ///< ellipsoid semi-axes; saddle a, b, c
+    double thickness = 1.0;                 ///< sheet: half-thickness (plane z = 0 widened)
 
     /// phi and its derivatives at world point @a p (exact, double precision).
     Derivatives at(const openvdb::Vec3d& p) const;
@@ -37,9 +36,9 @@ struct Shape {
 /// How to sample a shape onto a grid.
 struct ShapeGridOptions {
     openvdb::Vec3d voxelSize{1.0};
-    double halfWidth = 3.0;      ///< level sets: narrow band half-width, in voxels
-    double blur = 1.0;           ///< density: edge blur (standard deviation, voxels)
-    double margin = 6.0;         ///< voxels added around halfExtent()
+    double halfWidth = 3.0;  ///< level sets: narrow band half-width, in voxels
+    double blur = 1.0;       ///< density: edge blur (standard deviation, voxels)
+    double margin = 6.0;     ///< voxels added around halfExtent()
 };
 
 /// A float level set: phi sampled in a narrow band, interior flood-filled (GRID_LEVEL_SET).

@@ -1,14 +1,12 @@
-#include <vdbhatch/hierarchy/SeedPlacer.h>
-
 #include <tbb/enumerable_thread_specific.h>
 #include <tbb/parallel_for.h>
+#include <vdbhatch/geometry/Derivatives.h>
+#include <vdbhatch/hierarchy/SeedPlacer.h>
 
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <ostream>
-
-#include <vdbhatch/geometry/Derivatives.h>
 
 namespace vdbhatch {
 
@@ -39,12 +37,21 @@ struct Walker {
 
     Walker(const Volume& v, const StatisticsHierarchy& hh, const SeedOptions& o, double isoValue,
            const KernelSpec& kernel)
-        : volume(v), h(hh), options(o), iso(isoValue),
-          voxel(LinearMap(v.grid->transform()).minVoxelSize()), sampler(*v.grid, kernel),
+        : volume(v),
+          h(hh),
+          options(o),
+          iso(isoValue),
+          voxel(LinearMap(v.grid->transform()).minVoxelSize()),
+          sampler(*v.grid, kernel),
           values(v.grid->getConstAccessor()) {}
     Walker(const Walker& o)
-        : volume(o.volume), h(o.h), options(o.options), iso(o.iso), voxel(o.voxel),
-          sampler(o.sampler), values(o.volume.grid->getConstAccessor()) {}
+        : volume(o.volume),
+          h(o.h),
+          options(o.options),
+          iso(o.iso),
+          voxel(o.voxel),
+          sampler(o.sampler),
+          values(o.volume.grid->getConstAccessor()) {}
 
     /// Whether the walk goes into region @a r of level @a l (paper 4.1: not empty, holds
     /// the iso-value, curved enough), with its statistics.
@@ -90,8 +97,8 @@ struct Walker {
     /// draws its seed.
     void seedRegion(const Coord& r, const RegionStats& s, unsigned mask) {
         if (!mask) return;
-        const double p = options.dense ? 1.0
-                                       : seedProbability(s, gradientScale, meanWeight, voxel, options);
+        const double p =
+            options.dense ? 1.0 : seedProbability(s, gradientScale, meanWeight, voxel, options);
         const Coord v0(2 * r[0], 2 * r[1], 2 * r[2]);
         for (int i = 0; i < 8; ++i) {
             if (!(mask & (1u << i))) continue;
@@ -163,8 +170,8 @@ double seedProbability(const RegionStats& region, double gradientScale, double m
     return std::clamp(options.density * w / meanWeight, 0.0, 1.0);
 }
 
-std::vector<Seed> placeSeeds(const Volume& volume, const StatisticsHierarchy& hierarchy,
-                             double iso, const KernelSpec& kernel, const SeedOptions& options,
+std::vector<Seed> placeSeeds(const Volume& volume, const StatisticsHierarchy& hierarchy, double iso,
+                             const KernelSpec& kernel, const SeedOptions& options,
                              SeedStats* stats) {
     // Walk the coarse levels serially down to a level with enough regions to share out,
     // then the rest in parallel, one region per task.
@@ -209,7 +216,8 @@ std::vector<Seed> placeSeeds(const Volume& volume, const StatisticsHierarchy& hi
                       [&](const tbb::blocked_range<std::size_t>& range) {
                           Walker& w = walkers.local();
                           for (std::size_t i = range.begin(); i != range.end(); ++i) {
-                              masks[i] = static_cast<unsigned char>(w.surfaceCells(candidates[i].first));
+                              masks[i] =
+                                  static_cast<unsigned char>(w.surfaceCells(candidates[i].first));
                           }
                       });
     // In fixed point (weights are in [0, 1]): integer sums do not depend on the order the

@@ -4,11 +4,11 @@
 /// gradient and curvature, decided by a hash so seeds stay put across runs and thread counts.
 #pragma once
 
+#include <vdbhatch/hierarchy/StatisticsHierarchy.h>
+
 #include <cstdint>
 #include <iosfwd>
 #include <vector>
-
-#include <vdbhatch/hierarchy/StatisticsHierarchy.h>
 
 namespace vdbhatch {
 
@@ -41,8 +41,8 @@ struct Seed {
 struct SeedStats {
     std::size_t regionsVisited = 0;  ///< regions of every level the walk looked at
     std::size_t cellsWithSurface = 0;
-    std::size_t cellsDrawn = 0;      ///< cells whose hash fell under their probability
-    std::size_t dropped = 0;         ///< drawn cells whose seed could not reach the surface
+    std::size_t cellsDrawn = 0;  ///< cells whose hash fell under their probability
+    std::size_t dropped = 0;     ///< drawn cells whose seed could not reach the surface
 };
 
 /// A uniform number in [0, 1) from a cell and a user seed (splitmix64 finaliser): the same
@@ -63,8 +63,8 @@ double seedProbability(const RegionStats& region, double gradientScale, double m
 
 /// Places seeds for @a iso, in parallel over regions; the result is sorted by cell so it is
 /// the same for any thread count.
-std::vector<Seed> placeSeeds(const Volume& volume, const StatisticsHierarchy& hierarchy,
-                             double iso, const KernelSpec& kernel, const SeedOptions& options,
+std::vector<Seed> placeSeeds(const Volume& volume, const StatisticsHierarchy& hierarchy, double iso,
+                             const KernelSpec& kernel, const SeedOptions& options,
                              SeedStats* stats = nullptr);
 
 /// Writes "x,y,z,nx,ny,nz,i,j,k,probability", one row per seed.

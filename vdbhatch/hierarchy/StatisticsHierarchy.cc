@@ -1,17 +1,15 @@
-#include <vdbhatch/hierarchy/StatisticsHierarchy.h>
-
 #include <openvdb/tree/LeafManager.h>
 #include <tbb/parallel_for.h>
+#include <vdbhatch/geometry/BulkCurvature.h>
+#include <vdbhatch/geometry/Curvature.h>
+#include <vdbhatch/geometry/Derivatives.h>
+#include <vdbhatch/hierarchy/StatisticsHierarchy.h>
 
 #include <algorithm>
 #include <array>
 #include <cmath>
 #include <limits>
 #include <unordered_map>
-
-#include <vdbhatch/geometry/BulkCurvature.h>
-#include <vdbhatch/geometry/Curvature.h>
-#include <vdbhatch/geometry/Derivatives.h>
 
 namespace vdbhatch {
 
@@ -159,61 +157,62 @@ StatisticsHierarchy StatisticsHierarchy::build(const Volume& volume, const Kerne
         const Coord base = firstRegion(leaves.leaf(i).origin());
         for (int x = 0; x < kSpan; x += 2)
             for (int y = 0; y < kSpan; y += 2)
-                for (int z = 0; z < kSpan; z += 2)
-                    level1->tree().touchLeaf(base + Coord(x, y, z));
+                for (int z = 0; z < kSpan; z += 2) level1->tree().touchLeaf(base + Coord(x, y, z));
     }
     openvdb::tree::LeafManager<PackedTree> out1(level1->tree());
     using PackedLeaf = PackedTree::LeafNodeType;
     static_assert(PackedLeaf::DIM == 4, "a hierarchy leaf spans 8 cells: one input leaf per axis");
-    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, out1.leafCount()),
-                      [&](const tbb::blocked_range<std::size_t>& range) {
-        auto acc = grid.getConstAccessor();
-        for (std::size_t li = range.begin(); li != range.end(); ++li) {
-            auto& leaf = out1.leaf(li);
-            // The leaf's regions R0 .. R0+3 have corner voxels 2 R0 .. 2 R0 + 8: the input
-            // leaves at 2 R0 + (0 or 8) per axis, looked up once here.
-            const Coord v0(2 * leaf.origin()[0], 2 * leaf.origin()[1], 2 * leaf.origin()[2]);
-            const Partial* part[2][2][2];
-            float tile[2][2][2];
-            for (int bx = 0; bx < 2; ++bx)
-                for (int by = 0; by < 2; ++by)
-                    for (int bz = 0; bz < 2; ++bz) {
-                        const Coord o = v0 + Coord(8 * bx, 8 * by, 8 * bz);
-                        const auto it = leafIndex.find(o);
-                        part[bx][by][bz] = it == leafIndex.end() ? nullptr : &partials[it->second];
-                        tile[bx][by][bz] = acc.getValue(o);  // a tile or background if no leaf
-                    }
-            for (openvdb::Index i = 0; i < PackedLeaf::SIZE; ++i) {
-                const Coord l = PackedLeaf::offsetToLocalCoord(i);
-                float lo = std::numeric_limits<float>::infinity(), hi = -lo, g = 0.f, k = 0.f;
-                bool touched = false;
-                // Region R0 + l has voxels 2l .. 2l+2 (local): in the first input leaf, and in
-                // the second too when 2l + 2 reaches 8 (l = 3).
-                for (int bx = 0; bx <= (l[0] == 3); ++bx)
-                    for (int by = 0; by <= (l[1] == 3); ++by)
-                        for (int bz = 0; bz <= (l[2] == 3); ++bz) {
-                            const Partial* p = part[bx][by][bz];
-                            if (!p) {
-                                lo = std::min(lo, tile[bx][by][bz]);
-                                hi = std::max(hi, tile[bx][by][bz]);
-                                continue;
-                            }
-                            touched = true;
-                            // Index among the 5 regions the input leaf touches (from its
-                            // origin / 2 - 1): l + 1 in the first leaf, 0 in the second.
-                            const int ri = regionIndex(bx ? 0 : l[0] + 1, by ? 0 : l[1] + 1,
-                                                       bz ? 0 : l[2] + 1);
-                            lo = std::min(lo, p->lo[ri]);
-                            hi = std::max(hi, p->hi[ri]);
-                            g = std::max(g, p->grad[ri]);
-                            k = std::max(k, p->curv[ri]);
+    tbb::parallel_for(
+        tbb::blocked_range<std::size_t>(0, out1.leafCount()),
+        [&](const tbb::blocked_range<std::size_t>& range) {
+            auto acc = grid.getConstAccessor();
+            for (std::size_t li = range.begin(); li != range.end(); ++li) {
+                auto& leaf = out1.leaf(li);
+                // The leaf's regions R0 .. R0+3 have corner voxels 2 R0 .. 2 R0 + 8: the input
+                // leaves at 2 R0 + (0 or 8) per axis, looked up once here.
+                const Coord v0(2 * leaf.origin()[0], 2 * leaf.origin()[1], 2 * leaf.origin()[2]);
+                const Partial* part[2][2][2];
+                float tile[2][2][2];
+                for (int bx = 0; bx < 2; ++bx)
+                    for (int by = 0; by < 2; ++by)
+                        for (int bz = 0; bz < 2; ++bz) {
+                            const Coord o = v0 + Coord(8 * bx, 8 * by, 8 * bz);
+                            const auto it = leafIndex.find(o);
+                            part[bx][by][bz] =
+                                it == leafIndex.end() ? nullptr : &partials[it->second];
+                            tile[bx][by][bz] = acc.getValue(o);  // a tile or background if no leaf
                         }
-                if (!touched) continue;
-                leaf.setValueOn(i, pack(h.mValue.down(lo), h.mValue.up(hi), h.mGradient.up(g),
-                                        h.mCurvature.up(k)));
+                for (openvdb::Index i = 0; i < PackedLeaf::SIZE; ++i) {
+                    const Coord l = PackedLeaf::offsetToLocalCoord(i);
+                    float lo = std::numeric_limits<float>::infinity(), hi = -lo, g = 0.f, k = 0.f;
+                    bool touched = false;
+                    // Region R0 + l has voxels 2l .. 2l+2 (local): in the first input leaf, and in
+                    // the second too when 2l + 2 reaches 8 (l = 3).
+                    for (int bx = 0; bx <= (l[0] == 3); ++bx)
+                        for (int by = 0; by <= (l[1] == 3); ++by)
+                            for (int bz = 0; bz <= (l[2] == 3); ++bz) {
+                                const Partial* p = part[bx][by][bz];
+                                if (!p) {
+                                    lo = std::min(lo, tile[bx][by][bz]);
+                                    hi = std::max(hi, tile[bx][by][bz]);
+                                    continue;
+                                }
+                                touched = true;
+                                // Index among the 5 regions the input leaf touches (from its
+                                // origin / 2 - 1): l + 1 in the first leaf, 0 in the second.
+                                const int ri = regionIndex(bx ? 0 : l[0] + 1, by ? 0 : l[1] + 1,
+                                                           bz ? 0 : l[2] + 1);
+                                lo = std::min(lo, p->lo[ri]);
+                                hi = std::max(hi, p->hi[ri]);
+                                g = std::max(g, p->grad[ri]);
+                                k = std::max(k, p->curv[ri]);
+                            }
+                    if (!touched) continue;
+                    leaf.setValueOn(i, pack(h.mValue.down(lo), h.mValue.up(hi), h.mGradient.up(g),
+                                            h.mCurvature.up(k)));
+                }
             }
-        }
-    });
+        });
     level1->tree().prune();
     level1->setTransform(grid.transform().copy());
     level1->transform().preScale(2.0);

@@ -5,12 +5,11 @@
 #pragma once
 
 #include <openvdb/openvdb.h>
+#include <vdbhatch/Volume.h>
+#include <vdbhatch/geometry/Kernel.h>
 
 #include <cstdint>
 #include <vector>
-
-#include <vdbhatch/geometry/Kernel.h>
-#include <vdbhatch/Volume.h>
 
 namespace vdbhatch {
 

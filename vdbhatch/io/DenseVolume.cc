@@ -1,36 +1,47 @@
+#include <vdbhatch/Error.h>
 #include <vdbhatch/io/DenseVolume.h>
+#include <vdbhatch/util/LittleEndian.h>
 
 #include <cstring>
-
-#include <vdbhatch/Error.h>
-#include <vdbhatch/util/LittleEndian.h>
 
 namespace vdbhatch {
 
 std::size_t sampleSize(SampleType type) {
     switch (type) {
         case SampleType::UInt8:
-        case SampleType::Int8: return 1;
+        case SampleType::Int8:
+            return 1;
         case SampleType::UInt16:
-        case SampleType::Int16: return 2;
+        case SampleType::Int16:
+            return 2;
         case SampleType::UInt32:
         case SampleType::Int32:
-        case SampleType::Float32: return 4;
-        case SampleType::Float64: return 8;
+        case SampleType::Float32:
+            return 4;
+        case SampleType::Float64:
+            return 8;
     }
     return 1;
 }
 
 const char* sampleTypeName(SampleType type) {
     switch (type) {
-        case SampleType::UInt8: return "uint8";
-        case SampleType::Int8: return "int8";
-        case SampleType::UInt16: return "uint16";
-        case SampleType::Int16: return "int16";
-        case SampleType::UInt32: return "uint32";
-        case SampleType::Int32: return "int32";
-        case SampleType::Float32: return "float32";
-        case SampleType::Float64: return "float64";
+        case SampleType::UInt8:
+            return "uint8";
+        case SampleType::Int8:
+            return "int8";
+        case SampleType::UInt16:
+            return "uint16";
+        case SampleType::Int16:
+            return "int16";
+        case SampleType::UInt32:
+            return "uint32";
+        case SampleType::Int32:
+            return "int32";
+        case SampleType::Float32:
+            return "float32";
+        case SampleType::Float64:
+            return "float64";
     }
     return "?";
 }
@@ -75,14 +86,30 @@ void decodeSamples(const unsigned char* bytes, std::size_t count, SampleType typ
                    float* out) {
     const bool swap = (endian == Endian::Big) == kHostIsLittleEndian;
     switch (type) {
-        case SampleType::UInt8: decodeAs<std::uint8_t>(bytes, count, false, out); break;
-        case SampleType::Int8: decodeAs<std::int8_t>(bytes, count, false, out); break;
-        case SampleType::UInt16: decodeAs<std::uint16_t>(bytes, count, swap, out); break;
-        case SampleType::Int16: decodeAs<std::int16_t>(bytes, count, swap, out); break;
-        case SampleType::UInt32: decodeAs<std::uint32_t>(bytes, count, swap, out); break;
-        case SampleType::Int32: decodeAs<std::int32_t>(bytes, count, swap, out); break;
-        case SampleType::Float32: decodeAs<float>(bytes, count, swap, out); break;
-        case SampleType::Float64: decodeAs<double>(bytes, count, swap, out); break;
+        case SampleType::UInt8:
+            decodeAs<std::uint8_t>(bytes, count, false, out);
+            break;
+        case SampleType::Int8:
+            decodeAs<std::int8_t>(bytes, count, false, out);
+            break;
+        case SampleType::UInt16:
+            decodeAs<std::uint16_t>(bytes, count, swap, out);
+            break;
+        case SampleType::Int16:
+            decodeAs<std::int16_t>(bytes, count, swap, out);
+            break;
+        case SampleType::UInt32:
+            decodeAs<std::uint32_t>(bytes, count, swap, out);
+            break;
+        case SampleType::Int32:
+            decodeAs<std::int32_t>(bytes, count, swap, out);
+            break;
+        case SampleType::Float32:
+            decodeAs<float>(bytes, count, swap, out);
+            break;
+        case SampleType::Float64:
+            decodeAs<double>(bytes, count, swap, out);
+            break;
     }
 }
 

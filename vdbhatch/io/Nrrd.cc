@@ -1,5 +1,6 @@
+#include <vdbhatch/Error.h>
 #include <vdbhatch/io/Nrrd.h>
-
+#include <vdbhatch/util/AtomicFile.h>
 #include <zlib.h>
 
 #include <algorithm>
@@ -9,9 +10,6 @@
 #include <fstream>
 #include <map>
 #include <sstream>
-
-#include <vdbhatch/util/AtomicFile.h>
-#include <vdbhatch/Error.h>
 
 namespace vdbhatch {
 
@@ -31,20 +29,34 @@ std::string lower(std::string s) {
 
 SampleType nrrdType(const std::string& path, const std::string& name) {
     static const std::map<std::string, SampleType> types = {
-        {"signed char", SampleType::Int8},       {"int8", SampleType::Int8},
-        {"int8_t", SampleType::Int8},            {"uchar", SampleType::UInt8},
-        {"unsigned char", SampleType::UInt8},    {"uint8", SampleType::UInt8},
-        {"uint8_t", SampleType::UInt8},          {"short", SampleType::Int16},
-        {"short int", SampleType::Int16},        {"signed short", SampleType::Int16},
-        {"signed short int", SampleType::Int16}, {"int16", SampleType::Int16},
-        {"int16_t", SampleType::Int16},          {"ushort", SampleType::UInt16},
-        {"unsigned short", SampleType::UInt16},  {"unsigned short int", SampleType::UInt16},
-        {"uint16", SampleType::UInt16},          {"uint16_t", SampleType::UInt16},
-        {"int", SampleType::Int32},              {"signed int", SampleType::Int32},
-        {"int32", SampleType::Int32},            {"int32_t", SampleType::Int32},
-        {"uint", SampleType::UInt32},            {"unsigned int", SampleType::UInt32},
-        {"uint32", SampleType::UInt32},          {"uint32_t", SampleType::UInt32},
-        {"float", SampleType::Float32},          {"double", SampleType::Float64},
+        {"signed char", SampleType::Int8},
+        {"int8", SampleType::Int8},
+        {"int8_t", SampleType::Int8},
+        {"uchar", SampleType::UInt8},
+        {"unsigned char", SampleType::UInt8},
+        {"uint8", SampleType::UInt8},
+        {"uint8_t", SampleType::UInt8},
+        {"short", SampleType::Int16},
+        {"short int", SampleType::Int16},
+        {"signed short", SampleType::Int16},
+        {"signed short int", SampleType::Int16},
+        {"int16", SampleType::Int16},
+        {"int16_t", SampleType::Int16},
+        {"ushort", SampleType::UInt16},
+        {"unsigned short", SampleType::UInt16},
+        {"unsigned short int", SampleType::UInt16},
+        {"uint16", SampleType::UInt16},
+        {"uint16_t", SampleType::UInt16},
+        {"int", SampleType::Int32},
+        {"signed int", SampleType::Int32},
+        {"int32", SampleType::Int32},
+        {"int32_t", SampleType::Int32},
+        {"uint", SampleType::UInt32},
+        {"unsigned int", SampleType::UInt32},
+        {"uint32", SampleType::UInt32},
+        {"uint32_t", SampleType::UInt32},
+        {"float", SampleType::Float32},
+        {"double", SampleType::Float64},
     };
     const auto it = types.find(lower(name));
     if (it == types.end()) throw inputError(path + ": unsupported NRRD type '" + name + "'");
@@ -94,7 +106,8 @@ std::vector<std::array<double, 3>> parseDirections(const std::string& path,
         std::string inner = text.substr(open + 1, close - open - 1);
         std::replace(inner.begin(), inner.end(), ',', ' ');
         const auto v = parseNumbers(path, "space directions", inner);
-        if (v.size() != 3) throw inputError(path + ": NRRD 'space directions' vectors need 3 values");
+        if (v.size() != 3)
+            throw inputError(path + ": NRRD 'space directions' vectors need 3 values");
         dirs.push_back({v[0], v[1], v[2]});
         pos = close + 1;
     }
@@ -153,15 +166,16 @@ void inflateInto(const std::string& path, const std::string& compressed, std::si
     }
     inflateEnd(&zs);
     if (rc == Z_DATA_ERROR || rc == Z_NEED_DICT || rc == Z_MEM_ERROR) {
-        throw inputError(path + ": corrupt gzip data (" + std::string(zs.msg ? zs.msg : "bad stream") +
-                         ")");
+        throw inputError(path + ": corrupt gzip data (" +
+                         std::string(zs.msg ? zs.msg : "bad stream") + ")");
     }
     if (produced < skip + size) {
         throw inputError(path + ": gzip data ends after " +
                          std::to_string(produced > skip ? produced - skip : 0) + " of " +
                          std::to_string(size) + " bytes (truncated file?)");
     }
-    if (rc != Z_STREAM_END) throw inputError(path + ": gzip stream has no trailer (truncated file?)");
+    if (rc != Z_STREAM_END)
+        throw inputError(path + ": gzip stream has no trailer (truncated file?)");
     if (produced > skip + size) {
         throw inputError(path + ": gzip data holds " + std::to_string(produced - skip) +
                          " bytes but sizes need " + std::to_string(size));
@@ -266,8 +280,10 @@ DenseVolume readNrrd(const std::string& path) {
     }
     Endian endian = Endian::Little;
     if (const std::string* e = field("endian")) {
-        if (lower(*e) == "big") endian = Endian::Big;
-        else if (lower(*e) != "little") throw inputError(path + ": bad NRRD endian '" + *e + "'");
+        if (lower(*e) == "big")
+            endian = Endian::Big;
+        else if (lower(*e) != "little")
+            throw inputError(path + ": bad NRRD endian '" + *e + "'");
     } else if (sampleSize(type) > 1) {
         throw inputError(path + ": NRRD header has no 'endian' field for multi-byte samples");
     }

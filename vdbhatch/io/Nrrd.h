@@ -2,9 +2,9 @@
 /// @brief Reading and writing 3D scalar NRRD files (.nrrd, and detached .nhdr headers).
 #pragma once
 
-#include <string>
-
 #include <vdbhatch/io/DenseVolume.h>
+
+#include <string>
 
 namespace vdbhatch {
 

@@ -1,18 +1,17 @@
+#include <vdbhatch/Error.h>
 #include <vdbhatch/io/Raw.h>
 
 #include <cmath>
 #include <fstream>
 #include <map>
 
-#include <vdbhatch/Error.h>
-
 namespace vdbhatch {
 
 SampleType parseSampleType(const std::string& name) {
     static const std::map<std::string, SampleType> types = {
-        {"uint8", SampleType::UInt8},   {"int8", SampleType::Int8},
-        {"uint16", SampleType::UInt16}, {"int16", SampleType::Int16},
-        {"uint32", SampleType::UInt32}, {"int32", SampleType::Int32},
+        {"uint8", SampleType::UInt8},     {"int8", SampleType::Int8},
+        {"uint16", SampleType::UInt16},   {"int16", SampleType::Int16},
+        {"uint32", SampleType::UInt32},   {"int32", SampleType::Int32},
         {"float32", SampleType::Float32}, {"float64", SampleType::Float64},
     };
     const auto it = types.find(name);

@@ -2,9 +2,9 @@
 /// @brief Reading headerless raw volumes, described by the user.
 #pragma once
 
-#include <string>
-
 #include <vdbhatch/io/DenseVolume.h>
+
+#include <string>
 
 namespace vdbhatch {
 

@@ -1,19 +1,17 @@
-#include <vdbhatch/io/VolumeFile.h>
-
 #include <openvdb/tools/Dense.h>
 #include <openvdb/tools/Prune.h>
-#include <tbb/parallel_reduce.h>
 #include <tbb/blocked_range.h>
+#include <tbb/parallel_reduce.h>
+#include <vdbhatch/Error.h>
+#include <vdbhatch/io/Nrrd.h>
+#include <vdbhatch/io/VolumeFile.h>
+#include <vdbhatch/util/AtomicFile.h>
+#include <vdbhatch/util/Path.h>
 
 #include <algorithm>
 #include <cmath>
 #include <fstream>
 #include <mutex>
-
-#include <vdbhatch/Error.h>
-#include <vdbhatch/io/Nrrd.h>
-#include <vdbhatch/util/AtomicFile.h>
-#include <vdbhatch/util/Path.h>
 
 namespace vdbhatch {
 
@@ -26,10 +24,14 @@ namespace {
 
 std::string gridClassName(openvdb::GridClass c) {
     switch (c) {
-        case openvdb::GRID_LEVEL_SET: return "level set";
-        case openvdb::GRID_FOG_VOLUME: return "fog volume";
-        case openvdb::GRID_STAGGERED: return "staggered";
-        default: return "unknown";
+        case openvdb::GRID_LEVEL_SET:
+            return "level set";
+        case openvdb::GRID_FOG_VOLUME:
+            return "fog volume";
+        case openvdb::GRID_STAGGERED:
+            return "staggered";
+        default:
+            return "unknown";
     }
 }
 
@@ -120,8 +122,8 @@ Volume loadVdb(const std::string& path, const LoadOptions& options) {
             }
         }
         if (!chosen) {
-            throw inputError(path + ": no scalar grid in file; grids in file: " +
-                             quotedNames(grids));
+            throw inputError(path +
+                             ": no scalar grid in file; grids in file: " + quotedNames(grids));
         }
     }
     if (!chosen->transform().isLinear()) {
@@ -172,11 +174,23 @@ Volume readRawVolume(const std::string& path, const LoadOptions& options) {
 const std::vector<VolumeFormat>& volumeFormats() {
     // OpenVDB files open with the 32-bit little-endian magic 0x56444220 ("VDB ").
     static const std::vector<VolumeFormat> formats = {
-        {"OpenVDB", {".vdb"}, std::string("\x20\x42\x44\x56", 4), ErrorKind::Input,
-         "not an OpenVDB file (bad magic)", loadVdb},
-        {"NRRD", {".nrrd", ".nhdr"}, "NRRD", ErrorKind::Input,
-         "not a NRRD file (no NRRD000x magic)", readNrrdVolume},
-        {"raw", {".raw"}, "", ErrorKind::Usage, "raw volumes need --dims X Y Z and --type",
+        {"OpenVDB",
+         {".vdb"},
+         std::string("\x20\x42\x44\x56", 4),
+         ErrorKind::Input,
+         "not an OpenVDB file (bad magic)",
+         loadVdb},
+        {"NRRD",
+         {".nrrd", ".nhdr"},
+         "NRRD",
+         ErrorKind::Input,
+         "not a NRRD file (no NRRD000x magic)",
+         readNrrdVolume},
+        {"raw",
+         {".raw"},
+         "",
+         ErrorKind::Usage,
+         "raw volumes need --dims X Y Z and --type",
          readRawVolume},
     };
     return formats;
@@ -199,16 +213,17 @@ const VolumeFormat& detectVolumeFormat(const std::string& path, const LoadOption
             if (hasExtension(path, extension)) throw Error(f.noMagicKind, path + ": " + f.noMagic);
         }
     }
-    throw inputError(path + ": unknown volume format (expected .vdb, .nrrd, .nhdr, or raw with "
-                            "--dims and --type)");
+    throw inputError(path +
+                     ": unknown volume format (expected .vdb, .nrrd, .nhdr, or raw with "
+                     "--dims and --type)");
 }
 
 openvdb::FloatGrid::Ptr gridFromDense(const DenseVolume& dense, float background) {
     initialize();
     const openvdb::CoordBBox bbox(
-        openvdb::Coord(0), openvdb::Coord(static_cast<int>(dense.dims[0]) - 1,
-                                          static_cast<int>(dense.dims[1]) - 1,
-                                          static_cast<int>(dense.dims[2]) - 1));
+        openvdb::Coord(0),
+        openvdb::Coord(static_cast<int>(dense.dims[0]) - 1, static_cast<int>(dense.dims[1]) - 1,
+                       static_cast<int>(dense.dims[2]) - 1));
     // LayoutXYZ: x varies fastest, as in NRRD and raw files.
     openvdb::tools::Dense<const float, openvdb::tools::LayoutXYZ> view(bbox, dense.values.data());
     auto grid = openvdb::FloatGrid::create(background);

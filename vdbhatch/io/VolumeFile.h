@@ -4,21 +4,20 @@
 #pragma once
 
 #include <openvdb/openvdb.h>
+#include <vdbhatch/Error.h>
+#include <vdbhatch/Volume.h>
+#include <vdbhatch/io/Raw.h>
 
 #include <optional>
 #include <string>
 #include <vector>
 
-#include <vdbhatch/Error.h>
-#include <vdbhatch/Volume.h>
-#include <vdbhatch/io/Raw.h>
-
 namespace vdbhatch {
 
 struct LoadOptions {
-    std::string gridName;                ///< .vdb: grid to open; empty = first scalar grid
-    std::optional<RawSpec> raw;          ///< set to read a headerless raw file
-    std::optional<Polarity> polarity;    ///< overrides the polarity detected from the grid
+    std::string gridName;              ///< .vdb: grid to open; empty = first scalar grid
+    std::optional<RawSpec> raw;        ///< set to read a headerless raw file
+    std::optional<Polarity> polarity;  ///< overrides the polarity detected from the grid
 };
 
 /// Loads @a path (.vdb, .nrrd, .nhdr, or raw with LoadOptions::raw). Scalar grids of other
@@ -48,8 +47,8 @@ const VolumeFormat& detectVolumeFormat(const std::string& path, const LoadOption
 /// What `vdb_hatch info` shows for each grid of a .vdb file.
 struct GridInfo {
     std::string name;
-    std::string gridClass;   ///< "level set", "fog volume", "staggered", "unknown"
-    std::string valueType;   ///< OpenVDB's type name: float, double, vec3s, ...
+    std::string gridClass;  ///< "level set", "fog volume", "staggered", "unknown"
+    std::string valueType;  ///< OpenVDB's type name: float, double, vec3s, ...
     bool scalar = false;
     openvdb::Vec3d voxelSize{1.0};
     openvdb::Index64 activeVoxels = 0;
@@ -69,8 +68,7 @@ DenseVolume denseFromGrid(const openvdb::FloatGrid& grid);
 
 /// Writes @a grid to a .vdb file atomically (temporary name, then rename). Refuses to
 /// overwrite @a input.
-void writeVdb(const std::string& path, openvdb::FloatGrid::Ptr grid,
-              const std::string& input = {});
+void writeVdb(const std::string& path, openvdb::FloatGrid::Ptr grid, const std::string& input = {});
 
 /// Initializes OpenVDB once; every entry point that reads or writes grids calls it.
 void initialize();

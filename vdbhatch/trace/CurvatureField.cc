@@ -1,6 +1,5 @@
-#include <vdbhatch/trace/CurvatureField.h>
-
 #include <sys/mman.h>
+#include <vdbhatch/trace/CurvatureField.h>
 
 #include <cmath>
 #include <cstdlib>
@@ -15,8 +14,7 @@ ExactField::ExactField(const Volume& volume, const KernelSpec& kernel,
                        const CurvatureOptions& options)
     : mSampler(*volume.grid, kernel), mPolarity(volume.polarity), mOptions(options) {}
 
-void ExactField::sample(const Vec3d& p, Principal which, const Vec3d& reference,
-                        FieldSample& out) {
+void ExactField::sample(const Vec3d& p, Principal which, const Vec3d& reference, FieldSample& out) {
     const Derivatives d = mSampler.atWorld(p);
     const CurvatureSample c = principalCurvatures(d, mPolarity, mOptions);
     out.value = d.value;
@@ -72,34 +70,34 @@ const FieldCache::Block& FieldCache::block(const Coord& origin, BlockDerivatives
     // is filled; threads that want other blocks go on.
     decltype(mBlocks)::accessor slot;
     if (mBlocks.insert(slot, origin)) try {
-        Block* block = allocateBlock();
-        derivatives.resize(512);
-        scratch.compute(origin, derivatives.data());
-        for (int i = 0; i < 512; ++i) {
-            const Derivatives& d = derivatives[i];
-            const CurvatureSample c = principalCurvatures(d, mVolume.polarity, mOptions);
-            Entry& e = (*block)[i];
-            e.value = static_cast<float>(d.value);
-            for (int a = 0; a < 3; ++a) {
-                e.gradient[a] = static_cast<float>(d.gradient[a]);
-                e.e1[a] = static_cast<float>(c.e1[a]);
+            Block* block = allocateBlock();
+            derivatives.resize(512);
+            scratch.compute(origin, derivatives.data());
+            for (int i = 0; i < 512; ++i) {
+                const Derivatives& d = derivatives[i];
+                const CurvatureSample c = principalCurvatures(d, mVolume.polarity, mOptions);
+                Entry& e = (*block)[i];
+                e.value = static_cast<float>(d.value);
+                for (int a = 0; a < 3; ++a) {
+                    e.gradient[a] = static_cast<float>(d.gradient[a]);
+                    e.e1[a] = static_cast<float>(c.e1[a]);
+                }
+                e.k1 = static_cast<float>(c.k1);
+                e.k2 = static_cast<float>(c.k2);
+                e.flags = c.flags;
+                // Float storage can overflow where double did not (values near 1e38).
+                if (!std::isfinite(e.value) ||
+                    !std::isfinite(e.gradient[0] + e.gradient[1] + e.gradient[2]) ||
+                    !std::isfinite(e.k1 + e.k2 + e.e1[0] + e.e1[1] + e.e1[2])) {
+                    e = Entry{0.f, {0.f, 0.f, 0.f},         {1.f, 0.f, 0.f}, 0.f,
+                              0.f, kNonFinite | kNoGradient};
+                }
             }
-            e.k1 = static_cast<float>(c.k1);
-            e.k2 = static_cast<float>(c.k2);
-            e.flags = c.flags;
-            // Float storage can overflow where double did not (values near 1e38).
-            if (!std::isfinite(e.value) ||
-                !std::isfinite(e.gradient[0] + e.gradient[1] + e.gradient[2]) ||
-                !std::isfinite(e.k1 + e.k2 + e.e1[0] + e.e1[1] + e.e1[2])) {
-                e = Entry{0.f, {0.f, 0.f, 0.f}, {1.f, 0.f, 0.f}, 0.f, 0.f,
-                          kNonFinite | kNoGradient};
-            }
+            slot->second = block;
+        } catch (...) {
+            mBlocks.erase(slot);  // no half-made entry for the next thread to find
+            throw;
         }
-        slot->second = block;
-    } catch (...) {
-        mBlocks.erase(slot);  // no half-made entry for the next thread to find
-        throw;
-    }
     return *slot->second;
 }
 
@@ -153,7 +151,8 @@ void CachedField::sample(const Vec3d& p, Principal which, const Vec3d& reference
     Vec3d ref = reference;
     if (!major && ref.lengthSqr() > 0.0) {
         Vec3d g(0.0);
-        for (int i = 0; i < 8; ++i) g += w[i] * Vec3d(c[i]->gradient[0], c[i]->gradient[1], c[i]->gradient[2]);
+        for (int i = 0; i < 8; ++i)
+            g += w[i] * Vec3d(c[i]->gradient[0], c[i]->gradient[1], c[i]->gradient[2]);
         ref = ref.cross(mSide * g);
     }
     double value = 0.0, curvature = 0.0, gap = 0.0, largest = 0.0, curvatureWeight = 0.0,

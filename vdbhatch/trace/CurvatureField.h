@@ -7,15 +7,14 @@
 #pragma once
 
 #include <tbb/concurrent_hash_map.h>
+#include <vdbhatch/geometry/Curvature.h>
+#include <vdbhatch/geometry/Derivatives.h>
 
 #include <array>
 #include <atomic>
 #include <memory>
 #include <mutex>
 #include <vector>
-
-#include <vdbhatch/geometry/Curvature.h>
-#include <vdbhatch/geometry/Derivatives.h>
 
 namespace vdbhatch {
 
@@ -25,13 +24,13 @@ enum class Principal { Major, Minor };
 /// The field at one point.
 struct FieldSample {
     double value = 0.0;
-    openvdb::Vec3d gradient{0.0};        ///< world units
-    openvdb::Vec3d normal{0, 0, 1};      ///< unit, out of the object
-    openvdb::Vec3d direction{1, 0, 0};   ///< unit tangent along e1 or e2, signed by the reference
-    double curvature = 0.0;              ///< normal curvature along the direction (k1 or k2)
-    double anisotropy = 0.0;             ///< |k1 - k2|: how well the directions are defined
-    double largest = 0.0;                ///< |k1|, the larger principal curvature's magnitude
-    std::uint32_t flags = 0;             ///< CurvatureFlag bits
+    openvdb::Vec3d gradient{0.0};       ///< world units
+    openvdb::Vec3d normal{0, 0, 1};     ///< unit, out of the object
+    openvdb::Vec3d direction{1, 0, 0};  ///< unit tangent along e1 or e2, signed by the reference
+    double curvature = 0.0;             ///< normal curvature along the direction (k1 or k2)
+    double anisotropy = 0.0;            ///< |k1 - k2|: how well the directions are defined
+    double largest = 0.0;               ///< |k1|, the larger principal curvature's magnitude
+    std::uint32_t flags = 0;            ///< CurvatureFlag bits
 
     /// No normal (kNoGradient, kNonFinite): the surface is lost here.
     bool lost() const { return (flags & (kNoGradient | kNonFinite)) != 0; }

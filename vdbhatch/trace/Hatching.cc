@@ -1,19 +1,21 @@
-#include <vdbhatch/trace/Hatching.h>
-
-#include <chrono>
-
 #include <vdbhatch/Error.h>
 #include <vdbhatch/geometry/KernelChoice.h>
+#include <vdbhatch/trace/Hatching.h>
 #include <vdbhatch/util/Json.h>
 #include <vdbhatch/util/Stopwatch.h>
+
+#include <chrono>
 
 namespace vdbhatch {
 
 const char* hatchStageName(HatchStage stage) {
     switch (stage) {
-        case HatchStage::Hierarchy: return "hierarchy";
-        case HatchStage::Seeding: return "seeding";
-        case HatchStage::Tracing: return "tracing";
+        case HatchStage::Hierarchy:
+            return "hierarchy";
+        case HatchStage::Seeding:
+            return "seeding";
+        case HatchStage::Tracing:
+            return "tracing";
     }
     return "?";
 }
@@ -90,8 +92,8 @@ StrokeSet hatchVolume(const Volume& volume, const StatisticsHierarchy& h, double
 
     tell(HatchStage::Tracing, 0.0);
     t0 = std::chrono::steady_clock::now();
-    StrokeSet set = traceStrokes(volume, seeds, iso, options.kernel, options.trace,
-                                 &r.traceStats, [&](double f) { tell(HatchStage::Tracing, f); });
+    StrokeSet set = traceStrokes(volume, seeds, iso, options.kernel, options.trace, &r.traceStats,
+                                 [&](double f) { tell(HatchStage::Tracing, f); });
     r.tracingSeconds = secondsSince(t0);
     tell(HatchStage::Tracing, 1.0);
     set.source.options = hatchOptionsJson(options);

@@ -4,19 +4,19 @@
 /// each stage took and what it produced.
 #pragma once
 
+#include <vdbhatch/hierarchy/SeedPlacer.h>
+#include <vdbhatch/trace/StrokeTracer.h>
+
 #include <functional>
 #include <optional>
 #include <string>
 
-#include <vdbhatch/hierarchy/SeedPlacer.h>
-#include <vdbhatch/trace/StrokeTracer.h>
-
 namespace vdbhatch {
 
 struct HatchOptions {
-    KernelSpec kernel;     ///< tracing kernel (defaultKernel(volume) when the caller has none)
+    KernelSpec kernel;  ///< tracing kernel (defaultKernel(volume) when the caller has none)
     SeedOptions seeds;
-    TraceOptions trace;    ///< lengths already in world units (TraceOptions::forGrid)
+    TraceOptions trace;  ///< lengths already in world units (TraceOptions::forGrid)
 };
 
 struct HatchReport {

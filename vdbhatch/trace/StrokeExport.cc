@@ -1,11 +1,10 @@
 #include <vdbhatch/trace/StrokeExport.h>
+#include <vdbhatch/util/LittleEndian.h>
 
 #include <cstdio>
 #include <cstring>
 #include <ostream>
 #include <string>
-
-#include <vdbhatch/util/LittleEndian.h>
 
 namespace vdbhatch {
 
@@ -27,7 +26,9 @@ std::string commentSafe(const std::string& s) {
     return r;
 }
 
-std::size_t segmentCount(const Stroke& s) { return s.count - 1 + (s.closed && s.count > 2 ? 1 : 0); }
+std::size_t segmentCount(const Stroke& s) {
+    return s.count - 1 + (s.closed && s.count > 2 ? 1 : 0);
+}
 
 }  // namespace
 
@@ -59,8 +60,8 @@ void writePly(std::ostream& out, const StrokeSet& set) {
     std::size_t edges = 0;
     for (const Stroke& s : set.strokes) edges += segmentCount(s);
     out << "ply\nformat binary_little_endian 1.0\n"
-        << "comment vdbhatch strokes: grid '" << commentSafe(set.source.gridName) << "', iso " << set.source.iso
-        << ", " << set.strokes.size() << " strokes\n"
+        << "comment vdbhatch strokes: grid '" << commentSafe(set.source.gridName) << "', iso "
+        << set.source.iso << ", " << set.strokes.size() << " strokes\n"
         << "element vertex " << set.positions.size() << "\n"
         << "property float x\nproperty float y\nproperty float z\n"
         << "property float nx\nproperty float ny\nproperty float nz\nproperty float s\n"

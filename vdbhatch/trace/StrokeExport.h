@@ -4,9 +4,9 @@
 /// texture coordinate, one edge per segment).
 #pragma once
 
-#include <iosfwd>
-
 #include <vdbhatch/trace/StrokeSet.h>
+
+#include <iosfwd>
 
 namespace vdbhatch {
 

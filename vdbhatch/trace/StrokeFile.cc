@@ -1,16 +1,14 @@
-#include <vdbhatch/trace/StrokeFile.h>
-
 #include <sys/stat.h>
+#include <vdbhatch/Error.h>
+#include <vdbhatch/trace/StrokeFile.h>
+#include <vdbhatch/util/AtomicFile.h>
+#include <vdbhatch/util/LittleEndian.h>
 #include <zlib.h>
 
 #include <algorithm>
 #include <cmath>
 #include <cstring>
 #include <fstream>
-
-#include <vdbhatch/util/AtomicFile.h>
-#include <vdbhatch/Error.h>
-#include <vdbhatch/util/LittleEndian.h>
 
 namespace vdbhatch {
 
@@ -78,7 +76,8 @@ int snorm10(float v) {
 
 std::uint32_t packNormal(const Vec3f& n) {
     std::uint32_t r = 0;
-    for (int a = 0; a < 3; ++a) r |= (static_cast<std::uint32_t>(snorm10(n[a])) & 0x3ffu) << (10 * a);
+    for (int a = 0; a < 3; ++a)
+        r |= (static_cast<std::uint32_t>(snorm10(n[a])) & 0x3ffu) << (10 * a);
     return r;
 }
 
@@ -122,7 +121,8 @@ PackedStrokes packStrokes(const StrokeSet& set) {
     std::vector<Vec3f> stored;
     for (const Stroke& s : set.strokes) {
         stored.clear();
-        for (std::uint32_t i = 0; i < s.count; ++i) stored.push_back(unpackNormal(p.normals[s.first + i]));
+        for (std::uint32_t i = 0; i < s.count; ++i)
+            stored.push_back(unpackNormal(p.normals[s.first + i]));
         const NormalCone cone = coneOfNormals(stored.data(), stored.size());
         PackedStroke q{};
         q.first = s.first;
@@ -136,8 +136,8 @@ PackedStrokes packStrokes(const StrokeSet& set) {
         double lowest = 1.0;
         for (const Vec3f& n : stored) lowest = std::min(lowest, Vec3d(n).dot(axis));
         const double c = cone.cosHalfAngle <= -1.f ? -1.0 : lowest;
-        q.cosHalfAngle = static_cast<std::int16_t>(
-            std::max(-32767.0, std::floor(c * 32767.0) - 1.0));
+        q.cosHalfAngle =
+            static_cast<std::int16_t>(std::max(-32767.0, std::floor(c * 32767.0) - 1.0));
         p.strokes.push_back(q);
     }
     return p;
@@ -171,7 +171,8 @@ StrokeSet unpackStrokes(const PackedStrokes& packed, const StrokeSource& source)
 
 std::vector<unsigned char> encodeStrokeFile(const StrokeSet& set) {
     for (const Stroke& s : set.strokes) {
-        if (s.count > 0xffff) throw Error(ErrorKind::Internal, "a stroke has more than 65535 points");
+        if (s.count > 0xffff)
+            throw Error(ErrorKind::Internal, "a stroke has more than 65535 points");
     }
     if (set.positions.size() >= (std::size_t(1) << 32)) {
         throw Error(ErrorKind::Internal, "more than 2^32 - 1 points do not fit a stroke file");
@@ -226,21 +227,19 @@ std::vector<unsigned char> encodeStrokeFile(const StrokeSet& set) {
 
 PackedStrokes decodePackedStrokeFile(const unsigned char* data, std::size_t size,
                                      const std::string& what, StrokeSource* sourceOut) {
-    auto fail = [&](const std::string& why) -> Error {
-        return inputError(what + ": " + why);
-    };
+    auto fail = [&](const std::string& why) -> Error { return inputError(what + ": " + why); };
     if (size < 8 || std::memcmp(data, kMagic, 8) != 0) {
         throw fail("not a vdbhatch stroke file (no VDBHSTRK magic)");
     }
     if (size < kFixedHeader + kTrailer) {
-        throw fail("truncated stroke file: " + std::to_string(size) + " bytes, the header alone needs " +
-                   std::to_string(kFixedHeader + kTrailer));
+        throw fail("truncated stroke file: " + std::to_string(size) +
+                   " bytes, the header alone needs " + std::to_string(kFixedHeader + kTrailer));
     }
     const Reader r(data);
     const std::uint32_t version = r.get<std::uint32_t>(8);
     if (version != kStrokeFileVersion) {
-        throw fail("stroke file version " + std::to_string(version) + "; this build reads version " +
-                   std::to_string(kStrokeFileVersion));
+        throw fail("stroke file version " + std::to_string(version) +
+                   "; this build reads version " + std::to_string(kStrokeFileVersion));
     }
     const std::uint64_t headerBytes = r.get<std::uint32_t>(12);
     const std::uint64_t strokeCount = r.get<std::uint64_t>(16);
@@ -258,8 +257,9 @@ PackedStrokes decodePackedStrokeFile(const unsigned char* data, std::size_t size
     const std::uint64_t expected = headerBytes + strokeCount * kStrokeBytes +
                                    pointCount * (kPointBytes + kNormalBytes) + kTrailer;
     if (expected != size) {
-        throw fail((size < expected ? "truncated stroke file: " : "stroke file has trailing bytes: ") +
-                   std::to_string(size) + " bytes where the header implies " + std::to_string(expected));
+        throw fail(
+            (size < expected ? "truncated stroke file: " : "stroke file has trailing bytes: ") +
+            std::to_string(size) + " bytes where the header implies " + std::to_string(expected));
     }
     const std::uint32_t stored = r.get<std::uint32_t>(size - kTrailer);
     const std::uint32_t crc = static_cast<std::uint32_t>(crc32_z(0L, data, size - kTrailer));
@@ -284,11 +284,13 @@ PackedStrokes decodePackedStrokeFile(const unsigned char* data, std::size_t size
     PackedStrokes p;
     for (int a = 0; a < 3; ++a, at += 8) p.boxMin[a] = r.get<double>(at);
     for (int a = 0; a < 3; ++a, at += 8) p.boxMax[a] = r.get<double>(at);
-    for (int a = 0; a < 3; ++a) finite = finite && std::isfinite(p.boxMin[a]) && std::isfinite(p.boxMax[a]);
+    for (int a = 0; a < 3; ++a)
+        finite = finite && std::isfinite(p.boxMin[a]) && std::isfinite(p.boxMax[a]);
     if (!finite) throw fail("corrupt header (a non-finite number)");
     for (int a = 0; a < 3; ++a) {
         if (p.boxMin[a] > p.boxMax[a]) throw fail("corrupt header (quantization box inverted)");
-        if (!std::isfinite(p.boxMax[a] - p.boxMin[a])) throw fail("corrupt header (quantization box too large)");
+        if (!std::isfinite(p.boxMax[a] - p.boxMin[a]))
+            throw fail("corrupt header (quantization box too large)");
     }
     source.gridName = r.string(kFixedHeader, nameBytes);
     source.options = r.string(kFixedHeader + nameBytes, optionBytes);
@@ -308,7 +310,8 @@ PackedStrokes decodePackedStrokeFile(const unsigned char* data, std::size_t size
             throw fail("stroke " + std::to_string(i) + " has points out of range");
         }
         const std::optional<LineKind> kind = tracedKindFromCode(s.kind);
-        if (!kind || s.flags > 1) throw fail("stroke " + std::to_string(i) + " has an unknown kind or flag");
+        if (!kind || s.flags > 1)
+            throw fail("stroke " + std::to_string(i) + " has an unknown kind or flag");
         next += s.count;
         crosses += *kind == LineKind::Cross ? 1 : 0;
     }
@@ -325,7 +328,8 @@ PackedStrokes decodePackedStrokeFile(const unsigned char* data, std::size_t size
     p.normals.resize(pointCount);
     for (std::uint64_t i = 0; i < pointCount; ++i, at += kNormalBytes) {
         p.normals[i] = r.get<std::uint32_t>(at);
-        if (p.normals[i] >> 30) throw fail("point " + std::to_string(i) + " has a malformed normal");
+        if (p.normals[i] >> 30)
+            throw fail("point " + std::to_string(i) + " has a malformed normal");
     }
     if (sourceOut) *sourceOut = source;
     return p;
@@ -337,7 +341,8 @@ StrokeSet decodeStrokeFile(const unsigned char* data, std::size_t size, const st
     return unpackStrokes(p, source);
 }
 
-std::size_t writeStrokeFile(const std::string& path, const StrokeSet& set, const std::string& input) {
+std::size_t writeStrokeFile(const std::string& path, const StrokeSet& set,
+                            const std::string& input) {
     const std::vector<unsigned char> bytes = encodeStrokeFile(set);
     AtomicFile file(path, input);
     file.stream().write(reinterpret_cast<const char*>(bytes.data()),

@@ -5,11 +5,11 @@
 /// viewer can upload them as they are; CRC-32 at the end. The reader checks everything.
 #pragma once
 
+#include <vdbhatch/trace/StrokeSet.h>
+
 #include <cstdint>
 #include <string>
 #include <vector>
-
-#include <vdbhatch/trace/StrokeSet.h>
 
 namespace vdbhatch {
 
@@ -25,9 +25,9 @@ struct PackedPoint {
 struct PackedStroke {
     std::uint32_t first;
     std::uint16_t count;
-    std::uint8_t kind;      ///< LineKind
-    std::uint8_t flags;     ///< bit 0: closed
-    std::int16_t axis[3];   ///< cone axis, snorm16
+    std::uint8_t kind;          ///< LineKind
+    std::uint8_t flags;         ///< bit 0: closed
+    std::int16_t axis[3];       ///< cone axis, snorm16
     std::int16_t cosHalfAngle;  ///< snorm16, rounded down so the cone holds the stored normals
 };
 
@@ -62,7 +62,8 @@ PackedStrokes decodePackedStrokeFile(const unsigned char* data, std::size_t size
 
 /// Writes atomically (temp file and rename); @a input, if given, must not be the same file.
 /// Returns the file's size in bytes.
-std::size_t writeStrokeFile(const std::string& path, const StrokeSet& set, const std::string& input = "");
+std::size_t writeStrokeFile(const std::string& path, const StrokeSet& set,
+                            const std::string& input = "");
 StrokeSet readStrokeFile(const std::string& path);
 
 }  // namespace vdbhatch

@@ -66,9 +66,8 @@ NormalCone coneOfNormals(const openvdb::Vec3f* normals, std::size_t count) {
 }
 
 std::size_t StrokeSet::crossCount() const {
-    return static_cast<std::size_t>(std::count_if(strokes.begin(), strokes.end(), [](const Stroke& s) {
-        return s.kind == LineKind::Cross;
-    }));
+    return static_cast<std::size_t>(std::count_if(
+        strokes.begin(), strokes.end(), [](const Stroke& s) { return s.kind == LineKind::Cross; }));
 }
 
 openvdb::BBoxd StrokeSet::bounds() const {

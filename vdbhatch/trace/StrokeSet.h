@@ -4,13 +4,12 @@
 #pragma once
 
 #include <openvdb/openvdb.h>
+#include <vdbhatch/LineKind.h>
+#include <vdbhatch/Volume.h>
 
 #include <cstdint>
 #include <string>
 #include <vector>
-
-#include <vdbhatch/LineKind.h>
-#include <vdbhatch/Volume.h>
 
 namespace vdbhatch {
 
@@ -27,10 +26,10 @@ struct NormalCone {
 NormalCone coneOfNormals(const openvdb::Vec3f* normals, std::size_t count);
 
 struct Stroke {
-    std::uint32_t first = 0;   ///< index of its first point
-    std::uint32_t count = 0;   ///< points, in drawing order (a line strip)
+    std::uint32_t first = 0;  ///< index of its first point
+    std::uint32_t count = 0;  ///< points, in drawing order (a line strip)
     LineKind kind = LineKind::Hatch;
-    bool closed = false;       ///< the stroke came back to its seed: last point joins the first
+    bool closed = false;  ///< the stroke came back to its seed: last point joins the first
     NormalCone cone;
 };
 

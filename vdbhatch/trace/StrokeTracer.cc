@@ -1,14 +1,12 @@
-#include <vdbhatch/trace/StrokeTracer.h>
-
 #include <tbb/enumerable_thread_specific.h>
 #include <tbb/parallel_for.h>
+#include <vdbhatch/geometry/KernelChoice.h>
+#include <vdbhatch/trace/StrokeTracer.h>
 
 #include <algorithm>
 #include <atomic>
 #include <cmath>
 #include <mutex>
-
-#include <vdbhatch/geometry/KernelChoice.h>
 
 namespace vdbhatch {
 
@@ -40,14 +38,22 @@ TraceOptions TraceOptions::forVolume(const Volume& volume) {
 
 const char* stopReasonName(StopReason r) {
     switch (r) {
-        case StopReason::Length: return "length";
-        case StopReason::Turn: return "turn";
-        case StopReason::NoDirection: return "no-direction";
-        case StopReason::Lost: return "lost";
-        case StopReason::Edge: return "edge";
-        case StopReason::Closed: return "closed";
-        case StopReason::Steps: return "steps";
-        case StopReason::Count: break;
+        case StopReason::Length:
+            return "length";
+        case StopReason::Turn:
+            return "turn";
+        case StopReason::NoDirection:
+            return "no-direction";
+        case StopReason::Lost:
+            return "lost";
+        case StopReason::Edge:
+            return "edge";
+        case StopReason::Closed:
+            return "closed";
+        case StopReason::Steps:
+            return "steps";
+        case StopReason::Count:
+            break;
     }
     return "?";
 }
@@ -92,7 +98,9 @@ class Tracer {
 public:
     Tracer(F field, const Volume& volume, double iso, const KernelSpec& kernel,
            const TraceOptions& o)
-        : mField(std::move(field)), mOptions(o), mIso(iso),
+        : mField(std::move(field)),
+          mOptions(o),
+          mIso(iso),
           mOutside(volume.polarity == Polarity::LevelSet ? 1.0 : -1.0),
           mCosTurn(std::cos(o.maxTurnDegrees * M_PI / 180.0)) {
         // The volume's edge: where the kernel (and the trilinear cell of the cached field)
@@ -162,7 +170,8 @@ private:
         }
         Stroke stroke;
         stroke.first = static_cast<std::uint32_t>(out.positions.size());
-        stroke.count = static_cast<std::uint32_t>(mBehind.positions.size() + 1 + mAhead.positions.size());
+        stroke.count =
+            static_cast<std::uint32_t>(mBehind.positions.size() + 1 + mAhead.positions.size());
         stroke.kind = kind;
         stroke.closed = mAhead.closed;
         // Texture coordinate: signed arc length from the seed over the whole length.
@@ -175,10 +184,12 @@ private:
             out.normals.push_back(n);
             out.texcoords.push_back(static_cast<float>(arc / length));
         };
-        for (std::size_t i = mBehind.positions.size(); i-- > 0;) add(mBehind.positions[i], mBehind.normals[i]);
+        for (std::size_t i = mBehind.positions.size(); i-- > 0;)
+            add(mBehind.positions[i], mBehind.normals[i]);
         add(p, openvdb::Vec3f(s.normal));
         out.texcoords.back() = 0.f;  // the seed, exactly
-        for (std::size_t i = 0; i < mAhead.positions.size(); ++i) add(mAhead.positions[i], mAhead.normals[i]);
+        for (std::size_t i = 0; i < mAhead.positions.size(); ++i)
+            add(mAhead.positions[i], mAhead.normals[i]);
         stroke.cone = coneOfNormals(out.normals.data() + stroke.first, stroke.count);
         out.strokes.push_back(stroke);
     }
@@ -237,14 +248,16 @@ private:
         double h = o.maxStep;
         // Both bounds in double: a huge --max-length must not overflow an int.
         constexpr std::size_t kMaxSidePoints = 32000;  // two sides stay under the file's 65535
-        const double iterations = std::min(8.0 * maxLength / o.minStep, 8.0 * kMaxSidePoints) + 64.0;
+        const double iterations =
+            std::min(8.0 * maxLength / o.minStep, 8.0 * kMaxSidePoints) + 64.0;
         const int maxIterations = static_cast<int>(iterations);
         FieldSample s2, s3, s4, s5;
         bool rejectedLast = false;
         for (int it = 0;; ++it) {
             // What is left is shorter than a step worth taking.
             if (maxLength - side.length < o.minStep) return stop(StopReason::Length);
-            if (it == maxIterations || side.positions.size() >= kMaxSidePoints) return stop(StopReason::Steps);
+            if (it == maxIterations || side.positions.size() >= kMaxSidePoints)
+                return stop(StopReason::Steps);
             double hMax = std::min(o.maxStep, maxLength - side.length);
             if (std::abs(s.curvature) > 0.0) {
                 hMax = std::min(hMax, std::sqrt(8.0 * o.chordTolerance / std::abs(s.curvature)));
@@ -254,7 +267,8 @@ private:
             mField.sample(p + 0.5 * h * k1, which, k1, s2);
             mField.sample(p + 0.5 * h * s2.direction, which, k1, s3);
             mField.sample(p + h * s3.direction, which, k1, s4);
-            const Vec3d y = p + (h / 6.0) * (k1 + 2.0 * s2.direction + 2.0 * s3.direction + s4.direction);
+            const Vec3d y =
+                p + (h / 6.0) * (k1 + 2.0 * s2.direction + 2.0 * s3.direction + s4.direction);
             mField.sample(y, which, s4.direction, s5);
             stats.fieldSamples += 4;
             const bool stagesOk = s2.hasDirection() && s3.hasDirection() && s4.hasDirection();
@@ -266,7 +280,10 @@ private:
                     rejectedLast = true;
                     continue;
                 }
-                const FieldSample& bad = !stagesOk ? (!s2.hasDirection() ? s2 : !s3.hasDirection() ? s3 : s4) : s5;
+                const FieldSample& bad = !stagesOk ? (!s2.hasDirection()   ? s2
+                                                      : !s3.hasDirection() ? s3
+                                                                           : s4)
+                                                   : s5;
                 return stop(bad.lost() ? StopReason::Lost : StopReason::NoDirection);
             }
             const double err = (h / 6.0) * (s4.direction - s5.direction).length();
@@ -343,10 +360,12 @@ void traceAll(F prototypeField, const Volume& volume, const std::vector<Seed>& s
                               parts[c].positions.reserve(16 * kChunk);
                               parts[c].normals.reserve(16 * kChunk);
                               parts[c].texcoords.reserve(16 * kChunk);
-                              for (std::size_t i = c * kChunk; i < end; ++i) t.traceSeed(seeds[i], parts[c]);
+                              for (std::size_t i = c * kChunk; i < end; ++i)
+                                  t.traceSeed(seeds[i], parts[c]);
                               const std::size_t now = done += end - c * kChunk;
                               if (progress) {
-                                  std::unique_lock<std::mutex> lock(progressMutex, std::try_to_lock);
+                                  std::unique_lock<std::mutex> lock(progressMutex,
+                                                                    std::try_to_lock);
                                   if (lock) progress(double(now) / double(seeds.size()));
                               }
                           }

@@ -6,13 +6,13 @@
 /// result does not depend on the thread count.
 #pragma once
 
+#include <vdbhatch/hierarchy/SeedPlacer.h>
+#include <vdbhatch/trace/CurvatureField.h>
+#include <vdbhatch/trace/StrokeSet.h>
+
 #include <array>
 #include <functional>
 #include <vector>
-
-#include <vdbhatch/trace/CurvatureField.h>
-#include <vdbhatch/hierarchy/SeedPlacer.h>
-#include <vdbhatch/trace/StrokeSet.h>
 
 namespace vdbhatch {
 
@@ -35,12 +35,12 @@ inline const openvdb::Vec3d kDefaultLight{-0.3, -0.8, 0.5};
 
 struct TraceOptions {
     // Lengths are world units; forGrid() sets them from the voxel size.
-    double tolerance = 0.0;   ///< RK4(3) local error bound per step
+    double tolerance = 0.0;  ///< RK4(3) local error bound per step
     double minStep = 0.0;
     double maxStep = 0.0;
-    double maxLength = 0.0;   ///< whole stroke, both sides of the seed
-    double minLength = 0.0;   ///< shorter strokes are dropped
-    double frontOffset = 0.0; ///< points sit this far outside the surface
+    double maxLength = 0.0;    ///< whole stroke, both sides of the seed
+    double minLength = 0.0;    ///< shorter strokes are dropped
+    double frontOffset = 0.0;  ///< points sit this far outside the surface
     /// Segments are short enough that their chord stays within this of the curved surface
     /// (sagitta h^2 |k| / 8), so the line between two points stays on the front side too.
     double chordTolerance = 0.0;
@@ -56,8 +56,8 @@ struct TraceOptions {
     double maxTurnDegrees = 45.0;  ///< stop where the direction turned this far from the seed's
     bool crossHatch = true;
     openvdb::Vec3d light = kDefaultLight;  ///< towards the light (normalised before use)
-    double crossAngleDegrees = 70.0;  ///< cross-hatch where angle(normal, light) exceeds this
-    double crossLength = 0.6;         ///< cross-hatch length over maxLength
+    double crossAngleDegrees = 70.0;       ///< cross-hatch where angle(normal, light) exceeds this
+    double crossLength = 0.6;              ///< cross-hatch length over maxLength
     StrokeOrientation orientation = StrokeOrientation::Seed;
     FieldMode field = FieldMode::Cached;
     /// Trace at most this many seeds (an even, stable subset; 0: all). The default is the
@@ -80,13 +80,13 @@ enum class StopReason { Length, Turn, NoDirection, Lost, Edge, Closed, Steps, Co
 const char* stopReasonName(StopReason r);
 
 struct TraceStats {
-    std::size_t seeds = 0;          ///< seeds traced (after maxSeeds)
-    std::size_t seedsWithout = 0;   ///< seeds with no direction or off the surface
-    std::size_t tooShort = 0;       ///< strokes dropped under minLength
-    std::size_t steps = 0;          ///< accepted RK steps
-    std::size_t rejected = 0;       ///< steps redone with a smaller size
+    std::size_t seeds = 0;         ///< seeds traced (after maxSeeds)
+    std::size_t seedsWithout = 0;  ///< seeds with no direction or off the surface
+    std::size_t tooShort = 0;      ///< strokes dropped under minLength
+    std::size_t steps = 0;         ///< accepted RK steps
+    std::size_t rejected = 0;      ///< steps redone with a smaller size
     std::size_t fieldSamples = 0;
-    std::size_t cacheBlocks = 0;    ///< 8^3 blocks the cached field computed
+    std::size_t cacheBlocks = 0;  ///< 8^3 blocks the cached field computed
     std::size_t cacheBytes = 0;
     std::array<std::size_t, std::size_t(StopReason::Count)> stops{};
 };

@@ -1,17 +1,15 @@
-#include <vdbhatch/util/AtomicFile.h>
-
 #include <sys/stat.h>
 #include <unistd.h>
+#include <vdbhatch/Error.h>
+#include <vdbhatch/util/AtomicFile.h>
 
 #include <algorithm>
 #include <array>
-#include <cctype>
 #include <atomic>
+#include <cctype>
 #include <csignal>
 #include <cstdio>
 #include <cstring>
-
-#include <vdbhatch/Error.h>
 
 namespace vdbhatch {
 
@@ -76,7 +74,8 @@ void checkOutputPath(const std::string& path, const std::string& input) {
 }
 
 bool sameFile(const std::string& a, const std::string& b) {
-    struct stat sa {}, sb {};
+    struct stat sa {
+    }, sb{};
     if (::stat(a.c_str(), &sa) != 0 || ::stat(b.c_str(), &sb) != 0) return false;
     return sa.st_dev == sb.st_dev && sa.st_ino == sb.st_ino;
 }

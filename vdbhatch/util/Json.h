@@ -3,12 +3,11 @@
 /// order they are set in. Not installed: the library's interface has no JSON in it.
 #pragma once
 
-#include <nlohmann/json.hpp>
-
 #include <cmath>
 #include <cstdint>
 #include <cstdio>
 #include <cstdlib>
+#include <nlohmann/json.hpp>
 
 namespace vdbhatch {
 

@@ -16,14 +16,16 @@ template <class T>
 void toLittleEndian(T v, unsigned char* out) {
     unsigned char b[sizeof(T)];
     std::memcpy(b, &v, sizeof(T));
-    for (std::size_t i = 0; i < sizeof(T); ++i) out[i] = b[kHostIsLittleEndian ? i : sizeof(T) - 1 - i];
+    for (std::size_t i = 0; i < sizeof(T); ++i)
+        out[i] = b[kHostIsLittleEndian ? i : sizeof(T) - 1 - i];
 }
 
 /// The value whose sizeof(T) bytes at @a in are least significant first.
 template <class T>
 T fromLittleEndian(const unsigned char* in) {
     unsigned char b[sizeof(T)];
-    for (std::size_t i = 0; i < sizeof(T); ++i) b[kHostIsLittleEndian ? i : sizeof(T) - 1 - i] = in[i];
+    for (std::size_t i = 0; i < sizeof(T); ++i)
+        b[kHostIsLittleEndian ? i : sizeof(T) - 1 - i] = in[i];
     T v;
     std::memcpy(&v, b, sizeof(T));
     return v;
