@@ -1,9 +1,11 @@
 #!/usr/bin/env bash
 # Installs what vdbhatch needs on Debian 12 (only the missing packages), then configures and
 # builds it in build/.
-# usage: scripts/setup.sh [--bench] [--fuzz] [--no-build]
+# usage: scripts/setup.sh [--bench] [--fuzz] [--lint] [--no-build]
 #   --bench adds Teem (the curvature peer) for the benchmarks; --fuzz adds clang-14 and its
-#   libFuzzer runtime; --no-build only installs.
+#   libFuzzer runtime; --lint adds clang-format and clang-tidy (scripts/format.sh, tidy.sh);
+#   --no-build only installs.
+# VDBHATCH_STRICT=ON in the environment builds with warnings as errors (CI does).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
@@ -20,6 +22,7 @@ for arg in "$@"; do
     case "$arg" in
         --bench) packages+=(teem-apps python3) ;;
         --fuzz) packages+=(clang-14 libclang-rt-14-dev) ;;
+        --lint) packages+=(clang-format clang-tidy) ;;
         --no-build) build=0 ;;
         *) echo "setup: unknown option $arg" >&2; exit 2 ;;
     esac
@@ -38,5 +41,5 @@ if ((${#missing[@]})); then
 fi
 
 ((build)) || exit 0
-cmake -S . -B build -DCMAKE_BUILD_TYPE=Release >/dev/null
+cmake -S . -B build -DCMAKE_BUILD_TYPE=Release -DVDBHATCH_STRICT="${VDBHATCH_STRICT:-OFF}" >/dev/null
 cmake --build build -j"$(nproc)"

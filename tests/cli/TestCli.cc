@@ -1,6 +1,7 @@
 // The `vdb_hatch` program as a user runs it: exit codes for each kind of failure, what each
 // subcommand prints and writes, and that failures leave no output or temporary file behind.
 #include <gtest/gtest.h>
+#include <vdbhatch/Version.h>
 #include <vdbhatch/geometry/Shapes.h>
 #include <vdbhatch/io/Nrrd.h>
 #include <vdbhatch/io/VolumeFile.h>
@@ -99,7 +100,11 @@ TEST_F(TestCli, HelpExitsZeroAndNamesTheSubcommands) {
     for (const char* sub : {"info", "import", "make", "probe"}) {
         EXPECT_NE(r.output.find(sub), std::string::npos) << sub << "\n" << r.output;
     }
-    EXPECT_EQ(runCli("--version").exitCode, 0);
+    // One version: the CMake project's, which the stroke header records too.
+    const auto version = runCli("--version");
+    EXPECT_EQ(version.exitCode, 0);
+    EXPECT_NE(version.output.find(std::string("vdb_hatch ") + kVersion), std::string::npos)
+        << version.output;
     const auto probe = runCli("probe --help");
     EXPECT_EQ(probe.exitCode, 0) << probe.output;
     EXPECT_NE(probe.output.find(kCsvHeader), std::string::npos) << probe.output;

@@ -1,6 +1,7 @@
 // The stroke file: round trip within the stated quantization, and every corrupt or
 // truncated file refused with a clear message; OBJ and PLY exports.
 #include <gtest/gtest.h>
+#include <vdbhatch/Version.h>
 #include <vdbhatch/geometry/KernelChoice.h>
 #include <vdbhatch/geometry/Shapes.h>
 #include <vdbhatch/trace/Hatching.h>
@@ -65,6 +66,8 @@ TEST(TestStrokeFile, RoundTripWithinTheStatedQuantization) {
     EXPECT_EQ(b.source.polarity, Polarity::LevelSet);
     EXPECT_EQ(b.source.options, a.source.options);
     EXPECT_TRUE(contains(b.source.options, "\"kernel\":\"bspline-qi\""));
+    // The header names the version that traced the strokes: the one --version prints.
+    EXPECT_TRUE(contains(b.source.options, std::string("\"vdbhatch\":\"") + kVersion + "\""));
     EXPECT_EQ(b.source.indexBox, a.source.indexBox);
     EXPECT_EQ(b.source.indexToWorld, a.source.indexToWorld);
     EXPECT_EQ(b.crossCount(), a.crossCount());

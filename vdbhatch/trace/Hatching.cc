@@ -1,4 +1,5 @@
 #include <vdbhatch/Error.h>
+#include <vdbhatch/Version.h>
 #include <vdbhatch/geometry/KernelChoice.h>
 #include <vdbhatch/trace/Hatching.h>
 #include <vdbhatch/util/Json.h>
@@ -23,6 +24,7 @@ const char* hatchStageName(HatchStage stage) {
 std::string hatchOptionsJson(const HatchOptions& o) {
     const TraceOptions& t = o.trace;
     Json j;
+    j["vdbhatch"] = kVersion;  // the version that traced them
     j["kernel"] = o.kernel.name();
     j["density"] = jsonNumber(o.seeds.density);
     j["dense"] = o.seeds.dense;
