@@ -94,15 +94,16 @@ Errors compare(const std::vector<Truth>& truth, const std::vector<ProbeResult>& 
         k2 += std::abs(g.k2 - t.k2);
         if (truth[i].directional) angles.push_back(angleDegrees(g.e1, t.e1));
     }
-    e.k1Rel = k1 / truth.size();
-    e.k2Abs = k2 / truth.size();
+    e.k1Rel = k1 / static_cast<double>(truth.size());
+    e.k2Abs = k2 / static_cast<double>(truth.size());
     e.directional = static_cast<int>(angles.size());
     if (!angles.empty()) {
+        const double n = static_cast<double>(angles.size());
         double s = 0;
         for (double a : angles) s += a;
-        e.e1Mean = s / angles.size();
+        e.e1Mean = s / n;
         std::sort(angles.begin(), angles.end());
-        e.e1P95 = angles[std::min(angles.size() - 1, size_t(0.95 * angles.size()))];
+        e.e1P95 = angles[std::min(angles.size() - 1, size_t(0.95 * n))];
     }
     return e;
 }
@@ -128,7 +129,7 @@ double probeRate(const Volume& volume, const KernelSpec& kernel, const std::vect
         probePoints(volume, kernel, points, results);
         times.push_back(seconds(t0));
     }
-    return points.size() / median(times);
+    return static_cast<double>(points.size()) / median(times);
 }
 
 /// OpenVDB's CurvatureStencil at voxel centres within half a voxel of the surface, against

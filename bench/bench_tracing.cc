@@ -96,13 +96,13 @@ Accuracy measure(const Shape& t, const StrokeSet& set) {
         }
     }
     if (a.points) {
-        a.distance /= a.points;
-        a.outside /= a.points;
+        a.distance /= static_cast<double>(a.points);
+        a.outside /= static_cast<double>(a.points);
         a.segmentsPerStroke = double(a.points - a.strokes) / double(a.strokes);
     }
-    if (hatchSeg) a.hatchAngle /= hatchSeg;
-    if (crossSeg) a.crossAngle /= crossSeg;
-    if (hatchPts) a.planeDeviation /= hatchPts;
+    if (hatchSeg) a.hatchAngle /= static_cast<double>(hatchSeg);
+    if (crossSeg) a.crossAngle /= static_cast<double>(crossSeg);
+    if (hatchPts) a.planeDeviation /= static_cast<double>(hatchPts);
     return a;
 }
 
@@ -221,9 +221,9 @@ int main(int argc, char** argv) {
             gap += (first - last).length();
         }
         if (closed) {
-            meanPlane /= closed;
-            lengthError /= closed;
-            gap /= closed;
+            meanPlane /= static_cast<double>(closed);
+            lengthError /= static_cast<double>(closed);
+            gap /= static_cast<double>(closed);
         }
         std::printf(
             "\"loops\": {\"strokes\": %zu, \"closed\": %zu, \"mean_worst_plane\": %.5f, "
@@ -259,7 +259,7 @@ int main(int argc, char** argv) {
                     "\"points\": %zu, \"seconds\": %.5f, \"samples\": %zu, \"cache_mib\": %.1f},\n",
                     big.kernel.name().c_str(), mode == FieldMode::Exact ? "exact" : "cached",
                     threads, many.size(), set.strokes.size(), set.positions.size(), s,
-                    stats.fieldSamples, stats.cacheBytes / 1048576.0);
+                    stats.fieldSamples, static_cast<double>(stats.cacheBytes) / 1048576.0);
             }
         }
     }
@@ -288,7 +288,7 @@ int main(int argc, char** argv) {
                     first ? "" : ",\n", k.name().c_str(),
                     mode == FieldMode::Exact ? "exact" : "cached", threads, s.size(),
                     set.strokes.size(), set.positions.size(), sec, stats.fieldSamples,
-                    stats.cacheBytes / 1048576.0);
+                    static_cast<double>(stats.cacheBytes) / 1048576.0);
                 first = false;
             }
         }
