@@ -71,14 +71,15 @@ Runner addStatsCommand(CLI::App& cmd) {
         std::printf("  value range %g .. %g (step %g)\n", v.decode(0), v.decode(255), v.step);
         std::printf("  max |gradient| %g (step %g), max |mean curvature| %g (step %g)\n",
                     g.decode(255), g.step, k.decode(255), k.step);
+        const double hierarchyBytes = static_cast<double>(h.memoryBytes());
         std::printf("  memory %.2f MiB (%.1f%% of the volume's %.2f MiB)\n",
-                    h.memoryBytes() / 1048576.0, 100.0 * h.memoryBytes() / volumeBytes,
+                    hierarchyBytes / 1048576.0, 100.0 * hierarchyBytes / volumeBytes,
                     volumeBytes / 1048576.0);
         std::printf("  level  cells/region  regions     memory\n");
         for (int l = 1; l <= h.levelCount(); ++l) {
             std::printf("  %5d  %12d  %9llu  %7.2f MiB\n", l, 1 << l,
                         (unsigned long long)h.level(l).activeVoxelCount(),
-                        h.level(l).tree().memUsage() / 1048576.0);
+                        static_cast<double>(h.level(l).tree().memUsage()) / 1048576.0);
         }
     };
 }

@@ -313,7 +313,7 @@ void Renderer::setVolume(const Volume& volume, double iso, std::size_t maxTexels
     setIso(iso);
     char buf[160];
     std::snprintf(buf, sizeof(buf), "brick %dx%dx%d (factor %d), %.1f MiB", nx, ny, nz, f,
-                  texels16.size() * 2.0 / 1048576.0);
+                  static_cast<double>(texels16.size()) * 2.0 / 1048576.0);
     mBrickInfo = buf;
 }
 
@@ -424,7 +424,8 @@ void Renderer::render(const Camera& camera, const RenderSettings& s, int width, 
         const glm::mat4 vp = toFloat(viewProj);
         glUniformMatrix4fv(glGetUniformLocation(m.strokeProgram, "viewProj"), 1, GL_FALSE,
                            glm::value_ptr(vp));
-        glUniform2f(glGetUniformLocation(m.strokeProgram, "viewport"), 0.5f * width, 0.5f * height);
+        glUniform2f(glGetUniformLocation(m.strokeProgram, "viewport"),
+                    0.5f * static_cast<float>(width), 0.5f * static_cast<float>(height));
         glUniform1f(glGetUniformLocation(m.strokeProgram, "width"), s.strokeWidth);
         glUniform1f(glGetUniformLocation(m.strokeProgram, "taper"), s.taper);
         glUniform3f(glGetUniformLocation(m.strokeProgram, "eye"), float(eye.x), float(eye.y),
