@@ -713,7 +713,7 @@ TEST(CurvatureSampled, AnisotropicSphere) {
         const double truth = 1.0 / (p.position - sphere.center).length();
         for (double k : {p.curvature.k1, p.curvature.k2}) {
             const double e = std::abs(k - truth) / truth;
-            meanErr += e / (2.0 * r.size());
+            meanErr += e / (2.0 * static_cast<double>(r.size()));
             maxErr = std::max(maxErr, e);
         }
         EXPECT_FALSE(p.curvature.flags & (kNoGradient | kNonFinite));

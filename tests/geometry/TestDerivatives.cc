@@ -420,7 +420,6 @@ TEST(Derivatives, BulkReproducesQuadratics) {
                     double expected = f.value(w);
                     if (k.type == KernelType::BSpline) expected += offsetB;
                     if (k.type == KernelType::Gaussian) {
-                        const int r = k.voxelRadius();
                         expected += 0.5 * valueSecondMoment(k, 0.0, 2 * r + 1, -r) *
                                     trace(J.transpose() * f.A * J);
                     }

@@ -53,7 +53,7 @@ TEST(TestSeeding, SeedsSitJustOutsideTheSurface) {
         EXPECT_LT((seed.position - (seed.cell.asVec3d() + Vec3d(0.5))).length(), 2.0);
         meanPhi += exact.value;
     }
-    EXPECT_GT(meanPhi / seeds.size(), 0.0);
+    EXPECT_GT(meanPhi / static_cast<double>(seeds.size()), 0.0);
 }
 
 TEST(TestSeeding, DensityVolumesSeedOnTheLowSide) {
@@ -91,7 +91,7 @@ TEST(TestSeeding, SameSeedsForAnyThreadCount) {
     SeedOptions other;
     other.userSeed = 7;
     const auto three = placeSeeds(s.volume, s.hierarchy, 0.0, k, other);
-    EXPECT_NEAR(double(three.size()), double(one.size()), 0.1 * one.size());
+    EXPECT_NEAR(double(three.size()), double(one.size()), 0.1 * static_cast<double>(one.size()));
     size_t same = 0;
     for (size_t i = 0; i < std::min(one.size(), three.size()); ++i)
         same += one[i].cell == three[i].cell;

@@ -141,7 +141,7 @@ TEST(TestHardCases, ValueScaleDoesNotChangeTheStrokes) {
         std::size_t same = 0;
         for (std::size_t i = 0; i < n; ++i)
             same += (set.positions[i] - reference.positions[i]).length() < 1e-3;
-        EXPECT_GT(double(same) / n, 0.9) << scale;
+        EXPECT_GT(double(same) / static_cast<double>(n), 0.9) << scale;
     }
 }
 
@@ -163,8 +163,8 @@ std::pair<double, double> torusErrors(const Shape& t, const StrokeSet& set) {
             ++segments;
         }
     }
-    return {distance / std::max<std::size_t>(1, points),
-            angle / std::max<std::size_t>(1, segments)};
+    return {distance / static_cast<double>(std::max<std::size_t>(1, points)),
+            angle / static_cast<double>(std::max<std::size_t>(1, segments))};
 }
 
 TEST(TestHardCases, FarFromTheOriginMatchesTheOrigin) {
@@ -204,7 +204,7 @@ TEST(TestHardCases, AnisotropicVoxelsKeepWorldSpaceDirections) {
             ++n;
         }
     }
-    EXPECT_LT(angle / n, 1.0) << "hatches leave the meridians";
+    EXPECT_LT(angle / static_cast<double>(n), 1.0) << "hatches leave the meridians";
 }
 
 TEST(TestHardCases, NonFiniteVoxelsInsideTheVolume) {

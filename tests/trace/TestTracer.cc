@@ -84,11 +84,11 @@ TEST(TestTracer, TorusHatchesFollowMeridiansOnTheFrontSide) {
             }
         }
     }
-    EXPECT_LT(distance / points, 0.05);
+    EXPECT_LT(distance / static_cast<double>(points), 0.05);
     ASSERT_GT(hatchSegments, 0u);
     ASSERT_GT(crossSegments, 0u);
-    EXPECT_LT(hatchAngle / hatchSegments, 1.0);
-    EXPECT_LT(crossAngle / crossSegments, 1.0);
+    EXPECT_LT(hatchAngle / static_cast<double>(hatchSegments), 1.0);
+    EXPECT_LT(crossAngle / static_cast<double>(crossSegments), 1.0);
 }
 
 TEST(TestTracer, StrokesAroundTheTubeCloseWithoutDrift) {
@@ -137,7 +137,7 @@ TEST(TestTracer, CylinderStrokesFollowItsCircles) {
         }
     }
     EXPECT_LT(worst, 2.0);
-    EXPECT_NEAR(radius / n, 20.0, 0.05);
+    EXPECT_NEAR(radius / static_cast<double>(n), 20.0, 0.05);
 }
 
 TEST(TestTracer, SpheresAndPlanesGiveNoStrokes) {
@@ -255,6 +255,6 @@ TEST(TestTracer, EightBitTorusStaysOnItsSurface) {
             ++segments;
         }
     }
-    EXPECT_LT(distance / n, 0.25);
-    EXPECT_LT(angle / segments, 3.0);
+    EXPECT_LT(distance / static_cast<double>(n), 0.25);
+    EXPECT_LT(angle / static_cast<double>(segments), 3.0);
 }
