@@ -281,8 +281,8 @@ std::vector<std::size_t> simplifyPath(const std::vector<openvdb::Vec2d>& page,
         }
         if (worst > tolerance) {
             keep[at] = 1;
-            stack.push_back({a, at});
-            stack.push_back({at, b});
+            stack.emplace_back(a, at);
+            stack.emplace_back(at, b);
         }
     }
     std::vector<std::size_t> out;

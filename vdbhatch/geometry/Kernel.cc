@@ -259,8 +259,9 @@ void kernelWeightsAt(const KernelSpec& spec, double t, double* w0, double* w1, d
         return;
     }
     const int n = spec.taps();
+    const int first = n / 2 - 1;  // u[0] - t; n is halved in integers on purpose
     double u[64];
-    for (int j = 0; j < n; ++j) u[j] = t + (n / 2 - 1 - j);
+    for (int j = 0; j < n; ++j) u[j] = t + (first - j);
     kernelWeights(spec, u, n, w0, w1, w2);
 }
 

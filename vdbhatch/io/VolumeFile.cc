@@ -53,7 +53,7 @@ openvdb::FloatGrid::Ptr convertToFloat(const GridT& grid) {
     return out;
 }
 
-openvdb::FloatGrid::Ptr asFloatGrid(openvdb::GridBase::Ptr base, const std::string& path) {
+openvdb::FloatGrid::Ptr asFloatGrid(const openvdb::GridBase::Ptr& base, const std::string& path) {
     if (auto g = openvdb::gridPtrCast<openvdb::FloatGrid>(base)) return g;
     if (auto g = openvdb::gridPtrCast<openvdb::DoubleGrid>(base)) return convertToFloat(*g);
     if (auto g = openvdb::gridPtrCast<openvdb::Int32Grid>(base)) return convertToFloat(*g);
@@ -279,7 +279,8 @@ std::vector<GridInfo> listGrids(const std::string& path) {
     return out;
 }
 
-void writeVdb(const std::string& path, openvdb::FloatGrid::Ptr grid, const std::string& input) {
+void writeVdb(const std::string& path, const openvdb::FloatGrid::Ptr& grid,
+              const std::string& input) {
     initialize();
     TemporaryPath temp(path, input);
     try {

@@ -68,7 +68,8 @@ DenseVolume denseFromGrid(const openvdb::FloatGrid& grid);
 
 /// Writes @a grid to a .vdb file atomically (temporary name, then rename). Refuses to
 /// overwrite @a input.
-void writeVdb(const std::string& path, openvdb::FloatGrid::Ptr grid, const std::string& input = {});
+void writeVdb(const std::string& path, const openvdb::FloatGrid::Ptr& grid,
+              const std::string& input = {});
 
 /// Initializes OpenVDB once; every entry point that reads or writes grids calls it.
 void initialize();

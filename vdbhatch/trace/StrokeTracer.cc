@@ -303,7 +303,7 @@ private:
             const double step = (q - p).length();
             side.length += step;
             side.positions.push_back(q);
-            side.normals.push_back(Vec3f(s5.normal));
+            side.normals.emplace_back(s5.normal);
             ++stats.steps;
             // Back at the seed after going round (a meridian of a torus, a cylinder's circle).
             if (forward && side.length > 4.0 * step && (q - origin).length() < step) {
