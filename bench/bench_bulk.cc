@@ -4,6 +4,7 @@
 #include <tbb/global_control.h>
 #include <vdbhatch/geometry/BulkCurvature.h>
 #include <vdbhatch/io/VolumeFile.h>
+#include <vdbhatch/util/Json.h>
 
 #include <algorithm>
 #include <atomic>
@@ -73,8 +74,7 @@ int main(int argc, char** argv) {
     } catch (const std::exception& e) {
         std::fprintf(stderr, "bench_bulk: skipping foot: %s\n", e.what());
     }
-    std::printf("{\"bulk\": [\n");
-    bool first = true;
+    Json rows = Json::array();
     for (auto& [name, v] : volumes) {
         for (const char* kn : {"central", "bspline", "bspline-qi", "gauss:1", "gauss:1.5"}) {
             const KernelSpec k = KernelSpec::parse(kn);
@@ -84,15 +84,17 @@ int main(int argc, char** argv) {
                 tbb::global_control limit(tbb::global_control::max_allowed_parallelism, 1);
                 one = medianSeconds(v, k, std::max(1, repeats / 2));
             }
-            std::printf(
-                "%s  {\"volume\": \"%s\", \"active_voxels\": %llu, \"kernel\": \"%s\", "
-                "\"seconds_all\": %.4f, \"seconds_1thread\": %.4f}",
-                first ? "" : ",\n", name.c_str(), (unsigned long long)v.grid->activeVoxelCount(),
-                kn, all, one);
-            first = false;
-            std::fflush(stdout);
+            Json row;
+            row["volume"] = name;
+            row["active_voxels"] = v.grid->activeVoxelCount();
+            row["kernel"] = kn;
+            row["seconds_all"] = jsonNumber(all);
+            row["seconds_1thread"] = jsonNumber(one);
+            rows.push_back(row);
         }
     }
-    std::printf("\n]}\n");
+    Json doc;
+    doc["bulk"] = rows;
+    std::printf("%s\n", doc.dump(1).c_str());
     return 0;
 }

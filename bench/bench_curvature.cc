@@ -9,6 +9,7 @@
 #include <vdbhatch/geometry/Shapes.h>
 #include <vdbhatch/io/Nrrd.h>
 #include <vdbhatch/io/VolumeFile.h>
+#include <vdbhatch/util/Json.h>
 
 #include <algorithm>
 #include <chrono>
@@ -134,8 +135,7 @@ double probeRate(const Volume& volume, const KernelSpec& kernel, const std::vect
 
 /// OpenVDB's CurvatureStencil at voxel centres within half a voxel of the surface, against
 /// the exact principal curvature magnitudes there; ours (bulk, same voxels) beside it.
-void voxelCentreComparison(const Shape& shape, const Volume& volume, const KernelSpec& ours,
-                           FILE* json) {
+Json voxelCentreComparison(const Shape& shape, const Volume& volume, const KernelSpec& ours) {
     openvdb::math::CurvatureStencil<openvdb::FloatGrid> stencil(*volume.grid);
     CurvatureOptions exact;
     exact.flatCurvature = 1e-9;
@@ -162,10 +162,12 @@ void voxelCentreComparison(const Shape& shape, const Volume& volume, const Kerne
         ourErr += std::abs(std::abs(o.k1) - ta) / ta;
         ++n;
     }
-    std::fprintf(json,
-                 "{\"voxels\": %d, \"openvdb_k1_rel\": %.6g, \"ours_k1_rel\": %.6g, "
-                 "\"ours_kernel\": \"%s\"}",
-                 n, vdbErr / std::max(n, 1), ourErr / std::max(n, 1), ours.name().c_str());
+    Json j;
+    j["voxels"] = n;
+    j["openvdb_k1_rel"] = jsonNumber(vdbErr / std::max(n, 1));
+    j["ours_k1_rel"] = jsonNumber(ourErr / std::max(n, 1));
+    j["ours_kernel"] = ours.name();
+    return j;
 }
 
 }  // namespace
@@ -211,7 +213,7 @@ int main(int argc, char** argv) {
     if (!only.empty()) kernels.assign(1, only.substr(only.find(':') + 1));
     FILE* json = jsonPath.empty() ? stdout : std::fopen(jsonPath.c_str(), "w");
     if (!json) return 1;
-    std::fprintf(json, "{\"scenes\": [\n");
+    Json sceneRows = Json::array();
     for (size_t si = 0; si < scenes.size(); ++si) {
         const Scene& sc = scenes[si];
         Shape shape = Shape::parse(sc.shape);
@@ -243,10 +245,12 @@ int main(int argc, char** argv) {
                     << (t.directional ? 1 : 0) << "\n";
             }
         }
-        std::fprintf(json,
-                     "{\"shape\": \"%s\", \"form\": \"%s\", \"volume\": \"%s.nrrd\", "
-                     "\"points\": \"%s.pts\", \"truth\": \"%s.truth.csv\", \"kernels\": [\n",
-                     sc.shape.c_str(), sc.form.c_str(), base.c_str(), base.c_str(), base.c_str());
+        Json row;
+        row["shape"] = sc.shape;
+        row["form"] = sc.form;
+        row["volume"] = base + ".nrrd";
+        row["points"] = base + ".pts";
+        row["truth"] = base + ".truth.csv";
         const bool timed = sc.shape == "torus" && sc.form != "float-band3";
         std::vector<Vec3d> ratePts;
         if (timed) {
@@ -259,26 +263,30 @@ int main(int argc, char** argv) {
             ratePts.resize(ratePoints);
             for (const Vec3d& p : ratePts) out << p[0] << " " << p[1] << " " << p[2] << "\n";
         }
-        for (size_t ki = 0; ki < kernels.size(); ++ki) {
-            const KernelSpec kernel = KernelSpec::parse(kernels[ki]);
+        Json kernelRows = Json::array();
+        for (const std::string& name : kernels) {
+            const KernelSpec kernel = KernelSpec::parse(name);
             const Errors e = compare(truth, probePoints(volume, kernel, points));
-            std::fprintf(json,
-                         "  {\"kernel\": \"%s\", \"e1_mean_deg\": %.6g, \"e1_p95_deg\": %.6g, "
-                         "\"k1_rel\": %.6g, \"k2_abs\": %.6g, \"directional\": %d",
-                         kernel.name().c_str(), e.e1Mean, e.e1P95, e.k1Rel, e.k2Abs, e.directional);
+            Json k;
+            k["kernel"] = kernel.name();
+            k["e1_mean_deg"] = jsonNumber(e.e1Mean);
+            k["e1_p95_deg"] = jsonNumber(e.e1P95);
+            k["k1_rel"] = jsonNumber(e.k1Rel);
+            k["k2_abs"] = jsonNumber(e.k2Abs);
+            k["directional"] = e.directional;
             if (timed) {
-                std::fprintf(json, ", \"rate_1thread\": %.6g, \"rate_all\": %.6g",
-                             probeRate(volume, kernel, ratePts, 1, 5),
-                             probeRate(volume, kernel, ratePts, 2, 5));
+                k["rate_1thread"] = jsonNumber(probeRate(volume, kernel, ratePts, 1, 5));
+                k["rate_all"] = jsonNumber(probeRate(volume, kernel, ratePts, 2, 5));
             }
-            std::fprintf(json, "}%s\n", ki + 1 < kernels.size() ? "," : "");
+            kernelRows.push_back(k);
         }
-        std::fprintf(json, "], \"voxel_centres\": ");
-        voxelCentreComparison(shape, volume, KernelSpec::parse("bspline"), json);
-        std::fprintf(json, "}%s\n", si + 1 < scenes.size() ? "," : "");
-        std::fflush(json);
+        row["kernels"] = kernelRows;
+        row["voxel_centres"] = voxelCentreComparison(shape, volume, KernelSpec::parse("bspline"));
+        sceneRows.push_back(row);
     }
-    std::fprintf(json, "]}\n");
+    Json doc;
+    doc["scenes"] = sceneRows;
+    std::fprintf(json, "%s\n", doc.dump(1).c_str());
     if (json != stdout) std::fclose(json);
     return 0;
 }

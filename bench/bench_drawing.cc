@@ -13,6 +13,7 @@
 #include <vdbhatch/geometry/Shapes.h>
 #include <vdbhatch/io/VolumeFile.h>
 #include <vdbhatch/trace/Hatching.h>
+#include <vdbhatch/util/Json.h>
 #include <vdbhatch/util/Stopwatch.h>
 
 #include <algorithm>
@@ -75,7 +76,7 @@ std::vector<char> classify(const openvdb::FloatGrid& surface, const RegionRanges
     return hidden;
 }
 
-void marchTable(const std::string& path, int repeat) {
+Json marchTable(const std::string& path, int repeat) {
     initialize();
     const Volume volume = loadVolume(path);
     KernelSpec kernel;
@@ -105,15 +106,10 @@ void marchTable(const std::string& path, int repeat) {
     }
     double refSeconds = 0.0;
     std::size_t rays = 0;
-    const std::vector<char> ref = classify(*surface, ranges, s, eye, 0.0625, 1, refSeconds, rays);
-    std::printf(
-        "\"engine\": {\"strokes\": %zu, \"points\": %zu, \"rays\": %zu, \"reconstruct_seconds\": "
-        "%.4f, "
-        "\"range_seconds\": %.4f, \"stored_regions\": %zu, \"facing\": %zu, \"inside_raw\": %zu, "
-        "\"inside_reconstructed\": %zu, \"reference_step\": 0.0625, \"march\": [",
-        s.strokes.size(), s.positions.size(), rays, reconstruct, rangeSeconds,
-        ranges.storedRegions(), facing, insideRaw, insideSurface);
-    bool first = true;
+    const double referenceStep = 0.0625;
+    const std::vector<char> ref =
+        classify(*surface, ranges, s, eye, referenceStep, 1, refSeconds, rays);
+    Json march = Json::array();
     for (double step : {0.25, 0.5, 1.0, 2.0}) {
         double seconds = 0.0;
         const std::vector<char> h = classify(*surface, ranges, s, eye, step, repeat, seconds, rays);
@@ -122,25 +118,38 @@ void marchTable(const std::string& path, int repeat) {
             differ += h[i] != ref[i];
             hiddenCount += h[i];
         }
-        std::printf(
-            "%s{\"step\": %g, \"seconds\": %.5f, \"rays_per_second\": %.0f, \"hidden\": %zu, "
-            "\"disagree\": %zu, \"disagree_fraction\": %.6f}",
-            first ? "" : ", ", step, seconds, double(rays) / seconds, hiddenCount, differ,
-            double(differ) / double(rays));
-        first = false;
+        Json row;
+        row["step"] = jsonNumber(step);
+        row["seconds"] = jsonNumber(seconds);
+        row["rays_per_second"] = jsonNumber(double(rays) / seconds);
+        row["hidden"] = hiddenCount;
+        row["disagree"] = differ;
+        row["disagree_fraction"] = jsonNumber(double(differ) / double(rays));
+        march.push_back(row);
     }
-    std::printf("]}");
+    Json j;
+    j["strokes"] = s.strokes.size();
+    j["points"] = s.positions.size();
+    j["rays"] = rays;
+    j["reconstruct_seconds"] = jsonNumber(reconstruct);
+    j["range_seconds"] = jsonNumber(rangeSeconds);
+    j["stored_regions"] = ranges.storedRegions();
+    j["facing"] = facing;
+    j["inside_raw"] = insideRaw;
+    j["inside_reconstructed"] = insideSurface;
+    j["reference_step"] = jsonNumber(referenceStep);
+    j["march"] = march;
+    return j;
 }
 
-void torusAccuracy() {
+Json torusAccuracy() {
     Shape shape = Shape::parse("torus");
     ShapeGridOptions g;
     g.halfWidth = 5.0;
     const Volume volume{makeLevelSet(shape, g), "torus", Polarity::LevelSet};
     KernelSpec kernel;
     const StrokeSet s = hatch(volume, 0.0, kernel);
-    std::printf("\"torus\": [");
-    bool first = true;
+    Json rows = Json::array();
     for (double elevation : {15.0, 35.0, 60.0}) {
         const Camera camera = orbitCamera(*volume.grid, 30.0, elevation, 1.0);
         const Vec3d eye = eyeOf(camera);
@@ -186,16 +195,20 @@ void torusAccuracy() {
             ++clear;
             missed += !seen.count({x[0], x[1], x[2]});
         }
-        std::printf(
-            "%s{\"elevation\": %g, \"stroke_points\": %zu, \"drawn\": %zu, \"drawn_behind\": %zu, "
-            "\"drawn_facing_away\": %zu, \"clear\": %zu, \"missed\": %zu, \"silhouette_points\": "
-            "%zu, "
-            "\"worst_contour_nv\": %.4f, \"seconds\": %.4f}",
-            first ? "" : ", ", elevation, s.positions.size(), drawn, behind, away, clear, missed,
-            silhouettePoints, worstContour, seconds);
-        first = false;
+        Json row;
+        row["elevation"] = jsonNumber(elevation);
+        row["stroke_points"] = s.positions.size();
+        row["drawn"] = drawn;
+        row["drawn_behind"] = behind;
+        row["drawn_facing_away"] = away;
+        row["clear"] = clear;
+        row["missed"] = missed;
+        row["silhouette_points"] = silhouettePoints;
+        row["worst_contour_nv"] = jsonNumber(worstContour);
+        row["seconds"] = jsonNumber(seconds);
+        rows.push_back(row);
     }
-    std::printf("]");
+    return rows;
 }
 
 }  // namespace
@@ -204,12 +217,9 @@ int main(int argc, char** argv) {
     const bench::BenchArgs args = bench::parseBenchArgs(argc, argv);
     const std::string& engine = args.engine;
     const int repeat = args.repeat;
-    std::printf("{");
-    torusAccuracy();
-    if (!engine.empty()) {
-        std::printf(", ");
-        marchTable(engine, repeat);
-    }
-    std::printf("}\n");
+    Json doc;
+    doc["torus"] = torusAccuracy();
+    if (!engine.empty()) doc["engine"] = marchTable(engine, repeat);
+    std::printf("%s\n", doc.dump(1).c_str());
     return 0;
 }

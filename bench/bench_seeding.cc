@@ -3,6 +3,7 @@
 // to show that the cost follows the iso-surface's area and not the volume. Prints JSON.
 #include <vdbhatch/hierarchy/SeedPlacer.h>
 #include <vdbhatch/io/VolumeFile.h>
+#include <vdbhatch/util/Json.h>
 
 #include <algorithm>
 #include <chrono>
@@ -49,22 +50,26 @@ Volume sphereVolume(int n, double radius) {
     return v;
 }
 
-void report(const char* name, int n, double radius, const Volume& v, double iso, int repeats,
-            bool last) {
+/// One row of the table: the case, its volume and the median seeding time.
+Json report(const char* name, int n, double radius, const Volume& v, double iso, int repeats) {
     const auto dims = v.grid->evalActiveVoxelBoundingBox().dim();
     const StatisticsHierarchy h =
         StatisticsHierarchy::build(v, KernelSpec{KernelType::BSpline, 1.0});
     std::size_t seeds = 0;
     SeedStats stats;
     const double s = medianSeedSeconds(v, h, iso, repeats, seeds, stats);
-    std::printf(
-        "  {\"case\": \"%s\", \"n\": %d, \"dims\": \"%dx%dx%d\", \"radius\": %.1f, "
-        "\"active_voxels\": %llu, "
-        "\"seconds\": %.5f, \"seeds\": %zu, \"cells_on_surface\": %zu, "
-        "\"regions_visited\": %zu}%s\n",
-        name, n, dims[0], dims[1], dims[2], radius, (unsigned long long)v.grid->activeVoxelCount(),
-        s, seeds, stats.cellsWithSurface, stats.regionsVisited, last ? "" : ",");
-    std::fflush(stdout);
+    Json row;
+    row["case"] = name;
+    row["n"] = n;
+    row["dims"] =
+        std::to_string(dims[0]) + "x" + std::to_string(dims[1]) + "x" + std::to_string(dims[2]);
+    row["radius"] = jsonNumber(radius);
+    row["active_voxels"] = v.grid->activeVoxelCount();
+    row["seconds"] = jsonNumber(s);
+    row["seeds"] = seeds;
+    row["cells_on_surface"] = stats.cellsWithSurface;
+    row["regions_visited"] = stats.regionsVisited;
+    return row;
 }
 
 }  // namespace
@@ -77,20 +82,21 @@ int main(int argc, char** argv) {
         if (std::string(argv[i]) == "--repeat") repeats = std::atoi(argv[i + 1]);
     }
     initialize();
-    std::printf("{\"seeding\": [\n");
+    Json rows = Json::array();
     try {
-        report("engine.nrrd, iso 90", 256, 0, loadVolume(engine), 90.0, repeats, false);
+        rows.push_back(report("engine.nrrd, iso 90", 256, 0, loadVolume(engine), 90.0, repeats));
     } catch (const std::exception& e) {
         std::fprintf(stderr, "bench_seeding: skipping engine: %s\n", e.what());
     }
     const std::vector<int> sizes = {64, 128, 256, 512};
     for (int n : sizes)
-        report("fixed sphere r = 24", n, 24.0, sphereVolume(n, 24.0), 128.0, repeats, false);
-    for (size_t i = 0; i < sizes.size(); ++i) {
-        const int n = sizes[i];
-        report("sphere r = n / 3", n, n / 3.0, sphereVolume(n, n / 3.0), 128.0, repeats,
-               i + 1 == sizes.size());
-    }
-    std::printf("]}\n");
+        rows.push_back(
+            report("fixed sphere r = 24", n, 24.0, sphereVolume(n, 24.0), 128.0, repeats));
+    for (int n : sizes)
+        rows.push_back(
+            report("sphere r = n / 3", n, n / 3.0, sphereVolume(n, n / 3.0), 128.0, repeats));
+    Json doc;
+    doc["seeding"] = rows;
+    std::printf("%s\n", doc.dump(1).c_str());
     return 0;
 }

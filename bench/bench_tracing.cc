@@ -11,6 +11,7 @@
 #include <vdbhatch/io/VolumeFile.h>
 #include <vdbhatch/trace/Hatching.h>
 #include <vdbhatch/trace/StrokeFile.h>
+#include <vdbhatch/util/Json.h>
 
 #include <algorithm>
 #include <chrono>
@@ -123,13 +124,35 @@ double timeTrace(const Volume& v, const std::vector<Seed>& seeds, double iso, co
     return median(t);
 }
 
-void printAccuracy(const Accuracy& a) {
-    std::printf(
-        "\"strokes\": %zu, \"cross\": %zu, \"points\": %zu, \"segments_per_stroke\": %.3f, "
-        "\"distance\": %.5f, \"outside\": %.5f, \"hatch_angle\": %.4f, \"cross_angle\": %.4f, "
-        "\"plane_deviation\": %.5f, \"worst_dip\": %.5f",
-        a.strokes, a.crosses, a.points, a.segmentsPerStroke, a.distance, a.outside, a.hatchAngle,
-        a.crossAngle, a.planeDeviation, a.worstDip);
+/// The accuracy scores as keys of @a row, after the keys it has.
+void addAccuracy(Json& row, const Accuracy& a) {
+    row["strokes"] = a.strokes;
+    row["cross"] = a.crosses;
+    row["points"] = a.points;
+    row["segments_per_stroke"] = jsonNumber(a.segmentsPerStroke);
+    row["distance"] = jsonNumber(a.distance);
+    row["outside"] = jsonNumber(a.outside);
+    row["hatch_angle"] = jsonNumber(a.hatchAngle);
+    row["cross_angle"] = jsonNumber(a.crossAngle);
+    row["plane_deviation"] = jsonNumber(a.planeDeviation);
+    row["worst_dip"] = jsonNumber(a.worstDip);
+}
+
+/// A row of the speed table.
+Json speedRow(const std::string& scene, const KernelSpec& kernel, FieldMode mode, int threads,
+              std::size_t seeds, const StrokeSet& set, double seconds, const TraceStats& stats) {
+    Json row;
+    row["scene"] = scene;
+    row["kernel"] = kernel.name();
+    row["field"] = mode == FieldMode::Exact ? "exact" : "cached";
+    row["threads"] = threads;
+    row["seeds"] = seeds;
+    row["strokes"] = set.strokes.size();
+    row["points"] = set.positions.size();
+    row["seconds"] = jsonNumber(seconds);
+    row["samples"] = stats.fieldSamples;
+    row["cache_mib"] = jsonNumber(static_cast<double>(stats.cacheBytes) / 1048576.0);
+    return row;
 }
 
 }  // namespace
@@ -139,7 +162,7 @@ int main(int argc, char** argv) {
     const std::string& engine = args.engine;
     const int repeat = args.repeat;
     openvdb::initialize();
-    std::printf("{\n");
+    Json doc;
 
     // Accuracy and the tolerance table: the float torus of the issue and its 8-bit twin (where
     // noise wakes the error control up), default seeds, scored against the exact torus.
@@ -154,11 +177,11 @@ int main(int argc, char** argv) {
     const std::vector<Seed> seeds8 =
         placeSeeds(torus8.volume, torus8.hierarchy, 127.5, KernelSpec{KernelType::BSpline, 1.0},
                    SeedOptions{});
-    std::printf("\"torus_seeds\": %zu,\n\"tolerance\": [\n", seeds.size());
+    doc["torus_seeds"] = seeds.size();
     // Each tolerance with the default step bounds (chord tolerance 0.02 voxel, steps up to 2
     // voxels), and with the RK4(3) error control alone (no chord bound, steps up to 8).
     const double tolerances[] = {0.0025, 0.005, 0.01, 0.02, 0.05, 0.1};
-    bool firstRow = true;
+    Json tolerance = Json::array();
     for (const Scene* sc : {&torus, static_cast<const Scene*>(&torus8)}) {
         const bool eight = sc == &torus8;
         for (double tol : tolerances) {
@@ -176,23 +199,22 @@ int main(int argc, char** argv) {
                     const double s =
                         timeTrace(sc->volume, eight ? seeds8 : seeds, eight ? 127.5 : 0.0,
                                   sc->kernel, o, repeat, set, stats);
-                    std::printf(
-                        "%s  {\"scene\": \"%s\", \"kernel\": \"%s\", \"tolerance\": %g, "
-                        "\"control\": \"%s\", \"field\": \"%s\", "
-                        "\"seconds\": %.5f, \"rejected\": %zu, \"steps\": %zu, ",
-                        firstRow ? "" : ",\n", eight ? "torus 8-bit" : "torus float level set",
-                        sc->kernel.name().c_str(), tol, rkOnly ? "rk" : "default",
-                        mode == FieldMode::Exact ? "exact" : "cached", s, stats.rejected,
-                        stats.steps);
-                    printAccuracy(measure(sc->shape, set));
-                    std::printf("}");
-                    firstRow = false;
+                    Json row;
+                    row["scene"] = eight ? "torus 8-bit" : "torus float level set";
+                    row["kernel"] = sc->kernel.name();
+                    row["tolerance"] = jsonNumber(tol);
+                    row["control"] = rkOnly ? "rk" : "default";
+                    row["field"] = mode == FieldMode::Exact ? "exact" : "cached";
+                    row["seconds"] = jsonNumber(s);
+                    row["rejected"] = stats.rejected;
+                    row["steps"] = stats.steps;
+                    addAccuracy(row, measure(sc->shape, set));
+                    tolerance.push_back(row);
                 }
             }
         }
     }
-    std::printf("\n");
-    std::printf("],\n");
+    doc["tolerance"] = tolerance;
 
     // Closed loops: no turn limit and room to go round; drift is the distance from the
     // seed's meridian plane and the error of the loop's length against 2 pi r.
@@ -225,14 +247,18 @@ int main(int argc, char** argv) {
             lengthError /= static_cast<double>(closed);
             gap /= static_cast<double>(closed);
         }
-        std::printf(
-            "\"loops\": {\"strokes\": %zu, \"closed\": %zu, \"mean_worst_plane\": %.5f, "
-            "\"worst_plane\": %.5f, \"length_error\": %.5f, \"closing_step\": %.4f},\n",
-            set.strokes.size(), closed, meanPlane, worstPlane, lengthError, gap);
+        Json loops;
+        loops["strokes"] = set.strokes.size();
+        loops["closed"] = closed;
+        loops["mean_worst_plane"] = jsonNumber(meanPlane);
+        loops["worst_plane"] = jsonNumber(worstPlane);
+        loops["length_error"] = jsonNumber(lengthError);
+        loops["closing_step"] = jsonNumber(gap);
+        doc["loops"] = loops;
     }
 
     // Speed: a torus twice the size with a seed in every surface cell (50K+ strokes).
-    std::printf("\"speed\": [\n");
+    Json speed = Json::array();
     {
         const Scene big = torusScene(60.0, 24.0);
         SeedOptions dense;
@@ -252,14 +278,8 @@ int main(int argc, char** argv) {
                 TraceStats stats;
                 const double s =
                     timeTrace(big.volume, many, 0.0, big.kernel, o, repeat, set, stats);
-                std::printf(
-                    "  {\"scene\": \"torus R60 r24 float, a seed per surface cell\", \"kernel\": "
-                    "\"%s\", "
-                    "\"field\": \"%s\", \"threads\": %d, \"seeds\": %zu, \"strokes\": %zu, "
-                    "\"points\": %zu, \"seconds\": %.5f, \"samples\": %zu, \"cache_mib\": %.1f},\n",
-                    big.kernel.name().c_str(), mode == FieldMode::Exact ? "exact" : "cached",
-                    threads, many.size(), set.strokes.size(), set.positions.size(), s,
-                    stats.fieldSamples, static_cast<double>(stats.cacheBytes) / 1048576.0);
+                speed.push_back(speedRow("torus R60 r24 float, a seed per surface cell", big.kernel,
+                                         mode, threads, many.size(), set, s, stats));
             }
         }
     }
@@ -269,7 +289,6 @@ int main(int argc, char** argv) {
         const std::vector<Seed> s =
             placeSeeds(v, h, 90.0, KernelSpec{KernelType::BSpline, 1.0}, SeedOptions{});
         const KernelSpec k = defaultKernel(v);
-        bool first = true;
         for (FieldMode mode : {FieldMode::Cached, FieldMode::Exact}) {
             for (int threads : {0, 1}) {
                 std::unique_ptr<tbb::global_control> limit;
@@ -281,21 +300,12 @@ int main(int argc, char** argv) {
                 StrokeSet set;
                 TraceStats stats;
                 const double sec = timeTrace(v, s, 90.0, k, o, repeat, set, stats);
-                std::printf(
-                    "%s  {\"scene\": \"engine.nrrd iso 90, default seeds\", \"kernel\": \"%s\", "
-                    "\"field\": \"%s\", \"threads\": %d, \"seeds\": %zu, \"strokes\": %zu, "
-                    "\"points\": %zu, \"seconds\": %.5f, \"samples\": %zu, \"cache_mib\": %.1f}",
-                    first ? "" : ",\n", k.name().c_str(),
-                    mode == FieldMode::Exact ? "exact" : "cached", threads, s.size(),
-                    set.strokes.size(), set.positions.size(), sec, stats.fieldSamples,
-                    static_cast<double>(stats.cacheBytes) / 1048576.0);
-                first = false;
+                speed.push_back(speedRow("engine.nrrd iso 90, default seeds", k, mode, threads,
+                                         s.size(), set, sec, stats));
             }
         }
-        std::printf("\n");
-    } else {
-        std::printf("  {}\n");
     }
-    std::printf("]\n}\n");
+    doc["speed"] = speed;
+    std::printf("%s\n", doc.dump(1).c_str());
     return 0;
 }
