@@ -174,10 +174,9 @@ const std::vector<KernelInfo>& kernelTable() {
 }
 
 const KernelInfo& kernelInfo(KernelType type) {
-    for (const KernelInfo& k : kernelTable()) {
-        if (k.type == type) return k;
-    }
-    throw Error(ErrorKind::Internal, "a kernel type without a row in the kernel table");
+    // Rows are in enumerator order, so the lookup on every sample's weights is an index
+    // (TestKernelTable checks the order).
+    return kernelTable()[static_cast<std::size_t>(type)];
 }
 
 namespace {

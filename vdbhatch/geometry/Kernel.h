@@ -61,7 +61,7 @@ struct KernelInfo {
     std::vector<double> benchmarked;
 };
 
-/// Every kernel, in the order help lists them.
+/// Every kernel, in enumerator order (the order help lists them).
 const std::vector<KernelInfo>& kernelTable();
 const KernelInfo& kernelInfo(KernelType type);
 
