@@ -187,7 +187,7 @@ int main(int argc, char** argv) {
         for (double tol : tolerances) {
             for (bool rkOnly : {false, true}) {
                 for (FieldMode mode : {FieldMode::Cached, FieldMode::Exact}) {
-                    TraceOptions o = TraceOptions::forVolume(sc->volume);
+                    TraceOptions o = TraceOptions::forVolume(sc->volume, HatchingMode::Curvature);
                     o.tolerance = tol;
                     o.field = mode;
                     if (rkOnly) {
@@ -219,7 +219,7 @@ int main(int argc, char** argv) {
     // Closed loops: no turn limit and room to go round; drift is the distance from the
     // seed's meridian plane and the error of the loop's length against 2 pi r.
     {
-        TraceOptions o = TraceOptions::forVolume(torus.volume);
+        TraceOptions o = TraceOptions::forVolume(torus.volume, HatchingMode::Curvature);
         o.maxTurnDegrees = 180.0;
         o.maxLength = 3.0 * 2.0 * M_PI * 12.0;
         o.crossHatch = false;
@@ -271,7 +271,7 @@ int main(int argc, char** argv) {
                 if (threads)
                     limit = std::make_unique<tbb::global_control>(
                         tbb::global_control::max_allowed_parallelism, threads);
-                TraceOptions o = TraceOptions::forVolume(big.volume);
+                TraceOptions o = TraceOptions::forVolume(big.volume, HatchingMode::Curvature);
                 o.field = mode;
                 o.maxSeeds = 0;
                 StrokeSet set;
@@ -295,7 +295,7 @@ int main(int argc, char** argv) {
                 if (threads)
                     limit = std::make_unique<tbb::global_control>(
                         tbb::global_control::max_allowed_parallelism, threads);
-                TraceOptions o = TraceOptions::forVolume(v);
+                TraceOptions o = TraceOptions::forVolume(v, HatchingMode::Curvature);
                 o.field = mode;
                 StrokeSet set;
                 TraceStats stats;

@@ -27,6 +27,7 @@ namespace {
 struct Lengths {
     double tolerance = NAN, minStep = NAN, maxStep = NAN, minLength = NAN, maxLength = NAN;
     double minAnisotropy = NAN;  ///< 1 / world units
+    double spacing = NAN, smoothing = NAN;
 };
 
 struct HatchCommandOptions {
@@ -37,7 +38,7 @@ struct HatchCommandOptions {
     int threads = 0;
     bool quiet = false, noCross = false;
     std::vector<double> light;
-    std::string orientation = "seed", field = "cached";
+    std::string orientation = "seed", field = "cached", hatching = "tone";
     SeedOptions seeds;
     Lengths lengths;
     TraceOptions trace;               // angles and counts; lengths come from Lengths
@@ -94,6 +95,22 @@ void checkOptions(const HatchCommandOptions& o) {
     if (o.field != "cached" && o.field != "exact") {
         throw usageError("--field must be cached or exact, not '" + o.field + "'");
     }
+    if (o.hatching != "tone" && o.hatching != "curvature") {
+        throw usageError("--hatching must be tone or curvature, not '" + o.hatching + "'");
+    }
+    if (o.hatching == "tone" && o.field == "exact") {
+        throw usageError(
+            "--field exact needs --hatching curvature (tone hatching's field is the "
+            "cached one)");
+    }
+    requirePositive(l.spacing, "--line-spacing");
+    requirePositive(l.smoothing, "--smoothing");
+    if (o.trace.tone.layers != 1 && o.trace.tone.layers != 2) {
+        throw usageError("--tone-layers must be 1 or 2");
+    }
+    if (!(o.trace.tone.gamma > 0.0 && o.trace.tone.gamma <= 10.0)) {
+        throw usageError("--tone-gamma must be in (0, 10]");
+    }
     checkOutputPath(o.output, o.volume.path);
     if (!o.report.empty()) {
         checkOutputPath(o.report, o.volume.path);
@@ -103,10 +120,23 @@ void checkOptions(const HatchCommandOptions& o) {
 
 /// TraceOptions for the loaded grid: voxel-based defaults, then what the user gave.
 TraceOptions resolveTrace(const HatchCommandOptions& o, const Volume& volume) {
-    TraceOptions t = TraceOptions::forVolume(volume);
+    const HatchingMode mode =
+        o.hatching == "curvature" ? HatchingMode::Curvature : HatchingMode::Tone;
+    TraceOptions t = TraceOptions::forVolume(volume, mode);
     auto set = [](double& field, double v) {
         if (!std::isnan(v)) field = v;
     };
+    if (!std::isnan(o.lengths.spacing)) {
+        t.tone.spacing = o.lengths.spacing;
+        // Tone strokes' lengths follow the spacing unless given themselves.
+        if (mode == HatchingMode::Tone) {
+            t.maxLength = 12.0 * t.tone.spacing;
+            t.minLength = t.tone.spacing;
+        }
+    }
+    set(t.smoothing, o.lengths.smoothing);
+    t.tone.layers = o.trace.tone.layers;
+    t.tone.gamma = o.trace.tone.gamma;
     set(t.tolerance, o.lengths.tolerance);
     set(t.minStep, o.lengths.minStep);
     set(t.maxStep, o.lengths.maxStep);
@@ -150,18 +180,30 @@ void writeReport(std::ostream& out, const HatchCommandOptions& o, const Volume& 
     j["mean_segments_per_stroke"] = segments;
     j["bytes"] = s.bytes;
     j["seeds_without_stroke"] = t.seedsWithout;
+    j["seeds_rejected"] = t.rejectedSeeds;
     j["strokes_too_short"] = t.tooShort;
     j["steps"] = t.steps;
     j["rejected_steps"] = t.rejected;
     j["field_samples"] = t.fieldSamples;
     j["cache_blocks"] = t.cacheBlocks;
     j["cache_bytes"] = t.cacheBytes;
+    if (o.hatching == "tone") {
+        const CoherenceStats& c = t.coherence;
+        j["field"] = {{"blocks", c.blocks},
+                      {"band_voxels", c.bandVoxels},
+                      {"confident_voxels", c.confidentVoxels},
+                      {"cells", c.cells},
+                      {"isophote_cells", c.isophoteCells},
+                      {"sweeps", c.iterations},
+                      {"cell_voxels", c.cellVoxels}};
+    }
     Json& stops = j["stops"] = Json::object();
     for (std::size_t i = 0; i < t.stops.size(); ++i)
         stops[stopReasonName(StopReason(i))] = t.stops[i];
     j["seconds"] = {{"load", s.loadSeconds},       {"hierarchy", r.hierarchySeconds},
-                    {"seeding", r.seedingSeconds}, {"tracing", r.tracingSeconds},
-                    {"write", s.writeSeconds},     {"total", s.totalSeconds}};
+                    {"seeding", r.seedingSeconds}, {"field", r.fieldSeconds},
+                    {"tracing", r.tracingSeconds}, {"write", s.writeSeconds},
+                    {"total", s.totalSeconds}};
     out << j.dump(2) << "\n";
 }
 
@@ -178,26 +220,49 @@ Runner addHatchCommand(CLI::App& cmd) {
     cmd.add_option("--threads", o->threads, "worker threads (default 0: all cores)")
         ->capture_default_str();
     cmd.add_flag("--quiet", o->quiet, "no progress display and no summary");
-    cmd.add_option("--density", o->seeds.density,
-                   "mean seed probability over the cells the surface passes through (more where "
-                   "it is steep and bent)")
+    cmd.add_option("--hatching", o->hatching,
+                   "tone (evenly spaced strokes along a coherent direction field, as dense as "
+                   "the shading under --light is dark; docs/TONE.md) or curvature (the paper's: "
+                   "a stroke from every seed along e1 where it is well defined)")
         ->capture_default_str();
-    cmd.add_flag("--dense", o->seeds.dense, "a seed in every cell the surface passes through");
+    o->given.push_back(cmd.add_option(
+        "--line-spacing", o->lengths.spacing,
+        "tone: distance between lines of one layer where the tone is darkest, world units "
+        "(default: 1/150 of the volume's diagonal, at least a voxel); strokes then reach 12 "
+        "and are kept from 1 spacing unless --max-length and --min-length say otherwise"));
+    o->given.push_back(cmd.add_option(
+        "--smoothing", o->lengths.smoothing,
+        "tone: the direction field's smoothing scale, world units (default: 4 voxels for "
+        "quantized or noisy data, 2 otherwise)"));
+    cmd.add_option("--tone-layers", o->trace.tone.layers,
+                   "tone: 1 (hatches alone) or 2 (cross-hatches over them in the darker half)")
+        ->capture_default_str();
+    cmd.add_option("--tone-gamma", o->trace.tone.gamma,
+                   "tone: darkness^gamma is the target tone; above 1 lightens the mid tones")
+        ->capture_default_str();
+    cmd.add_option("--density", o->seeds.density,
+                   "curvature: mean seed probability over the cells the surface passes through "
+                   "(more where it is steep and bent); tone hatching places its own candidates")
+        ->capture_default_str();
+    cmd.add_flag("--dense", o->seeds.dense,
+                 "curvature: a seed in every cell the surface passes through");
     cmd.add_option("--min-curvature", o->seeds.minMeanCurvature,
-                   "skip regions whose max |mean curvature| x voxel size is below this")
+                   "curvature: skip regions whose max |mean curvature| x voxel size is below this")
         ->capture_default_str();
     cmd.add_option("--seed", o->seeds.userSeed, "user seed of the per-cell hash")
         ->capture_default_str();
     cmd.add_option(
            "--max-strokes", o->trace.maxSeeds,
            "trace at most this many seeds, an even and stable subset (0: no limit); each seed "
-           "gives a hatch and possibly a cross-hatch")
+           "gives a hatch and possibly a cross-hatch (tone: at most 4x this many candidates)")
         ->capture_default_str();
     o->given.push_back(cmd.add_option("--max-length", o->lengths.maxLength,
-                                      "longest stroke, world units (default: 12 voxels)"));
+                                      "longest stroke, world units (default: tone 12 spacings, "
+                                      "curvature 12 voxels)"));
     o->given.push_back(
         cmd.add_option("--min-length", o->lengths.minLength,
-                       "shorter strokes are dropped, world units (default: 2 voxels)"));
+                       "shorter strokes are dropped, world units (default: tone 1 spacing, "
+                       "curvature 2 voxels)"));
     o->given.push_back(
         cmd.add_option("--tolerance", o->lengths.tolerance,
                        "RK4(3) error bound per step, world units (default: 0.01 voxel)"));
@@ -207,9 +272,10 @@ Runner addHatchCommand(CLI::App& cmd) {
                                       "largest step, world units (default: 2 voxels)"));
     o->given.push_back(
         cmd.add_option("--min-anisotropy", o->lengths.minAnisotropy,
-                       "strokes only where |k1 - k2| is at least this, 1 / world units (default: "
-                       "1 / 16 voxels for quantized or noisy data, 1 / 256 voxels otherwise); 0 "
-                       "hatches wherever the directions are defined"));
+                       "curvature: strokes only where |k1 - k2| is at least this; tone: the "
+                       "field keeps the principal directions where |k1 - k2| is over twice "
+                       "this, and fills in below it; 1 / world units (default: 1 / 16 voxels for "
+                       "quantized or noisy data, 1 / 256 voxels otherwise)"));
     cmd.add_option("--min-relative-anisotropy", o->trace.minRelativeAnisotropy,
                    "... and |k1 - k2| at least this fraction of |k1| (0 to 1)")
         ->capture_default_str();
@@ -222,7 +288,8 @@ Runner addHatchCommand(CLI::App& cmd) {
            "direction towards the light, world space (default -0.3 -0.8 0.5, as the viewer's)")
         ->expected(3);
     cmd.add_option("--cross-angle", o->trace.crossAngleDegrees,
-                   "cross-hatch seeds whose normal is more than this many degrees from the light")
+                   "curvature: cross-hatch seeds whose normal is more than this many degrees from "
+                   "the light (tone hatching cross-hatches where the tone asks for it)")
         ->capture_default_str();
     cmd.add_option("--cross-length", o->trace.crossLength,
                    "cross-hatch length (and minimum length) as a fraction of the hatch's")
@@ -233,11 +300,12 @@ Runner addHatchCommand(CLI::App& cmd) {
         ->capture_default_str();
     cmd.add_option("--field", o->field,
                    "cached (kernel at voxels of the blocks strokes visit, trilinear between) or "
-                   "exact (kernel at every sample; slower)")
+                   "exact (kernel at every sample; slower; curvature hatching only)")
         ->capture_default_str();
     return [o] {
         // NaN marks "not given" in Lengths, so a NaN the user typed must be caught here.
-        const std::vector<double*> values = {&o->lengths.maxLength, &o->lengths.minLength,
+        const std::vector<double*> values = {&o->lengths.spacing,   &o->lengths.smoothing,
+                                             &o->lengths.maxLength, &o->lengths.minLength,
                                              &o->lengths.tolerance, &o->lengths.minStep,
                                              &o->lengths.maxStep,   &o->lengths.minAnisotropy};
         for (std::size_t i = 0; i < o->given.size(); ++i) {
@@ -293,12 +361,13 @@ Runner addHatchCommand(CLI::App& cmd) {
         std::snprintf(buf, sizeof(buf),
                       "%zu strokes (%zu cross-hatches) from %zu seeds, %zu points, %.1f segments "
                       "per stroke, %zu bytes -> %s\n"
-                      "kernel %s; seconds: load %.3f, hierarchy %.3f, seeding %.3f, tracing %.3f, "
-                      "write %.3f, total %.3f\n",
+                      "kernel %s; seconds: load %.3f, hierarchy %.3f, seeding %.3f, field %.3f, "
+                      "tracing %.3f, write %.3f, total %.3f\n",
                       summary.strokes, summary.crosses, report.seeds, summary.points, segments,
                       summary.bytes, o->output.c_str(), options.kernel.name().c_str(),
                       summary.loadSeconds, report.hierarchySeconds, report.seedingSeconds,
-                      report.tracingSeconds, summary.writeSeconds, summary.totalSeconds);
+                      report.fieldSeconds, report.tracingSeconds, summary.writeSeconds,
+                      summary.totalSeconds);
         std::cerr << buf;
     };
 }

@@ -21,11 +21,14 @@ set(VDBHATCH_CORE_SOURCES
     hierarchy/SeedPlacer.cc
     hierarchy/StatisticsHierarchy.cc
     trace/CurvatureField.cc
+    trace/DirectionField.cc
     trace/Hatching.cc
     trace/StrokeExport.cc
     trace/StrokeFile.cc
+    trace/SpacingGrid.cc
     trace/StrokeSet.cc
-    trace/StrokeTracer.cc)
+    trace/StrokeTracer.cc
+    trace/Tone.cc)
 set(VDBHATCH_DRAW_SOURCES
     draw/Camera.cc
     draw/Contours.cc

@@ -20,10 +20,10 @@ using openvdb::Vec3d;
 
 namespace {
 
-StrokeSet hatch(const Volume& v, double iso) {
+StrokeSet hatch(const Volume& v, double iso, HatchingMode mode = HatchingMode::Tone) {
     HatchOptions o;
     o.kernel = defaultKernel(v);
-    o.trace = TraceOptions::forVolume(v);
+    o.trace = TraceOptions::forVolume(v, mode);
     return hatchVolume(v, iso, o);
 }
 
@@ -88,14 +88,17 @@ Volume scaled(const Volume& v, float scale) {
 
 TEST(TestHardCases, ShapesWithoutDirectionsGiveFewOrNoStrokes) {
     // Sphere: umbilic everywhere; plane: flat; sheet: a one-voxel slab, flat on both sides.
+    // Curvature hatching has nothing to follow there; tone hatching has the light's isophotes
+    // and draws them, well formed.
     for (const char* name : {"sphere", "plane", "sheet"}) {
         Shape s = Shape::parse(name);
         if (s.kind == ShapeKind::Sheet) s.thickness = 0.5;
         const Volume v = levelSet(s);
-        const StrokeSet set = hatch(v, 0.0);
+        const StrokeSet set = hatch(v, 0.0, HatchingMode::Curvature);
         expectWellFormed(set, name);
         expectFiniteProbes(v, name);
         EXPECT_EQ(set.strokes.size(), 0u) << name;
+        expectWellFormed(hatch(v, 0.0), name);
     }
 }
 
@@ -120,29 +123,35 @@ TEST(TestHardCases, PureNoiseStaysBounded) {
     std::uniform_int_distribution<int> byte(0, 255);
     for (float& x : d.values) x = float(byte(rng));
     const Volume v{gridFromDense(d, 0.f), "noise", Polarity::Density};
-    const StrokeSet set = hatch(v, 127.5);
+    const StrokeSet set = hatch(v, 127.5, HatchingMode::Curvature);
     expectWellFormed(set, "noise");
     expectFiniteProbes(v, "noise");
     // Noise has no curvature lines worth drawing; whatever survives is short and sparse.
     EXPECT_LT(set.strokes.size(), d.voxelCount() / 20);
+    // Tone hatching draws noise's huge surface as it draws any other, evenly spaced: the
+    // spacing bounds it.
+    const StrokeSet toned = hatch(v, 127.5);
+    expectWellFormed(toned, "noise, tone");
+    EXPECT_LT(toned.positions.size(), d.voxelCount());
 }
 
 TEST(TestHardCases, ValueScaleDoesNotChangeTheStrokes) {
     const Volume base = levelSet(Shape::parse("torus"));
-    const StrokeSet reference = hatch(base, 0.0);
-    ASSERT_GT(reference.strokes.size(), 500u);
-    for (float scale : {1e30f, 1e-30f}) {
-        const StrokeSet set = hatch(scaled(base, scale), 0.0);
-        expectWellFormed(set, "scaled");
-        // The same strokes to rounding: curvature, seeds, steps and offsets are all relative.
-        const double ratio = double(set.strokes.size()) / double(reference.strokes.size());
-        EXPECT_NEAR(ratio, 1.0, 0.02) << scale;
-        const std::size_t n = std::min(set.positions.size(), reference.positions.size());
-        std::size_t same = 0;
-        for (std::size_t i = 0; i < n; ++i)
-            same += (set.positions[i] - reference.positions[i]).length() < 1e-3;
-        EXPECT_GT(double(same) / static_cast<double>(n), 0.9) << scale;
-    }
+    for (HatchingMode mode : {HatchingMode::Tone, HatchingMode::Curvature})
+        for (float scale : {1e30f, 1e-30f}) {
+            const StrokeSet reference = hatch(base, 0.0, mode);
+            ASSERT_GT(reference.strokes.size(), 500u);
+            const StrokeSet set = hatch(scaled(base, scale), 0.0, mode);
+            expectWellFormed(set, "scaled");
+            // The same strokes to rounding: curvature, seeds, steps and offsets are all relative.
+            const double ratio = double(set.strokes.size()) / double(reference.strokes.size());
+            EXPECT_NEAR(ratio, 1.0, 0.02) << scale;
+            const std::size_t n = std::min(set.positions.size(), reference.positions.size());
+            std::size_t same = 0;
+            for (std::size_t i = 0; i < n; ++i)
+                same += (set.positions[i] - reference.positions[i]).length() < 1e-3;
+            EXPECT_GT(double(same) / static_cast<double>(n), 0.9) << scale;
+        }
 }
 
 /// Mean distance of stroke points to the torus @a t and mean angle of hatch chords to its

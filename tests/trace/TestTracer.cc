@@ -21,10 +21,11 @@ struct Traced {
     TraceStats stats;
 };
 
+/// The paper's curvature hatching, which this file tests (TestToneHatching.cc tests tone).
 HatchOptions defaultOptions(const Volume& v) {
     HatchOptions o;
     o.kernel = defaultKernel(v);
-    o.trace = TraceOptions::forVolume(v);
+    o.trace = TraceOptions::forVolume(v, HatchingMode::Curvature);
     return o;
 }
 

@@ -101,6 +101,18 @@ const FieldCache::Block& FieldCache::block(const Coord& origin, BlockDerivatives
     return *slot->second;
 }
 
+FieldCache::Block* FieldCache::find(const Coord& origin) {
+    decltype(mBlocks)::const_accessor found;
+    return mBlocks.find(found, origin) ? found->second : nullptr;
+}
+
+Vec3d matchCross(const Vec3d& d, const Vec3d& n, const Vec3d& reference) {
+    const Vec3d q = n.cross(d);
+    const double a = d.dot(reference), b = q.dot(reference);
+    if (std::abs(a) >= std::abs(b)) return a < 0.0 ? -d : d;
+    return b < 0.0 ? -q : q;
+}
+
 CachedField::CachedField(FieldCache& cache)
     : mCache(&cache),
       mMap(cache.volume().grid->transform()),
@@ -148,8 +160,12 @@ void CachedField::sample(const Vec3d& p, Principal which, const Vec3d& reference
     // to agree with the reference. For e2 = n x e1 the e1 reference is ref x n, since
     // (n x e1).ref = e1.(ref x n).
     const bool major = which == Principal::Major;
+    // A coherent field matches corners up to quarter turns, so a reference is already in the
+    // frame of the direction asked for; without one, e1 (the hatch) is the frame.
+    const bool coherent = mCache->coherent();
+    const bool seedFrame = reference.lengthSqr() == 0.0;
     Vec3d ref = reference;
-    if (!major && ref.lengthSqr() > 0.0) {
+    if (!major && !seedFrame && !coherent) {
         Vec3d g(0.0);
         for (int i = 0; i < 8; ++i)
             g += w[i] * Vec3d(c[i]->gradient[0], c[i]->gradient[1], c[i]->gradient[2]);
@@ -177,7 +193,15 @@ void CachedField::sample(const Vec3d& p, Principal which, const Vec3d& reference
         if (e.flags & (kUmbilic | kFlat)) continue;
         const Vec3d d(e.e1[0], e.e1[1], e.e1[2]);
         if (ref.lengthSqr() == 0.0) ref = d;  // no reference: agree with the first voxel
-        direction += (d.dot(ref) < 0.0 ? -w[i] : w[i]) * d;
+        if (coherent) {
+            // By hand: Vec3d::normalize leaves vectors under 1e-7 as they are, and a
+            // gradient can be that small (values scaled by 1e-30 are still a surface).
+            Vec3d n(e.gradient[0], e.gradient[1], e.gradient[2]);
+            n /= n.length();
+            direction += w[i] * matchCross(d, n, ref);
+        } else {
+            direction += (d.dot(ref) < 0.0 ? -w[i] : w[i]) * d;
+        }
         weight += w[i];
     }
     out.value = value;
@@ -199,7 +223,8 @@ void CachedField::sample(const Vec3d& p, Principal which, const Vec3d& reference
         return;
     }
     out.flags = 0;
-    out.direction = major ? direction / dl : out.normal.cross(direction / dl);
+    const bool inFrame = major || (coherent && !seedFrame);
+    out.direction = inFrame ? direction / dl : out.normal.cross(direction / dl);
 }
 
 }  // namespace vdbhatch

@@ -38,6 +38,11 @@ struct FieldSample {
     bool hasDirection() const { return flags == 0; }
 };
 
+/// Of the four directions of a cross (@a d and n x d, and their opposites; @a d tangent to
+/// the unit normal @a n), the one closest to @a reference.
+openvdb::Vec3d matchCross(const openvdb::Vec3d& d, const openvdb::Vec3d& n,
+                          const openvdb::Vec3d& reference);
+
 /// Derivatives by the kernel at every sample: the most accurate, the most expensive.
 class ExactField {
 public:
@@ -79,6 +84,16 @@ public:
     FieldCache(const FieldCache&) = delete;
     FieldCache& operator=(const FieldCache&) = delete;
 
+    /// The block whose lowest voxel is @a origin if it was computed, else null: the coherence
+    /// pass (DirectionField.h) rewrites directions in place before tracing starts.
+    Block* find(const openvdb::Coord& origin);
+
+    /// After the coherence pass the directions form a cross field: e1 stands for the hatch
+    /// direction and n x e1 for the cross-hatch, and samples match neighbouring directions up
+    /// to quarter turns instead of up to sign.
+    void setCoherent(bool coherent) { mCoherent = coherent; }
+    bool coherent() const { return mCoherent; }
+
     std::size_t blockCount() const { return mBlocks.size(); }
     /// Memory the blocks took (whole arena chunks).
     std::size_t bytes() const;
@@ -107,6 +122,7 @@ private:
     std::mutex mArenaMutex;
     std::vector<void*> mChunks;
     std::size_t mChunkUsed = 0;
+    bool mCoherent = false;
 };
 
 /// Trilinear interpolation of a FieldCache. Directions are aligned to the reference before

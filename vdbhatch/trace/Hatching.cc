@@ -5,6 +5,7 @@
 #include <vdbhatch/util/Json.h>
 #include <vdbhatch/util/Stopwatch.h>
 
+#include <algorithm>
 #include <chrono>
 
 namespace vdbhatch {
@@ -47,7 +48,29 @@ std::string hatchOptionsJson(const HatchOptions& o) {
     j["orientation"] = t.orientation == StrokeOrientation::Cylindrical ? "cylindrical" : "seed";
     j["field"] = t.field == FieldMode::Exact ? "exact" : "cached";
     j["max_strokes"] = t.maxSeeds;
+    j["hatching"] = hatchingModeName(t.hatching);
+    if (t.hatching == HatchingMode::Tone) {
+        j["spacing"] = jsonNumber(t.tone.spacing);
+        j["smoothing"] = jsonNumber(t.smoothing);
+        j["tone_layers"] = t.tone.layers;
+        j["tone_gamma"] = jsonNumber(t.tone.gamma);
+    }
     return j.dump();
+}
+
+const char* hatchingModeName(HatchingMode mode) {
+    return mode == HatchingMode::Tone ? "tone" : "curvature";
+}
+
+SeedOptions candidateOptions(const SeedOptions& seeds, const TraceOptions& trace,
+                             const Volume& volume) {
+    SeedOptions o = seeds;
+    const double voxel = LinearMap(volume.grid->transform()).minVoxelSize();
+    const double spacing = trace.tone.spacing > 0.0 ? trace.tone.spacing : voxel;
+    o.density = std::clamp(2.0 * voxel * voxel / (spacing * spacing), 0.05, 1.0);
+    o.dense = false;
+    o.minMeanCurvature = 0.0;  // flat faces carry tone too
+    return o;
 }
 
 std::optional<KernelSpec> tracedKernel(const StrokeSource& source) {
@@ -86,8 +109,11 @@ StrokeSet hatchVolume(const Volume& volume, const StatisticsHierarchy& h, double
     auto t0 = std::chrono::steady_clock::now();
     // Placement needs only value and gradient near the surface, and the tracer re-projects
     // every seed with its own kernel: the cheap B-spline is enough here.
-    const std::vector<Seed> seeds = placeSeeds(volume, h, iso, KernelSpec{KernelType::BSpline, 1.0},
-                                               options.seeds, &r.seedStats);
+    const SeedOptions seeding = options.trace.hatching == HatchingMode::Tone
+                                    ? candidateOptions(options.seeds, options.trace, volume)
+                                    : options.seeds;
+    const std::vector<Seed> seeds =
+        placeSeeds(volume, h, iso, KernelSpec{KernelType::BSpline, 1.0}, seeding, &r.seedStats);
     r.seeds = seeds.size();
     r.seedingSeconds = secondsSince(t0);
     tell(HatchStage::Seeding, 1.0);
@@ -96,7 +122,8 @@ StrokeSet hatchVolume(const Volume& volume, const StatisticsHierarchy& h, double
     t0 = std::chrono::steady_clock::now();
     StrokeSet set = traceStrokes(volume, seeds, iso, options.kernel, options.trace, &r.traceStats,
                                  [&](double f) { tell(HatchStage::Tracing, f); });
-    r.tracingSeconds = secondsSince(t0);
+    r.fieldSeconds = r.traceStats.fieldSeconds;
+    r.tracingSeconds = secondsSince(t0) - r.fieldSeconds;
     tell(HatchStage::Tracing, 1.0);
     set.source.options = hatchOptionsJson(options);
     if (report) *report = r;

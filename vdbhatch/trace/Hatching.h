@@ -24,7 +24,8 @@ struct HatchReport {
     std::size_t seeds = 0;
     SeedStats seedStats;
     TraceStats traceStats;
-    double hierarchySeconds = 0.0, seedingSeconds = 0.0, tracingSeconds = 0.0;
+    /// Tone hatching builds the direction field first; tracingSeconds is the rest.
+    double hierarchySeconds = 0.0, seedingSeconds = 0.0, fieldSeconds = 0.0, tracingSeconds = 0.0;
 };
 
 /// The stages a progress callback hears about.
@@ -42,6 +43,14 @@ StrokeSet hatchVolume(const Volume& volume, double iso, const HatchOptions& opti
 StrokeSet hatchVolume(const Volume& volume, const StatisticsHierarchy& hierarchy, double iso,
                       const HatchOptions& options, HatchReport* report = nullptr,
                       const HatchProgress& progress = {});
+
+/// "tone" or "curvature", as `--hatching` spells them.
+const char* hatchingModeName(HatchingMode mode);
+
+/// Tone hatching's candidate seeds: about one per (spacing / 2)^2 of surface, flat parts
+/// included; @a seeds gives the user seed and placement tolerances.
+SeedOptions candidateOptions(const SeedOptions& seeds, const TraceOptions& trace,
+                             const Volume& volume);
 
 /// @a options as a JSON object (what the stroke file's header and the report record).
 std::string hatchOptionsJson(const HatchOptions& options);

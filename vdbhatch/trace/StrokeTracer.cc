@@ -1,15 +1,20 @@
 #include <tbb/enumerable_thread_specific.h>
 #include <tbb/parallel_for.h>
 #include <vdbhatch/geometry/KernelChoice.h>
+#include <vdbhatch/trace/SpacingGrid.h>
 #include <vdbhatch/trace/StrokeTracer.h>
+#include <vdbhatch/util/Stopwatch.h>
 
 #include <algorithm>
 #include <atomic>
+#include <chrono>
 #include <cmath>
+#include <limits>
 #include <mutex>
 
 namespace vdbhatch {
 
+using openvdb::Coord;
 using openvdb::Vec3d;
 using openvdb::Vec3f;
 
@@ -27,11 +32,25 @@ TraceOptions TraceOptions::forGrid(const openvdb::FloatGrid& grid) {
     return o;
 }
 
-TraceOptions TraceOptions::forVolume(const Volume& volume) {
+TraceOptions TraceOptions::forVolume(const Volume& volume, HatchingMode hatching) {
     TraceOptions o = forGrid(*volume.grid);
+    o.hatching = hatching;
+    const LinearMap map(volume.grid->transform());
+    const double voxel = map.minVoxelSize();
     const DataTraits traits = analyzeData(volume);
-    if (traits.quantized || traits.noise > 0.25 * traits.step) {
-        o.minAnisotropy = 1.0 / (16.0 * LinearMap(volume.grid->transform()).minVoxelSize());
+    const bool noisy = traits.quantized || traits.noise > 0.25 * traits.step;
+    if (noisy) o.minAnisotropy = 1.0 / (16.0 * voxel);
+    o.smoothing = (noisy ? 4.0 : 2.0) * voxel;
+    const openvdb::CoordBBox box = volume.grid->evalActiveVoxelBoundingBox();
+    const double diagonal =
+        box.empty()
+            ? 0.0
+            : (map.indexToWorld(box.max().asVec3d()) - map.indexToWorld(box.min().asVec3d()))
+                  .length();
+    o.tone.spacing = std::max(voxel, diagonal / 150.0);
+    if (hatching == HatchingMode::Tone) {
+        o.maxLength = 12.0 * o.tone.spacing;
+        o.minLength = o.tone.spacing;
     }
     return o;
 }
@@ -52,6 +71,10 @@ const char* stopReasonName(StopReason r) {
             return "closed";
         case StopReason::Steps:
             return "steps";
+        case StopReason::Spacing:
+            return "spacing";
+        case StopReason::Light:
+            return "light";
         case StopReason::Count:
             break;
     }
@@ -76,6 +99,45 @@ std::vector<Seed> thinSeeds(const std::vector<Seed>& seeds, std::size_t maxSeeds
 }
 
 namespace {
+
+/// What keeps a tone stroke of one layer apart from the others and out of the light: the
+/// strokes of earlier phases (global) and of its own tile so far (local).
+struct LayerGuard {
+    const SpacingGrid* global;
+    const SpacingGrid* local;
+    int layer;
+    const ToneOptions* tone;
+    Vec3d light;
+
+    /// The separation a stroke of this layer keeps where the normal is @a normal; 0 where
+    /// the tone there does not call for the layer.
+    double separation(const Vec3d& normal) const {
+        const double f = layerDensity(targetTone(normal, light, tone->gamma), layer, *tone);
+        return f > 0.0 ? tone->spacing / f : 0.0;
+    }
+    bool clear(const Vec3d& p, const Vec3d& normal, double radius) const {
+        return global->clear(p, normal, radius) && local->clear(p, normal, radius);
+    }
+    /// Why a stroke must end at @a q, or Count to go on.
+    StopReason check(const Vec3d& q, const Vec3d& normal) const {
+        const double separation = this->separation(normal);
+        if (separation <= 0.0) return StopReason::Light;
+        return clear(q, normal, 0.5 * separation) ? StopReason::Count : StopReason::Spacing;
+    }
+};
+
+/// Samples of @a stroke at most @a gap apart, into @a grid.
+void recordStroke(const StrokeSet& set, const Stroke& stroke, double gap, SpacingGrid& grid) {
+    const std::uint32_t end = stroke.first + stroke.count;
+    for (std::uint32_t i = stroke.first; i < end; ++i) {
+        const Vec3d q = set.positions[i], n(set.normals[i]);
+        grid.add(q, n);
+        if (i + 1 == end) break;
+        const Vec3d next = set.positions[i + 1];
+        const int pieces = static_cast<int>(std::ceil((next - q).length() / gap));
+        for (int k = 1; k < pieces; ++k) grid.add(q + (next - q) * (double(k) / pieces), n);
+    }
+}
 
 /// One side of a stroke as it grows.
 struct Side {
@@ -141,13 +203,52 @@ public:
         }
     }
 
+    /// Tone hatching: the strokes candidate @a seed starts, one per layer whose tone it has
+    /// and whose strokes (in @a global and @a local, one grid per layer) leave room; each new
+    /// stroke's samples go into @a local.
+    void traceCandidate(const Seed& seed, const SpacingGrid* global, SpacingGrid* local,
+                        StrokeSet& out) {
+        FieldSample s;
+        Vec3d p = seed.position;
+        mField.sample(p, Principal::Major, Vec3d(0.0), s);
+        ++stats.fieldSamples;
+        if (s.lost() || !project(p, s, Principal::Major, Vec3d(0.0)) || !s.hasDirection() ||
+            !insideVolume(p)) {
+            ++stats.seedsWithout;
+            return;
+        }
+        bool started = false;
+        for (int layer = 0; layer < 2; ++layer) {
+            if (layer == 1 && !mOptions.crossHatch) break;
+            const LayerGuard guard{&global[layer], &local[layer], layer, &mOptions.tone, mLight};
+            const double separation = guard.separation(s.normal);
+            if (separation <= 0.0 || !guard.clear(p, s.normal, separation)) continue;
+            FieldSample start = s;
+            const Principal which = layer == 0 ? Principal::Major : Principal::Minor;
+            if (layer == 1) {
+                mField.sample(p, which, Vec3d(0.0), start);
+                ++stats.fieldSamples;
+                if (!start.hasDirection()) continue;
+            }
+            const double scale = layer == 0 ? 1.0 : mOptions.crossLength;
+            const std::size_t before = out.strokes.size();
+            trace(p, start, which, scale * mOptions.maxLength, scale * mOptions.minLength,
+                  layer == 0 ? LineKind::Hatch : LineKind::Cross, out, &guard);
+            if (out.strokes.size() == before) continue;
+            started = true;
+            recordStroke(out, out.strokes.back(), 0.25 * mOptions.tone.spacing, local[layer]);
+        }
+        if (!started) ++stats.rejectedSeeds;
+    }
+
     TraceStats stats;
 
 private:
     /// Both sides from the projected seed point @a p with field sample @a s, appended to
-    /// @a out as one stroke unless it is shorter than @a minLength.
+    /// @a out as one stroke unless it is shorter than @a minLength; @a guard, for tone
+    /// strokes, ends them where others come close or the light is too bright.
     void trace(const Vec3d& p, const FieldSample& s, Principal which, double maxLength,
-               double minLength, LineKind kind, StrokeSet& out) {
+               double minLength, LineKind kind, StrokeSet& out, const LayerGuard* guard = nullptr) {
         Vec3d forward = s.direction;
         if (mOptions.orientation == StrokeOrientation::Cylindrical) {
             Vec3d ref = Vec3d(0, 0, 1).cross(p - mCentre);
@@ -158,10 +259,10 @@ private:
         mBehind.clear();
         FieldSample start = s;
         start.direction = forward;
-        traceSide(p, start, which, 0.5 * maxLength, true, mAhead);
+        traceSide(p, start, which, 0.5 * maxLength, true, mAhead, guard);
         if (!mAhead.closed) {
             start.direction = -forward;
-            traceSide(p, start, which, 0.5 * maxLength, false, mBehind);
+            traceSide(p, start, which, 0.5 * maxLength, false, mBehind, guard);
         }
         const double length = mAhead.length + mBehind.length;
         if (length < minLength || length <= 0.0) {
@@ -242,7 +343,7 @@ private:
     /// first-same-as-last stage: error h/6 |k4 - k5|), every stage's direction signed to agree
     /// with the step's first.
     void traceSide(Vec3d p, FieldSample s, Principal which, double maxLength, bool forward,
-                   Side& side) {
+                   Side& side, const LayerGuard* guard) {
         const TraceOptions& o = mOptions;
         const Vec3d origin = p, d0 = s.direction;
         double h = o.maxStep;
@@ -295,11 +396,17 @@ private:
             }
             Vec3d q = y;
             if (!project(q, s5, which, s4.direction)) return stop(StopReason::Lost);
-            if (!s5.hasDirection() || weak(s5)) {
+            // A coherent field is defined wherever it has a direction; weakness is the
+            // curvature field's.
+            if (!s5.hasDirection() || (!guard && weak(s5))) {
                 return stop(StopReason::NoDirection);
             }
             if (!insideVolume(q)) return stop(StopReason::Edge);
             if (s5.direction.dot(d0) < mCosTurn) return stop(StopReason::Turn);
+            if (guard) {
+                const StopReason why = guard->check(q, s5.normal);
+                if (why != StopReason::Count) return stop(why);
+            }
             const double step = (q - p).length();
             side.length += step;
             side.positions.push_back(q);
@@ -329,6 +436,16 @@ private:
 /// Seeds are traced in fixed chunks, each into its own arrays, joined in seed order: the
 /// result has the same bytes for any thread count or schedule.
 constexpr std::size_t kChunk = 256;
+
+void addStats(TraceStats& total, const TraceStats& t) {
+    total.seedsWithout += t.seedsWithout;
+    total.rejectedSeeds += t.rejectedSeeds;
+    total.tooShort += t.tooShort;
+    total.steps += t.steps;
+    total.rejected += t.rejected;
+    total.fieldSamples += t.fieldSamples;
+    for (std::size_t r = 0; r < total.stops.size(); ++r) total.stops[r] += t.stops[r];
+}
 
 /// Appends @a part to @a set (the parts in order), rebasing stroke indices.
 void append(StrokeSet& set, const StrokeSet& part) {
@@ -383,14 +500,105 @@ void traceAll(F prototypeField, const Volume& volume, const std::vector<Seed>& s
         append(set, p);
         p = StrokeSet();  // release as we go
     }
-    for (const Tracer<F>& t : tracers) {
-        total.seedsWithout += t.stats.seedsWithout;
-        total.tooShort += t.stats.tooShort;
-        total.steps += t.stats.steps;
-        total.rejected += t.stats.rejected;
-        total.fieldSamples += t.stats.fieldSamples;
-        for (std::size_t r = 0; r < total.stops.size(); ++r) total.stops[r] += t.stats.stops[r];
+    for (const Tracer<F>& t : tracers) addStats(total, t.stats);
+}
+
+/// Tone hatching's schedule: candidates grouped into tiles of space, each tile's traced in
+/// its hash order by one thread; tiles in eight phases by the parity of their coordinates,
+/// so tiles traced at the same time are a tile apart and see only the strokes of earlier
+/// phases (and their own): no result depends on which thread was faster.
+void traceTone(FieldCache& cache, const Volume& volume, const std::vector<Seed>& seeds, double iso,
+               const KernelSpec& kernel, const TraceOptions& options, TraceStats& total,
+               const std::function<void(double)>& progress, StrokeSet& set) {
+    if (seeds.empty()) return;
+    const double voxel = LinearMap(volume.grid->transform()).minVoxelSize();
+    const double spacing = std::max(options.tone.spacing, voxel);
+    const double widest = spacing / std::max(options.tone.minDensity, 0.05);
+    const double tileSize = std::max(32.0 * voxel, options.maxLength + widest);
+    struct Keyed {
+        Coord tile;
+        double order;
+        std::uint32_t index;
+    };
+    std::vector<Keyed> keyed(seeds.size());
+    Vec3d lo(std::numeric_limits<double>::max()), hi(-std::numeric_limits<double>::max());
+    for (std::size_t i = 0; i < seeds.size(); ++i) {
+        const Vec3d& p = seeds[i].position;
+        keyed[i] = {Coord(openvdb::Coord::floor(p / tileSize)),
+                    cellHash(seeds[i].cell, 0x746f6e65ull), static_cast<std::uint32_t>(i)};
+        lo = openvdb::math::minComponent(lo, p);
+        hi = openvdb::math::maxComponent(hi, p);
     }
+    std::sort(keyed.begin(), keyed.end(), [](const Keyed& a, const Keyed& b) {
+        if (a.tile != b.tile) return a.tile < b.tile;
+        if (a.order != b.order) return a.order < b.order;
+        return a.index < b.index;
+    });
+    struct Tile {
+        Coord key;
+        std::size_t begin, end;
+    };
+    std::vector<Tile> tiles;
+    for (std::size_t i = 0; i < keyed.size(); ++i) {
+        if (tiles.empty() || tiles.back().key != keyed[i].tile)
+            tiles.push_back({keyed[i].tile, i, i});
+        tiles.back().end = i + 1;
+    }
+    // Strokes reach half their length from their seed; a tile's own strokes stay within
+    // its box grown by that, and its queries reach the widest separation further.
+    const double reach = 0.5 * options.maxLength + voxel;
+    const Vec3d margin(reach + widest);
+    SpacingGrid global[2] = {SpacingGrid(lo - Vec3d(reach), hi + Vec3d(reach), spacing),
+                             SpacingGrid(lo - Vec3d(reach), hi + Vec3d(reach), spacing)};
+    struct Worker {
+        Tracer<CachedField> tracer;
+        SpacingGrid local[2];
+    };
+    const SpacingGrid tileGrid(Vec3d(0.0), Vec3d(tileSize) + 2.0 * margin, spacing);
+    const Worker prototype{Tracer<CachedField>(CachedField(cache), volume, iso, kernel, options),
+                           {tileGrid, tileGrid}};
+    tbb::enumerable_thread_specific<Worker> workers(prototype);
+    std::vector<StrokeSet> parts(tiles.size());
+    std::atomic<std::size_t> done{0};
+    std::mutex progressMutex;
+    for (int phase = 0; phase < 8; ++phase) {
+        std::vector<std::size_t> mine;
+        for (std::size_t t = 0; t < tiles.size(); ++t) {
+            const Coord& k = tiles[t].key;
+            if (((k[0] & 1) | (k[1] & 1) << 1 | (k[2] & 1) << 2) == phase) mine.push_back(t);
+        }
+        tbb::parallel_for(tbb::blocked_range<std::size_t>(0, mine.size(), 1),
+                          [&](const tbb::blocked_range<std::size_t>& range) {
+                              Worker& w = workers.local();
+                              for (std::size_t m = range.begin(); m != range.end(); ++m) {
+                                  const Tile& tile = tiles[mine[m]];
+                                  const Vec3d corner = tile.key.asVec3d() * tileSize - margin;
+                                  w.local[0].reset(corner);
+                                  w.local[1].reset(corner);
+                                  for (std::size_t i = tile.begin; i != tile.end; ++i) {
+                                      w.tracer.traceCandidate(seeds[keyed[i].index], global,
+                                                              w.local, parts[mine[m]]);
+                                  }
+                                  const std::size_t now = done += tile.end - tile.begin;
+                                  if (progress) {
+                                      std::unique_lock<std::mutex> lock(progressMutex,
+                                                                        std::try_to_lock);
+                                      if (lock) progress(double(now) / double(seeds.size()));
+                                  }
+                              }
+                          });
+        for (std::size_t t : mine) {
+            for (const Stroke& s : parts[t].strokes) {
+                recordStroke(parts[t], s, 0.25 * spacing,
+                             global[s.kind == LineKind::Cross ? 1 : 0]);
+            }
+        }
+    }
+    for (StrokeSet& p : parts) {
+        append(set, p);
+        p = StrokeSet();
+    }
+    for (const Worker& w : workers) addStats(total, w.tracer.stats);
 }
 
 }  // namespace
@@ -398,12 +606,33 @@ void traceAll(F prototypeField, const Volume& volume, const std::vector<Seed>& s
 StrokeSet traceStrokes(const Volume& volume, const std::vector<Seed>& allSeeds, double iso,
                        const KernelSpec& kernel, const TraceOptions& options, TraceStats* stats,
                        const std::function<void(double)>& progress) {
-    const std::vector<Seed> seeds = thinSeeds(allSeeds, options.maxSeeds);
+    const bool tone = options.hatching == HatchingMode::Tone;
+    // Tone candidates are several per stroke: the cap counts four of them as one seed.
+    const std::size_t cap = tone && options.maxSeeds <= std::numeric_limits<std::size_t>::max() / 4
+                                ? 4 * options.maxSeeds
+                                : options.maxSeeds;
+    const std::vector<Seed> seeds = thinSeeds(allSeeds, cap);
     const CurvatureOptions curvature = CurvatureOptions::forGrid(*volume.grid);
     TraceStats total;
     total.seeds = seeds.size();
     StrokeSet set;
-    if (options.field == FieldMode::Exact) {
+    if (tone) {
+        // The coherent field lives in the cache: tone hatching always takes the cached field.
+        FieldCache cache(volume, kernel, curvature);
+        const auto t0 = std::chrono::steady_clock::now();
+        CoherenceOptions coherence;
+        coherence.minAnisotropy = options.minAnisotropy;
+        coherence.minRelativeAnisotropy = options.minRelativeAnisotropy;
+        coherence.smoothing = options.smoothing;
+        coherence.light = options.light;
+        std::vector<Coord> cells(seeds.size());
+        for (std::size_t i = 0; i < seeds.size(); ++i) cells[i] = seeds[i].cell;
+        makeCoherent(cache, blocksAround(cells), iso, coherence, &total.coherence);
+        total.fieldSeconds = secondsSince(t0);
+        traceTone(cache, volume, seeds, iso, kernel, options, total, progress, set);
+        total.cacheBlocks = cache.blockCount();
+        total.cacheBytes = cache.bytes();
+    } else if (options.field == FieldMode::Exact) {
         traceAll(ExactField(volume, kernel, curvature), volume, seeds, iso, kernel, options, total,
                  progress, set);
     } else {

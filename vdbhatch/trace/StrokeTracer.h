@@ -8,7 +8,9 @@
 
 #include <vdbhatch/hierarchy/SeedPlacer.h>
 #include <vdbhatch/trace/CurvatureField.h>
+#include <vdbhatch/trace/DirectionField.h>
 #include <vdbhatch/trace/StrokeSet.h>
+#include <vdbhatch/trace/Tone.h>
 
 #include <array>
 #include <functional>
@@ -23,17 +25,29 @@ enum class StrokeOrientation {
     Cylindrical,  ///< agree with circles around the volume's world z axis (the paper's field)
 };
 
+/// How strokes are laid out.
+enum class HatchingMode {
+    /// Issue 13, the default: a coherent direction field (DirectionField.h) and evenly spaced
+    /// strokes whose density and layers follow the tone under the light (Tone.h).
+    Tone,
+    /// The paper's: a stroke from every seed along e1, where e1 is well defined, and a
+    /// cross-hatch along e2 where the surface faces away from the light.
+    Curvature,
+};
+
 /// Where the field comes from: exact kernel samples everywhere, or kernel samples at the
 /// voxels of the touched blocks, interpolated trilinearly (the default: several times faster,
 /// see docs/TRACING.md for the error it adds).
 enum class FieldMode { Cached, Exact };
 
-/// The default direction towards the light, world space: from above and in front of the
-/// default camera (which looks along +y from the -y side, z up), to its left; the viewer
-/// lights with the same one, so cross-hatches fall where its surface is dark.
-inline const openvdb::Vec3d kDefaultLight{-0.3, -0.8, 0.5};
-
 struct TraceOptions {
+    /// forVolume() chooses Tone, the pipeline's default; forGrid() and a bare TraceOptions
+    /// keep the paper's method, whose voxel-based lengths they set.
+    HatchingMode hatching = HatchingMode::Curvature;
+    ToneOptions tone;  ///< tone hatching: layers, gamma, spacing
+    /// Tone hatching: the direction field's smoothing scale, world units (forVolume: 4 voxels
+    /// on quantized or noisy data, 2 otherwise).
+    double smoothing = 0.0;
     // Lengths are world units; forGrid() sets them from the voxel size.
     double tolerance = 0.0;  ///< RK4(3) local error bound per step
     double minStep = 0.0;
@@ -44,15 +58,17 @@ struct TraceOptions {
     /// Segments are short enough that their chord stays within this of the curved surface
     /// (sagitta h^2 |k| / 8), so the line between two points stays on the front side too.
     double chordTolerance = 0.0;
-    /// Strokes start and go on only where |k1 - k2| is at least this (1 / world units): where
-    /// the two principal curvatures differ by less, noise decides the directions (flat faces
-    /// of CT data, near-umbilic regions) and strokes there are scribbles.
+    /// Curvature hatching: strokes start and go on only where |k1 - k2| is at least this (1 / world
+    /// units): where the two principal curvatures differ by less, noise decides the directions
+    /// (flat faces of CT data, near-umbilic regions) and strokes there are scribbles.
     double minAnisotropy = 0.0;
     /// ... and at least this fraction of |k1|: near-spheres from meshes and simulations (a
     /// sphere level set made from triangles, an orbital's lobes) have curvature noise of
     /// 10-30% of their curvature, enough to make scribbles of strokes; a torus, a cylinder or
     /// an ellipsoid's flanks differ by far more.
     double minRelativeAnisotropy = 0.2;
+    // (Tone hatching takes both as the noise floor of |k1 - k2|: above twice it the field is
+    // the principal directions, below it they are filled in; CoherenceOptions.)
     double maxTurnDegrees = 45.0;  ///< stop where the direction turned this far from the seed's
     bool crossHatch = true;
     openvdb::Vec3d light = kDefaultLight;  ///< towards the light (normalised before use)
@@ -71,12 +87,28 @@ struct TraceOptions {
     static TraceOptions forGrid(const openvdb::FloatGrid& grid);
     /// forGrid() with the anisotropy floor raised to 1 / (16 voxels) where the data is
     /// quantized or noisy (analyzeData()): there curvature noise, not shape, sets the
-    /// directions on flat and gently curved parts.
-    static TraceOptions forVolume(const Volume& volume);
+    /// directions on flat and gently curved parts. For tone hatching, lengths follow the
+    /// object rather than the voxel: lines at full density lie 1/150 of the volume's diagonal
+    /// apart (4 px in a 600 px view that fits it; never under a voxel), strokes reach 12
+    /// spacings and are kept from one spacing on.
+    static TraceOptions forVolume(const Volume& volume, HatchingMode hatching = HatchingMode::Tone);
 };
 
 /// Why strokes ended, per side traced (a stroke has two sides, a closed one one).
-enum class StopReason { Length, Turn, NoDirection, Lost, Edge, Closed, Steps, Count };
+/// Spacing and Light end tone strokes only: another stroke of the layer came too close, or
+/// the tone fell below what the layer draws.
+enum class StopReason {
+    Length,
+    Turn,
+    NoDirection,
+    Lost,
+    Edge,
+    Closed,
+    Steps,
+    Spacing,
+    Light,
+    Count
+};
 const char* stopReasonName(StopReason r);
 
 struct TraceStats {
@@ -88,11 +120,21 @@ struct TraceStats {
     std::size_t fieldSamples = 0;
     std::size_t cacheBlocks = 0;  ///< 8^3 blocks the cached field computed
     std::size_t cacheBytes = 0;
+    std::size_t rejectedSeeds = 0;  ///< tone: seeds too close to a stroke, or in the light
+    CoherenceStats coherence;       ///< tone: the direction field
+    double fieldSeconds = 0.0;      ///< tone: building the direction field (inside tracing)
     std::array<std::size_t, std::size_t(StopReason::Count)> stops{};
 };
 
-/// Traces a hatch from every seed (and a cross-hatch from those facing away from the light),
-/// in parallel; strokes come out in seed order, each seed's hatch before its cross-hatch.
+/// Curvature hatching: traces a hatch from every seed (and a cross-hatch from those facing
+/// away from the light), in parallel; strokes come out in seed order, each seed's hatch before
+/// its cross-hatch.
+/// Tone hatching: the seeds are candidates. The direction field is built over the blocks
+/// around them first; then each candidate, in an order fixed by its cell's hash, starts a
+/// hatch and a cross-hatch where its tone asks for the layer and no stroke of the layer lies
+/// within spacing / density; strokes end where one comes within half that, or where the tone
+/// falls below the layer's. Tiles of space are traced in eight phases, tiles of one phase in
+/// parallel, so the result is the same for any thread count.
 /// @a progress, if set, is called now and then with the fraction of seeds done, from any
 /// thread (one call at a time).
 StrokeSet traceStrokes(const Volume& volume, const std::vector<Seed>& seeds, double iso,

@@ -1,0 +1,327 @@
+#include <tbb/enumerable_thread_specific.h>
+#include <tbb/parallel_for.h>
+#include <tbb/parallel_reduce.h>
+#include <vdbhatch/trace/DirectionField.h>
+
+#include <algorithm>
+#include <cmath>
+#include <memory>
+#include <unordered_map>
+
+namespace vdbhatch {
+
+using openvdb::Coord;
+using openvdb::Vec3d;
+
+std::vector<Coord> blocksAround(const std::vector<Coord>& cells) {
+    std::vector<Coord> blocks;
+    blocks.reserve(2 * cells.size());
+    for (const Coord& c : cells) {
+        for (int i = 0; i < 8; ++i) {
+            const Coord v = c.offsetBy(i >> 2, (i >> 1) & 1, i & 1);
+            blocks.emplace_back(v[0] & ~7, v[1] & ~7, v[2] & ~7);
+        }
+    }
+    std::sort(blocks.begin(), blocks.end());
+    blocks.erase(std::unique(blocks.begin(), blocks.end()), blocks.end());
+    return blocks;
+}
+
+namespace {
+
+/// A coarse cell of the band: what its voxels say, and its normal.
+struct Cell {
+    Vec3d normal{0.0};    ///< unit; the mean of its voxels'
+    Vec3d data{0.0};      ///< unit cross representative of its confident voxels (or zero)
+    Vec3d isophote{0.0};  ///< unit n x l, or zero near the light's poles
+    double strength = 0;  ///< how much the data says: |confidence-weighted mean|, in [0, 1]
+    int voxels = 0;       ///< band voxels in it; cells with none take no part
+};
+
+/// Weight of the isophote fallback against full-confidence data (which weighs 4): enough to
+/// settle parts no data reaches, too little to bend a field the data sets.
+constexpr double kIsophoteWeight = 0.02;
+/// How a cell's strength fades per cell away from the data it was propagated from.
+constexpr double kFade = 0.9;
+
+struct CoordHash {
+    std::size_t operator()(const Coord& c) const {
+        return std::size_t(c[0] >> 3) * 73856093u ^ std::size_t(c[1] >> 3) * 19349663u ^
+               std::size_t(c[2] >> 3) * 83492791u;
+    }
+};
+
+Vec3d tangential(const Vec3d& v, const Vec3d& n) { return v - n * v.dot(n); }
+
+/// The band's coarse cells over the blocks, and how to find them.
+class CellGrid {
+public:
+    CellGrid(const std::vector<Coord>& blocks, int cellVoxels)
+        : mBlocks(blocks), mEdge(cellVoxels), mPerAxis(8 / cellVoxels) {
+        mIndex.reserve(blocks.size());
+        for (std::size_t b = 0; b < blocks.size(); ++b) mIndex.emplace(blocks[b], int(b));
+        cells.resize(blocks.size() * perBlock());
+    }
+
+    int perBlock() const { return mPerAxis * mPerAxis * mPerAxis; }
+    int edge() const { return mEdge; }
+    /// The cell holding voxel @a v of block @a b (v in the block).
+    int cellOfVoxel(std::size_t b, const Coord& v) const {
+        const Coord l = v - mBlocks[b];
+        return int(b) * perBlock() +
+               ((l[0] / mEdge) * mPerAxis + l[1] / mEdge) * mPerAxis + l[2] / mEdge;
+    }
+    /// The cell at cell coordinate @a g (voxel / edge), or -1 outside the blocks.
+    int at(const Coord& g) const {
+        const Coord o((g[0] * mEdge) & ~7, (g[1] * mEdge) & ~7, (g[2] * mEdge) & ~7);
+        const auto it = mIndex.find(o);
+        if (it == mIndex.end()) return -1;
+        const Coord l(g[0] - o[0] / mEdge, g[1] - o[1] / mEdge, g[2] - o[2] / mEdge);
+        return it->second * perBlock() + (l[0] * mPerAxis + l[1]) * mPerAxis + l[2];
+    }
+    /// The cell coordinate of cell @a i.
+    Coord coord(int i) const {
+        const int b = i / perBlock(), l = i % perBlock();
+        const Coord& o = mBlocks[std::size_t(b)];
+        return Coord(o[0] / mEdge + l / (mPerAxis * mPerAxis), o[1] / mEdge + (l / mPerAxis) % mPerAxis,
+                     o[2] / mEdge + l % mPerAxis);
+    }
+
+    std::vector<Cell> cells;
+
+private:
+    const std::vector<Coord>& mBlocks;
+    int mEdge, mPerAxis;
+    std::unordered_map<Coord, int, CoordHash> mIndex;
+};
+
+/// How far the principal directions at one voxel can be trusted, in [0, 1].
+double confidence(const FieldCache::Entry& e, const CoherenceOptions& o) {
+    if (e.flags != 0) return 0.0;
+    const double gap = std::abs(double(e.k1) - double(e.k2));
+    const double floor = std::max(o.minAnisotropy, o.minRelativeAnisotropy * std::abs(e.k1));
+    if (!(floor > 0.0)) return gap > 0.0 ? 1.0 : 0.0;
+    return std::clamp((gap - floor) / floor, 0.0, 1.0);
+}
+
+Vec3d unit(const float v[3]) {
+    Vec3d u(v[0], v[1], v[2]);
+    const double l = u.length();
+    return l > 0.0 ? u / l : Vec3d(0.0);
+}
+
+}  // namespace
+
+void makeCoherent(FieldCache& cache, const std::vector<Coord>& blocks, double iso,
+                  const CoherenceOptions& o, CoherenceStats* stats) {
+    const Volume& volume = cache.volume();
+    const double voxel = LinearMap(volume.grid->transform()).minVoxelSize();
+    const double side = volume.polarity == Polarity::LevelSet ? 1.0 : -1.0;
+    const double band = 2.0 * voxel;
+    Vec3d light = o.light;
+    light = light.length() > 0.0 ? light / light.length() : Vec3d(0, 0, 1);
+
+    // 1. The blocks, in parallel (the tracer would compute most of them anyway).
+    struct Scratch {
+        BlockDerivatives block;
+        std::vector<Derivatives> derivatives;
+    };
+    tbb::enumerable_thread_specific<std::unique_ptr<Scratch>> scratch;
+    std::vector<FieldCache::Block*> data(blocks.size());
+    tbb::parallel_for(std::size_t(0), blocks.size(), [&](std::size_t b) {
+        auto& s = scratch.local();
+        if (!s) s.reset(new Scratch{BlockDerivatives(*volume.grid, cache.kernel()), {}});
+        cache.block(blocks[b], s->block, s->derivatives);
+        data[b] = cache.find(blocks[b]);
+    });
+
+    // 2. Each voxel's confidence (-1 off the band), and the coarse cells' data.
+    int edge = 1;
+    while (edge < 8 && 1.5 * edge * voxel < o.smoothing) edge *= 2;
+    CellGrid grid(blocks, edge);
+    std::vector<float> trust(blocks.size() * 512, -1.f);
+    tbb::parallel_for(std::size_t(0), blocks.size(), [&](std::size_t b) {
+        std::vector<Vec3d> first(std::size_t(grid.perBlock()), Vec3d(0.0));
+        for (int i = 0; i < 512; ++i) {
+            const FieldCache::Entry& e = (*data[b])[std::size_t(i)];
+            if (e.flags & (kNoGradient | kNonFinite)) continue;
+            const Vec3d g(e.gradient[0], e.gradient[1], e.gradient[2]);
+            const double gl = g.length();
+            if (!(gl > 0.0) || std::abs(e.value - iso) > band * gl) continue;
+            const double c = confidence(e, o);
+            trust[b * 512 + std::size_t(i)] = float(c);
+            const Coord v = blocks[b].offsetBy(i >> 6, (i >> 3) & 7, i & 7);
+            const int ci = grid.cellOfVoxel(b, v);
+            Cell& cell = grid.cells[std::size_t(ci)];
+            const Vec3d n = (side / gl) * g;
+            cell.normal += n;
+            ++cell.voxels;
+            if (c > 0.0) {
+                const Vec3d d = unit(e.e1);
+                Vec3d& ref = first[std::size_t(ci % grid.perBlock())];
+                if (ref.lengthSqr() == 0.0) ref = d;
+                cell.data += c * matchCross(d, n, ref);
+            }
+        }
+        for (int l = 0; l < grid.perBlock(); ++l) {
+            Cell& cell = grid.cells[b * std::size_t(grid.perBlock()) + std::size_t(l)];
+            if (cell.voxels == 0) continue;
+            const double nl = cell.normal.length();
+            cell.normal = nl > 0.0 ? cell.normal / nl : Vec3d(0, 0, 1);
+            const Vec3d d = tangential(cell.data, cell.normal);
+            const double dl = d.length();
+            cell.strength = std::min(1.0, dl / cell.voxels);
+            cell.data = dl > 0.0 ? d / dl : Vec3d(0.0);
+            const Vec3d ring = cell.normal.cross(light);
+            cell.isophote = ring.length() > 0.05 ? ring / ring.length() : Vec3d(0.0);
+        }
+    });
+
+    // 3. Propagation: Jacobi sweeps of the confidence-weighted cross average over the 26
+    // neighbours, each matched to the cell's current direction, with the cell's own data and
+    // the isophote fallback as weak anchors. Double-buffered: no order dependence.
+    std::vector<int> live;
+    for (std::size_t i = 0; i < grid.cells.size(); ++i)
+        if (grid.cells[i].voxels > 0) live.push_back(int(i));
+    std::vector<int> neighbours(live.size() * 26, -1);
+    tbb::parallel_for(std::size_t(0), live.size(), [&](std::size_t k) {
+        const Coord g = grid.coord(live[k]);
+        int m = 0;
+        for (int dx = -1; dx <= 1; ++dx)
+            for (int dy = -1; dy <= 1; ++dy)
+                for (int dz = -1; dz <= 1; ++dz) {
+                    if (!dx && !dy && !dz) continue;
+                    const int n = grid.at(g.offsetBy(dx, dy, dz));
+                    if (n >= 0 && grid.cells[std::size_t(n)].voxels > 0) neighbours[k * 26 + m++] = n;
+                }
+    });
+    const std::size_t total = grid.cells.size();
+    std::vector<Vec3d> dir(total, Vec3d(0.0)), nextDir(total, Vec3d(0.0));
+    std::vector<double> strength(total, 0.0), nextStrength(total, 0.0);
+    for (int i : live) {
+        const Cell& c = grid.cells[std::size_t(i)];
+        if (c.strength > 0.0) {
+            dir[std::size_t(i)] = c.data;
+            strength[std::size_t(i)] = c.strength;
+        } else if (c.isophote.lengthSqr() > 0.0) {
+            dir[std::size_t(i)] = c.isophote;
+            strength[std::size_t(i)] = kIsophoteWeight;
+        }
+    }
+    int sweeps = 0;
+    for (; sweeps < o.maxIterations; ++sweeps) {
+        const double change = tbb::parallel_reduce(
+            tbb::blocked_range<std::size_t>(0, live.size()), 0.0,
+            [&](const tbb::blocked_range<std::size_t>& r, double most) {
+                for (std::size_t k = r.begin(); k != r.end(); ++k) {
+                    const auto i = std::size_t(live[k]);
+                    const Cell& c = grid.cells[i];
+                    Vec3d ref = dir[i];
+                    const int* nb = &neighbours[k * 26];
+                    for (int m = 0; m < 26 && nb[m] >= 0 && ref.lengthSqr() == 0.0; ++m)
+                        ref = dir[std::size_t(nb[m])];
+                    nextDir[i] = dir[i];
+                    nextStrength[i] = strength[i];
+                    if (ref.lengthSqr() == 0.0) continue;
+                    Vec3d sum(0.0);
+                    double reach = kIsophoteWeight;
+                    if (c.strength > 0.0) sum += 4.0 * c.strength * matchCross(c.data, c.normal, ref);
+                    if (c.isophote.lengthSqr() > 0.0)
+                        sum += kIsophoteWeight * matchCross(c.isophote, c.normal, ref);
+                    for (int m = 0; m < 26 && nb[m] >= 0; ++m) {
+                        const auto n = std::size_t(nb[m]);
+                        if (strength[n] <= 0.0) continue;
+                        sum += strength[n] * matchCross(dir[n], grid.cells[n].normal, ref);
+                        reach = std::max(reach, kFade * strength[n]);
+                    }
+                    sum = tangential(sum, c.normal);
+                    const double l = sum.length();
+                    if (!(l > 1e-12)) continue;
+                    nextDir[i] = sum / l;
+                    nextStrength[i] = std::max(c.strength, reach);
+                    const double moved = dir[i].lengthSqr() == 0.0
+                                             ? 1.0
+                                             : 1.0 - std::abs(nextDir[i].dot(matchCross(
+                                                         dir[i], c.normal, nextDir[i])));
+                    most = std::max(most, moved);
+                }
+                return most;
+            },
+            [](double a, double b) { return std::max(a, b); });
+        dir.swap(nextDir);
+        strength.swap(nextStrength);
+        if (change < 1e-3) {
+            ++sweeps;
+            break;
+        }
+    }
+
+    // 4. Back to the voxels: the cells' field interpolated at each band voxel, blended with
+    // its own principal direction by its confidence.
+    std::size_t confident = 0, bandVoxels = 0;
+    tbb::enumerable_thread_specific<std::pair<std::size_t, std::size_t>> counts;
+    tbb::parallel_for(std::size_t(0), blocks.size(), [&](std::size_t b) {
+        auto& count = counts.local();
+        for (int i = 0; i < 512; ++i) {
+            const float c = trust[b * 512 + std::size_t(i)];
+            if (c < 0.f) continue;
+            FieldCache::Entry& e = (*data[b])[std::size_t(i)];
+            const Vec3d n = unit(e.gradient) * side;
+            const Coord v = blocks[b].offsetBy(i >> 6, (i >> 3) & 7, i & 7);
+            // Cell centres sit at (g + 1/2) edge - 1/2 in voxel coordinates.
+            Vec3d q;
+            for (int a = 0; a < 3; ++a) q[a] = (v[a] + 0.5) / edge - 0.5;
+            const Coord base(int(std::floor(q[0])), int(std::floor(q[1])), int(std::floor(q[2])));
+            const Vec3d f = q - base.asVec3d();
+            Vec3d field(0.0), ref(0.0);
+            for (int k = 0; k < 8; ++k) {
+                const int at = grid.at(base.offsetBy(k >> 2, (k >> 1) & 1, k & 1));
+                if (at < 0 || dir[std::size_t(at)].lengthSqr() == 0.0) continue;
+                const double w = ((k >> 2) ? f[0] : 1 - f[0]) * (((k >> 1) & 1) ? f[1] : 1 - f[1]) *
+                                 ((k & 1) ? f[2] : 1 - f[2]);
+                const Vec3d& d = dir[std::size_t(at)];
+                if (ref.lengthSqr() == 0.0) ref = d;
+                field += (w + 1e-6) * matchCross(d, grid.cells[std::size_t(at)].normal, ref);
+            }
+            field = tangential(field, n);
+            if (!(field.length() > 1e-9)) continue;  // nothing to say: keep the voxel as it is
+            field /= field.length();
+            Vec3d d = (1.0 - c) * field;
+            if (c > 0.f) d += double(c) * matchCross(unit(e.e1), n, field);
+            d = tangential(d, n);
+            const double dl = d.length();
+            if (!(dl > 1e-9)) continue;
+            d /= dl;
+            // Which branch of the cross is the hatch: e1's where the data is trusted, else
+            // the one nearer the isophote, so that a face's hatches run parallel instead of
+            // taking either branch as propagation left it.
+            const Vec3d ring = n.cross(light);
+            const Vec3d label = c >= 0.5f ? unit(e.e1) : ring;
+            if (label.length() > 0.05) d = matchCross(d, n, label);
+            for (int a = 0; a < 3; ++a) e.e1[a] = float(d[a]);
+            e.flags &= ~(kUmbilic | kFlat);
+            ++count.first;
+            if (c >= 1.f) ++count.second;
+        }
+    });
+    for (const auto& c : counts) {
+        bandVoxels += c.first;
+        confident += c.second;
+    }
+    cache.setCoherent(true);
+    if (stats) {
+        stats->blocks = blocks.size();
+        stats->bandVoxels = bandVoxels;
+        stats->confidentVoxels = confident;
+        stats->cells = live.size();
+        stats->isophoteCells = 0;
+        for (int i : live) {
+            const Cell& c = grid.cells[std::size_t(i)];
+            if (c.strength == 0.0 && strength[std::size_t(i)] <= kIsophoteWeight) ++stats->isophoteCells;
+        }
+        stats->iterations = sweeps;
+        stats->cellVoxels = edge;
+    }
+}
+
+}  // namespace vdbhatch
