@@ -20,7 +20,7 @@ packages=(cmake g++ make pkg-config libopenvdb-dev libboost-dev libboost-iostrea
 build=1
 for arg in "$@"; do
     case "$arg" in
-        --bench) packages+=(teem-apps python3) ;;
+        --bench) packages+=(teem-apps python3 python3-numpy) ;;
         --fuzz) packages+=(clang-14 libclang-rt-14-dev) ;;
         --lint) packages+=(clang-format clang-tidy) ;;
         --no-build) build=0 ;;
