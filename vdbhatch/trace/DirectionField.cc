@@ -68,8 +68,8 @@ public:
     /// The cell holding voxel @a v of block @a b (v in the block).
     int cellOfVoxel(std::size_t b, const Coord& v) const {
         const Coord l = v - mBlocks[b];
-        return int(b) * perBlock() +
-               ((l[0] / mEdge) * mPerAxis + l[1] / mEdge) * mPerAxis + l[2] / mEdge;
+        return int(b) * perBlock() + ((l[0] / mEdge) * mPerAxis + l[1] / mEdge) * mPerAxis +
+               l[2] / mEdge;
     }
     /// The cell at cell coordinate @a g (voxel / edge), or -1 outside the blocks.
     int at(const Coord& g) const {
@@ -83,8 +83,8 @@ public:
     Coord coord(int i) const {
         const int b = i / perBlock(), l = i % perBlock();
         const Coord& o = mBlocks[std::size_t(b)];
-        return Coord(o[0] / mEdge + l / (mPerAxis * mPerAxis), o[1] / mEdge + (l / mPerAxis) % mPerAxis,
-                     o[2] / mEdge + l % mPerAxis);
+        return Coord(o[0] / mEdge + l / (mPerAxis * mPerAxis),
+                     o[1] / mEdge + (l / mPerAxis) % mPerAxis, o[2] / mEdge + l % mPerAxis);
     }
 
     std::vector<Cell> cells;
@@ -192,7 +192,8 @@ void makeCoherent(FieldCache& cache, const std::vector<Coord>& blocks, double is
                 for (int dz = -1; dz <= 1; ++dz) {
                     if (!dx && !dy && !dz) continue;
                     const int n = grid.at(g.offsetBy(dx, dy, dz));
-                    if (n >= 0 && grid.cells[std::size_t(n)].voxels > 0) neighbours[k * 26 + m++] = n;
+                    if (n >= 0 && grid.cells[std::size_t(n)].voxels > 0)
+                        neighbours[k * 26 + m++] = n;
                 }
     });
     const std::size_t total = grid.cells.size();
@@ -225,7 +226,8 @@ void makeCoherent(FieldCache& cache, const std::vector<Coord>& blocks, double is
                     if (ref.lengthSqr() == 0.0) continue;
                     Vec3d sum(0.0);
                     double reach = kIsophoteWeight;
-                    if (c.strength > 0.0) sum += 4.0 * c.strength * matchCross(c.data, c.normal, ref);
+                    if (c.strength > 0.0)
+                        sum += 4.0 * c.strength * matchCross(c.data, c.normal, ref);
                     if (c.isophote.lengthSqr() > 0.0)
                         sum += kIsophoteWeight * matchCross(c.isophote, c.normal, ref);
                     for (int m = 0; m < 26 && nb[m] >= 0; ++m) {
@@ -241,8 +243,8 @@ void makeCoherent(FieldCache& cache, const std::vector<Coord>& blocks, double is
                     nextStrength[i] = std::max(c.strength, reach);
                     const double moved = dir[i].lengthSqr() == 0.0
                                              ? 1.0
-                                             : 1.0 - std::abs(nextDir[i].dot(matchCross(
-                                                         dir[i], c.normal, nextDir[i])));
+                                             : 1.0 - std::abs(nextDir[i].dot(
+                                                         matchCross(dir[i], c.normal, nextDir[i])));
                     most = std::max(most, moved);
                 }
                 return most;
@@ -317,7 +319,8 @@ void makeCoherent(FieldCache& cache, const std::vector<Coord>& blocks, double is
         stats->isophoteCells = 0;
         for (int i : live) {
             const Cell& c = grid.cells[std::size_t(i)];
-            if (c.strength == 0.0 && strength[std::size_t(i)] <= kIsophoteWeight) ++stats->isophoteCells;
+            if (c.strength == 0.0 && strength[std::size_t(i)] <= kIsophoteWeight)
+                ++stats->isophoteCells;
         }
         stats->iterations = sweeps;
         stats->cellVoxels = edge;

@@ -47,8 +47,8 @@ bool SpacingGrid::clear(const Vec3d& p, const Vec3d& n, double radius) const {
     const float r2 = float(radius * radius);
     for (int x = lo[0]; x <= hi[0]; ++x) {
         for (int y = lo[1]; y <= hi[1]; ++y) {
-            const std::size_t row = (std::size_t(x) * std::size_t(mDims[1]) + std::size_t(y)) *
-                                    std::size_t(mDims[2]);
+            const std::size_t row =
+                (std::size_t(x) * std::size_t(mDims[1]) + std::size_t(y)) * std::size_t(mDims[2]);
             for (int z = lo[2]; z <= hi[2]; ++z) {
                 for (std::int32_t s = mHeads[row + std::size_t(z)]; s >= 0;
                      s = mSamples[std::size_t(s)].next) {

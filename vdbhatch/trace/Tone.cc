@@ -13,8 +13,7 @@ double targetTone(const openvdb::Vec3d& normal, const openvdb::Vec3d& light, dou
 double layerDensity(double tone, int layer, const ToneOptions& options) {
     if (layer >= options.layers) return 0.0;
     const double t = std::clamp(tone, 0.0, 1.0);
-    const double density =
-        options.layers == 1 ? t : std::clamp(2.0 * t - double(layer), 0.0, 1.0);
+    const double density = options.layers == 1 ? t : std::clamp(2.0 * t - double(layer), 0.0, 1.0);
     return density < options.minDensity ? 0.0 : density;
 }
 
