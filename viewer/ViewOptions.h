@@ -23,7 +23,8 @@ struct ViewOptions {
     double azimuth = 30.0, elevation = 20.0, zoom = 1.0;
     double width = NAN;
     std::vector<double> light;
-    double density = 0.1;
+    std::string hatching = "tone";  ///< when tracing: tone or curvature (docs/TONE.md)
+    double density = 0.1;           ///< curvature hatching's seed density
     std::size_t maxStrokes = 50000;
     int benchFrames = 0;
     int windowFrames = 0;   ///< window: close after this many frames (tests); 0 never

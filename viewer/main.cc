@@ -32,7 +32,8 @@ HatchOptions hatchOptionsFor(const Volume& volume, const ViewOptions& o) {
     HatchOptions h;
     h.kernel = defaultKernel(volume);
     h.seeds.density = o.density;
-    h.trace = TraceOptions::forVolume(volume);
+    h.trace = TraceOptions::forVolume(
+        volume, o.hatching == "curvature" ? HatchingMode::Curvature : HatchingMode::Tone);
     h.trace.maxSeeds = o.maxStrokes;
     h.trace.crossHatch = !o.noCross;
     if (o.light.size() == 3) h.trace.light = openvdb::Vec3d(o.light[0], o.light[1], o.light[2]);
@@ -182,7 +183,11 @@ int main(int argc, char** argv) {
     app.add_option("--zoom", o.zoom, "1 fits the volume's bounding sphere")->capture_default_str();
     app.add_option("--width", o.width, "stroke width in pixels (default: by mode, about 1.5)");
     app.add_option("--light", o.light, "direction towards the light, world space")->expected(3);
-    app.add_option("--density", o.density, "seed density when tracing at start-up")
+    app.add_option("--hatching", o.hatching,
+                   "when tracing: tone (evenly spaced strokes as dense as the shading is dark) "
+                   "or curvature (the paper's; docs/TONE.md)")
+        ->capture_default_str();
+    app.add_option("--density", o.density, "seed density when tracing with --hatching curvature")
         ->capture_default_str();
     app.add_option("--max-strokes", o.maxStrokes, "seeds traced at most, when tracing")
         ->capture_default_str();
@@ -215,6 +220,9 @@ int main(int argc, char** argv) {
         if (std::isnan(o.iso) == false && !std::isfinite(o.iso))
             throw usageError("--iso must be finite");
         parseMode(o.mode);
+        if (o.hatching != "tone" && o.hatching != "curvature") {
+            throw usageError("--hatching must be tone or curvature, not '" + o.hatching + "'");
+        }
         if (!o.render.empty() || !o.draw.empty() || o.benchFrames > 0) return renderHeadless(o);
         return runWindow(o);
     } catch (const Error& e) {

@@ -5,6 +5,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <functional>
 #include <memory>
 #include <unordered_map>
 
@@ -211,9 +212,11 @@ void makeCoherent(FieldCache& cache, const std::vector<Coord>& blocks, double is
     }
     int sweeps = 0;
     for (; sweeps < o.maxIterations; ++sweeps) {
-        const double change = tbb::parallel_reduce(
-            tbb::blocked_range<std::size_t>(0, live.size()), 0.0,
-            [&](const tbb::blocked_range<std::size_t>& r, double most) {
+        // Cells that still turn by more than about 2.5 degrees (an integer count, so the
+        // stopping sweep does not depend on the order of a floating-point reduction).
+        const std::size_t moving = tbb::parallel_reduce(
+            tbb::blocked_range<std::size_t>(0, live.size()), std::size_t(0),
+            [&](const tbb::blocked_range<std::size_t>& r, std::size_t count) {
                 for (std::size_t k = r.begin(); k != r.end(); ++k) {
                     const auto i = std::size_t(live[k]);
                     const Cell& c = grid.cells[i];
@@ -224,7 +227,9 @@ void makeCoherent(FieldCache& cache, const std::vector<Coord>& blocks, double is
                     nextDir[i] = dir[i];
                     nextStrength[i] = strength[i];
                     if (ref.lengthSqr() == 0.0) continue;
-                    Vec3d sum(0.0);
+                    // The cell's own direction, as much as any neighbour: damps the flips a
+                    // cross field's Jacobi sweeps otherwise keep making near singularities.
+                    Vec3d sum = strength[i] * ref;
                     double reach = kIsophoteWeight;
                     if (c.strength > 0.0)
                         sum += 4.0 * c.strength * matchCross(c.data, c.normal, ref);
@@ -245,14 +250,15 @@ void makeCoherent(FieldCache& cache, const std::vector<Coord>& blocks, double is
                                              ? 1.0
                                              : 1.0 - std::abs(nextDir[i].dot(
                                                          matchCross(dir[i], c.normal, nextDir[i])));
-                    most = std::max(most, moved);
+                    count += moved > 1e-3;
                 }
-                return most;
+                return count;
             },
-            [](double a, double b) { return std::max(a, b); });
+            std::plus<std::size_t>());
         dir.swap(nextDir);
         strength.swap(nextStrength);
-        if (change < 1e-3) {
+        // Settled enough: the last 2% creep towards a field no stroke would tell apart.
+        if (moving <= live.size() / 50) {
             ++sweeps;
             break;
         }

@@ -67,7 +67,7 @@ SeedOptions candidateOptions(const SeedOptions& seeds, const TraceOptions& trace
     SeedOptions o = seeds;
     const double voxel = LinearMap(volume.grid->transform()).minVoxelSize();
     const double spacing = trace.tone.spacing > 0.0 ? trace.tone.spacing : voxel;
-    o.density = std::clamp(2.0 * voxel * voxel / (spacing * spacing), 0.05, 1.0);
+    o.density = std::clamp(1.5 * voxel * voxel / (spacing * spacing), 0.05, 1.0);
     o.dense = false;
     o.minMeanCurvature = 0.0;  // flat faces carry tone too
     return o;

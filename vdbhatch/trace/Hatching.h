@@ -47,8 +47,9 @@ StrokeSet hatchVolume(const Volume& volume, const StatisticsHierarchy& hierarchy
 /// "tone" or "curvature", as `--hatching` spells them.
 const char* hatchingModeName(HatchingMode mode);
 
-/// Tone hatching's candidate seeds: about one per (spacing / 2)^2 of surface, flat parts
-/// included; @a seeds gives the user seed and placement tolerances.
+/// Tone hatching's candidate seeds: a surface cell's chance is 1.5 (voxel / spacing)^2, about
+/// one per (spacing / 1.2)^2 of surface, flat parts included; @a seeds gives the user seed and
+/// placement tolerances.
 SeedOptions candidateOptions(const SeedOptions& seeds, const TraceOptions& trace,
                              const Volume& volume);
 

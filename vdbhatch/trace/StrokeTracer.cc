@@ -346,6 +346,7 @@ private:
                    Side& side, const LayerGuard* guard) {
         const TraceOptions& o = mOptions;
         const Vec3d origin = p, d0 = s.direction;
+        Vec3d carried = d0;
         double h = o.maxStep;
         // Both bounds in double: a huge --max-length must not overflow an int.
         constexpr std::size_t kMaxSidePoints = 32000;  // two sides stay under the file's 65535
@@ -402,7 +403,18 @@ private:
                 return stop(StopReason::NoDirection);
             }
             if (!insideVolume(q)) return stop(StopReason::Edge);
-            if (s5.direction.dot(d0) < mCosTurn) return stop(StopReason::Turn);
+            if (guard) {
+                // Tone strokes measure the turn within the surface: the seed's direction
+                // carried along, projected into each new tangent plane, so a stroke that
+                // wraps a bone or a tube (a geodesic) goes on while one whose field veers
+                // stops. Curvature strokes keep the paper's test, against the seed's.
+                carried -= s5.normal * carried.dot(s5.normal);
+                const double cl = carried.length();
+                if (cl > 0.0) carried /= cl;
+                if (s5.direction.dot(carried) < mCosTurn) return stop(StopReason::Turn);
+            } else if (s5.direction.dot(d0) < mCosTurn) {
+                return stop(StopReason::Turn);
+            }
             if (guard) {
                 const StopReason why = guard->check(q, s5.normal);
                 if (why != StopReason::Count) return stop(why);
