@@ -260,6 +260,12 @@ def main():
         run([view, volume, "--iso", str(iso), "--no-strokes", "--mode", "phong", "--render",
              base + "_phong.png", "--quiet"] + camera)
         fid = fidelity(base + "_draw.png", base + "_phong.png")
+        # The paper's curvature hatching on the same camera: the "before" in the same run.
+        run([cli, "hatch", volume, "--iso", str(iso), "--hatching", "curvature", "-o",
+             base + "_curv.strokes", "--quiet"])
+        run([cli, "draw", base + "_curv.strokes", "--volume", volume, "-o",
+             base + "_curv_draw.png", "--quiet"] + camera)
+        fid["curvature_r"] = fidelity(base + "_curv_draw.png", base + "_phong.png")["r"]
         fid_rows.append((key, iso, report, hatch_s, fid))
         if key in COHERENCE:
             print("bench: %s: coherence ..." % key, file=sys.stderr)
@@ -268,6 +274,28 @@ def main():
             angle = neighbour_angle(strokes, RADIUS_VOXELS * voxel_size(cli, volume), rng)
             coh_rows.append((key, iso, report, angle, groups))
         print("bench: %s: done at %.0f s" % (key, time.perf_counter() - started), file=sys.stderr)
+
+    # Accuracy kept: on the float torus (R 30, r 12, axis z) e1 is confident everywhere, and
+    # the hatches' chords should lie in the meridian planes as curvature hatching's do.
+    accuracy = []
+    torus = os.path.join(args.workdir, "torus_float.vdb")
+    run([cli, "make", "torus", "-o", torus])
+    for hatching in ("tone", "curvature"):
+        base = os.path.join(args.workdir, "torus_float_" + hatching)
+        run([cli, "hatch", torus, "--iso", "0", "--hatching", hatching, "-o", base + ".strokes",
+             "--quiet"])
+        run([cli, "export", base + ".strokes", "-o", base + ".obj"])
+        angles = []
+        for line in read_obj_strokes(base + ".obj")[0]:
+            chord = line[1:] - line[:-1]
+            length = np.linalg.norm(chord, axis=1)
+            mid = 0.5 * (line[1:] + line[:-1])
+            around = np.stack([-mid[:, 1], mid[:, 0], np.zeros(len(mid))], axis=1)
+            around /= np.linalg.norm(around, axis=1)[:, None]
+            ok = length > 0
+            cos = np.abs(np.sum(chord[ok] * around[ok], axis=1)) / length[ok]
+            angles.extend(np.degrees(np.arcsin(np.minimum(1.0, cos))))
+        accuracy.append((hatching, len(angles), float(np.mean(angles))))
 
     speed = None
     if "engine" in hatched:
@@ -304,13 +332,16 @@ def main():
              "blurred darkness over the object's pixels; the quarters are those pixels ranked by "
              "blurred darkness, the ink columns their mean blurred ink. Targets: r >= %.2f, "
              "dark / light >= %g.\n" % (TARGET_R, TARGET_RATIO),
-             "| volume | iso | strokes | pixels | r | ink, darkest quarter | ink, lightest quarter "
-             "| dark / light | target met? | hatch s |", "|---" * 10 + "|"]
+             "`r, curvature`: the same r for `--hatching curvature` (the paper's method, the "
+             "default before issue 13).\n",
+             "| volume | iso | strokes | pixels | r | r, curvature | ink, darkest quarter | ink, "
+             "lightest quarter | dark / light | target met? | hatch s |", "|---" * 11 + "|"]
     for key, iso, rep, hatch_s, f in fid_rows:
         miss = [n for n, v, t in (("r", f["r"], TARGET_R), ("ratio", f["ratio"], TARGET_RATIO))
                 if v is None or v < t]
-        lines.append("| %s | %g | %d | %d | %s | %.4f | %.4f | %s | %s | %.2f |" % (
-            key, iso, rep["strokes"], f["pixels"], fmt(f["r"]), f["dark_ink"], f["light_ink"],
+        lines.append("| %s | %g | %d | %d | %s | %s | %.4f | %.4f | %s | %s | %.2f |" % (
+            key, iso, rep["strokes"], f["pixels"], fmt(f["r"]), fmt(f["curvature_r"]),
+            f["dark_ink"], f["light_ink"],
             fmt(f["ratio"], "%.2f"), "yes" if not miss else "no (%s)" % ", ".join(miss), hatch_s))
     lines += ["", "**Coherence.** `turn stops`: stroke ends from the turn limit over all stroke "
               "ends (the report's `stops`; target <= %d%%). `neighbour angle`: strokes exported "
@@ -331,6 +362,12 @@ def main():
                         "yes" if turn <= TARGET_TURN else "no", rep["mean_segments_per_stroke"],
                         fmt(angle, "%.1f"), "hatches" if groups else "all strokes", pairs,
                         queries, segs, rep["seconds"]["total"]))
+    lines += ["", "**Accuracy kept.** `vdb_hatch make torus` (float level set, R 30, r 12), hatched "
+              "with the defaults of each method; the mean angle of the hatch chords (the OBJ's "
+              "`g hatch` segments) to the meridian planes. Target for tone: <= 0.05 deg.\n",
+              "| hatching | hatch segments | mean angle to the meridian, deg |", "|---|---|---|"]
+    for hatching, n, angle in accuracy:
+        lines.append("| %s | %d | %.4f |" % (hatching, n, angle))
     if speed:
         (wall, rep), walls = speed
         stages = list(rep["seconds"])
