@@ -95,10 +95,7 @@ void checkOptions(const HatchCommandOptions& o) {
     if (o.field != "cached" && o.field != "exact") {
         throw usageError("--field must be cached or exact, not '" + o.field + "'");
     }
-    if (o.hatching != "tone" && o.hatching != "curvature") {
-        throw usageError("--hatching must be tone or curvature, not '" + o.hatching + "'");
-    }
-    if (o.hatching == "tone" && o.field == "exact") {
+    if (parseHatchingMode(o.hatching) == HatchingMode::Tone && o.field == "exact") {
         throw usageError(
             "--field exact needs --hatching curvature (tone hatching's field is the "
             "cached one)");
@@ -120,8 +117,7 @@ void checkOptions(const HatchCommandOptions& o) {
 
 /// TraceOptions for the loaded grid: voxel-based defaults, then what the user gave.
 TraceOptions resolveTrace(const HatchCommandOptions& o, const Volume& volume) {
-    const HatchingMode mode =
-        o.hatching == "curvature" ? HatchingMode::Curvature : HatchingMode::Tone;
+    const HatchingMode mode = parseHatchingMode(o.hatching);
     TraceOptions t = TraceOptions::forVolume(volume, mode);
     auto set = [](double& field, double v) {
         if (!std::isnan(v)) field = v;
@@ -187,7 +183,7 @@ void writeReport(std::ostream& out, const HatchCommandOptions& o, const Volume& 
     j["field_samples"] = t.fieldSamples;
     j["cache_blocks"] = t.cacheBlocks;
     j["cache_bytes"] = t.cacheBytes;
-    if (o.hatching == "tone") {
+    if (parseHatchingMode(o.hatching) == HatchingMode::Tone) {
         const CoherenceStats& c = t.coherence;
         j["field"] = {{"blocks", c.blocks},
                       {"band_voxels", c.bandVoxels},

@@ -32,8 +32,7 @@ HatchOptions hatchOptionsFor(const Volume& volume, const ViewOptions& o) {
     HatchOptions h;
     h.kernel = defaultKernel(volume);
     h.seeds.density = o.density;
-    h.trace = TraceOptions::forVolume(
-        volume, o.hatching == "curvature" ? HatchingMode::Curvature : HatchingMode::Tone);
+    h.trace = TraceOptions::forVolume(volume, parseHatchingMode(o.hatching));
     h.trace.maxSeeds = o.maxStrokes;
     h.trace.crossHatch = !o.noCross;
     if (o.light.size() == 3) h.trace.light = openvdb::Vec3d(o.light[0], o.light[1], o.light[2]);
@@ -220,9 +219,7 @@ int main(int argc, char** argv) {
         if (std::isnan(o.iso) == false && !std::isfinite(o.iso))
             throw usageError("--iso must be finite");
         parseMode(o.mode);
-        if (o.hatching != "tone" && o.hatching != "curvature") {
-            throw usageError("--hatching must be tone or curvature, not '" + o.hatching + "'");
-        }
+        parseHatchingMode(o.hatching);
         if (!o.render.empty() || !o.draw.empty() || o.benchFrames > 0) return renderHeadless(o);
         return runWindow(o);
     } catch (const Error& e) {

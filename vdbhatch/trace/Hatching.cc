@@ -62,6 +62,13 @@ const char* hatchingModeName(HatchingMode mode) {
     return mode == HatchingMode::Tone ? "tone" : "curvature";
 }
 
+HatchingMode parseHatchingMode(const std::string& name) {
+    for (HatchingMode m : {HatchingMode::Tone, HatchingMode::Curvature}) {
+        if (name == hatchingModeName(m)) return m;
+    }
+    throw usageError("--hatching must be tone or curvature, not '" + name + "'");
+}
+
 SeedOptions candidateOptions(const SeedOptions& seeds, const TraceOptions& trace,
                              const Volume& volume) {
     SeedOptions o = seeds;

@@ -46,6 +46,8 @@ StrokeSet hatchVolume(const Volume& volume, const StatisticsHierarchy& hierarchy
 
 /// "tone" or "curvature", as `--hatching` spells them.
 const char* hatchingModeName(HatchingMode mode);
+/// The mode @a name spells (hatchingModeName's inverse); a usage error for any other name.
+HatchingMode parseHatchingMode(const std::string& name);
 
 /// Tone hatching's candidate seeds: a surface cell's chance is 1.5 (voxel / spacing)^2, about
 /// one per (spacing / 1.2)^2 of surface, flat parts included; @a seeds gives the user seed and

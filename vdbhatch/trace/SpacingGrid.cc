@@ -63,10 +63,6 @@ bool SpacingGrid::clear(const Vec3d& p, const Vec3d& n, double radius) const {
     return true;
 }
 
-void SpacingGrid::absorb(const SpacingGrid& other) {
-    for (const Sample& s : other.mSamples) add(Vec3d(s.position), Vec3d(s.normal));
-}
-
 void SpacingGrid::reset() {
     for (std::size_t at : mUsed) mHeads[at] = -1;
     mUsed.clear();

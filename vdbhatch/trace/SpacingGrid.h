@@ -24,8 +24,6 @@ public:
     /// No sample within @a radius of @a p on the same side of the surface (normals less than
     /// 90 degrees apart: the far side of a thin wall does not count).
     bool clear(const openvdb::Vec3d& p, const openvdb::Vec3d& n, double radius) const;
-    /// Adds every sample of @a other, in the order they were added there.
-    void absorb(const SpacingGrid& other);
     /// Forgets every sample, keeping the box.
     void reset();
     /// Forgets every sample and moves the box to start at @a lo (same size).

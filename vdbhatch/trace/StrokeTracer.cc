@@ -412,12 +412,10 @@ private:
                 const double cl = carried.length();
                 if (cl > 0.0) carried /= cl;
                 if (s5.direction.dot(carried) < mCosTurn) return stop(StopReason::Turn);
-            } else if (s5.direction.dot(d0) < mCosTurn) {
-                return stop(StopReason::Turn);
-            }
-            if (guard) {
                 const StopReason why = guard->check(q, s5.normal);
                 if (why != StopReason::Count) return stop(why);
+            } else if (s5.direction.dot(d0) < mCosTurn) {
+                return stop(StopReason::Turn);
             }
             const double step = (q - p).length();
             side.length += step;
@@ -520,11 +518,15 @@ void traceAll(F prototypeField, const Volume& volume, const std::vector<Seed>& s
 /// so tiles traced at the same time are a tile apart and see only the strokes of earlier
 /// phases (and their own): no result depends on which thread was faster.
 void traceTone(FieldCache& cache, const Volume& volume, const std::vector<Seed>& seeds, double iso,
-               const KernelSpec& kernel, const TraceOptions& options, TraceStats& total,
+               const KernelSpec& kernel, const TraceOptions& given, TraceStats& total,
                const std::function<void(double)>& progress, StrokeSet& set) {
     if (seeds.empty()) return;
     const double voxel = LinearMap(volume.grid->transform()).minVoxelSize();
-    const double spacing = std::max(options.tone.spacing, voxel);
+    // One spacing for the grids, the tiles and the tracer's guards and samples: at least a
+    // voxel, also where a caller left it 0.
+    TraceOptions options = given;
+    options.tone.spacing = std::max(given.tone.spacing, voxel);
+    const double spacing = options.tone.spacing;
     const double widest = spacing / std::max(options.tone.minDensity, 0.05);
     const double tileSize = std::max(32.0 * voxel, options.maxLength + widest);
     struct Keyed {
