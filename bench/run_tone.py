@@ -262,7 +262,7 @@ def main():
         fid = fidelity(base + "_draw.png", base + "_phong.png")
         # The paper's curvature hatching on the same camera: the "before" in the same run.
         run([cli, "hatch", volume, "--iso", str(iso), "--hatching", "curvature", "-o",
-             base + "_curv.strokes", "--quiet"])
+             base + "_curv.strokes", "--report", base + "_curv.json", "--quiet"])
         run([cli, "draw", base + "_curv.strokes", "--volume", volume, "-o",
              base + "_curv_draw.png", "--quiet"] + camera)
         fid["curvature_r"] = fidelity(base + "_curv_draw.png", base + "_phong.png")["r"]
@@ -271,8 +271,12 @@ def main():
             print("bench: %s: coherence ..." % key, file=sys.stderr)
             run([cli, "export", base + ".strokes", "-o", base + ".obj"])
             strokes, groups = read_obj_strokes(base + ".obj")
-            angle = neighbour_angle(strokes, RADIUS_VOXELS * voxel_size(cli, volume), rng)
-            coh_rows.append((key, iso, report, angle, groups))
+            radius = RADIUS_VOXELS * voxel_size(cli, volume)
+            angle = neighbour_angle(strokes, radius, rng)
+            run([cli, "export", base + "_curv.strokes", "-o", base + "_curv.obj"])
+            before = neighbour_angle(read_obj_strokes(base + "_curv.obj")[0], radius, rng)[0]
+            coh_rows.append((key, iso, report, angle, groups,
+                             json.load(open(base + "_curv.json")), before))
         print("bench: %s: done at %.0f s" % (key, time.perf_counter() - started), file=sys.stderr)
 
     # Accuracy kept: on the float torus (R 30, r 12, axis z) e1 is confident everywhere, and
@@ -349,19 +353,28 @@ def main():
               "each segment's midpoint and line direction; for up to %d segments drawn at random "
               "(seed 0), every segment of another stroke whose midpoint lies within %g voxels, "
               "and the mean unsigned angle between the lines (0..90 deg) over all those pairs. "
-              "`angle over`: which strokes the angle compares.\n" % (
-                  100 * TARGET_TURN, MAX_QUERIES, RADIUS_VOXELS),
-              "| volume | iso | strokes (cross) | turn stops | target met? | segments / stroke "
-              "| neighbour angle deg | angle over | pairs (queries / segments) | hatch seconds "
-              "total |", "|---|---|---|---|---|---|---|---|---|---|"]
-    for key, iso, rep, (angle, pairs, queries, segs), groups in coh_rows:
+              "`angle over`: which strokes the angle compares. `curvature`: the same figures "
+              "for `--hatching curvature` in the same run (the target: a lower angle than it).\n"
+              % (100 * TARGET_TURN, MAX_QUERIES, RADIUS_VOXELS),
+              "| volume | iso | strokes (cross) | turn stops | turn stops, curvature | target "
+              "met? | segments / stroke | segments / stroke, curvature | neighbour angle deg | "
+              "neighbour angle, curvature | lower? | angle over | pairs (queries / segments) | "
+              "hatch seconds total |", "|---" * 14 + "|"]
+
+    def turn_share(rep):
         stops = rep["stops"]
-        turn = stops.get("turn", 0) / max(1, sum(stops.values()))
-        lines.append("| %s | %g | %d (%d) | %.1f%% | %s | %.2f | %s | %s | %d (%d / %d) | %.3f |"
+        return stops.get("turn", 0) / max(1, sum(stops.values()))
+    for key, iso, rep, (angle, pairs, queries, segs), groups, curv, before in coh_rows:
+        turn = turn_share(rep)
+        lower = angle is not None and before is not None and angle < before
+        lines.append("| %s | %g | %d (%d) | %.1f%% | %.1f%% | %s | %.2f | %.2f | %s | %s | %s | %s "
+                     "| %d (%d / %d) | %.3f |"
                      % (key, iso, rep["strokes"], rep.get("cross_hatches", 0), 100 * turn,
-                        "yes" if turn <= TARGET_TURN else "no", rep["mean_segments_per_stroke"],
-                        fmt(angle, "%.1f"), "hatches" if groups else "all strokes", pairs,
-                        queries, segs, rep["seconds"]["total"]))
+                        100 * turn_share(curv), "yes" if turn <= TARGET_TURN else "no",
+                        rep["mean_segments_per_stroke"], curv["mean_segments_per_stroke"],
+                        fmt(angle, "%.1f"), fmt(before, "%.1f"), "yes" if lower else "no",
+                        "hatches" if groups else "all strokes", pairs, queries, segs,
+                        rep["seconds"]["total"]))
     lines += ["", "**Accuracy kept.** `vdb_hatch make torus` (float level set, R 30, r 12), hatched "
               "with the defaults of each method; the mean angle of the hatch chords (the OBJ's "
               "`g hatch` segments) to the meridian planes. Target for tone: <= 0.05 deg.\n",

@@ -98,12 +98,27 @@ TEST(TestToneHatching, ASphereIsHatchedOnItsDarkSideAndNotInItsLitCap) {
     }
 }
 
+TEST(TestToneHatching, ASphereInATightBoxIsHatchedRightUpToItsDarkPole) {
+    // The 8-bit sphere's box ends a voxel or two past the surface. The background continues
+    // the data there, so no edge keeps strokes away from the caps that touch the box.
+    const Volume v = density8("sphere");
+    const StrokeSet set = hatch(v);
+    const openvdb::CoordBBox box = v.grid->evalActiveVoxelBoundingBox();
+    const double radius = 0.5 * (box.max()[0] - box.min()[0]) - 1.0;
+    const Vec3d pole = -radius * unitLight(kDefaultLight), touch(0.0, radius, 0.0);
+    double toPole = 1e9, toTouch = 1e9;
+    for (const Vec3d& p : set.positions) {
+        toPole = std::min(toPole, (p - pole).length());
+        toTouch = std::min(toTouch, (p - touch).length());
+    }
+    EXPECT_LT(toPole, 3.0);
+    EXPECT_LT(toTouch, 3.0) << "the +y cap, where the sphere touches its box, in shadow";
+}
+
 TEST(TestToneHatching, APlaneLitFromTheSideGetsEvenlySpacedParallelStrokes) {
-    // z = 0, normal +z; a wide band, or the plane would sit inside the margin the tracer keeps
-    // from the edge of the data (the band is the data's whole depth).
-    ShapeGridOptions g;
-    g.halfWidth = 8.0;
-    const Volume v{makeLevelSet(Shape::parse("plane"), g), "plane", Polarity::LevelSet};
+    // z = 0, normal +z, in the default narrow band: the band is the data's whole depth, and
+    // the tracer's edge keeps off only the faces that cut the surface (x and y).
+    const Volume v{makeLevelSet(Shape::parse("plane")), "plane", Polarity::LevelSet};
     const Vec3d light(1.0, 0.0, 0.6);
     double spacing = 0.0;
     const StrokeSet set = hatch(v, [&](HatchOptions& o) {

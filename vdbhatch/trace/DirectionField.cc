@@ -36,7 +36,11 @@ struct Cell {
     Vec3d data{0.0};      ///< unit cross representative of its confident voxels (or zero)
     Vec3d isophote{0.0};  ///< unit n x l, or zero near the light's poles
     double strength = 0;  ///< how much the data says: |confidence-weighted mean|, in [0, 1]
-    int voxels = 0;       ///< band voxels in it; cells with none take no part
+    /// How well its confident voxels agree, up to quarter turns: the confidence-weighted mean
+    /// of (cos 4a, sin 4a), a their angles in the tangent plane; 1 aligned, near 0 for noise.
+    double agreement = 0;
+    Vec3d quarter{0.0};  ///< the sum behind agreement (x, y) and the confidence sum (z)
+    int voxels = 0;      ///< band voxels in it; cells with none take no part
 };
 
 /// Weight of the isophote fallback against full-confidence data (which weighs 4): enough to
@@ -105,6 +109,11 @@ double confidence(const FieldCache::Entry& e, const CoherenceOptions& o) {
     return std::clamp((gap - floor) / floor, 0.0, 1.0);
 }
 
+/// How far a cell's agreement (see Cell) lets its voxels be trusted: not at all below 0.3,
+/// which noise reaches in a cell of a few dozen voxels, fully from 0.7, which smooth surfaces
+/// exceed (0.9 and more on a torus; mostly 0.5 to 1 on engine, 0.1 to 0.4 on foot's skin).
+double agreementTrust(double agreement) { return std::clamp((agreement - 0.3) / 0.4, 0.0, 1.0); }
+
 Vec3d unit(const float v[3]) {
     Vec3d u(v[0], v[1], v[2]);
     const double l = u.length();
@@ -162,6 +171,13 @@ void makeCoherent(FieldCache& cache, const std::vector<Coord>& blocks, double is
                 Vec3d& ref = first[std::size_t(ci % grid.perBlock())];
                 if (ref.lengthSqr() == 0.0) ref = d;
                 cell.data += c * matchCross(d, n, ref);
+                Vec3d t1 = tangential(ref, n);
+                const double tl = t1.length();
+                if (tl > 1e-9) {
+                    t1 /= tl;
+                    const double a = 4.0 * std::atan2(d.dot(n.cross(t1)), d.dot(t1));
+                    cell.quarter += Vec3d(c * std::cos(a), c * std::sin(a), c);
+                }
             }
         }
         for (int l = 0; l < grid.perBlock(); ++l) {
@@ -171,7 +187,9 @@ void makeCoherent(FieldCache& cache, const std::vector<Coord>& blocks, double is
             cell.normal = nl > 0.0 ? cell.normal / nl : Vec3d(0, 0, 1);
             const Vec3d d = tangential(cell.data, cell.normal);
             const double dl = d.length();
-            cell.strength = std::min(1.0, dl / cell.voxels);
+            const Vec3d& q = cell.quarter;
+            cell.agreement = q[2] > 0.0 ? std::hypot(q[0], q[1]) / q[2] : 0.0;
+            cell.strength = std::min(1.0, dl / cell.voxels) * agreementTrust(cell.agreement);
             cell.data = dl > 0.0 ? d / dl : Vec3d(0.0);
             const Vec3d ring = cell.normal.cross(light);
             cell.isophote = ring.length() > 0.05 ? ring / ring.length() : Vec3d(0.0);
@@ -271,11 +289,14 @@ void makeCoherent(FieldCache& cache, const std::vector<Coord>& blocks, double is
     tbb::parallel_for(std::size_t(0), blocks.size(), [&](std::size_t b) {
         auto& count = counts.local();
         for (int i = 0; i < 512; ++i) {
-            const float c = trust[b * 512 + std::size_t(i)];
+            float c = trust[b * 512 + std::size_t(i)];
             if (c < 0.f) continue;
             FieldCache::Entry& e = (*data[b])[std::size_t(i)];
             const Vec3d n = unit(e.gradient) * side;
             const Coord v = blocks[b].offsetBy(i >> 6, (i >> 3) & 7, i & 7);
+            // A voxel is trusted no more than its cell's voxels agree: noise on a scan's skin
+            // has a large |k1 - k2| but directions that disagree from voxel to voxel.
+            c *= float(agreementTrust(grid.cells[std::size_t(grid.cellOfVoxel(b, v))].agreement));
             // Cell centres sit at (g + 1/2) edge - 1/2 in voxel coordinates.
             Vec3d q;
             for (int a = 0; a < 3; ++a) q[a] = (v[a] + 0.5) / edge - 0.5;

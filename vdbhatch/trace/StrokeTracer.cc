@@ -154,6 +154,31 @@ struct Side {
     }
 };
 
+/// Whether the surface crosses a face of the active box (0: -x, 1: +x, 2: -y, ...): its outer
+/// layer holds values on both sides of the iso. There the data is cut (a scan through the
+/// object, a tube's band at the end of its box), and the kernel reaching past the box would
+/// close the surface with a cap the data does not hold. Elsewhere the background continues
+/// the data, as the air around an object or a level set's far field does, and strokes run to
+/// the box: a sphere that touches its box, or a plane whose band is the data's whole depth.
+bool surfaceCrossesFace(const openvdb::FloatGrid& grid, const openvdb::CoordBBox& box, int face,
+                        double iso) {
+    if (box.empty()) return false;
+    const int a = face >> 1, b = (a + 1) % 3, c = (a + 2) % 3;
+    const auto acc = grid.getConstAccessor();
+    bool above = false, below = false;
+    Coord p;
+    p[a] = (face & 1) ? box.max()[a] : box.min()[a];
+    for (p[b] = box.min()[b]; p[b] <= box.max()[b]; ++p[b]) {
+        for (p[c] = box.min()[c]; p[c] <= box.max()[c]; ++p[c]) {
+            const double v = acc.getValue(p);
+            above |= v > iso;
+            below |= v < iso;
+            if (above && below) return true;
+        }
+    }
+    return false;
+}
+
 /// Everything one thread needs to trace strokes with field type F.
 template <class F>
 class Tracer {
@@ -165,12 +190,18 @@ public:
           mIso(iso),
           mOutside(volume.polarity == Polarity::LevelSet ? 1.0 : -1.0),
           mCosTurn(std::cos(o.maxTurnDegrees * M_PI / 180.0)) {
-        // The volume's edge: where the kernel (and the trilinear cell of the cached field)
-        // would reach past the active voxels and see background instead of data.
         const openvdb::CoordBBox box = volume.grid->evalActiveVoxelBoundingBox();
         const double margin = kernel.voxelRadius() + 1.0;
-        mIndexMin = box.min().asVec3d() + Vec3d(margin);
-        mIndexMax = box.max().asVec3d() - Vec3d(margin);
+        mIndexMin = box.min().asVec3d() - Vec3d(margin);
+        mIndexMax = box.max().asVec3d() + Vec3d(margin);
+        for (int face = 0; face < 6; ++face) {
+            if (!surfaceCrossesFace(*volume.grid, box, face, iso)) continue;
+            const int a = face >> 1;
+            if (face & 1)
+                mIndexMax[a] = box.max()[a] - margin;
+            else
+                mIndexMin[a] = box.min()[a] + margin;
+        }
         const double l = o.light.length();
         mLight = l > 0.0 ? o.light / l : Vec3d(0, 0, 1);
         mCosCross = std::cos(o.crossAngleDegrees * M_PI / 180.0);
