@@ -19,6 +19,7 @@
 #include <condition_variable>
 #include <cstdio>
 #include <iostream>
+#include <memory>
 #include <mutex>
 #include <optional>
 #include <thread>
@@ -92,10 +93,21 @@ private:
             try {
                 ViewOptions o = mOptions;
                 o.density = density;
-                StrokeSet set = hatchVolume(mVolume, mHierarchy, iso, hatchOptionsFor(mVolume, o),
-                                            nullptr, [&](HatchStage, double) {
-                                                if (mGeneration != gen) throw Cancelled{};
-                                            });
+                const HatchOptions options = hatchOptionsFor(mVolume, o);
+                // The field's blocks depend on neither iso nor light: kept from trace to trace
+                // (up to a bound, so a long session does not grow without end).
+                if (!mCache || !(mCache->kernel() == options.kernel) ||
+                    mCache->bytes() > kCacheBytes) {
+                    mCache = std::make_unique<FieldCache>(mVolume, options.kernel,
+                                                          CurvatureOptions::forGrid(*mVolume.grid));
+                    mCache->setReusable(true);
+                }
+                StrokeSet set = hatchVolume(
+                    mVolume, mHierarchy, iso, options, nullptr,
+                    [&](HatchStage, double) {
+                        if (mGeneration != gen) throw Cancelled{};
+                    },
+                    mCache.get());
                 std::lock_guard<std::mutex> lock(mMutex);
                 if (mGeneration == gen) {
                     mReady = std::move(set);
@@ -113,6 +125,8 @@ private:
     const Volume& mVolume;
     ViewOptions mOptions;
     StatisticsHierarchy mHierarchy;
+    static constexpr std::size_t kCacheBytes = std::size_t(2) << 30;
+    std::unique_ptr<FieldCache> mCache;  ///< only the tracing thread touches it
     std::mutex mMutex;
     std::condition_variable mWake;
     std::atomic<std::uint64_t> mGeneration{0};

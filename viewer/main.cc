@@ -105,13 +105,20 @@ int renderHeadless(const ViewOptions& o) {
         }
         std::sort(seconds.begin(), seconds.end());
         double retrace = NAN;
+        HatchReport stages;
         std::size_t retraced = 0;
         if (std::isfinite(o.benchIso)) {
+            // As the window re-traces: the hierarchy and the field cache kept from the trace at
+            // the first iso-value (untimed), then the trace at the new one (timed).
             const StatisticsHierarchy hierarchy =
                 StatisticsHierarchy::build(volume, statisticsKernel(volume));
+            const HatchOptions options = hatchOptionsFor(volume, o);
+            FieldCache cache(volume, options.kernel, CurvatureOptions::forGrid(*volume.grid));
+            cache.setReusable(true);
+            hatchVolume(volume, hierarchy, iso, options, nullptr, {}, &cache);
             const auto t0 = std::chrono::steady_clock::now();
             const StrokeSet again =
-                hatchVolume(volume, hierarchy, o.benchIso, hatchOptionsFor(volume, o));
+                hatchVolume(volume, hierarchy, o.benchIso, options, &stages, {}, &cache);
             renderer.setIso(o.benchIso);
             renderer.setStrokes(again);
             glFinish();
@@ -130,6 +137,10 @@ int renderHeadless(const ViewOptions& o) {
         j["fps"] = 1.0 / median;
         j["brick"] = renderer.brickInfo();
         j["retrace_seconds"] = std::isfinite(retrace) ? retrace : -1.0;
+        j["retrace_from_iso"] = iso;
+        j["retrace_stages"] = {{"seeding", stages.seedingSeconds},
+                               {"field", stages.fieldSeconds},
+                               {"tracing", stages.tracingSeconds}};
         j["retraced_strokes"] = retraced;
         std::printf("%s\n", j.dump().c_str());
     }

@@ -4,6 +4,7 @@
 #include <tbb/global_control.h>
 #include <vdbhatch/geometry/KernelChoice.h>
 #include <vdbhatch/geometry/Shapes.h>
+#include <vdbhatch/hierarchy/StatisticsHierarchy.h>
 #include <vdbhatch/trace/Hatching.h>
 
 #include <cmath>
@@ -267,4 +268,26 @@ TEST(TestToneHatching, ADarkerToneGivesMoreInk) {
     const double darker = total(hatch(v, [](HatchOptions& o) { o.trace.tone.gamma = 0.5; }));
     const double lighter = total(hatch(v, [](HatchOptions& o) { o.trace.tone.gamma = 2.0; }));
     EXPECT_GT(darker, 1.12 * lighter);
+}
+
+TEST(TestToneHatching, AFieldCacheKeptAcrossIsoValuesGivesTheSameStrokes) {
+    // The viewer keeps one cache from trace to trace: the second trace, at another iso-value,
+    // must not see the first one's coherent field.
+    const Volume v = density8("torus");
+    const StatisticsHierarchy h = StatisticsHierarchy::build(v, statisticsKernel(v));
+    for (const HatchingMode mode : {HatchingMode::Tone, HatchingMode::Curvature}) {
+        HatchOptions o = toneOptions(v);
+        o.trace = TraceOptions::forVolume(v, mode);
+        FieldCache cache(v, o.kernel, CurvatureOptions::forGrid(*v.grid));
+        cache.setReusable(true);
+        for (const double iso : {100.0, 150.0, 100.0}) {
+            const StrokeSet fresh = hatchVolume(v, h, iso, o);
+            const StrokeSet kept = hatchVolume(v, h, iso, o, nullptr, {}, &cache);
+            ASSERT_GT(fresh.strokes.size(), 10u) << hatchingModeName(mode) << " at " << iso;
+            ASSERT_EQ(kept.positions.size(), fresh.positions.size()) << hatchingModeName(mode);
+            EXPECT_TRUE(kept.positions == fresh.positions) << hatchingModeName(mode) << " " << iso;
+            EXPECT_TRUE(kept.normals == fresh.normals) << hatchingModeName(mode) << " " << iso;
+        }
+        EXPECT_GT(cache.blockCount(), 0u);
+    }
 }

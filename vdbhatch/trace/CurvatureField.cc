@@ -1,6 +1,7 @@
 #include <sys/mman.h>
 #include <vdbhatch/trace/CurvatureField.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdlib>
 #include <new>
@@ -101,16 +102,25 @@ const FieldCache::Block& FieldCache::block(const Coord& origin, BlockDerivatives
     return *slot->second;
 }
 
+FieldCache::Original* FieldCache::keepOriginals(std::size_t count) {
+    if (!mReusable) return nullptr;
+    const std::size_t first = mOriginals.size();
+    mOriginals.resize(first + count);
+    return mOriginals.data() + first;
+}
+
+void FieldCache::restore() {
+    for (const Original& o : mOriginals) {
+        std::copy(o.e1, o.e1 + 3, o.entry->e1);
+        o.entry->flags = o.flags;
+    }
+    mOriginals.clear();  // its capacity stays: the next pass needs about as much
+    mCoherent = false;
+}
+
 FieldCache::Block* FieldCache::find(const Coord& origin) {
     decltype(mBlocks)::const_accessor found;
     return mBlocks.find(found, origin) ? found->second : nullptr;
-}
-
-Vec3d matchCross(const Vec3d& d, const Vec3d& n, const Vec3d& reference) {
-    const Vec3d q = n.cross(d);
-    const double a = d.dot(reference), b = q.dot(reference);
-    if (std::abs(a) >= std::abs(b)) return a < 0.0 ? -d : d;
-    return b < 0.0 ? -q : q;
 }
 
 CachedField::CachedField(FieldCache& cache)

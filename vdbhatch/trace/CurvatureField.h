@@ -12,6 +12,7 @@
 
 #include <array>
 #include <atomic>
+#include <cmath>
 #include <memory>
 #include <mutex>
 #include <vector>
@@ -40,8 +41,14 @@ struct FieldSample {
 
 /// Of the four directions of a cross (@a d and n x d, and their opposites; @a d tangent to
 /// the unit normal @a n), the one closest to @a reference.
-openvdb::Vec3d matchCross(const openvdb::Vec3d& d, const openvdb::Vec3d& n,
-                          const openvdb::Vec3d& reference);
+/// Inline: the coherence pass calls it for every pair of neighbouring cells in every sweep.
+inline openvdb::Vec3d matchCross(const openvdb::Vec3d& d, const openvdb::Vec3d& n,
+                                 const openvdb::Vec3d& reference) {
+    const openvdb::Vec3d q = n.cross(d);
+    const double a = d.dot(reference), b = q.dot(reference);
+    if (std::abs(a) >= std::abs(b)) return a < 0.0 ? -d : d;
+    return b < 0.0 ? -q : q;
+}
 
 /// Derivatives by the kernel at every sample: the most accurate, the most expensive.
 class ExactField {
@@ -94,6 +101,22 @@ public:
     void setCoherent(bool coherent) { mCoherent = coherent; }
     bool coherent() const { return mCoherent; }
 
+    /// A reusable cache keeps what the coherence pass overwrites, so that restore() can give
+    /// back the principal directions for another iso-value or light: the blocks depend on
+    /// neither, and the viewer keeps one cache across re-traces.
+    struct Original {
+        Entry* entry;
+        float e1[3];
+        std::uint32_t flags;
+    };
+    void setReusable(bool reusable) { mReusable = reusable; }
+    bool reusable() const { return mReusable; }
+    /// Room for @a count more originals, to be filled before the entries are rewritten; null
+    /// unless reusable. Not thread-safe; the slots may be filled from any thread.
+    Original* keepOriginals(std::size_t count);
+    /// The principal directions back where the coherence pass rewrote them; not coherent.
+    void restore();
+
     std::size_t blockCount() const { return mBlocks.size(); }
     /// Memory the blocks took (whole arena chunks).
     std::size_t bytes() const;
@@ -122,7 +145,8 @@ private:
     std::mutex mArenaMutex;
     std::vector<void*> mChunks;
     std::size_t mChunkUsed = 0;
-    bool mCoherent = false;
+    bool mCoherent = false, mReusable = false;
+    std::vector<Original> mOriginals;
 };
 
 /// Trilinear interpolation of a FieldCache. Directions are aligned to the reference before

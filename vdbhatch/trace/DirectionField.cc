@@ -4,6 +4,7 @@
 #include <vdbhatch/trace/DirectionField.h>
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <functional>
 #include <memory>
@@ -83,6 +84,27 @@ public:
         if (it == mIndex.end()) return -1;
         const Coord l(g[0] - o[0] / mEdge, g[1] - o[1] / mEdge, g[2] - o[2] / mEdge);
         return it->second * perBlock() + (l[0] * mPerAxis + l[1]) * mPerAxis + l[2];
+    }
+    /// The indices of the 27 blocks around block @a b (itself in the middle), -1 where none:
+    /// what at() needs for any cell a voxel of the block or its neighbours' cells reach.
+    std::array<int, 27> around(std::size_t b) const {
+        std::array<int, 27> near;
+        for (int k = 0; k < 27; ++k) {
+            const auto it = mIndex.find(
+                mBlocks[b].offsetBy(8 * (k / 9 - 1), 8 * (k / 3 % 3 - 1), 8 * (k % 3 - 1)));
+            near[std::size_t(k)] = it == mIndex.end() ? -1 : it->second;
+        }
+        return near;
+    }
+    /// at(g) for a cell within a block of block @a b, from its around(b).
+    int at(const Coord& g, std::size_t b, const std::array<int, 27>& near) const {
+        const Coord o((g[0] * mEdge) & ~7, (g[1] * mEdge) & ~7, (g[2] * mEdge) & ~7);
+        const Coord d = (o - mBlocks[b]) >> 3;
+        if (std::abs(d[0]) > 1 || std::abs(d[1]) > 1 || std::abs(d[2]) > 1) return at(g);
+        const int blk = near[std::size_t((d[0] + 1) * 9 + (d[1] + 1) * 3 + d[2] + 1)];
+        if (blk < 0) return -1;
+        const Coord l(g[0] - o[0] / mEdge, g[1] - o[1] / mEdge, g[2] - o[2] / mEdge);
+        return blk * perBlock() + (l[0] * mPerAxis + l[1]) * mPerAxis + l[2];
     }
     /// The cell coordinate of cell @a i.
     Coord coord(int i) const {
@@ -203,18 +225,25 @@ void makeCoherent(FieldCache& cache, const std::vector<Coord>& blocks, double is
     for (std::size_t i = 0; i < grid.cells.size(); ++i)
         if (grid.cells[i].voxels > 0) live.push_back(int(i));
     std::vector<int> neighbours(live.size() * 26, -1);
-    tbb::parallel_for(std::size_t(0), live.size(), [&](std::size_t k) {
-        const Coord g = grid.coord(live[k]);
-        int m = 0;
-        for (int dx = -1; dx <= 1; ++dx)
-            for (int dy = -1; dy <= 1; ++dy)
-                for (int dz = -1; dz <= 1; ++dz) {
-                    if (!dx && !dy && !dz) continue;
-                    const int n = grid.at(g.offsetBy(dx, dy, dz));
-                    if (n >= 0 && grid.cells[std::size_t(n)].voxels > 0)
-                        neighbours[k * 26 + m++] = n;
-                }
-    });
+    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, live.size()),
+                      [&](const tbb::blocked_range<std::size_t>& range) {
+                          std::size_t block = std::size_t(-1);
+                          std::array<int, 27> near{};
+                          for (std::size_t k = range.begin(); k != range.end(); ++k) {
+                              const Coord g = grid.coord(live[k]);
+                              const auto b = std::size_t(live[k] / grid.perBlock());
+                              if (b != block) near = grid.around(block = b);
+                              int m = 0;
+                              for (int dx = -1; dx <= 1; ++dx)
+                                  for (int dy = -1; dy <= 1; ++dy)
+                                      for (int dz = -1; dz <= 1; ++dz) {
+                                          if (!dx && !dy && !dz) continue;
+                                          const int n = grid.at(g.offsetBy(dx, dy, dz), b, near);
+                                          if (n >= 0 && grid.cells[std::size_t(n)].voxels > 0)
+                                              neighbours[k * 26 + m++] = n;
+                                      }
+                          }
+                      });
     const std::size_t total = grid.cells.size();
     std::vector<Vec3d> dir(total, Vec3d(0.0)), nextDir(total, Vec3d(0.0));
     std::vector<double> strength(total, 0.0), nextStrength(total, 0.0);
@@ -286,12 +315,23 @@ void makeCoherent(FieldCache& cache, const std::vector<Coord>& blocks, double is
     // its own principal direction by its confidence.
     std::size_t confident = 0, bandVoxels = 0;
     tbb::enumerable_thread_specific<std::pair<std::size_t, std::size_t>> counts;
+    // A reusable cache keeps what is rewritten: each block's band voxels in their own slots.
+    std::vector<std::size_t> slot(blocks.size() + 1, 0);
+    for (std::size_t b = 0; b < blocks.size(); ++b) {
+        const float* t = &trust[b * 512];
+        slot[b + 1] =
+            slot[b] + std::size_t(std::count_if(t, t + 512, [](float c) { return c >= 0.f; }));
+    }
+    FieldCache::Original* const originals = cache.keepOriginals(slot.back());
     tbb::parallel_for(std::size_t(0), blocks.size(), [&](std::size_t b) {
         auto& count = counts.local();
+        std::size_t kept = slot[b];
+        const std::array<int, 27> near = grid.around(b);
         for (int i = 0; i < 512; ++i) {
             float c = trust[b * 512 + std::size_t(i)];
             if (c < 0.f) continue;
             FieldCache::Entry& e = (*data[b])[std::size_t(i)];
+            if (originals) originals[kept++] = {&e, {e.e1[0], e.e1[1], e.e1[2]}, e.flags};
             const Vec3d n = unit(e.gradient) * side;
             const Coord v = blocks[b].offsetBy(i >> 6, (i >> 3) & 7, i & 7);
             // A voxel is trusted no more than its cell's voxels agree: noise on a scan's skin
@@ -304,7 +344,7 @@ void makeCoherent(FieldCache& cache, const std::vector<Coord>& blocks, double is
             const Vec3d f = q - base.asVec3d();
             Vec3d field(0.0), ref(0.0);
             for (int k = 0; k < 8; ++k) {
-                const int at = grid.at(base.offsetBy(k >> 2, (k >> 1) & 1, k & 1));
+                const int at = grid.at(base.offsetBy(k >> 2, (k >> 1) & 1, k & 1), b, near);
                 if (at < 0 || dir[std::size_t(at)].lengthSqr() == 0.0) continue;
                 const double w = ((k >> 2) ? f[0] : 1 - f[0]) * (((k >> 1) & 1) ? f[1] : 1 - f[1]) *
                                  ((k & 1) ? f[2] : 1 - f[2]);

@@ -106,7 +106,7 @@ StrokeSet hatchVolume(const Volume& volume, double iso, const HatchOptions& opti
 
 StrokeSet hatchVolume(const Volume& volume, const StatisticsHierarchy& h, double iso,
                       const HatchOptions& options, HatchReport* report,
-                      const HatchProgress& progress) {
+                      const HatchProgress& progress, FieldCache* cache) {
     HatchReport r;
     r.kernel = options.kernel;
     auto tell = [&](HatchStage s, double f) {
@@ -127,8 +127,9 @@ StrokeSet hatchVolume(const Volume& volume, const StatisticsHierarchy& h, double
 
     tell(HatchStage::Tracing, 0.0);
     t0 = std::chrono::steady_clock::now();
-    StrokeSet set = traceStrokes(volume, seeds, iso, options.kernel, options.trace, &r.traceStats,
-                                 [&](double f) { tell(HatchStage::Tracing, f); });
+    StrokeSet set = traceStrokes(
+        volume, seeds, iso, options.kernel, options.trace, &r.traceStats,
+        [&](double f) { tell(HatchStage::Tracing, f); }, cache);
     r.fieldSeconds = r.traceStats.fieldSeconds;
     r.tracingSeconds = secondsSince(t0) - r.fieldSeconds;
     tell(HatchStage::Tracing, 1.0);

@@ -39,10 +39,11 @@ StrokeSet hatchVolume(const Volume& volume, double iso, const HatchOptions& opti
                       HatchReport* report = nullptr, const HatchProgress& progress = {});
 
 /// Seeds and strokes for @a iso from a hierarchy built beforehand (it does not depend on the
-/// iso-value: the viewer builds it once and re-traces from it at every iso change).
+/// iso-value: the viewer builds it once and re-traces from it at every iso change). @a cache,
+/// if set, is a reusable field cache kept across calls, as traceStrokes takes it.
 StrokeSet hatchVolume(const Volume& volume, const StatisticsHierarchy& hierarchy, double iso,
                       const HatchOptions& options, HatchReport* report = nullptr,
-                      const HatchProgress& progress = {});
+                      const HatchProgress& progress = {}, FieldCache* cache = nullptr);
 
 /// "tone" or "curvature", as `--hatching` spells them.
 const char* hatchingModeName(HatchingMode mode);

@@ -11,6 +11,7 @@
 #include <cmath>
 #include <limits>
 #include <mutex>
+#include <optional>
 
 namespace vdbhatch {
 
@@ -650,7 +651,7 @@ void traceTone(FieldCache& cache, const Volume& volume, const std::vector<Seed>&
 
 StrokeSet traceStrokes(const Volume& volume, const std::vector<Seed>& allSeeds, double iso,
                        const KernelSpec& kernel, const TraceOptions& options, TraceStats* stats,
-                       const std::function<void(double)>& progress) {
+                       const std::function<void(double)>& progress, FieldCache* reuse) {
     const bool tone = options.hatching == HatchingMode::Tone;
     // Tone candidates are several per stroke: the cap counts four of them as one seed.
     const std::size_t cap = tone && options.maxSeeds <= std::numeric_limits<std::size_t>::max() / 4
@@ -661,9 +662,16 @@ StrokeSet traceStrokes(const Volume& volume, const std::vector<Seed>& allSeeds, 
     TraceStats total;
     total.seeds = seeds.size();
     StrokeSet set;
+    // A cache kept from an earlier call, back to the plain principal directions, or a new one.
+    std::optional<FieldCache> own;
+    const bool reusable = reuse && &reuse->volume() == &volume && reuse->kernel() == kernel;
+    if (reusable) reuse->restore();
+    const auto cacheOfThisCall = [&]() -> FieldCache& {
+        return reusable ? *reuse : own.emplace(volume, kernel, curvature);
+    };
     if (tone) {
         // The coherent field lives in the cache: tone hatching always takes the cached field.
-        FieldCache cache(volume, kernel, curvature);
+        FieldCache& cache = cacheOfThisCall();
         const auto t0 = std::chrono::steady_clock::now();
         CoherenceOptions coherence;
         coherence.minAnisotropy = options.minAnisotropy;
@@ -681,7 +689,7 @@ StrokeSet traceStrokes(const Volume& volume, const std::vector<Seed>& allSeeds, 
         traceAll(ExactField(volume, kernel, curvature), volume, seeds, iso, kernel, options, total,
                  progress, set);
     } else {
-        FieldCache cache(volume, kernel, curvature);
+        FieldCache& cache = cacheOfThisCall();
         traceAll(CachedField(cache), volume, seeds, iso, kernel, options, total, progress, set);
         total.cacheBlocks = cache.blockCount();
         total.cacheBytes = cache.bytes();

@@ -136,11 +136,15 @@ struct TraceStats {
 /// falls below the layer's. Tiles of space are traced in eight phases, tiles of one phase in
 /// parallel, so the result is the same for any thread count.
 /// @a progress, if set, is called now and then with the fraction of seeds done, from any
-/// thread (one call at a time).
+/// thread (one call at a time). @a reuse, if set, is a cache of this volume and kernel kept
+/// from an earlier call (made reusable, see FieldCache::setReusable): its blocks are used
+/// again, and the coherence pass of the earlier call is undone first. The strokes are the
+/// same as without it.
 StrokeSet traceStrokes(const Volume& volume, const std::vector<Seed>& seeds, double iso,
                        const KernelSpec& kernel, const TraceOptions& options,
                        TraceStats* stats = nullptr,
-                       const std::function<void(double)>& progress = {});
+                       const std::function<void(double)>& progress = {},
+                       FieldCache* reuse = nullptr);
 
 /// The deterministic subset traceStrokes keeps under maxSeeds: the seeds whose cell hashes
 /// lowest, back in their original order.
