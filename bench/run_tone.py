@@ -120,29 +120,17 @@ def erode(mask, radius):
 
 
 def object_mask(rgb):
-    """Pixels not reachable from the image border through pixels of the background colour (the
-    corner pixel's): Phong highlights saturate to the same white, and this keeps them in."""
-    bg = np.all(rgb == rgb[0, 0], axis=2)
-    out = np.zeros_like(bg)
-    out[0, :] = out[-1, :] = out[:, 0] = out[:, -1] = True
-    out &= bg
-    while True:  # 4-connected flood fill by repeated one-pixel growth
-        grown = out.copy()
-        grown[1:] |= out[:-1]
-        grown[:-1] |= out[1:]
-        grown[:, 1:] |= out[:, :-1]
-        grown[:, :-1] |= out[:, 1:]
-        grown &= bg
-        if np.array_equal(grown, out):
-            return ~out
-        out = grown
+    """The object's pixels in a render over a magenta background (--background 1 0 1): every
+    pixel of another colour. Holes between an object's parts are background, and highlights
+    saturated to white stay in."""
+    return ~np.all(rgb == np.array([255, 0, 255]), axis=2)
 
 
-def fidelity(drawing_png, render_png):
+def fidelity(drawing_png, render_png, mask_png):
     _, ink = read_png_grey(drawing_png)
-    rgb, shade = read_png_grey(render_png)
+    _, shade = read_png_grey(render_png)
     ink, dark = 1.0 - ink, 1.0 - shade
-    mask = erode(object_mask(rgb), ERODE_PX)
+    mask = erode(object_mask(read_png_grey(mask_png)[0]), ERODE_PX)
     # Blur within the mask (normalised convolution), so the outlines and the background just
     # outside it do not bleed in over the blur's 15 px reach.
     weight = blur(mask.astype(np.float64))
@@ -259,13 +247,16 @@ def main():
              "--quiet"] + camera)
         run([view, volume, "--iso", str(iso), "--no-strokes", "--mode", "phong", "--render",
              base + "_phong.png", "--quiet"] + camera)
-        fid = fidelity(base + "_draw.png", base + "_phong.png")
+        run([view, volume, "--iso", str(iso), "--no-strokes", "--mode", "phong", "--background",
+             "1", "0", "1", "--render", base + "_mask.png", "--quiet"] + camera)
+        fid = fidelity(base + "_draw.png", base + "_phong.png", base + "_mask.png")
         # The paper's curvature hatching on the same camera: the "before" in the same run.
         run([cli, "hatch", volume, "--iso", str(iso), "--hatching", "curvature", "-o",
              base + "_curv.strokes", "--report", base + "_curv.json", "--quiet"])
         run([cli, "draw", base + "_curv.strokes", "--volume", volume, "-o",
              base + "_curv_draw.png", "--quiet"] + camera)
-        fid["curvature_r"] = fidelity(base + "_curv_draw.png", base + "_phong.png")["r"]
+        fid["curvature_r"] = fidelity(base + "_curv_draw.png", base + "_phong.png",
+                                      base + "_mask.png")["r"]
         fid_rows.append((key, iso, report, hatch_s, fid))
         if key in COHERENCE:
             print("bench: %s: coherence ..." % key, file=sys.stderr)
@@ -324,10 +315,11 @@ def main():
              "**Tone fidelity.** `vdb_hatch draw X.strokes --volume VOLUME --size 600x600 --zoom "
              "Z -o X.png` beside `vdb_hatch_view VOLUME --iso V --no-strokes --mode phong --size "
              "600x600 --zoom Z --render R.png`, both from the default camera (azimuth 30, "
-             "elevation 20). Grey = (0.299 R + 0.587 G + 0.114 B) / 255 of the PNG values. The "
-             "object: the render's pixels that cannot be reached from the image border through "
-             "pixels of its background colour (the corner pixel, white; 4-connected, so Phong "
-             "highlights saturated to white stay in), eroded by a disc of radius 4 px (offsets "
+             "elevation 20); the viewer renders the surface the strokes are traced on (the "
+             "hatching kernel's reconstruction). Grey = (0.299 R + 0.587 G + 0.114 B) / 255 of "
+             "the PNG values. The object: the pixels of the same render over a magenta background "
+             "(`--background 1 0 1`) that are not magenta, so holes between parts are background "
+             "and highlights saturated to white are object, eroded by a disc of radius 4 px (offsets "
              "dx^2 + dy^2 <= 16) so outlines do not count. Ink = 1 - grey of the drawing, "
              "darkness = 1 - grey of the render, both blurred by a Gaussian of sigma 5 px "
              "truncated at 3 sigma (15 px) normalised over the eroded object (blur(x mask) / "

@@ -191,7 +191,8 @@ void writeReport(std::ostream& out, const HatchCommandOptions& o, const Volume& 
                       {"cells", c.cells},
                       {"isophote_cells", c.isophoteCells},
                       {"sweeps", c.iterations},
-                      {"cell_voxels", c.cellVoxels}};
+                      {"cell_voxels", c.cellVoxels},
+                      {"label_sweeps", c.labelSweeps}};
     }
     Json& stops = j["stops"] = Json::object();
     for (std::size_t i = 0; i < t.stops.size(); ++i)

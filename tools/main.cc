@@ -1,6 +1,7 @@
 // vdb_hatch: the converter. Subcommands read volumes, inspect them, and turn iso-surfaces
 // into hatching strokes. Errors map to documented exit codes.
 #include <vdbhatch/Error.h>
+#include <vdbhatch/util/Allocator.h>
 #include <vdbhatch/util/AtomicFile.h>
 
 #include <iostream>
@@ -9,6 +10,7 @@
 
 int main(int argc, char** argv) {
     using namespace vdbhatch;
+    keepFreedMemory();
     const auto app = cli::makeApp();
     try {
         app->app.parse(argc, argv);

@@ -5,6 +5,7 @@
 set(VDBHATCH_CORE_SOURCES
     LineKind.cc
     Volume.cc
+    util/Allocator.cc
     util/AtomicFile.cc
     util/Path.cc
     io/DenseVolume.cc
@@ -37,6 +38,7 @@ set(VDBHATCH_DRAW_SOURCES
     draw/Occlusion.cc)
 # Headers only the library's own sources (and the in-tree programs) include: not installed.
 set(VDBHATCH_PRIVATE_HEADERS
+    util/Allocator.h
     util/Json.h
     util/LittleEndian.h)
 

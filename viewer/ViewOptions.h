@@ -20,11 +20,13 @@ struct ViewOptions {
     std::string volume, grid, strokes, render, draw, mode = "phong", size = "600x600";
     double iso = NAN;
     bool noStrokes = false, noCross = false, quiet = false;
+    bool rawVoxels = false;  ///< render the voxels as they are, not the reconstruction
     double azimuth = 30.0, elevation = 20.0, zoom = 1.0;
     double width = NAN;
     std::vector<double> light;
-    std::string hatching = "tone";  ///< when tracing: tone or curvature (docs/TONE.md)
-    double density = 0.1;           ///< curvature hatching's seed density
+    std::vector<double> background;  ///< R G B in [0, 1]; empty: the mode's
+    std::string hatching = "tone";   ///< when tracing: tone or curvature (docs/TONE.md)
+    double density = 0.1;            ///< curvature hatching's seed density
     std::size_t maxStrokes = 50000;
     int benchFrames = 0;
     int windowFrames = 0;   ///< window: close after this many frames (tests); 0 never
@@ -39,6 +41,12 @@ double defaultIso(const Volume& volume, double given);
 
 /// Hatching options for run-time tracing, from the view options.
 HatchOptions hatchOptionsFor(const Volume& volume, const ViewOptions& o);
+
+/// What the renderer shows: the volume as the hatching kernel reconstructs it, the surface
+/// the strokes are traced on and drawings are drawn from (the kernel @a strokes were traced
+/// with when they name one, else the default), so that noise and thin parts appear in all of
+/// them or in none; with --raw-voxels, the voxels as they are.
+Volume renderedVolume(const Volume& volume, const ViewOptions& o, const StrokeSet& strokes);
 
 /// The render settings the options ask for: the mode's look, then strokes, cross-hatches,
 /// width, light, toon and silhouette options; the window starts from these too.

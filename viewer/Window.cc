@@ -173,12 +173,12 @@ int runWindow(const ViewOptions& o) {
     int exitCode = 0;
     {
         Renderer renderer;
-        renderer.setVolume(volume, iso);
-        Retracer retracer(volume, o);
         StrokeSet shown;  // the strokes on screen, for line drawings of the view (key D)
+        if (!o.noStrokes && !o.strokes.empty()) shown = readStrokeFile(o.strokes);
+        renderer.setVolume(renderedVolume(volume, o, shown), iso);
+        Retracer retracer(volume, o);
         if (!o.noStrokes) {
             if (!o.strokes.empty()) {
-                shown = readStrokeFile(o.strokes);
                 renderer.setStrokes(shown);
             } else {
                 retracer.request(iso, o.density);

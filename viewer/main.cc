@@ -3,9 +3,11 @@
 #include <vdbhatch/Error.h>
 #include <vdbhatch/draw/DrawingWriter.h>
 #include <vdbhatch/draw/LineDrawing.h>
+#include <vdbhatch/geometry/Derivatives.h>
 #include <vdbhatch/geometry/KernelChoice.h>
 #include <vdbhatch/io/VolumeFile.h>
 #include <vdbhatch/trace/StrokeFile.h>
+#include <vdbhatch/util/Allocator.h>
 #include <vdbhatch/util/AtomicFile.h>
 #include <vdbhatch/util/Json.h>
 
@@ -28,6 +30,14 @@ double defaultIso(const Volume& volume, double given) {
     return 0.5 * (double(ex.min()) + double(ex.max()));
 }
 
+Volume renderedVolume(const Volume& volume, const ViewOptions& o, const StrokeSet& strokes) {
+    if (o.rawVoxels) return volume;
+    const std::optional<KernelSpec> traced = tracedKernel(strokes.source);
+    Volume shown = volume;
+    shown.grid = reconstructedGrid(*volume.grid, traced ? *traced : defaultKernel(volume));
+    return shown;
+}
+
 HatchOptions hatchOptionsFor(const Volume& volume, const ViewOptions& o) {
     HatchOptions h;
     h.kernel = defaultKernel(volume);
@@ -45,6 +55,8 @@ RenderSettings renderSettingsFor(const ViewOptions& o) {
     s.crossHatches = !o.noCross;
     if (std::isfinite(o.width)) s.strokeWidth = float(o.width);
     if (o.light.size() == 3) s.light = glm::vec3(o.light[0], o.light[1], o.light[2]);
+    if (o.background.size() == 3)
+        s.background = glm::vec3(o.background[0], o.background[1], o.background[2]);
     if (std::isfinite(o.toonThreshold)) s.toonThreshold = float(o.toonThreshold);
     if (std::isfinite(o.toonOffset)) s.toonOffset = float(o.toonOffset);
     if (std::isfinite(o.silhouetteThreshold)) s.silhouetteThreshold = float(o.silhouetteThreshold);
@@ -86,7 +98,7 @@ int renderHeadless(const ViewOptions& o) {
     }
     HeadlessContext context;
     Renderer renderer;
-    renderer.setVolume(volume, iso);
+    renderer.setVolume(renderedVolume(volume, o, strokes), iso);
     renderer.setStrokes(strokes);
     Camera camera = orbitCamera(*volume.grid, o.azimuth, o.elevation, o.zoom);
     const RenderSettings settings = renderSettingsFor(o);
@@ -167,6 +179,7 @@ int renderHeadless(const ViewOptions& o) {
 
 int main(int argc, char** argv) {
     using namespace vdbhatch;
+    keepFreedMemory();
     using namespace vdbhatch::view;
     ViewOptions o;
     CLI::App app{
@@ -187,12 +200,18 @@ int main(int argc, char** argv) {
     app.add_option("--mode", o.mode, "phong|toon|silhouette|white|dvr|none")->capture_default_str();
     app.add_flag("--no-strokes", o.noStrokes, "the volume alone");
     app.add_flag("--no-cross", o.noCross, "no cross-hatches");
+    app.add_flag("--raw-voxels", o.rawVoxels,
+                 "render the voxels as they are (trilinear), not the surface the strokes are "
+                 "traced on (the hatching kernel's reconstruction)");
     app.add_option("--azimuth", o.azimuth, "degrees about world z; 0 looks along +y")
         ->capture_default_str();
     app.add_option("--elevation", o.elevation, "degrees above the xy plane")->capture_default_str();
     app.add_option("--zoom", o.zoom, "1 fits the volume's bounding sphere")->capture_default_str();
     app.add_option("--width", o.width, "stroke width in pixels (default: by mode, about 1.5)");
     app.add_option("--light", o.light, "direction towards the light, world space")->expected(3);
+    app.add_option("--background", o.background,
+                   "background colour R G B, each 0 to 1 (default: white; black for dvr)")
+        ->expected(3);
     app.add_option("--hatching", o.hatching,
                    "when tracing: tone (evenly spaced strokes as dense as the shading is dark) "
                    "or curvature (the paper's; docs/TONE.md)")
@@ -231,6 +250,8 @@ int main(int argc, char** argv) {
             throw usageError("--iso must be finite");
         parseMode(o.mode);
         parseHatchingMode(o.hatching);
+        for (double c : o.background)
+            if (!(c >= 0.0 && c <= 1.0)) throw usageError("--background: each of R G B is 0 to 1");
         if (!o.render.empty() || !o.draw.empty() || o.benchFrames > 0) return renderHeadless(o);
         return runWindow(o);
     } catch (const Error& e) {

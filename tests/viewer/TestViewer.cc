@@ -170,14 +170,47 @@ TEST_F(Viewer, EveryModeRendersAndBadOptionsAreUsageErrors) {
         const Image img = render(torus, std::string("--mode ") + mode + " --strokes " + strokes);
         EXPECT_EQ(img.w, 160) << mode;
     }
-    for (const char* args : {"--mode cartoon", "--size 10x10", "--size abc", "--zoom 0",
-                             "--silhouette-base grey", "--bogus"}) {
+    for (const char* args :
+         {"--mode cartoon", "--size 10x10", "--size abc", "--zoom 0", "--silhouette-base grey",
+          "--background nan 0 1", "--background 1 0 2", "--background 1 0", "--bogus"}) {
         const auto r = runView(torus + " --render " + mDir.file("x.png") + " " + args);
         EXPECT_EQ(r.exitCode, 2) << args << ": " << r.output;
     }
     EXPECT_FALSE(test::fileExists(mDir.file("x.png")));
     const auto missing = runView(mDir.file("absent.vdb") + " --render " + mDir.file("y.png"));
     EXPECT_EQ(missing.exitCode, 3) << missing.output;
+}
+
+TEST_F(Viewer, RendersTheSurfaceTheStrokesAreTracedOnUnlessAskedForTheRawVoxels) {
+    // An 8-bit slab (32 x 32 x 24, values 0 or 200) and one lone 255 voxel beside it: the
+    // hatching kernel (gauss:1 for integer data) smooths the voxel far under the iso-value
+    // 100, trilinear interpolation does not. The background shows which pixels the surface
+    // covers: the speck, and the slab's unrounded edges, only in the raw render.
+    std::string bytes(32 * 32 * 24, '\0');
+    for (int z = 4; z < 12; ++z)
+        for (int y = 4; y < 28; ++y)
+            for (int x = 4; x < 28; ++x) bytes[std::size_t((z * 32 + y) * 32 + x)] = char(200);
+    bytes[std::size_t((18 * 32 + 16) * 32 + 16)] = char(255);
+    const std::string nrrd = mDir.file("speck.nrrd");
+    test::writeFile(nrrd,
+                    "NRRD0004\ntype: unsigned char\ndimension: 3\nsizes: 32 32 24\n"
+                    "encoding: raw\n\n" +
+                        bytes);
+    auto covered = [](const Image& img) {
+        std::size_t n = 0;
+        for (int y = 0; y < img.h; ++y)
+            for (int x = 0; x < img.w; ++x) {
+                const unsigned char* p = img.at(x, y);
+                n += !(p[0] == 255 && p[1] == 0 && p[2] == 255);
+            }
+        return n;
+    };
+    const std::string args = "--iso 100 --no-strokes --background 1 0 1 --elevation 60";
+    const Image reconstructed = render(nrrd, args), raw = render(nrrd, args + " --raw-voxels");
+    const unsigned char* corner = reconstructed.at(0, 0);
+    EXPECT_TRUE(corner[0] == 255 && corner[1] == 0 && corner[2] == 255) << "the background";
+    EXPECT_GT(covered(reconstructed), 1000u) << "the slab";
+    EXPECT_GT(covered(raw), covered(reconstructed)) << "the speck, raw only";
 }
 
 /// The fraction of @a a's ink pixels (darker than mid-grey) with ink in @a b within @a radius.

@@ -47,6 +47,9 @@ struct Cell {
 /// Weight of the isophote fallback against full-confidence data (which weighs 4): enough to
 /// settle parts no data reaches, too little to bend a field the data sets.
 constexpr double kIsophoteWeight = 0.02;
+/// The isophote's say in which branch is the hatch, against trusted data's 2 to 4: data
+/// labels carry about 14 cells (0.9^14 of 2) before the light's own isophote wins.
+constexpr double kIsophoteLabel = 0.5;
 /// How a cell's strength fades per cell away from the data it was propagated from.
 constexpr double kFade = 0.9;
 
@@ -136,6 +139,8 @@ double confidence(const FieldCache::Entry& e, const CoherenceOptions& o) {
 /// exceed (0.9 and more on a torus; mostly 0.5 to 1 on engine, 0.1 to 0.4 on foot's skin).
 double agreementTrust(double agreement) { return std::clamp((agreement - 0.3) / 0.4, 0.0, 1.0); }
 
+double sqr(double x) { return x * x; }
+
 Vec3d unit(const float v[3]) {
     Vec3d u(v[0], v[1], v[2]);
     const double l = u.length();
@@ -180,9 +185,10 @@ void makeCoherent(FieldCache& cache, const std::vector<Coord>& blocks, double is
             const Vec3d g(e.gradient[0], e.gradient[1], e.gradient[2]);
             const double gl = g.length();
             if (!(gl > 0.0) || std::abs(e.value - iso) > band * gl) continue;
+            const Coord v = blocks[b].offsetBy(i >> 6, (i >> 3) & 7, i & 7);
+            if (!o.box.contains(v.asVec3d())) continue;
             const double c = confidence(e, o);
             trust[b * 512 + std::size_t(i)] = float(c);
-            const Coord v = blocks[b].offsetBy(i >> 6, (i >> 3) & 7, i & 7);
             const int ci = grid.cellOfVoxel(b, v);
             Cell& cell = grid.cells[std::size_t(ci)];
             const Vec3d n = (side / gl) * g;
@@ -311,6 +317,74 @@ void makeCoherent(FieldCache& cache, const std::vector<Coord>& blocks, double is
         }
     }
 
+    // 3b. Which branch of each cell's cross is the hatch, where data says so: the data's e1
+    // where it is trusted, carried to the cells around by neighbours' votes, so that the
+    // branch changes only where a cross field must (its singularities), not wherever noise
+    // swaps e1 and e2. Jacobi sweeps, as above, through the cells that hold any data. The
+    // others keep no label: there the branch nearer the isophote is the hatch, voxel by voxel
+    // (step 4), which on a sphere rings the light's axis and on a face runs parallel.
+    std::vector<Vec3d> label(total, Vec3d(0.0)), nextLabel(total, Vec3d(0.0));
+    std::vector<double> vote(total, 0.0), nextVote(total, 0.0);
+    // The data names the hatch where at least half of it is trusted (weak data may set the
+    // field's lines, but not which of them is the hatch).
+    const auto anchorOf = [&](const Cell& c, double& weight) {
+        const bool data = c.strength >= 0.5;
+        weight = data ? 4.0 * c.strength : c.isophote.lengthSqr() > 0.0 ? kIsophoteLabel : 0.0;
+        return data ? c.data : c.isophote;
+    };
+    for (int i : live) {
+        const auto u = std::size_t(i);
+        const Cell& c = grid.cells[u];
+        double w;
+        const Vec3d a = anchorOf(c, w);
+        if (dir[u].lengthSqr() == 0.0 || a.lengthSqr() == 0.0) continue;
+        const Vec3d other = c.normal.cross(dir[u]);
+        label[u] = std::abs(a.dot(dir[u])) >= std::abs(a.dot(other)) ? dir[u] : other;
+        vote[u] = w;
+    }
+    int labelSweeps = 0;
+    for (; labelSweeps < o.maxIterations; ++labelSweeps) {
+        const std::size_t changed = tbb::parallel_reduce(
+            tbb::blocked_range<std::size_t>(0, live.size()), std::size_t(0),
+            [&](const tbb::blocked_range<std::size_t>& r, std::size_t count) {
+                for (std::size_t k = r.begin(); k != r.end(); ++k) {
+                    const auto i = std::size_t(live[k]);
+                    const Cell& c = grid.cells[i];
+                    nextLabel[i] = label[i];
+                    nextVote[i] = vote[i];
+                    if (dir[i].lengthSqr() == 0.0) continue;
+                    const Vec3d b0 = dir[i], b1 = c.normal.cross(dir[i]);
+                    double w;
+                    const Vec3d a = anchorOf(c, w);
+                    // Squared dots: labels are lines, without sign.
+                    double s0 = w * sqr(a.dot(b0)) + vote[i] * sqr(label[i].dot(b0));
+                    double s1 = w * sqr(a.dot(b1)) + vote[i] * sqr(label[i].dot(b1));
+                    double reach = a.lengthSqr() > 0.0 ? w : 0.0;
+                    const int* nb = &neighbours[k * 26];
+                    for (int m = 0; m < 26 && nb[m] >= 0; ++m) {
+                        const auto n = std::size_t(nb[m]);
+                        if (vote[n] <= 0.0) continue;
+                        s0 += vote[n] * sqr(label[n].dot(b0));
+                        s1 += vote[n] * sqr(label[n].dot(b1));
+                        reach = std::max(reach, kFade * vote[n]);
+                    }
+                    if (!(s0 > 0.0 || s1 > 0.0)) continue;
+                    nextLabel[i] = s0 >= s1 ? b0 : b1;
+                    nextVote[i] = reach;
+                    count += std::abs(nextLabel[i].dot(label[i])) < 0.5;
+                }
+                return count;
+            },
+            std::plus<std::size_t>());
+        label.swap(nextLabel);
+        vote.swap(nextVote);
+        // The last 0.5% take as many sweeps again, one cell at a time, for no visible change.
+        if (changed <= live.size() / 200) {
+            ++labelSweeps;
+            break;
+        }
+    }
+
     // 4. Back to the voxels: the cells' field interpolated at each band voxel, blended with
     // its own principal direction by its confidence.
     std::size_t confident = 0, bandVoxels = 0;
@@ -342,7 +416,7 @@ void makeCoherent(FieldCache& cache, const std::vector<Coord>& blocks, double is
             for (int a = 0; a < 3; ++a) q[a] = (v[a] + 0.5) / edge - 0.5;
             const Coord base(int(std::floor(q[0])), int(std::floor(q[1])), int(std::floor(q[2])));
             const Vec3d f = q - base.asVec3d();
-            Vec3d field(0.0), ref(0.0);
+            Vec3d field(0.0), ref(0.0), hatch(0.0);
             for (int k = 0; k < 8; ++k) {
                 const int at = grid.at(base.offsetBy(k >> 2, (k >> 1) & 1, k & 1), b, near);
                 if (at < 0 || dir[std::size_t(at)].lengthSqr() == 0.0) continue;
@@ -351,6 +425,8 @@ void makeCoherent(FieldCache& cache, const std::vector<Coord>& blocks, double is
                 const Vec3d& d = dir[std::size_t(at)];
                 if (ref.lengthSqr() == 0.0) ref = d;
                 field += (w + 1e-6) * matchCross(d, grid.cells[std::size_t(at)].normal, ref);
+                const Vec3d& l = label[std::size_t(at)];
+                hatch += (w + 1e-6) * (l.dot(hatch) < 0.0 ? -l : l);
             }
             field = tangential(field, n);
             if (!(field.length() > 1e-9)) continue;  // nothing to say: keep the voxel as it is
@@ -361,12 +437,11 @@ void makeCoherent(FieldCache& cache, const std::vector<Coord>& blocks, double is
             const double dl = d.length();
             if (!(dl > 1e-9)) continue;
             d /= dl;
-            // Which branch of the cross is the hatch: e1's where the data is trusted, else
-            // the one nearer the isophote, so that a face's hatches run parallel instead of
-            // taking either branch as propagation left it.
-            const Vec3d ring = n.cross(light);
-            const Vec3d label = c >= 0.5f ? unit(e.e1) : ring;
-            if (label.length() > 0.05) d = matchCross(d, n, label);
+            // The hatch is the branch the cells' labels pick (3b); the one nearer the
+            // isophote where they have none, so that a face's hatches run parallel.
+            hatch = tangential(hatch, n);
+            const Vec3d pick = hatch.length() > 0.05 ? hatch : n.cross(light);
+            if (pick.length() > 0.05) d = matchCross(d, n, pick);
             for (int a = 0; a < 3; ++a) e.e1[a] = float(d[a]);
             e.flags &= ~(kUmbilic | kFlat);
             ++count.first;
@@ -390,6 +465,7 @@ void makeCoherent(FieldCache& cache, const std::vector<Coord>& blocks, double is
                 ++stats->isophoteCells;
         }
         stats->iterations = sweeps;
+        stats->labelSweeps = labelSweeps;
         stats->cellVoxels = edge;
     }
 }

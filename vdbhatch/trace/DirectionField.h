@@ -10,9 +10,20 @@
 #include <vdbhatch/trace/CurvatureField.h>
 #include <vdbhatch/trace/Tone.h>
 
+#include <limits>
 #include <vector>
 
 namespace vdbhatch {
+
+/// A box in index space (voxel coordinates, not rounded).
+struct IndexBox {
+    openvdb::Vec3d min{-std::numeric_limits<double>::infinity()};
+    openvdb::Vec3d max{std::numeric_limits<double>::infinity()};
+    bool contains(const openvdb::Vec3d& p) const {
+        return p[0] >= min[0] && p[1] >= min[1] && p[2] >= min[2] && p[0] <= max[0] &&
+               p[1] <= max[1] && p[2] <= max[2];
+    }
+};
 
 struct CoherenceOptions {
     /// |k1 - k2| under max(minAnisotropy, minRelativeAnisotropy |k1|) is noise (confidence
@@ -25,6 +36,9 @@ struct CoherenceOptions {
     /// Propagation sweeps at most (each reaches one cell further).
     int maxIterations = 32;
     openvdb::Vec3d light = kDefaultLight;  ///< for the isophote fallback
+    /// Band voxels outside take no part: where strokes do not go, the data may be an artefact
+    /// (a level set's band curling where its box cuts it).
+    IndexBox box;
 };
 
 struct CoherenceStats {
@@ -34,6 +48,7 @@ struct CoherenceStats {
     std::size_t cells = 0;            ///< coarse cells holding band voxels
     std::size_t isophoteCells = 0;    ///< ... whose direction came from the light, not the data
     int iterations = 0;               ///< propagation sweeps run
+    int labelSweeps = 0;              ///< sweeps that settled which branch is the hatch
     int cellVoxels = 0;               ///< the coarse cells' edge in voxels
 };
 

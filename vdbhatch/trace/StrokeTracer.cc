@@ -180,6 +180,24 @@ bool surfaceCrossesFace(const openvdb::FloatGrid& grid, const openvdb::CoordBBox
     return false;
 }
 
+/// The index box strokes stay in: the active voxels' box grown by the kernel's reach plus a
+/// voxel (beyond it the kernel sees background alone), and shrunk by as much inside each
+/// face the surface crosses.
+IndexBox tracingBox(const Volume& volume, double iso, const KernelSpec& kernel) {
+    const openvdb::CoordBBox box = volume.grid->evalActiveVoxelBoundingBox();
+    const double margin = kernel.voxelRadius() + 1.0;
+    IndexBox out{box.min().asVec3d() - Vec3d(margin), box.max().asVec3d() + Vec3d(margin)};
+    for (int face = 0; face < 6; ++face) {
+        if (!surfaceCrossesFace(*volume.grid, box, face, iso)) continue;
+        const int a = face >> 1;
+        if (face & 1)
+            out.max[a] = box.max()[a] - margin;
+        else
+            out.min[a] = box.min()[a] + margin;
+    }
+    return out;
+}
+
 /// Everything one thread needs to trace strokes with field type F.
 template <class F>
 class Tracer {
@@ -191,18 +209,9 @@ public:
           mIso(iso),
           mOutside(volume.polarity == Polarity::LevelSet ? 1.0 : -1.0),
           mCosTurn(std::cos(o.maxTurnDegrees * M_PI / 180.0)) {
-        const openvdb::CoordBBox box = volume.grid->evalActiveVoxelBoundingBox();
-        const double margin = kernel.voxelRadius() + 1.0;
-        mIndexMin = box.min().asVec3d() - Vec3d(margin);
-        mIndexMax = box.max().asVec3d() + Vec3d(margin);
-        for (int face = 0; face < 6; ++face) {
-            if (!surfaceCrossesFace(*volume.grid, box, face, iso)) continue;
-            const int a = face >> 1;
-            if (face & 1)
-                mIndexMax[a] = box.max()[a] - margin;
-            else
-                mIndexMin[a] = box.min()[a] + margin;
-        }
+        const IndexBox box = tracingBox(volume, iso, kernel);
+        mIndexMin = box.min;
+        mIndexMax = box.max;
         const double l = o.light.length();
         mLight = l > 0.0 ? o.light / l : Vec3d(0, 0, 1);
         mCosCross = std::cos(o.crossAngleDegrees * M_PI / 180.0);
@@ -678,6 +687,8 @@ StrokeSet traceStrokes(const Volume& volume, const std::vector<Seed>& allSeeds, 
         coherence.minRelativeAnisotropy = options.minRelativeAnisotropy;
         coherence.smoothing = options.smoothing;
         coherence.light = options.light;
+        // The field's data ends where strokes do: a band cut by its box curls there.
+        coherence.box = tracingBox(volume, iso, kernel);
         std::vector<Coord> cells(seeds.size());
         for (std::size_t i = 0; i < seeds.size(); ++i) cells[i] = seeds[i].cell;
         makeCoherent(cache, blocksAround(cells), iso, coherence, &total.coherence);
