@@ -38,22 +38,29 @@ def main():
     rows = []
     for mode in MODES:
         print("bench: %s ..." % mode, file=sys.stderr)
-        cmd = [view, ENGINE, "--iso", "90", "--density", args.density, "--max-strokes", "70000",
-               "--mode", mode,
+        # Curvature hatching at this density: 50K+ strokes, the load the frame rate is for.
+        cmd = [view, ENGINE, "--iso", "90", "--hatching", "curvature", "--density",
+               args.density, "--max-strokes", "70000", "--mode", mode,
                "--size", "600x600", "--zoom", "1.4", "--bench", str(args.frames), "--quiet"]
         if mode == "phong":
             cmd += ["--bench-iso", "100"]
         out = subprocess.run(cmd, check=True, stdout=subprocess.PIPE, text=True).stdout
         rows.append(json.loads(out.strip().splitlines()[-1]))
-    # The re-trace at the default density (about 30K strokes on engine), as a user starts.
-    out = subprocess.run([view, ENGINE, "--iso", "90", "--mode", "phong", "--size", "600x600",
-                          "--zoom", "1.4", "--bench", "1", "--bench-iso", "100", "--quiet"],
-                         check=True, stdout=subprocess.PIPE, text=True).stdout
-    d0 = json.loads(out.strip().splitlines()[-1])
+    # The re-trace with the defaults (tone hatching), as a user starts: the median of 5 runs.
+    runs = []
+    for _ in range(5):
+        out = subprocess.run([view, ENGINE, "--iso", "90", "--mode", "phong", "--size", "600x600",
+                              "--zoom", "1.4", "--bench", "1", "--bench-iso", "100", "--quiet"],
+                             check=True, stdout=subprocess.PIPE, text=True).stdout
+        runs.append(json.loads(out.strip().splitlines()[-1]))
+    runs.sort(key=lambda r: r["retrace_seconds"])
+    d0 = runs[len(runs) // 2]
+    spread = (runs[0]["retrace_seconds"], runs[-1]["retrace_seconds"])
     r0 = rows[0]
     lines = ["## Viewer (issue 6)\n",
              "Written by `python3 bench/run_viewer.py` on %s (%s, %d cores): `vdb_hatch_view "
-             "engine.nrrd --iso 90 --density %s --max-strokes 70000 --size 600x600 --zoom 1.4 --bench %d`, headless through %s. "
+             "engine.nrrd --iso 90 --hatching curvature --density %s --max-strokes 70000 --size "
+             "600x600 --zoom 1.4 --bench %d`, headless through %s. "
              "Each frame is timed to `glFinish` while the camera orbits a full turn; the median "
              "is shown. Strokes are traced at start-up (cross-hatches included); `drawn` counts "
              "those left after cone-of-normals culling in the last frame.\n" % (
@@ -64,12 +71,18 @@ def main():
     for r in rows:
         lines.append("| %s | %d | %d | %.1f | %.2f |" % (r["mode"], r["strokes"], r["drawn_last"],
                                                       1000 * r["median_seconds"], r["fps"]))
+    stages = d0.get("retrace_stages", {})
     lines.append("\nVolume brick: %s. Re-trace after an iso change (90 to 100), from the request "
-                 "to the new strokes on the GPU (seeding and tracing from the statistics "
-                 "hierarchy built once at start-up, then the upload): %.3f s for %d strokes at "
-                 "the default density, %.3f s for %d strokes at the density above." % (
-                     r0["brick"], d0["retrace_seconds"], d0["retraced_strokes"],
-                     r0["retrace_seconds"], r0["retraced_strokes"]))
+                 "to the new strokes on the GPU, as the window does it: the statistics hierarchy "
+                 "built once at start-up, the field cache kept from the trace at 90 (its blocks "
+                 "depend on neither iso nor light), then seeding, the field's coherence pass, "
+                 "tracing and the upload: %.3f s (median of 5 runs, %.3f..%.3f) for %d strokes "
+                 "with the defaults (seeding %.3f, field %.3f, tracing %.3f s; target 0.5 s), "
+                 "%.3f s for %d strokes with the options above." % (
+                     r0["brick"], d0["retrace_seconds"], spread[0], spread[1],
+                     d0["retraced_strokes"],
+                     stages.get("seeding", -1), stages.get("field", -1),
+                     stages.get("tracing", -1), r0["retrace_seconds"], r0["retraced_strokes"]))
     replace_section(args.results, "viewer", "\n".join(lines))
     print("bench: wrote the viewer section of %s" % args.results, file=sys.stderr)
     return 0

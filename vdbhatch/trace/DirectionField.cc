@@ -310,8 +310,10 @@ void makeCoherent(FieldCache& cache, const std::vector<Coord>& blocks, double is
             std::plus<std::size_t>());
         dir.swap(nextDir);
         strength.swap(nextStrength);
-        // Settled enough: the last 2% creep towards a field no stroke would tell apart.
-        if (moving <= live.size() / 50) {
+        // Settled enough: the last 3% creep towards a field no stroke would tell apart
+        // (measured on engine: 2% gives the same neighbour angles and fidelity after 20
+        // sweeps instead of 14).
+        if (moving <= live.size() / 33) {
             ++sweeps;
             break;
         }
