@@ -4,7 +4,9 @@
 #include <vdbhatch/io/VolumeFile.h>
 #include <vdbhatch/util/Path.h>
 
+#include <cmath>
 #include <iostream>
+#include <limits>
 #include <memory>
 
 #include "Commands.h"
@@ -19,7 +21,9 @@ struct MakeOptions {
     std::string form = "levelset";
     std::vector<double> spacing;
     std::vector<double> center;
-    double radius = 0, major = 0, minor = 0, blur = 1.0, halfWidth = 3.0;
+    /// Sizes left at kUnset keep the shape's defaults.
+    static constexpr double kUnset = -std::numeric_limits<double>::max();
+    double radius = kUnset, major = kUnset, minor = kUnset, blur = 1.0, halfWidth = 3.0;
     std::vector<double> axes;
 };
 
@@ -47,9 +51,16 @@ Runner addMakeCommand(CLI::App& cmd) {
         ->capture_default_str();
     return [o] {
         Shape shape = Shape::parse(o->shape);
-        if (o->radius > 0) shape.radius = o->radius;
-        if (o->major > 0) shape.major = o->major;
-        if (o->minor > 0) shape.minor = o->minor;
+        // A size given must be a size: NaN, 0 or -5 used to give the default shape silently.
+        const auto size = [](double given, double& into, const char* name) {
+            if (given == MakeOptions::kUnset) return;
+            if (!(std::isfinite(given) && given > 0.0))
+                throw usageError(std::string(name) + " must be a positive number");
+            into = given;
+        };
+        size(o->radius, shape.radius, "--radius");
+        size(o->major, shape.major, "--major");
+        size(o->minor, shape.minor, "--minor");
         if (!o->axes.empty()) shape.axes = openvdb::Vec3d(o->axes[0], o->axes[1], o->axes[2]);
         if (!o->center.empty())
             shape.center = openvdb::Vec3d(o->center[0], o->center[1], o->center[2]);

@@ -39,7 +39,15 @@ Runner addProbeCommand(CLI::App& cmd) {
         "8 non-finite derivatives. Never NaN: undefined values are written as 0.");
     return [o] {
         o->kernel.parse();  // a bad name fails before any work
-        if (!o->output.empty()) checkOutputPath(o->output, o->volume.path);
+        if (!o->output.empty()) {
+            checkOutputPath(o->output, o->volume.path);
+            // The points are an input too (issue 18, row 5).
+            if (o->points != "-" && sameFile(o->output, o->points)) {
+                throw usageError(o->output +
+                                 ": output would overwrite the --points file; "
+                                 "choose another name");
+            }
+        }
         std::vector<openvdb::Vec3d> points;
         if (o->points == "-") {
             points = readPoints(std::cin, "stdin");

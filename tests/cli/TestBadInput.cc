@@ -3,6 +3,7 @@
 // reader and CLI suites).
 #include <gtest/gtest.h>
 #include <signal.h>
+#include <sys/stat.h>
 #include <sys/wait.h>
 #include <unistd.h>
 #include <vdbhatch/io/Nrrd.h>
@@ -57,6 +58,37 @@ TEST_F(BadInput, HatchOnBadVolumesExitsThree) {
             << "one message: " << r.output;
     }
     EXPECT_FALSE(fileExists(out.file("x.strokes")));
+}
+
+TEST_F(BadInput, AFifoOrADirectoryAsTheVolumeExitsThreeWithoutWaiting) {
+    // Issue 18, row 10: reading a FIFO's magic number blocked forever.
+    test::TempDir out;
+    const std::string fifo = out.file("pipe.vdb"), nrrd = out.file("pipe.nrrd");
+    ASSERT_EQ(::mkfifo(fifo.c_str(), 0600), 0);
+    ASSERT_EQ(::mkfifo(nrrd.c_str(), 0600), 0);
+    for (const std::string& cmd :
+         {"hatch " + fifo + " --iso 0 -o " + out.file("x.strokes"), "info " + nrrd, "stats " + fifo,
+          "hatch " + out.path() + " --iso 0 -o " + out.file("x.strokes")}) {
+        const auto r = runCli(cmd);
+        EXPECT_EQ(r.exitCode, 3) << cmd << ": " << r.output;
+        EXPECT_TRUE(contains(r.output, "not a regular file") ||
+                    contains(r.output, "is a directory"))
+            << r.output;
+    }
+    EXPECT_FALSE(fileExists(out.file("x.strokes")));
+}
+
+TEST_F(BadInput, MakeRefusesSizesThatAreNotPositive) {
+    // Issue 18, row 13: these gave the default radius-20 sphere, exit 0.
+    test::TempDir out;
+    for (const char* size :
+         {"--radius nan", "--radius -5", "--radius 0", "--major inf", "--minor -1"}) {
+        const auto r = runCli(std::string("make sphere ") + size + " -o " + out.file("s.vdb"));
+        EXPECT_EQ(r.exitCode, 2) << size << ": " << r.output;
+        EXPECT_TRUE(contains(r.output, "must be a positive number")) << r.output;
+    }
+    EXPECT_FALSE(fileExists(out.file("s.vdb")));
+    EXPECT_EQ(runCli("make sphere --radius 5 -o " + out.file("s.vdb")).exitCode, 0);
 }
 
 TEST_F(BadInput, ExportOnTruncatedOrForeignFilesExitsThree) {

@@ -421,6 +421,12 @@ TEST_F(TestCli, ProbeOutputFailuresLeaveNothing) {
         runCli("probe " + q(sphere) + " --points " + q(file) + " -o " + q(sphere));
     EXPECT_EQ(ontoInput.exitCode, 2) << ontoInput.output;
     EXPECT_EQ(readBytes(sphere), before);
+    // Issue 18, row 5: nor onto the points, however spelled.
+    const auto ontoPoints = runCli("probe " + q(sphere) + " --points " + q(file) + " -o " +
+                                   q(mDir.path() + "/./points.txt"));
+    EXPECT_EQ(ontoPoints.exitCode, 2) << ontoPoints.output;
+    EXPECT_TRUE(test::contains(ontoPoints.output, "--points")) << ontoPoints.output;
+    EXPECT_EQ(readBytes(file), "20 0 0\n");
     EXPECT_EQ(listDir(mDir.path()), (std::vector<std::string>{"points.txt", "sphere.vdb"}));
 }
 

@@ -3,6 +3,7 @@
 // overwritten (however it is spelled), and the same-file and output-path checks the commands
 // run before any work.
 #include <gtest/gtest.h>
+#include <sys/stat.h>
 #include <unistd.h>
 #include <vdbhatch/Error.h>
 #include <vdbhatch/util/AtomicFile.h>
@@ -205,6 +206,51 @@ TEST(TestAtomicFile, TemporaryPathIsRenamedOnCommitAndRemovedOtherwise) {
     }
     EXPECT_EQ(readBytes(path), "grid bytes");
     EXPECT_EQ(listDir(dir.path()), Names{"grid.vdb"});
+}
+
+TEST(TestAtomicFile, ADeviceOrFifoIsRefusedAndKept) {
+    // Issue 18, row 2: the rename would replace them with a regular file.
+    TempDir dir;
+    const std::string fifo = dir.file("pipe");
+    ASSERT_EQ(::mkfifo(fifo.c_str(), 0600), 0);
+    for (const std::string& path : {fifo, std::string("/dev/null")}) {
+        EXPECT_TRUE(contains(errorMessage([&] { checkOutputPath(path); }, ErrorKind::Output),
+                             "not a regular file"))
+            << path;
+        errorMessage([&] { AtomicFile f(path); }, ErrorKind::Output);
+        errorMessage([&] { TemporaryPath t(path); }, ErrorKind::Output);
+    }
+    struct stat st {};
+    ASSERT_EQ(::stat(fifo.c_str(), &st), 0);
+    EXPECT_TRUE(S_ISFIFO(st.st_mode));
+    ASSERT_EQ(::stat("/dev/null", &st), 0);
+    EXPECT_TRUE(S_ISCHR(st.st_mode));
+    EXPECT_EQ(listDir(dir.path()), Names{"pipe"});
+}
+
+TEST(TestAtomicFile, ALinkPlantedAtTheTemporaryNameIsNotFollowed) {
+    // Issue 18, row 3: the temporary name was .NAME.tmpPID, known in advance. A link planted
+    // there, or at any name, must never have its target written.
+    TempDir dir;
+    const std::string path = dir.file("out.txt"), victim = dir.file("victim");
+    writeFile(victim, "keep");
+    const std::string planted = dir.file(".out.txt.tmp" + std::to_string(::getpid()));
+    ASSERT_EQ(::symlink(victim.c_str(), planted.c_str()), 0);
+    {
+        AtomicFile f(path);
+        EXPECT_NE(f.temporaryPath(), planted);
+        f.stream() << "new";
+        f.commit();
+    }
+    {
+        TemporaryPath t(path);
+        EXPECT_NE(t.temporary(), planted);
+    }
+    EXPECT_EQ(readBytes(victim), "keep");
+    EXPECT_EQ(readBytes(path), "new");
+    // Two files open at once get different temporaries.
+    AtomicFile a(path), b(path);
+    EXPECT_NE(a.temporaryPath(), b.temporaryPath());
 }
 
 }  // namespace

@@ -1,5 +1,6 @@
 #include <openvdb/tools/Dense.h>
 #include <openvdb/tools/Prune.h>
+#include <sys/stat.h>
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_reduce.h>
 #include <vdbhatch/Error.h>
@@ -257,6 +258,12 @@ DenseVolume denseFromGrid(const openvdb::FloatGrid& grid) {
 
 Volume loadVolume(const std::string& path, const LoadOptions& options) {
     initialize();
+    // A FIFO or a device would block the format check, or never end (issue 18, row 10).
+    struct stat st {};
+    if (::stat(path.c_str(), &st) == 0 && S_ISDIR(st.st_mode))
+        throw inputError(path + ": is a directory");
+    if (::stat(path.c_str(), &st) == 0 && !S_ISREG(st.st_mode))
+        throw inputError(path + ": is not a regular file (a FIFO, device or socket)");
     Volume volume = detectVolumeFormat(path, options).read(path, options);
     if (options.polarity) volume.polarity = *options.polarity;
     return volume;

@@ -1,3 +1,4 @@
+#include <fcntl.h>
 #include <sys/stat.h>
 #include <unistd.h>
 #include <vdbhatch/Error.h>
@@ -10,6 +11,7 @@
 #include <csignal>
 #include <cstdio>
 #include <cstring>
+#include <random>
 
 namespace vdbhatch {
 
@@ -55,8 +57,25 @@ std::string makeTemporaryName(const std::string& path, const std::string& mustDi
     if (::stat(path.c_str(), &st) == 0 && S_ISDIR(st.st_mode)) {
         throw outputError(path + ": is a directory");
     }
-    return (slash == std::string::npos ? std::string() : dir + "/") + "." + base + ".tmp" +
-           std::to_string(::getpid());
+    // The rename would put a regular file in the place of a device, FIFO or socket (as root,
+    // -o /dev/null would replace /dev/null).
+    if (::stat(path.c_str(), &st) == 0 && !S_ISREG(st.st_mode)) {
+        throw outputError(path + ": is not a regular file (a device, FIFO or socket); name a file");
+    }
+    // The process id and a random part: a name nobody can plant a link at in advance.
+    std::random_device random;
+    char suffix[32];
+    std::snprintf(suffix, sizeof suffix, "%ld.%08x", long(::getpid()), unsigned(random()));
+    return (slash == std::string::npos ? std::string() : dir + "/") + "." + base + ".tmp" + suffix;
+}
+
+/// Creates @a temp, failing if anything exists there (O_EXCL: a planted link is not
+/// followed); false with errno set when it cannot.
+bool createExclusive(const std::string& temp) {
+    const int fd = ::open(temp.c_str(), O_WRONLY | O_CREAT | O_EXCL | O_CLOEXEC, 0666);
+    if (fd < 0) return false;
+    ::close(fd);
+    return true;
 }
 
 void renameOnto(const std::string& temp, const std::string& path) {
@@ -92,7 +111,7 @@ void installInterruptCleanup() {
 AtomicFile::AtomicFile(const std::string& path, const std::string& mustDiffer)
     : mPath(path), mTemp(makeTemporaryName(path, mustDiffer)) {
     registerTemporary(mTemp.c_str());
-    mStream.open(mTemp, std::ios::binary | std::ios::trunc);
+    if (createExclusive(mTemp)) mStream.open(mTemp, std::ios::binary | std::ios::trunc);
     if (!mStream) {
         unregisterTemporary(mTemp.c_str());
         throw outputError(path + ": cannot write (" + std::strerror(errno) + ")");
@@ -125,12 +144,10 @@ TemporaryPath::TemporaryPath(const std::string& path, const std::string& mustDif
     // Registered before the file exists, so an interrupt can never leave it behind; then a
     // probe that the directory is writable now, not after the work is done.
     registerTemporary(mTemp.c_str());
-    std::FILE* probe = std::fopen(mTemp.c_str(), "wb");
-    if (!probe) {
+    if (!createExclusive(mTemp)) {
         unregisterTemporary(mTemp.c_str());
         throw outputError(path + ": cannot write (" + std::strerror(errno) + ")");
     }
-    std::fclose(probe);
 }
 
 TemporaryPath::~TemporaryPath() {
