@@ -13,6 +13,7 @@
 #include <filesystem>
 #include <iostream>
 #include <memory>
+#include <optional>
 
 #include "Commands.h"
 #include "Progress.h"
@@ -164,20 +165,22 @@ Runner addDrawCommand(CLI::App& cmd) {
             set, volume, camera, d, [&](const char* stage, double f) { line.update(stage, f); });
         line.update("writing", 0.0);
         const auto t0 = std::chrono::steady_clock::now();
-        std::size_t bytes = 0;
-        {
-            AtomicFile file(o->output, o->strokes);
-            writeDrawing(file.stream(), drawing, format);
-            bytes = std::size_t(file.stream().tellp());
-            file.commit();
-        }
+        // Both outputs are finished before either is committed: a report that cannot be
+        // written leaves no drawing behind (issue 18, row 6).
+        AtomicFile file(o->output, o->strokes);
+        writeDrawing(file.stream(), drawing, format);
+        const auto bytes = std::size_t(file.stream().tellp());
+        file.finish();
         const double writeSeconds = secondsSince(t0), total = secondsSince(start);
         line.finish();
+        std::optional<AtomicFile> json;
         if (!o->report.empty()) {
-            writeOutput(o->report, o->strokes, [&](std::ostream& out) {
-                writeReport(out, *o, drawing, bytes, loadSeconds, writeSeconds, total);
-            });
+            json.emplace(o->report, o->strokes);
+            writeReport(json->stream(), *o, drawing, bytes, loadSeconds, writeSeconds, total);
+            json->finish();
         }
+        file.commit();
+        if (json) json->commit();
         if (!o->quiet) {
             std::cerr << o->output << ": ";
             for (const LineKindInfo& kind : lineKinds()) {

@@ -13,6 +13,7 @@
 #include <cstdio>
 #include <iostream>
 #include <memory>
+#include <optional>
 #include <sstream>
 
 #include "Commands.h"
@@ -334,18 +335,28 @@ Runner addHatchCommand(CLI::App& cmd) {
         });
         line.update("write", 0.0);
         auto t0 = std::chrono::steady_clock::now();
-        summary.bytes = writeStrokeFile(o->output, set, o->volume.path);
+        // Both outputs are finished before either is committed: a report that cannot be
+        // written leaves no stroke file behind (issue 18, row 6).
+        AtomicFile strokes(o->output, o->volume.path);
+        const std::vector<unsigned char> bytes = encodeStrokeFile(set);
+        strokes.stream().write(reinterpret_cast<const char*>(bytes.data()),
+                               static_cast<std::streamsize>(bytes.size()));
+        strokes.finish();
+        summary.bytes = bytes.size();
         summary.writeSeconds = secondsSince(t0);
         summary.totalSeconds = secondsSince(start);
         line.finish();
         summary.strokes = set.strokes.size();
         summary.crosses = set.crossCount();
         summary.points = set.positions.size();
+        std::optional<AtomicFile> json;
         if (!o->report.empty()) {
-            writeOutput(o->report, o->volume.path, [&](std::ostream& out) {
-                writeReport(out, *o, volume, report, summary, set.source.options);
-            });
+            json.emplace(o->report, o->volume.path);
+            writeReport(json->stream(), *o, volume, report, summary, set.source.options);
+            json->finish();
         }
+        strokes.commit();
+        if (json) json->commit();
         if (report.seeds == 0) {
             std::cerr << "warning: no seeds on the surface at iso " << o->iso
                       << " (is it inside the data range? `vdb_hatch info` prints the range)\n";

@@ -60,6 +60,23 @@ TEST_F(BadInput, HatchOnBadVolumesExitsThree) {
     EXPECT_FALSE(fileExists(out.file("x.strokes")));
 }
 
+TEST_F(BadInput, AReportThatCannotBeWrittenLeavesNoOtherOutput) {
+    // Issue 18, row 6: exit 4, but the strokes or the drawing were left behind.
+    test::TempDir out;
+    const std::string report = " --report /proc/vdbhatch-test.json";
+    const auto h = runCli("hatch " + torus + " --iso 0 -o " + out.file("x.strokes") + report);
+    EXPECT_EQ(h.exitCode, 4) << h.output;
+    const auto d =
+        runCli("draw " + strokes + " --volume " + torus + " -o " + out.file("x.svg") + report);
+    EXPECT_EQ(d.exitCode, 4) << d.output;
+    EXPECT_EQ(listDir(out.path()), std::vector<std::string>{});
+    // With a report that can be written, both appear.
+    const auto ok = runCli("hatch " + torus + " --iso 0 -o " + out.file("x.strokes") +
+                           " --report " + out.file("x.json"));
+    EXPECT_EQ(ok.exitCode, 0) << ok.output;
+    EXPECT_EQ(listDir(out.path()), (std::vector<std::string>{"x.json", "x.strokes"}));
+}
+
 TEST_F(BadInput, AFifoOrADirectoryAsTheVolumeExitsThreeWithoutWaiting) {
     // Issue 18, row 10: reading a FIFO's magic number blocked forever.
     test::TempDir out;

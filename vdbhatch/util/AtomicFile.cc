@@ -126,15 +126,21 @@ AtomicFile::~AtomicFile() {
     unregisterTemporary(mTemp.c_str());
 }
 
-void AtomicFile::commit() {
+void AtomicFile::finish() {
+    if (mFinished) return;
     mStream.flush();
     const bool ok = static_cast<bool>(mStream);
     mStream.close();
     if (!ok || mStream.fail()) {
         ::unlink(mTemp.c_str());
-        mCommitted = true;
+        mCommitted = true;  // nothing left to remove
         throw outputError(mPath + ": write failed (disk full?)");
     }
+    mFinished = true;
+}
+
+void AtomicFile::commit() {
+    finish();
     mCommitted = true;
     renameOnto(mTemp, mPath);
 }

@@ -21,14 +21,18 @@ public:
     const std::string& temporaryPath() const { return mTemp; }
     const std::string& path() const { return mPath; }
 
-    /// Flushes, checks every write succeeded, and renames onto the final name.
+    /// Flushes and checks every write succeeded (throws Error(Output), removing the file, if
+    /// not); the file is complete but not yet under its name. A command with several outputs
+    /// finishes all of them before it commits any, so one that fails leaves none behind.
+    void finish();
+    /// Finishes if not yet done, and renames onto the final name.
     void commit();
 
 private:
     std::string mPath;
     std::string mTemp;
     std::ofstream mStream;
-    bool mCommitted = false;
+    bool mCommitted = false, mFinished = false;
 };
 
 /// A temporary path beside @a path that SIGINT/SIGTERM handlers remove, for writers that
