@@ -4,6 +4,7 @@
 #include <vdbhatch/io/VolumeFile.h>
 #include <vdbhatch/util/Path.h>
 
+#include <algorithm>
 #include <cmath>
 #include <iostream>
 #include <limits>
@@ -14,6 +15,9 @@
 namespace vdbhatch::cli {
 
 namespace {
+
+/// The largest size, in voxels, that make accepts.
+constexpr double kLargestVoxels = 1e5;
 
 struct MakeOptions {
     std::string shape;
@@ -51,26 +55,33 @@ Runner addMakeCommand(CLI::App& cmd) {
         ->capture_default_str();
     return [o] {
         Shape shape = Shape::parse(o->shape);
-        // A size given must be a size: NaN, 0 or -5 used to give the default shape silently.
-        const auto size = [](double given, double& into, const char* name) {
+        ShapeGridOptions g;
+        if (!o->spacing.empty()) {
+            g.voxelSize = openvdb::Vec3d(o->spacing[0], o->spacing[1], o->spacing[2]);
+            for (int a = 0; a < 3; ++a) {
+                if (!(std::isfinite(g.voxelSize[a]) && g.voxelSize[a] > 0))
+                    throw usageError("--spacing must be positive numbers");
+            }
+        }
+        // A size given must be a size: NaN, 0 or -5 used to give the default shape silently,
+        // and one of a billion voxels overflowed the grid's coordinates.
+        const double voxel = std::min({g.voxelSize[0], g.voxelSize[1], g.voxelSize[2]});
+        const auto size = [&](double given, double& into, const std::string& name) {
             if (given == MakeOptions::kUnset) return;
             if (!(std::isfinite(given) && given > 0.0))
-                throw usageError(std::string(name) + " must be a positive number");
+                throw usageError(name + " must be a positive number");
+            if (given / voxel > kLargestVoxels)
+                throw usageError(name + " spans more than 100000 voxels; give a larger --spacing");
             into = given;
         };
         size(o->radius, shape.radius, "--radius");
         size(o->major, shape.major, "--major");
         size(o->minor, shape.minor, "--minor");
-        if (!o->axes.empty()) shape.axes = openvdb::Vec3d(o->axes[0], o->axes[1], o->axes[2]);
+        if (!o->axes.empty()) {
+            for (int a = 0; a < 3; ++a) size(o->axes[std::size_t(a)], shape.axes[a], "--axes");
+        }
         if (!o->center.empty())
             shape.center = openvdb::Vec3d(o->center[0], o->center[1], o->center[2]);
-        ShapeGridOptions g;
-        if (!o->spacing.empty()) {
-            g.voxelSize = openvdb::Vec3d(o->spacing[0], o->spacing[1], o->spacing[2]);
-            for (int a = 0; a < 3; ++a) {
-                if (!(g.voxelSize[a] > 0)) throw usageError("--spacing must be positive");
-            }
-        }
         g.blur = o->blur;
         g.halfWidth = o->halfWidth;
         if (!(g.blur > 0) || !(g.halfWidth >= 1)) {

@@ -8,6 +8,7 @@ set(VDBHATCH_CORE_SOURCES
     util/Allocator.cc
     util/AtomicFile.cc
     util/Path.cc
+    util/Text.cc
     io/DenseVolume.cc
     io/Nrrd.cc
     io/Raw.cc

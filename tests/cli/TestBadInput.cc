@@ -83,8 +83,14 @@ TEST_F(BadInput, AFifoOrADirectoryAsTheVolumeExitsThreeWithoutWaiting) {
     const std::string fifo = out.file("pipe.vdb"), nrrd = out.file("pipe.nrrd");
     ASSERT_EQ(::mkfifo(fifo.c_str(), 0600), 0);
     ASSERT_EQ(::mkfifo(nrrd.c_str(), 0600), 0);
+    // A detached NRRD header whose data file is a FIFO.
+    test::writeFile(out.file("detached.nhdr"),
+                    "NRRD0004\ntype: float\ndimension: 3\nsizes: 2 2 2\nendian: little\n"
+                    "encoding: raw\n"
+                    "data file: pipe.nrrd\n\n");
     for (const std::string& cmd :
-         {"hatch " + fifo + " --iso 0 -o " + out.file("x.strokes"), "info " + nrrd, "stats " + fifo,
+         {"hatch " + fifo + " --iso 0 -o " + out.file("x.strokes"), "info " + nrrd, "info " + fifo,
+          "stats " + fifo, "stats " + out.file("detached.nhdr"),
           "hatch " + out.path() + " --iso 0 -o " + out.file("x.strokes")}) {
         const auto r = runCli(cmd);
         EXPECT_EQ(r.exitCode, 3) << cmd << ": " << r.output;
@@ -98,11 +104,16 @@ TEST_F(BadInput, AFifoOrADirectoryAsTheVolumeExitsThreeWithoutWaiting) {
 TEST_F(BadInput, MakeRefusesSizesThatAreNotPositive) {
     // Issue 18, row 13: these gave the default radius-20 sphere, exit 0.
     test::TempDir out;
-    for (const char* size :
-         {"--radius nan", "--radius -5", "--radius 0", "--major inf", "--minor -1"}) {
+    for (const char* size : {"--radius nan", "--radius -5", "--radius 0", "--major inf",
+                             "--minor -1", "--axes 3 0 2", "--axes 3 nan 2"}) {
         const auto r = runCli(std::string("make sphere ") + size + " -o " + out.file("s.vdb"));
         EXPECT_EQ(r.exitCode, 2) << size << ": " << r.output;
         EXPECT_TRUE(contains(r.output, "must be a positive number")) << r.output;
+    }
+    // Too large for the grid's coordinates, and a voxel size that is no size.
+    for (const char* size : {"--radius 1e12", "--spacing inf 1 1"}) {
+        const auto r = runCli(std::string("make sphere ") + size + " -o " + out.file("s.vdb"));
+        EXPECT_EQ(r.exitCode, 2) << size << ": " << r.output;
     }
     EXPECT_FALSE(fileExists(out.file("s.vdb")));
     EXPECT_EQ(runCli("make sphere --radius 5 -o " + out.file("s.vdb")).exitCode, 0);

@@ -472,5 +472,25 @@ TEST_F(TestVolume, RawThroughLoadOptions) {
     EXPECT_DOUBLE_EQ(v.grid->voxelSize()[2], 3.0);
 }
 
+TEST_F(TestVolume, AGridNameThatIsNotValidUtf8IsShownAsValidText) {
+    // Issue 18, row 15: the name reached SVG titles and JSON reports raw.
+    test::TempDir dir;
+    auto grid =
+        openvdb::tools::createLevelSetSphere<openvdb::FloatGrid>(10.0f, openvdb::Vec3f(0), 1.0f);
+    const std::string raw = "bad\xFF\x1B[31mname";
+    grid->setName(raw);
+    writeGrids(dir.file("bad.vdb"), {grid});
+    const Volume v = loadVolume(dir.file("bad.vdb"), LoadOptions{raw, std::nullopt, std::nullopt});
+    EXPECT_EQ(v.name, "bad\xEF\xBF\xBD\xEF\xBF\xBD[31mname");
+    ASSERT_EQ(listGrids(dir.file("bad.vdb")).size(), 1u);
+    EXPECT_EQ(listGrids(dir.file("bad.vdb"))[0].name, v.name);
+    const std::string missing = errorMessage(
+        [&] {
+            loadVolume(dir.file("bad.vdb"), LoadOptions{"other", std::nullopt, std::nullopt});
+        },
+        ErrorKind::Input);
+    EXPECT_EQ(missing.find('\x1B'), std::string::npos) << missing;
+}
+
 }  // namespace
 }  // namespace vdbhatch

@@ -1,6 +1,7 @@
 #include <vdbhatch/Error.h>
 #include <vdbhatch/io/Nrrd.h>
 #include <vdbhatch/util/AtomicFile.h>
+#include <vdbhatch/util/Path.h>
 #include <zlib.h>
 
 #include <algorithm>
@@ -312,6 +313,7 @@ DenseVolume readNrrd(const std::string& path) {
             throw inputError(path + ": multi-file NRRD data is not supported");
         }
         dataPath = (*dataFile)[0] == '/' ? *dataFile : directoryOf(path) + *dataFile;
+        checkReadableFile(dataPath);  // /dev/zero or a FIFO would never end
         std::ifstream data(dataPath, std::ios::binary);
         if (!data) throw inputError(path + ": cannot open its data file '" + dataPath + "'");
         payload = readAll(data);

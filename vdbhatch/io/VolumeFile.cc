@@ -1,6 +1,5 @@
 #include <openvdb/tools/Dense.h>
 #include <openvdb/tools/Prune.h>
-#include <sys/stat.h>
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_reduce.h>
 #include <vdbhatch/Error.h>
@@ -8,6 +7,7 @@
 #include <vdbhatch/io/VolumeFile.h>
 #include <vdbhatch/util/AtomicFile.h>
 #include <vdbhatch/util/Path.h>
+#include <vdbhatch/util/Text.h>
 
 #include <algorithm>
 #include <cmath>
@@ -60,8 +60,8 @@ openvdb::FloatGrid::Ptr asFloatGrid(const openvdb::GridBase::Ptr& base, const st
     if (auto g = openvdb::gridPtrCast<openvdb::Int32Grid>(base)) return convertToFloat(*g);
     if (auto g = openvdb::gridPtrCast<openvdb::Int64Grid>(base)) return convertToFloat(*g);
     if (auto g = openvdb::gridPtrCast<openvdb::BoolGrid>(base)) return convertToFloat(*g);
-    throw inputError(path + ": grid '" + base->getName() + "' holds " + base->valueType() +
-                     " values, not scalars; vdbhatch needs a scalar grid");
+    throw inputError(path + ": grid '" + printable(base->getName()) + "' holds " +
+                     base->valueType() + " values, not scalars; vdbhatch needs a scalar grid");
 }
 
 /// Replaces NaN/Inf by the background, in place, and returns how many there were.
@@ -81,7 +81,7 @@ std::string quotedNames(const openvdb::GridPtrVecPtr& grids) {
     std::string names;
     for (const auto& g : *grids) {
         if (!names.empty()) names += ", ";
-        names += "'" + g->getName() + "' (" + g->valueType() + ")";
+        names += "'" + printable(g->getName()) + "' (" + g->valueType() + ")";
     }
     return names.empty() ? "none" : names;
 }
@@ -112,7 +112,7 @@ Volume loadVdb(const std::string& path, const LoadOptions& options) {
             }
         }
         if (!chosen) {
-            throw inputError(path + ": grid '" + options.gridName +
+            throw inputError(path + ": grid '" + printable(options.gridName) +
                              "' not found; grids in file: " + quotedNames(grids));
         }
     } else {
@@ -128,12 +128,12 @@ Volume loadVdb(const std::string& path, const LoadOptions& options) {
         }
     }
     if (!chosen->transform().isLinear()) {
-        throw inputError(path + ": grid '" + chosen->getName() +
+        throw inputError(path + ": grid '" + printable(chosen->getName()) +
                          "' has a non-linear (frustum) transform, which is not supported");
     }
     Volume volume;
     volume.grid = asFloatGrid(chosen, path);
-    volume.name = chosen->getName();
+    volume.name = printable(chosen->getName());
     volume.polarity = volume.grid->getGridClass() == openvdb::GRID_LEVEL_SET ? Polarity::LevelSet
                                                                              : Polarity::Density;
     volume.maskedVoxels = maskNonFinite(*volume.grid);
@@ -258,23 +258,19 @@ DenseVolume denseFromGrid(const openvdb::FloatGrid& grid) {
 
 Volume loadVolume(const std::string& path, const LoadOptions& options) {
     initialize();
-    // A FIFO or a device would block the format check, or never end (issue 18, row 10).
-    struct stat st {};
-    if (::stat(path.c_str(), &st) == 0 && S_ISDIR(st.st_mode))
-        throw inputError(path + ": is a directory");
-    if (::stat(path.c_str(), &st) == 0 && !S_ISREG(st.st_mode))
-        throw inputError(path + ": is not a regular file (a FIFO, device or socket)");
+    checkReadableFile(path);
     Volume volume = detectVolumeFormat(path, options).read(path, options);
     if (options.polarity) volume.polarity = *options.polarity;
     return volume;
 }
 
 std::vector<GridInfo> listGrids(const std::string& path) {
+    checkReadableFile(path);
     auto grids = readAllGrids(path);
     std::vector<GridInfo> out;
     for (const auto& g : *grids) {
         GridInfo info;
-        info.name = g->getName();
+        info.name = printable(g->getName());
         info.gridClass = gridClassName(g->getGridClass());
         info.valueType = g->valueType();
         info.scalar = isScalar(*g);

@@ -110,9 +110,12 @@ FieldCache::Original* FieldCache::keepOriginals(std::size_t count) {
 }
 
 void FieldCache::restore() {
-    for (const Original& o : mOriginals) {
-        std::copy(o.e1, o.e1 + 3, o.entry->e1);
-        o.entry->flags = o.flags;
+    // Newest first, so that the oldest record of an entry rewritten twice wins; slots a pass
+    // cut short never filled hold no entry.
+    for (auto o = mOriginals.rbegin(); o != mOriginals.rend(); ++o) {
+        if (!o->entry) continue;
+        std::copy(o->e1, o->e1 + 3, o->entry->e1);
+        o->entry->flags = o->flags;
     }
     mOriginals.clear();  // its capacity stays: the next pass needs about as much
     mCoherent = false;

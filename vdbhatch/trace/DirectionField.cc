@@ -322,9 +322,10 @@ void makeCoherent(FieldCache& cache, const std::vector<Coord>& blocks, double is
     // 3b. Which branch of each cell's cross is the hatch, where data says so: the data's e1
     // where it is trusted, carried to the cells around by neighbours' votes, so that the
     // branch changes only where a cross field must (its singularities), not wherever noise
-    // swaps e1 and e2. Jacobi sweeps, as above, through the cells that hold any data. The
-    // others keep no label: there the branch nearer the isophote is the hatch, voxel by voxel
-    // (step 4), which on a sphere rings the light's axis and on a face runs parallel.
+    // swaps e1 and e2. Cells without trusted data vote weakly for the branch nearer the
+    // isophote, so far from any data (a sphere, a plane's face) the hatch rings the light's
+    // axis or runs parallel. Jacobi sweeps, as above. A voxel whose cells hold no label at
+    // all takes the branch nearer its own isophote (step 5).
     std::vector<Vec3d> label(total, Vec3d(0.0)), nextLabel(total, Vec3d(0.0));
     std::vector<double> vote(total, 0.0), nextVote(total, 0.0);
     // The data names the hatch where at least half of it is trusted (weak data may set the

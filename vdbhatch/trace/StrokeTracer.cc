@@ -161,23 +161,40 @@ struct Side {
 /// close the surface with a cap the data does not hold. Elsewhere the background continues
 /// the data, as the air around an object or a level set's far field does, and strokes run to
 /// the box: a sphere that touches its box, or a plane whose band is the data's whole depth.
+/// Work follows the leaves and tiles on the face, not its area: two objects far apart have a
+/// face of billions of voxels, nearly all background.
 bool surfaceCrossesFace(const openvdb::FloatGrid& grid, const openvdb::CoordBBox& box, int face,
                         double iso) {
     if (box.empty()) return false;
-    const int a = face >> 1, b = (a + 1) % 3, c = (a + 2) % 3;
-    const auto acc = grid.getConstAccessor();
+    const int a = face >> 1;
+    openvdb::CoordBBox layer = box;
+    layer.min()[a] = layer.max()[a] = (face & 1) ? box.max()[a] : box.min()[a];
     bool above = false, below = false;
-    Coord p;
-    p[a] = (face & 1) ? box.max()[a] : box.min()[a];
-    for (p[b] = box.min()[b]; p[b] <= box.max()[b]; ++p[b]) {
-        for (p[c] = box.min()[c]; p[c] <= box.max()[c]; ++p[c]) {
-            const double v = acc.getValue(p);
-            above |= v > iso;
-            below |= v < iso;
-            if (above && below) return true;
-        }
+    const auto see = [&](double v) {
+        above |= v > iso;
+        below |= v < iso;
+    };
+    // The face's area that leaves and tiles cover; what is left shows the background.
+    openvdb::Index64 covered = 0;
+    for (auto leaf = grid.tree().cbeginLeaf(); leaf && !(above && below); ++leaf) {
+        openvdb::CoordBBox part = leaf->getNodeBoundingBox();
+        part.intersect(layer);
+        if (part.empty()) continue;
+        covered += part.volume();
+        for (auto p = part.begin(); p; ++p) see(leaf->getValue(*p));
     }
-    return false;
+    auto tile = grid.tree().cbeginValueAll();
+    tile.setMaxDepth(grid.tree().treeDepth() - 2);  // tiles only, no leaf voxels
+    for (; tile && !(above && below); ++tile) {
+        openvdb::CoordBBox part;
+        tile.getBoundingBox(part);
+        part.intersect(layer);
+        if (part.empty()) continue;
+        covered += part.volume();
+        see(*tile);
+    }
+    if (covered < layer.volume()) see(grid.background());
+    return above && below;
 }
 
 /// The index box strokes stay in: the active voxels' box grown by the kernel's reach plus a
@@ -673,7 +690,8 @@ StrokeSet traceStrokes(const Volume& volume, const std::vector<Seed>& allSeeds, 
     StrokeSet set;
     // A cache kept from an earlier call, back to the plain principal directions, or a new one.
     std::optional<FieldCache> own;
-    const bool reusable = reuse && &reuse->volume() == &volume && reuse->kernel() == kernel;
+    const bool reusable =
+        reuse && reuse->reusable() && &reuse->volume() == &volume && reuse->kernel() == kernel;
     if (reusable) reuse->restore();
     const auto cacheOfThisCall = [&]() -> FieldCache& {
         return reusable ? *reuse : own.emplace(volume, kernel, curvature);

@@ -10,9 +10,12 @@ namespace vdbhatch {
 
 void keepFreedMemory() {
 #if defined(__GLIBC__)
-    // Grow the heap 256 MiB beyond each request and trim no more than that: untouched pad
-    // is only address space, and freed pages stay mapped for the next stage.
+    // Grow the heap 256 MiB beyond each request, so that freed heap pages stay mapped for
+    // the next stage (untouched pad is only address space). Setting it fixes glibc's mmap
+    // threshold, which would otherwise grow; pinning it at glibc's largest, 32 MiB, keeps
+    // buffers up to that size on the reused heap too.
     mallopt(M_TOP_PAD, 256 << 20);
+    mallopt(M_MMAP_THRESHOLD, 32 << 20);
 #endif
 }
 

@@ -69,13 +69,22 @@ std::string makeTemporaryName(const std::string& path, const std::string& mustDi
     return (slash == std::string::npos ? std::string() : dir + "/") + "." + base + ".tmp" + suffix;
 }
 
-/// Creates @a temp, failing if anything exists there (O_EXCL: a planted link is not
-/// followed); false with errno set when it cannot.
-bool createExclusive(const std::string& temp) {
+/// Creates @a temp, failing if anything exists there (O_EXCL: a link planted there is not
+/// followed); false with errno set when it cannot. @a created gets the new file's identity.
+bool createExclusive(const std::string& temp, struct stat& created) {
     const int fd = ::open(temp.c_str(), O_WRONLY | O_CREAT | O_EXCL | O_CLOEXEC, 0666);
     if (fd < 0) return false;
+    const bool ok = ::fstat(fd, &created) == 0;
     ::close(fd);
-    return true;
+    return ok;
+}
+
+/// Whether @a temp is still the regular file createExclusive made (not a link or another
+/// file put in its place before the stream opened it by name).
+bool stillCreated(const std::string& temp, const struct stat& created) {
+    struct stat now {};
+    return ::lstat(temp.c_str(), &now) == 0 && S_ISREG(now.st_mode) &&
+           now.st_dev == created.st_dev && now.st_ino == created.st_ino;
 }
 
 void renameOnto(const std::string& temp, const std::string& path) {
@@ -111,10 +120,19 @@ void installInterruptCleanup() {
 AtomicFile::AtomicFile(const std::string& path, const std::string& mustDiffer)
     : mPath(path), mTemp(makeTemporaryName(path, mustDiffer)) {
     registerTemporary(mTemp.c_str());
-    if (createExclusive(mTemp)) mStream.open(mTemp, std::ios::binary | std::ios::trunc);
-    if (!mStream) {
+    struct stat created {};
+    if (!createExclusive(mTemp, created)) {
+        const std::string why = std::strerror(errno);
         unregisterTemporary(mTemp.c_str());
-        throw outputError(path + ": cannot write (" + std::strerror(errno) + ")");
+        throw outputError(path + ": cannot write (" + why + ")");
+    }
+    mStream.open(mTemp, std::ios::binary | std::ios::trunc);
+    if (!mStream || !stillCreated(mTemp, created)) {
+        const std::string why = mStream ? "its temporary file was replaced" : std::strerror(errno);
+        mStream.close();
+        if (stillCreated(mTemp, created)) ::unlink(mTemp.c_str());
+        unregisterTemporary(mTemp.c_str());
+        throw outputError(path + ": cannot write (" + why + ")");
     }
 }
 
@@ -150,9 +168,11 @@ TemporaryPath::TemporaryPath(const std::string& path, const std::string& mustDif
     // Registered before the file exists, so an interrupt can never leave it behind; then a
     // probe that the directory is writable now, not after the work is done.
     registerTemporary(mTemp.c_str());
-    if (!createExclusive(mTemp)) {
+    struct stat created {};
+    if (!createExclusive(mTemp, created)) {
+        const std::string why = std::strerror(errno);
         unregisterTemporary(mTemp.c_str());
-        throw outputError(path + ": cannot write (" + std::strerror(errno) + ")");
+        throw outputError(path + ": cannot write (" + why + ")");
     }
 }
 

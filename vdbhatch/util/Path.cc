@@ -1,3 +1,5 @@
+#include <sys/stat.h>
+#include <vdbhatch/Error.h>
 #include <vdbhatch/util/Path.h>
 
 #include <algorithm>
@@ -12,6 +14,14 @@ bool hasExtension(const std::string& path, const std::string& extension) {
                           return std::tolower(static_cast<unsigned char>(a)) ==
                                  std::tolower(static_cast<unsigned char>(b));
                       });
+}
+
+void checkReadableFile(const std::string& path) {
+    struct stat st {};
+    if (::stat(path.c_str(), &st) != 0) return;
+    if (S_ISDIR(st.st_mode)) throw inputError(path + ": is a directory");
+    if (!S_ISREG(st.st_mode))
+        throw inputError(path + ": is not a regular file (a FIFO, device or socket)");
 }
 
 }  // namespace vdbhatch

@@ -9,4 +9,9 @@ namespace vdbhatch {
 /// True when @a path ends with @a extension (".svg"), ignoring ASCII case.
 bool hasExtension(const std::string& path, const std::string& extension);
 
+/// Throws an input Error naming @a path when it exists but is a directory, a FIFO, a device
+/// or a socket: reading a FIFO or /dev/zero would block or never end (issue 18, row 10). A
+/// missing file is left to the reader, which names it.
+void checkReadableFile(const std::string& path);
+
 }  // namespace vdbhatch
