@@ -4,6 +4,7 @@
 #include <vdbhatch/draw/DrawingWriter.h>
 #include <vdbhatch/draw/LineDrawing.h>
 #include <vdbhatch/trace/StrokeFile.h>
+#include <vdbhatch/trace/Tone.h>
 #include <vdbhatch/util/AtomicFile.h>
 #include <vdbhatch/util/Json.h>
 #include <vdbhatch/util/Stopwatch.h>
@@ -32,15 +33,6 @@ struct DrawCommandOptions {
     bool noSilhouettes = false, noCross = false, quiet = false;
     DrawOptions draw;
 };
-
-/// The strokes must have been traced on this grid (an empty set has no box to compare).
-void checkSameGrid(const StrokeSet& set, const Volume& volume, const DrawCommandOptions& o) {
-    const std::string why = gridMismatch(set.source, *volume.grid, !set.strokes.empty());
-    if (!why.empty()) {
-        throw inputError(o.strokes + ": traced on another grid than " + o.volume.path + "'s (" +
-                         why + "); draw with the volume the strokes came from");
-    }
-}
 
 void writeReport(std::ostream& out, const DrawCommandOptions& o, const Drawing& d,
                  std::size_t bytes, double loadSeconds, double writeSeconds, double totalSeconds) {
@@ -122,12 +114,7 @@ Runner addDrawCommand(CLI::App& cmd) {
         DrawOptions& d = o->draw;
         d.width = w;
         d.height = h;
-        if (!o->light.empty()) {
-            d.light = openvdb::Vec3d(o->light[0], o->light[1], o->light[2]);
-            if (!std::isfinite(d.light.length()) || !(d.light.length() > 0.0)) {
-                throw usageError("--light must be a non-zero, finite direction");
-            }
-        }
+        if (!o->light.empty()) d.light = lightOption(o->light);
         auto positive = [](double v, const char* name) {
             if (!(v > 0.0) || !std::isfinite(v))
                 throw usageError(std::string(name) + " must be positive");
@@ -156,7 +143,7 @@ Runner addDrawCommand(CLI::App& cmd) {
         line.update("loading", 0.0);
         const StrokeSet set = readStrokeFile(o->strokes);
         const Volume volume = o->volume.load();
-        checkSameGrid(set, volume, *o);
+        checkTracedOn(set, *volume.grid, o->strokes, o->volume.path);
         d.kernel = chosen;
         const double loadSeconds = secondsSince(start);
         const Camera camera = orbitCamera(*volume.grid, o->azimuth, o->elevation, o->zoom);

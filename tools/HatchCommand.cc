@@ -55,9 +55,7 @@ void requirePositive(double v, const char* name) {
 /// Checks every option before any work, so a typo costs nothing.
 void checkOptions(const HatchCommandOptions& o) {
     if (!std::isfinite(o.iso)) throw usageError("--iso must be a finite number");
-    if (!(o.seeds.density >= 0.0) || !std::isfinite(o.seeds.density)) {
-        throw usageError("--density must be a non-negative number");
-    }
+    checkSeedDensity(o.seeds.density);
     if (!(o.seeds.minMeanCurvature >= 0.0)) throw usageError("--min-curvature must be >= 0");
     const Lengths& l = o.lengths;
     requirePositive(l.tolerance, "--tolerance");
@@ -83,12 +81,7 @@ void checkOptions(const HatchCommandOptions& o) {
     if (!(o.trace.crossLength > 0.0 && o.trace.crossLength <= 1.0)) {
         throw usageError("--cross-length must be in (0, 1]");
     }
-    if (!o.light.empty()) {
-        const openvdb::Vec3d L(o.light[0], o.light[1], o.light[2]);
-        if (!std::isfinite(L.length()) || !(L.length() > 0.0)) {
-            throw usageError("--light must be a non-zero, finite direction");
-        }
-    }
+    lightOption(o.light);
     if (o.threads < 0) throw usageError("--threads must be >= 0");
     if (o.orientation != "seed" && o.orientation != "cylindrical") {
         throw usageError("--orientation must be seed or cylindrical, not '" + o.orientation + "'");

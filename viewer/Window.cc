@@ -174,7 +174,10 @@ int runWindow(const ViewOptions& o) {
     {
         Renderer renderer;
         StrokeSet shown;  // the strokes on screen, for line drawings of the view (key D)
-        if (!o.noStrokes && !o.strokes.empty()) shown = readStrokeFile(o.strokes);
+        if (!o.noStrokes && !o.strokes.empty()) {
+            shown = readStrokeFile(o.strokes);
+            checkTracedOn(shown, *volume.grid, o.strokes, o.volume);
+        }
         renderer.setVolume(renderedVolume(volume, o, shown), iso);
         Retracer retracer(volume, o);
         if (!o.noStrokes) {

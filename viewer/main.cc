@@ -93,8 +93,12 @@ int renderHeadless(const ViewOptions& o) {
     const double iso = defaultIso(volume, o.iso);
     StrokeSet strokes;
     if (!o.noStrokes) {
-        strokes = o.strokes.empty() ? hatchVolume(volume, iso, hatchOptionsFor(volume, o))
-                                    : readStrokeFile(o.strokes);
+        if (o.strokes.empty()) {
+            strokes = hatchVolume(volume, iso, hatchOptionsFor(volume, o));
+        } else {
+            strokes = readStrokeFile(o.strokes);
+            checkTracedOn(strokes, *volume.grid, o.strokes, o.volume);
+        }
     }
     HeadlessContext context;
     Renderer renderer;
@@ -245,9 +249,15 @@ int main(int argc, char** argv) {
     }
     installInterruptCleanup();
     try {
+        // The checks vdb_hatch makes, with its messages (issue 18, row 12): NaN used to mean
+        // "not given" here, so --iso nan ran at 0.
         checkOrbit(o.azimuth, o.elevation, o.zoom);
-        if (std::isnan(o.iso) == false && !std::isfinite(o.iso))
-            throw usageError("--iso must be finite");
+        if (app.count("--iso") && !std::isfinite(o.iso))
+            throw usageError("--iso must be a finite number");
+        lightOption(o.light);
+        checkSeedDensity(o.density);
+        if (app.count("--width") && !(o.width > 0.0 && std::isfinite(o.width)))
+            throw usageError("--width must be a positive number");
         parseMode(o.mode);
         parseHatchingMode(o.hatching);
         for (double c : o.background)

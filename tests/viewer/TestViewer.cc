@@ -172,13 +172,21 @@ TEST_F(Viewer, EveryModeRendersAndBadOptionsAreUsageErrors) {
     }
     for (const char* args :
          {"--mode cartoon", "--size 10x10", "--size abc", "--zoom 0", "--silhouette-base grey",
-          "--background nan 0 1", "--background 1 0 2", "--background 1 0", "--bogus"}) {
+          "--background nan 0 1", "--background 1 0 2", "--background 1 0", "--iso nan",
+          "--light 0 0 0", "--light nan 0 1", "--density nan", "--density -1", "--width nan",
+          "--width -3", "--bogus"}) {
         const auto r = runView(torus + " --render " + mDir.file("x.png") + " " + args);
         EXPECT_EQ(r.exitCode, 2) << args << ": " << r.output;
     }
     EXPECT_FALSE(test::fileExists(mDir.file("x.png")));
     const auto missing = runView(mDir.file("absent.vdb") + " --render " + mDir.file("y.png"));
     EXPECT_EQ(missing.exitCode, 3) << missing.output;
+    // Strokes traced on another volume are refused, as draw refuses them (issue 18, row 12).
+    const auto foreign =
+        runView(sphere + " --strokes " + strokes + " --render " + mDir.file("z.png"));
+    EXPECT_EQ(foreign.exitCode, 3) << foreign.output;
+    EXPECT_TRUE(contains(foreign.output, "traced on another grid")) << foreign.output;
+    EXPECT_FALSE(test::fileExists(mDir.file("z.png")));
 }
 
 TEST_F(Viewer, RendersTheSurfaceTheStrokesAreTracedOnUnlessAskedForTheRawVoxels) {

@@ -1,5 +1,6 @@
 #include <tbb/enumerable_thread_specific.h>
 #include <tbb/parallel_for.h>
+#include <vdbhatch/Error.h>
 #include <vdbhatch/geometry/Derivatives.h>
 #include <vdbhatch/hierarchy/SeedPlacer.h>
 
@@ -264,6 +265,11 @@ void writeSeedsCsv(std::ostream& out, const std::vector<Seed>& seeds) {
                       s.normal[2], s.cell[0], s.cell[1], s.cell[2], s.probability);
         out << buf;
     }
+}
+
+void checkSeedDensity(double density) {
+    if (!(density >= 0.0) || !std::isfinite(density))
+        throw usageError("--density must be a non-negative number");
 }
 
 }  // namespace vdbhatch

@@ -12,6 +12,9 @@
 
 namespace vdbhatch {
 
+/// A usage Error unless @a density (the `--density` option) is a finite number >= 0.
+void checkSeedDensity(double density);
+
 struct SeedOptions {
     /// The mean seed probability over the cells the surface passes through: about this
     /// fraction of them get a seed, more where the surface is steep and bent, fewer where it

@@ -1,3 +1,4 @@
+#include <vdbhatch/Error.h>
 #include <vdbhatch/trace/StrokeSet.h>
 
 #include <algorithm>
@@ -74,6 +75,15 @@ openvdb::BBoxd StrokeSet::bounds() const {
     openvdb::BBoxd box;  // empty: min = +max, max = -max
     for (const openvdb::Vec3d& p : positions) box.expand(p);
     return box;
+}
+
+void checkTracedOn(const StrokeSet& set, const openvdb::FloatGrid& grid,
+                   const std::string& strokesPath, const std::string& volumePath) {
+    const std::string why = gridMismatch(set.source, grid, !set.strokes.empty());
+    if (!why.empty()) {
+        throw inputError(strokesPath + ": traced on another grid than " + volumePath + "'s (" +
+                         why + "); use the volume the strokes came from");
+    }
 }
 
 }  // namespace vdbhatch

@@ -52,6 +52,13 @@ StrokeSource strokeSourceFor(const Volume& volume, double iso);
 std::string gridMismatch(const StrokeSource& source, const openvdb::FloatGrid& grid,
                          bool compareBoxes = true);
 
+struct StrokeSet;
+/// Throws an input Error unless @a set was traced on @a grid (gridMismatch; an empty set has
+/// no box to compare): strokes from another scan with the same box would be drawn as garbage.
+/// The paths name the files in the message.
+void checkTracedOn(const StrokeSet& set, const openvdb::FloatGrid& grid,
+                   const std::string& strokesPath, const std::string& volumePath);
+
 struct StrokeSet {
     StrokeSource source;
     std::vector<Stroke> strokes;

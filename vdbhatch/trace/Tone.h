@@ -7,12 +7,18 @@
 
 #include <openvdb/openvdb.h>
 
+#include <vector>
+
 namespace vdbhatch {
 
 /// The default direction towards the light, world space: from above and in front of the
 /// default camera (which looks along +y from the -y side, z up), to its left; the viewer
 /// lights with the same one, so the drawing's dark side is the render's.
 inline const openvdb::Vec3d kDefaultLight{-0.3, -0.8, 0.5};
+
+/// The light a `--light X Y Z` option gives (kDefaultLight when @a given is empty), for
+/// every program alike; a usage Error unless it is a non-zero, finite direction.
+openvdb::Vec3d lightOption(const std::vector<double>& given);
 
 struct ToneOptions {
     /// 1: hatches alone carry the tone; 2: cross-hatches join them in the darker half.
