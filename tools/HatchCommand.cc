@@ -110,6 +110,16 @@ void checkOptions(const HatchCommandOptions& o) {
 }
 
 /// TraceOptions for the loaded grid: voxel-based defaults, then what the user gave.
+/// The smallest --min-step and --tolerance, in voxels.
+constexpr double kSmallestStepVoxels = 1e-3, kSmallestToleranceVoxels = 1e-4;
+
+/// @a v as a short decimal for messages.
+std::string formatNumber(double v) {
+    char buffer[32];
+    std::snprintf(buffer, sizeof buffer, "%g", v);
+    return buffer;
+}
+
 TraceOptions resolveTrace(const HatchCommandOptions& o, const Volume& volume) {
     const HatchingMode mode = parseHatchingMode(o.hatching);
     TraceOptions t = TraceOptions::forVolume(volume, mode);
@@ -134,6 +144,18 @@ TraceOptions resolveTrace(const HatchCommandOptions& o, const Volume& volume) {
     set(t.maxLength, o.lengths.maxLength);
     set(t.minAnisotropy, o.lengths.minAnisotropy);
     if (t.minStep > t.maxStep) throw usageError("--min-step must not exceed --max-step");
+    // Work bounded by the volume, not by an option (issue 18, row 11): a step of 1e-300 took
+    // 40 s and 524 MB on an 85K-voxel torus. The floors sit far below the defaults (0.05 and
+    // 0.01 voxel) and above what float positions resolve.
+    const double voxel = LinearMap(volume.grid->transform()).minVoxelSize();
+    const auto atLeast = [&](double value, double voxels, const char* name) {
+        if (value < voxels * voxel) {
+            throw usageError(std::string(name) + " must be at least " + formatNumber(voxels) +
+                             " voxel (" + formatNumber(voxels * voxel) + " world units here)");
+        }
+    };
+    atLeast(t.minStep, kSmallestStepVoxels, "--min-step");
+    atLeast(t.tolerance, kSmallestToleranceVoxels, "--tolerance");
     t.maxTurnDegrees = o.trace.maxTurnDegrees;
     t.minRelativeAnisotropy = o.trace.minRelativeAnisotropy;
     t.crossHatch = !o.noCross;
@@ -241,11 +263,13 @@ Runner addHatchCommand(CLI::App& cmd) {
                    "curvature: skip regions whose max |mean curvature| x voxel size is below this")
         ->capture_default_str();
     cmd.add_option("--seed", o->seeds.userSeed, "user seed of the per-cell hash")
+        ->check(CLI::NonNegativeNumber)  // unsigned: -1 would wrap around
         ->capture_default_str();
     cmd.add_option(
            "--max-strokes", o->trace.maxSeeds,
            "trace at most this many seeds, an even and stable subset (0: no limit); each seed "
            "gives a hatch and possibly a cross-hatch (tone: at most 4x this many candidates)")
+        ->check(CLI::NonNegativeNumber)
         ->capture_default_str();
     o->given.push_back(cmd.add_option("--max-length", o->lengths.maxLength,
                                       "longest stroke, world units (default: tone 12 spacings, "

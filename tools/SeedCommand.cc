@@ -45,6 +45,7 @@ Runner addSeedCommand(CLI::App& cmd) {
     cmd.add_flag("--dense", o->seeds.dense,
                  "a seed in every cell the surface passes through (low-resolution data)");
     cmd.add_option("--seed", o->seeds.userSeed, "user seed of the per-cell hash")
+        ->check(CLI::NonNegativeNumber)  // unsigned: -1 would wrap around
         ->capture_default_str();
     return [o] {
         if (!std::isfinite(o->iso)) throw usageError("--iso must be a finite number");

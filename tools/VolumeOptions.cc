@@ -13,7 +13,9 @@ void VolumeOptions::addTo(CLI::App& cmd) {
     cmd.add_option("VOLUME", path, "input volume: .vdb, .nrrd/.nhdr, or raw with --dims")
         ->required();
     cmd.add_option("--grid", grid, ".vdb: name of the grid to use (default: first scalar grid)");
-    cmd.add_option("--dims", dims, "raw input: sizes X Y Z (x fastest)")->expected(3);
+    cmd.add_option("--dims", dims, "raw input: sizes X Y Z (x fastest)")
+        ->expected(3)
+        ->check(CLI::PositiveNumber);  // unsigned: -32 would wrap around
     cmd.add_option("--type", type,
                    "raw input: sample type uint8|int8|uint16|int16|uint32|int32|float32|float64")
         ->capture_default_str();

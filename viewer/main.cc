@@ -223,6 +223,7 @@ int main(int argc, char** argv) {
     app.add_option("--density", o.density, "seed density when tracing with --hatching curvature")
         ->capture_default_str();
     app.add_option("--max-strokes", o.maxStrokes, "seeds traced at most, when tracing")
+        ->check(CLI::NonNegativeNumber)
         ->capture_default_str();
     app.add_option("--toon-threshold", o.toonThreshold,
                    "toon: light tone where L.N exceeds this (default 0.5)");

@@ -261,6 +261,10 @@ TEST_F(TestCli, RawImportWithWrongDimsExitsThreeWithoutOutput) {
     }
     EXPECT_EQ(runCli("import " + q(raw) + " --dims 2 2 2 --type int64 -o " + q(out)).exitCode, 2);
     EXPECT_EQ(runCli("import " + q(raw) + " --dims 2 2 2 --endian pdp -o " + q(out)).exitCode, 2);
+    // Sizes are unsigned: -32 was read as 18446744073709551584 (issue 18, row 16).
+    const auto negative = runCli("import " + q(raw) + " --dims 2 -32 2 -o " + q(out));
+    EXPECT_EQ(negative.exitCode, 2) << negative.output;
+    EXPECT_EQ(negative.output.find("18446744073709551584"), std::string::npos) << negative.output;
     EXPECT_EQ(listDir(mDir.path()), std::vector<std::string>{"v.raw"});
 }
 
