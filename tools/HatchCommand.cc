@@ -226,7 +226,9 @@ Runner addHatchCommand(CLI::App& cmd) {
     auto o = std::make_shared<HatchCommandOptions>();
     o->volume.addTo(cmd);
     o->kernel.addTo(cmd, "chosen from the data, as `vdb_hatch info` prints");
-    cmd.add_option("--iso", o->iso, "iso-value of the surface to hatch")->required();
+    cmd.add_option("--iso", o->iso, "iso-value of the surface to hatch")
+        ->required()
+        ->check(CLI::Number);  // an empty string would read as 0
     cmd.add_option("-o,--output", o->output, "stroke file to write (.strokes, docs/FORMAT.md)")
         ->required();
     cmd.add_option("--report", o->report, "also write the summary as JSON to this file");

@@ -32,7 +32,9 @@ Runner addSeedCommand(CLI::App& cmd) {
     o->kernel.addTo(cmd,
                     "bspline: placement needs only value and gradient, and the tracer "
                     "re-projects with its own kernel");
-    cmd.add_option("--iso", o->iso, "iso-value of the surface to seed")->required();
+    cmd.add_option("--iso", o->iso, "iso-value of the surface to seed")
+        ->required()
+        ->check(CLI::Number);  // an empty string would read as 0
     cmd.add_option("-o,--output", o->output,
                    "CSV of seeds: x,y,z,nx,ny,nz,i,j,k,probability (default: stdout)");
     cmd.add_option("--density", o->seeds.density,

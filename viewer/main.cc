@@ -194,7 +194,8 @@ int main(int argc, char** argv) {
         "(no OpenGL)."};
     app.add_option("VOLUME", o.volume, "input volume: .vdb, .nrrd/.nhdr")->required();
     app.add_option("--grid", o.grid, ".vdb: grid name (default: first scalar grid)");
-    app.add_option("--iso", o.iso, "iso-value (default: 0 for level sets, mid-range for density)");
+    app.add_option("--iso", o.iso, "iso-value (default: 0 for level sets, mid-range for density)")
+        ->check(CLI::Number);  // an empty string would read as 0
     app.add_option("--strokes", o.strokes, "stroke file to show (default: trace at start-up)");
     app.add_option("--render", o.render, "render one frame to this PNG, headless (EGL), and exit");
     app.add_option("--draw", o.draw,

@@ -64,14 +64,26 @@ TEST_F(HatchCli, NoCrossMeansNoCrossHatches) {
 TEST_F(HatchCli, BadOptionsFailBeforeAnyOutput) {
     test::TempDir out;
     const std::string o = " -o " + out.file("t.strokes");
-    for (const char* args :
-         {"--iso abc", "--iso nan", "--iso 0 --tolerance -1", "--iso 0 --max-length 0",
-          "--iso 0 --max-turn 200", "--iso 0 --kernel cubic", "--iso 0 --light 0 0 0",
-          "--iso 0 --orientation spiral", "--iso 0 --field fast", "--iso 0 --threads -2",
-          "--iso 0 --cross-length 2", "--iso 0 --bogus", "--iso 0 --min-step 3 --max-step 1",
-          "--iso 0 --max-length nan", "--iso 0 --min-relative-anisotropy 2",
-          "--iso 0 --min-step 1e-300", "--iso 0 --tolerance 1e-300", "--iso 0 --seed -1",
-          "--iso 0 --max-strokes -1"}) {
+    for (const char* args : {"--iso abc",
+                             "--iso nan",
+                             "--iso ''",
+                             "--iso 0 --tolerance -1",
+                             "--iso 0 --max-length 0",
+                             "--iso 0 --max-turn 200",
+                             "--iso 0 --kernel cubic",
+                             "--iso 0 --light 0 0 0",
+                             "--iso 0 --orientation spiral",
+                             "--iso 0 --field fast",
+                             "--iso 0 --threads -2",
+                             "--iso 0 --cross-length 2",
+                             "--iso 0 --bogus",
+                             "--iso 0 --min-step 3 --max-step 1",
+                             "--iso 0 --max-length nan",
+                             "--iso 0 --min-relative-anisotropy 2",
+                             "--iso 0 --min-step 1e-300",
+                             "--iso 0 --tolerance 1e-300",
+                             "--iso 0 --seed -1",
+                             "--iso 0 --max-strokes -1"}) {
         const auto r = runCli("hatch " + torus + " " + std::string(args) + o);
         EXPECT_EQ(r.exitCode, 2) << args << ": " << r.output;
         EXPECT_TRUE(listDir(out.path()).empty()) << args;
