@@ -60,6 +60,36 @@ TEST_F(BadInput, HatchOnBadVolumesExitsThree) {
     EXPECT_FALSE(fileExists(out.file("x.strokes")));
 }
 
+TEST_F(BadInput, VoxelSizesAndOriginsNoStageCanPlaceExitThree) {
+    // Issue 18, row 9: these reached the pipeline and ended in exit 5.
+    test::TempDir out;
+    const std::string bytes(8, '\x07');
+    auto nrrd = [&](const std::string& name, const std::string& space) {
+        test::writeFile(out.file(name),
+                        "NRRD0004\ntype: unsigned char\ndimension: 3\n"
+                        "sizes: 2 2 2\nencoding: raw\n" +
+                            space + "\n" + bytes);
+        return out.file(name);
+    };
+    for (const std::string& volume :
+         {nrrd("tiny.nrrd",
+               "space dimension: 3\nspace directions: (1e-300,0,0) (0,1,0) "
+               "(0,0,1)\n"),
+          nrrd("huge.nrrd",
+               "space dimension: 3\nspace directions: (1e308,0,0) (0,1,0) "
+               "(0,0,1)\n"),
+          nrrd("far.nrrd",
+               "space dimension: 3\nspace directions: (1,0,0) (0,1,0) (0,0,1)\n"
+               "space origin: (1e300,0,0)\n")}) {
+        for (const std::string& cmd :
+             {"hatch " + volume + " --iso 3 -o " + out.file("x.strokes"), "info " + volume}) {
+            const auto r = runCli(cmd);
+            EXPECT_EQ(r.exitCode, 3) << cmd << ": " << r.output;
+        }
+    }
+    EXPECT_FALSE(fileExists(out.file("x.strokes")));
+}
+
 TEST_F(BadInput, AReportThatCannotBeWrittenLeavesNoOtherOutput) {
     // Issue 18, row 6: exit 4, but the strokes or the drawing were left behind.
     test::TempDir out;

@@ -149,7 +149,28 @@ float denseBackground(const DenseVolume& dense) {
     return std::isfinite(lo) ? lo : 0.0f;
 }
 
-Volume volumeFromDense(DenseVolume dense) {
+/// Refuses a volume no stage can place (issue 18, row 9): voxel sizes of 0, NaN or 1e-300 and
+/// origins of 1e300 overflowed or divided by zero deep in the pipeline (exit 5), and a NaN
+/// background broke the drawing. The bounds are far beyond any scan or simulation.
+void checkPlacement(const openvdb::Vec3d& size, const openvdb::Vec3d& origin, double background,
+                    const std::string& path) {
+    constexpr double kSmallestVoxel = 1e-9, kLargestVoxel = 1e9, kFarthest = 1e12;
+    for (int a = 0; a < 3; ++a) {
+        if (!(std::abs(size[a]) >= kSmallestVoxel && std::abs(size[a]) <= kLargestVoxel)) {
+            char value[32];
+            std::snprintf(value, sizeof value, "%g", size[a]);
+            throw inputError(path + ": voxel size " + value +
+                             " is not a usable size (1e-9 to 1e9 world units)");
+        }
+        if (!(std::abs(origin[a]) <= kFarthest))
+            throw inputError(path + ": origin beyond 1e12 world units (or not finite)");
+    }
+    if (!std::isfinite(background)) throw inputError(path + ": background value is not finite");
+}
+
+Volume volumeFromDense(DenseVolume dense, const std::string& path) {
+    checkPlacement(openvdb::Vec3d(dense.spacing[0], dense.spacing[1], dense.spacing[2]),
+                   openvdb::Vec3d(dense.origin[0], dense.origin[1], dense.origin[2]), 0.0, path);
     Volume volume;
     const float bg = denseBackground(dense);
     for (float& v : dense.values) {
@@ -164,10 +185,10 @@ Volume volumeFromDense(DenseVolume dense) {
 }
 
 Volume readNrrdVolume(const std::string& path, const LoadOptions&) {
-    return volumeFromDense(readNrrd(path));
+    return volumeFromDense(readNrrd(path), path);
 }
 Volume readRawVolume(const std::string& path, const LoadOptions& options) {
-    return volumeFromDense(readRaw(path, *options.raw));
+    return volumeFromDense(readRaw(path, *options.raw), path);
 }
 
 }  // namespace
@@ -260,6 +281,9 @@ Volume loadVolume(const std::string& path, const LoadOptions& options) {
     initialize();
     checkReadableFile(path);
     Volume volume = detectVolumeFormat(path, options).read(path, options);
+    checkPlacement(volume.grid->transform().voxelSize(),
+                   volume.grid->transform().indexToWorld(openvdb::Vec3d(0.0)),
+                   volume.grid->background(), path);
     if (options.polarity) volume.polarity = *options.polarity;
     return volume;
 }
