@@ -9,7 +9,7 @@ namespace {
 const std::string kR = "\xEF\xBF\xBD";  // U+FFFD
 
 TEST(TestText, ValidUtf8PassesUnchanged) {
-    for (const std::string s :
+    for (const std::string& s :
          {std::string(""), std::string("density"), std::string("Dichte \xC3\xA4"),
           std::string("\xE6\xB8\xA9\xE5\xBA\xA6"),  // CJK
           std::string("\xF0\x9F\x94\xA5"),          // U+1F525

@@ -331,9 +331,9 @@ void makeCoherent(FieldCache& cache, const std::vector<Coord>& blocks, double is
     // The data names the hatch where at least half of it is trusted (weak data may set the
     // field's lines, but not which of them is the hatch).
     const auto anchorOf = [&](const Cell& c, double& weight) {
-        const bool data = c.strength >= 0.5;
-        weight = data ? 4.0 * c.strength : c.isophote.lengthSqr() > 0.0 ? kIsophoteLabel : 0.0;
-        return data ? c.data : c.isophote;
+        const bool trusted = c.strength >= 0.5;
+        weight = trusted ? 4.0 * c.strength : c.isophote.lengthSqr() > 0.0 ? kIsophoteLabel : 0.0;
+        return trusted ? c.data : c.isophote;
     };
     for (int i : live) {
         const auto u = std::size_t(i);
