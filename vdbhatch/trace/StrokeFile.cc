@@ -3,6 +3,7 @@
 #include <vdbhatch/trace/StrokeFile.h>
 #include <vdbhatch/util/AtomicFile.h>
 #include <vdbhatch/util/LittleEndian.h>
+#include <vdbhatch/util/Path.h>
 #include <zlib.h>
 
 #include <algorithm>
@@ -354,7 +355,7 @@ std::size_t writeStrokeFile(const std::string& path, const StrokeSet& set,
 StrokeSet readStrokeFile(const std::string& path) {
     struct stat st;
     if (::stat(path.c_str(), &st) != 0) throw inputError("cannot open '" + path + "'");
-    if (!S_ISREG(st.st_mode)) throw inputError("'" + path + "' is not a regular file");
+    checkReadableFile(path);
     std::ifstream in(path, std::ios::binary | std::ios::ate);
     if (!in) throw inputError("cannot open '" + path + "'");
     const std::streamoff size = in.tellg();
