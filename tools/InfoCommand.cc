@@ -23,12 +23,41 @@ void printBBox(const openvdb::CoordBBox& b) {
                 b.min()[2], b.max()[0], b.max()[1], b.max()[2], b.dim()[0], b.dim()[1], b.dim()[2]);
 }
 
+/// `info --verify`: prints what each grid's check found, and fails (exit 3) on any problem.
+void verify(const std::string& path) {
+    const std::vector<GridCheck> checks = verifyVdb(path);
+    std::size_t problems = 0;
+    int index = 0;
+    std::printf(
+        "verify: layout whole: every length, count, offset and compressed block is "
+        "inside the file, every zip block inflates\n");
+    for (const GridCheck& c : checks) {
+        std::printf("verify: [%d] '%s': %s%s\n", index++, c.name.c_str(), c.summary.c_str(),
+                    !c.checked           ? ""
+                    : c.problems.empty() ? "; values finite and as recorded"
+                                         : "");
+        for (const std::string& p : c.problems) std::printf("verify:   problem: %s\n", p.c_str());
+        problems += c.problems.size();
+    }
+    if (problems > 0) {
+        throw inputError(path + ": verification found " + std::to_string(problems) + " problem" +
+                         (problems == 1 ? "" : "s"));
+    }
+    std::printf(
+        "verify: OK (a .vdb has no checksum: a changed value that stays finite cannot "
+        "be seen; docs/INPUT.md)\n");
+}
+
 }  // namespace
 
 Runner addInfoCommand(CLI::App& cmd) {
     auto opts = std::make_shared<VolumeOptions>();
+    auto check = std::make_shared<bool>(false);
     opts->addTo(cmd);
-    return [opts] {
+    cmd.add_flag("--verify", *check,
+                 ".vdb: also decode every leaf and zip block, and check that values are finite "
+                 "and the active voxels are those the file recorded (exit 3 if not)");
+    return [opts, check] {
         if (hasExtension(opts->path, ".vdb") && opts->dims.empty()) {
             const auto grids = listGrids(opts->path);
             std::printf("%s: %zu grid%s\n", opts->path.c_str(), grids.size(),
@@ -37,14 +66,23 @@ Runner addInfoCommand(CLI::App& cmd) {
             for (const GridInfo& g : grids) {
                 std::printf("[%d] '%s'  class: %s  type: %s%s\n", index++, g.name.c_str(),
                             g.gridClass.c_str(), g.valueType.c_str(),
-                            g.scalar ? "" : "  (not scalar: vdbhatch cannot use it)");
-                std::printf("  voxel size: %g %g %g  active voxels: %llu\n", g.voxelSize[0],
-                            g.voxelSize[1], g.voxelSize[2],
-                            static_cast<unsigned long long>(g.activeVoxels));
-                printBBox(g.indexBBox);
+                            !g.scalar   ? "  (not scalar: vdbhatch cannot use it)"
+                            : !g.linear ? "  (frustum transform: vdbhatch cannot use it)"
+                                        : "");
+                if (g.counted) {
+                    std::printf("  voxel size: %g %g %g  active voxels: %llu\n", g.voxelSize[0],
+                                g.voxelSize[1], g.voxelSize[2],
+                                static_cast<unsigned long long>(g.activeVoxels));
+                    printBBox(g.indexBBox);
+                } else {
+                    std::printf("  voxel size: %g %g %g  active voxels: not recorded\n",
+                                g.voxelSize[0], g.voxelSize[1], g.voxelSize[2]);
+                }
             }
+            if (*check) verify(opts->path);
             return;
         }
+        if (*check) throw usageError("--verify applies to .vdb files");
         const Volume v = opts->load();
         const auto& grid = *v.grid;
         std::printf("%s: scalar volume read as a float grid\n", opts->path.c_str());

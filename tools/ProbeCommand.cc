@@ -2,6 +2,7 @@
 #include <vdbhatch/geometry/KernelChoice.h>
 #include <vdbhatch/geometry/Probe.h>
 #include <vdbhatch/util/AtomicFile.h>
+#include <vdbhatch/util/Path.h>
 
 #include <fstream>
 #include <iostream>
@@ -53,7 +54,7 @@ Runner addProbeCommand(CLI::App& cmd) {
             points = readPoints(std::cin, "stdin");
         } else {
             std::ifstream in(o->points);
-            if (!in) throw inputError(o->points + ": cannot open file");
+            if (!in) throw openFailure(o->points);
             points = readPoints(in, o->points);
         }
         const Volume volume = o->volume.load();

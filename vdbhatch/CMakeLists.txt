@@ -12,6 +12,7 @@ set(VDBHATCH_CORE_SOURCES
     io/DenseVolume.cc
     io/Nrrd.cc
     io/Raw.cc
+    io/VdbLayout.cc
     io/VolumeFile.cc
     geometry/BulkCurvature.cc
     geometry/Curvature.cc

@@ -162,45 +162,68 @@ TEST_F(BadInput, ExportOnTruncatedOrForeignFilesExitsThree) {
     EXPECT_FALSE(fileExists(out.file("x.obj")));
 }
 
+// SIGINT, and the signals that left a 290 MB temporary file behind (issue 18, row 16).
 TEST_F(BadInput, InterruptRemovesTheTemporaryFile) {
     // A volume big enough that writing its .vdb takes a while: import it, wait until the
-    // temporary output appears, interrupt, and expect it gone and exit code 130.
+    // temporary output appears, signal, and expect it gone and exit code 128 + the signal.
     test::TempDir out;
     DenseVolume d;
     d.dims = {256, 256, 160};
     d.values.resize(d.voxelCount());
     for (std::size_t i = 0; i < d.values.size(); ++i) d.values[i] = float((i * 2654435761u) % 1000);
     writeNrrd(out.file("big.nrrd"), d);
-    const pid_t pid = fork();
-    ASSERT_GE(pid, 0);
-    if (pid == 0) {
-        const std::string target = out.file("big.vdb");
-        execl(VDBHATCH_CLI, VDBHATCH_CLI, "import", out.file("big.nrrd").c_str(), "-o",
-              target.c_str(), static_cast<char*>(nullptr));
-        _exit(127);
-    }
-    bool sawTemporary = false;
-    const auto start = std::chrono::steady_clock::now();
-    while (!sawTemporary && std::chrono::steady_clock::now() - start < std::chrono::seconds(60)) {
-        for (const std::string& n : listDir(out.path())) sawTemporary |= n[0] == '.';
-        if (!sawTemporary) std::this_thread::sleep_for(std::chrono::microseconds(200));
-        int status;
-        if (waitpid(pid, &status, WNOHANG) == pid) {
-            GTEST_SKIP() << "the import finished before its temporary file was seen";
+    for (const int sig : {SIGINT, SIGHUP, SIGUSR1}) {
+        SCOPED_TRACE(sig);
+        const pid_t pid = fork();
+        ASSERT_GE(pid, 0);
+        if (pid == 0) {
+            const std::string target = out.file("big.vdb");
+            execl(VDBHATCH_CLI, VDBHATCH_CLI, "import", out.file("big.nrrd").c_str(), "-o",
+                  target.c_str(), static_cast<char*>(nullptr));
+            _exit(127);
+        }
+        bool sawTemporary = false;
+        const auto start = std::chrono::steady_clock::now();
+        while (!sawTemporary &&
+               std::chrono::steady_clock::now() - start < std::chrono::seconds(60)) {
+            for (const std::string& n : listDir(out.path())) sawTemporary |= n[0] == '.';
+            if (!sawTemporary) std::this_thread::sleep_for(std::chrono::microseconds(200));
+            int status;
+            if (waitpid(pid, &status, WNOHANG) == pid) {
+                GTEST_SKIP() << "the import finished before its temporary file was seen";
+            }
+        }
+        ASSERT_TRUE(sawTemporary);
+        kill(pid, sig);
+        int status = 0;
+        ASSERT_EQ(waitpid(pid, &status, 0), pid);
+        if (WIFEXITED(status) && WEXITSTATUS(status) == 0) {
+            GTEST_SKIP() << "the import finished before the signal arrived";
+        }
+        EXPECT_TRUE(WIFEXITED(status) && WEXITSTATUS(status) == 128 + sig) << status;
+        for (const std::string& n : listDir(out.path())) {
+            EXPECT_NE(n[0], '.') << "temporary file left behind: " << n;
+            EXPECT_NE(n, "big.vdb");
         }
     }
-    ASSERT_TRUE(sawTemporary);
-    kill(pid, SIGINT);
-    int status = 0;
-    ASSERT_EQ(waitpid(pid, &status, 0), pid);
-    if (WIFEXITED(status) && WEXITSTATUS(status) == 0) {
-        GTEST_SKIP() << "the import finished before the interrupt arrived";
-    }
-    EXPECT_TRUE(WIFEXITED(status) && WEXITSTATUS(status) == 130) << status;
-    for (const std::string& n : listDir(out.path())) {
-        EXPECT_NE(n[0], '.') << "temporary file left behind: " << n;
-        EXPECT_NE(n, "big.vdb");
-    }
+}
+
+// A full disk (a file size limit, with SIGXFSZ ignored as a shell's trap does, so writes
+// fail with EFBIG): io::File::write did not check its stream, so `make` said "wrote" and
+// left a cut .vdb (issue 18, row 4). Stroke files were already checked.
+TEST_F(BadInput, AFullDiskWhileWritingIsAnOutputErrorAndLeavesNothing) {
+    test::TempDir out;
+    const auto limited = [&](const std::string& args) {
+        return test::runCommand("bash -c \"trap '' XFSZ; ulimit -f 16; exec " +
+                                std::string(VDBHATCH_CLI) + " " + args + "\"");
+    };
+    const auto make = limited("make sphere --radius 40 -o " + out.file("s.vdb"));
+    EXPECT_EQ(make.exitCode, 4) << make.output;
+    EXPECT_TRUE(test::contains(make.output, "disk may be full")) << make.output;
+    const auto strokes =
+        limited("hatch " + test::torusScene().volume + " --iso 0 -o " + out.file("t.strokes"));
+    EXPECT_EQ(strokes.exitCode, 4) << strokes.output;
+    EXPECT_TRUE(listDir(out.path()).empty()) << "left: " << listDir(out.path()).size();
 }
 
 }  // namespace

@@ -192,7 +192,7 @@ std::string directoryOf(const std::string& path) {
 
 DenseVolume readNrrd(const std::string& path) {
     std::ifstream in(path, std::ios::binary);
-    if (!in) throw inputError(path + ": cannot open file");
+    if (!in) throw openFailure(path);
     std::string line;
     if (!std::getline(in, line) || line.rfind("NRRD000", 0) != 0) {
         throw inputError(path + ": not a NRRD file (no NRRD000x magic)");
@@ -315,7 +315,7 @@ DenseVolume readNrrd(const std::string& path) {
         dataPath = (*dataFile)[0] == '/' ? *dataFile : directoryOf(path) + *dataFile;
         checkReadableFile(dataPath);  // /dev/zero or a FIFO would never end
         std::ifstream data(dataPath, std::ios::binary);
-        if (!data) throw inputError(path + ": cannot open its data file '" + dataPath + "'");
+        if (!data) throw openFailure(path, "its data file '" + dataPath + "'");
         payload = readAll(data);
     } else {
         payload = readAll(in);

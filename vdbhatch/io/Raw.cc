@@ -1,5 +1,6 @@
 #include <vdbhatch/Error.h>
 #include <vdbhatch/io/Raw.h>
+#include <vdbhatch/util/Path.h>
 
 #include <cmath>
 #include <fstream>
@@ -28,7 +29,7 @@ DenseVolume readRaw(const std::string& path, const RawSpec& spec) {
         if (!(s > 0.0) || !std::isfinite(s)) throw usageError(path + ": spacing must be positive");
     }
     std::ifstream in(path, std::ios::binary | std::ios::ate);
-    if (!in) throw inputError(path + ": cannot open file");
+    if (!in) throw openFailure(path);
     const std::size_t fileSize = static_cast<std::size_t>(in.tellg());
     const std::size_t count = spec.dims[0] * spec.dims[1] * spec.dims[2];
     const std::size_t bytes = count * sampleSize(spec.type);

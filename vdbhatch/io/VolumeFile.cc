@@ -4,6 +4,7 @@
 #include <tbb/parallel_reduce.h>
 #include <vdbhatch/Error.h>
 #include <vdbhatch/io/Nrrd.h>
+#include <vdbhatch/io/VdbLayout.h>
 #include <vdbhatch/io/VolumeFile.h>
 #include <vdbhatch/util/AtomicFile.h>
 #include <vdbhatch/util/Path.h>
@@ -11,8 +12,11 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <fstream>
+#include <limits>
 #include <mutex>
+#include <type_traits>
 
 namespace vdbhatch {
 
@@ -22,25 +26,6 @@ void initialize() {
 }
 
 namespace {
-
-std::string gridClassName(openvdb::GridClass c) {
-    switch (c) {
-        case openvdb::GRID_LEVEL_SET:
-            return "level set";
-        case openvdb::GRID_FOG_VOLUME:
-            return "fog volume";
-        case openvdb::GRID_STAGGERED:
-            return "staggered";
-        default:
-            return "unknown";
-    }
-}
-
-bool isScalar(const openvdb::GridBase& grid) {
-    return grid.isType<openvdb::FloatGrid>() || grid.isType<openvdb::DoubleGrid>() ||
-           grid.isType<openvdb::Int32Grid>() || grid.isType<openvdb::Int64Grid>() ||
-           grid.isType<openvdb::BoolGrid>();
-}
 
 /// Converts any scalar grid into a float grid, value by value over the whole tree (active
 /// and inactive values, tiles included), keeping transform, class and name.
@@ -54,9 +39,27 @@ openvdb::FloatGrid::Ptr convertToFloat(const GridT& grid) {
     return out;
 }
 
+/// Refuses double values that float cannot hold: vdbhatch computes in float, and such values
+/// would turn into Inf and be masked as if the file held no value there.
+void checkFloatRange(const openvdb::DoubleGrid& grid, const std::string& path) {
+    constexpr double limit = std::numeric_limits<float>::max();
+    for (auto it = grid.cbeginValueAll(); it; ++it) {
+        if (std::isfinite(*it) && std::abs(*it) > limit) {
+            char value[32];
+            std::snprintf(value, sizeof value, "%g", *it);
+            throw inputError(path + ": grid '" + printable(grid.getName()) + "' holds the value " +
+                             value + ", beyond the float range (3.4e38) vdbhatch " +
+                             "computes in; rescale the values");
+        }
+    }
+}
+
 openvdb::FloatGrid::Ptr asFloatGrid(const openvdb::GridBase::Ptr& base, const std::string& path) {
     if (auto g = openvdb::gridPtrCast<openvdb::FloatGrid>(base)) return g;
-    if (auto g = openvdb::gridPtrCast<openvdb::DoubleGrid>(base)) return convertToFloat(*g);
+    if (auto g = openvdb::gridPtrCast<openvdb::DoubleGrid>(base)) {
+        checkFloatRange(*g, path);
+        return convertToFloat(*g);
+    }
     if (auto g = openvdb::gridPtrCast<openvdb::Int32Grid>(base)) return convertToFloat(*g);
     if (auto g = openvdb::gridPtrCast<openvdb::Int64Grid>(base)) return convertToFloat(*g);
     if (auto g = openvdb::gridPtrCast<openvdb::BoolGrid>(base)) return convertToFloat(*g);
@@ -64,79 +67,82 @@ openvdb::FloatGrid::Ptr asFloatGrid(const openvdb::GridBase::Ptr& base, const st
                      base->valueType() + " values, not scalars; vdbhatch needs a scalar grid");
 }
 
-/// Replaces NaN/Inf by the background, in place, and returns how many there were.
-std::size_t maskNonFinite(openvdb::FloatGrid& grid) {
-    std::size_t count = 0;
+/// Replaces NaN/Inf by the background, in place. Refuses a grid whose active values are all
+/// NaN or Inf: masked, it would show the border between the background and its inactive
+/// inside values as a surface that is not in the data.
+std::size_t maskNonFinite(openvdb::FloatGrid& grid, const std::string& path) {
+    std::size_t count = 0, active = 0;
     const float bg = grid.background();
     for (auto it = grid.beginValueAll(); it; ++it) {
         if (!std::isfinite(*it)) {
             it.setValue(bg);
-            count += it.isVoxelValue() ? 1 : it.getVoxelCount();
+            const std::size_t n = it.isVoxelValue() ? 1 : it.getVoxelCount();
+            count += n;
+            if (it.isValueOn()) active += n;
         }
+    }
+    const std::size_t all = grid.activeVoxelCount();
+    if (all > 0 && active == all) {
+        throw inputError(path + ": all " + std::to_string(all) +
+                         " active voxels are NaN or Inf: the grid holds no value to draw");
     }
     return count;
 }
 
-std::string quotedNames(const openvdb::GridPtrVecPtr& grids) {
+std::string quotedNames(const VdbLayout& layout) {
     std::string names;
-    for (const auto& g : *grids) {
+    for (const VdbGridLayout& g : layout.grids) {
         if (!names.empty()) names += ", ";
-        names += "'" + printable(g->getName()) + "' (" + g->valueType() + ")";
+        names += "'" + printable(g.name) + "' (" + g.valueType + ")";
     }
     return names.empty() ? "none" : names;
 }
 
-openvdb::GridPtrVecPtr readAllGrids(const std::string& path) {
-    initialize();
+/// Reads one grid of a file whose layout was checked (VdbLayout.h), and only that one: the
+/// other grids' trees, which vdbhatch neither checks nor needs, stay unread.
+openvdb::GridBase::Ptr readCheckedGrid(const std::string& path, const VdbGridLayout& grid) {
     try {
         openvdb::io::File file(path);
         file.open(false);
-        auto grids = file.getGrids();
+        auto g = file.readGrid(readableGridName(grid));
         file.close();
-        return grids;
-    } catch (const openvdb::Exception& e) {
-        throw inputError(path + ": cannot read OpenVDB file (" + std::string(e.what()) + ")");
+        return g;
     } catch (const std::exception& e) {
         throw inputError(path + ": cannot read OpenVDB file (" + std::string(e.what()) + ")");
     }
 }
 
-Volume loadVdb(const std::string& path, const LoadOptions& options) {
-    auto grids = readAllGrids(path);
-    openvdb::GridBase::Ptr chosen;
-    if (!options.gridName.empty()) {
-        for (const auto& g : *grids) {
-            if (g->getName() == options.gridName) {
-                chosen = g;
-                break;
-            }
-        }
-        if (!chosen) {
-            throw inputError(path + ": grid '" + printable(options.gridName) +
-                             "' not found; grids in file: " + quotedNames(grids));
-        }
-    } else {
-        for (const auto& g : *grids) {
-            if (isScalar(*g)) {
-                chosen = g;
-                break;
-            }
-        }
-        if (!chosen) {
-            throw inputError(path +
-                             ": no scalar grid in file; grids in file: " + quotedNames(grids));
-        }
+const VdbGridLayout& chooseGrid(const std::string& path, const VdbLayout& layout,
+                                const std::string& name) {
+    for (const VdbGridLayout& g : layout.grids) {
+        if (name.empty() ? g.scalar : g.name == name) return g;
     }
-    if (!chosen->transform().isLinear()) {
-        throw inputError(path + ": grid '" + printable(chosen->getName()) +
+    if (!name.empty()) {
+        throw inputError(path + ": grid '" + printable(name) +
+                         "' not found; grids in file: " + quotedNames(layout));
+    }
+    throw inputError(path + ": no scalar grid in file; grids in file: " + quotedNames(layout));
+}
+
+Volume loadVdb(const std::string& path, const LoadOptions& options) {
+    const VdbLayout layout = readVdbLayout(path);
+    const VdbGridLayout& layoutOfChosen = chooseGrid(path, layout, options.gridName);
+    if (!layoutOfChosen.scalar) {
+        throw inputError(path + ": grid '" + printable(layoutOfChosen.name) + "' holds " +
+                         layoutOfChosen.valueType +
+                         " values, not scalars; vdbhatch needs a scalar grid");
+    }
+    if (!layoutOfChosen.linear) {
+        throw inputError(path + ": grid '" + printable(layoutOfChosen.name) +
                          "' has a non-linear (frustum) transform, which is not supported");
     }
+    const openvdb::GridBase::Ptr chosen = readCheckedGrid(path, layoutOfChosen);
     Volume volume;
     volume.grid = asFloatGrid(chosen, path);
     volume.name = printable(chosen->getName());
     volume.polarity = volume.grid->getGridClass() == openvdb::GRID_LEVEL_SET ? Polarity::LevelSet
                                                                              : Polarity::Density;
-    volume.maskedVoxels = maskNonFinite(*volume.grid);
+    volume.maskedVoxels = maskNonFinite(*volume.grid, path);
     return volume;
 }
 
@@ -223,7 +229,7 @@ const VolumeFormat& detectVolumeFormat(const std::string& path, const LoadOption
     // Raw files have no header: only the user's description says what they are.
     if (options.raw) return formats.back();
     std::ifstream in(path, std::ios::binary);
-    if (!in) throw inputError(path + ": cannot open file");
+    if (!in) throw openFailure(path);
     char head[8] = {};
     in.read(head, sizeof(head));
     const std::string start(head, static_cast<std::size_t>(in.gcount()));
@@ -290,20 +296,98 @@ Volume loadVolume(const std::string& path, const LoadOptions& options) {
 
 std::vector<GridInfo> listGrids(const std::string& path) {
     checkReadableFile(path);
-    auto grids = readAllGrids(path);
+    const VdbLayout layout = readVdbLayout(path);
     std::vector<GridInfo> out;
-    for (const auto& g : *grids) {
+    for (const VdbGridLayout& g : layout.grids) {
         GridInfo info;
-        info.name = printable(g->getName());
-        info.gridClass = gridClassName(g->getGridClass());
-        info.valueType = g->valueType();
-        info.scalar = isScalar(*g);
-        info.voxelSize = g->voxelSize();
-        info.activeVoxels = g->activeVoxelCount();
-        info.indexBBox = g->evalActiveVoxelBoundingBox();
+        info.name = printable(g.name);
+        info.gridClass = g.gridClass.empty() ? "unknown" : printable(g.gridClass);
+        info.valueType = g.valueType;
+        info.scalar = g.scalar;
+        info.linear = g.linear;
+        if (g.transform) info.voxelSize = g.transform->voxelSize();
+        if (g.scalar && g.linear) {
+            // Checked, so read: the counts are the tree's own.
+            const auto grid = readCheckedGrid(path, g);
+            info.activeVoxels = grid->activeVoxelCount();
+            info.indexBBox = grid->evalActiveVoxelBoundingBox();
+            info.counted = true;
+        } else if (g.recordedVoxels) {
+            // Not read (vdbhatch does not check these trees): what the file recorded.
+            info.activeVoxels = *g.recordedVoxels;
+            if (g.recordedBox) info.indexBBox = *g.recordedBox;
+            info.counted = true;
+        }
         out.push_back(info);
     }
     return out;
+}
+
+namespace {
+
+/// The problems verifyVdb finds in one read grid.
+template <typename GridT>
+std::vector<std::string> valueProblems(const GridT& grid, const VdbGridLayout& layout) {
+    std::vector<std::string> problems;
+    if constexpr (std::is_floating_point_v<typename GridT::ValueType>) {
+        std::uint64_t bad = 0;
+        for (auto it = grid.cbeginValueAll(); it; ++it) {
+            if (!std::isfinite(*it)) bad += it.isVoxelValue() ? 1 : it.getVoxelCount();
+        }
+        if (bad > 0) problems.push_back(std::to_string(bad) + " values are NaN or Inf");
+        if (!std::isfinite(grid.background())) problems.push_back("the background is not finite");
+    }
+    const std::uint64_t active = grid.activeVoxelCount();
+    if (active != layout.activeVoxels) {
+        problems.push_back("the tree read has " + std::to_string(active) +
+                           " active voxels where its masks hold " +
+                           std::to_string(layout.activeVoxels));
+    }
+    if (layout.recordedVoxels && *layout.recordedVoxels != active) {
+        problems.push_back(std::to_string(active) + " active voxels where the file recorded " +
+                           std::to_string(*layout.recordedVoxels));
+    }
+    if (layout.recordedBox && active > 0 &&
+        grid.evalActiveVoxelBoundingBox() != *layout.recordedBox) {
+        problems.push_back("the active box differs from the one the file recorded");
+    }
+    return problems;
+}
+
+}  // namespace
+
+std::vector<GridCheck> verifyVdb(const std::string& path) {
+    checkReadableFile(path);
+    const VdbLayout layout = readVdbLayout(path, VdbCheck::Payload);
+    std::vector<GridCheck> checks;
+    for (const VdbGridLayout& g : layout.grids) {
+        GridCheck check;
+        check.name = printable(g.name);
+        if (!g.treeChecked) {
+            check.checked = false;
+            check.summary = g.scalar ? "shares another grid's tree or has a frustum transform"
+                                     : g.valueType + " values: vdbhatch does not read this grid";
+            checks.push_back(check);
+            continue;
+        }
+        const auto base = readCheckedGrid(path, g);
+        check.checked = true;
+        check.summary = std::to_string(g.leaves) + " leaves, " + std::to_string(g.internalNodes) +
+                        " internal nodes and " + std::to_string(g.tiles) + " tiles decoded";
+        if (auto f = openvdb::gridPtrCast<openvdb::FloatGrid>(base)) {
+            check.problems = valueProblems(*f, g);
+        } else if (auto d = openvdb::gridPtrCast<openvdb::DoubleGrid>(base)) {
+            check.problems = valueProblems(*d, g);
+        } else if (auto i = openvdb::gridPtrCast<openvdb::Int32Grid>(base)) {
+            check.problems = valueProblems(*i, g);
+        } else if (auto l = openvdb::gridPtrCast<openvdb::Int64Grid>(base)) {
+            check.problems = valueProblems(*l, g);
+        } else if (auto b = openvdb::gridPtrCast<openvdb::BoolGrid>(base)) {
+            check.problems = valueProblems(*b, g);
+        }
+        checks.push_back(check);
+    }
+    return checks;
 }
 
 void writeVdb(const std::string& path, const openvdb::FloatGrid::Ptr& grid,
@@ -317,6 +401,15 @@ void writeVdb(const std::string& path, const openvdb::FloatGrid::Ptr& grid,
         file.close();
     } catch (const std::exception& e) {
         throw outputError(path + ": cannot write OpenVDB file (" + std::string(e.what()) + ")");
+    }
+    // io::File::write does not look at its stream after writing, so a full disk gave a cut
+    // file and exit 0. Reading the layout back finds any short write: it needs every byte up
+    // to the last grid's end.
+    try {
+        readVdbLayout(temp.temporary());
+    } catch (const Error& e) {
+        throw outputError(path + ": cannot write OpenVDB file (it came out damaged, the disk " +
+                          "may be full: " + std::string(e.what()) + ")");
     }
     temp.commit();
 }

@@ -50,13 +50,31 @@ struct GridInfo {
     std::string gridClass;  ///< "level set", "fog volume", "staggered", "unknown"
     std::string valueType;  ///< OpenVDB's type name: float, double, vec3s, ...
     bool scalar = false;
+    bool linear = true;  ///< false for a frustum transform
     openvdb::Vec3d voxelSize{1.0};
+    bool counted = false;  ///< activeVoxels and indexBBox are known
     openvdb::Index64 activeVoxels = 0;
     openvdb::CoordBBox indexBBox;
 };
 
-/// Lists the grids of a .vdb file (reads metadata and trees).
+/// Lists the grids of a .vdb file. The layout of the whole file is checked first
+/// (VdbLayout.h); scalar grids are then read for their counts, and the others, whose trees
+/// vdbhatch does not check, show what the file recorded of them, if anything.
 std::vector<GridInfo> listGrids(const std::string& path);
+
+/// What `vdb_hatch info --verify` found in one grid.
+struct GridCheck {
+    std::string name;
+    bool checked = false;               ///< false for grids vdbhatch does not read
+    std::string summary;                ///< what was decoded, or why it was not
+    std::vector<std::string> problems;  ///< empty when the grid is sound
+};
+
+/// Checks a .vdb file as far as it can be without a checksum: the layout with every zip
+/// block inflated (VdbCheck::Payload), then every scalar grid read whole, its values finite,
+/// its active voxels those its masks hold and those the file recorded (docs/INPUT.md).
+/// Throws an input Error for a damaged layout; value problems come back per grid.
+std::vector<GridCheck> verifyVdb(const std::string& path);
 
 /// Makes a sparse float grid from a dense volume: voxels equal to @a background are inactive
 /// and compressed into tiles; the transform carries spacing and origin.

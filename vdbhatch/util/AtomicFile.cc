@@ -35,11 +35,11 @@ void unregisterTemporary(const char* name) {
     }
 }
 
-extern "C" void removeTemporariesAndExit(int) {
+extern "C" void removeTemporariesAndExit(int sig) {
     for (auto& slot : gTemporaries) {
         if (const char* name = slot.load()) ::unlink(name);
     }
-    ::_exit(130);
+    ::_exit(128 + sig);
 }
 
 std::string makeTemporaryName(const std::string& path, const std::string& mustDiffer) {
@@ -113,8 +113,18 @@ void checkDistinctOutputs(const std::string& a, const std::string& b, const std:
 }
 
 void installInterruptCleanup() {
-    std::signal(SIGINT, removeTemporariesAndExit);
-    std::signal(SIGTERM, removeTemporariesAndExit);
+    // Every signal whose default action ends the process, except those a debugger or
+    // profiler owns; one that was ignored when the program started (nohup's SIGHUP, a shell's
+    // trap '' XFSZ) stays ignored.
+    for (const int sig : {SIGHUP, SIGINT, SIGQUIT, SIGTERM, SIGUSR1, SIGUSR2, SIGALRM, SIGPIPE,
+                          SIGXCPU, SIGXFSZ, SIGVTALRM}) {
+        struct sigaction old {};
+        if (::sigaction(sig, nullptr, &old) == 0 && old.sa_handler == SIG_IGN) continue;
+        struct sigaction act {};
+        act.sa_handler = removeTemporariesAndExit;
+        sigemptyset(&act.sa_mask);
+        ::sigaction(sig, &act, nullptr);
+    }
 }
 
 AtomicFile::AtomicFile(const std::string& path, const std::string& mustDiffer)

@@ -58,7 +58,9 @@ private:
 /// directory, it is not the file @a input); throws the error AtomicFile would.
 void checkOutputPath(const std::string& path, const std::string& input = {});
 
-/// Installs SIGINT/SIGTERM handlers that remove every live temporary file, then exit 130.
+/// Installs handlers for the terminating signals (SIGINT, SIGTERM, SIGHUP, SIGUSR1, ...) that
+/// remove every live temporary file, then exit 128 + the signal (130 for SIGINT). Signals
+/// ignored at start stay ignored. SIGKILL cannot be caught: its temporary file stays.
 void installInterruptCleanup();
 
 /// True when both paths name the same existing file (same device and inode).

@@ -4,6 +4,8 @@
 
 #include <algorithm>
 #include <cctype>
+#include <cerrno>
+#include <cstring>
 
 namespace vdbhatch {
 
@@ -22,6 +24,12 @@ void checkReadableFile(const std::string& path) {
     if (S_ISDIR(st.st_mode)) throw inputError(path + ": is a directory");
     if (!S_ISREG(st.st_mode))
         throw inputError(path + ": is not a regular file (a FIFO, device or socket)");
+}
+
+Error openFailure(const std::string& path, const std::string& what) {
+    const int saved = errno;
+    return inputError(path + ": cannot open " + what + " (" +
+                      (saved ? std::strerror(saved) : "unknown reason") + ")");
 }
 
 }  // namespace vdbhatch
