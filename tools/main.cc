@@ -5,6 +5,7 @@
 #include <vdbhatch/util/AtomicFile.h>
 
 #include <iostream>
+#include <new>
 
 #include "App.h"
 
@@ -24,6 +25,10 @@ int main(int argc, char** argv) {
     } catch (const Error& e) {
         std::cerr << "vdb_hatch: " << e.what() << "\n";
         return e.exitCode();
+    } catch (const std::bad_alloc&) {
+        // Not a bug: the input needs more memory than the machine has (docs/INPUT.md).
+        std::cerr << "vdb_hatch: out of memory: this input needs more memory than is available\n";
+        return static_cast<int>(ErrorKind::Input);
     } catch (const std::exception& e) {
         std::cerr << "vdb_hatch: internal error: " << e.what() << "\n";
         return static_cast<int>(ErrorKind::Internal);

@@ -9,6 +9,8 @@
 #include <vdbhatch/io/Nrrd.h>
 
 #include <chrono>
+#include <filesystem>
+#include <map>
 #include <thread>
 
 #include "TestUtil.h"
@@ -224,6 +226,36 @@ TEST_F(BadInput, AFullDiskWhileWritingIsAnOutputErrorAndLeavesNothing) {
         limited("hatch " + test::torusScene().volume + " --iso 0 -o " + out.file("t.strokes"));
     EXPECT_EQ(strokes.exitCode, 4) << strokes.output;
     EXPECT_TRUE(listDir(out.path()).empty()) << "left: " << listDir(out.path()).size();
+}
+
+// Exit 5 means a bug (issue 18, item 5): no input of the fuzz corpora, given to the commands
+// that read its kind, may give it; refusals are 2, 3 or 4 and sound inputs 0.
+TEST_F(BadInput, NoFuzzCorpusInputGivesExitFive) {
+    namespace fs = std::filesystem;
+    const fs::path corpus = fs::path(VDBHATCH_SOURCE_DIR) / "fuzz" / "corpus";
+    test::TempDir out;
+    const std::string torus = test::torusScene().volume;
+    const std::map<std::string, std::vector<std::string>> commands = {
+        {"nrrd", {"info {}", "stats {}", "hatch {} --iso 1 --quiet -o " + out.file("a.strokes")}},
+        {"raw", {"info {} --dims 2 2 2", "info {} --dims 2 1 1 --type float32"}},
+        {"strokes",
+         {"export {} -o " + out.file("a.obj"),
+          "draw {} --volume " + torus + " -o " + out.file("a.svg")}},
+        {"vdb", {"info {} --verify", "hatch {} --iso 0 --quiet -o " + out.file("b.strokes")}},
+    };
+    int runs = 0;
+    for (const auto& [kind, lines] : commands) {
+        for (const auto& e : fs::directory_iterator(corpus / kind)) {
+            for (std::string line : lines) {
+                line.replace(line.find("{}"), 2, "'" + e.path().string() + "'");
+                const auto r = runCli(line);
+                EXPECT_NE(r.exitCode, 5) << line << "\n" << r.output;
+                EXPECT_LE(r.exitCode, 4) << line << "\n" << r.output;
+                ++runs;
+            }
+        }
+    }
+    EXPECT_GE(runs, 20);
 }
 
 }  // namespace
