@@ -2,6 +2,7 @@
 
 #include <sys/stat.h>
 #include <sys/wait.h>
+#include <vdbhatch/geometry/Shapes.h>
 
 #include <algorithm>
 #include <array>
@@ -56,6 +57,39 @@ const TorusScene& torusScene() {
         return s;
     }();
     return scene;
+}
+
+namespace {
+
+/// The torus of `make torus --half-width 5`, centred at @a x along the x axis.
+openvdb::FloatGrid::Ptr sceneTorus(double x) {
+    Shape torus = Shape::parse("torus");
+    torus.center = openvdb::Vec3d(x, 0.0, 0.0);
+    ShapeGridOptions g;
+    g.halfWidth = 5.0;
+    return makeLevelSet(torus, g);
+}
+
+void writeGrid(const std::string& path, const openvdb::FloatGrid::Ptr& grid) {
+    openvdb::io::File file(path);
+    file.write(openvdb::GridPtrVec{grid});
+    file.close();
+}
+
+}  // namespace
+
+void writeTorusWithActiveTiles(const std::string& path) {
+    const openvdb::FloatGrid::Ptr grid = sceneTorus(0.0);
+    const float outside = grid->background();
+    grid->tree().addTile(3, openvdb::Coord(4096, 0, 0), -outside, true);
+    grid->tree().addTile(2, openvdb::Coord(0, 0, 256), outside, true);
+    writeGrid(path, grid);
+}
+
+void writeTwoToriApart(const std::string& path, int apart) {
+    const openvdb::FloatGrid::Ptr grid = sceneTorus(0.0);
+    grid->tree().merge(sceneTorus(double(apart))->tree());
+    writeGrid(path, grid);
 }
 
 bool fileExists(const std::string& path) { return std::filesystem::exists(path); }

@@ -46,6 +46,13 @@ struct TorusScene {
 };
 const TorusScene& torusScene();
 
+/// Small .vdb files whose active box is huge (issue 18, rows 7 and 8), written with OpenVDB as
+/// other tools would, each holding the torus of torusScene(). With active tiles: a 4096^3 root
+/// tile of inside values at x = 4096 and a 128^3 one of outside values beside the torus, 7 x
+/// 10^10 active voxels in 600 KB. Apart: a copy of the torus @a apart voxels away along x.
+void writeTorusWithActiveTiles(const std::string& path);
+void writeTwoToriApart(const std::string& path, int apart);
+
 bool fileExists(const std::string& path);
 void writeFile(const std::string& path, const std::string& bytes);
 std::string readBytes(const std::string& path);

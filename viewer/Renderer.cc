@@ -23,6 +23,64 @@ namespace {
 
 constexpr int kRangeBlock = 8;  // texels per empty-space-skipping block, per axis
 
+/// Voxels along one axis of @a box: 64-bit, as a box can span more than 2^31 of them.
+std::int64_t extent(const openvdb::CoordBBox& box, int a) {
+    return std::int64_t(box.max()[a]) - std::int64_t(box.min()[a]) + 1;
+}
+
+/// Texels along axis @a a of @a box at downsampling factor @a f.
+int texelsAlong(const openvdb::CoordBBox& box, int a, std::int64_t f) {
+    return static_cast<int>((extent(box, a) + f - 1) / f);
+}
+
+/// The whole-number downsampling factor that makes the brick over @a box fit the GL 3D-texture
+/// limit and @a maxTexels: computed, not searched from 1, since a box between two objects far
+/// apart or over an active root tile spans up to 2^32 voxels (issue 18, rows 7 and 8).
+int brickFactor(const openvdb::CoordBBox& box, int maxSize, std::size_t maxTexels) {
+    const std::int64_t side = std::max(std::int64_t(maxSize), std::int64_t(1));
+    std::int64_t f = 1;
+    double voxels = 1.0;
+    for (int a = 0; a < 3; ++a) {
+        f = std::max(f, (extent(box, a) + side - 1) / side);
+        voxels *= double(extent(box, a));
+    }
+    f = std::max(f, static_cast<std::int64_t>(std::cbrt(voxels / double(maxTexels))));
+    auto texels = [&](std::int64_t k) {
+        return double(texelsAlong(box, 0, k)) * texelsAlong(box, 1, k) * texelsAlong(box, 2, k);
+    };
+    while (texels(f) > double(maxTexels)) ++f;
+    return static_cast<int>(f);
+}
+
+/// Texels worth spending on @a grid: past about 32 per voxel its leaves and active tiles store,
+/// a finer brick shows nothing more, as the rest of its box is constant (tiles or background).
+/// A narrow-band level set stores over 1/32 of its box at every size the default budget
+/// allows, so only a box that tiles or distance inflate gets a coarser brick (issue 18, rows
+/// 7 and 8); at least 128^3, so tiles alone still show.
+std::size_t detailTexels(const openvdb::FloatGrid& grid) {
+    const openvdb::Index64 stored = grid.tree().leafCount() + grid.tree().activeTileCount();
+    return std::max(std::size_t(1) << 21,
+                    std::size_t(32) * openvdb::FloatGrid::TreeType::LeafNodeType::SIZE * stored);
+}
+
+/// The voxel coordinates along one axis that stand for a texel: every voxel of its block up
+/// to two (factor 1 and 2 average exactly), else two spread over the block at its quarters.
+/// A texel costs at most 2^3 lookups however large the factor, so the brick's cost follows
+/// its texels, not the box's voxels.
+struct TexelSamples {
+    int at[2];
+    int count;
+};
+
+void texelSamples(const openvdb::CoordBBox& box, int a, int f, int i, TexelSamples& out) {
+    const std::int64_t start = std::int64_t(i) * f;
+    const std::int64_t size = std::min(std::int64_t(f), extent(box, a) - start);
+    const std::int64_t lo = size <= 2 ? 0 : size / 4, hi = size <= 2 ? size - 1 : 3 * size / 4;
+    out.at[0] = static_cast<int>(box.min()[a] + start + lo);
+    out.at[1] = static_cast<int>(box.min()[a] + start + hi);
+    out.count = hi > lo ? 2 : 1;
+}
+
 const std::vector<Mode> kModes = {Mode::Phong, Mode::Toon, Mode::Silhouette,
                                   Mode::White, Mode::Dvr,  Mode::None};
 
@@ -212,19 +270,10 @@ void Renderer::setVolume(const Volume& volume, double iso, std::size_t maxTexels
     const openvdb::FloatGrid& grid = *volume.grid;
     openvdb::CoordBBox box = grid.evalActiveVoxelBoundingBox();
     if (box.empty()) box = openvdb::CoordBBox(openvdb::Coord(0), openvdb::Coord(0));
-    const openvdb::Coord dim = box.dim();
     GLint maxSize = 256;
     glGetIntegerv(GL_MAX_3D_TEXTURE_SIZE, &maxSize);
-    // Whole-number downsampling so the brick fits the texture limit and the texel budget.
-    int f = 1;
-    auto texels = [&](int k) {
-        return std::size_t((dim[0] + k - 1) / k) * ((dim[1] + k - 1) / k) * ((dim[2] + k - 1) / k);
-    };
-    while ((dim[0] + f - 1) / f > maxSize || (dim[1] + f - 1) / f > maxSize ||
-           (dim[2] + f - 1) / f > maxSize || texels(f) > maxTexels) {
-        ++f;
-    }
-    const int nx = (dim[0] + f - 1) / f, ny = (dim[1] + f - 1) / f, nz = (dim[2] + f - 1) / f;
+    const int f = brickFactor(box, maxSize, std::min(maxTexels, detailTexels(grid)));
+    const int nx = texelsAlong(box, 0, f), ny = texelsAlong(box, 1, f), nz = texelsAlong(box, 2, f);
     float lo = grid.background(), hi = grid.background();
     if (grid.activeVoxelCount() > 0) {
         const auto ex = openvdb::tools::minMax(grid.tree());
@@ -236,21 +285,19 @@ void Renderer::setVolume(const Volume& volume, double iso, std::size_t maxTexels
     const double scale = 65535.0 / (double(hi) - double(lo));
     tbb::parallel_for(0, nz, [&](int z) {
         auto acc = grid.getConstAccessor();
+        TexelSamples sz, sy, sx;
+        texelSamples(box, 2, f, z, sz);
         for (int y = 0; y < ny; ++y) {
+            texelSamples(box, 1, f, y, sy);
             for (int x = 0; x < nx; ++x) {
+                texelSamples(box, 0, f, x, sx);
                 double sum = 0.0;
-                int n = 0;
-                for (int dz = 0; dz < f; ++dz)
-                    for (int dy = 0; dy < f; ++dy)
-                        for (int dx = 0; dx < f; ++dx) {
-                            const openvdb::Coord c =
-                                box.min().offsetBy(x * f + dx, y * f + dy, z * f + dz);
-                            if (c[0] > box.max()[0] || c[1] > box.max()[1] || c[2] > box.max()[2])
-                                continue;
-                            sum += acc.getValue(c);
-                            ++n;
+                for (int k = 0; k < sz.count; ++k)
+                    for (int j = 0; j < sy.count; ++j)
+                        for (int i = 0; i < sx.count; ++i) {
+                            sum += acc.getValue(openvdb::Coord(sx.at[i], sy.at[j], sz.at[k]));
                         }
-                const double v = n ? sum / n : double(grid.background());
+                const double v = sum / double(sx.count * sy.count * sz.count);
                 const double u = std::isfinite(v) ? (v - lo) * scale : 0.0;
                 texels16[(std::size_t(z) * ny + y) * nx + x] =
                     static_cast<std::uint16_t>(std::lround(std::clamp(u, 0.0, 65535.0)));
@@ -304,7 +351,7 @@ void Renderer::setVolume(const Volume& volume, double iso, std::size_t maxTexels
     // Texel i covers index voxels [min + i f, min + (i + 1) f); its centre is at
     // min + (i + 0.5) f - 0.5 in voxel-centre coordinates.
     m.texOrigin = m.boxMin - glm::dvec3(0.5);
-    m.texScale = glm::dvec3(1.0 / (nx * f), 1.0 / (ny * f), 1.0 / (nz * f));
+    m.texScale = 1.0 / (glm::dvec3(nx, ny, nz) * double(f));
     m.lo = lo;
     m.hi = hi;
     m.levelSet = volume.polarity == Polarity::LevelSet;

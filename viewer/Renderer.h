@@ -55,7 +55,9 @@ public:
     Renderer& operator=(const Renderer&) = delete;
 
     /// Builds the 3D texture from the grid's active bounding box, downsampled by whole
-    /// factors where it exceeds the GL 3D-texture limit or @a maxTexels.
+    /// factors where it exceeds the GL 3D-texture limit, @a maxTexels, or 32 texels per voxel
+    /// the grid stores in leaves and active tiles (the rest of the box is constant). Each
+    /// texel reads at most 8 voxels, so the cost follows the texels, not the box.
     void setVolume(const Volume& volume, double iso, std::size_t maxTexels = std::size_t(1) << 28);
     void setIso(double iso);
     void setStrokes(const StrokeSet& strokes);

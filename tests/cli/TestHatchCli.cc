@@ -2,6 +2,7 @@
 #include <gtest/gtest.h>
 #include <vdbhatch/trace/StrokeFile.h>
 
+#include <algorithm>
 #include <string>
 
 #include "TestUtil.h"
@@ -105,6 +106,36 @@ TEST_F(HatchCli, IsoOutsideTheDataWarnsAndWritesAnEmptyFile) {
     ASSERT_EQ(r.exitCode, 0) << r.output;
     EXPECT_TRUE(contains(r.output, "no seeds"));
     EXPECT_TRUE(readStrokeFile(out.file("t.strokes")).strokes.empty());
+}
+
+TEST_F(HatchCli, ActiveTilesStaySparseInHatchAndDraw) {
+    // Issue 18, row 7: 7 x 10^10 active voxels in tiles beside the torus, 600 KB on disk;
+    // draw took over 10 GB and 60 s, or ended in std::bad_alloc. A tile is constant inside:
+    // strokes and silhouettes come from the leaves around the torus.
+    test::TempDir out;
+    const std::string volume = out.file("tiles.vdb"), strokes = out.file("t.strokes");
+    test::writeTorusWithActiveTiles(volume);
+    const auto h = runCli("hatch " + volume + " --iso 0 --quiet -o " + strokes);
+    ASSERT_EQ(h.exitCode, 0) << h.output;
+    EXPECT_GT(readStrokeFile(strokes).strokes.size(), 0u);
+    const auto d =
+        runCli("draw " + strokes + " --volume " + volume + " --quiet -o " + out.file("t.svg"));
+    ASSERT_EQ(d.exitCode, 0) << d.output;
+    EXPECT_TRUE(contains(readBytes(out.file("t.svg")), "<path"));
+}
+
+TEST_F(HatchCli, StrokesTooWideForTheStrokeFileExitThreeWithoutOutput) {
+    // Issue 18, row 8: the torus and a copy 3e8 voxels away; 16-bit positions over that span
+    // kept two distinct x values, and the file was written with exit 0.
+    test::TempDir out;
+    test::writeTwoToriApart(out.file("apart.vdb"), 300000000);
+    // Curvature hatching: tone lines 1/150 of the diagonal apart (2e6 voxels) draw nothing.
+    const auto r = runCli("hatch " + out.file("apart.vdb") +
+                          " --iso 0 --hatching curvature --quiet -o " + out.file("a.strokes"));
+    EXPECT_EQ(r.exitCode, 3) << r.output;
+    EXPECT_TRUE(contains(r.output, "voxels along x, more than the 8191")) << r.output;
+    EXPECT_EQ(std::count(r.output.begin(), r.output.end(), '\n'), 1) << r.output;
+    EXPECT_EQ(listDir(out.path()), std::vector<std::string>{"apart.vdb"});
 }
 
 TEST_F(HatchCli, ExportObjAndPly) {

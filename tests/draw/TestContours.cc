@@ -146,6 +146,27 @@ TEST(TestContours, AnEyeInsideTheObjectSeesNoContour) {
     EXPECT_EQ(stats.segments, 0u);
 }
 
+TEST(TestContours, ActiveTilesAreNotMeshedVoxelByVoxel) {
+    // Issue 18, row 7: volumeToMesh meshed the six faces of an active root tile voxel by voxel,
+    // 10^8 quads and over 10 GB. Tile faces are flat walls: the mesh follows the leaves, so the
+    // torus beside a 4096^3 tile of inside values and a 128^3 one of outside values has the
+    // mesh and the contours of the torus alone.
+    const Scene alone = levelSet("torus");
+    Scene tiled = alone;
+    tiled.grid = alone.grid->deepCopy();
+    const float outside = tiled.grid->background();
+    tiled.grid->tree().addTile(3, openvdb::Coord(4096, 0, 0), -outside, true);
+    tiled.grid->tree().addTile(2, openvdb::Coord(0, 0, 256), outside, true);
+    const Vec3d eye(300.0, -200.0, 150.0);
+    ContourStats a, b;
+    const std::vector<ContourLine> expected = alone.contours(eye, &a);
+    const std::vector<ContourLine> got = tiled.contours(eye, &b);
+    ASSERT_GT(a.meshFaces, 0u);
+    EXPECT_EQ(b.meshFaces, a.meshFaces);
+    EXPECT_EQ(b.segments, a.segments);
+    EXPECT_EQ(got.size(), expected.size());
+}
+
 TEST(TestContours, AnEmptyGridGivesNothing) {
     const openvdb::FloatGrid::Ptr grid = openvdb::FloatGrid::create(3.f);
     const DerivativeSampler normals(*grid, KernelSpec::parse("bspline"));

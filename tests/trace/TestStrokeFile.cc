@@ -95,6 +95,36 @@ TEST(TestStrokeFile, RoundTripWithinTheStatedQuantization) {
     }
 }
 
+TEST(TestStrokeFile, StrokesTooWideForSixteenBitsAreRefusedNotCollapsed) {
+    // Issue 18, row 8: a torus and a copy 3e8 voxels away were written with exit 0, their
+    // points on two distinct x values. Half the strokes move that far: refused, naming the
+    // span and the limit. Moved to span 8100 voxels (under 65535 / 8), every point keeps 1/16
+    // voxel (the torus's voxels are 1 unit).
+    const StrokeSet& torus = torusStrokes();
+    const std::size_t moved = torus.strokes[torus.strokes.size() / 2].first;
+    auto movedApart = [&](double dx) {
+        StrokeSet set = torus;
+        for (std::size_t i = moved; i < set.positions.size(); ++i) set.positions[i][0] += dx;
+        return set;
+    };
+    const std::string why = errorMessage([&] { encodeStrokeFile(movedApart(3e8)); });
+    EXPECT_TRUE(contains(why, "span 300000")) << why;
+    EXPECT_TRUE(contains(why, "voxels along x")) << why;
+    EXPECT_TRUE(contains(why, "8191")) << why;
+    const openvdb::BBoxd box = torus.bounds();
+    const StrokeSet wide = movedApart(8100.0 - (box.max()[0] - box.min()[0]));
+    const std::vector<unsigned char> bytes = encodeStrokeFile(wide);
+    const StrokeSet back = decodeStrokeFile(bytes.data(), bytes.size(), "mem");
+    ASSERT_EQ(back.positions.size(), wide.positions.size());
+    double worst = 0.0;
+    for (std::size_t i = 0; i < wide.positions.size(); ++i) {
+        for (int k = 0; k < 3; ++k) {
+            worst = std::max(worst, std::abs(back.positions[i][k] - wide.positions[i][k]));
+        }
+    }
+    EXPECT_LE(worst, 1.0 / 16.0);
+}
+
 TEST(TestStrokeFile, EmptySetRoundTrips) {
     StrokeSet empty;
     empty.source.gridName = "nothing";

@@ -293,6 +293,26 @@ TEST_F(Viewer, DrawOptionWritesWhatVdbHatchDrawWrites) {
     EXPECT_FALSE(test::fileExists(mDir.file("x.png")));
 }
 
+TEST_F(Viewer, ActiveTilesAndObjectsFarApartGetABoundedBrick) {
+    // Issue 18, rows 7 and 8: the brick over the active box averaged every voxel of it, and
+    // hung in Renderer::setVolume on a 4096^3 root tile or on two tori 3e8 voxels apart. Now
+    // each texel reads at most 8 voxels and the brick has at most 32 texels per stored voxel.
+    const std::string tiles = mDir.file("tiles.vdb"), apart = mDir.file("apart.vdb");
+    test::writeTorusWithActiveTiles(tiles);
+    test::writeTwoToriApart(apart, 300000000);
+    for (const std::string& volume : {tiles, apart}) {
+        const std::string png = mDir.file("far.png");
+        const auto r = test::runCommand("timeout 120 " + std::string(VDBHATCH_VIEW) + " " + volume +
+                                        " --size 160x160 --no-strokes --render " + png);
+        ASSERT_EQ(r.exitCode, 0) << volume << ": " << r.output;
+        const std::size_t at = r.output.find("MiB");
+        ASSERT_NE(at, std::string::npos) << r.output;
+        const std::size_t from = r.output.rfind(", ", at);
+        EXPECT_LT(std::stod(r.output.substr(from + 2, at - from - 2)), 64.0) << r.output;
+        EXPECT_EQ(readPng(png).w, 160);
+    }
+}
+
 TEST_F(Viewer, MissingEglIsAClearErrorNotACrash) {
     // No EGL vendor library: GLVND finds no driver.
     const auto r = test::runCommand("__EGL_VENDOR_LIBRARY_FILENAMES=/nonexistent.json " +

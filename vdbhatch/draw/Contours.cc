@@ -102,6 +102,24 @@ std::vector<ContourLine> chain(const ZeroSet& z) {
     return lines;
 }
 
+/// The iso-surface mesh of @a surface's leaves. volumeToMesh meshes an active tile's faces
+/// voxel by voxel (a root tile's six faces are 10^8 quads: over 10 GB; issue 18, row 7), and
+/// they are flat walls whose only contours are their edges; so they are meshed from a copy
+/// whose tiles are inactive. The tiles keep their values: where a leaf meets a tile the
+/// leaf's side is meshed as before, and the work follows the leaves.
+void meshLeaves(const openvdb::FloatGrid& surface, double iso, std::vector<openvdb::Vec3s>& x,
+                std::vector<openvdb::Vec3I>& triangles, std::vector<openvdb::Vec4I>& quads) {
+    if (surface.tree().activeTileCount() == 0) {
+        openvdb::tools::volumeToMesh(surface, x, triangles, quads, iso, 0.0);
+        return;
+    }
+    const openvdb::FloatGrid::Ptr copy = surface.deepCopy();
+    auto tile = copy->tree().beginValueOn();
+    tile.setMaxDepth(tile.getLeafDepth() - 1);
+    for (; tile; ++tile) tile.setActiveState(false);
+    openvdb::tools::volumeToMesh(*copy, x, triangles, quads, iso, 0.0);
+}
+
 }  // namespace
 
 std::vector<ContourLine> traceContours(const openvdb::FloatGrid& surface, double iso,
@@ -110,7 +128,7 @@ std::vector<ContourLine> traceContours(const openvdb::FloatGrid& surface, double
     std::vector<openvdb::Vec3s> x;
     std::vector<openvdb::Vec3I> triangles;
     std::vector<openvdb::Vec4I> quads;
-    openvdb::tools::volumeToMesh(surface, x, triangles, quads, iso, 0.0);
+    meshLeaves(surface, iso, x, triangles, quads);
 
     // n.v at every vertex, with the outward normal of the kernel's gradient.
     std::vector<openvdb::Vec3f> n(x.size());

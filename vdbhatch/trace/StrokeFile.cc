@@ -8,8 +8,10 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <cstring>
 #include <fstream>
+#include <limits>
 
 namespace vdbhatch {
 
@@ -22,6 +24,9 @@ constexpr char kMagic[8] = {'V', 'D', 'B', 'H', 'S', 'T', 'R', 'K'};
 constexpr std::size_t kFixedHeader = 264;  // up to and including the two string lengths
 constexpr std::size_t kStrokeBytes = 16, kPointBytes = 8, kNormalBytes = 4, kTrailer = 4;
 constexpr std::uint64_t kMaxCount = std::uint64_t(1) << 40;
+/// The coarsest position quantum a file may hold, in voxels (the grid's smallest voxel edge):
+/// 16 bits then span at most 65535 / 8 voxels of the quantization box per axis.
+constexpr double kQuantumVoxels = 1.0 / 8.0;
 
 std::int16_t snorm16(double v) {
     return static_cast<std::int16_t>(std::lround(std::clamp(v, -1.0, 1.0) * 32767.0));
@@ -73,6 +78,30 @@ int snorm10(float v) {
     return static_cast<int>(std::lround(std::clamp(double(v), -1.0, 1.0) * 511.0));
 }
 
+/// Refuses a quantization box too wide for 16-bit positions at kQuantumVoxels (a torus and a
+/// copy 3e8 voxels away got two distinct x values; issue 18, row 8), rather than collapse
+/// points silently.
+void checkQuantizable(const openvdb::BBoxd& box, const openvdb::math::Mat4d& indexToWorld) {
+    double voxel = std::numeric_limits<double>::infinity();
+    for (int c = 0; c < 3; ++c) {
+        voxel = std::min(
+            voxel, Vec3d(indexToWorld(0, c), indexToWorld(1, c), indexToWorld(2, c)).length());
+    }
+    if (!(voxel > 0.0)) return;  // no voxel to measure in (a hand-made set)
+    const double limit = 65535.0 * kQuantumVoxels;
+    for (int a = 0; a < 3; ++a) {
+        const double span = (box.max()[a] - box.min()[a]) / voxel;
+        if (!(span > limit)) continue;
+        char buf[320];
+        std::snprintf(buf, sizeof(buf),
+                      "the strokes span %.0f voxels along %c, more than the %.0f a stroke file "
+                      "holds (16-bit positions to 1/%.0f voxel, docs/FORMAT.md); hatch objects "
+                      "this far apart from separate volumes",
+                      span, "xyz"[a], std::floor(limit), 1.0 / kQuantumVoxels);
+        throw inputError(buf);
+    }
+}
+
 }  // namespace
 
 std::uint32_t packNormal(const Vec3f& n) {
@@ -104,6 +133,7 @@ PackedStrokes packStrokes(const StrokeSet& set) {
     PackedStrokes p;
     if (!set.positions.empty()) {
         const openvdb::BBoxd box = set.bounds();
+        checkQuantizable(box, set.source.indexToWorld);
         p.boxMin = box.min();
         p.boxMax = box.max();
     }

@@ -48,6 +48,8 @@ std::uint32_t packNormal(const openvdb::Vec3f& n);
 openvdb::Vec3f unpackNormal(std::uint32_t packed);  ///< normalised
 
 /// Quantizes @a set; each cone is recomputed from the quantized normals so it holds them.
+/// Throws an input Error when the strokes span more than 65535 / 8 voxels along an axis, where
+/// 16 bits no longer hold a position to 1/8 voxel (docs/FORMAT.md).
 PackedStrokes packStrokes(const StrokeSet& set);
 /// The strokes as floats again (positions, normals, texcoords and cones as stored).
 StrokeSet unpackStrokes(const PackedStrokes& packed, const StrokeSource& source);
