@@ -222,10 +222,25 @@ TEST_F(BadInput, AFullDiskWhileWritingIsAnOutputErrorAndLeavesNothing) {
     const auto make = limited("make sphere --radius 40 -o " + out.file("s.vdb"));
     EXPECT_EQ(make.exitCode, 4) << make.output;
     EXPECT_TRUE(test::contains(make.output, "disk may be full")) << make.output;
-    const auto strokes =
-        limited("hatch " + test::torusScene().volume + " --iso 0 -o " + out.file("t.strokes"));
-    EXPECT_EQ(strokes.exitCode, 4) << strokes.output;
+    const auto hatch = limited("hatch " + torus + " --iso 0 -o " + out.file("t.strokes"));
+    EXPECT_EQ(hatch.exitCode, 4) << hatch.output;
     EXPECT_TRUE(listDir(out.path()).empty()) << "left: " << listDir(out.path()).size();
+}
+
+// Steps of a thousandth of a voxel, each allowed on its own, made 14 million points, 1.8 GB
+// and 85 s on an 85K-voxel torus: tracing stops at its point budget and says which options
+// to raise, with no output (issue 18, row 11).
+TEST_F(BadInput, StepsTooFineForTheSurfaceStopAtThePointBudget) {
+    test::TempDir in, out;
+    ASSERT_EQ(runCli("make torus -o " + in.file("t.vdb")).exitCode, 0);
+    for (const char* mode : {"tone", "curvature"}) {
+        const auto r = runCli("hatch " + in.file("t.vdb") + " --iso 0 --hatching " + mode +
+                              " --min-step 0.001 --max-step 0.001 --tolerance 0.0001 -o " +
+                              out.file("t.strokes"));
+        EXPECT_EQ(r.exitCode, 2) << mode << ": " << r.output;
+        EXPECT_TRUE(contains(r.output, "steps are too fine")) << r.output;
+        EXPECT_TRUE(listDir(out.path()).empty());
+    }
 }
 
 // Exit 5 means a bug (issue 18, item 5): no input of the fuzz corpora, given to the commands
@@ -234,7 +249,6 @@ TEST_F(BadInput, NoFuzzCorpusInputGivesExitFive) {
     namespace fs = std::filesystem;
     const fs::path corpus = fs::path(VDBHATCH_SOURCE_DIR) / "fuzz" / "corpus";
     test::TempDir out;
-    const std::string torus = test::torusScene().volume;
     const std::map<std::string, std::vector<std::string>> commands = {
         {"nrrd", {"info {}", "stats {}", "hatch {} --iso 1 --quiet -o " + out.file("a.strokes")}},
         {"raw", {"info {} --dims 2 2 2", "info {} --dims 2 1 1 --type float32"}},

@@ -1,5 +1,6 @@
 #include <tbb/enumerable_thread_specific.h>
 #include <tbb/parallel_for.h>
+#include <vdbhatch/Error.h>
 #include <vdbhatch/geometry/KernelChoice.h>
 #include <vdbhatch/trace/SpacingGrid.h>
 #include <vdbhatch/trace/StrokeTracer.h>
@@ -505,6 +506,28 @@ private:
 /// result has the same bytes for any thread count or schedule.
 constexpr std::size_t kChunk = 256;
 
+/// The most points a trace may make: 32 per seed (over five times the most a shared volume
+/// needs with the default options, 5.8 on engine), and at least 65536. Steps of a thousandth of
+/// a voxel made 14 million points, 1.8 GB and 85 s on an 85K-voxel torus (issue 18, row 11).
+/// Threads stop taking work once it is spent; whether a trace fails does not depend on the
+/// schedule, as the count only grows towards the total it is compared with.
+class PointBudget {
+public:
+    explicit PointBudget(std::size_t seeds) : mCap(std::max<std::size_t>(1u << 16, 32 * seeds)) {}
+    bool spent() const { return mUsed.load(std::memory_order_relaxed) > mCap; }
+    void add(std::size_t points) { mUsed.fetch_add(points, std::memory_order_relaxed); }
+    void check() const {
+        if (!spent()) return;
+        throw usageError("tracing passed " + std::to_string(mCap) +
+                         " points (32 per seed): the steps are too fine for this surface; "
+                         "raise --min-step, --max-step or --tolerance");
+    }
+
+private:
+    std::size_t mCap;
+    std::atomic<std::size_t> mUsed{0};
+};
+
 void addStats(TraceStats& total, const TraceStats& t) {
     total.seedsWithout += t.seedsWithout;
     total.rejectedSeeds += t.rejectedSeeds;
@@ -537,16 +560,19 @@ void traceAll(F prototypeField, const Volume& volume, const std::vector<Seed>& s
     tbb::enumerable_thread_specific<Tracer<F>> tracers(prototype);
     std::atomic<std::size_t> done{0};
     std::mutex progressMutex;
+    PointBudget budget(seeds.size());
     tbb::parallel_for(tbb::blocked_range<std::size_t>(0, chunks),
                       [&](const tbb::blocked_range<std::size_t>& range) {
                           Tracer<F>& t = tracers.local();
                           for (std::size_t c = range.begin(); c != range.end(); ++c) {
+                              if (budget.spent()) return;
                               const std::size_t end = std::min(seeds.size(), (c + 1) * kChunk);
                               parts[c].positions.reserve(16 * kChunk);
                               parts[c].normals.reserve(16 * kChunk);
                               parts[c].texcoords.reserve(16 * kChunk);
                               for (std::size_t i = c * kChunk; i < end; ++i)
                                   t.traceSeed(seeds[i], parts[c]);
+                              budget.add(parts[c].positions.size());
                               const std::size_t now = done += end - c * kChunk;
                               if (progress) {
                                   std::unique_lock<std::mutex> lock(progressMutex,
@@ -555,6 +581,7 @@ void traceAll(F prototypeField, const Volume& volume, const std::vector<Seed>& s
                               }
                           }
                       });
+    budget.check();
     std::size_t points = 0, strokes = 0;
     for (const StrokeSet& p : parts) {
         points += p.positions.size();
@@ -633,6 +660,7 @@ void traceTone(FieldCache& cache, const Volume& volume, const std::vector<Seed>&
     std::vector<StrokeSet> parts(tiles.size());
     std::atomic<std::size_t> done{0};
     std::mutex progressMutex;
+    PointBudget budget(seeds.size());
     for (int phase = 0; phase < 8; ++phase) {
         std::vector<std::size_t> mine;
         for (std::size_t t = 0; t < tiles.size(); ++t) {
@@ -643,6 +671,7 @@ void traceTone(FieldCache& cache, const Volume& volume, const std::vector<Seed>&
                           [&](const tbb::blocked_range<std::size_t>& range) {
                               Worker& w = workers.local();
                               for (std::size_t m = range.begin(); m != range.end(); ++m) {
+                                  if (budget.spent()) return;
                                   const Tile& tile = tiles[mine[m]];
                                   const Vec3d corner = tile.key.asVec3d() * tileSize - margin;
                                   w.local[0].reset(corner);
@@ -651,6 +680,7 @@ void traceTone(FieldCache& cache, const Volume& volume, const std::vector<Seed>&
                                       w.tracer.traceCandidate(seeds[keyed[i].index], global,
                                                               w.local, parts[mine[m]]);
                                   }
+                                  budget.add(parts[mine[m]].positions.size());
                                   const std::size_t now = done += tile.end - tile.begin;
                                   if (progress) {
                                       std::unique_lock<std::mutex> lock(progressMutex,
@@ -659,6 +689,7 @@ void traceTone(FieldCache& cache, const Volume& volume, const std::vector<Seed>&
                                   }
                               }
                           });
+        budget.check();
         for (std::size_t t : mine) {
             for (const Stroke& s : parts[t].strokes) {
                 recordStroke(parts[t], s, 0.25 * spacing,
