@@ -16,6 +16,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <iostream>
+#include <new>
 
 #include "Gl.h"
 #include "HeadlessContext.h"
@@ -269,6 +270,11 @@ int main(int argc, char** argv) {
     } catch (const Error& e) {
         std::cerr << "vdb_hatch_view: " << e.what() << "\n";
         return e.exitCode();
+    } catch (const std::bad_alloc&) {
+        // Not a bug: the input needs more memory than the machine has (docs/INPUT.md).
+        std::cerr << "vdb_hatch_view: out of memory: this input needs more memory than is "
+                     "available\n";
+        return static_cast<int>(ErrorKind::Input);
     } catch (const std::exception& e) {
         std::cerr << "vdb_hatch_view: internal error: " << e.what() << "\n";
         return static_cast<int>(ErrorKind::Internal);

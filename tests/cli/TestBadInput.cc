@@ -82,7 +82,11 @@ TEST_F(BadInput, VoxelSizesAndOriginsNoStageCanPlaceExitThree) {
                "(0,0,1)\n"),
           nrrd("far.nrrd",
                "space dimension: 3\nspace directions: (1,0,0) (0,1,0) (0,0,1)\n"
-               "space origin: (1e300,0,0)\n")}) {
+               "space origin: (1e300,0,0)\n"),
+          // Each size inside 1e-9 to 1e9, but too small a voxel for OpenVDB's affine maps.
+          nrrd("small.nrrd",
+               "space dimension: 3\nspace directions: (1e-8,0,0) (0,1e-8,0) "
+               "(0,0,1e-8)\n")}) {
         for (const std::string& cmd :
              {"hatch " + volume + " --iso 3 -o " + out.file("x.strokes"), "info " + volume}) {
             const auto r = runCli(cmd);

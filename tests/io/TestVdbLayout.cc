@@ -134,6 +134,20 @@ TEST_F(TestVdbLayout, EveryScalarTypeCompressionAndHalfFloatIsWalkedAndReads) {
     }
 }
 
+// OpenVDB pads the delayed-load record of a grid with under 128 leaves to 128 bytes before
+// compressing it: such grids are whole, not damaged (a sphere with 64 leaves was refused).
+TEST_F(TestVdbLayout, GridsOfFewLeavesAreWhole) {
+    for (const int leaves : {1, 7, 64, 127, 128, 300}) {
+        auto g = openvdb::FloatGrid::create(0.0f);
+        g->setName("few");
+        for (int i = 0; i < leaves; ++i) g->tree().setValue(openvdb::Coord(8 * i, 0, 0), 1.0f);
+        const std::string path = mDir.file("few.vdb");
+        writeGrids(path, {g});
+        EXPECT_EQ(readVdbLayout(path).grids[0].leaves, std::uint64_t(leaves));
+        EXPECT_EQ(loadVolume(path).grid->activeVoxelCount(), openvdb::Index64(leaves));
+    }
+}
+
 // Every prefix of a file is refused before OpenVDB reads anything: the check needs the whole
 // structure, up to the last grid's end position.
 TEST_F(TestVdbLayout, EveryCutIsRefusedAsDamaged) {

@@ -452,7 +452,9 @@ void checkDelayedLoad(Cursor& c, std::uint64_t at, std::uint32_t bytes, std::uin
         if (itemSize == 8 && n == 0xffffffffu) break;  // no compressed sizes recorded
         if (n > 0) {
             c.need(n, "delayed-load block");
-            checkBloscHeader(c, n, count * itemSize);
+            // OpenVDB pads arrays under 128 bytes to 128 before compressing them.
+            const std::uint64_t bytes = count * itemSize;
+            checkBloscHeader(c, n, bytes < 128 ? 128 : bytes);
             c.take(n, "delayed-load block");
         } else {
             c.take(count * itemSize, "delayed-load values");

@@ -171,6 +171,16 @@ void checkPlacement(const openvdb::Vec3d& size, const openvdb::Vec3d& origin, do
         if (!(std::abs(origin[a]) <= kFarthest))
             throw inputError(path + ": origin beyond 1e12 world units (or not finite)");
     }
+    // OpenVDB's affine maps refuse a matrix whose determinant is under 3e-15 ("nearly
+    // singular"), which any transform the pipeline derives would meet as an internal error.
+    const double volume = std::abs(size[0] * size[1] * size[2]);
+    if (!(volume >= 1e-14)) {
+        char value[64];
+        std::snprintf(value, sizeof value, "%g x %g x %g", size[0], size[1], size[2]);
+        throw inputError(path + ": voxels of " + value +
+                         " world units are too small for OpenVDB's transforms (their volume "
+                         "must be at least 1e-14); rescale the units, e.g. to millimetres");
+    }
     if (!std::isfinite(background)) throw inputError(path + ": background value is not finite");
 }
 
