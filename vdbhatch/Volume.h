@@ -19,6 +19,12 @@ const char* polarityName(Polarity p);
 /// Parses "levelset" or "density"; throws usageError otherwise.
 Polarity parsePolarity(const std::string& name);
 
+/// A 64-bit hash of every value of @a grid, leaves (values and masks) and tiles, and of where
+/// each lies and of the background; the same for any thread count. Stroke files record it so
+/// that strokes are not drawn over another scan with the same box and transform (issue 16).
+/// Written as 16 hex digits.
+std::string volumeFingerprint(const openvdb::FloatGrid& grid);
+
 struct Volume {
     openvdb::FloatGrid::Ptr grid;
     std::string name;  ///< grid name, empty for unnamed grids

@@ -20,6 +20,7 @@ struct ViewOptions {
     std::string volume, grid, strokes, render, draw, mode = "phong", size = "600x600";
     double iso = NAN;
     bool noStrokes = false, noCross = false, quiet = false;
+    bool force = false;      ///< show --strokes even when traced on another volume
     bool rawVoxels = false;  ///< render the voxels as they are, not the reconstruction
     double azimuth = 30.0, elevation = 20.0, zoom = 1.0;
     double width = NAN;

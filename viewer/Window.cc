@@ -176,7 +176,7 @@ int runWindow(const ViewOptions& o) {
         StrokeSet shown;  // the strokes on screen, for line drawings of the view (key D)
         if (!o.noStrokes && !o.strokes.empty()) {
             shown = readStrokeFile(o.strokes);
-            checkTracedOn(shown, *volume.grid, o.strokes, o.volume);
+            if (!o.force) checkTracedOn(shown, *volume.grid, o.strokes, o.volume);
         }
         renderer.setVolume(renderedVolume(volume, o, shown), iso);
         Retracer retracer(volume, o);

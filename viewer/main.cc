@@ -98,7 +98,7 @@ int renderHeadless(const ViewOptions& o) {
             strokes = hatchVolume(volume, iso, hatchOptionsFor(volume, o));
         } else {
             strokes = readStrokeFile(o.strokes);
-            checkTracedOn(strokes, *volume.grid, o.strokes, o.volume);
+            if (!o.force) checkTracedOn(strokes, *volume.grid, o.strokes, o.volume);
         }
     }
     HeadlessContext context;
@@ -198,6 +198,9 @@ int main(int argc, char** argv) {
     app.add_option("--iso", o.iso, "iso-value (default: 0 for level sets, mid-range for density)")
         ->check(CLI::Number);  // an empty string would read as 0
     app.add_option("--strokes", o.strokes, "stroke file to show (default: trace at start-up)");
+    app.add_flag("--force", o.force,
+                 "show --strokes even when they were traced on another volume (other values, "
+                 "box or transform), which is refused otherwise (exit 3)");
     app.add_option("--render", o.render, "render one frame to this PNG, headless (EGL), and exit");
     app.add_option("--draw", o.draw,
                    "headless: also write this view as a vector line drawing (.svg, .pdf or .png; "

@@ -22,7 +22,7 @@ const char* hatchStageName(HatchStage stage) {
     return "?";
 }
 
-std::string hatchOptionsJson(const HatchOptions& o) {
+std::string hatchOptionsJson(const HatchOptions& o, const std::string& fingerprint) {
     const TraceOptions& t = o.trace;
     Json j;
     j["vdbhatch"] = kVersion;  // the version that traced them
@@ -55,6 +55,7 @@ std::string hatchOptionsJson(const HatchOptions& o) {
         j["tone_layers"] = t.tone.layers;
         j["tone_gamma"] = jsonNumber(t.tone.gamma);
     }
+    if (!fingerprint.empty()) j["volume_fingerprint"] = fingerprint;
     return j.dump();
 }
 
@@ -133,7 +134,7 @@ StrokeSet hatchVolume(const Volume& volume, const StatisticsHierarchy& h, double
     r.fieldSeconds = r.traceStats.fieldSeconds;
     r.tracingSeconds = secondsSince(t0) - r.fieldSeconds;
     tell(HatchStage::Tracing, 1.0);
-    set.source.options = hatchOptionsJson(options);
+    set.source.options = hatchOptionsJson(options, volumeFingerprint(*volume.grid));
     if (report) *report = r;
     return set;
 }

@@ -56,8 +56,9 @@ HatchingMode parseHatchingMode(const std::string& name);
 SeedOptions candidateOptions(const SeedOptions& seeds, const TraceOptions& trace,
                              const Volume& volume);
 
-/// @a options as a JSON object (what the stroke file's header and the report record).
-std::string hatchOptionsJson(const HatchOptions& options);
+/// @a options as a JSON object (what the stroke file's header and the report record), with
+/// the traced volume's fingerprint (volumeFingerprint) as "volume_fingerprint" when given.
+std::string hatchOptionsJson(const HatchOptions& options, const std::string& fingerprint = {});
 
 /// The kernel a stroke set was traced with, read back from its options; nothing when they
 /// do not name one (strokes from elsewhere).

@@ -1,5 +1,7 @@
 #include <vdbhatch/Error.h>
 #include <vdbhatch/trace/StrokeSet.h>
+#include <vdbhatch/util/Json.h>
+#include <vdbhatch/util/Text.h>
 
 #include <algorithm>
 #include <cmath>
@@ -83,6 +85,20 @@ void checkTracedOn(const StrokeSet& set, const openvdb::FloatGrid& grid,
     if (!why.empty()) {
         throw inputError(strokesPath + ": traced on another grid than " + volumePath + "'s (" +
                          why + "); use the volume the strokes came from");
+    }
+    // Files traced before the fingerprint was recorded have none: their box and map are all
+    // there is to compare.
+    const Json options = Json::parse(set.source.options, nullptr, /*allow_exceptions=*/false);
+    if (options.is_object() && options.contains("volume_fingerprint") &&
+        options.at("volume_fingerprint").is_string()) {
+        const std::string traced = options.at("volume_fingerprint").get<std::string>();
+        const std::string here = volumeFingerprint(grid);
+        if (traced != here) {
+            throw inputError(strokesPath + ": traced on a volume with other values than " +
+                             volumePath + " (fingerprint " + printable(traced) + ", this volume " +
+                             here + "), though its box and transform are the same; use the " +
+                             "volume the strokes came from");
+        }
     }
 }
 

@@ -53,9 +53,10 @@ std::string gridMismatch(const StrokeSource& source, const openvdb::FloatGrid& g
                          bool compareBoxes = true);
 
 struct StrokeSet;
-/// Throws an input Error unless @a set was traced on @a grid (gridMismatch; an empty set has
-/// no box to compare): strokes from another scan with the same box would be drawn as garbage.
-/// The paths name the files in the message.
+/// Throws an input Error unless @a set was traced on @a grid: the same placement (gridMismatch;
+/// an empty set has no box to compare) and, where the options record one, the same
+/// volumeFingerprint. Strokes from another scan with the same box were drawn as garbage. The
+/// paths name the files in the message.
 void checkTracedOn(const StrokeSet& set, const openvdb::FloatGrid& grid,
                    const std::string& strokesPath, const std::string& volumePath);
 
