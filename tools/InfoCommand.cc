@@ -29,8 +29,8 @@ void verify(const std::string& path) {
     std::size_t problems = 0;
     int index = 0;
     std::printf(
-        "verify: layout whole: every length, count, offset and compressed block is "
-        "inside the file, every zip block inflates\n");
+        "verify: layout whole: header, metadata, descriptors and transforms inside the file; "
+        "the scalar grids' trees walked node by node, every zip block inflated\n");
     for (const GridCheck& c : checks) {
         std::printf("verify: [%d] '%s': %s%s\n", index++, c.name.c_str(), c.summary.c_str(),
                     !c.checked           ? ""

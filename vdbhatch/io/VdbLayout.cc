@@ -453,8 +453,8 @@ void checkDelayedLoad(Cursor& c, std::uint64_t at, std::uint32_t bytes, std::uin
         if (n > 0) {
             c.need(n, "delayed-load block");
             // OpenVDB pads arrays under 128 bytes to 128 before compressing them.
-            const std::uint64_t bytes = count * itemSize;
-            checkBloscHeader(c, n, bytes < 128 ? 128 : bytes);
+            const std::uint64_t expected = count * itemSize;
+            checkBloscHeader(c, n, expected < 128 ? 128 : expected);
             c.take(n, "delayed-load block");
         } else {
             c.take(count * itemSize, "delayed-load values");

@@ -382,8 +382,8 @@ std::vector<GridCheck> verifyVdb(const std::string& path) {
         }
         const auto base = readCheckedGrid(path, g);
         check.checked = true;
-        check.summary = std::to_string(g.leaves) + " leaves, " + std::to_string(g.internalNodes) +
-                        " internal nodes and " + std::to_string(g.tiles) + " tiles decoded";
+        check.summary = std::to_string(g.leaves) + " leaves and " +
+                        std::to_string(g.internalNodes) + " internal nodes decoded";
         if (auto f = openvdb::gridPtrCast<openvdb::FloatGrid>(base)) {
             check.problems = valueProblems(*f, g);
         } else if (auto d = openvdb::gridPtrCast<openvdb::DoubleGrid>(base)) {
