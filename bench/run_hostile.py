@@ -17,6 +17,7 @@ import json
 import os
 import random
 import re
+import struct
 import subprocess
 import sys
 import tempfile
@@ -56,6 +57,13 @@ def timed(cmd):
     return p.returncode, seconds, peak, message
 
 
+def strokes_only(data):
+    """A stroke file's arrays: without the header (which records the volume's fingerprint,
+    so it differs for any changed value) and the checksum over both (docs/FORMAT.md)."""
+    header = struct.unpack_from("<I", data, 12)[0]
+    return data[header:-4]
+
+
 def vdb_cases(cli, work, flips):
     src = os.path.join(work, "sphere.vdb")
     subprocess.run([cli, "make", "sphere", "--radius", "20", "-o", src], check=True,
@@ -73,7 +81,7 @@ def vdb_cases(cli, work, flips):
     worst_s, worst_mb, differ = 0.0, 0.0, 0
     ref = os.path.join(work, "ref.strokes")
     subprocess.run([cli, "hatch", src, "--iso", "0", "--quiet", "-o", ref], check=True)
-    ref_bytes = open(ref, "rb").read()
+    ref_bytes = strokes_only(open(ref, "rb").read())
     path = os.path.join(work, "flip.vdb")
     for _ in range(flips):
         b = bytearray(data)
@@ -85,7 +93,7 @@ def vdb_cases(cli, work, flips):
         rc, s, mb, _ = timed([cli, "hatch", path, "--iso", "0", "--quiet", "-o", out])
         codes[rc] += 1
         worst_s, worst_mb = max(worst_s, s), max(worst_mb, mb)
-        if rc == 0 and open(out, "rb").read() != ref_bytes:
+        if rc == 0 and strokes_only(open(out, "rb").read()) != ref_bytes:
             differ += 1
     return rows, codes, worst_s, worst_mb, differ, len(data)
 
