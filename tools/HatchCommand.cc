@@ -8,6 +8,7 @@
 #include <vdbhatch/util/Json.h>
 #include <vdbhatch/util/Stopwatch.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -15,6 +16,7 @@
 #include <memory>
 #include <optional>
 #include <sstream>
+#include <string>
 
 #include "Commands.h"
 #include "Progress.h"
@@ -23,6 +25,28 @@
 namespace vdbhatch::cli {
 
 namespace {
+
+/// Why hatching found no seed: the iso-value outside the values (the grid's, background
+/// included), or a surface that no cell of the hierarchy resolves (smaller than a voxel, or
+/// on a plateau). It used to ask whether the iso was in range when it was (issue 18, row 16).
+std::string whyNoSeeds(const Volume& volume, double iso) {
+    float lo = volume.grid->background(), hi = lo;
+    for (auto it = volume.grid->cbeginValueOn(); it; ++it) {
+        lo = std::min(lo, *it);
+        hi = std::max(hi, *it);
+    }
+    char text[160];
+    if (iso < lo || iso > hi) {
+        std::snprintf(text, sizeof text, "no seeds: iso %g is outside the values, %g .. %g", iso,
+                      double(lo), double(hi));
+    } else {
+        std::snprintf(text, sizeof text,
+                      "no seeds on the surface at iso %g, though the values span %g .. %g: the "
+                      "surface is smaller than a voxel or lies on a plateau",
+                      iso, double(lo), double(hi));
+    }
+    return text;
+}
 
 /// Options given in world units; NaN where the user left the voxel-based default.
 struct Lengths {
@@ -376,10 +400,7 @@ Runner addHatchCommand(CLI::App& cmd) {
         }
         strokes.commit();
         if (json) json->commit();
-        if (report.seeds == 0) {
-            std::cerr << "warning: no seeds on the surface at iso " << o->iso
-                      << " (is it inside the data range? `vdb_hatch info` prints the range)\n";
-        }
+        if (report.seeds == 0) std::cerr << "warning: " << whyNoSeeds(volume, o->iso) << "\n";
         if (o->quiet) return;
         const double segments =
             summary.strokes ? double(summary.points - summary.strokes) / double(summary.strokes)

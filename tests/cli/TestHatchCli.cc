@@ -104,8 +104,13 @@ TEST_F(HatchCli, IsoOutsideTheDataWarnsAndWritesAnEmptyFile) {
     test::TempDir out;
     const auto r = runCli("hatch " + torus + " --iso 1000 -o " + out.file("t.strokes"));
     ASSERT_EQ(r.exitCode, 0) << r.output;
-    EXPECT_TRUE(contains(r.output, "no seeds"));
+    EXPECT_TRUE(contains(r.output, "no seeds: iso 1000 is outside the values")) << r.output;
     EXPECT_TRUE(readStrokeFile(out.file("t.strokes")).strokes.empty());
+    // Inside the values but smaller than a voxel: not "outside the range" (issue 18, row 16).
+    ASSERT_EQ(runCli("make sphere --spacing 1e8 1e8 1e8 -o " + out.file("s.vdb")).exitCode, 0);
+    const auto tiny = runCli("hatch " + out.file("s.vdb") + " --iso 0 -o " + out.file("s.strokes"));
+    ASSERT_EQ(tiny.exitCode, 0) << tiny.output;
+    EXPECT_TRUE(contains(tiny.output, "smaller than a voxel")) << tiny.output;
 }
 
 TEST_F(HatchCli, ActiveTilesStaySparseInHatchAndDraw) {
