@@ -223,7 +223,6 @@ public:
             const auto active = mC.get<std::uint8_t>("root tile state");
             if (active > 1) throw mC.damaged("root tile state is not 0 or 1");
             if (active) mGrid.activeVoxels += std::uint64_t(1) << 36;  // 4096^3
-            ++mGrid.tiles;
         }
         std::vector<openvdb::Coord> childKeys;
         for (std::uint32_t n = 0; n < children; ++n) {
@@ -301,9 +300,7 @@ private:
         const std::uint64_t activeTiles = countOn(valueMask, bytes);
         const int childTotal = log2Dim == 5 ? 7 : 3;  // log2 of the child's width in voxels
         mGrid.activeVoxels += activeTiles << (3 * childTotal);
-        mGrid.tiles += count - countOn(childMask, bytes);
         ++mGrid.internalNodes;
-        mGrid.nodeBytes += count * 8 + 3 * bytes;
         values(count, activeTiles, bytes, "node values");
         const int dim = 1 << log2Dim;
         for (std::uint64_t i = 0; i < count; ++i) {
@@ -320,7 +317,6 @@ private:
                 mLeaves.push_back({child, active});
                 mGrid.activeVoxels += active;
                 ++mGrid.leaves;
-                mGrid.nodeBytes += 512 * mValueSize + 2 * maskBytes(3) + 16;
             }
         }
     }

@@ -38,9 +38,8 @@ struct VdbGridLayout {
 
     /// Filled by the tree walk (scalar grids only).
     bool treeChecked = false;
-    std::uint64_t leaves = 0, internalNodes = 0, tiles = 0;
+    std::uint64_t leaves = 0, internalNodes = 0;
     std::uint64_t activeVoxels = 0;  ///< from the masks, active tiles included
-    std::uint64_t nodeBytes = 0;     ///< what the tree takes once read, nodes only
 };
 
 struct VdbLayout {
