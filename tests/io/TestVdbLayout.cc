@@ -9,6 +9,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstring>
 #include <filesystem>
 #include <limits>
 #include <random>
@@ -210,6 +211,42 @@ TEST_F(TestVdbLayout, FlippedBytesAreRefusedOrReadNeverAnythingElse) {
             if (HasFailure()) FAIL() << "byte " << p;
         }
         EXPECT_GT(refused, 60) << compression;
+    }
+}
+
+// Extreme 64-bit lengths wherever the file holds something that reads as one: the walker
+// does its arithmetic on them without overflow (a fuzzer found -INT64_MIN taken as a raw
+// block's size) and refuses them as input. Run under UndefinedBehaviorSanitizer in CI.
+TEST_F(TestVdbLayout, ExtremeLengthsAreRefusedWithoutOverflow) {
+    auto g = openvdb::FloatGrid::create(1.0f);
+    g->setName("two voxels");
+    g->tree().setValue(openvdb::Coord(1, 2, 3), -1.0f);
+    g->tree().setValue(openvdb::Coord(9, 2, 3), -2.0f);
+    for (const std::uint32_t compression : {kZip | kMask, kBlosc | kMask}) {
+        const std::string whole = mDir.file("whole.vdb");
+        writeGrids(whole, {g}, compression);
+        const std::string bytes = readBytes(whole);
+        const std::string path = mDir.file("extreme.vdb");
+        int lengths = 0, refused = 0;
+        for (std::size_t p = 0; p + 8 <= bytes.size(); ++p) {
+            std::int64_t length = 0;
+            std::memcpy(&length, &bytes[p], 8);
+            if (length == 0 || length < -(1 << 20) || length > (1 << 20)) continue;
+            ++lengths;
+            for (const std::int64_t value : {std::numeric_limits<std::int64_t>::min(),
+                                             std::numeric_limits<std::int64_t>::max()}) {
+                std::string b = bytes;
+                std::memcpy(&b[p], &value, 8);
+                test::writeFile(path, b);
+                try {
+                    readVdbLayout(path);  // bytes the layout does not depend on
+                } catch (const Error& e) {
+                    ASSERT_EQ(e.kind(), ErrorKind::Input) << p << ": " << e.what();
+                    ++refused;
+                }
+            }
+        }
+        EXPECT_GT(refused, lengths / 2) << compression;
     }
 }
 

@@ -345,8 +345,10 @@ private:
         const auto n = mC.get<std::int64_t>("compressed size");
         if (n <= 0) {
             // Stored as it is: OpenVDB reads -n bytes into a buffer of `bytes`.
-            if (std::uint64_t(-n) != bytes) {
-                throw mC.damaged(std::string(what) + " of " + std::to_string(-n) +
+            // Negated in unsigned arithmetic: -n overflows for the smallest int64.
+            const std::uint64_t raw = std::uint64_t(0) - std::uint64_t(n);
+            if (raw != bytes) {
+                throw mC.damaged(std::string(what) + " of " + std::to_string(raw) +
                                  " bytes where the node holds " + std::to_string(bytes));
             }
             mC.take(bytes, what);
