@@ -81,7 +81,7 @@ Json marchTable(const std::string& path, int repeat) {
     const Volume volume = loadVolume(path);
     KernelSpec kernel;
     const StrokeSet s = hatch(volume, 90.0, kernel);
-    const Camera camera = orbitCamera(*volume.grid, 30.0, 20.0, 1.3);
+    const Camera camera = aimCamera(*volume.grid, 90.0, CameraRequest::orbit(30.0, 20.0, 1.3));
     const Vec3d eye = eyeOf(camera);
     auto t0 = std::chrono::steady_clock::now();
     const openvdb::FloatGrid::Ptr surface = reconstructedGrid(*volume.grid, kernel);
@@ -151,7 +151,7 @@ Json torusAccuracy() {
     const StrokeSet s = hatch(volume, 0.0, kernel);
     Json rows = Json::array();
     for (double elevation : {15.0, 35.0, 60.0}) {
-        const Camera camera = orbitCamera(*volume.grid, 30.0, elevation, 1.0);
+        const Camera camera = aimCamera(*volume.grid, 0.0, CameraRequest::orbit(30.0, elevation));
         const Vec3d eye = eyeOf(camera);
         DrawOptions o;
         o.kernel = kernel;

@@ -9,6 +9,7 @@ add_library(vdb_hatch_cli STATIC
     SeedCommand.cc
     HatchCommand.cc
     ExportCommand.cc
+    CameraOptions.cc
     DrawCommand.cc
     Progress.cc
     VolumeOptions.cc

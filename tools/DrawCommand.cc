@@ -16,6 +16,7 @@
 #include <memory>
 #include <optional>
 
+#include "CameraOptions.h"
 #include "Commands.h"
 #include "Progress.h"
 #include "VolumeOptions.h"
@@ -28,21 +29,25 @@ struct DrawCommandOptions {
     std::string strokes, output, report, size = "600x600";
     VolumeOptions volume;
     KernelOption kernel;
-    double azimuth = 30.0, elevation = 20.0, zoom = 1.0;
+    CameraOptions camera;
     std::vector<double> light;
     bool noSilhouettes = false, noCross = false, quiet = false;
     DrawOptions draw;
 };
 
-void writeReport(std::ostream& out, const DrawCommandOptions& o, const Drawing& d,
-                 std::size_t bytes, double loadSeconds, double writeSeconds, double totalSeconds) {
+void writeReport(std::ostream& out, const DrawCommandOptions& o, const CameraRequest& c,
+                 const Drawing& d, std::size_t bytes, double loadSeconds, double writeSeconds,
+                 double totalSeconds) {
     const DrawStats& s = d.stats;
     Json j;
     j["strokes"] = o.strokes;
     j["volume"] = o.volume.path;
     j["output"] = o.output;
     j["size"] = {d.width, d.height};
-    j["camera"] = {{"azimuth", o.azimuth}, {"elevation", o.elevation}, {"zoom", o.zoom}};
+    j["camera"] = {
+        {"azimuth", c.azimuth},   {"elevation", c.elevation},  {"roll", c.roll},
+        {"zoom", c.zoom},         {"pan", {c.pan.x, c.pan.y}}, {"up", {c.up.x, c.up.y, c.up.z}},
+        {"frame", o.camera.frame}};
     j["tolerance"] = o.draw.tolerance;
     j["strokes_in"] = s.strokesIn;
     j["contours_in"] = s.contoursIn;
@@ -78,12 +83,7 @@ Runner addDrawCommand(CLI::App& cmd) {
     cmd.add_option("-o,--output", o->output, "drawing to write: .svg, .pdf or .png")->required();
     cmd.add_option("--size", o->size, "page WxH in px (pt in PDF), as the viewer's --size")
         ->capture_default_str();
-    cmd.add_option("--azimuth", o->azimuth,
-                   "degrees about world z; 0 looks along +y (as the viewer)")
-        ->capture_default_str();
-    cmd.add_option("--elevation", o->elevation, "degrees above the xy plane")
-        ->capture_default_str();
-    cmd.add_option("--zoom", o->zoom, "1 fits the volume's bounding sphere")->capture_default_str();
+    o->camera.addTo(cmd);
     cmd.add_option("--light", o->light,
                    "direction towards the light, world space, for the line weights (default "
                    "-0.3 -0.8 0.5, as hatch and the viewer)")
@@ -110,7 +110,7 @@ Runner addDrawCommand(CLI::App& cmd) {
     return [o] {
         int w = 0, h = 0;
         parseImageSize(o->size, w, h);
-        checkOrbit(o->azimuth, o->elevation, o->zoom);
+        const CameraRequest aim = o->camera.request();
         DrawOptions& d = o->draw;
         d.width = w;
         d.height = h;
@@ -146,7 +146,7 @@ Runner addDrawCommand(CLI::App& cmd) {
         checkTracedOn(set, *volume.grid, o->strokes, o->volume.path);
         d.kernel = chosen;
         const double loadSeconds = secondsSince(start);
-        const Camera camera = orbitCamera(*volume.grid, o->azimuth, o->elevation, o->zoom);
+        const Camera camera = aimCamera(*volume.grid, set.source.iso, aim);
         d.volumeName = std::filesystem::path(o->volume.path).filename().string();
         const Drawing drawing = drawStrokes(
             set, volume, camera, d, [&](const char* stage, double f) { line.update(stage, f); });
@@ -163,7 +163,7 @@ Runner addDrawCommand(CLI::App& cmd) {
         std::optional<AtomicFile> json;
         if (!o->report.empty()) {
             json.emplace(o->report, o->strokes);
-            writeReport(json->stream(), *o, drawing, bytes, loadSeconds, writeSeconds, total);
+            writeReport(json->stream(), *o, aim, drawing, bytes, loadSeconds, writeSeconds, total);
             json->finish();
         }
         file.commit();

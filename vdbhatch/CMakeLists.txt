@@ -21,6 +21,7 @@ set(VDBHATCH_CORE_SOURCES
     geometry/KernelChoice.cc
     geometry/Probe.cc
     geometry/Shapes.cc
+    geometry/SurfaceBounds.cc
     hierarchy/SeedPlacer.cc
     hierarchy/StatisticsHierarchy.cc
     trace/CurvatureField.cc

@@ -12,6 +12,7 @@
 #include <string>
 #include <vector>
 
+#include "CameraOptions.h"
 #include "Renderer.h"
 
 namespace vdbhatch::view {
@@ -20,9 +21,9 @@ struct ViewOptions {
     std::string volume, grid, strokes, render, draw, mode = "phong", size = "600x600";
     double iso = NAN;
     bool noStrokes = false, noCross = false, quiet = false;
-    bool force = false;      ///< show --strokes even when traced on another volume
-    bool rawVoxels = false;  ///< render the voxels as they are, not the reconstruction
-    double azimuth = 30.0, elevation = 20.0, zoom = 1.0;
+    bool force = false;         ///< show --strokes even when traced on another volume
+    bool rawVoxels = false;     ///< render the voxels as they are, not the reconstruction
+    cli::CameraOptions camera;  ///< --azimuth ... --frame, as `vdb_hatch draw` takes them
     double width = NAN;
     std::vector<double> light;
     std::vector<double> background;  ///< R G B in [0, 1]; empty: the mode's

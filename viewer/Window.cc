@@ -15,13 +15,16 @@
 #include <vdbhatch/trace/StrokeFile.h>
 
 #include <atomic>
+#include <charconv>
 #include <chrono>
+#include <cmath>
 #include <condition_variable>
 #include <cstdio>
 #include <iostream>
 #include <memory>
 #include <mutex>
 #include <optional>
+#include <string>
 #include <thread>
 
 #include "ViewOptions.h"
@@ -137,6 +140,19 @@ private:
     std::thread mThread;
 };
 
+/// @a degrees in (-180, 180], so that angles dragged round and round stay readable.
+double wrapDegrees(double degrees) {
+    const double d = std::remainder(degrees, 360.0);
+    return d == -180.0 ? 180.0 : d;
+}
+
+/// The iso-value as text that reads back as exactly the value traced at.
+std::string formatIso(float iso) {
+    char buf[32];
+    const auto r = std::to_chars(buf, buf + sizeof(buf), double(iso));
+    return std::string(buf, r.ptr);
+}
+
 struct Mouse {
     bool orbit = false, pan = false;
     double x = 0, y = 0;
@@ -187,7 +203,8 @@ int runWindow(const ViewOptions& o) {
                 retracer.request(iso, o.density);
             }
         }
-        Camera camera = orbitCamera(*volume.grid, o.azimuth, o.elevation, o.zoom);
+        const Framing framing = parseFraming(o.camera.frame);
+        Camera camera = aimCamera(*volume.grid, iso, o.camera.request());
         const Camera home = camera;
         int modeIndex = int(parseMode(o.mode));
         RenderSettings settings = renderSettingsFor(o);
@@ -222,13 +239,14 @@ int runWindow(const ViewOptions& o) {
                 const bool right =
                     glfwGetMouseButton(window, GLFW_MOUSE_BUTTON_RIGHT) == GLFW_PRESS;
                 if (left && mouse.orbit) {
-                    camera.azimuth -= 0.4 * (mx - mouse.x);
-                    camera.elevation =
-                        std::clamp(camera.elevation + 0.4 * (my - mouse.y), -89.0, 89.0);
+                    // Over the top the picture is upside down: the drag keeps its direction.
+                    const double over = std::cos(glm::radians(camera.elevation)) < 0 ? -1 : 1;
+                    camera.azimuth = wrapDegrees(camera.azimuth - over * 0.4 * (mx - mouse.x));
+                    camera.elevation = wrapDegrees(camera.elevation + 0.4 * (my - mouse.y));
                 }
-                if (right && mouse.pan) {
-                    camera.pan.x -= 2.0 * (mx - mouse.x) / w / camera.zoom;
-                    camera.pan.y += 2.0 * (my - mouse.y) / h / camera.zoom;
+                if (right && mouse.pan) {  // the picture follows the mouse
+                    camera.pan.x -= (mx - mouse.x) / w;
+                    camera.pan.y += (my - mouse.y) / h;
                 }
                 mouse.orbit = left;
                 mouse.pan = right;
@@ -257,6 +275,11 @@ int runWindow(const ViewOptions& o) {
                 renderer.setIso(isoUi);
                 if (!o.noStrokes) retracer.request(isoUi, density);
             }
+            if (ImGui::IsItemDeactivatedAfterEdit()) {
+                // Framed again on the new surface once the slider is let go, as a headless
+                // render with the new --iso frames it.
+                camera = aimCamera(*volume.grid, isoUi, requestFor(camera, framing));
+            }
             if (ImGui::SliderFloat("stroke density", &density, 0.01f, 1.0f, "%.2f")) {
                 if (!o.noStrokes) retracer.request(isoUi, density);
             }
@@ -277,6 +300,14 @@ int runWindow(const ViewOptions& o) {
                         retracer.busy() ? "tracing..." : "traced in ",
                         retracer.busy() ? "" : (std::to_string(lastTrace) + " s").c_str());
             ImGui::Text("%.1f fps", io.Framerate);
+            // The view as options, for a headless render or a drawing of the same picture.
+            const std::string view =
+                "--iso " + formatIso(isoUi) + " " + requestFor(camera, framing).arguments();
+            ImGui::TextWrapped("%s", view.c_str());
+            if (ImGui::Button("copy view options") ||
+                (ImGui::IsKeyPressed('C') && !io.WantCaptureKeyboard)) {
+                ImGui::SetClipboardText(view.c_str());
+            }
             ImGui::End();
             ImGui::Render();
             int fw, fh;

@@ -105,7 +105,7 @@ int renderHeadless(const ViewOptions& o) {
     Renderer renderer;
     renderer.setVolume(renderedVolume(volume, o, strokes), iso);
     renderer.setStrokes(strokes);
-    Camera camera = orbitCamera(*volume.grid, o.azimuth, o.elevation, o.zoom);
+    Camera camera = aimCamera(*volume.grid, iso, o.camera.request());
     const RenderSettings settings = renderSettingsFor(o);
     Framebuffer fb(w, h);
     renderer.render(camera, settings, w, h, fb.id());
@@ -113,7 +113,7 @@ int renderHeadless(const ViewOptions& o) {
     if (o.benchFrames > 0) {
         std::vector<double> seconds;
         for (int i = 0; i < o.benchFrames; ++i) {
-            camera.azimuth = o.azimuth + 360.0 * i / o.benchFrames;
+            camera.azimuth = o.camera.given.azimuth + 360.0 * i / o.benchFrames;
             const auto t0 = std::chrono::steady_clock::now();
             renderer.render(camera, settings, w, h, fb.id());
             glFinish();
@@ -212,10 +212,7 @@ int main(int argc, char** argv) {
     app.add_flag("--raw-voxels", o.rawVoxels,
                  "render the voxels as they are (trilinear), not the surface the strokes are "
                  "traced on (the hatching kernel's reconstruction)");
-    app.add_option("--azimuth", o.azimuth, "degrees about world z; 0 looks along +y")
-        ->capture_default_str();
-    app.add_option("--elevation", o.elevation, "degrees above the xy plane")->capture_default_str();
-    app.add_option("--zoom", o.zoom, "1 fits the volume's bounding sphere")->capture_default_str();
+    o.camera.addTo(app);
     app.add_option("--width", o.width, "stroke width in pixels (default: by mode, about 1.5)");
     app.add_option("--light", o.light, "direction towards the light, world space")->expected(3);
     app.add_option("--background", o.background,
@@ -257,7 +254,7 @@ int main(int argc, char** argv) {
     try {
         // The checks vdb_hatch makes, with its messages (issue 18, row 12): NaN used to mean
         // "not given" here, so --iso nan ran at 0.
-        checkOrbit(o.azimuth, o.elevation, o.zoom);
+        o.camera.request();
         if (app.count("--iso") && !std::isfinite(o.iso))
             throw usageError("--iso must be a finite number");
         lightOption(o.light);

@@ -1,14 +1,18 @@
-// The orbit camera (draw/Camera.h): framing a grid's active voxels, where azimuth, elevation,
-// zoom and pan put the eye and the target, the 30-degree field that fits the bounding
-// sphere at zoom 1, projection of the target to the page centre (projectToPage), and the
-// usage errors for bad orbits and image sizes.
+// The orbit camera (draw/Camera.h): framing a grid's active voxels or its iso-surface, where
+// azimuth, elevation (over the full circle), roll, up and zoom put the eye and turn the page,
+// how pan slides the picture, the 30-degree field that fits the bounding sphere at zoom 1,
+// projection of the target to the page centre (projectToPage), the options that give a
+// camera back, and the usage errors for bad requests and image sizes.
 #include <gtest/gtest.h>
 #include <vdbhatch/Error.h>
 #include <vdbhatch/draw/Camera.h>
 #include <vdbhatch/draw/LineDrawing.h>
+#include <vdbhatch/geometry/SurfaceBounds.h>
 
 #include <cmath>
 #include <limits>
+#include <string>
+#include <vector>
 
 #include "TestUtil.h"
 
@@ -88,26 +92,87 @@ TEST(TestCamera, AzimuthZeroPutsTheEyeOnTheMinusYSide) {
     expectNear(c.eye(), c.centre + glm::dvec3(0.0, -d, 0.0), 1e-9);
 }
 
-TEST(TestCamera, ElevationRaisesTheEyeTowardsPlusZ) {
+TEST(TestCamera, ElevationRaisesTheEyeTowardsPlusZOverTheFullCircle) {
     Camera c = frameGrid(*twoVoxels());
     c.azimuth = 0.0;
     const double d = expectedDistance(c);
-    for (double el : {-60.0, -10.0, 10.0, 30.0, 75.0}) {
+    for (double el : {-60.0, -10.0, 10.0, 30.0, 75.0, 89.0, 90.0, 120.0, 160.0, 180.0, 270.0}) {
         c.elevation = el;
         const double a = el * M_PI / 180.0;
         expectNear(c.eye(), c.centre + glm::dvec3(0.0, -d * std::cos(a), d * std::sin(a)), 1e-9);
     }
-    // Clamped short of the poles, where "up" would be undefined.
-    c.elevation = 89.0;
-    const glm::dvec3 top = c.eye();
-    c.elevation = 120.0;
-    expectNear(c.eye(), top, 1e-9);
-    c.elevation = -89.0;
-    const glm::dvec3 bottom = c.eye();
-    c.elevation = -400.0;
-    expectNear(c.eye(), bottom, 1e-9);
-    EXPECT_GT(top.z, c.centre.z + 0.99 * d);
-    EXPECT_LT(bottom.z, c.centre.z - 0.99 * d);
+    // Straight down, the page's up is the way the eye came from (+y, away from it); over the
+    // top at 180 the eye is on the +y side and the picture is upside down.
+    c.elevation = 90.0;
+    expectNear(c.pageUp(), glm::dvec3(0, 1, 0), 1e-12);
+    expectNear(c.pageRight(), glm::dvec3(1, 0, 0), 1e-12);
+    c.elevation = 180.0;
+    expectNear(c.pageUp(), glm::dvec3(0, 0, -1), 1e-12);
+    expectNear(c.pageRight(), glm::dvec3(1, 0, 0), 1e-12);
+    // 89, 90, 160 and 180 are four different pictures (issue 16).
+    std::vector<glm::dmat4> views;
+    for (double el : {89.0, 90.0, 160.0, 180.0}) {
+        c.elevation = el;
+        views.push_back(c.view());
+    }
+    for (std::size_t i = 0; i < views.size(); ++i)
+        for (std::size_t j = i + 1; j < views.size(); ++j) EXPECT_NE(views[i], views[j]);
+}
+
+TEST(TestCamera, RollTurnsThePictureCounterclockwise) {
+    Camera c = frameGrid(*twoVoxels());
+    const glm::dvec3 p = c.centre + 0.3 * c.radius * c.pageRight() + 0.1 * c.radius * c.pageUp();
+    const openvdb::Vec2d q0 = page(c, 400, 400, p) - openvdb::Vec2d(200, 200);
+    for (double roll : {90.0, 180.0, -30.0}) {
+        c.roll = roll;
+        const openvdb::Vec2d q = page(c, 400, 400, p) - openvdb::Vec2d(200, 200);
+        // Page y grows downwards: counterclockwise on the page is clockwise in (x, y).
+        const double r = -roll * M_PI / 180.0;
+        EXPECT_NEAR(q[0], std::cos(r) * q0[0] - std::sin(r) * q0[1], 1e-6) << roll;
+        EXPECT_NEAR(q[1], std::sin(r) * q0[0] + std::cos(r) * q0[1], 1e-6) << roll;
+    }
+    // Roll 180 is the picture upside down: every point goes to the page's opposite side.
+    c.roll = 180.0;
+    const openvdb::Vec2d q = page(c, 640, 480, p);
+    c.roll = 0.0;
+    const openvdb::Vec2d q1 = page(c, 640, 480, p);
+    EXPECT_NEAR(q[0], 640.0 - q1[0], 1e-6);
+    EXPECT_NEAR(q[1], 480.0 - q1[1], 1e-6);
+}
+
+TEST(TestCamera, UpTurnsTheOrbitAndMinusZSeesTheFlippedWorldMirrored) {
+    Camera c = frameGrid(*twoVoxels());
+    Camera flipped = c;
+    flipped.up = glm::dvec3(0, 0, -1);
+    flipped.centre.z = -c.centre.z;  // the grid flipped in z is framed there
+    // The world flipped in z, seen with up -z, is the default picture mirrored left to right
+    // (a flip cannot be a turn), with azimuth 0 still on the -y side; angles about -z turn the
+    // other way round, so azimuth A there is the default's -A.
+    for (double az : {0.0, 30.0, 200.0}) {
+        for (double el : {20.0, -45.0}) {
+            c.azimuth = -az;
+            flipped.azimuth = az;
+            c.elevation = flipped.elevation = el;
+            for (const glm::dvec3 offset :
+                 {glm::dvec3(0.3, 0.1, 0.2), glm::dvec3(-0.2, 0.4, -0.5), glm::dvec3(0.0)}) {
+                const glm::dvec3 p = c.centre + c.radius * offset;
+                const openvdb::Vec2d q = page(c, 640, 480, p);
+                const openvdb::Vec2d f = page(flipped, 640, 480, glm::dvec3(p.x, p.y, -p.z));
+                EXPECT_NEAR(f[0], 640.0 - q[0], 1e-6) << az << " " << el;
+                EXPECT_NEAR(f[1], q[1], 1e-6) << az << " " << el;
+            }
+        }
+    }
+    // Up +y, as in y-up scenes: azimuth 0 looks at the front, from +z along -z.
+    Camera y = frameGrid(*twoVoxels());
+    y.up = glm::dvec3(0, 1, 0);
+    y.azimuth = y.elevation = 0.0;
+    expectNear(glm::normalize(y.eye() - y.centre), glm::dvec3(0, 0, 1), 1e-12);
+    expectNear(y.pageUp(), glm::dvec3(0, 1, 0), 1e-12);
+    expectNear(y.pageRight(), glm::dvec3(1, 0, 0), 1e-12);
+    // Close to +y the frame turns smoothly into it.
+    y.up = glm::normalize(glm::dvec3(0, 1, 1e-6));
+    expectNear(glm::normalize(y.eye() - y.centre), glm::dvec3(0, 0, 1), 1e-5);
 }
 
 TEST(TestCamera, ZoomShrinksTheDistanceAndEnlargesThePicture) {
@@ -152,40 +217,40 @@ TEST(TestCamera, AtZoomOneTheBoundingSphereFitsTheView) {
 TEST(TestCamera, TheTargetProjectsToThePageCentre) {
     Camera c = frameGrid(*twoVoxels());
     for (double az : {0.0, 30.0, 145.0, -80.0}) {
-        for (double el : {-45.0, 0.0, 20.0, 80.0}) {
+        for (double el : {-45.0, 0.0, 20.0, 80.0, 135.0}) {
             for (double zoom : {0.5, 1.0, 3.0}) {
                 c.azimuth = az;
                 c.elevation = el;
                 c.zoom = zoom;
-                c.pan = glm::dvec2(0.0);
+                c.roll = el;
                 EXPECT_NEAR((page(c, 640, 480, c.target()) - openvdb::Vec2d(320, 240)).length(),
                             0.0, 1e-6)
                     << az << " " << el << " " << zoom;
-                // With a pan the target moves off the centre, and it still projects there.
-                c.pan = glm::dvec2(0.4, -0.25);
-                EXPECT_NEAR((page(c, 640, 480, c.target()) - openvdb::Vec2d(320, 240)).length(),
-                            0.0, 1e-6);
             }
         }
     }
 }
 
-TEST(TestCamera, PanMovesTheTargetInTheViewPlane) {
+TEST(TestCamera, PanSlidesThePictureByFractionsOfThePage) {
     Camera c = frameGrid(*twoVoxels());
+    c.azimuth = 40.0;
+    c.elevation = 25.0;
     const glm::dvec3 eye0 = c.eye();
-    c.pan = glm::dvec2(0.5, 0.0);
-    const glm::dvec3 shift = c.target() - c.centre;
-    EXPECT_NEAR(glm::length(shift), 0.5 * c.radius, 1e-9);
-    EXPECT_NEAR(glm::dot(shift, glm::normalize(c.centre - eye0)), 0.0, 1e-9);
-    expectNear(c.eye() - eye0, shift, 1e-9);  // the eye moves with it: the view only slides
-    // Panning right moves the picture left: the centre now projects left of the page centre.
-    const openvdb::Vec2d q = page(c, 400, 400, c.centre);
-    EXPECT_LT(q[0], 199.0);
-    EXPECT_NEAR(q[1], 200.0, 1e-6);
-    c.pan = glm::dvec2(0.0, 0.5);
-    const openvdb::Vec2d r = page(c, 400, 400, c.centre);
-    EXPECT_NEAR(r[0], 200.0, 1e-6);
-    EXPECT_GT(r[1], 201.0);  // panned up: the centre drops (page y grows downwards)
+    const glm::dvec3 near = c.centre + 0.5 * c.radius * glm::normalize(c.eye() - c.centre);
+    const glm::dvec3 far = c.centre - 0.8 * c.radius * glm::normalize(c.eye() - c.centre);
+    std::vector<openvdb::Vec2d> before;
+    for (const glm::dvec3& p : {c.centre, near, far}) before.push_back(page(c, 640, 480, p));
+    // The view moves right by a quarter of its width and up by a tenth of its height: every
+    // point, near or far, slides left by 160 px and down by 48 px; the eye stays.
+    c.pan = glm::dvec2(0.25, 0.1);
+    expectNear(c.eye(), eye0, 1e-12);
+    std::size_t i = 0;
+    for (const glm::dvec3& p : {c.centre, near, far}) {
+        const openvdb::Vec2d q = page(c, 640, 480, p);
+        EXPECT_NEAR(q[0], before[i][0] - 160.0, 1e-6);
+        EXPECT_NEAR(q[1], before[i][1] + 48.0, 1e-6);
+        ++i;
+    }
 }
 
 TEST(TestCamera, ViewMapsTheEyeToTheOriginLookingDownMinusZ) {
@@ -216,38 +281,111 @@ TEST(TestCamera, ProjectToPageRefusesPointsBehindTheEye) {
                               q));
 }
 
-TEST(TestCamera, OrbitCameraTurnsAndZoomsTheFramedGrid) {
+TEST(TestCamera, AimCameraTurnsAndZoomsTheFramedGrid) {
     const auto grid = twoVoxels();
     const Camera framed = frameGrid(*grid);
-    const Camera c = orbitCamera(*grid, 10.0, -5.0, 1.5);
+    CameraRequest r = CameraRequest::orbit(10.0, -5.0, 1.5);
+    r.framing = Framing::Active;
+    r.roll = 12.0;
+    r.pan = glm::dvec2(0.1, -0.2);
+    r.up = glm::dvec3(0.0, 0.0, 3.0);  // scaled to unit length
+    const Camera c = aimCamera(*grid, 0.5, r);
     expectNear(c.centre, framed.centre, 1e-12);
     EXPECT_EQ(c.radius, framed.radius);
     EXPECT_EQ(c.azimuth, 10.0);
     EXPECT_EQ(c.elevation, -5.0);
+    EXPECT_EQ(c.roll, 12.0);
     EXPECT_EQ(c.zoom, 1.5);
+    expectNear(c.up, glm::dvec3(0, 0, 1), 1e-15);
     EXPECT_NEAR(glm::length(c.eye() - c.target()), expectedDistance(c), 1e-9);
 }
 
-TEST(TestCamera, CheckOrbitRefusesBadValuesWithAUsageError) {
+// A small object in a large, faint box: the active box frames the box, the surface frames
+// the object (issue 16: a lobster filled 39% of the frame's width).
+TEST(TestCamera, SurfaceFramingFitsTheIsoSurfaceNotTheActiveBox) {
+    auto grid = openvdb::FloatGrid::create(0.f);
+    grid->tree().fill(openvdb::CoordBBox(openvdb::Coord(0), openvdb::Coord(99)), 1.f, true);
+    grid->tree().voxelizeActiveTiles();
+    for (int i = 40; i < 50; ++i)
+        for (int j = 30; j < 36; ++j)
+            for (int k = 60; k < 64; ++k) grid->tree().setValue(openvdb::Coord(i, j, k), 100.f);
+    const openvdb::CoordBBox s = isoSurfaceVoxels(*grid, 50.0);
+    EXPECT_EQ(s, openvdb::CoordBBox(openvdb::Coord(39, 29, 59), openvdb::Coord(50, 36, 64)));
+    const Camera surface = aimCamera(*grid, 50.0, CameraRequest());
+    expectNear(surface.centre, glm::dvec3(44.5, 32.5, 61.5), 1e-12);
+    EXPECT_NEAR(surface.radius, 0.5 * std::sqrt(11.0 * 11 + 7 * 7 + 5 * 5), 1e-12);
+    CameraRequest active;
+    active.framing = Framing::Active;
+    EXPECT_NEAR(aimCamera(*grid, 50.0, active).radius, 0.5 * std::sqrt(3.0) * 99, 1e-9);
+    // No surface at this iso: the active box, not nothing.
+    EXPECT_NEAR(aimCamera(*grid, 500.0, CameraRequest()).radius, 0.5 * std::sqrt(3.0) * 99, 1e-9);
+    // The same once pruned into tiles: a uniform inside region counts whole.
+    auto tiled = openvdb::FloatGrid::create(0.f);
+    tiled->tree().fill(openvdb::CoordBBox(openvdb::Coord(0), openvdb::Coord(15)), 100.f, true);
+    EXPECT_EQ(tiled->tree().leafCount(), 0u);
+    EXPECT_EQ(isoSurfaceVoxels(*tiled, 50.0),
+              openvdb::CoordBBox(openvdb::Coord(0), openvdb::Coord(15)));
+    // A leaf beside an inactive tile (which does not count whole): the edges into the tile
+    // through the leaf's low face are found from the leaf.
+    auto beside = openvdb::FloatGrid::create(0.f);
+    beside->tree().fill(openvdb::CoordBBox(openvdb::Coord(0), openvdb::Coord(15)), 100.f, false);
+    beside->tree().setValueOn(openvdb::Coord(16, 3, 3), 0.f);
+    ASSERT_EQ(beside->tree().leafCount(), 1u);
+    EXPECT_EQ(isoSurfaceVoxels(*beside, 50.0),
+              openvdb::CoordBBox(openvdb::Coord(15, 0, 0), openvdb::Coord(16, 7, 7)));
+}
+
+TEST(TestCamera, ArgumentsGiveTheCameraBack) {
+    CameraRequest r = CameraRequest::orbit(33.299999999999997, -120.5, 1.0 / 3.0);
+    r.roll = 0.1;
+    r.pan = glm::dvec2(-0.25, 1e-17);
+    r.up = glm::dvec3(0, 1, 0);
+    r.framing = Framing::Active;
+    const std::string a = r.arguments();
+    EXPECT_EQ(a,
+              "--azimuth 33.3 --elevation -120.5 --roll 0.1 --zoom 0.3333333333333333 --pan "
+              "-0.25 1e-17 --up 0 1 0 --frame active");
+    EXPECT_EQ(CameraRequest().arguments(), "--azimuth 30 --elevation 20 --zoom 1");
+    Camera c = frameGrid(*twoVoxels());
+    c.azimuth = 12.5;
+    c.roll = -3.0;
+    EXPECT_EQ(requestFor(c, Framing::Surface).arguments(),
+              "--azimuth 12.5 --elevation 20 --roll -3 --zoom 1");
+}
+
+TEST(TestCamera, BadRequestsAreUsageErrors) {
     const double inf = std::numeric_limits<double>::infinity();
     const double nan = std::numeric_limits<double>::quiet_NaN();
-    EXPECT_NO_THROW(checkOrbit(0.0, 0.0, 1.0));
-    EXPECT_NO_THROW(checkOrbit(-720.0, 89.9, 0.01));
-    EXPECT_NO_THROW(checkOrbit(1e6, -1e6, 1e3));  // any finite angle: they wrap or clamp
+    EXPECT_NO_THROW(CameraRequest::orbit(0.0, 0.0, 1.0).check());
+    EXPECT_NO_THROW(CameraRequest::orbit(-720.0, 89.9, 0.01).check());
+    EXPECT_NO_THROW(CameraRequest::orbit(1e6, -1e6, 1e3).check());  // any finite angle
     for (double zoom : {0.0, -1.0, nan, inf, -inf}) {
-        EXPECT_TRUE(
-            contains(errorMessage([&] { checkOrbit(0.0, 0.0, zoom); }, ErrorKind::Usage), "zoom"))
+        EXPECT_TRUE(contains(
+            errorMessage([&] { CameraRequest::orbit(0, 0, zoom).check(); }, ErrorKind::Usage),
+            "zoom"))
             << zoom;
     }
     for (double angle : {nan, inf, -inf}) {
-        EXPECT_TRUE(contains(errorMessage([&] { checkOrbit(angle, 0.0, 1.0); }, ErrorKind::Usage),
-                             "azimuth"));
-        EXPECT_TRUE(contains(errorMessage([&] { checkOrbit(0.0, angle, 1.0); }, ErrorKind::Usage),
-                             "elevation"));
+        CameraRequest r;
+        r.azimuth = angle;
+        EXPECT_TRUE(contains(errorMessage([&] { r.check(); }, ErrorKind::Usage), "azimuth"));
+        r = CameraRequest();
+        r.roll = angle;
+        EXPECT_TRUE(contains(errorMessage([&] { r.check(); }, ErrorKind::Usage), "roll"));
+        r = CameraRequest();
+        r.pan.y = angle;
+        EXPECT_TRUE(contains(errorMessage([&] { r.check(); }, ErrorKind::Usage), "--pan"));
+        r = CameraRequest();
+        r.up.x = angle;
+        EXPECT_TRUE(contains(errorMessage([&] { r.check(); }, ErrorKind::Usage), "--up"));
     }
+    CameraRequest zero;
+    zero.up = glm::dvec3(0.0);
+    EXPECT_TRUE(contains(errorMessage([&] { zero.check(); }, ErrorKind::Usage), "--up"));
+    EXPECT_TRUE(contains(errorMessage([&] { parseFraming("box"); }, ErrorKind::Usage), "--frame"));
     const auto grid = twoVoxels();
-    errorMessage([&] { orbitCamera(*grid, 0.0, 0.0, 0.0); }, ErrorKind::Usage);
-    errorMessage([&] { orbitCamera(*grid, nan, 0.0, 1.0); }, ErrorKind::Usage);
+    errorMessage([&] { aimCamera(*grid, 0.0, CameraRequest::orbit(0.0, 0.0, 0.0)); },
+                 ErrorKind::Usage);
 }
 
 TEST(TestCamera, ParseImageSizeReadsWidthAndHeight) {

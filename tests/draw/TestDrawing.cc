@@ -10,6 +10,7 @@
 #include <vdbhatch/trace/Hatching.h>
 
 #include <cmath>
+#include <nlohmann/json.hpp>
 #include <random>
 #include <set>
 #include <sstream>
@@ -41,7 +42,7 @@ struct TorusDrawing {
         h.kernel = kernel = defaultKernel(volume);
         h.trace = TraceOptions::forVolume(volume);
         strokes = hatchVolume(volume, 0.0, h);
-        camera = orbitCamera(*volume.grid, 30.0, 15.0, 1.0);
+        camera = aimCamera(*volume.grid, 0.0, CameraRequest::orbit(30.0, 15.0));
         const glm::dvec3 e = camera.eye();
         eye = openvdb::Vec3d(e.x, e.y, e.z);
     }
@@ -140,7 +141,7 @@ TEST(Drawing, SilhouettesLieOnTheAnalyticContourAndInSight) {
 
 TEST(Drawing, LinesAreCutAtThePageEdge) {
     const TorusDrawing& t = torus();
-    const Camera close = orbitCamera(*t.volume.grid, 30.0, 30.0, 3.0);
+    const Camera close = aimCamera(*t.volume.grid, 0.0, CameraRequest::orbit(30.0, 30.0, 3.0));
     const Drawing d = drawStrokes(t.strokes, t.volume, close, t.options());
     ASSERT_GT(d.paths(LineKind::Hatch).size(), 100u);
     std::size_t nearEdge = 0;
@@ -349,6 +350,29 @@ TEST(DrawCli, PdfAndPngAreWhatTheySayTheyAre) {
     EXPECT_EQ(be32(20), 240u);
 }
 
+// The camera options mean what they mean in the viewer (the same Camera; TestCamera and
+// Viewer.RollUpAndPanTurnFlipAndSlideThePicture hold the pictures) and the report says which
+// were used. Turning the page keeps what is visible: the same lines, upside down.
+TEST(DrawCli, CameraOptionsAreUsedAndReported) {
+    test::TempDir dir;
+    const auto& scene = test::torusScene();
+    const std::string base = "draw " + scene.strokes + " --volume " + scene.volume + " --quiet ";
+    const std::string plain = dir.file("plain.json"), turned = dir.file("turned.json");
+    ASSERT_EQ(test::runCli(base + "-o " + dir.file("a.svg") + " --report " + plain).exitCode, 0);
+    const auto r = test::runCli(base + "-o " + dir.file("b.svg") + " --report " + turned +
+                                " --roll 180 --up 0 0 2 --pan 0 0 --frame surface");
+    ASSERT_EQ(r.exitCode, 0) << r.output;
+    const auto a = nlohmann::json::parse(test::readBytes(plain));
+    const auto b = nlohmann::json::parse(test::readBytes(turned));
+    EXPECT_EQ(b["camera"]["roll"], 180.0);
+    EXPECT_EQ(b["camera"]["up"], nlohmann::json::parse("[0, 0, 2]"));
+    EXPECT_EQ(b["camera"]["frame"], "surface");
+    EXPECT_EQ(a["camera"]["roll"], 0.0);
+    EXPECT_EQ(a["hatch_paths"], b["hatch_paths"]);
+    EXPECT_EQ(a["silhouette_paths"], b["silhouette_paths"]);
+    EXPECT_NE(test::readBytes(dir.file("a.svg")), test::readBytes(dir.file("b.svg")));
+}
+
 TEST(DrawCli, EmptyStrokeFileGivesAnEmptyValidDrawing) {
     test::TempDir dir;
     const auto& scene = test::torusScene();
@@ -381,6 +405,10 @@ TEST(DrawCli, BadInputGetsOneClearMessageAndNoFile) {
         {base + "-o " + dir.file("a.eps"), 2, "use .svg, .pdf or .png"},
         {base + "-o " + dir.file("a.svg") + " --zoom 0", 2, "--zoom must be positive"},
         {base + "-o " + dir.file("a.svg") + " --size 10x10", 2, "--size must be WxH"},
+        {base + "-o " + dir.file("a.svg") + " --roll nan", 2, "--roll must be finite"},
+        {base + "-o " + dir.file("a.svg") + " --up 0 0 0", 2, "--up must be a finite vector"},
+        {base + "-o " + dir.file("a.svg") + " --pan 0 inf", 2, "--pan must be finite"},
+        {base + "-o " + dir.file("a.svg") + " --frame box", 2, "--frame must be surface or"},
         {base + "-o " + dir.file("a.svg") + " --tolerance -1", 2, "--tolerance must be positive"},
         {base + "-o " + dir.file("a.svg") + " --light 0 0 0", 2, "--light must be a non-zero"},
         {base + "-o " + dir.file("a.svg") + " --light-width 2", 2,

@@ -5,9 +5,13 @@
 #include <gtest/gtest.h>
 
 #define STB_IMAGE_IMPLEMENTATION
+#include <openvdb/tools/Composite.h>
+#include <openvdb/tools/LevelSetSphere.h>
 #include <stb/stb_image.h>
+#include <vdbhatch/io/VolumeFile.h>
 
 #include <cmath>
+#include <cstdlib>
 #include <map>
 #include <set>
 
@@ -165,16 +169,94 @@ TEST_F(Viewer, CameraChangesThePictureAndSameInputSameBytes) {
     EXPECT_NE(readBytes(a), readBytes(c));
 }
 
+/// Two spheres of different sizes, neither at the centre of the other (no symmetry a flip
+/// or a turn could hide), written to @a path; with @a flipZ, mirrored in z.
+void writeTwoSpheres(const std::string& path, bool flipZ) {
+    const float z = flipZ ? -1.f : 1.f;
+    auto a = openvdb::tools::createLevelSetSphere<openvdb::FloatGrid>(
+        10.f, openvdb::Vec3f(0.f, 0.f, 0.f * z), 1.f, 3.f);
+    auto b = openvdb::tools::createLevelSetSphere<openvdb::FloatGrid>(
+        5.f, openvdb::Vec3f(9.f, 4.f, 10.f * z), 1.f, 3.f);
+    openvdb::tools::csgUnion(*a, *b);
+    a->setName("spheres");
+    openvdb::io::File(path).write({a});
+}
+
+/// The share of pixels of @a a and @a b, the same size, whose colours differ by more than 40
+/// in a channel, with @a b read through @a map (x, y) -> (x', y').
+template <typename Map>
+double differing(const Image& a, const Image& b, Map map) {
+    int n = 0, total = 0;
+    for (int y = 0; y < a.h; ++y)
+        for (int x = 0; x < a.w; ++x) {
+            int bx = x, by = y;
+            map(bx, by);
+            if (bx < 0 || by < 0 || bx >= b.w || by >= b.h) continue;
+            ++total;
+            const unsigned char *p = a.at(x, y), *q = b.at(bx, by);
+            for (int c = 0; c < 3; ++c)
+                if (std::abs(int(p[c]) - int(q[c])) > 40) {
+                    ++n;
+                    break;
+                }
+        }
+    return total ? double(n) / total : 1.0;
+}
+
+// Issue 16: --roll 180 is the default picture upside down; --up 0 0 -1 on a volume is the
+// default view of it flipped in z, mirrored left to right (a flip is no turn) with the
+// azimuth about -z; --pan slides the picture by fractions of the page.
+TEST_F(Viewer, RollUpAndPanTurnFlipAndSlideThePicture) {
+    initialize();
+    const std::string scene = mDir.file("two.vdb"), flipped = mDir.file("flipped.vdb");
+    writeTwoSpheres(scene, false);
+    writeTwoSpheres(flipped, true);
+    const std::string shading = "--no-strokes --mode phong --light -0.3 -0.8 0.5 ";
+    const Image base = render(scene, shading);
+    ASSERT_EQ(base.w, 160);
+    const Image rolled = render(scene, shading + "--roll 180");
+    EXPECT_LT(differing(rolled, base, [](int& x, int& y) { x = 159 - x, y = 159 - y; }), 0.01);
+    EXPECT_GT(differing(rolled, base, [](int&, int&) {}), 0.05);  // it did turn
+
+    const Image upside = render(flipped,
+                                "--no-strokes --mode phong --light -0.3 -0.8 -0.5 "
+                                "--up 0 0 -1 --azimuth 30");
+    const Image mirror = render(scene, shading + "--azimuth -30");
+    EXPECT_LT(differing(upside, mirror, [](int& x, int&) { x = 159 - x; }), 0.01);
+    EXPECT_GT(differing(upside, mirror, [](int&, int&) {}), 0.05);
+
+    const Image panned = render(scene, shading + "--pan 0.25 0.125");
+    // The view moves right by 40 px and up by 20: the picture slides left and down.
+    EXPECT_LT(differing(panned, base, [](int& x, int& y) { x += 40, y -= 20; }), 0.01);
+    EXPECT_GT(differing(panned, base, [](int&, int&) {}), 0.05);
+}
+
 TEST_F(Viewer, EveryModeRendersAndBadOptionsAreUsageErrors) {
     for (const char* mode : {"phong", "toon", "silhouette", "white", "dvr", "none"}) {
         const Image img = render(torus, std::string("--mode ") + mode + " --strokes " + strokes);
         EXPECT_EQ(img.w, 160) << mode;
     }
-    for (const char* args :
-         {"--mode cartoon", "--size 10x10", "--size abc", "--zoom 0", "--silhouette-base grey",
-          "--background nan 0 1", "--background 1 0 2", "--background 1 0", "--iso nan",
-          "--light 0 0 0", "--light nan 0 1", "--density nan", "--density -1", "--width nan",
-          "--width -3", "--bogus"}) {
+    for (const char* args : {"--mode cartoon",
+                             "--size 10x10",
+                             "--size abc",
+                             "--zoom 0",
+                             "--silhouette-base grey",
+                             "--background nan 0 1",
+                             "--background 1 0 2",
+                             "--background 1 0",
+                             "--iso nan",
+                             "--light 0 0 0",
+                             "--light nan 0 1",
+                             "--density nan",
+                             "--density -1",
+                             "--width nan",
+                             "--width -3",
+                             "--roll inf",
+                             "--up 0 0 0",
+                             "--up nan 0 1",
+                             "--pan 0.1",
+                             "--frame box",
+                             "--bogus"}) {
         const auto r = runView(torus + " --render " + mDir.file("x.png") + " " + args);
         EXPECT_EQ(r.exitCode, 2) << args << ": " << r.output;
     }
