@@ -1,7 +1,7 @@
 /// @file StrokeExport.h
 /// @brief Strokes for other tools: Wavefront OBJ (one `l` record per stroke, vertices in
-/// stroke order, as line-art importers expect) and binary PLY (vertices with normals and
-/// texture coordinate, one edge per segment).
+/// stroke order, as line-art importers expect), binary PLY (vertices with normals and
+/// texture coordinate, one edge per segment) and VTK XML PolyData for ParaView.
 #pragma once
 
 #include <vdbhatch/trace/StrokeSet.h>
@@ -17,5 +17,12 @@ void writeObj(std::ostream& out, const StrokeSet& set);
 /// binary_little_endian PLY: vertex x y z nx ny nz (float) s (float texcoord) and
 /// edge vertex1 vertex2 (int) for every segment.
 void writePly(std::ostream& out, const StrokeSet& set);
+
+/// VTK XML PolyData (.vtp, ParaView's format for lines): one polyline cell per stroke of two
+/// points or more (a closed stroke repeats its first point, as in the OBJ), Float64 points,
+/// and the point arrays Normals (the active normals), texcoord (the active texture
+/// coordinate) and kind (the stroke's LineKind code, Int32); inline binary (base64) arrays
+/// with 64-bit headers, uncompressed.
+void writeVtp(std::ostream& out, const StrokeSet& set);
 
 }  // namespace vdbhatch
