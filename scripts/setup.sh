@@ -16,7 +16,11 @@ packages=(cmake g++ make pkg-config libopenvdb-dev libboost-dev libboost-iostrea
           # the viewer: OpenGL through GLVND and EGL (Mesa's llvmpipe renders headless), GLFW,
           # Dear ImGui with its backends, stb
           libegl-dev libgl-dev libegl1-mesa-dev libegl-mesa0 libgl1-mesa-dri libglfw3-dev libimgui-dev
-          libstb-dev xvfb xauth)
+          libstb-dev xvfb xauth
+          # the Python module (pybind11; pyopenvdb's grids through boost.python) and its tests:
+          # pytest, numpy, pyopenvdb, and VTK's readers for the .vtp export
+          python3 python3-dev pybind11-dev libboost-python1.74-dev python3-openvdb python3-pytest
+          python3-numpy python3-vtk9)
 build=1
 for arg in "$@"; do
     case "$arg" in

@@ -29,3 +29,15 @@ set_tests_properties(InstallConsumer PROPERTIES TIMEOUT 600)
 
 # The library's dependency direction and include form (docs/ARCHITECTURE.md).
 add_test(NAME Layers COMMAND ${PROJECT_SOURCE_DIR}/scripts/check_layers.sh ${PROJECT_SOURCE_DIR})
+
+# The Python-side tests (tests/python, pytest): the module, and VTK's own reader on the .vtp
+# export. Debian's interpreter runs them, where python3-vtk9, numpy and pyopenvdb are
+# (scripts/setup.sh installs them).
+add_test(NAME Python
+         COMMAND ${Python3_EXECUTABLE} -m pytest -q -p no:cacheprovider ${CMAKE_CURRENT_SOURCE_DIR}/python)
+set(python_env "VDBHATCH_CLI=$<TARGET_FILE:vdb_hatch>")
+if(VDBHATCH_BUILD_PYTHON)
+    list(APPEND python_env "VDBHATCH_MODULE_DIR=$<TARGET_FILE_DIR:vdbhatch_python>")
+    add_dependencies(vdbhatch_tests vdbhatch_python)
+endif()
+set_tests_properties(Python PROPERTIES TIMEOUT 600 ENVIRONMENT "${python_env}")

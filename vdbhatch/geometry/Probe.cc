@@ -3,11 +3,13 @@
 #include <vdbhatch/Error.h>
 #include <vdbhatch/geometry/Probe.h>
 
+#include <charconv>
 #include <cmath>
 #include <cstdio>
 #include <istream>
 #include <ostream>
 #include <sstream>
+#include <string>
 
 namespace vdbhatch {
 
@@ -80,17 +82,28 @@ void probePoints(const Volume& volume, const KernelSpec& kernel,
 
 void writeProbeCsv(std::ostream& out, const std::vector<ProbeResult>& results) {
     out << kProbeCsvHeader << '\n';
-    char buf[512];
+    // Shortest text that reads back as the same double (std::to_chars): the values are the
+    // computed ones exactly, and no longer than they need to be.
+    std::string line;
+    char number[32];
+    auto put = [&](double v, char end) {
+        const auto r = std::to_chars(number, number + sizeof(number), v);
+        line.append(number, r.ptr);
+        line += end;
+    };
     for (const ProbeResult& r : results) {
         const CurvatureSample& c = r.curvature;
-        const bool finiteValue = std::isfinite(r.value);
-        std::snprintf(buf, sizeof(buf),
-                      "%.17g,%.17g,%.17g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,"
-                      "%.9g,%u\n",
-                      r.position[0], r.position[1], r.position[2], finiteValue ? r.value : 0.0,
-                      r.gradient[0], r.gradient[1], r.gradient[2], c.k1, c.k2, c.e1[0], c.e1[1],
-                      c.e1[2], c.e2[0], c.e2[1], c.e2[2], c.flags);
-        out << buf;
+        line.clear();
+        for (int a = 0; a < 3; ++a) put(r.position[a], ',');
+        put(std::isfinite(r.value) ? r.value : 0.0, ',');
+        for (int a = 0; a < 3; ++a) put(r.gradient[a], ',');
+        put(c.k1, ',');
+        put(c.k2, ',');
+        for (int a = 0; a < 3; ++a) put(c.e1[a], ',');
+        for (int a = 0; a < 3; ++a) put(c.e2[a], ',');
+        line += std::to_string(c.flags);
+        line += '\n';
+        out << line;
     }
 }
 

@@ -32,7 +32,8 @@ void probePoints(const Volume& volume, const KernelSpec& kernel,
 /// The CSV columns of `vdb_hatch probe`, in order.
 extern const char* const kProbeCsvHeader;
 
-/// Writes one header row and one row per result, with enough digits to round-trip doubles.
+/// Writes one header row and one row per result, every number as the shortest text that
+/// reads back as the same double.
 void writeProbeCsv(std::ostream& out, const std::vector<ProbeResult>& results);
 
 }  // namespace vdbhatch

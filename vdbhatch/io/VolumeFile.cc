@@ -184,7 +184,7 @@ void checkPlacement(const openvdb::Vec3d& size, const openvdb::Vec3d& origin, do
     if (!std::isfinite(background)) throw inputError(path + ": background value is not finite");
 }
 
-Volume volumeFromDense(DenseVolume dense, const std::string& path) {
+Volume denseVolume(DenseVolume dense, const std::string& path) {
     checkPlacement(openvdb::Vec3d(dense.spacing[0], dense.spacing[1], dense.spacing[2]),
                    openvdb::Vec3d(dense.origin[0], dense.origin[1], dense.origin[2]), 0.0, path);
     Volume volume;
@@ -201,10 +201,10 @@ Volume volumeFromDense(DenseVolume dense, const std::string& path) {
 }
 
 Volume readNrrdVolume(const std::string& path, const LoadOptions&) {
-    return volumeFromDense(readNrrd(path), path);
+    return denseVolume(readNrrd(path), path);
 }
 Volume readRawVolume(const std::string& path, const LoadOptions& options) {
-    return volumeFromDense(readRaw(path, *options.raw), path);
+    return denseVolume(readRaw(path, *options.raw), path);
 }
 
 }  // namespace
@@ -302,6 +302,39 @@ Volume loadVolume(const std::string& path, const LoadOptions& options) {
                    volume.grid->background(), path);
     if (options.polarity) volume.polarity = *options.polarity;
     return volume;
+}
+
+Volume volumeFromGrid(const openvdb::FloatGrid::Ptr& grid, const std::string& what) {
+    initialize();
+    if (!grid) throw usageError(what + ": no grid");
+    const openvdb::math::Transform& t = grid->transform();
+    if (!t.isLinear()) {
+        throw inputError(what + ": a non-linear (frustum) transform, which is not supported");
+    }
+    checkPlacement(t.voxelSize(), t.indexToWorld(openvdb::Vec3d(0.0)), grid->background(), what);
+    Volume volume;
+    volume.grid = grid;
+    for (auto it = grid->cbeginValueAll(); it; ++it) {
+        if (!std::isfinite(*it)) {
+            volume.grid = grid->deepCopy();  // the caller's grid stays as it is
+            volume.maskedVoxels = maskNonFinite(*volume.grid, what);
+            break;
+        }
+    }
+    volume.name = printable(grid->getName());
+    volume.polarity =
+        grid->getGridClass() == openvdb::GRID_LEVEL_SET ? Polarity::LevelSet : Polarity::Density;
+    return volume;
+}
+
+Volume volumeFromDense(DenseVolume dense, const std::string& what) {
+    initialize();
+    checkDims(dense.dims, what);
+    if (dense.values.size() != dense.voxelCount()) {
+        throw usageError(what + ": " + std::to_string(dense.values.size()) + " values for " +
+                         std::to_string(dense.voxelCount()) + " voxels");
+    }
+    return denseVolume(std::move(dense), what);
 }
 
 std::vector<GridInfo> listGrids(const std::string& path) {

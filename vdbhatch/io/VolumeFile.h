@@ -6,6 +6,7 @@
 #include <openvdb/openvdb.h>
 #include <vdbhatch/Error.h>
 #include <vdbhatch/Volume.h>
+#include <vdbhatch/io/DenseVolume.h>
 #include <vdbhatch/io/Raw.h>
 
 #include <optional>
@@ -24,6 +25,16 @@ struct LoadOptions {
 /// types are converted to float. NaN and Inf voxels are replaced by the grid's background
 /// and counted in Volume::maskedVoxels. Throws Error with a message naming the file.
 Volume loadVolume(const std::string& path, const LoadOptions& options = {});
+
+/// A volume from a grid already in memory (a pyopenvdb grid, a grid an application made),
+/// with loadVolume's checks and conventions: a placement every stage can use, NaN and Inf
+/// masked (in a copy: @a grid is never changed), the polarity from the grid class. @a what
+/// names the grid in messages.
+Volume volumeFromGrid(const openvdb::FloatGrid::Ptr& grid, const std::string& what);
+
+/// A volume from dense samples (a NumPy array), as a NRRD file's samples become one: the
+/// smallest finite value is the background, NaN and Inf are masked, density polarity.
+Volume volumeFromDense(DenseVolume dense, const std::string& what);
 
 /// An input format: how a file is recognised and read. volumeFormats() is the one table of
 /// them; adding a format is adding an entry there (docs/ARCHITECTURE.md).
