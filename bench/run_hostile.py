@@ -2,11 +2,11 @@
 """Hostile input (issue 18): counts the cases of docs/ROBUSTNESS.md's bad-input table and the
 tests that hold each row of issue 18; replays the .vdb cases that cost gigabytes before (cut
 files, flipped bytes) and records exit codes, seconds and peak memory; runs every fuzz target
-of build-fuzz/ for a while and keeps a log of how long each has been fuzzed in all
+of build-asan/ for a while and keeps a log of how long each has been fuzzed in all
 (bench/fuzz_log.json). Writes the `hostile` section of docs/RESULTS.md.
 
 Usage: python3 bench/run_hostile.py [--build build] [--fuzz-seconds 120] [--flips 200]
-Fuzzing needs `bash scripts/fuzz.sh 1` first (it builds build-fuzz/); without it the fuzz
+Fuzzing needs `bash scripts/fuzz.sh 1` first (it builds build-asan/); without it the fuzz
 table shows the log only.
 """
 
@@ -100,20 +100,20 @@ def vdb_cases(cli, work, flips):
 
 def fuzz(seconds, log_path):
     log = json.load(open(log_path)) if os.path.exists(log_path) else []
-    fuzz_dir = os.path.join(ROOT, "build-fuzz", "fuzz")
+    fuzz_dir = os.path.join(ROOT, "build-asan", "fuzz")
     if seconds > 0 and os.path.isdir(fuzz_dir):
         for t in TARGETS:
             binary = os.path.join(fuzz_dir, "fuzz_" + t)
             if not os.path.exists(binary):
                 continue
-            work = os.path.join(ROOT, "build-fuzz", "corpus-" + t)
+            work = os.path.join(ROOT, "build-asan", "corpus-" + t)
             os.makedirs(work, exist_ok=True)
             print("hostile: fuzzing %s for %d s" % (t, seconds), file=sys.stderr)
             env = dict(os.environ, ASAN_OPTIONS="detect_leaks=1:allocator_may_return_null=0")
             p = subprocess.run([binary, "-max_total_time=%d" % seconds, "-rss_limit_mb=2048",
                                 "-timeout=10", "-print_final_stats=1",
                                 "-artifact_prefix=%s/findings/%s-" % (
-                                    os.path.join(ROOT, "build-fuzz"), t),
+                                    os.path.join(ROOT, "build-asan"), t),
                                 work, os.path.join(ROOT, "fuzz", "corpus", t)],
                                capture_output=True, text=True, errors="replace", env=env)
             m = re.search(r"Done (\d+) runs in (\d+) second", p.stderr)
