@@ -78,8 +78,8 @@ py::array_t<double> vectors(const std::vector<openvdb::Vec3d>& v) {
     return a;
 }
 
-py::dict probe(const py::object& volumeArg, const py::array_t<double, py::array::c_style |
-                                                                         py::array::forcecast>& xyz,
+py::dict probe(const py::object& volumeArg,
+               const py::array_t<double, py::array::c_style | py::array::forcecast>& xyz,
                const std::optional<std::string>& kernelName) {
     if (xyz.ndim() != 2 || xyz.shape(1) != 3) {
         throw usageError("points must be an N x 3 array of world-space x y z");
@@ -88,7 +88,8 @@ py::dict probe(const py::object& volumeArg, const py::array_t<double, py::array:
     std::vector<openvdb::Vec3d> points(std::size_t(xyz.shape(0)));
     const auto in = xyz.unchecked<2>();
     for (std::size_t i = 0; i < points.size(); ++i)
-        points[i] = openvdb::Vec3d(in(py::ssize_t(i), 0), in(py::ssize_t(i), 1), in(py::ssize_t(i), 2));
+        points[i] =
+            openvdb::Vec3d(in(py::ssize_t(i), 0), in(py::ssize_t(i), 1), in(py::ssize_t(i), 2));
     std::vector<ProbeResult> results;
     {
         py::gil_scoped_release free;
@@ -112,16 +113,16 @@ py::dict probe(const py::object& volumeArg, const py::array_t<double, py::array:
         e2[i] = r.curvature.e2;
         normal[i] = r.curvature.normal;
     }
-    return py::dict("value"_a = value, "gradient"_a = vectors(gradient), "k1"_a = k1,
-                    "k2"_a = k2, "e1"_a = vectors(e1), "e2"_a = vectors(e2),
-                    "normal"_a = vectors(normal), "flags"_a = flags);
+    return py::dict("value"_a = value, "gradient"_a = vectors(gradient), "k1"_a = k1, "k2"_a = k2,
+                    "e1"_a = vectors(e1), "e2"_a = vectors(e2), "normal"_a = vectors(normal),
+                    "flags"_a = flags);
 }
 
 StrokeSet hatch(const py::object& volumeArg, double iso, const py::kwargs& kwargs) {
-    const Options o(kwargs,
-                    {"kernel", "hatching", "density", "max_strokes", "cross", "light",
-                     "line_spacing", "seed"},
-                    "hatch");
+    const Options o(
+        kwargs,
+        {"kernel", "hatching", "density", "max_strokes", "cross", "light", "line_spacing", "seed"},
+        "hatch");
     if (!std::isfinite(iso)) throw usageError("--iso must be a finite number");
     const Volume volume = volumeOf(volumeArg);
     const HatchingMode mode = parseHatchingMode(o.get<std::string>("hatching").value_or("tone"));
@@ -175,8 +176,8 @@ void exportStrokes(const StrokeSet& set, const std::string& path) {
 py::dict draw(const StrokeSet& set, const py::object& volumeArg, const std::string& path,
               const py::kwargs& kwargs) {
     const Options o(kwargs,
-                    {"azimuth", "elevation", "roll", "zoom", "pan", "up", "frame", "size",
-                     "light", "cross", "silhouettes", "grey", "width", "tolerance"},
+                    {"azimuth", "elevation", "roll", "zoom", "pan", "up", "frame", "size", "light",
+                     "cross", "silhouettes", "grey", "width", "tolerance"},
                     "draw");
     const DrawingFormat format = drawingFormatFor(path);
     CameraRequest camera;
@@ -191,8 +192,7 @@ py::dict draw(const StrokeSet& set, const py::object& volumeArg, const std::stri
     camera.check();
     DrawOptions d;
     if (auto s = o.get<std::array<int, 2>>("size")) {
-        parseImageSize(std::to_string((*s)[0]) + "x" + std::to_string((*s)[1]), d.width,
-                       d.height);
+        parseImageSize(std::to_string((*s)[0]) + "x" + std::to_string((*s)[1]), d.width, d.height);
     }
     if (auto l = o.get<std::vector<double>>("light")) d.light = lightOption(*l);
     d.kinds[lineKindIndex(LineKind::Cross)] = o.get<bool>("cross").value_or(true);
@@ -276,10 +276,17 @@ PYBIND11_MODULE(vdbhatch, m) {
             if (p) std::rethrow_exception(p);
         } catch (const Error& e) {
             switch (e.kind()) {
-                case ErrorKind::Usage: usage(e.what()); break;
-                case ErrorKind::Input: input(e.what()); break;
-                case ErrorKind::Output: output(e.what()); break;
-                default: PyErr_SetString(base.ptr(), e.what());
+                case ErrorKind::Usage:
+                    usage(e.what());
+                    break;
+                case ErrorKind::Input:
+                    input(e.what());
+                    break;
+                case ErrorKind::Output:
+                    output(e.what());
+                    break;
+                default:
+                    PyErr_SetString(base.ptr(), e.what());
             }
         }
     });
@@ -289,15 +296,14 @@ PYBIND11_MODULE(vdbhatch, m) {
                        "polarity (levelset: the object where value < iso; density: where "
                        "value > iso).")
         .def_property_readonly("name", [](const Volume& v) { return v.name; })
-        .def_property_readonly("polarity",
-                               [](const Volume& v) { return polarityName(v.polarity); })
+        .def_property_readonly("polarity", [](const Volume& v) { return polarityName(v.polarity); })
         .def_property_readonly("voxel_size",
                                [](const Volume& v) {
                                    const openvdb::Vec3d s = v.grid->voxelSize();
                                    return py::make_tuple(s[0], s[1], s[2]);
                                })
-        .def_property_readonly(
-            "active_voxels", [](const Volume& v) { return v.grid->activeVoxelCount(); })
+        .def_property_readonly("active_voxels",
+                               [](const Volume& v) { return v.grid->activeVoxelCount(); })
         .def_property_readonly("masked_voxels", [](const Volume& v) { return v.maskedVoxels; })
         .def("__repr__", [](const Volume& v) {
             return "<vdbhatch.Volume '" + v.name + "' " + polarityName(v.polarity) + ", " +
@@ -311,13 +317,15 @@ PYBIND11_MODULE(vdbhatch, m) {
         .def_property_readonly("points",
                                [](const py::object& self) {
                                    const auto& s = self.cast<const StrokeSet&>();
-                                   return viewOf(self, reinterpret_cast<const double*>(s.positions.data()),
-                                                 {py::ssize_t(s.positions.size()), 3});
+                                   return viewOf(
+                                       self, reinterpret_cast<const double*>(s.positions.data()),
+                                       {py::ssize_t(s.positions.size()), 3});
                                })
         .def_property_readonly("normals",
                                [](const py::object& self) {
                                    const auto& s = self.cast<const StrokeSet&>();
-                                   return viewOf(self, reinterpret_cast<const float*>(s.normals.data()),
+                                   return viewOf(self,
+                                                 reinterpret_cast<const float*>(s.normals.data()),
                                                  {py::ssize_t(s.normals.size()), 3});
                                })
         .def_property_readonly("texcoords",
@@ -331,7 +339,8 @@ PYBIND11_MODULE(vdbhatch, m) {
                                    py::array_t<std::uint32_t> a(py::ssize_t(s.strokes.size() + 1));
                                    a.mutable_at(0) = 0;
                                    for (std::size_t i = 0; i < s.strokes.size(); ++i)
-                                       a.mutable_at(i + 1) = s.strokes[i].first + s.strokes[i].count;
+                                       a.mutable_at(i + 1) =
+                                           s.strokes[i].first + s.strokes[i].count;
                                    return a;
                                })
         .def_property_readonly("kinds",

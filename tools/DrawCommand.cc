@@ -80,6 +80,7 @@ Runner addDrawCommand(CLI::App& cmd) {
                    "iso-surface covers and gives the silhouettes")
         ->required();
     cmd.add_option("--grid", o->volume.grid, ".vdb: grid name (default: first scalar grid)");
+    o->volume.addCropTo(cmd);
     cmd.add_option("-o,--output", o->output, "drawing to write: .svg, .pdf or .png")->required();
     cmd.add_option("--size", o->size, "page WxH in px (pt in PDF), as the viewer's --size")
         ->capture_default_str();

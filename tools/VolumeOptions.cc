@@ -25,12 +25,25 @@ void VolumeOptions::addTo(CLI::App& cmd) {
     cmd.add_option("--polarity", polarity,
                    "levelset (object where value < iso) or density (value > iso); default: "
                    "levelset for OpenVDB level-set grids, density otherwise");
+    addCropTo(cmd);
+}
+
+void VolumeOptions::addCropTo(CLI::App& cmd) {
+    cmd.add_option("--crop", crop,
+                   "X0 Y0 Z0 X1 Y1 Z1: keep only this world-space box of the volume (a scan's "
+                   "out-of-field corners, a table); strokes are cut to it")
+        ->expected(6);
 }
 
 LoadOptions VolumeOptions::loadOptions() const {
     LoadOptions options;
     options.gridName = grid;
     if (!polarity.empty()) options.polarity = parsePolarity(polarity);
+    if (crop.size() == 6) {
+        options.crop = openvdb::BBoxd(openvdb::Vec3d(crop[0], crop[1], crop[2]),
+                                      openvdb::Vec3d(crop[3], crop[4], crop[5]));
+        checkCrop(*options.crop);  // before any work
+    }
     if (!dims.empty()) {
         RawSpec raw;
         for (int i = 0; i < 3; ++i) raw.dims[i] = dims[i];

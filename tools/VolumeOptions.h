@@ -21,9 +21,13 @@ struct VolumeOptions {
     std::string endian = "little";
     std::vector<double> spacing;
     std::string polarity;
+    std::vector<double> crop;
 
-    /// Adds VOLUME and --grid, --dims, --type, --endian, --spacing, --polarity to @a cmd.
+    /// Adds VOLUME and --grid, --dims, --type, --endian, --spacing, --polarity and --crop to
+    /// @a cmd.
     void addTo(CLI::App& cmd);
+    /// Adds --crop alone, for commands that take the volume as an option (draw).
+    void addCropTo(CLI::App& cmd);
     /// Checks the options and loads the volume, printing a warning for masked NaN/Inf voxels.
     Volume load() const;
     LoadOptions loadOptions() const;

@@ -30,6 +30,9 @@ struct Volume {
     std::string name;  ///< grid name, empty for unnamed grids
     Polarity polarity = Polarity::Density;
     std::size_t maskedVoxels = 0;  ///< NaN/Inf voxels replaced by the background value
+    /// The world box the volume was cropped to (--crop): the grid holds the background
+    /// outside it, and strokes traced on it are cut to it. Empty when not cropped.
+    openvdb::BBoxd crop;
 };
 
 }  // namespace vdbhatch

@@ -5,6 +5,7 @@
 
 #include <vdbhatch/Volume.h>
 #include <vdbhatch/draw/Camera.h>
+#include <vdbhatch/io/VolumeFile.h>
 #include <vdbhatch/trace/Hatching.h>
 #include <vdbhatch/trace/StrokeSet.h>
 
@@ -26,6 +27,7 @@ struct ViewOptions {
     cli::CameraOptions camera;  ///< --azimuth ... --frame, as `vdb_hatch draw` takes them
     double width = NAN;
     std::vector<double> light;
+    std::vector<double> crop;        ///< X0 Y0 Z0 X1 Y1 Z1, world space; empty: the whole volume
     std::vector<double> background;  ///< R G B in [0, 1]; empty: the mode's
     std::string hatching = "tone";   ///< when tracing: tone or curvature (docs/TONE.md)
     double density = 0.1;            ///< curvature hatching's seed density
@@ -36,6 +38,9 @@ struct ViewOptions {
     double toonThreshold = NAN, toonOffset = NAN, silhouetteThreshold = NAN;
     std::string silhouetteBase = "toon";
 };
+
+/// How to load the volume: the grid and the crop asked for.
+LoadOptions loadOptionsFor(const ViewOptions& o);
 
 /// The iso-value to use: the option, else 0 for level sets and the middle of the value range
 /// for density volumes.

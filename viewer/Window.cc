@@ -163,7 +163,7 @@ struct Mouse {
 int runWindow(const ViewOptions& o) {
     int w = 0, h = 0;
     parseImageSize(o.size, w, h);
-    const Volume volume = loadVolume(o.volume, LoadOptions{o.grid, std::nullopt, std::nullopt});
+    const Volume volume = loadVolume(o.volume, loadOptionsFor(o));
     double iso = defaultIso(volume, o.iso);
     const auto range = openvdb::tools::minMax(volume.grid->tree());
     if (!glfwInit()) {

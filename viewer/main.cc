@@ -80,6 +80,16 @@ void writeDrawingOfView(const std::string& path, const StrokeSet& strokes, const
     file.commit();
 }
 
+LoadOptions loadOptionsFor(const ViewOptions& o) {
+    LoadOptions options;
+    options.gridName = o.grid;
+    if (o.crop.size() == 6) {
+        options.crop = openvdb::BBoxd(openvdb::Vec3d(o.crop[0], o.crop[1], o.crop[2]),
+                                      openvdb::Vec3d(o.crop[3], o.crop[4], o.crop[5]));
+    }
+    return options;
+}
+
 int renderHeadless(const ViewOptions& o) {
     int w = 0, h = 0;
     parseImageSize(o.size, w, h);
@@ -90,7 +100,7 @@ int renderHeadless(const ViewOptions& o) {
         checkOutputPath(o.draw, o.volume);
         checkDistinctOutputs(o.render, o.draw, "--draw and --render");
     }
-    const Volume volume = loadVolume(o.volume, LoadOptions{o.grid, std::nullopt, std::nullopt});
+    const Volume volume = loadVolume(o.volume, loadOptionsFor(o));
     const double iso = defaultIso(volume, o.iso);
     StrokeSet strokes;
     if (!o.noStrokes) {
@@ -215,6 +225,10 @@ int main(int argc, char** argv) {
     o.camera.addTo(app);
     app.add_option("--width", o.width, "stroke width in pixels (default: by mode, about 1.5)");
     app.add_option("--light", o.light, "direction towards the light, world space")->expected(3);
+    app.add_option("--crop", o.crop,
+                   "X0 Y0 Z0 X1 Y1 Z1: show only this world-space box of the volume, as "
+                   "vdb_hatch's --crop")
+        ->expected(6);
     app.add_option("--background", o.background,
                    "background colour R G B, each 0 to 1 (default: white; black for dvr)")
         ->expected(3);
@@ -255,6 +269,7 @@ int main(int argc, char** argv) {
         // The checks vdb_hatch makes, with its messages (issue 18, row 12): NaN used to mean
         // "not given" here, so --iso nan ran at 0.
         o.camera.request();
+        if (const auto crop = loadOptionsFor(o).crop) checkCrop(*crop);
         if (app.count("--iso") && !std::isfinite(o.iso))
             throw usageError("--iso must be a finite number");
         lightOption(o.light);

@@ -236,7 +236,9 @@ TEST_F(BadInput, AFullDiskWhileWritingIsAnOutputErrorAndLeavesNothing) {
 // to raise, with no output (issue 18, row 11).
 TEST_F(BadInput, StepsTooFineForTheSurfaceStopAtThePointBudget) {
     test::TempDir in, out;
-    ASSERT_EQ(runCli("make torus -o " + in.file("t.vdb")).exitCode, 0);
+    // A small torus: few seeds, so the budget is its floor of 65536 points, not 32 per seed
+    // of a large surface (the sanitized suite runs this).
+    ASSERT_EQ(runCli("make torus --major 12 --minor 5 -o " + in.file("t.vdb")).exitCode, 0);
     for (const char* mode : {"tone", "curvature"}) {
         const auto r = runCli("hatch " + in.file("t.vdb") + " --iso 0 --hatching " + mode +
                               " --min-step 0.001 --max-step 0.001 --tolerance 0.0001 -o " +

@@ -3,6 +3,7 @@
 #include <vdbhatch/trace/StrokeFile.h>
 
 #include <algorithm>
+#include <cmath>
 #include <string>
 
 #include "TestUtil.h"
@@ -161,6 +162,64 @@ TEST_F(HatchCli, ExportObjAndPly) {
     EXPECT_EQ(bad.exitCode, 3);
     EXPECT_TRUE(contains(bad.output, "checksum"));
     EXPECT_FALSE(fileExists(out.file("bad.obj")));
+}
+
+// Issue 16, item 4: --crop removes what lies outside its box (here a second blob in the
+// scan's corner, as the out-of-field corners CT scanners leave or a table), cuts what crosses
+// it, and no stroke lies outside it. draw, stats and the viewer take the same crop; a crop
+// no box can be is refused.
+TEST_F(HatchCli, CropRemovesTheCornersAndNoStrokeLiesOutsideIt) {
+    test::TempDir out;
+    constexpr int n = 64;
+    std::string bytes(n * n * n, '\0');
+    // Two blurred ellipsoids, the one in the corner half the size.
+    auto blob = [](int i, int j, int k, double cx, double cy, double cz, double s) {
+        const double r =
+            std::sqrt((i - cx) * (i - cx) + (j - cy) * (j - cy) / 0.6 + (k - cz) * (k - cz) / 0.4) /
+            s;
+        return std::clamp(100.0 * (20.0 - r) + 100.0, 0.0, 200.0);
+    };
+    for (int k = 0; k < n; ++k)
+        for (int j = 0; j < n; ++j)
+            for (int i = 0; i < n; ++i) {
+                const double v =
+                    std::max(blob(i, j, k, 38, 40, 32, 1.0), blob(i, j, k, 11, 11, 32, 0.5));
+                bytes[std::size_t((k * n + j) * n + i)] = char(static_cast<unsigned char>(v));
+            }
+    const std::string raw = out.file("scan.raw");
+    test::writeFile(raw, bytes);
+    const std::string base = "hatch " + raw + " --dims 64 64 64 --type uint8 --iso 100 --quiet ";
+    ASSERT_EQ(runCli(base + "-o " + out.file("whole.strokes")).exitCode, 0);
+    const std::string crop = " --crop 22 22 0 63 63 63";
+    const auto r = runCli(base + "-o " + out.file("crop.strokes") + crop);
+    ASSERT_EQ(r.exitCode, 0) << r.output;
+    auto inCorner = [](const StrokeSet& set) {
+        return std::count_if(set.positions.begin(), set.positions.end(),
+                             [](const openvdb::Vec3d& p) { return p.x() < 21.5 && p.y() < 21.5; });
+    };
+    const StrokeSet whole = readStrokeFile(out.file("whole.strokes"));
+    const StrokeSet cropped = readStrokeFile(out.file("crop.strokes"));
+    EXPECT_GT(inCorner(whole), 200);  // the corner blob is hatched without the crop
+    EXPECT_EQ(inCorner(cropped), 0);
+    ASSERT_GT(cropped.strokes.size(), 100u);  // the other stays, cut at x = 22
+    const openvdb::BBoxd box(openvdb::Vec3d(22, 22, 0), openvdb::Vec3d(63, 63, 63));
+    for (const openvdb::Vec3d& p : cropped.positions) ASSERT_TRUE(box.isInside(p)) << p;
+
+    const std::string volume = out.file("scan.vdb");  // draw reads files that say what they are
+    ASSERT_EQ(runCli("import " + raw + " --dims 64 64 64 --type uint8 -o " + volume).exitCode, 0);
+    const auto drawn = runCli("draw " + out.file("crop.strokes") + " --volume " + volume + crop +
+                              " --quiet -o " + out.file("crop.svg"));
+    EXPECT_EQ(drawn.exitCode, 0) << drawn.output;
+    // Drawn over the whole volume, they are strokes of another one (its values differ).
+    const auto uncropped = runCli("draw " + out.file("crop.strokes") + " --volume " + volume +
+                                  " --quiet -o " + out.file("whole.svg"));
+    EXPECT_EQ(uncropped.exitCode, 3) << uncropped.output;
+    EXPECT_EQ(runCli("stats " + volume + crop).exitCode, 0);
+    for (const char* bad : {" --crop 1 2 3", " --crop 5 0 0 1 1 1", " --crop nan 0 0 1 1 1"}) {
+        const auto refused = runCli(base + "-o " + out.file("bad.strokes") + bad);
+        EXPECT_EQ(refused.exitCode, 2) << bad << ": " << refused.output;
+    }
+    EXPECT_FALSE(fileExists(out.file("bad.strokes")));
 }
 
 }  // namespace

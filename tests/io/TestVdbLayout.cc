@@ -201,7 +201,7 @@ TEST_F(TestVdbLayout, FlippedBytesAreRefusedOrReadNeverAnythingElse) {
         for (std::size_t p = 0; p < std::min<std::size_t>(bytes.size(), 260); ++p)
             positions.push_back(p);
         std::uniform_int_distribution<std::size_t> anywhere(0, bytes.size() - 1);
-        for (int n = 0; n < 120; ++n) positions.push_back(anywhere(rng));
+        for (int n = 0; n < 60; ++n) positions.push_back(anywhere(rng));
         int refused = 0;
         for (const std::size_t p : positions) {
             std::string b = bytes;

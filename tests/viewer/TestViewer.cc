@@ -231,6 +231,17 @@ TEST_F(Viewer, RollUpAndPanTurnFlipAndSlideThePicture) {
     EXPECT_GT(differing(panned, base, [](int&, int&) {}), 0.05);
 }
 
+// --crop cuts the volume as vdb_hatch's does (HatchCli.CropRemovesTheCornersAndNoStroke...):
+// half a sphere is another picture, and a crop around it all is the same one.
+TEST_F(Viewer, CropCutsTheVolume) {
+    const std::string shading = "--no-strokes --mode phong --frame active ";
+    const Image base = render(sphere, shading);
+    const Image half = render(sphere, shading + "--crop -100 -100 -100 0 100 100");
+    const Image all = render(sphere, shading + "--crop -100 -100 -100 100 100 100");
+    EXPECT_GT(differing(half, base, [](int&, int&) {}), 0.05);
+    EXPECT_EQ(differing(all, base, [](int&, int&) {}), 0.0);
+}
+
 TEST_F(Viewer, EveryModeRendersAndBadOptionsAreUsageErrors) {
     for (const char* mode : {"phong", "toon", "silhouette", "white", "dvr", "none"}) {
         const Image img = render(torus, std::string("--mode ") + mode + " --strokes " + strokes);
@@ -256,6 +267,8 @@ TEST_F(Viewer, EveryModeRendersAndBadOptionsAreUsageErrors) {
                              "--up nan 0 1",
                              "--pan 0.1",
                              "--frame box",
+                             "--crop 1 0 0 0 1 1",
+                             "--crop 0 0 0",
                              "--bogus"}) {
         const auto r = runView(torus + " --render " + mDir.file("x.png") + " " + args);
         EXPECT_EQ(r.exitCode, 2) << args << ": " << r.output;

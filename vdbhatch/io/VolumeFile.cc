@@ -301,7 +301,30 @@ Volume loadVolume(const std::string& path, const LoadOptions& options) {
                    volume.grid->transform().indexToWorld(openvdb::Vec3d(0.0)),
                    volume.grid->background(), path);
     if (options.polarity) volume.polarity = *options.polarity;
+    if (options.crop) cropVolume(volume, *options.crop);
     return volume;
+}
+
+void checkCrop(const openvdb::BBoxd& box) {
+    for (int a = 0; a < 3; ++a) {
+        if (!std::isfinite(box.min()[a]) || !std::isfinite(box.max()[a]))
+            throw usageError("--crop must be six finite numbers X0 Y0 Z0 X1 Y1 Z1");
+        if (!(box.min()[a] <= box.max()[a]))
+            throw usageError("--crop: X0 Y0 Z0 must not exceed X1 Y1 Z1");
+    }
+}
+
+void cropVolume(Volume& volume, const openvdb::BBoxd& box) {
+    checkCrop(box);
+    // A box beyond any placement the loader accepts would overflow the index conversion.
+    constexpr double kFarthest = 1e12;
+    openvdb::BBoxd b = box;
+    for (int a = 0; a < 3; ++a) {
+        b.min()[a] = std::max(b.min()[a], -kFarthest);
+        b.max()[a] = std::min(b.max()[a], kFarthest);
+    }
+    volume.grid->clipGrid(b);
+    volume.crop = box;
 }
 
 Volume volumeFromGrid(const openvdb::FloatGrid::Ptr& grid, const std::string& what) {

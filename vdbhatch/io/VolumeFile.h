@@ -16,10 +16,20 @@
 namespace vdbhatch {
 
 struct LoadOptions {
-    std::string gridName;              ///< .vdb: grid to open; empty = first scalar grid
-    std::optional<RawSpec> raw;        ///< set to read a headerless raw file
-    std::optional<Polarity> polarity;  ///< overrides the polarity detected from the grid
+    std::string gridName;                ///< .vdb: grid to open; empty = first scalar grid
+    std::optional<RawSpec> raw;          ///< set to read a headerless raw file
+    std::optional<Polarity> polarity;    ///< overrides the polarity detected from the grid
+    std::optional<openvdb::BBoxd> crop;  ///< world box to crop to (cropVolume)
 };
+
+/// Crops @a volume to the world box @a box: every voxel whose centre lies outside becomes the
+/// background and inactive (OpenVDB's clip), so that work and memory follow the box, and
+/// Volume::crop records it. A scan's out-of-field corners or a table under it are gone.
+/// Checks the box first (checkCrop).
+void cropVolume(Volume& volume, const openvdb::BBoxd& box);
+
+/// Throws a usage Error for a crop box that is not finite or is inverted (min above max).
+void checkCrop(const openvdb::BBoxd& box);
 
 /// Loads @a path (.vdb, .nrrd, .nhdr, or raw with LoadOptions::raw). Scalar grids of other
 /// types are converted to float. NaN and Inf voxels are replaced by the grid's background

@@ -134,6 +134,9 @@ StrokeSet hatchVolume(const Volume& volume, const StatisticsHierarchy& h, double
     r.fieldSeconds = r.traceStats.fieldSeconds;
     r.tracingSeconds = secondsSince(t0) - r.fieldSeconds;
     tell(HatchStage::Tracing, 1.0);
+    // Strokes ride just outside the surface, and the kernel's reach puts a cut face's surface
+    // a little past the crop: cut, so that no stroke lies outside it.
+    if (!volume.crop.empty()) set = clipStrokes(set, volume.crop);
     set.source.options = hatchOptionsJson(options, volumeFingerprint(*volume.grid));
     if (report) *report = r;
     return set;

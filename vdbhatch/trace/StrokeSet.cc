@@ -102,4 +102,34 @@ void checkTracedOn(const StrokeSet& set, const openvdb::FloatGrid& grid,
     }
 }
 
+StrokeSet clipStrokes(const StrokeSet& set, const openvdb::BBoxd& box) {
+    StrokeSet out;
+    out.source = set.source;
+    auto take = [&](const Stroke& s, std::uint32_t begin, std::uint32_t end) {
+        if (end - begin < 2) return;
+        Stroke piece = s;
+        piece.first = static_cast<std::uint32_t>(out.positions.size());
+        piece.count = end - begin;
+        piece.closed = s.closed && begin == 0 && end == s.count;
+        for (std::uint32_t i = begin; i < end; ++i) {
+            out.positions.push_back(set.positions[s.first + i]);
+            out.normals.push_back(set.normals[s.first + i]);
+            out.texcoords.push_back(set.texcoords[s.first + i]);
+        }
+        piece.cone = coneOfNormals(out.normals.data() + piece.first, piece.count);
+        out.strokes.push_back(piece);
+    };
+    for (const Stroke& s : set.strokes) {
+        std::uint32_t run = 0;
+        for (std::uint32_t i = 0; i < s.count; ++i) {
+            if (!box.isInside(set.positions[s.first + i])) {
+                take(s, run, i);
+                run = i + 1;
+            }
+        }
+        take(s, run, s.count);
+    }
+    return out;
+}
+
 }  // namespace vdbhatch

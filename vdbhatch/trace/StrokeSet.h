@@ -60,6 +60,12 @@ struct StrokeSet;
 void checkTracedOn(const StrokeSet& set, const openvdb::FloatGrid& grid,
                    const std::string& strokesPath, const std::string& volumePath);
 
+struct StrokeSet;
+/// @a set cut to the world box @a box: a stroke that leaves the box is split into the runs of
+/// two or more points inside it (no longer closed), points outside are dropped. Strokes
+/// traced on a cropped volume (Volume::crop) come out of hatching this way.
+StrokeSet clipStrokes(const StrokeSet& set, const openvdb::BBoxd& box);
+
 struct StrokeSet {
     StrokeSource source;
     std::vector<Stroke> strokes;
