@@ -15,6 +15,7 @@
 #include <vdbhatch/trace/StrokeExport.h>
 #include <vdbhatch/trace/StrokeFile.h>
 #include <vdbhatch/trace/Tone.h>
+#include <vdbhatch/util/Allocator.h>
 #include <vdbhatch/util/AtomicFile.h>
 #include <vdbhatch/util/Path.h>
 
@@ -265,6 +266,9 @@ PYBIND11_MODULE(vdbhatch, m) {
         "directions of an iso-surface, after Nagy, Schneider and Westermann (VMV 2002). The "
         "functions do what `vdb_hatch` does, with its defaults and its messages.";
     initialize();
+    // As the CLI does (util/Allocator.h): freed buffers stay mapped for the next stage. Without
+    // it hatching engine.nrrd took 21% longer here than in the CLI, all in page faults.
+    keepFreedMemory();
 
     // vdbhatch.Error and one subclass per kind of failure, each with the CLI's message.
     static py::exception<Error> base(m, "Error", PyExc_RuntimeError);
