@@ -32,7 +32,7 @@ struct Volume {
     std::size_t maskedVoxels = 0;  ///< NaN/Inf voxels replaced by the background value
     /// The world box the volume was cropped to (--crop): the grid holds the background
     /// outside it, and strokes traced on it are cut to it. Empty when not cropped.
-    openvdb::BBoxd crop;
+    openvdb::BBoxd crop{};
 };
 
 }  // namespace vdbhatch

@@ -8,7 +8,6 @@
 #include <cstdio>
 #include <istream>
 #include <ostream>
-#include <sstream>
 #include <string>
 
 namespace vdbhatch {
@@ -19,23 +18,31 @@ std::vector<openvdb::Vec3d> readPoints(std::istream& in, const std::string& what
     std::vector<openvdb::Vec3d> points;
     std::string line;
     std::size_t lineNo = 0;
+    auto blank = [](char c) {
+        return c == ' ' || c == '\t' || c == '\r' || c == '\v' || c == '\f';
+    };
     while (std::getline(in, line)) {
         ++lineNo;
         const auto hash = line.find('#');
         if (hash != std::string::npos) line.erase(hash);
-        std::istringstream fields(line);
-        std::string token;
+        // std::from_chars: no locale, no copies, the exact double for the shortest text.
+        const char* p = line.data();
+        const char* const end = p + line.size();
         double v[3];
         int n = 0;
-        while (fields >> token) {
+        for (;;) {
+            while (p != end && blank(*p)) ++p;
+            if (p == end) break;
+            const char* token = p;
+            while (p != end && !blank(*p)) ++p;
             if (n == 3) {
                 throw inputError(what + ":" + std::to_string(lineNo) + ": more than 3 numbers");
             }
-            char* end = nullptr;
-            v[n] = std::strtod(token.c_str(), &end);
-            if (end == token.c_str() || *end != '\0' || !std::isfinite(v[n])) {
-                throw inputError(what + ":" + std::to_string(lineNo) + ": '" + token +
-                                 "' is not a finite number");
+            const char* first = token != p && *token == '+' ? token + 1 : token;  // as strtod
+            const auto r = std::from_chars(first, p, v[n]);
+            if (r.ec != std::errc() || r.ptr != p || first == p || !std::isfinite(v[n])) {
+                throw inputError(what + ":" + std::to_string(lineNo) + ": '" +
+                                 std::string(token, p) + "' is not a finite number");
             }
             ++n;
         }

@@ -19,7 +19,7 @@ struct LoadOptions {
     std::string gridName;                ///< .vdb: grid to open; empty = first scalar grid
     std::optional<RawSpec> raw;          ///< set to read a headerless raw file
     std::optional<Polarity> polarity;    ///< overrides the polarity detected from the grid
-    std::optional<openvdb::BBoxd> crop;  ///< world box to crop to (cropVolume)
+    std::optional<openvdb::BBoxd> crop{};  ///< world box to crop to (cropVolume)
 };
 
 /// Crops @a volume to the world box @a box: every voxel whose centre lies outside becomes the
