@@ -9,7 +9,9 @@ view=build/viewer/vdb_hatch_view
 data=../shared/data/volumes
 out=docs/gallery
 mkdir -p "$out"
-common=(--size 480x480 --quiet)
+# --frame active: the zooms below were chosen for the active box, before framing on the
+# surface became the default (issue 16); the pictures stay as they were.
+common=(--size 480x480 --quiet --frame active)
 # Figure 4: hatching over a Phong-lit iso-surface.
 "$view" "$data/engine.nrrd" --iso 90 --mode phong --zoom 1.3 --render "$out/engine_phong.png" "${common[@]}"
 "$view" "$data/hydrogen_atom.nrrd" --iso 20 --mode phong --zoom 1.5 --render "$out/hydrogen_phong.png" "${common[@]}"
@@ -28,8 +30,8 @@ trap 'rm -rf "$strokes"' EXIT
 for spec in "engine 90 1.3" "hydrogen_atom 20 1.5" "neghip 40 1.2"; do
     read -r name iso zoom <<<"$spec"
     "$hatch" hatch "$data/$name.nrrd" --iso "$iso" -o "$strokes/$name.strokes" --quiet
-    "$hatch" draw "$strokes/$name.strokes" --volume "$data/$name.nrrd" --zoom "$zoom" --size 480x480 \
-        -o "$out/${name}_drawing.svg" --quiet
+    "$hatch" draw "$strokes/$name.strokes" --volume "$data/$name.nrrd" --zoom "$zoom" \
+        --frame active --size 480x480 -o "$out/${name}_drawing.svg" --quiet
     "$view" "$data/$name.nrrd" --iso "$iso" --strokes "$strokes/$name.strokes" --mode white \
         --zoom "$zoom" --render "$out/${name}_white.png" "${common[@]}"
 done

@@ -20,10 +20,12 @@ for spec in "engine $data/engine.nrrd 90 1.3" "hydrogen_atom $data/hydrogen_atom
     for hatching in curvature tone; do
         strokes="$work/$name.$hatching.strokes"
         "$hatch" hatch "$volume" --iso "$iso" --hatching "$hatching" -o "$strokes" --quiet
-        "$hatch" draw "$strokes" --volume "$volume" --zoom "$zoom" --size 480x480 \
+        # --frame active: the zooms were chosen for the active box (issue 16 made the
+        # surface the default); the pictures stay as they were.
+        "$hatch" draw "$strokes" --volume "$volume" --zoom "$zoom" --frame active --size 480x480 \
             -o "$out/tone_${name}_${hatching}_drawing.png" --quiet
         "$view" "$volume" --iso "$iso" --strokes "$strokes" --mode white --zoom "$zoom" \
-            --size 480x480 --render "$out/tone_${name}_${hatching}_white.png" --quiet
+            --frame active --size 480x480 --render "$out/tone_${name}_${hatching}_white.png" --quiet
     done
 done
 echo "gallery: tone images in $(pwd)/$out"

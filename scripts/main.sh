@@ -26,9 +26,9 @@ fi
 "$bin" hatch "$volume" --iso "$iso" -o "out/$name.strokes" --report "out/$name.json"
 "$bin" export "out/$name.strokes" -o "out/$name.obj"
 # Line art for print: visible strokes and silhouettes, the viewer's camera.
-"$bin" draw "out/$name.strokes" --volume "$volume" --zoom 1.3 -o "out/$name.svg"
-"$bin" draw "out/$name.strokes" --volume "$volume" --zoom 1.3 -o "out/$name.pdf" --quiet
+"$bin" draw "out/$name.strokes" --volume "$volume" -o "out/$name.svg"
+"$bin" draw "out/$name.strokes" --volume "$volume" -o "out/$name.pdf" --quiet
 # A look at them: hatches over the lit iso-surface, headless (EGL; no display needed).
 build/viewer/vdb_hatch_view "$volume" --iso "$iso" --strokes "out/$name.strokes" --mode phong \
-    --zoom 1.3 --render "out/$name.png"
+    --render "out/$name.png"
 echo "main: outputs in $(pwd)/out: $name.vdb (OpenVDB grid), $name.strokes (hatching strokes on iso $iso, docs/FORMAT.md), $name.json (what the run did and how long each stage took), $name.obj (the strokes as OBJ lines), $name.svg and $name.pdf (line drawings), $name.png (a headless render)"
