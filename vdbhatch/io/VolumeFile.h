@@ -16,9 +16,9 @@
 namespace vdbhatch {
 
 struct LoadOptions {
-    std::string gridName;                ///< .vdb: grid to open; empty = first scalar grid
-    std::optional<RawSpec> raw;          ///< set to read a headerless raw file
-    std::optional<Polarity> polarity;    ///< overrides the polarity detected from the grid
+    std::string gridName;                  ///< .vdb: grid to open; empty = first scalar grid
+    std::optional<RawSpec> raw;            ///< set to read a headerless raw file
+    std::optional<Polarity> polarity;      ///< overrides the polarity detected from the grid
     std::optional<openvdb::BBoxd> crop{};  ///< world box to crop to (cropVolume)
 };
 
