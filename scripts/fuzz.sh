@@ -3,14 +3,14 @@
 # in build-asan/ (scripts/sanitized_build.sh, shared with scripts/sanitize.sh) and runs each
 # for SECONDS (default 30) from its seed corpus in fuzz/corpus/.
 # Fails on any finding; the crashing input is left in build-asan/findings/.
-# usage: scripts/fuzz.sh [SECONDS] [TARGET...]   targets: nrrd raw strokes cli vdb
+# usage: scripts/fuzz.sh [SECONDS] [TARGET...]   targets: nrrd raw strokes cli vdb points
 # The vdb target also starts from the small real files in ../shared/data/vdb, when present.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 seconds=${1:-30}
 shift || true
 targets=("$@")
-[[ ${#targets[@]} -gt 0 ]] || targets=(nrrd raw strokes cli vdb)
+[[ ${#targets[@]} -gt 0 ]] || targets=(nrrd raw strokes cli vdb points)
 scripts/sanitized_build.sh $(printf 'fuzz_%s ' "${targets[@]}")
 mkdir -p build-asan/findings
 for t in "${targets[@]}"; do

@@ -4,7 +4,6 @@
 #include <vdbhatch/util/AtomicFile.h>
 #include <vdbhatch/util/Path.h>
 
-#include <fstream>
 #include <iostream>
 #include <memory>
 
@@ -29,15 +28,21 @@ Runner addProbeCommand(CLI::App& cmd) {
     o->volume.addTo(cmd);
     o->kernel.addTo(cmd, "chosen from the data");
     cmd.add_option("--points", o->points,
-                   "file of world-space points 'x y z', one per line, '#' comments; - for stdin")
+                   "world-space points: text 'x y z' one per line with '#' comments (- for "
+                   "stdin), a NRRD of 3 x N values (.nrrd/.nhdr, teem-gprobe's -pi), or a NumPy "
+                   ".npy of shape (N, 3)")
         ->required();
-    cmd.add_option("-o,--output", o->output, "CSV output (default: stdout)");
+    cmd.add_option("-o,--output", o->output,
+                   "output: .nrrd (16 x N doubles), .npy (N x 16 float64), anything else CSV "
+                   "(default: CSV on stdout)");
     cmd.footer(
         "CSV columns: x,y,z,value,gx,gy,gz,k1,k2,e1x,e1y,e1z,e2x,e2y,e2z,flags\n"
         "k1: principal curvature of largest magnitude, e1 its direction; positive where the\n"
         "object is convex (sphere of radius r: +1/r). flags (bit set): 1 no gradient (no\n"
         "normal), 2 umbilic (k1 ~ k2, directions arbitrary), 4 flat (|k1| < 1e-3/voxel),\n"
-        "8 non-finite derivatives. Never NaN: undefined values are written as 0.");
+        "8 non-finite derivatives. Never NaN: undefined values are written as 0.\n"
+        "The NRRD and .npy tables hold the same 16 columns, flags as a double; NRRD names them\n"
+        "in its key/value pair columns:=. A NRRD table needs at least one point.");
     return [o] {
         o->kernel.parse();  // a bad name fails before any work
         if (!o->output.empty()) {
@@ -49,19 +54,19 @@ Runner addProbeCommand(CLI::App& cmd) {
                                  "choose another name");
             }
         }
-        std::vector<openvdb::Vec3d> points;
-        if (o->points == "-") {
-            points = readPoints(std::cin, "stdin");
-        } else {
-            std::ifstream in(o->points);
-            if (!in) throw openFailure(o->points);
-            points = readPoints(in, o->points);
+        const ProbeFormat format = o->output.empty() ? ProbeFormat::Csv : probeFormatFor(o->output);
+        const std::vector<openvdb::Vec3d> points =
+            o->points == "-" ? readPoints(std::cin, "stdin") : readPointFile(o->points);
+        if (points.empty() && format == ProbeFormat::Nrrd) {
+            throw inputError(o->points +
+                             ": no points, and a NRRD table cannot be empty; "
+                             "write .csv or .npy");
         }
         const Volume volume = o->volume.load();
         const KernelSpec kernel = o->kernel.resolve(volume, defaultKernel);
         const auto results = probePoints(volume, kernel, points);
         writeOutput(o->output, o->volume.path,
-                    [&](std::ostream& out) { writeProbeCsv(out, results); });
+                    [&](std::ostream& out) { writeProbe(out, results, format); });
         std::cerr << "probed " << results.size() << " points with kernel " << kernel.name() << "\n";
     };
 }

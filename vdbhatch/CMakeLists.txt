@@ -10,6 +10,7 @@ set(VDBHATCH_CORE_SOURCES
     util/Path.cc
     util/Text.cc
     io/DenseVolume.cc
+    io/Npy.cc
     io/Nrrd.cc
     io/Raw.cc
     io/VdbLayout.cc

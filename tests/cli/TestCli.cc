@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 #include <vdbhatch/Version.h>
 #include <vdbhatch/geometry/Shapes.h>
+#include <vdbhatch/io/Npy.h>
 #include <vdbhatch/io/Nrrd.h>
 #include <vdbhatch/io/VolumeFile.h>
 
@@ -412,6 +413,74 @@ TEST_F(TestCli, ProbeReadsPointsFromStdin) {
     const auto b = runCli("probe " + q(sphere) + " --points - < " + q(bad));
     EXPECT_EQ(b.exitCode, 3) << b.output;
     EXPECT_NE(b.output.find("stdin:2:"), std::string::npos) << b.output;
+}
+
+// Issue 16, item 7: binary points in (NRRD 3 x N as teem-gprobe's -pi, .npy N x 3) and
+// binary tables out, holding exactly what the CSV holds.
+TEST_F(TestCli, ProbeReadsAndWritesBinaryTablesWithTheCsvValues) {
+    const std::string sphere = sphereVdb();
+    const std::vector<double> xyz = {20, 0, 0, 0, 0.1, 20.2, -14.142135623730951, 1.0 / 3.0, 3};
+    const std::string text = writePoints(
+        "20 0 0\n0 0.1 20.2\n-14.142135623730951 "
+        "0.3333333333333333 3\n");
+    const std::string nrrdPoints = writePoints(
+        "NRRD0004\ntype: double\ndimension: 2\nsizes: 3 3\nendian: big\n"
+        "encoding: raw\n\n" +
+            test::encode(xyz, Endian::Big),
+        "points.nrrd");
+    std::ostringstream npy;
+    writeNpyTable(npy, 3, xyz);
+    const std::string npyPoints = writePoints(npy.str(), "points.npy");
+
+    const std::string csv = mDir.file("out.csv");
+    ASSERT_EQ(runCli("probe " + q(sphere) + " --points " + q(text) + " -o " + q(csv)).exitCode, 0);
+    const std::string expected = readBytes(csv);
+    std::vector<double> values;
+    for (const std::string& row : lines(expected)) {
+        if (row == kCsvHeader) continue;
+        for (const std::string& f : split(row, ',')) values.push_back(std::stod(f));
+    }
+    ASSERT_EQ(values.size(), 3u * 16u);
+
+    for (const std::string& points : {nrrdPoints, npyPoints}) {
+        const auto r = runCli("probe " + q(sphere) + " --points " + q(points) + " -o " + q(csv));
+        ASSERT_EQ(r.exitCode, 0) << r.output;
+        EXPECT_EQ(readBytes(csv), expected) << points;
+    }
+    const std::string nrrd = mDir.file("out.nrrd"), npyOut = mDir.file("out.npy");
+    ASSERT_EQ(runCli("probe " + q(sphere) + " --points " + q(text) + " -o " + q(nrrd)).exitCode, 0);
+    ASSERT_EQ(runCli("probe " + q(sphere) + " --points " + q(text) + " -o " + q(npyOut)).exitCode,
+              0);
+    const NrrdArray table = readNrrdArray(nrrd);
+    EXPECT_EQ(table.sizes, (std::vector<std::size_t>{16, 3}));
+    EXPECT_EQ(table.values, values);
+    EXPECT_TRUE(test::contains(readBytes(nrrd), std::string("columns:=") + kCsvHeader + "\n"));
+    const NpyArray array = readNpy(npyOut);
+    EXPECT_EQ(array.shape, (std::vector<std::size_t>{3, 16}));
+    EXPECT_EQ(array.values, values);
+    expectNoTemporaries();
+}
+
+TEST_F(TestCli, ProbeRefusesBadBinaryPointsAndEmptyNrrdTables) {
+    const std::string sphere = sphereVdb();
+    const std::string out = mDir.file("out.nrrd");
+    const std::string wide = writePoints(
+        "NRRD0004\ntype: float\ndimension: 2\nsizes: 4 1\nendian: little\nencoding: raw\n\n" +
+            test::encode(std::vector<float>(4, 1.0f), Endian::Little),
+        "wide.nrrd");
+    auto r = runCli("probe " + q(sphere) + " --points " + q(wide) + " -o " + q(out));
+    EXPECT_EQ(r.exitCode, 3) << r.output;
+    EXPECT_TRUE(test::contains(r.output, wide + ": NRRD points must be 3 x N")) << r.output;
+    const std::string empty = writePoints("# no points\n", "empty.txt");
+    r = runCli("probe " + q(sphere) + " --points " + q(empty) + " -o " + q(out));
+    EXPECT_EQ(r.exitCode, 3) << r.output;
+    EXPECT_TRUE(test::contains(r.output, "cannot be empty")) << r.output;
+    // No points is still a table for CSV and .npy.
+    const std::string npyOut = mDir.file("none.npy");
+    r = runCli("probe " + q(sphere) + " --points " + q(empty) + " -o " + q(npyOut));
+    ASSERT_EQ(r.exitCode, 0) << r.output;
+    EXPECT_EQ(readNpy(npyOut).shape, (std::vector<std::size_t>{0, 16}));
+    EXPECT_FALSE(test::fileExists(out));
 }
 
 TEST_F(TestCli, ProbeOutputFailuresLeaveNothing) {

@@ -48,8 +48,6 @@ std::string header(const std::vector<std::string>& fields) {
     return h + "\n";
 }
 
-/// Runs @a f, expects it to throw Error of @a kind, and returns the message ("" otherwise).
-
 class TestNrrd : public ::testing::Test {
 protected:
     std::string write(const std::string& name, const std::string& bytes) {
@@ -502,6 +500,64 @@ TEST_F(TestNrrd, MissingFields) {
         write("u8.nrrd", header({"type: uchar", "dimension: 3", "sizes: 3 2 2", "encoding: raw"}) +
                              encode(ramp12(), Endian::Little));
     expectRamp12(readNrrd(path));
+}
+
+}  // namespace
+}  // namespace vdbhatch
+
+namespace vdbhatch {
+namespace {
+
+// Arrays of any shape (probe points and tables) through the same header and payload code.
+
+TEST_F(TestNrrd, ArraysOfAnyShapeReadAsDoubles) {
+    const std::vector<double> points = {0.1, -2.5, 1e-300, 3.0, 4.0, 5.0};
+    const auto path = write("p.nrrd", header({"type: double", "dimension: 2", "sizes: 3 2",
+                                              "endian: big", "encoding: raw"}) +
+                                          encode(points, Endian::Big));
+    const NrrdArray a = readNrrdArray(path);
+    EXPECT_EQ(a.sizes, (std::vector<std::size_t>{3, 2}));
+    EXPECT_EQ(a.values, points);  // exact: no float in between
+
+    write("p.raw.gz", gzip(encode(ramp12(), Endian::Little)));
+    const NrrdArray g =
+        readNrrdArray(write("g.nhdr", header({"type: uchar", "dimension: 1", "sizes: 12",
+                                              "encoding: gzip", "data file: p.raw.gz"})));
+    ASSERT_EQ(g.values.size(), 12u);
+    EXPECT_EQ(g.values[11], 220.0);
+}
+
+TEST_F(TestNrrd, ArraysWithBadShapesAreRefused) {
+    const std::string data = encode(ramp12(), Endian::Little);
+    for (const auto& [sizes, why] : std::vector<std::pair<std::string, std::string>>{
+             {"dimension: 0\nsizes: 12", "dimension 0"},
+             {"dimension: 17\nsizes: 12", "dimension 17"},
+             {"dimension: 2\nsizes: 12", "needs 2 entries"},
+             {"dimension: 2\nsizes: 12 0", "zero"},
+             {"dimension: 2\nsizes: 65536 65537", "more than"},
+             {"dimension: 2\nsizes: 6 3", "truncated"}}) {
+        const auto path = write("bad.nrrd", header({"type: uchar", sizes, "encoding: raw"}) + data);
+        const std::string msg = errorMessage([&] { readNrrdArray(path); });
+        EXPECT_TRUE(contains(msg, path)) << sizes;
+        EXPECT_TRUE(contains(msg, why)) << sizes << ": " << msg;
+    }
+}
+
+TEST_F(TestNrrd, TablesRoundTripExactly) {
+    const std::vector<double> table = {1.0 / 3.0, -0.0, 1e308, 5e-324, 42.0, 7.0};
+    std::ostringstream out;
+    writeNrrdTable(out, 3, table, "a,b,c");
+    const std::string path = write("t.nrrd", out.str());
+    EXPECT_TRUE(contains(out.str(), "sizes: 3 2\n"));
+    EXPECT_TRUE(contains(out.str(), "columns:=a,b,c\n"));
+    const NrrdArray a = readNrrdArray(path);
+    EXPECT_EQ(a.sizes, (std::vector<std::size_t>{3, 2}));
+    EXPECT_EQ(std::memcmp(a.values.data(), table.data(), sizeof(double) * 6), 0);
+
+    // NRRD has no empty axes: an empty table is refused, and nothing is written.
+    std::ostringstream none;
+    errorMessage([&] { writeNrrdTable(none, 3, {}, "a,b,c"); }, ErrorKind::Usage);
+    EXPECT_TRUE(none.str().empty());
 }
 
 }  // namespace

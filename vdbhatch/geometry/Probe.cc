@@ -2,58 +2,164 @@
 #include <tbb/parallel_for.h>
 #include <vdbhatch/Error.h>
 #include <vdbhatch/geometry/Probe.h>
+#include <vdbhatch/io/Npy.h>
+#include <vdbhatch/io/Nrrd.h>
+#include <vdbhatch/util/Path.h>
 
+#include <algorithm>
 #include <charconv>
 #include <cmath>
 #include <cstdio>
+#include <cstring>
+#include <fstream>
 #include <istream>
+#include <optional>
 #include <ostream>
+#include <sstream>
 #include <string>
 
 namespace vdbhatch {
 
 const char* const kProbeCsvHeader = "x,y,z,value,gx,gy,gz,k1,k2,e1x,e1y,e1z,e2x,e2y,e2z,flags";
 
-std::vector<openvdb::Vec3d> readPoints(std::istream& in, const std::string& what) {
-    std::vector<openvdb::Vec3d> points;
-    std::string line;
-    std::size_t lineNo = 0;
-    auto blank = [](char c) {
-        return c == ' ' || c == '\t' || c == '\r' || c == '\v' || c == '\f';
-    };
-    while (std::getline(in, line)) {
-        ++lineNo;
-        const auto hash = line.find('#');
-        if (hash != std::string::npos) line.erase(hash);
-        // std::from_chars: no locale, no copies, the exact double for the shortest text.
-        const char* p = line.data();
-        const char* const end = p + line.size();
+namespace {
+
+bool isBlank(char c) { return c == ' ' || c == '\t' || c == '\r' || c == '\v' || c == '\f'; }
+
+/// Where and why a line of a point text is refused; the line number is counted from the
+/// start only when there is an error.
+struct PointTextError {
+    const char* line = nullptr;
+    std::string why;
+};
+
+/// Parses the whole lines in [begin, end) into @a points; stops at the first bad line.
+std::optional<PointTextError> parseLines(const char* begin, const char* end,
+                                         std::vector<openvdb::Vec3d>& points) {
+    const char* p = begin;
+    while (p != end) {
+        const char* const line = p;
+        const char* eol = static_cast<const char*>(std::memchr(p, '\n', std::size_t(end - p)));
+        if (!eol) eol = end;
+        const char* hash = static_cast<const char*>(std::memchr(p, '#', std::size_t(eol - p)));
+        const char* const stop = hash ? hash : eol;
         double v[3];
         int n = 0;
         for (;;) {
-            while (p != end && blank(*p)) ++p;
-            if (p == end) break;
+            while (p != stop && isBlank(*p)) ++p;
+            if (p == stop) break;
             const char* token = p;
-            while (p != end && !blank(*p)) ++p;
-            if (n == 3) {
-                throw inputError(what + ":" + std::to_string(lineNo) + ": more than 3 numbers");
-            }
-            const char* first = token != p && *token == '+' ? token + 1 : token;  // as strtod
+            while (p != stop && !isBlank(*p)) ++p;
+            if (n == 3) return PointTextError{line, "more than 3 numbers"};
+            // std::from_chars: no locale, no copies, the exact double for the shortest text.
+            const char* first = *token == '+' ? token + 1 : token;  // as strtod
             const auto r = std::from_chars(first, p, v[n]);
             if (r.ec != std::errc() || r.ptr != p || first == p || !std::isfinite(v[n])) {
-                throw inputError(what + ":" + std::to_string(lineNo) + ": '" +
-                                 std::string(token, p) + "' is not a finite number");
+                return PointTextError{line,
+                                      "'" + std::string(token, p) + "' is not a finite number"};
             }
             ++n;
         }
-        if (n == 0) continue;
-        if (n != 3) {
-            throw inputError(what + ":" + std::to_string(lineNo) + ": expected 3 numbers 'x y z'");
-        }
-        points.emplace_back(v[0], v[1], v[2]);
+        if (n != 0 && n != 3) return PointTextError{line, "expected 3 numbers 'x y z'"};
+        if (n == 3) points.emplace_back(v[0], v[1], v[2]);
+        p = eol == end ? end : eol + 1;
     }
-    if (in.bad()) throw inputError(what + ": read error");
+    return std::nullopt;
+}
+
+}  // namespace
+
+std::vector<openvdb::Vec3d> parsePoints(std::string_view text, const std::string& what) {
+    // Chunks of whole lines, parsed in parallel and joined in order; the first error in the
+    // text is the first failing chunk's, as in one pass.
+    constexpr std::size_t kChunk = std::size_t(1) << 20;
+    std::vector<const char*> cuts{text.data()};
+    const char* const end = text.data() + text.size();
+    while (std::size_t(end - cuts.back()) > kChunk) {
+        const char* at = cuts.back() + kChunk;
+        const void* eol = std::memchr(at, '\n', std::size_t(end - at));
+        if (!eol) break;
+        cuts.push_back(static_cast<const char*>(eol) + 1);
+    }
+    cuts.push_back(end);
+    const std::size_t chunks = cuts.size() - 1;
+    std::vector<std::vector<openvdb::Vec3d>> parts(chunks);
+    std::vector<std::optional<PointTextError>> errors(chunks);
+    tbb::parallel_for(std::size_t(0), chunks, [&](std::size_t c) {
+        parts[c].reserve(std::size_t(cuts[c + 1] - cuts[c]) / 24);
+        errors[c] = parseLines(cuts[c], cuts[c + 1], parts[c]);
+    });
+    for (const auto& e : errors) {
+        if (!e) continue;
+        const auto line = 1 + std::count(text.data(), e->line, '\n');
+        throw inputError(what + ":" + std::to_string(line) + ": " + e->why);
+    }
+    std::size_t total = 0;
+    for (const auto& part : parts) total += part.size();
+    std::vector<openvdb::Vec3d> points;
+    points.reserve(total);
+    for (const auto& part : parts) points.insert(points.end(), part.begin(), part.end());
     return points;
+}
+
+std::vector<openvdb::Vec3d> readPoints(std::istream& in, const std::string& what) {
+    std::ostringstream text;
+    if (in.peek() != std::char_traits<char>::eof()) text << in.rdbuf();
+    if (in.bad()) throw inputError(what + ": read error");
+    return parsePoints(text.str(), what);
+}
+
+namespace {
+
+std::string sizesText(const std::vector<std::size_t>& sizes) {
+    std::string text;
+    for (std::size_t n : sizes) text += (text.empty() ? "" : " x ") + std::to_string(n);
+    return text;
+}
+
+/// Points from rows of three coordinates, each finite.
+std::vector<openvdb::Vec3d> pointRows(const std::vector<double>& values, const std::string& path) {
+    std::vector<openvdb::Vec3d> points(values.size() / 3);
+    for (std::size_t i = 0; i < points.size(); ++i) {
+        for (int a = 0; a < 3; ++a) {
+            const double v = values[3 * i + std::size_t(a)];
+            if (!std::isfinite(v)) {
+                throw inputError(path + ": point " + std::to_string(i) +
+                                 " has a coordinate that is not finite");
+            }
+            points[i][a] = v;
+        }
+    }
+    return points;
+}
+
+}  // namespace
+
+std::vector<openvdb::Vec3d> readPointFile(const std::string& path) {
+    if (hasExtension(path, ".nrrd") || hasExtension(path, ".nhdr")) {
+        const NrrdArray array = readNrrdArray(path);
+        if (array.sizes.size() > 2 || array.sizes[0] != 3) {
+            throw inputError(path +
+                             ": NRRD points must be 3 x N (sizes: 3 N), as teem-gprobe's "
+                             "-pi takes; this one has sizes " +
+                             sizesText(array.sizes));
+        }
+        return pointRows(array.values, path);
+    }
+    if (hasExtension(path, ".npy")) {
+        const NpyArray array = readNpy(path);
+        const bool rows = array.shape.size() == 2 && array.shape[1] == 3;
+        const bool one = array.shape.size() == 1 && array.shape[0] == 3;
+        if (!rows && !one) {
+            throw inputError(path + ": .npy points must have shape (N, 3); this one has shape " +
+                             sizesText(array.shape));
+        }
+        return pointRows(array.values, path);
+    }
+    checkReadableFile(path);
+    std::ifstream in(path, std::ios::binary);
+    if (!in) throw openFailure(path);
+    return readPoints(in, path);
 }
 
 std::vector<ProbeResult> probePoints(const Volume& volume, const KernelSpec& kernel,
@@ -87,30 +193,82 @@ void probePoints(const Volume& volume, const KernelSpec& kernel,
                       });
 }
 
+namespace {
+
+/// One result's kProbeColumns values, in the CSV's order, never NaN.
+template <typename Put>
+void forEachColumn(const ProbeResult& r, Put&& put) {
+    const CurvatureSample& c = r.curvature;
+    for (int a = 0; a < 3; ++a) put(r.position[a]);
+    put(std::isfinite(r.value) ? r.value : 0.0);
+    for (int a = 0; a < 3; ++a) put(r.gradient[a]);
+    put(c.k1);
+    put(c.k2);
+    for (int a = 0; a < 3; ++a) put(c.e1[a]);
+    for (int a = 0; a < 3; ++a) put(c.e2[a]);
+    put(double(c.flags));
+}
+
+}  // namespace
+
 void writeProbeCsv(std::ostream& out, const std::vector<ProbeResult>& results) {
     out << kProbeCsvHeader << '\n';
     // Shortest text that reads back as the same double (std::to_chars): the values are the
-    // computed ones exactly, and no longer than they need to be.
-    std::string line;
-    char number[32];
-    auto put = [&](double v, char end) {
-        const auto r = std::to_chars(number, number + sizeof(number), v);
-        line.append(number, r.ptr);
-        line += end;
-    };
-    for (const ProbeResult& r : results) {
-        const CurvatureSample& c = r.curvature;
-        line.clear();
-        for (int a = 0; a < 3; ++a) put(r.position[a], ',');
-        put(std::isfinite(r.value) ? r.value : 0.0, ',');
-        for (int a = 0; a < 3; ++a) put(r.gradient[a], ',');
-        put(c.k1, ',');
-        put(c.k2, ',');
-        for (int a = 0; a < 3; ++a) put(c.e1[a], ',');
-        for (int a = 0; a < 3; ++a) put(c.e2[a], ',');
-        line += std::to_string(c.flags);
-        line += '\n';
-        out << line;
+    // computed ones exactly, and no longer than they need to be. Formatting is most of a
+    // probe's time, so blocks of rows are formatted in parallel and written in order, a
+    // batch at a time to bound the memory.
+    constexpr std::size_t kRowsPerBlock = 2048, kBlocksPerBatch = 64;
+    constexpr std::size_t kMaxRow = kProbeColumns * 25;  // 24 chars per double at most, and ','
+    std::vector<std::string> blocks(kBlocksPerBatch);
+    for (std::size_t batch = 0; batch < results.size(); batch += kRowsPerBlock * kBlocksPerBatch) {
+        const std::size_t batchEnd =
+            std::min(results.size(), batch + kRowsPerBlock * kBlocksPerBatch);
+        const std::size_t count = (batchEnd - batch + kRowsPerBlock - 1) / kRowsPerBlock;
+        tbb::parallel_for(std::size_t(0), count, [&](std::size_t b) {
+            const std::size_t first = batch + b * kRowsPerBlock;
+            const std::size_t last = std::min(batchEnd, first + kRowsPerBlock);
+            std::string& text = blocks[b];
+            text.resize((last - first) * kMaxRow);
+            char* p = text.data();
+            for (std::size_t i = first; i != last; ++i) {
+                forEachColumn(results[i], [&](double v) {
+                    p = std::to_chars(p, p + 24, v).ptr;
+                    *p++ = ',';
+                });
+                p[-1] = '\n';
+            }
+            text.resize(std::size_t(p - text.data()));
+        });
+        for (std::size_t b = 0; b < count; ++b) out << blocks[b];
+    }
+}
+
+std::vector<double> probeTable(const std::vector<ProbeResult>& results) {
+    std::vector<double> table(results.size() * kProbeColumns);
+    tbb::parallel_for(std::size_t(0), results.size(), [&](std::size_t i) {
+        double* row = table.data() + i * kProbeColumns;
+        forEachColumn(results[i], [&](double v) { *row++ = v; });
+    });
+    return table;
+}
+
+ProbeFormat probeFormatFor(const std::string& path) {
+    if (hasExtension(path, ".nrrd")) return ProbeFormat::Nrrd;
+    if (hasExtension(path, ".npy")) return ProbeFormat::Npy;
+    return ProbeFormat::Csv;
+}
+
+void writeProbe(std::ostream& out, const std::vector<ProbeResult>& results, ProbeFormat format) {
+    switch (format) {
+        case ProbeFormat::Csv:
+            writeProbeCsv(out, results);
+            break;
+        case ProbeFormat::Nrrd:
+            writeNrrdTable(out, kProbeColumns, probeTable(results), kProbeCsvHeader);
+            break;
+        case ProbeFormat::Npy:
+            writeNpyTable(out, kProbeColumns, probeTable(results));
+            break;
     }
 }
 

@@ -6,6 +6,7 @@
 
 #include <iosfwd>
 #include <string>
+#include <string_view>
 #include <vector>
 
 namespace vdbhatch {
@@ -20,6 +21,14 @@ struct ProbeResult {
 /// Reads whitespace-separated "x y z" points, one per line; '#' starts a comment, blank lines
 /// are skipped. Throws Error(Input) naming @a what and the line for anything else.
 std::vector<openvdb::Vec3d> readPoints(std::istream& in, const std::string& what);
+/// The same from text in memory; large texts are parsed in parallel, with the same result and
+/// the same first error as in one pass.
+std::vector<openvdb::Vec3d> parsePoints(std::string_view text, const std::string& what);
+
+/// Reads a point file by its name: a NRRD (.nrrd, .nhdr) of 3 x N values, as teem-gprobe's
+/// -pi takes; a NumPy .npy of shape (N, 3); anything else as text (readPoints). Every
+/// coordinate must be finite.
+std::vector<openvdb::Vec3d> readPointFile(const std::string& path);
 
 /// Evaluates every point in parallel (TBB); results are in input order and do not depend on
 /// the thread count.
@@ -29,11 +38,20 @@ std::vector<ProbeResult> probePoints(const Volume& volume, const KernelSpec& ker
 void probePoints(const Volume& volume, const KernelSpec& kernel,
                  const std::vector<openvdb::Vec3d>& points, std::vector<ProbeResult>& results);
 
-/// The CSV columns of `vdb_hatch probe`, in order.
+/// The CSV columns of `vdb_hatch probe`, in order; the NRRD and .npy tables hold the same.
 extern const char* const kProbeCsvHeader;
+constexpr std::size_t kProbeColumns = 16;
 
 /// Writes one header row and one row per result, every number as the shortest text that
-/// reads back as the same double.
+/// reads back as the same double (formatted in parallel).
 void writeProbeCsv(std::ostream& out, const std::vector<ProbeResult>& results);
+
+/// The results as rows of kProbeColumns doubles, the CSV's columns and values.
+std::vector<double> probeTable(const std::vector<ProbeResult>& results);
+
+/// How `probe -o FILE` writes: by the name, .nrrd (writeNrrdTable), .npy, else CSV.
+enum class ProbeFormat { Csv, Nrrd, Npy };
+ProbeFormat probeFormatFor(const std::string& path);
+void writeProbe(std::ostream& out, const std::vector<ProbeResult>& results, ProbeFormat format);
 
 }  // namespace vdbhatch

@@ -73,17 +73,16 @@ T loadSample(const unsigned char* p, bool swap) {
     return v;
 }
 
-template <typename T>
-void decodeAs(const unsigned char* bytes, std::size_t count, bool swap, float* out) {
+template <typename T, typename Out>
+void decodeAs(const unsigned char* bytes, std::size_t count, bool swap, Out* out) {
     for (std::size_t i = 0; i < count; ++i) {
-        out[i] = static_cast<float>(loadSample<T>(bytes + i * sizeof(T), swap));
+        out[i] = static_cast<Out>(loadSample<T>(bytes + i * sizeof(T), swap));
     }
 }
 
-}  // namespace
-
-void decodeSamples(const unsigned char* bytes, std::size_t count, SampleType type, Endian endian,
-                   float* out) {
+template <typename Out>
+void decodeInto(const unsigned char* bytes, std::size_t count, SampleType type, Endian endian,
+                Out* out) {
     const bool swap = (endian == Endian::Big) == kHostIsLittleEndian;
     switch (type) {
         case SampleType::UInt8:
@@ -111,6 +110,18 @@ void decodeSamples(const unsigned char* bytes, std::size_t count, SampleType typ
             decodeAs<double>(bytes, count, swap, out);
             break;
     }
+}
+
+}  // namespace
+
+void decodeSamples(const unsigned char* bytes, std::size_t count, SampleType type, Endian endian,
+                   float* out) {
+    decodeInto(bytes, count, type, endian, out);
+}
+
+void decodeSamples(const unsigned char* bytes, std::size_t count, SampleType type, Endian endian,
+                   double* out) {
+    decodeInto(bytes, count, type, endian, out);
 }
 
 }  // namespace vdbhatch

@@ -41,8 +41,11 @@ constexpr std::size_t kMaxVoxels = std::size_t(1) << 32;
 /// Checks dims for zero, overflow and the size limit; throws inputError naming @a what.
 void checkDims(const std::array<std::size_t, 3>& dims, const std::string& what);
 
-/// Converts @a count samples of @a type from @a bytes into floats.
+/// Converts @a count samples of @a type from @a bytes into floats, or doubles (exact for every
+/// type, for coordinates).
 void decodeSamples(const unsigned char* bytes, std::size_t count, SampleType type, Endian endian,
                    float* out);
+void decodeSamples(const unsigned char* bytes, std::size_t count, SampleType type, Endian endian,
+                   double* out);
 
 }  // namespace vdbhatch

@@ -115,7 +115,21 @@ std::vector<std::array<double, 3>> parseDirections(const std::string& path,
     return dirs;
 }
 
+/// The rest of @a in: one allocation of the remaining size when the stream can tell it.
 std::string readAll(std::istream& in) {
+    std::string out;
+    const std::istream::pos_type here = in.tellg();
+    if (here != std::istream::pos_type(-1) && in.seekg(0, std::ios::end)) {
+        const std::istream::pos_type end = in.tellg();
+        in.seekg(here);
+        if (end != std::istream::pos_type(-1) && end >= here) {
+            out.resize(static_cast<std::size_t>(end - here));
+            in.read(out.data(), static_cast<std::streamsize>(out.size()));
+            out.resize(static_cast<std::size_t>(in.gcount()));
+            return out;
+        }
+    }
+    in.clear();
     std::ostringstream ss;
     ss << in.rdbuf();
     return ss.str();
@@ -188,58 +202,181 @@ std::string directoryOf(const std::string& path) {
     return slash == std::string::npos ? std::string() : path.substr(0, slash + 1);
 }
 
+/// A NRRD header: its fields by lower-case name, past the magic line.
+class NrrdHeader {
+public:
+    NrrdHeader(std::istream& in, const std::string& path) : mPath(path) {
+        std::string line;
+        if (!std::getline(in, line) || line.rfind("NRRD000", 0) != 0) {
+            throw inputError(path + ": not a NRRD file (no NRRD000x magic)");
+        }
+        while (std::getline(in, line)) {
+            if (!line.empty() && line.back() == '\r') line.pop_back();
+            if (line.empty()) break;
+            if (line[0] == '#') continue;
+            if (line.find(":=") != std::string::npos) continue;  // key/value pairs: not needed
+            const auto colon = line.find(": ");
+            if (colon == std::string::npos) {
+                throw inputError(path + ": malformed NRRD header line '" + line.substr(0, 60) +
+                                 "'");
+            }
+            mFields[lower(trim(line.substr(0, colon)))] = trim(line.substr(colon + 2));
+            if (mFields.size() > 256) throw inputError(path + ": NRRD header is too long");
+        }
+    }
+
+    const std::string* field(const std::string& key) const {
+        const auto it = mFields.find(key);
+        return it == mFields.end() ? nullptr : &it->second;
+    }
+    const std::string& require(const std::string& key) const {
+        const std::string* v = field(key);
+        if (!v) throw inputError(mPath + ": NRRD header has no '" + key + "' field");
+        return *v;
+    }
+
+    /// `sizes`, after checking that `dimension` is one of @a dimensions.
+    std::vector<std::size_t> sizes(std::size_t minDimension, std::size_t maxDimension,
+                                   const char* what) const {
+        const std::string& dimension = require("dimension");
+        const std::size_t n = parseSize(mPath, dimension);
+        if (n < minDimension || n > maxDimension) {
+            throw inputError(mPath + ": NRRD dimension " + dimension + " is not supported (" +
+                             what + ")");
+        }
+        std::istringstream in(require("sizes"));
+        std::vector<std::size_t> sizes;
+        std::string token;
+        while (in >> token) {
+            if (sizes.size() == n) {
+                throw inputError(mPath + ": NRRD 'sizes' has more than " + dimension + " entries");
+            }
+            sizes.push_back(parseSize(mPath, token));
+        }
+        if (sizes.size() != n) {
+            throw inputError(mPath + ": NRRD 'sizes' needs " + dimension + " entries");
+        }
+        return sizes;
+    }
+
+private:
+    std::string mPath;
+    std::map<std::string, std::string> mFields;
+};
+
+/// The @a count samples of a NRRD's payload, undecoded: from the rest of @a in or the detached
+/// data file, inflated when gzip, after `byte skip`. They point into @a storage.
+const unsigned char* readPayload(std::istream& in, const NrrdHeader& header,
+                                 const std::string& path, std::size_t count, SampleType type,
+                                 std::string& storage, std::vector<unsigned char>& inflated) {
+    const std::string encoding = lower(header.require("encoding"));
+    const bool gzip = encoding == "gzip" || encoding == "gz";
+    if (!gzip && encoding != "raw") {
+        throw inputError(path + ": NRRD encoding '" + encoding +
+                         "' is not supported (raw and gzip are)");
+    }
+    long long byteSkip = 0;
+    if (const std::string* b = header.field("byte skip")) {
+        try {
+            byteSkip = std::stoll(*b);
+        } catch (const std::exception&) {
+            throw inputError(path + ": bad NRRD 'byte skip' '" + *b + "'");
+        }
+        if (byteSkip < -1 || (byteSkip == -1 && gzip) || byteSkip > (1ll << 40)) {
+            throw inputError(path + ": unsupported NRRD 'byte skip' " + *b);
+        }
+    }
+    if (header.field("line skip") && *header.field("line skip") != "0") {
+        throw inputError(path + ": NRRD 'line skip' is not supported");
+    }
+
+    std::string dataPath = path;
+    const std::string* dataFile = header.field("data file");
+    if (!dataFile) dataFile = header.field("datafile");
+    if (dataFile) {
+        if (dataFile->rfind("LIST", 0) == 0 || dataFile->find('%') != std::string::npos) {
+            throw inputError(path + ": multi-file NRRD data is not supported");
+        }
+        dataPath = (*dataFile)[0] == '/' ? *dataFile : directoryOf(path) + *dataFile;
+        checkReadableFile(dataPath);  // /dev/zero or a FIFO would never end
+        std::ifstream data(dataPath, std::ios::binary);
+        if (!data) throw openFailure(path, "its data file '" + dataPath + "'");
+        storage = readAll(data);
+    } else {
+        storage = readAll(in);
+    }
+
+    const std::size_t bytes = count * sampleSize(type);
+    if (gzip) {
+        if (storage.size() * kMaxDeflateRatio + 64 < bytes) {
+            throw inputError(dataPath + ": gzip data of " + std::to_string(storage.size()) +
+                             " bytes cannot hold the " + std::to_string(bytes) +
+                             " bytes the sizes need (truncated file?)");
+        }
+        inflated.resize(bytes);
+        inflateInto(dataPath, storage, static_cast<std::size_t>(byteSkip), inflated.data(), bytes);
+        return inflated.data();
+    }
+    const std::size_t offset = byteSkip == -1
+                                   ? (storage.size() >= bytes ? storage.size() - bytes : 0)
+                                   : static_cast<std::size_t>(byteSkip);
+    if (offset > storage.size() || storage.size() - offset < bytes) {
+        throw inputError(dataPath + ": NRRD data holds " +
+                         std::to_string(storage.size() > offset ? storage.size() - offset : 0) +
+                         " bytes but sizes need " + std::to_string(bytes) + " (truncated file?)");
+    }
+    return reinterpret_cast<const unsigned char*>(storage.data()) + offset;
+}
+
+Endian endianOf(const NrrdHeader& header, const std::string& path, SampleType type) {
+    if (const std::string* e = header.field("endian")) {
+        if (lower(*e) == "big") return Endian::Big;
+        if (lower(*e) != "little") throw inputError(path + ": bad NRRD endian '" + *e + "'");
+    } else if (sampleSize(type) > 1) {
+        throw inputError(path + ": NRRD header has no 'endian' field for multi-byte samples");
+    }
+    return Endian::Little;
+}
+
+/// The product of `sizes`, refused past kMaxVoxels samples before anything is read.
+std::size_t sampleCount(const std::vector<std::size_t>& sizes, const std::string& path) {
+    std::size_t count = 1;
+    for (std::size_t n : sizes) {
+        if (n == 0) throw inputError(path + ": NRRD 'sizes' has a zero entry");
+        if (n > kMaxVoxels / count) {
+            throw inputError(path + ": NRRD 'sizes' hold more than " + std::to_string(kMaxVoxels) +
+                             " samples");
+        }
+        count *= n;
+    }
+    return count;
+}
+
+/// The @a count samples of the payload, decoded into @a out (float or double).
+template <typename T>
+void readSamples(std::istream& in, const NrrdHeader& header, const std::string& path,
+                 std::size_t count, SampleType type, std::vector<T>& out) {
+    const Endian endian = endianOf(header, path, type);
+    std::string storage;
+    std::vector<unsigned char> inflated;
+    const unsigned char* samples = readPayload(in, header, path, count, type, storage, inflated);
+    out.resize(count);
+    decodeSamples(samples, count, type, endian, out.data());
+}
+
 }  // namespace
 
 DenseVolume readNrrd(const std::string& path) {
     std::ifstream in(path, std::ios::binary);
     if (!in) throw openFailure(path);
-    std::string line;
-    if (!std::getline(in, line) || line.rfind("NRRD000", 0) != 0) {
-        throw inputError(path + ": not a NRRD file (no NRRD000x magic)");
-    }
-
-    std::map<std::string, std::string> fields;
-    while (std::getline(in, line)) {
-        if (!line.empty() && line.back() == '\r') line.pop_back();
-        if (line.empty()) break;
-        if (line[0] == '#') continue;
-        if (line.find(":=") != std::string::npos) continue;  // key/value pairs: not needed
-        const auto colon = line.find(": ");
-        if (colon == std::string::npos) {
-            throw inputError(path + ": malformed NRRD header line '" + line.substr(0, 60) + "'");
-        }
-        fields[lower(trim(line.substr(0, colon)))] = trim(line.substr(colon + 2));
-        if (fields.size() > 256) throw inputError(path + ": NRRD header is too long");
-    }
-    auto field = [&](const std::string& key) -> const std::string* {
-        const auto it = fields.find(key);
-        return it == fields.end() ? nullptr : &it->second;
-    };
-    auto require = [&](const std::string& key) -> const std::string& {
-        const std::string* v = field(key);
-        if (!v) throw inputError(path + ": NRRD header has no '" + key + "' field");
-        return *v;
-    };
-
-    const SampleType type = nrrdType(path, require("type"));
-    if (require("dimension") != "3") {
-        throw inputError(path + ": NRRD dimension " + require("dimension") +
-                         " is not supported (scalar 3D volumes only)");
-    }
+    const NrrdHeader header(in, path);
+    const SampleType type = nrrdType(path, header.require("type"));
     DenseVolume volume;
-    {
-        std::istringstream sizes(require("sizes"));
-        std::string token;
-        std::size_t n = 0;
-        while (sizes >> token) {
-            if (n == 3) throw inputError(path + ": NRRD 'sizes' has more than 3 entries");
-            volume.dims[n++] = parseSize(path, token);
-        }
-        if (n != 3) throw inputError(path + ": NRRD 'sizes' needs 3 entries");
-    }
+    const auto sizes = header.sizes(3, 3, "scalar 3D volumes only");
+    for (int a = 0; a < 3; ++a) volume.dims[a] = sizes[a];
     checkDims(volume.dims, path);
 
-    if (const std::string* dirs = field("space directions")) {
+    if (const std::string* dirs = header.field("space directions")) {
         const auto d = parseDirections(path, *dirs);
         if (d.size() != 3) throw inputError(path + ": NRRD 'space directions' needs 3 vectors");
         for (int a = 0; a < 3; ++a) {
@@ -252,7 +389,7 @@ DenseVolume readNrrd(const std::string& path) {
             }
             volume.spacing[a] = d[a][a];
         }
-    } else if (const std::string* sp = field("spacings")) {
+    } else if (const std::string* sp = header.field("spacings")) {
         const auto s = parseNumbers(path, "spacings", *sp);
         if (s.size() != 3) throw inputError(path + ": NRRD 'spacings' needs 3 values");
         for (int a = 0; a < 3; ++a) volume.spacing[a] = s[a];
@@ -263,7 +400,7 @@ DenseVolume readNrrd(const std::string& path) {
                              " is zero or not finite");
         }
     }
-    if (const std::string* o = field("space origin")) {
+    if (const std::string* o = header.field("space origin")) {
         std::string text = *o;
         std::replace(text.begin(), text.end(), '(', ' ');
         std::replace(text.begin(), text.end(), ')', ' ');
@@ -273,81 +410,40 @@ DenseVolume readNrrd(const std::string& path) {
         for (int a = 0; a < 3; ++a) volume.origin[a] = v[a];
     }
 
-    const std::string encoding = lower(require("encoding"));
-    const bool gzip = encoding == "gzip" || encoding == "gz";
-    if (!gzip && encoding != "raw") {
-        throw inputError(path + ": NRRD encoding '" + encoding +
-                         "' is not supported (raw and gzip are)");
-    }
-    Endian endian = Endian::Little;
-    if (const std::string* e = field("endian")) {
-        if (lower(*e) == "big")
-            endian = Endian::Big;
-        else if (lower(*e) != "little")
-            throw inputError(path + ": bad NRRD endian '" + *e + "'");
-    } else if (sampleSize(type) > 1) {
-        throw inputError(path + ": NRRD header has no 'endian' field for multi-byte samples");
-    }
-    long long byteSkip = 0;
-    if (const std::string* b = field("byte skip")) {
-        try {
-            byteSkip = std::stoll(*b);
-        } catch (const std::exception&) {
-            throw inputError(path + ": bad NRRD 'byte skip' '" + *b + "'");
-        }
-        if (byteSkip < -1 || (byteSkip == -1 && gzip) || byteSkip > (1ll << 40)) {
-            throw inputError(path + ": unsupported NRRD 'byte skip' " + *b);
-        }
-    }
-    if (field("line skip") && *field("line skip") != "0") {
-        throw inputError(path + ": NRRD 'line skip' is not supported");
-    }
-
-    // The payload: the rest of this file, or the detached data file.
-    std::string payload;
-    std::string dataPath = path;
-    const std::string* dataFile = field("data file");
-    if (!dataFile) dataFile = field("datafile");
-    if (dataFile) {
-        if (dataFile->rfind("LIST", 0) == 0 || dataFile->find('%') != std::string::npos) {
-            throw inputError(path + ": multi-file NRRD data is not supported");
-        }
-        dataPath = (*dataFile)[0] == '/' ? *dataFile : directoryOf(path) + *dataFile;
-        checkReadableFile(dataPath);  // /dev/zero or a FIFO would never end
-        std::ifstream data(dataPath, std::ios::binary);
-        if (!data) throw openFailure(path, "its data file '" + dataPath + "'");
-        payload = readAll(data);
-    } else {
-        payload = readAll(in);
-    }
-
-    const std::size_t count = volume.voxelCount();
-    const std::size_t bytes = count * sampleSize(type);
-    std::vector<unsigned char> raw;
-    const unsigned char* src = nullptr;
-    if (gzip) {
-        if (payload.size() * kMaxDeflateRatio + 64 < bytes) {
-            throw inputError(dataPath + ": gzip data of " + std::to_string(payload.size()) +
-                             " bytes cannot hold the " + std::to_string(bytes) +
-                             " bytes the sizes need (truncated file?)");
-        }
-        raw.resize(bytes);
-        inflateInto(dataPath, payload, static_cast<std::size_t>(byteSkip), raw.data(), bytes);
-        src = raw.data();
-    } else {
-        std::size_t offset = byteSkip == -1 ? (payload.size() >= bytes ? payload.size() - bytes : 0)
-                                            : static_cast<std::size_t>(byteSkip);
-        if (offset > payload.size() || payload.size() - offset < bytes) {
-            throw inputError(dataPath + ": NRRD data holds " +
-                             std::to_string(payload.size() > offset ? payload.size() - offset : 0) +
-                             " bytes but sizes need " + std::to_string(bytes) +
-                             " (truncated file?)");
-        }
-        src = reinterpret_cast<const unsigned char*>(payload.data()) + offset;
-    }
-    volume.values.resize(count);
-    decodeSamples(src, count, type, endian, volume.values.data());
+    readSamples(in, header, path, volume.voxelCount(), type, volume.values);
     return volume;
+}
+
+NrrdArray readNrrdArray(const std::string& path) {
+    checkReadableFile(path);
+    std::ifstream in(path, std::ios::binary);
+    if (!in) throw openFailure(path);
+    const NrrdHeader header(in, path);
+    const SampleType type = nrrdType(path, header.require("type"));
+    NrrdArray array;
+    array.sizes = header.sizes(1, 16, "1 to 16 axes");
+    readSamples(in, header, path, sampleCount(array.sizes, path), type, array.values);
+    return array;
+}
+
+void writeNrrdTable(std::ostream& out, std::size_t columns, const std::vector<double>& values,
+                    const std::string& columnNames) {
+    static_assert(__BYTE_ORDER__ == __ORDER_LITTLE_ENDIAN__, "little-endian host assumed");
+    const std::size_t rows = columns == 0 ? 0 : values.size() / columns;
+    if (rows == 0 || rows * columns != values.size()) {
+        throw usageError("a NRRD table needs at least one row of " + std::to_string(columns) +
+                         " values (NRRD has no empty axes)");
+    }
+    out << "NRRD0004\n"
+        << "type: double\n"
+        << "dimension: 2\n"
+        << "sizes: " << columns << " " << rows << "\n"
+        << "kinds: list list\n"
+        << "endian: little\n"
+        << "encoding: raw\n"
+        << "columns:=" << columnNames << "\n\n";
+    out.write(reinterpret_cast<const char*>(values.data()),
+              static_cast<std::streamsize>(values.size() * sizeof(double)));
 }
 
 void writeNrrd(const std::string& path, const DenseVolume& volume, bool asUInt8) {
