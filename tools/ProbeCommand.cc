@@ -64,10 +64,10 @@ Runner addProbeCommand(CLI::App& cmd) {
         }
         const Volume volume = o->volume.load();
         const KernelSpec kernel = o->kernel.resolve(volume, defaultKernel);
-        const auto results = probePoints(volume, kernel, points);
+        const ProbeTable table = probeTable(volume, kernel, points);
         writeOutput(o->output, o->volume.path,
-                    [&](std::ostream& out) { writeProbe(out, results, format); });
-        std::cerr << "probed " << results.size() << " points with kernel " << kernel.name() << "\n";
+                    [&](std::ostream& out) { writeProbe(out, table, format); });
+        std::cerr << "probed " << table.rows << " points with kernel " << kernel.name() << "\n";
     };
 }
 

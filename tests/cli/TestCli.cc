@@ -429,7 +429,7 @@ TEST_F(TestCli, ProbeReadsAndWritesBinaryTablesWithTheCsvValues) {
             test::encode(xyz, Endian::Big),
         "points.nrrd");
     std::ostringstream npy;
-    writeNpyTable(npy, 3, xyz);
+    writeNpyTable(npy, 3, 3, xyz.data());
     const std::string npyPoints = writePoints(npy.str(), "points.npy");
 
     const std::string csv = mDir.file("out.csv");

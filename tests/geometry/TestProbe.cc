@@ -83,7 +83,7 @@ TEST_F(TestProbeFiles, PointFilesAreReadByTheirNames) {
                                        encode(xyz, Endian::Little));
     EXPECT_EQ(readPointFile(nrrd), expected);
     std::ostringstream npy;
-    writeNpyTable(npy, 3, xyz);
+    writeNpyTable(npy, 3, 2, xyz.data());
     EXPECT_EQ(readPointFile(write("p.npy", npy.str())), expected);
     EXPECT_EQ(readPointFile(write("p.txt", "1.5 -2 3\n4 5 6.25\n")), expected);
     // A name without a known extension is text, whatever its bytes.
@@ -102,7 +102,8 @@ TEST_F(TestProbeFiles, BinaryPointsOfTheWrongShapeOrNotFiniteAreRefused) {
     path = nrrd("3 2", {0, 0, 0, 1, std::numeric_limits<double>::quiet_NaN(), 0});
     EXPECT_TRUE(contains(errorMessage([&] { readPointFile(path); }), "point 1"));
     std::ostringstream npy;
-    writeNpyTable(npy, 2, std::vector<double>(6, 0.0));
+    const std::vector<double> zeros(6, 0.0);
+    writeNpyTable(npy, 2, 3, zeros.data());
     path = write("p.npy", npy.str());
     const std::string msg = errorMessage([&] { readPointFile(path); });
     EXPECT_TRUE(contains(msg, "(N, 3)")) << msg;
@@ -124,10 +125,11 @@ TEST(TestProbe, TablesHoldTheCsvValues) {
         r.curvature.flags = static_cast<std::uint32_t>(rng() % 16);
     }
     results[7].value = std::numeric_limits<double>::quiet_NaN();  // written as 0, never NaN
+    const ProbeTable probed = probeTable(results);
     std::ostringstream csv;
-    writeProbeCsv(csv, results);
-    const std::vector<double> table = probeTable(results);
-    ASSERT_EQ(table.size(), results.size() * kProbeColumns);
+    writeProbeCsv(csv, probed);
+    ASSERT_EQ(probed.rows, results.size());
+    const std::vector<double> table(probed.row(0), probed.row(probed.rows));
     EXPECT_EQ(table[7 * kProbeColumns + 3], 0.0);
 
     std::istringstream in(csv.str());

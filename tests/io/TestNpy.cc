@@ -92,7 +92,7 @@ TEST_F(TestNpy, FortranOrderIsReorderedToC) {
 TEST_F(TestNpy, TablesRoundTripWithAlignedData) {
     const std::vector<double> table = {1.0 / 3.0, -0.0, 1e308, 5e-324, 42.0, 7.0, 8.0, 9.0};
     std::ostringstream out;
-    writeNpyTable(out, 4, table);
+    writeNpyTable(out, 4, 2, table.data());
     const std::string bytes = out.str();
     EXPECT_EQ((bytes.size() - table.size() * sizeof(double)) % 64, 0u);  // NumPy's alignment
     EXPECT_TRUE(contains(bytes, "'shape': (2, 4)"));
@@ -101,7 +101,7 @@ TEST_F(TestNpy, TablesRoundTripWithAlignedData) {
     EXPECT_EQ(encode(a.values, Endian::Little), encode(table, Endian::Little));  // -0.0 too
 
     std::ostringstream empty;
-    writeNpyTable(empty, 16, {});
+    writeNpyTable(empty, 16, 0, nullptr);
     EXPECT_EQ(readNpy(write(empty.str())).shape, (std::vector<std::size_t>{0, 16}));
 }
 

@@ -546,7 +546,7 @@ TEST_F(TestNrrd, ArraysWithBadShapesAreRefused) {
 TEST_F(TestNrrd, TablesRoundTripExactly) {
     const std::vector<double> table = {1.0 / 3.0, -0.0, 1e308, 5e-324, 42.0, 7.0};
     std::ostringstream out;
-    writeNrrdTable(out, 3, table, "a,b,c");
+    writeNrrdTable(out, 3, 2, table.data(), "a,b,c");
     const std::string path = write("t.nrrd", out.str());
     EXPECT_TRUE(contains(out.str(), "sizes: 3 2\n"));
     EXPECT_TRUE(contains(out.str(), "columns:=a,b,c\n"));
@@ -556,7 +556,7 @@ TEST_F(TestNrrd, TablesRoundTripExactly) {
 
     // NRRD has no empty axes: an empty table is refused, and nothing is written.
     std::ostringstream none;
-    errorMessage([&] { writeNrrdTable(none, 3, {}, "a,b,c"); }, ErrorKind::Usage);
+    errorMessage([&] { writeNrrdTable(none, 3, 0, nullptr, "a,b,c"); }, ErrorKind::Usage);
     EXPECT_TRUE(none.str().empty());
 }
 

@@ -1,6 +1,7 @@
 // Loading volumes for the pipeline: every shared NRRD and .vdb file, grid selection by name,
 // polarity, masking of NaN/Inf, dense-to-sparse conversion, and writing .vdb files safely.
 #include <gtest/gtest.h>
+#include <openvdb/tools/Dense.h>
 #include <openvdb/tools/LevelSetSphere.h>
 #include <vdbhatch/Error.h>
 #include <vdbhatch/io/Nrrd.h>
@@ -12,6 +13,7 @@
 #include <fstream>
 #include <limits>
 #include <map>
+#include <random>
 #include <sstream>
 #include <string>
 #include <vector>
@@ -271,6 +273,103 @@ TEST_F(TestVolume, NonFiniteNrrdVoxelsBecomeTheSmallestValue) {
     EXPECT_EQ(acc.getValue(openvdb::Coord(1, 0, 0)), 2.0f);
     EXPECT_EQ(acc.getValue(openvdb::Coord(0, 1, 0)), 2.0f);
     EXPECT_EQ(acc.getValue(openvdb::Coord(1, 1, 0)), 7.0f);
+}
+
+/// What gridFromSamples must equal: OpenVDB's own copyFromDense with tolerance 0 on the
+/// floats, after NaN and Inf became the background (the loader before it decoded blocks itself).
+openvdb::FloatGrid::Ptr copyFromDenseAsBefore(DenseVolume d, float background) {
+    for (float& v : d.values) {
+        if (!std::isfinite(v)) v = background;
+    }
+    const openvdb::CoordBBox box(
+        openvdb::Coord(0),
+        openvdb::Coord(int(d.dims[0]) - 1, int(d.dims[1]) - 1, int(d.dims[2]) - 1));
+    openvdb::tools::Dense<const float, openvdb::tools::LayoutXYZ> view(box, d.values.data());
+    auto grid = openvdb::FloatGrid::create(background);
+    openvdb::tools::copyFromDense(view, grid->tree(), 0.0f);
+    return grid;
+}
+
+void expectSameTree(const openvdb::FloatGrid& a, const openvdb::FloatGrid& b,
+                    const std::string& what) {
+    EXPECT_EQ(a.tree().leafCount(), b.tree().leafCount()) << what;
+    EXPECT_EQ(a.tree().activeTileCount(), b.tree().activeTileCount()) << what;
+    EXPECT_EQ(a.activeVoxelCount(), b.activeVoxelCount()) << what;
+    EXPECT_EQ(volumeFingerprint(a), volumeFingerprint(b)) << what;  // values, masks, tiles
+}
+
+TEST_F(TestVolume, GridFromSamplesBuildsTheTreeCopyFromDenseBuilds) {
+    // 37 x 21 x 19: partial blocks on every far face; a constant active slab (tiles, merged
+    // by pruning where a whole node is constant), background runs, NaN and Inf, and -0.0.
+    DenseVolume d;
+    d.dims = {37, 21, 19};
+    std::mt19937 rng(5);
+    std::uniform_real_distribution<float> u(0.0f, 10.0f);
+    for (std::size_t k = 0; k < d.dims[2]; ++k)
+        for (std::size_t j = 0; j < d.dims[1]; ++j)
+            for (std::size_t i = 0; i < d.dims[0]; ++i) {
+                float v = i < 8 ? 0.0f : i < 24 ? 3.0f : u(rng) < 4.0f ? 0.0f : u(rng);
+                if (i == 30 && j == 3) v = std::numeric_limits<float>::quiet_NaN();
+                if (i == 31 && k == 2) v = -std::numeric_limits<float>::infinity();
+                if (i == 33 && j == 9) v = -0.0f;
+                d.values.push_back(v);
+            }
+    std::size_t masked = 0;
+    const auto ours = gridFromSamples(DenseSamples::viewOf(d), 0.0f, &masked);
+    expectSameTree(*ours, *copyFromDenseAsBefore(d, 0.0f), "mixed");
+    EXPECT_EQ(masked, d.dims[2] + d.dims[1]);
+    EXPECT_GT(ours->tree().activeTileCount(), 0u);
+    EXPECT_EQ(smallestFiniteSample(DenseSamples::viewOf(d)), -0.0f);
+
+    // Every sample type and byte order decodes as decodeSamples does.
+    for (SampleType type :
+         {SampleType::UInt8, SampleType::Int16, SampleType::UInt32, SampleType::Float64}) {
+        for (Endian endian : {Endian::Little, Endian::Big}) {
+            DenseVolume v;
+            v.dims = {11, 9, 17};
+            std::string bytes;
+            for (std::size_t n = 0; n < v.voxelCount(); ++n) {
+                const int x = int(rng() % 7) == 0 ? 0 : int(rng() % 200);
+                v.values.push_back(float(x));
+                switch (type) {
+                    case SampleType::UInt8:
+                        bytes += test::encode(std::vector<std::uint8_t>{std::uint8_t(x)}, endian);
+                        break;
+                    case SampleType::Int16:
+                        bytes += test::encode(std::vector<std::int16_t>{std::int16_t(-x)}, endian);
+                        v.values.back() = float(-x);
+                        break;
+                    case SampleType::UInt32:
+                        bytes += test::encode(std::vector<std::uint32_t>{std::uint32_t(x)}, endian);
+                        break;
+                    default:
+                        bytes += test::encode(std::vector<double>{x + 0.25}, endian);
+                        v.values.back() = float(x + 0.25);
+                }
+            }
+            DenseSamples s;
+            s.dims = v.dims;
+            s.type = type;
+            s.endian = endian;
+            s.data = reinterpret_cast<const unsigned char*>(bytes.data());
+            const float bg = smallestFiniteSample(s);
+            EXPECT_EQ(bg, *std::min_element(v.values.begin(), v.values.end()));
+            expectSameTree(*gridFromSamples(s, bg), *copyFromDenseAsBefore(v, bg),
+                           sampleTypeName(type));
+        }
+    }
+}
+
+TEST_F(TestVolume, SharedScansLoadAsCopyFromDenseLoadsThem) {
+    if (test::sharedDataDir().empty()) GTEST_SKIP() << "no shared data folder";
+    for (const char* name : {"fuel", "neghip", "nucleon", "bucky", "marschner_lobb"}) {
+        const std::string path = test::sharedDataDir() + "/volumes/" + name + ".nrrd";
+        const DenseVolume d = readNrrd(path);
+        const Volume v = loadVolume(path);
+        float bg = std::numeric_limits<float>::infinity();
+        for (float x : d.values) bg = std::isfinite(x) ? std::min(bg, x) : bg;
+        expectSameTree(*v.grid, *copyFromDenseAsBefore(d, bg), name);
+    }
 }
 
 TEST_F(TestVolume, GridFromDenseKeepsEveryValueOfAnOddSizedVolume) {

@@ -169,9 +169,13 @@ std::vector<ProbeResult> probePoints(const Volume& volume, const KernelSpec& ker
     return results;
 }
 
-void probePoints(const Volume& volume, const KernelSpec& kernel,
-                 const std::vector<openvdb::Vec3d>& points, std::vector<ProbeResult>& results) {
-    results.resize(points.size());
+namespace {
+
+/// Calls @a f(sampler, i, result) for every point in parallel, each thread with its own
+/// sampler: probePoints and probeTable share it, so the two hold the same numbers.
+template <typename F>
+void forEachProbe(const Volume& volume, const KernelSpec& kernel,
+                  const std::vector<openvdb::Vec3d>& points, F&& f) {
     const DerivativeSampler prototype(*volume.grid, kernel);
     const CurvatureOptions options = CurvatureOptions::forGrid(*volume.grid);
     tbb::enumerable_thread_specific<DerivativeSampler> samplers(prototype);
@@ -180,7 +184,7 @@ void probePoints(const Volume& volume, const KernelSpec& kernel,
                           DerivativeSampler& sampler = samplers.local();
                           for (std::size_t i = r.begin(); i != r.end(); ++i) {
                               const Derivatives d = sampler.atWorld(points[i]);
-                              ProbeResult& out = results[i];
+                              ProbeResult out;
                               out.position = points[i];
                               out.value = d.value;
                               out.gradient = d.gradient;
@@ -189,67 +193,87 @@ void probePoints(const Volume& volume, const KernelSpec& kernel,
                                   out.value = 0.0;  // never NaN in any output
                                   out.gradient = openvdb::Vec3d(0.0);
                               }
+                              f(i, out);
                           }
                       });
 }
 
-namespace {
-
 /// One result's kProbeColumns values, in the CSV's order, never NaN.
-template <typename Put>
-void forEachColumn(const ProbeResult& r, Put&& put) {
+void writeRow(const ProbeResult& r, double* row) {
     const CurvatureSample& c = r.curvature;
-    for (int a = 0; a < 3; ++a) put(r.position[a]);
-    put(std::isfinite(r.value) ? r.value : 0.0);
-    for (int a = 0; a < 3; ++a) put(r.gradient[a]);
-    put(c.k1);
-    put(c.k2);
-    for (int a = 0; a < 3; ++a) put(c.e1[a]);
-    for (int a = 0; a < 3; ++a) put(c.e2[a]);
-    put(double(c.flags));
+    for (int a = 0; a < 3; ++a) *row++ = r.position[a];
+    *row++ = std::isfinite(r.value) ? r.value : 0.0;
+    for (int a = 0; a < 3; ++a) *row++ = r.gradient[a];
+    *row++ = c.k1;
+    *row++ = c.k2;
+    for (int a = 0; a < 3; ++a) *row++ = c.e1[a];
+    for (int a = 0; a < 3; ++a) *row++ = c.e2[a];
+    *row = double(c.flags);
+}
+
+ProbeTable emptyTable(std::size_t rows) {
+    ProbeTable table;
+    table.rows = rows;
+    // Not zeroed: every value is written once, by the thread that computes its row.
+    table.values.reset(new double[rows * kProbeColumns]);
+    return table;
 }
 
 }  // namespace
 
-void writeProbeCsv(std::ostream& out, const std::vector<ProbeResult>& results) {
+void probePoints(const Volume& volume, const KernelSpec& kernel,
+                 const std::vector<openvdb::Vec3d>& points, std::vector<ProbeResult>& results) {
+    results.resize(points.size());
+    forEachProbe(volume, kernel, points,
+                 [&](std::size_t i, const ProbeResult& r) { results[i] = r; });
+}
+
+ProbeTable probeTable(const Volume& volume, const KernelSpec& kernel,
+                      const std::vector<openvdb::Vec3d>& points) {
+    ProbeTable table = emptyTable(points.size());
+    forEachProbe(volume, kernel, points, [&](std::size_t i, const ProbeResult& r) {
+        writeRow(r, table.values.get() + i * kProbeColumns);
+    });
+    return table;
+}
+
+ProbeTable probeTable(const std::vector<ProbeResult>& results) {
+    ProbeTable table = emptyTable(results.size());
+    tbb::parallel_for(std::size_t(0), results.size(), [&](std::size_t i) {
+        writeRow(results[i], table.values.get() + i * kProbeColumns);
+    });
+    return table;
+}
+
+void writeProbeCsv(std::ostream& out, const ProbeTable& table) {
     out << kProbeCsvHeader << '\n';
     // Shortest text that reads back as the same double (std::to_chars): the values are the
     // computed ones exactly, and no longer than they need to be. Formatting is most of a
     // probe's time, so blocks of rows are formatted in parallel and written in order, a
     // batch at a time to bound the memory.
     constexpr std::size_t kRowsPerBlock = 2048, kBlocksPerBatch = 64;
-    constexpr std::size_t kMaxRow = kProbeColumns * 25;  // 24 chars per double at most, and ','
+    constexpr std::size_t kMaxNumber = 24;  // "-1.2345678901234567e-308"
     std::vector<std::string> blocks(kBlocksPerBatch);
-    for (std::size_t batch = 0; batch < results.size(); batch += kRowsPerBlock * kBlocksPerBatch) {
-        const std::size_t batchEnd =
-            std::min(results.size(), batch + kRowsPerBlock * kBlocksPerBatch);
+    for (std::size_t batch = 0; batch < table.rows; batch += kRowsPerBlock * kBlocksPerBatch) {
+        const std::size_t batchEnd = std::min(table.rows, batch + kRowsPerBlock * kBlocksPerBatch);
         const std::size_t count = (batchEnd - batch + kRowsPerBlock - 1) / kRowsPerBlock;
         tbb::parallel_for(std::size_t(0), count, [&](std::size_t b) {
             const std::size_t first = batch + b * kRowsPerBlock;
             const std::size_t last = std::min(batchEnd, first + kRowsPerBlock);
             std::string& text = blocks[b];
-            text.resize((last - first) * kMaxRow);
+            text.resize((last - first) * kProbeColumns * (kMaxNumber + 1));
             char* p = text.data();
             for (std::size_t i = first; i != last; ++i) {
-                forEachColumn(results[i], [&](double v) {
-                    p = std::to_chars(p, p + 24, v).ptr;
-                    *p++ = ',';
-                });
-                p[-1] = '\n';
+                const double* row = table.row(i);
+                for (std::size_t c = 0; c < kProbeColumns; ++c) {
+                    p = std::to_chars(p, p + kMaxNumber, row[c]).ptr;
+                    *p++ = c + 1 == kProbeColumns ? '\n' : ',';
+                }
             }
             text.resize(std::size_t(p - text.data()));
         });
         for (std::size_t b = 0; b < count; ++b) out << blocks[b];
     }
-}
-
-std::vector<double> probeTable(const std::vector<ProbeResult>& results) {
-    std::vector<double> table(results.size() * kProbeColumns);
-    tbb::parallel_for(std::size_t(0), results.size(), [&](std::size_t i) {
-        double* row = table.data() + i * kProbeColumns;
-        forEachColumn(results[i], [&](double v) { *row++ = v; });
-    });
-    return table;
 }
 
 ProbeFormat probeFormatFor(const std::string& path) {
@@ -258,16 +282,16 @@ ProbeFormat probeFormatFor(const std::string& path) {
     return ProbeFormat::Csv;
 }
 
-void writeProbe(std::ostream& out, const std::vector<ProbeResult>& results, ProbeFormat format) {
+void writeProbe(std::ostream& out, const ProbeTable& table, ProbeFormat format) {
     switch (format) {
         case ProbeFormat::Csv:
-            writeProbeCsv(out, results);
+            writeProbeCsv(out, table);
             break;
         case ProbeFormat::Nrrd:
-            writeNrrdTable(out, kProbeColumns, probeTable(results), kProbeCsvHeader);
+            writeNrrdTable(out, kProbeColumns, table.rows, table.values.get(), kProbeCsvHeader);
             break;
         case ProbeFormat::Npy:
-            writeNpyTable(out, kProbeColumns, probeTable(results));
+            writeNpyTable(out, kProbeColumns, table.rows, table.values.get());
             break;
     }
 }

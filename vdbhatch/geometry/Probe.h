@@ -5,6 +5,7 @@
 #include <vdbhatch/geometry/Curvature.h>
 
 #include <iosfwd>
+#include <memory>
 #include <string>
 #include <string_view>
 #include <vector>
@@ -42,16 +43,29 @@ void probePoints(const Volume& volume, const KernelSpec& kernel,
 extern const char* const kProbeCsvHeader;
 constexpr std::size_t kProbeColumns = 16;
 
-/// Writes one header row and one row per result, every number as the shortest text that
-/// reads back as the same double (formatted in parallel).
-void writeProbeCsv(std::ostream& out, const std::vector<ProbeResult>& results);
+/// What `vdb_hatch probe` writes: one row of kProbeColumns doubles per point, the CSV's
+/// columns, never NaN (undefined values are 0; flags as a double).
+struct ProbeTable {
+    std::size_t rows = 0;
+    std::unique_ptr<double[]> values;  ///< rows * kProbeColumns, row-major
 
-/// The results as rows of kProbeColumns doubles, the CSV's columns and values.
-std::vector<double> probeTable(const std::vector<ProbeResult>& results);
+    const double* row(std::size_t i) const { return values.get() + i * kProbeColumns; }
+};
+
+/// Probes @a points straight into a table, in parallel, with no ProbeResult in between: the
+/// table is the only per-point memory, first touched by the threads that fill it.
+ProbeTable probeTable(const Volume& volume, const KernelSpec& kernel,
+                      const std::vector<openvdb::Vec3d>& points);
+/// The table of results already computed.
+ProbeTable probeTable(const std::vector<ProbeResult>& results);
+
+/// Writes one header row and one row per point, every number as the shortest text that
+/// reads back as the same double (formatted in parallel).
+void writeProbeCsv(std::ostream& out, const ProbeTable& table);
 
 /// How `probe -o FILE` writes: by the name, .nrrd (writeNrrdTable), .npy, else CSV.
 enum class ProbeFormat { Csv, Nrrd, Npy };
 ProbeFormat probeFormatFor(const std::string& path);
-void writeProbe(std::ostream& out, const std::vector<ProbeResult>& results, ProbeFormat format);
+void writeProbe(std::ostream& out, const ProbeTable& table, ProbeFormat format);
 
 }  // namespace vdbhatch

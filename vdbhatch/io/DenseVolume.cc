@@ -61,18 +61,6 @@ void checkDims(const std::array<std::size_t, 3>& dims, const std::string& what) 
 
 namespace {
 
-template <typename T>
-T loadSample(const unsigned char* p, bool swap) {
-    unsigned char b[sizeof(T)];
-    std::memcpy(b, p, sizeof(T));
-    if (swap) {
-        for (std::size_t i = 0; i < sizeof(T) / 2; ++i) std::swap(b[i], b[sizeof(T) - 1 - i]);
-    }
-    T v;
-    std::memcpy(&v, b, sizeof(T));
-    return v;
-}
-
 template <typename T, typename Out>
 void decodeAs(const unsigned char* bytes, std::size_t count, bool swap, Out* out) {
     for (std::size_t i = 0; i < count; ++i) {
@@ -122,6 +110,31 @@ void decodeSamples(const unsigned char* bytes, std::size_t count, SampleType typ
 void decodeSamples(const unsigned char* bytes, std::size_t count, SampleType type, Endian endian,
                    double* out) {
     decodeInto(bytes, count, type, endian, out);
+}
+
+DenseVolume DenseSamples::decode() const {
+    DenseVolume volume;
+    volume.dims = dims;
+    volume.spacing = spacing;
+    volume.origin = origin;
+    volume.values.resize(voxelCount());
+    decodeSamples(data, voxelCount(), type, endian, volume.values.data());
+    return volume;
+}
+
+DenseSamples DenseSamples::viewOf(const DenseVolume& volume) {
+    DenseSamples s;
+    s.dims = volume.dims;
+    s.spacing = volume.spacing;
+    s.origin = volume.origin;
+    s.type = SampleType::Float32;
+    s.endian = kHostIsLittleEndian ? Endian::Little : Endian::Big;
+    s.data = reinterpret_cast<const unsigned char*>(volume.values.data());
+    return s;
+}
+
+std::unique_ptr<unsigned char[]> uninitializedBytes(std::size_t bytes) {
+    return std::unique_ptr<unsigned char[]>(new unsigned char[bytes]);
 }
 
 }  // namespace vdbhatch

@@ -5,6 +5,7 @@
 #include <array>
 #include <cstddef>
 #include <cstdint>
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -30,6 +31,29 @@ struct DenseVolume {
 /// Sample types a raw or NRRD file may hold.
 enum class SampleType { UInt8, Int8, UInt16, Int16, UInt32, Int32, Float32, Float64 };
 enum class Endian { Little, Big };
+
+/// A dense box of samples as a file stores them, not yet decoded. Loading builds the sparse
+/// grid straight from these (gridFromSamples), without a float copy of the whole box: a
+/// quarter of the memory for 8-bit scans, and one pass fewer.
+struct DenseSamples {
+    std::array<std::size_t, 3> dims{0, 0, 0};
+    std::array<double, 3> spacing{1.0, 1.0, 1.0};
+    std::array<double, 3> origin{0.0, 0.0, 0.0};
+    SampleType type = SampleType::Float32;
+    Endian endian = Endian::Little;
+    const unsigned char* data = nullptr;     ///< voxelCount() samples, x fastest
+    std::unique_ptr<unsigned char[]> owner;  ///< holds data, unless this is a view
+
+    std::size_t voxelCount() const { return dims[0] * dims[1] * dims[2]; }
+    /// The samples as floats.
+    DenseVolume decode() const;
+    /// A view of @a volume's floats; @a volume must outlive it.
+    static DenseSamples viewOf(const DenseVolume& volume);
+};
+
+/// @a bytes bytes of uninitialized memory: buffers that a read or an inflate fills at once,
+/// which zeroing first would only make cost twice.
+std::unique_ptr<unsigned char[]> uninitializedBytes(std::size_t bytes);
 
 std::size_t sampleSize(SampleType type);
 const char* sampleTypeName(SampleType type);

@@ -184,9 +184,8 @@ NpyArray readNpy(const std::string& path) {
     return array;
 }
 
-void writeNpyTable(std::ostream& out, std::size_t columns, const std::vector<double>& values) {
+void writeNpyTable(std::ostream& out, std::size_t columns, std::size_t rows, const double* values) {
     static_assert(__BYTE_ORDER__ == __ORDER_LITTLE_ENDIAN__, "little-endian host assumed");
-    const std::size_t rows = columns == 0 ? 0 : values.size() / columns;
     std::string dict = "{'descr': '<f8', 'fortran_order': False, 'shape': (" +
                        std::to_string(rows) + ", " + std::to_string(columns) + "), }";
     // The data starts at a multiple of 64 bytes, and the header ends with a newline.
@@ -197,8 +196,8 @@ void writeNpyTable(std::ostream& out, std::size_t columns, const std::vector<dou
     out.put('\x01').put('\x00');
     out.put(static_cast<char>(dict.size() & 0xff)).put(static_cast<char>(dict.size() >> 8));
     out << dict;
-    out.write(reinterpret_cast<const char*>(values.data()),
-              static_cast<std::streamsize>(values.size() * sizeof(double)));
+    out.write(reinterpret_cast<const char*>(values),
+              static_cast<std::streamsize>(rows * columns * sizeof(double)));
 }
 
 }  // namespace vdbhatch

@@ -22,6 +22,6 @@ struct NpyArray {
 NpyArray readNpy(const std::string& path);
 
 /// Writes a 2D float64 array of @a rows x @a columns (row-major @a values), format 1.0.
-void writeNpyTable(std::ostream& out, std::size_t columns, const std::vector<double>& values);
+void writeNpyTable(std::ostream& out, std::size_t columns, std::size_t rows, const double* values);
 
 }  // namespace vdbhatch

@@ -115,24 +115,36 @@ std::vector<std::array<double, 3>> parseDirections(const std::string& path,
     return dirs;
 }
 
+/// Bytes read whole, not zeroed first.
+struct Bytes {
+    std::unique_ptr<unsigned char[]> data;
+    std::size_t size = 0;
+};
+
 /// The rest of @a in: one allocation of the remaining size when the stream can tell it.
-std::string readAll(std::istream& in) {
-    std::string out;
+Bytes readAll(std::istream& in) {
+    Bytes out;
     const std::istream::pos_type here = in.tellg();
     if (here != std::istream::pos_type(-1) && in.seekg(0, std::ios::end)) {
         const std::istream::pos_type end = in.tellg();
         in.seekg(here);
         if (end != std::istream::pos_type(-1) && end >= here) {
-            out.resize(static_cast<std::size_t>(end - here));
-            in.read(out.data(), static_cast<std::streamsize>(out.size()));
-            out.resize(static_cast<std::size_t>(in.gcount()));
+            out.size = static_cast<std::size_t>(end - here);
+            out.data = uninitializedBytes(out.size);
+            in.read(reinterpret_cast<char*>(out.data.get()),
+                    static_cast<std::streamsize>(out.size));
+            out.size = static_cast<std::size_t>(in.gcount());
             return out;
         }
     }
     in.clear();
     std::ostringstream ss;
     ss << in.rdbuf();
-    return ss.str();
+    const std::string text = ss.str();
+    out.size = text.size();
+    out.data = uninitializedBytes(out.size);
+    std::memcpy(out.data.get(), text.data(), out.size);
+    return out;
 }
 
 /// Deflate expands data by at most 1032:1, so a stream shorter than this cannot hold
@@ -142,15 +154,15 @@ constexpr std::size_t kMaxDeflateRatio = 1032;
 /// Inflates a whole gzip (or zlib) stream: discards its first @a skip bytes (NRRD's `byte skip`
 /// counts decompressed bytes for gzip), writes the next @a size into @a out, and checks that
 /// the stream then ends with a valid trailer (CRC and length) and nothing more.
-void inflateInto(const std::string& path, const std::string& compressed, std::size_t skip,
+void inflateInto(const std::string& path, const Bytes& compressed, std::size_t skip,
                  unsigned char* out, std::size_t size) {
     z_stream zs{};
     if (inflateInit2(&zs, 15 + 32) != Z_OK) throw inputError(path + ": cannot start gzip decoder");
     std::size_t fed = 0;
     auto feed = [&] {
-        if (zs.avail_in == 0 && fed < compressed.size()) {
-            const std::size_t more = std::min<std::size_t>(compressed.size() - fed, 1u << 30);
-            zs.next_in = reinterpret_cast<Bytef*>(const_cast<char*>(compressed.data() + fed));
+        if (zs.avail_in == 0 && fed < compressed.size) {
+            const std::size_t more = std::min<std::size_t>(compressed.size - fed, 1u << 30);
+            zs.next_in = compressed.data.get() + fed;
             zs.avail_in = static_cast<uInt>(more);
             fed += more;
         }
@@ -176,7 +188,7 @@ void inflateInto(const std::string& path, const std::string& compressed, std::si
         zs.avail_out = static_cast<uInt>(room);
         rc = inflate(&zs, Z_NO_FLUSH);
         produced += room - zs.avail_out;
-        if (rc == Z_BUF_ERROR && zs.avail_in == 0 && fed == compressed.size()) break;
+        if (rc == Z_BUF_ERROR && zs.avail_in == 0 && fed == compressed.size) break;
         if (rc == Z_BUF_ERROR) rc = Z_OK;
     }
     inflateEnd(&zs);
@@ -264,11 +276,16 @@ private:
     std::map<std::string, std::string> mFields;
 };
 
-/// The @a count samples of a NRRD's payload, undecoded: from the rest of @a in or the detached
-/// data file, inflated when gzip, after `byte skip`. They point into @a storage.
-const unsigned char* readPayload(std::istream& in, const NrrdHeader& header,
-                                 const std::string& path, std::size_t count, SampleType type,
-                                 std::string& storage, std::vector<unsigned char>& inflated) {
+/// A NRRD's samples, undecoded, and the buffer that holds them.
+struct Payload {
+    std::unique_ptr<unsigned char[]> owner;
+    const unsigned char* samples = nullptr;
+};
+
+/// The @a count samples of a NRRD's payload: from the rest of @a in or the detached data file,
+/// inflated when gzip, after `byte skip`.
+Payload readPayload(std::istream& in, const NrrdHeader& header, const std::string& path,
+                    std::size_t count, SampleType type) {
     const std::string encoding = lower(header.require("encoding"));
     const bool gzip = encoding == "gzip" || encoding == "gz";
     if (!gzip && encoding != "raw") {
@@ -290,6 +307,7 @@ const unsigned char* readPayload(std::istream& in, const NrrdHeader& header,
         throw inputError(path + ": NRRD 'line skip' is not supported");
     }
 
+    Bytes storage;
     std::string dataPath = path;
     const std::string* dataFile = header.field("data file");
     if (!dataFile) dataFile = header.field("datafile");
@@ -308,24 +326,29 @@ const unsigned char* readPayload(std::istream& in, const NrrdHeader& header,
 
     const std::size_t bytes = count * sampleSize(type);
     if (gzip) {
-        if (storage.size() * kMaxDeflateRatio + 64 < bytes) {
-            throw inputError(dataPath + ": gzip data of " + std::to_string(storage.size()) +
+        if (storage.size * kMaxDeflateRatio + 64 < bytes) {
+            throw inputError(dataPath + ": gzip data of " + std::to_string(storage.size) +
                              " bytes cannot hold the " + std::to_string(bytes) +
                              " bytes the sizes need (truncated file?)");
         }
-        inflated.resize(bytes);
-        inflateInto(dataPath, storage, static_cast<std::size_t>(byteSkip), inflated.data(), bytes);
-        return inflated.data();
+        Payload payload;
+        payload.owner = uninitializedBytes(bytes);
+        inflateInto(dataPath, storage, static_cast<std::size_t>(byteSkip), payload.owner.get(),
+                    bytes);
+        payload.samples = payload.owner.get();
+        return payload;
     }
-    const std::size_t offset = byteSkip == -1
-                                   ? (storage.size() >= bytes ? storage.size() - bytes : 0)
-                                   : static_cast<std::size_t>(byteSkip);
-    if (offset > storage.size() || storage.size() - offset < bytes) {
+    const std::size_t offset = byteSkip == -1 ? (storage.size >= bytes ? storage.size - bytes : 0)
+                                              : static_cast<std::size_t>(byteSkip);
+    if (offset > storage.size || storage.size - offset < bytes) {
         throw inputError(dataPath + ": NRRD data holds " +
-                         std::to_string(storage.size() > offset ? storage.size() - offset : 0) +
+                         std::to_string(storage.size > offset ? storage.size - offset : 0) +
                          " bytes but sizes need " + std::to_string(bytes) + " (truncated file?)");
     }
-    return reinterpret_cast<const unsigned char*>(storage.data()) + offset;
+    Payload payload;
+    payload.samples = storage.data.get() + offset;
+    payload.owner = std::move(storage.data);
+    return payload;
 }
 
 Endian endianOf(const NrrdHeader& header, const std::string& path, SampleType type) {
@@ -352,26 +375,16 @@ std::size_t sampleCount(const std::vector<std::size_t>& sizes, const std::string
     return count;
 }
 
-/// The @a count samples of the payload, decoded into @a out (float or double).
-template <typename T>
-void readSamples(std::istream& in, const NrrdHeader& header, const std::string& path,
-                 std::size_t count, SampleType type, std::vector<T>& out) {
-    const Endian endian = endianOf(header, path, type);
-    std::string storage;
-    std::vector<unsigned char> inflated;
-    const unsigned char* samples = readPayload(in, header, path, count, type, storage, inflated);
-    out.resize(count);
-    decodeSamples(samples, count, type, endian, out.data());
-}
-
 }  // namespace
 
-DenseVolume readNrrd(const std::string& path) {
+DenseVolume readNrrd(const std::string& path) { return readNrrdSamples(path).decode(); }
+
+DenseSamples readNrrdSamples(const std::string& path) {
     std::ifstream in(path, std::ios::binary);
     if (!in) throw openFailure(path);
     const NrrdHeader header(in, path);
     const SampleType type = nrrdType(path, header.require("type"));
-    DenseVolume volume;
+    DenseSamples volume;
     const auto sizes = header.sizes(3, 3, "scalar 3D volumes only");
     for (int a = 0; a < 3; ++a) volume.dims[a] = sizes[a];
     checkDims(volume.dims, path);
@@ -410,7 +423,11 @@ DenseVolume readNrrd(const std::string& path) {
         for (int a = 0; a < 3; ++a) volume.origin[a] = v[a];
     }
 
-    readSamples(in, header, path, volume.voxelCount(), type, volume.values);
+    volume.type = type;
+    volume.endian = endianOf(header, path, type);
+    Payload payload = readPayload(in, header, path, volume.voxelCount(), type);
+    volume.data = payload.samples;
+    volume.owner = std::move(payload.owner);
     return volume;
 }
 
@@ -422,15 +439,18 @@ NrrdArray readNrrdArray(const std::string& path) {
     const SampleType type = nrrdType(path, header.require("type"));
     NrrdArray array;
     array.sizes = header.sizes(1, 16, "1 to 16 axes");
-    readSamples(in, header, path, sampleCount(array.sizes, path), type, array.values);
+    const std::size_t count = sampleCount(array.sizes, path);
+    const Endian endian = endianOf(header, path, type);
+    const Payload payload = readPayload(in, header, path, count, type);
+    array.values.resize(count);
+    decodeSamples(payload.samples, count, type, endian, array.values.data());
     return array;
 }
 
-void writeNrrdTable(std::ostream& out, std::size_t columns, const std::vector<double>& values,
+void writeNrrdTable(std::ostream& out, std::size_t columns, std::size_t rows, const double* values,
                     const std::string& columnNames) {
     static_assert(__BYTE_ORDER__ == __ORDER_LITTLE_ENDIAN__, "little-endian host assumed");
-    const std::size_t rows = columns == 0 ? 0 : values.size() / columns;
-    if (rows == 0 || rows * columns != values.size()) {
+    if (rows == 0 || columns == 0) {
         throw usageError("a NRRD table needs at least one row of " + std::to_string(columns) +
                          " values (NRRD has no empty axes)");
     }
@@ -442,8 +462,8 @@ void writeNrrdTable(std::ostream& out, std::size_t columns, const std::vector<do
         << "endian: little\n"
         << "encoding: raw\n"
         << "columns:=" << columnNames << "\n\n";
-    out.write(reinterpret_cast<const char*>(values.data()),
-              static_cast<std::streamsize>(values.size() * sizeof(double)));
+    out.write(reinterpret_cast<const char*>(values),
+              static_cast<std::streamsize>(rows * columns * sizeof(double)));
 }
 
 void writeNrrd(const std::string& path, const DenseVolume& volume, bool asUInt8) {

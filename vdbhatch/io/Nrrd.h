@@ -15,6 +15,8 @@ namespace vdbhatch {
 /// detached header names its data with `data file`. Throws Error(Input) naming the file and the
 /// problem; sizes are checked against the data before the volume is allocated.
 DenseVolume readNrrd(const std::string& path);
+/// The same, its samples left as the file stores them (what loading converts from).
+DenseSamples readNrrdSamples(const std::string& path);
 
 /// A NRRD array of any shape, its samples decoded to double: point lists and tables.
 struct NrrdArray {
@@ -26,10 +28,10 @@ struct NrrdArray {
 /// double (exact for all of them). Throws Error(Input) naming the file and the problem.
 NrrdArray readNrrdArray(const std::string& path);
 
-/// Writes a table of rows of @a columns doubles (row-major @a values) as a 2D NRRD,
+/// Writes @a rows rows of @a columns doubles (row-major @a values) as a 2D NRRD,
 /// `sizes: COLUMNS ROWS`, raw little-endian, with the key/value pair `columns:=NAMES` (comma
 /// separated). NRRD has no empty axes, so a table without rows is refused (Error(Usage)).
-void writeNrrdTable(std::ostream& out, std::size_t columns, const std::vector<double>& values,
+void writeNrrdTable(std::ostream& out, std::size_t columns, std::size_t rows, const double* values,
                     const std::string& columnNames);
 
 /// Writes @a volume as a single-file NRRD with raw little-endian encoding, float32 samples

@@ -24,6 +24,10 @@ SampleType parseSampleType(const std::string& name) {
 }
 
 DenseVolume readRaw(const std::string& path, const RawSpec& spec) {
+    return readRawSamples(path, spec).decode();
+}
+
+DenseSamples readRawSamples(const std::string& path, const RawSpec& spec) {
     checkDims(spec.dims, path);
     for (double s : spec.spacing) {
         if (!(s > 0.0) || !std::isfinite(s)) throw usageError(path + ": spacing must be positive");
@@ -40,15 +44,17 @@ DenseVolume readRaw(const std::string& path, const RawSpec& spec) {
                          " needs " + std::to_string(bytes));
     }
     in.seekg(0);
-    std::vector<unsigned char> raw(bytes);
-    if (!in.read(reinterpret_cast<char*>(raw.data()), static_cast<std::streamsize>(bytes))) {
+    DenseSamples volume;
+    volume.owner = uninitializedBytes(bytes);
+    if (!in.read(reinterpret_cast<char*>(volume.owner.get()),
+                 static_cast<std::streamsize>(bytes))) {
         throw inputError(path + ": read failed");
     }
-    DenseVolume volume;
+    volume.data = volume.owner.get();
     volume.dims = spec.dims;
     volume.spacing = spec.spacing;
-    volume.values.resize(count);
-    decodeSamples(raw.data(), count, spec.type, spec.endian, volume.values.data());
+    volume.type = spec.type;
+    volume.endian = spec.endian;
     return volume;
 }
 

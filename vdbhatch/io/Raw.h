@@ -21,5 +21,7 @@ SampleType parseSampleType(const std::string& name);
 
 /// Reads a raw volume; the file size must equal dims times the sample size exactly.
 DenseVolume readRaw(const std::string& path, const RawSpec& spec);
+/// The same, its samples left as the file stores them (what loading converts from).
+DenseSamples readRawSamples(const std::string& path, const RawSpec& spec);
 
 }  // namespace vdbhatch

@@ -1,12 +1,15 @@
 #include <openvdb/tools/Dense.h>
 #include <openvdb/tools/Prune.h>
 #include <tbb/blocked_range.h>
+#include <tbb/parallel_for.h>
 #include <tbb/parallel_reduce.h>
 #include <vdbhatch/Error.h>
 #include <vdbhatch/io/Nrrd.h>
+#include <vdbhatch/io/Raw.h>
 #include <vdbhatch/io/VdbLayout.h>
 #include <vdbhatch/io/VolumeFile.h>
 #include <vdbhatch/util/AtomicFile.h>
+#include <vdbhatch/util/LittleEndian.h>
 #include <vdbhatch/util/Path.h>
 #include <vdbhatch/util/Text.h>
 
@@ -16,6 +19,7 @@
 #include <fstream>
 #include <limits>
 #include <mutex>
+#include <numeric>
 #include <type_traits>
 
 namespace vdbhatch {
@@ -146,15 +150,6 @@ Volume loadVdb(const std::string& path, const LoadOptions& options) {
     return volume;
 }
 
-/// The background of a dense density volume: its smallest finite value (air in CT).
-float denseBackground(const DenseVolume& dense) {
-    float lo = std::numeric_limits<float>::infinity();
-    for (float v : dense.values) {
-        if (std::isfinite(v)) lo = std::min(lo, v);
-    }
-    return std::isfinite(lo) ? lo : 0.0f;
-}
-
 /// Refuses a volume no stage can place (issue 18, row 9): voxel sizes of 0, NaN or 1e-300 and
 /// origins of 1e300 overflowed or divided by zero deep in the pipeline (exit 5), and a NaN
 /// background broke the drawing. The bounds are far beyond any scan or simulation.
@@ -184,27 +179,22 @@ void checkPlacement(const openvdb::Vec3d& size, const openvdb::Vec3d& origin, do
     if (!std::isfinite(background)) throw inputError(path + ": background value is not finite");
 }
 
-Volume denseVolume(DenseVolume dense, const std::string& path) {
+/// A dense density volume as the pipeline takes it: the background is its smallest finite
+/// value (air in CT), NaN and Inf become that background, and a grid is built from it.
+Volume denseVolume(const DenseSamples& dense, const std::string& path) {
     checkPlacement(openvdb::Vec3d(dense.spacing[0], dense.spacing[1], dense.spacing[2]),
                    openvdb::Vec3d(dense.origin[0], dense.origin[1], dense.origin[2]), 0.0, path);
     Volume volume;
-    const float bg = denseBackground(dense);
-    for (float& v : dense.values) {
-        if (!std::isfinite(v)) {
-            v = bg;
-            ++volume.maskedVoxels;
-        }
-    }
-    volume.grid = gridFromDense(dense, bg);
+    volume.grid = gridFromSamples(dense, smallestFiniteSample(dense), &volume.maskedVoxels);
     volume.polarity = Polarity::Density;
     return volume;
 }
 
 Volume readNrrdVolume(const std::string& path, const LoadOptions&) {
-    return denseVolume(readNrrd(path), path);
+    return denseVolume(readNrrdSamples(path), path);
 }
 Volume readRawVolume(const std::string& path, const LoadOptions& options) {
-    return denseVolume(readRaw(path, *options.raw), path);
+    return denseVolume(readRawSamples(path, *options.raw), path);
 }
 
 }  // namespace
@@ -256,21 +246,165 @@ const VolumeFormat& detectVolumeFormat(const std::string& path, const LoadOption
                      "--dims and --type)");
 }
 
-openvdb::FloatGrid::Ptr gridFromDense(const DenseVolume& dense, float background) {
+namespace {
+
+using FloatLeaf = openvdb::FloatTree::LeafNodeType;
+
+/// What one leaf-sized block of the box becomes: a leaf, an active tile, or nothing (all
+/// background), as tools::copyFromDense decides with tolerance 0.
+struct DenseBlock {
+    std::unique_ptr<FloatLeaf> leaf;
+    float tileValue = 0.0f;
+    bool activeTile = false;
+};
+
+/// Calls @a f with a value of the C++ type of @a type (its value unused), for templates.
+template <typename F>
+void withSampleType(SampleType type, F&& f) {
+    switch (type) {
+        case SampleType::UInt8:
+            return f(std::uint8_t());
+        case SampleType::Int8:
+            return f(std::int8_t());
+        case SampleType::UInt16:
+            return f(std::uint16_t());
+        case SampleType::Int16:
+            return f(std::int16_t());
+        case SampleType::UInt32:
+            return f(std::uint32_t());
+        case SampleType::Int32:
+            return f(std::int32_t());
+        case SampleType::Float32:
+            return f(float());
+        case SampleType::Float64:
+            return f(double());
+    }
+}
+
+bool swapsBytes(Endian endian) { return (endian == Endian::Big) == kHostIsLittleEndian; }
+
+/// Decodes the blocks of one row (fixed block y and z, every block x) of @a dense, and
+/// returns how many non-finite samples became the background.
+template <typename T>
+std::size_t convertBlockRow(const DenseSamples& dense, float background, std::size_t by,
+                            std::size_t bz, DenseBlock* row) {
+    constexpr std::size_t kDim = FloatLeaf::DIM;
+    const bool swap = swapsBytes(dense.endian);
+    const std::size_t nx = dense.dims[0], ny = dense.dims[1], nz = dense.dims[2];
+    const std::size_t blocksX = (nx + kDim - 1) / kDim;
+    std::size_t masked = 0;
+    float values[FloatLeaf::SIZE];
+    FloatLeaf::NodeMaskType mask;
+    for (std::size_t bx = 0; bx < blocksX; ++bx) {
+        std::fill(values, values + FloatLeaf::SIZE, background);
+        mask.setOff();
+        const std::size_t x0 = bx * kDim, x1 = std::min(nx, x0 + kDim);
+        const std::size_t y0 = by * kDim, y1 = std::min(ny, y0 + kDim);
+        const std::size_t z0 = bz * kDim, z1 = std::min(nz, z0 + kDim);
+        for (std::size_t z = z0; z < z1; ++z) {
+            for (std::size_t y = y0; y < y1; ++y) {
+                const unsigned char* src = dense.data + ((z * ny + y) * nx + x0) * sizeof(T);
+                // Leaf offsets: z fastest, then y, then x (LeafNode::coordToOffset).
+                const auto n =
+                    openvdb::Index(((y & (kDim - 1)) << FloatLeaf::LOG2DIM) | (z & (kDim - 1)));
+                for (std::size_t x = x0; x < x1; ++x, src += sizeof(T)) {
+                    float v = static_cast<float>(loadSample<T>(src, swap));
+                    if (!std::isfinite(v)) {
+                        v = background;
+                        ++masked;
+                    }
+                    const auto i = n + openvdb::Index((x & (kDim - 1)) << (2 * FloatLeaf::LOG2DIM));
+                    if (v != background) {
+                        values[i] = v;
+                        mask.setOn(i);
+                    }
+                }
+            }
+        }
+        DenseBlock& block = row[bx];
+        bool state = false;
+        const bool constant =
+            mask.isConstant(state) && std::all_of(values + 1, values + FloatLeaf::SIZE,
+                                                  [&](float v) { return v == values[0]; });
+        if (constant) {
+            block.activeTile = state;
+            block.tileValue = values[0];
+            continue;
+        }
+        const openvdb::Coord origin{int(x0), int(y0), int(z0)};
+        block.leaf = std::make_unique<FloatLeaf>(origin, background, false);
+        std::copy(values, values + FloatLeaf::SIZE, block.leaf->buffer().data());
+        block.leaf->setValueMask(mask);
+    }
+    return masked;
+}
+
+}  // namespace
+
+float smallestFiniteSample(const DenseSamples& dense) {
+    float lo = std::numeric_limits<float>::infinity();
+    withSampleType(dense.type, [&](auto sample) {
+        using T = decltype(sample);
+        const bool swap = swapsBytes(dense.endian);
+        const std::size_t slice = dense.dims[0] * dense.dims[1];
+        lo = tbb::parallel_reduce(
+            tbb::blocked_range<std::size_t>(0, dense.dims[2]), lo,
+            [&](const tbb::blocked_range<std::size_t>& r, float m) {
+                const unsigned char* p = dense.data + r.begin() * slice * sizeof(T);
+                for (std::size_t i = 0, n = r.size() * slice; i < n; ++i, p += sizeof(T)) {
+                    const float v = static_cast<float>(loadSample<T>(p, swap));
+                    if (std::isfinite(v) && v < m) m = v;
+                }
+                return m;
+            },
+            [](float a, float b) { return std::min(a, b); });
+    });
+    return std::isfinite(lo) ? lo : 0.0f;
+}
+
+openvdb::FloatGrid::Ptr gridFromSamples(const DenseSamples& dense, float background,
+                                        std::size_t* maskedVoxels) {
     initialize();
-    const openvdb::CoordBBox bbox(
-        openvdb::Coord(0),
-        openvdb::Coord(static_cast<int>(dense.dims[0]) - 1, static_cast<int>(dense.dims[1]) - 1,
-                       static_cast<int>(dense.dims[2]) - 1));
-    // LayoutXYZ: x varies fastest, as in NRRD and raw files.
-    openvdb::tools::Dense<const float, openvdb::tools::LayoutXYZ> view(bbox, dense.values.data());
+    constexpr std::size_t kDim = FloatLeaf::DIM;
+    std::array<std::size_t, 3> blocks{};
+    for (int a = 0; a < 3; ++a) blocks[a] = (dense.dims[a] + kDim - 1) / kDim;
+    // Rows of blocks are converted in parallel into their own slots, then added in order:
+    // the tree is the same for any thread count.
+    std::vector<DenseBlock> converted(blocks[0] * blocks[1] * blocks[2]);
+    std::vector<std::size_t> masked(blocks[1] * blocks[2], 0);
+    withSampleType(dense.type, [&](auto sample) {
+        using T = decltype(sample);
+        tbb::parallel_for(std::size_t(0), blocks[1] * blocks[2], [&](std::size_t r) {
+            const std::size_t by = r % blocks[1], bz = r / blocks[1];
+            masked[r] =
+                convertBlockRow<T>(dense, background, by, bz, converted.data() + r * blocks[0]);
+        });
+    });
     auto grid = openvdb::FloatGrid::create(background);
-    openvdb::tools::copyFromDense(view, grid->tree(), 0.0f);
+    openvdb::tree::ValueAccessor<openvdb::FloatTree> acc(grid->tree());
+    for (std::size_t r = 0; r < blocks[1] * blocks[2]; ++r) {
+        for (std::size_t bx = 0; bx < blocks[0]; ++bx) {
+            DenseBlock& block = converted[r * blocks[0] + bx];
+            if (block.leaf) {
+                acc.addLeaf(block.leaf.release());
+            } else if (block.activeTile) {
+                const openvdb::Coord origin{int(bx * kDim), int((r % blocks[1]) * kDim),
+                                            int((r / blocks[1]) * kDim)};
+                acc.addTile(1, origin, block.tileValue, true);  // a leaf-sized tile
+            }
+        }
+    }
+    openvdb::tools::pruneTiles(grid->tree(), 0.0f);
+    if (maskedVoxels) *maskedVoxels = std::accumulate(masked.begin(), masked.end(), std::size_t(0));
     openvdb::math::Mat4d m = openvdb::math::Mat4d::identity();
     m.preScale(openvdb::Vec3d(dense.spacing[0], dense.spacing[1], dense.spacing[2]));
     m.postTranslate(openvdb::Vec3d(dense.origin[0], dense.origin[1], dense.origin[2]));
     grid->setTransform(openvdb::math::Transform::createLinearTransform(m));
     return grid;
+}
+
+openvdb::FloatGrid::Ptr gridFromDense(const DenseVolume& dense, float background) {
+    return gridFromSamples(DenseSamples::viewOf(dense), background);
 }
 
 DenseVolume denseFromGrid(const openvdb::FloatGrid& grid) {
@@ -357,7 +491,7 @@ Volume volumeFromDense(DenseVolume dense, const std::string& what) {
         throw usageError(what + ": " + std::to_string(dense.values.size()) + " values for " +
                          std::to_string(dense.voxelCount()) + " voxels");
     }
-    return denseVolume(std::move(dense), what);
+    return denseVolume(DenseSamples::viewOf(dense), what);
 }
 
 std::vector<GridInfo> listGrids(const std::string& path) {

@@ -97,9 +97,18 @@ struct GridCheck {
 /// Throws an input Error for a damaged layout; value problems come back per grid.
 std::vector<GridCheck> verifyVdb(const std::string& path);
 
-/// Makes a sparse float grid from a dense volume: voxels equal to @a background are inactive
-/// and compressed into tiles; the transform carries spacing and origin.
+/// Makes a sparse float grid from dense samples, as tools::copyFromDense would with tolerance
+/// 0 but decoding each leaf-sized block straight from the file's bytes, in parallel: voxels
+/// equal to @a background are inactive, constant blocks become tiles, and NaN or Inf samples
+/// become the background (counted into @a maskedVoxels when given). The transform carries
+/// spacing and origin. The same tree for any thread count.
+openvdb::FloatGrid::Ptr gridFromSamples(const DenseSamples& dense, float background,
+                                        std::size_t* maskedVoxels = nullptr);
+/// The same from floats.
 openvdb::FloatGrid::Ptr gridFromDense(const DenseVolume& dense, float background);
+
+/// The smallest finite sample (0 when there is none): a dense density volume's background.
+float smallestFiniteSample(const DenseSamples& dense);
 
 /// The inverse of gridFromDense: the grid's active bounding box as a dense volume, every voxel
 /// read through an accessor (inactive ones and tiles included). Axis-aligned transforms only.
