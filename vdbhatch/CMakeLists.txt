@@ -7,6 +7,7 @@ set(VDBHATCH_CORE_SOURCES
     Volume.cc
     util/Allocator.cc
     util/AtomicFile.cc
+    util/LargeArray.cc
     util/Path.cc
     util/Text.cc
     io/DenseVolume.cc

@@ -1,5 +1,6 @@
 #include <tbb/enumerable_thread_specific.h>
 #include <tbb/parallel_for.h>
+#include <tbb/task_arena.h>
 #include <vdbhatch/Error.h>
 #include <vdbhatch/geometry/Probe.h>
 #include <vdbhatch/io/Npy.h>
@@ -215,7 +216,7 @@ ProbeTable emptyTable(std::size_t rows) {
     ProbeTable table;
     table.rows = rows;
     // Not zeroed: every value is written once, by the thread that computes its row.
-    table.values.reset(new double[rows * kProbeColumns]);
+    table.values = largeArray<double>(rows * kProbeColumns);
     return table;
 }
 
@@ -250,12 +251,15 @@ void writeProbeCsv(std::ostream& out, const ProbeTable& table) {
     // Shortest text that reads back as the same double (std::to_chars): the values are the
     // computed ones exactly, and no longer than they need to be. Formatting is most of a
     // probe's time, so blocks of rows are formatted in parallel and written in order, a
-    // batch at a time to bound the memory.
-    constexpr std::size_t kRowsPerBlock = 2048, kBlocksPerBatch = 64;
+    // batch at a time: two blocks a thread, whose buffers every batch reuses (fresh pages
+    // for the whole text cost more than the formatting on a VM).
+    constexpr std::size_t kRowsPerBlock = 2048;
     constexpr std::size_t kMaxNumber = 24;  // "-1.2345678901234567e-308"
-    std::vector<std::string> blocks(kBlocksPerBatch);
-    for (std::size_t batch = 0; batch < table.rows; batch += kRowsPerBlock * kBlocksPerBatch) {
-        const std::size_t batchEnd = std::min(table.rows, batch + kRowsPerBlock * kBlocksPerBatch);
+    const std::size_t blocksPerBatch =
+        2 * static_cast<std::size_t>(std::max(1, tbb::this_task_arena::max_concurrency()));
+    std::vector<std::string> blocks(blocksPerBatch);
+    for (std::size_t batch = 0; batch < table.rows; batch += kRowsPerBlock * blocksPerBatch) {
+        const std::size_t batchEnd = std::min(table.rows, batch + kRowsPerBlock * blocksPerBatch);
         const std::size_t count = (batchEnd - batch + kRowsPerBlock - 1) / kRowsPerBlock;
         tbb::parallel_for(std::size_t(0), count, [&](std::size_t b) {
             const std::size_t first = batch + b * kRowsPerBlock;

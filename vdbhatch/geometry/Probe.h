@@ -3,6 +3,7 @@
 #pragma once
 
 #include <vdbhatch/geometry/Curvature.h>
+#include <vdbhatch/util/LargeArray.h>
 
 #include <iosfwd>
 #include <memory>
@@ -47,7 +48,7 @@ constexpr std::size_t kProbeColumns = 16;
 /// columns, never NaN (undefined values are 0; flags as a double).
 struct ProbeTable {
     std::size_t rows = 0;
-    std::unique_ptr<double[]> values;  ///< rows * kProbeColumns, row-major
+    LargeArray<double> values;  ///< rows * kProbeColumns, row-major
 
     const double* row(std::size_t i) const { return values.get() + i * kProbeColumns; }
 };

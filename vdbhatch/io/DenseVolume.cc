@@ -133,8 +133,8 @@ DenseSamples DenseSamples::viewOf(const DenseVolume& volume) {
     return s;
 }
 
-std::unique_ptr<unsigned char[]> uninitializedBytes(std::size_t bytes) {
-    return std::unique_ptr<unsigned char[]>(new unsigned char[bytes]);
+LargeArray<unsigned char> uninitializedBytes(std::size_t bytes) {
+    return largeArray<unsigned char>(bytes);
 }
 
 }  // namespace vdbhatch

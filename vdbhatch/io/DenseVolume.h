@@ -2,6 +2,8 @@
 /// @brief A dense scalar volume as read from raw or NRRD files, before it becomes a sparse grid.
 #pragma once
 
+#include <vdbhatch/util/LargeArray.h>
+
 #include <array>
 #include <cstddef>
 #include <cstdint>
@@ -41,8 +43,8 @@ struct DenseSamples {
     std::array<double, 3> origin{0.0, 0.0, 0.0};
     SampleType type = SampleType::Float32;
     Endian endian = Endian::Little;
-    const unsigned char* data = nullptr;     ///< voxelCount() samples, x fastest
-    std::unique_ptr<unsigned char[]> owner;  ///< holds data, unless this is a view
+    const unsigned char* data = nullptr;  ///< voxelCount() samples, x fastest
+    LargeArray<unsigned char> owner;      ///< holds data, unless this is a view
 
     std::size_t voxelCount() const { return dims[0] * dims[1] * dims[2]; }
     /// The samples as floats.
@@ -51,9 +53,9 @@ struct DenseSamples {
     static DenseSamples viewOf(const DenseVolume& volume);
 };
 
-/// @a bytes bytes of uninitialized memory: buffers that a read or an inflate fills at once,
-/// which zeroing first would only make cost twice.
-std::unique_ptr<unsigned char[]> uninitializedBytes(std::size_t bytes);
+/// @a bytes bytes of uninitialized memory (largeArray): buffers that a read or an inflate
+/// fills at once, which zeroing first would only make cost twice.
+LargeArray<unsigned char> uninitializedBytes(std::size_t bytes);
 
 std::size_t sampleSize(SampleType type);
 const char* sampleTypeName(SampleType type);

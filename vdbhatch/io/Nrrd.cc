@@ -117,7 +117,7 @@ std::vector<std::array<double, 3>> parseDirections(const std::string& path,
 
 /// Bytes read whole, not zeroed first.
 struct Bytes {
-    std::unique_ptr<unsigned char[]> data;
+    LargeArray<unsigned char> data;
     std::size_t size = 0;
 };
 
@@ -278,7 +278,7 @@ private:
 
 /// A NRRD's samples, undecoded, and the buffer that holds them.
 struct Payload {
-    std::unique_ptr<unsigned char[]> owner;
+    LargeArray<unsigned char> owner;
     const unsigned char* samples = nullptr;
 };
 
