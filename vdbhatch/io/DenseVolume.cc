@@ -71,33 +71,11 @@ void decodeAs(const unsigned char* bytes, std::size_t count, bool swap, Out* out
 template <typename Out>
 void decodeInto(const unsigned char* bytes, std::size_t count, SampleType type, Endian endian,
                 Out* out) {
-    const bool swap = (endian == Endian::Big) == kHostIsLittleEndian;
-    switch (type) {
-        case SampleType::UInt8:
-            decodeAs<std::uint8_t>(bytes, count, false, out);
-            break;
-        case SampleType::Int8:
-            decodeAs<std::int8_t>(bytes, count, false, out);
-            break;
-        case SampleType::UInt16:
-            decodeAs<std::uint16_t>(bytes, count, swap, out);
-            break;
-        case SampleType::Int16:
-            decodeAs<std::int16_t>(bytes, count, swap, out);
-            break;
-        case SampleType::UInt32:
-            decodeAs<std::uint32_t>(bytes, count, swap, out);
-            break;
-        case SampleType::Int32:
-            decodeAs<std::int32_t>(bytes, count, swap, out);
-            break;
-        case SampleType::Float32:
-            decodeAs<float>(bytes, count, swap, out);
-            break;
-        case SampleType::Float64:
-            decodeAs<double>(bytes, count, swap, out);
-            break;
-    }
+    const bool swap = swapsBytes(endian);
+    withSampleType(type, [&](auto sample) {
+        using T = decltype(sample);
+        decodeAs<T>(bytes, count, swap && sizeof(T) > 1, out);
+    });
 }
 
 }  // namespace
@@ -111,6 +89,8 @@ void decodeSamples(const unsigned char* bytes, std::size_t count, SampleType typ
                    double* out) {
     decodeInto(bytes, count, type, endian, out);
 }
+
+bool swapsBytes(Endian endian) { return (endian == Endian::Big) == kHostIsLittleEndian; }
 
 DenseVolume DenseSamples::decode() const {
     DenseVolume volume;

@@ -60,6 +60,33 @@ LargeArray<unsigned char> uninitializedBytes(std::size_t bytes);
 std::size_t sampleSize(SampleType type);
 const char* sampleTypeName(SampleType type);
 
+/// Calls @a f with a value (unused) of the C++ type that @a type names, so that a template
+/// can be chosen by a file's sample type in one place.
+template <typename F>
+void withSampleType(SampleType type, F&& f) {
+    switch (type) {
+        case SampleType::UInt8:
+            return f(std::uint8_t());
+        case SampleType::Int8:
+            return f(std::int8_t());
+        case SampleType::UInt16:
+            return f(std::uint16_t());
+        case SampleType::Int16:
+            return f(std::int16_t());
+        case SampleType::UInt32:
+            return f(std::uint32_t());
+        case SampleType::Int32:
+            return f(std::int32_t());
+        case SampleType::Float32:
+            return f(float());
+        case SampleType::Float64:
+            return f(double());
+    }
+}
+
+/// True when samples stored in @a endian order must be byte-swapped on this host.
+bool swapsBytes(Endian endian);
+
 /// The most voxels a reader accepts (2^32, 16 GiB of floats): larger headers are refused
 /// before anything is allocated.
 constexpr std::size_t kMaxVoxels = std::size_t(1) << 32;

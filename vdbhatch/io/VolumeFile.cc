@@ -258,31 +258,6 @@ struct DenseBlock {
     bool activeTile = false;
 };
 
-/// Calls @a f with a value of the C++ type of @a type (its value unused), for templates.
-template <typename F>
-void withSampleType(SampleType type, F&& f) {
-    switch (type) {
-        case SampleType::UInt8:
-            return f(std::uint8_t());
-        case SampleType::Int8:
-            return f(std::int8_t());
-        case SampleType::UInt16:
-            return f(std::uint16_t());
-        case SampleType::Int16:
-            return f(std::int16_t());
-        case SampleType::UInt32:
-            return f(std::uint32_t());
-        case SampleType::Int32:
-            return f(std::int32_t());
-        case SampleType::Float32:
-            return f(float());
-        case SampleType::Float64:
-            return f(double());
-    }
-}
-
-bool swapsBytes(Endian endian) { return (endian == Endian::Big) == kHostIsLittleEndian; }
-
 /// Decodes the blocks of one row (fixed block y and z, every block x) of @a dense, and
 /// returns how many non-finite samples became the background.
 template <typename T>
