@@ -9,6 +9,7 @@ set(VDBHATCH_CORE_SOURCES
     util/AtomicFile.cc
     util/LargeArray.cc
     util/Path.cc
+    util/ReadRest.cc
     util/Text.cc
     io/DenseVolume.cc
     io/Npy.cc

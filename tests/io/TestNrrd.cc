@@ -531,6 +531,7 @@ TEST_F(TestNrrd, ArraysWithBadShapesAreRefused) {
     const std::string data = encode(ramp12(), Endian::Little);
     for (const auto& [sizes, why] : std::vector<std::pair<std::string, std::string>>{
              {"dimension: 0\nsizes: 12", "dimension 0"},
+             {"dimension: three\nsizes: 12", "dimension three is not supported"},
              {"dimension: 17\nsizes: 12", "dimension 17"},
              {"dimension: 2\nsizes: 12", "needs 2 entries"},
              {"dimension: 2\nsizes: 12 0", "zero"},

@@ -6,6 +6,7 @@
 #include <vdbhatch/io/Npy.h>
 #include <vdbhatch/io/Nrrd.h>
 #include <vdbhatch/util/Path.h>
+#include <vdbhatch/util/ReadRest.h>
 
 #include <algorithm>
 #include <charconv>
@@ -16,7 +17,6 @@
 #include <istream>
 #include <optional>
 #include <ostream>
-#include <sstream>
 #include <string>
 
 namespace vdbhatch {
@@ -104,10 +104,9 @@ std::vector<openvdb::Vec3d> parsePoints(std::string_view text, const std::string
 }
 
 std::vector<openvdb::Vec3d> readPoints(std::istream& in, const std::string& what) {
-    std::ostringstream text;
-    if (in.peek() != std::char_traits<char>::eof()) text << in.rdbuf();
+    const ByteArray text = readRest(in);
     if (in.bad()) throw inputError(what + ": read error");
-    return parsePoints(text.str(), what);
+    return parsePoints(text.text(), what);
 }
 
 namespace {

@@ -2,6 +2,7 @@
 #include <vdbhatch/io/Nrrd.h>
 #include <vdbhatch/util/AtomicFile.h>
 #include <vdbhatch/util/Path.h>
+#include <vdbhatch/util/ReadRest.h>
 #include <zlib.h>
 
 #include <algorithm>
@@ -115,38 +116,6 @@ std::vector<std::array<double, 3>> parseDirections(const std::string& path,
     return dirs;
 }
 
-/// Bytes read whole, not zeroed first.
-struct Bytes {
-    LargeArray<unsigned char> data;
-    std::size_t size = 0;
-};
-
-/// The rest of @a in: one allocation of the remaining size when the stream can tell it.
-Bytes readAll(std::istream& in) {
-    Bytes out;
-    const std::istream::pos_type here = in.tellg();
-    if (here != std::istream::pos_type(-1) && in.seekg(0, std::ios::end)) {
-        const std::istream::pos_type end = in.tellg();
-        in.seekg(here);
-        if (end != std::istream::pos_type(-1) && end >= here) {
-            out.size = static_cast<std::size_t>(end - here);
-            out.data = uninitializedBytes(out.size);
-            in.read(reinterpret_cast<char*>(out.data.get()),
-                    static_cast<std::streamsize>(out.size));
-            out.size = static_cast<std::size_t>(in.gcount());
-            return out;
-        }
-    }
-    in.clear();
-    std::ostringstream ss;
-    ss << in.rdbuf();
-    const std::string text = ss.str();
-    out.size = text.size();
-    out.data = uninitializedBytes(out.size);
-    std::memcpy(out.data.get(), text.data(), out.size);
-    return out;
-}
-
 /// Deflate expands data by at most 1032:1, so a stream shorter than this cannot hold
 /// @a bytes: such headers are refused before the output is allocated.
 constexpr std::size_t kMaxDeflateRatio = 1032;
@@ -154,7 +123,7 @@ constexpr std::size_t kMaxDeflateRatio = 1032;
 /// Inflates a whole gzip (or zlib) stream: discards its first @a skip bytes (NRRD's `byte skip`
 /// counts decompressed bytes for gzip), writes the next @a size into @a out, and checks that
 /// the stream then ends with a valid trailer (CRC and length) and nothing more.
-void inflateInto(const std::string& path, const Bytes& compressed, std::size_t skip,
+void inflateInto(const std::string& path, const ByteArray& compressed, std::size_t skip,
                  unsigned char* out, std::size_t size) {
     z_stream zs{};
     if (inflateInit2(&zs, 15 + 32) != Z_OK) throw inputError(path + ": cannot start gzip decoder");
@@ -251,8 +220,10 @@ public:
     std::vector<std::size_t> sizes(std::size_t minDimension, std::size_t maxDimension,
                                    const char* what) const {
         const std::string& dimension = require("dimension");
-        const std::size_t n = parseSize(mPath, dimension);
-        if (n < minDimension || n > maxDimension) {
+        const bool number = !dimension.empty() && dimension.size() <= 2 &&
+                            dimension.find_first_not_of("0123456789") == std::string::npos;
+        const std::size_t n = number ? std::stoul(dimension) : 0;
+        if (!number || n < minDimension || n > maxDimension) {
             throw inputError(mPath + ": NRRD dimension " + dimension + " is not supported (" +
                              what + ")");
         }
@@ -307,7 +278,7 @@ Payload readPayload(std::istream& in, const NrrdHeader& header, const std::strin
         throw inputError(path + ": NRRD 'line skip' is not supported");
     }
 
-    Bytes storage;
+    ByteArray storage;
     std::string dataPath = path;
     const std::string* dataFile = header.field("data file");
     if (!dataFile) dataFile = header.field("datafile");
@@ -319,9 +290,9 @@ Payload readPayload(std::istream& in, const NrrdHeader& header, const std::strin
         checkReadableFile(dataPath);  // /dev/zero or a FIFO would never end
         std::ifstream data(dataPath, std::ios::binary);
         if (!data) throw openFailure(path, "its data file '" + dataPath + "'");
-        storage = readAll(data);
+        storage = readRest(data);
     } else {
-        storage = readAll(in);
+        storage = readRest(in);
     }
 
     const std::size_t bytes = count * sampleSize(type);
