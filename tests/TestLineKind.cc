@@ -42,6 +42,15 @@ TEST(TestLineKind, NamesAndLayersAreUnique) {
     EXPECT_STREQ(lineKindName(LineKind::Silhouette), "silhouette");
 }
 
+TEST(TestLineKind, RidgesAndValleysAreTracedCentrelines) {
+    for (LineKind k : {LineKind::Ridge, LineKind::Valley}) {
+        EXPECT_TRUE(lineKindInfo(k).traced);
+        EXPECT_FALSE(lineKindInfo(k).toned);
+    }
+    EXPECT_STREQ(lineKindName(LineKind::Ridge), "ridge");
+    EXPECT_STREQ(lineKindName(LineKind::Valley), "valley");
+}
+
 TEST(TestLineKind, HatchesAndCrossesAreTracedAndSilhouettesAreNot) {
     EXPECT_TRUE(lineKindInfo(LineKind::Hatch).traced);
     EXPECT_TRUE(lineKindInfo(LineKind::Cross).traced);
@@ -56,7 +65,9 @@ TEST(TestLineKind, TracedKindFromCodeAcceptsOnlyTracedKinds) {
     EXPECT_EQ(tracedKindFromCode(1), LineKind::Cross);
     // Silhouettes are found when drawing, never stored.
     EXPECT_FALSE(tracedKindFromCode(2).has_value());
-    EXPECT_FALSE(tracedKindFromCode(3).has_value());
+    EXPECT_EQ(tracedKindFromCode(3), LineKind::Ridge);
+    EXPECT_EQ(tracedKindFromCode(4), LineKind::Valley);
+    EXPECT_FALSE(tracedKindFromCode(5).has_value());
     EXPECT_FALSE(tracedKindFromCode(255).has_value());
     // Every code: accepted exactly when it is a traced row's.
     for (int code = 0; code < 256; ++code) {

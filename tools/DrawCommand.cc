@@ -26,12 +26,13 @@ namespace vdbhatch::cli {
 namespace {
 
 struct DrawCommandOptions {
-    std::string strokes, output, report, size = "600x600";
+    std::string strokes, output, report, size = "600x600", kinds, linesObj;
     VolumeOptions volume;
     KernelOption kernel;
     CameraOptions camera;
     std::vector<double> light;
-    bool noSilhouettes = false, noCross = false, quiet = false;
+    bool noSilhouettes = false, suggestive = false, noCross = false, noLines = false;
+    bool quiet = false;
     DrawOptions draw;
 };
 
@@ -51,6 +52,7 @@ void writeReport(std::ostream& out, const DrawCommandOptions& o, const CameraReq
     j["tolerance"] = o.draw.tolerance;
     j["strokes_in"] = s.strokesIn;
     j["contours_in"] = s.contoursIn;
+    j["suggestive_in"] = s.suggestiveIn;
     j["contour_mesh_faces"] = s.contourMeshFaces;
     for (const LineKindInfo& kind : lineKinds()) {
         j[std::string(kind.name) + "_paths"] = d.paths(kind.kind).size();
@@ -65,6 +67,7 @@ void writeReport(std::ostream& out, const DrawCommandOptions& o, const CameraReq
                     {"strokes", s.strokeSeconds},
                     {"contours", s.contourSeconds},
                     {"silhouettes", s.silhouetteSeconds},
+                    {"suggestive", s.suggestiveSeconds},
                     {"write", writeSeconds},
                     {"total", totalSeconds}};
     out << j.dump(2) << "\n";
@@ -90,7 +93,21 @@ Runner addDrawCommand(CLI::App& cmd) {
                    "-0.3 -0.8 0.5, as hatch and the viewer)")
         ->expected(3);
     cmd.add_flag("--no-silhouettes", o->noSilhouettes, "no silhouette and contour curves");
+    cmd.add_flag("--suggestive", o->suggestive,
+                 "also draw suggestive contours: where the surface would turn into a contour "
+                 "from a nearby view (DeCarlo et al. 2003; docs/FEATURES.md); on noisy scans "
+                 "smooth with --kernel gauss:2 or more");
+    cmd.add_option("--suggestive-width", o->draw.suggestiveWidth, "suggestive contour width, px")
+        ->capture_default_str();
     cmd.add_flag("--no-cross", o->noCross, "leave the cross-hatches out");
+    cmd.add_option("--kinds", o->kinds,
+                   "draw only these kinds, comma-separated: hatch, cross, silhouette, ridge, "
+                   "valley, suggestive (default: all but suggestive; the --no-... flags take "
+                   "theirs out)");
+    cmd.add_flag("--no-lines", o->noLines,
+                 "leave the ridge and valley lines out (those `hatch --lines` stored)");
+    cmd.add_option("--line-width", o->draw.featureWidth, "ridge and valley line width, px")
+        ->capture_default_str();
     cmd.add_flag("--grey", o->draw.grey, "also tone lines by grey: lighter where lit");
     cmd.add_option("--width", o->draw.lineWidth, "hatch line width in full shadow, px")
         ->capture_default_str();
@@ -107,6 +124,10 @@ Runner addDrawCommand(CLI::App& cmd) {
         ->capture_default_str();
     o->kernel.addTo(cmd, "the one the strokes were traced with, from the stroke file");
     cmd.add_option("--report", o->report, "also write the figures as JSON to this file");
+    cmd.add_option("--lines-obj", o->linesObj,
+                   "also write every drawn line, its visible parts only, in world space as OBJ: "
+                   "`# eye X Y Z` first, then a group per kind (g hatch, g cross, g silhouette, "
+                   "g suggestive, g ridge, g valley)");
     cmd.add_flag("--quiet", o->quiet, "no progress display and no summary");
     return [o] {
         int w = 0, h = 0;
@@ -122,14 +143,22 @@ Runner addDrawCommand(CLI::App& cmd) {
         };
         positive(d.lineWidth, "--width");
         positive(d.silhouetteWidth, "--silhouette-width");
+        positive(d.featureWidth, "--line-width");
+        positive(d.suggestiveWidth, "--suggestive-width");
         positive(d.tolerance, "--tolerance");
         if (!(d.lightWidth > 0.0 && d.lightWidth <= 1.0))
             throw usageError("--light-width must be in (0, 1]");
         if (!(d.minContour >= 0.0) || !std::isfinite(d.minContour)) {
             throw usageError("--min-contour must be >= 0");
         }
-        d.kinds[lineKindIndex(LineKind::Silhouette)] = !o->noSilhouettes;
-        d.kinds[lineKindIndex(LineKind::Cross)] = !o->noCross;
+        if (!o->kinds.empty()) d.kinds = lineKindSet(o->kinds, "--kinds");
+        if (o->noSilhouettes) d.kinds[lineKindIndex(LineKind::Silhouette)] = false;
+        if (o->suggestive) d.kinds[lineKindIndex(LineKind::Suggestive)] = true;
+        if (o->noCross) d.kinds[lineKindIndex(LineKind::Cross)] = false;
+        if (o->noLines) {
+            d.kinds[lineKindIndex(LineKind::Ridge)] = false;
+            d.kinds[lineKindIndex(LineKind::Valley)] = false;
+        }
         const DrawingFormat format = drawingFormatFor(o->output);
         const std::optional<KernelSpec> chosen = o->kernel.parse();
         checkOutputPath(o->output, o->strokes);
@@ -137,6 +166,13 @@ Runner addDrawCommand(CLI::App& cmd) {
         if (!o->report.empty()) {
             checkOutputPath(o->report, o->strokes);
             checkDistinctOutputs(o->report, o->output, "--report and -o");
+        }
+        if (!o->linesObj.empty()) {
+            checkOutputPath(o->linesObj, o->strokes);
+            checkOutputPath(o->linesObj, o->volume.path);
+            checkDistinctOutputs(o->linesObj, o->output, "--lines-obj and -o");
+            if (!o->report.empty())
+                checkDistinctOutputs(o->linesObj, o->report, "--lines-obj and --report");
         }
 
         const auto start = std::chrono::steady_clock::now();
@@ -159,6 +195,12 @@ Runner addDrawCommand(CLI::App& cmd) {
         writeDrawing(file.stream(), drawing, format);
         const auto bytes = std::size_t(file.stream().tellp());
         file.finish();
+        std::optional<AtomicFile> obj;
+        if (!o->linesObj.empty()) {
+            obj.emplace(o->linesObj, o->strokes);
+            writeLinesObj(obj->stream(), drawing);
+            obj->finish();
+        }
         const double writeSeconds = secondsSince(t0), total = secondsSince(start);
         line.finish();
         std::optional<AtomicFile> json;
@@ -169,6 +211,7 @@ Runner addDrawCommand(CLI::App& cmd) {
         }
         file.commit();
         if (json) json->commit();
+        if (obj) obj->commit();
         if (!o->quiet) {
             std::cerr << o->output << ": ";
             for (const LineKindInfo& kind : lineKinds()) {

@@ -48,6 +48,9 @@ std::string whyNoSeeds(const Volume& volume, double iso) {
     return text;
 }
 
+/// What `--lines` is when not given (docs/FEATURES.md says why).
+constexpr const char* kDefaultLines = "none";
+
 /// Options given in world units; NaN where the user left the voxel-based default.
 struct Lengths {
     double tolerance = NAN, minStep = NAN, maxStep = NAN, minLength = NAN, maxLength = NAN;
@@ -64,6 +67,8 @@ struct HatchCommandOptions {
     bool quiet = false, noCross = false;
     std::vector<double> light;
     std::string orientation = "seed", field = "cached", hatching = "tone";
+    std::string lines = kDefaultLines;
+    double lineStrength = FeatureLineOptions{}.minStrength;
     SeedOptions seeds;
     Lengths lengths;
     TraceOptions trace;               // angles and counts; lengths come from Lengths
@@ -125,6 +130,11 @@ void checkOptions(const HatchCommandOptions& o) {
     }
     if (!(o.trace.tone.gamma > 0.0 && o.trace.tone.gamma <= 10.0)) {
         throw usageError("--tone-gamma must be in (0, 10]");
+    }
+    FeatureLineOptions lines;
+    parseFeatureLines(o.lines, lines);
+    if (!(o.lineStrength >= 0.0 && std::isfinite(o.lineStrength))) {
+        throw usageError("--line-strength must be a non-negative number");
     }
     checkOutputPath(o.output, o.volume.path);
     if (!o.report.empty()) {
@@ -212,6 +222,21 @@ void writeReport(std::ostream& out, const HatchCommandOptions& o, const Volume& 
     j["seeds"] = r.seeds;
     j["strokes"] = s.strokes;
     j["cross_hatches"] = s.crosses;
+    j["ridges"] = r.lineStats.kept[0];
+    j["valleys"] = r.lineStats.kept[1];
+    if (o.lines != "none") {
+        const FeatureLineStats& l = r.lineStats;
+        j["lines"] = {{"mesh_vertices", l.meshVertices},
+                      {"mesh_triangles", l.meshTriangles},
+                      {"candidates", l.candidates},
+                      {"segments", l.segments},
+                      {"curves", l.curves},
+                      {"runs", l.runs},
+                      {"seconds",
+                       {{"mesh", l.meshSeconds},
+                        {"vertices", l.vertexSeconds},
+                        {"measure", l.measureSeconds}}}};
+    }
     j["points"] = s.points;
     j["mean_segments_per_stroke"] = segments;
     j["bytes"] = s.bytes;
@@ -239,8 +264,8 @@ void writeReport(std::ostream& out, const HatchCommandOptions& o, const Volume& 
         stops[stopReasonName(StopReason(i))] = t.stops[i];
     j["seconds"] = {{"load", s.loadSeconds},       {"hierarchy", r.hierarchySeconds},
                     {"seeding", r.seedingSeconds}, {"field", r.fieldSeconds},
-                    {"tracing", r.tracingSeconds}, {"write", s.writeSeconds},
-                    {"total", s.totalSeconds}};
+                    {"tracing", r.tracingSeconds}, {"lines", r.lineSeconds},
+                    {"write", s.writeSeconds},     {"total", s.totalSeconds}};
     out << j.dump(2) << "\n";
 }
 
@@ -324,6 +349,16 @@ Runner addHatchCommand(CLI::App& cmd) {
                    "end a stroke where its direction turned this many degrees from the seed's")
         ->capture_default_str();
     cmd.add_flag("--no-cross", o->noCross, "no cross-hatches");
+    cmd.add_option("--lines", o->lines,
+                   "feature lines added to the strokes, independent of the view: ridges, "
+                   "valleys (comma-separated) or none; where |k1| peaks along e1 on convex "
+                   "(ridges) and concave (valleys) parts, such as machined edges and creases "
+                   "(docs/FEATURES.md)")
+        ->capture_default_str();
+    cmd.add_option("--line-strength", o->lineStrength,
+                   "keep a ridge or valley line when the integral of |k1| along it reaches "
+                   "this many radians (larger: fewer, stronger lines)")
+        ->capture_default_str();
     cmd.add_option(
            "--light", o->light,
            "direction towards the light, world space (default -0.3 -0.8 0.5, as the viewer's)")
@@ -372,6 +407,8 @@ Runner addHatchCommand(CLI::App& cmd) {
         options.kernel = chosen ? *chosen : defaultKernel(volume);
         options.seeds = o->seeds;
         options.trace = resolveTrace(*o, volume);
+        parseFeatureLines(o->lines, options.lines);
+        options.lines.minStrength = o->lineStrength;
         HatchReport report;
         StrokeSet set = hatchVolume(volume, o->iso, options, &report, [&](HatchStage s, double f) {
             line.update(hatchStageName(s), f);
@@ -407,15 +444,16 @@ Runner addHatchCommand(CLI::App& cmd) {
                             : 0.0;
         char buf[512];
         std::snprintf(buf, sizeof(buf),
-                      "%zu strokes (%zu cross-hatches) from %zu seeds, %zu points, %.1f segments "
-                      "per stroke, %zu bytes -> %s\n"
+                      "%zu strokes (%zu cross-hatches, %zu ridges, %zu valleys) from %zu seeds, "
+                      "%zu points, %.1f segments per stroke, %zu bytes -> %s\n"
                       "kernel %s; seconds: load %.3f, hierarchy %.3f, seeding %.3f, field %.3f, "
-                      "tracing %.3f, write %.3f, total %.3f\n",
-                      summary.strokes, summary.crosses, report.seeds, summary.points, segments,
+                      "tracing %.3f, lines %.3f, write %.3f, total %.3f\n",
+                      summary.strokes, summary.crosses, report.lineStats.kept[0],
+                      report.lineStats.kept[1], report.seeds, summary.points, segments,
                       summary.bytes, o->output.c_str(), options.kernel.name().c_str(),
                       summary.loadSeconds, report.hierarchySeconds, report.seedingSeconds,
-                      report.fieldSeconds, report.tracingSeconds, summary.writeSeconds,
-                      summary.totalSeconds);
+                      report.fieldSeconds, report.tracingSeconds, report.lineSeconds,
+                      summary.writeSeconds, summary.totalSeconds);
         std::cerr << buf;
     };
 }

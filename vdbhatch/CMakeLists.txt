@@ -24,11 +24,13 @@ set(VDBHATCH_CORE_SOURCES
     geometry/KernelChoice.cc
     geometry/Probe.cc
     geometry/Shapes.cc
+    geometry/SurfaceMesh.cc
     geometry/SurfaceBounds.cc
     hierarchy/SeedPlacer.cc
     hierarchy/StatisticsHierarchy.cc
     trace/CurvatureField.cc
     trace/DirectionField.cc
+    trace/FeatureLines.cc
     trace/Hatching.cc
     trace/StrokeExport.cc
     trace/StrokeFile.cc
@@ -41,7 +43,8 @@ set(VDBHATCH_DRAW_SOURCES
     draw/Contours.cc
     draw/DrawingWriter.cc
     draw/LineDrawing.cc
-    draw/Occlusion.cc)
+    draw/Occlusion.cc
+    draw/SuggestiveContours.cc)
 # Headers only the library's own sources (and the in-tree programs) include: not installed.
 set(VDBHATCH_PRIVATE_HEADERS
     util/Allocator.h

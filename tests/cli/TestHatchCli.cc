@@ -224,3 +224,65 @@ TEST_F(HatchCli, CropRemovesTheCornersAndNoStrokeLiesOutsideIt) {
 
 }  // namespace
 }  // namespace vdbhatch
+
+namespace vdbhatch {
+namespace {
+
+// --lines: a rounded box's 12 edges come out as ridges, stored, exported under `g ridge`,
+// drawn in their own layer and written to --lines-obj with the eye; bad lists are usage
+// errors before any work.
+TEST(FeatureLinesCli, RoundedBoxEdgesFromHatchToDrawing) {
+    test::TempDir out;
+    const std::string box = out.file("box.vdb");
+    ASSERT_EQ(runCli("make rounded-box --half-width 5 -o " + box).exitCode, 0);
+    const auto h = runCli("hatch " + box + " --iso 0 --lines ridges,valleys --quiet -o " +
+                          out.file("b.strokes") + " --report " + out.file("b.json"));
+    ASSERT_EQ(h.exitCode, 0) << h.output;
+    const std::string report = readBytes(out.file("b.json"));
+    EXPECT_TRUE(contains(report, "\"ridges\": 12")) << report;
+    EXPECT_TRUE(contains(report, "\"valleys\": 0")) << report;
+    EXPECT_TRUE(contains(report, "\"lines\": \"ridges,valleys\"")) << report;
+    const StrokeSet set = readStrokeFile(out.file("b.strokes"));
+    EXPECT_EQ(std::count_if(set.strokes.begin(), set.strokes.end(),
+                            [](const Stroke& s) { return s.kind == LineKind::Ridge; }),
+              12);
+    ASSERT_EQ(runCli("export " + out.file("b.strokes") + " -o " + out.file("b.obj")).exitCode, 0);
+    EXPECT_TRUE(contains(readBytes(out.file("b.obj")), "\ng ridge\n"));
+
+    const auto d = runCli("draw " + out.file("b.strokes") + " --volume " + box + " -o " +
+                          out.file("b.svg") + " --lines-obj " + out.file("lines.obj") +
+                          " --report " + out.file("d.json") + " --quiet");
+    ASSERT_EQ(d.exitCode, 0) << d.output;
+    EXPECT_TRUE(contains(readBytes(out.file("b.svg")), "<g id=\"ridges\" inkscape:groupmode"));
+    EXPECT_FALSE(contains(readBytes(out.file("d.json")), "\"ridge_paths\": 0"));
+    const std::string obj = readBytes(out.file("lines.obj"));
+    EXPECT_EQ(obj.rfind("# eye ", 0), 0u);
+    EXPECT_TRUE(contains(obj, "\ng ridge\n"));
+    EXPECT_TRUE(contains(obj, "\ng silhouette\n"));
+    // --no-lines leaves the layer empty; --kinds draws only what it names.
+    ASSERT_EQ(
+        runCli("draw " + out.file("b.strokes") + " --volume " + box + " -o " + out.file("n.svg") +
+               " --kinds ridge --lines-obj " + out.file("n.obj") + " --quiet")
+            .exitCode,
+        0);
+    const std::string only = readBytes(out.file("n.obj"));
+    EXPECT_TRUE(contains(only, "\ng ridge\n"));
+    EXPECT_FALSE(contains(only, "g hatch"));
+    EXPECT_FALSE(contains(only, "g silhouette"));
+
+    for (const std::string& bad :
+         {"hatch " + box + " --iso 0 --lines bumps -o " + out.file("x.strokes"),
+          "hatch " + box + " --iso 0 --line-strength -1 -o " + out.file("x.strokes"),
+          "draw " + out.file("b.strokes") + " --volume " + box + " -o " + out.file("x.svg") +
+              " --kinds hatch,bumps",
+          "draw " + out.file("b.strokes") + " --volume " + box + " -o " + out.file("x.svg") +
+              " --lines-obj " + out.file("x.svg")}) {
+        const auto r = runCli(bad);
+        EXPECT_EQ(r.exitCode, 2) << bad << "\n" << r.output;
+        EXPECT_FALSE(fileExists(out.file("x.strokes")));
+        EXPECT_FALSE(fileExists(out.file("x.svg")));
+    }
+}
+
+}  // namespace
+}  // namespace vdbhatch

@@ -124,8 +124,8 @@ TEST(TestContours, StatisticsCountTheMeshAndTheSegments) {
     const Scene s = levelSet("sphere");
     ContourStats stats;
     const std::vector<ContourLine> lines = s.contours(Vec3d(0, -100, 0), &stats);
-    // The sphere's mesh: area 4 pi r^2 = 5027 voxel faces, give or take.
-    EXPECT_GT(stats.meshFaces, 3000u);
+    // The sphere's mesh: area 4 pi r^2 = 5027 voxel faces, give or take, two triangles each.
+    EXPECT_GT(stats.meshFaces, 6000u);
     EXPECT_LT(stats.meshFaces, 20000u);
     EXPECT_GT(stats.meshVertices, 2000u);
     EXPECT_LT(stats.meshVertices, 20000u);

@@ -139,6 +139,59 @@ TEST(Drawing, SilhouettesLieOnTheAnalyticContourAndInSight) {
                             [](const DrawnPath& p) { return p.closed && p.page.size() > 50; }));
 }
 
+// --lines-obj: the drawn lines in world space, which projected with the drawing's camera
+// land on the drawing's page points (the SVG's) within half a pixel, grouped by kind.
+TEST(Drawing, LinesObjProjectsOntoThePage) {
+    const TorusDrawing& t = torus();
+    const DrawOptions o = t.options();
+    const Drawing d = drawStrokes(t.strokes, t.volume, t.camera, o);
+    std::ostringstream out;
+    writeLinesObj(out, d);
+    std::istringstream in(out.str());
+    std::string line;
+    ASSERT_TRUE(std::getline(in, line));
+    double ex, ey, ez;
+    ASSERT_EQ(std::sscanf(line.c_str(), "# eye %lf %lf %lf", &ex, &ey, &ez), 3) << line;
+    EXPECT_LT((openvdb::Vec3d(ex, ey, ez) - t.eye).length(), 1e-9);
+    const glm::dmat4 vp = t.camera.viewProjection(double(o.width) / double(o.height));
+    std::vector<openvdb::Vec3d> v;
+    std::vector<std::string> groups;
+    std::size_t lines = 0;
+    double worst = 0.0;
+    // Paths come in the drawing's layer order, one `l` each.
+    std::vector<const DrawnPath*> paths;
+    for (const LineKindInfo& k : lineKinds())
+        for (const DrawnPath& p : d.paths(k.kind)) paths.push_back(&p);
+    while (std::getline(in, line)) {
+        if (line.rfind("g ", 0) == 0) groups.push_back(line.substr(2));
+        if (line.rfind("v ", 0) == 0) {
+            openvdb::Vec3d p;
+            std::sscanf(line.c_str(), "v %lf %lf %lf", &p[0], &p[1], &p[2]);
+            v.push_back(p);
+        }
+        if (line.rfind("l ", 0) == 0) {
+            ASSERT_LT(lines, paths.size());
+            const DrawnPath& path = *paths[lines++];
+            std::istringstream idx(line.substr(2));
+            std::size_t i, n = 0;
+            while (idx >> i && n < path.page.size()) {
+                openvdb::Vec2d page;
+                ASSERT_TRUE(projectToPage(vp, o.width, o.height, v.at(i - 1), page));
+                worst = std::max(worst, (page - path.page[n++]).length());
+            }
+            EXPECT_EQ(n, path.page.size());
+        }
+    }
+    EXPECT_EQ(lines, paths.size());
+    EXPECT_LT(worst, 0.5);
+    // One group for each kind that has lines, in layer order.
+    std::vector<std::string> expected;
+    for (const LineKindInfo& k : lineKinds())
+        if (!d.paths(k.kind).empty()) expected.push_back(k.name);
+    EXPECT_EQ(groups, expected);
+    EXPECT_GE(groups.size(), 3u);
+}
+
 TEST(Drawing, LinesAreCutAtThePageEdge) {
     const TorusDrawing& t = torus();
     const Camera close = aimCamera(*t.volume.grid, 0.0, CameraRequest::orbit(30.0, 30.0, 3.0));

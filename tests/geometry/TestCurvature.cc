@@ -1049,3 +1049,78 @@ TEST(CurvatureSampled, DefaultKernelChoice) {
 
 }  // namespace
 }  // namespace vdbhatch
+
+namespace vdbhatch {
+namespace {
+
+/// @a p moved onto the reconstructed iso-surface by Newton steps along the gradient.
+openvdb::Vec3d ontoSurface(DerivativeSampler& s, openvdb::Vec3d p, double iso) {
+    for (int i = 0; i < 6; ++i) {
+        const Derivatives d = s.atWorld(p);
+        const double g2 = d.gradient.lengthSqr();
+        if (!(g2 > 0.0)) break;
+        p -= (d.value - iso) / g2 * d.gradient;
+    }
+    return p;
+}
+
+// dk1/ds along e1 from the third derivatives equals the finite difference of k1 between two
+// surface points a small step either side along e1, on a level set and on 8-bit density (the
+// other polarity): the formula and its sign conventions. A wrong sign or a missing term is
+// off by the whole value.
+TEST(CurvatureSampled, ChangeOfK1AlongE1IsTheDifferenceQuotient) {
+    Shape e;
+    e.kind = ShapeKind::Ellipsoid;
+    e.axes = Vec3d(26.0, 18.0, 12.0);
+    struct Case {
+        Volume volume;
+        KernelSpec kernel;
+        double iso;
+    };
+    const Case cases[] = {
+        {{makeLevelSet(e, {Vec3d(1.0), 5.0}), "ellipsoid", Polarity::LevelSet},
+         KernelSpec::parse("bspline"),
+         0.0},
+        {{makeDensity8(e), "ellipsoid", Polarity::Density}, KernelSpec::parse("gauss:1"), 127.5},
+    };
+    for (const Case& c : cases) {
+        SCOPED_TRACE(polarityName(c.volume.polarity));
+        DerivativeSampler s(*c.volume.grid, c.kernel);
+        const CurvatureOptions options = CurvatureOptions::forGrid(*c.volume.grid);
+        std::mt19937 rng(5u);
+        std::normal_distribution<double> normal;
+        double worst = 0.0, sum = 0.0, scale = 0.0;
+        int compared = 0;
+        for (int n = 0; n < 200 && compared < 60; ++n) {
+            Vec3d dir(normal(rng), normal(rng), normal(rng));
+            dir.normalize();
+            const Vec3d p =
+                ontoSurface(s, Vec3d(dir[0] * 26.0, dir[1] * 18.0, dir[2] * 12.0), c.iso);
+            const CurvatureSample k = principalCurvatures(s.atWorld(p), c.volume.polarity, options);
+            if (!k.hasDirections() || std::abs(k.k1) - std::abs(k.k2) < 0.2 * std::abs(k.k1))
+                continue;
+            const double change = curvatureChangeAlongE1(s.thirdAtWorld(p), k, c.volume.polarity);
+            const double h = 0.05;
+            const Vec3d a = ontoSurface(s, p - h * k.e1, c.iso),
+                        b = ontoSurface(s, p + h * k.e1, c.iso);
+            const double ka = principalCurvatures(s.atWorld(a), c.volume.polarity, options).k1;
+            const double kb = principalCurvatures(s.atWorld(b), c.volume.polarity, options).k1;
+            const double quotient = (kb - ka) / (b - a).length();
+            worst = std::max(worst, std::abs(change - quotient));
+            sum += std::abs(change - quotient);
+            scale = std::max(scale, std::abs(quotient));
+            ++compared;
+        }
+        ASSERT_GE(compared, 40);
+        report("dk1/ds worst difference over largest", worst / scale);
+        report("dk1/ds mean difference over largest", sum / compared / scale);
+        EXPECT_GT(scale, 1e-4);  // the ellipsoid's curvature does change
+        // The cubics' third derivatives jump at voxel planes, and a quotient across one sees
+        // their mean: measured worst 3.9% (B-spline) and 1.7% (Gaussian) of the largest.
+        EXPECT_LT(worst, 0.08 * scale);
+        EXPECT_LT(sum / compared, 0.01 * scale);
+    }
+}
+
+}  // namespace
+}  // namespace vdbhatch

@@ -503,3 +503,95 @@ TEST(Derivatives, HessianSymmetric) {
 
 }  // namespace
 }  // namespace vdbhatch
+
+namespace vdbhatch {
+namespace {
+
+/// f(w) = q(w) + (1/6) sum C_ijk p_i p_j p_k with p = w - o: a cubic whose third derivatives
+/// are C everywhere (world units).
+struct Cubic {
+    Quadratic q;
+    double C[3][3][3] = {};
+
+    Cubic() {
+        const double c[10] = {0.011, -0.007, 0.004, 0.009, -0.005,
+                              0.003, -0.010, 0.006, 0.002, 0.008};
+        int n = 0;
+        for (int i = 0; i < 3; ++i)
+            for (int j = i; j < 3; ++j)
+                for (int k = j; k < 3; ++k, ++n) {
+                    // Every permutation of (i, j, k) holds the same coefficient.
+                    C[i][j][k] = C[i][k][j] = C[j][i][k] = C[j][k][i] = C[k][i][j] = C[k][j][i] =
+                        c[n];
+                }
+    }
+    double value(const Vec3d& w) const {
+        const Vec3d p = w - q.origin;
+        double cubic = 0.0;
+        for (int i = 0; i < 3; ++i)
+            for (int j = 0; j < 3; ++j)
+                for (int k = 0; k < 3; ++k) cubic += C[i][j][k] * p[i] * p[j] * p[k];
+        return q.value(w) + cubic / 6.0;
+    }
+};
+
+// Third derivatives of a cubic, in world units, for every transform and every kernel that
+// reproduces a cubic's third derivative pointwise (all but Catmull-Rom, TestKernel); the
+// lower derivatives are atWorld's.
+TEST(Derivatives, ThirdDerivativesOfACubic) {
+    for (const GridSetup& s : setups()) {
+        Cubic f;
+        const Vec3d mid = Vec3d(s.lo.asVec3d()) + Vec3d(0.5 * (s.size - 1));
+        f.q.origin = s.xform->indexToWorld(mid);
+        const openvdb::CoordBBox box(s.lo, s.lo + Coord(s.size - 1));
+        initialize();
+        auto grid = openvdb::FloatGrid::create(0.0f);
+        grid->setTransform(s.xform);
+        auto acc = grid->getAccessor();
+        for (auto it = box.begin(); it; ++it)
+            acc.setValue(*it, static_cast<float>(f.value(s.xform->indexToWorld(*it))));
+        double norm = 0.0;
+        for (int i = 0; i < 27; ++i) norm += (&f.C[0][0][0])[i] * (&f.C[0][0][0])[i];
+        norm = std::sqrt(norm);
+        for (const KernelSpec& k : allKernels()) {
+            if (k.type == KernelType::CatmullRom) continue;
+            SCOPED_TRACE(s.name + " / " + k.name());
+            DerivativeSampler sampler(*grid, k);
+            const int half = k.taps() / 2;
+            std::mt19937 rng(31u);
+            std::uniform_real_distribution<double> uni(half - 1.0 + 1e-3,
+                                                       s.size - 1 - half + 1.0 - 1e-3);
+            double worst = 0.0, lower = 0.0;
+            for (int n = 0; n < 40; ++n) {
+                const Vec3d w =
+                    s.xform->indexToWorld(s.lo.asVec3d() + Vec3d(uni(rng), uni(rng), uni(rng)));
+                const Derivatives3 d3 = sampler.thirdAtWorld(w);
+                double err = 0.0;
+                for (int i = 0; i < 27; ++i) {
+                    const double e = (&d3.third[0][0][0])[i] - (&f.C[0][0][0])[i];
+                    err += e * e;
+                }
+                worst = std::max(worst, std::sqrt(err) / norm);
+                const Derivatives d = sampler.atWorld(w);
+                lower = std::max({lower, std::abs(d.value - d3.value) / (1.0 + std::abs(d.value)),
+                                  (d.gradient - d3.gradient).length() / (1.0 + d.gradient.length()),
+                                  frob(d.hessian - d3.hessian) / (1.0 + frob(d.hessian))});
+            }
+            report(s.name + " " + k.name() + " third", worst);
+            // Float samples of values up to ~10 limit this (measured below 3e-3).
+            EXPECT_LT(worst, 2e-2);
+            EXPECT_LT(lower, 1e-9);
+            // The directional form is the tensor contracted.
+            const Vec3d a = Vec3d(0.3, -0.5, 0.8).unit();
+            const Derivatives3 d3 = sampler.thirdAtWorld(f.q.origin);
+            double expected = 0.0;
+            for (int i = 0; i < 3; ++i)
+                for (int j = 0; j < 3; ++j)
+                    for (int l = 0; l < 3; ++l) expected += d3.third[i][j][l] * a[i] * a[j] * a[l];
+            EXPECT_NEAR(d3.along(a), expected, 1e-12);
+        }
+    }
+}
+
+}  // namespace
+}  // namespace vdbhatch

@@ -233,6 +233,41 @@ TEST(Kernel, BadNamesAreUsageErrors) {
 namespace vdbhatch {
 namespace {
 
+// Third-derivative weights (ridges and valleys) see no constant, ramp or quadratic, and every
+// kernel but Catmull-Rom gives a cubic u^3/6 a third derivative of 1 between voxels and at
+// them (Catmull-Rom reproduces only quadratics: its third derivative of a cubic is exact on
+// average, not pointwise). The probe path's closed-form B-spline weights equal the general ones.
+TEST(Kernel, ThirdDerivativeWeightsHaveTheirMoments) {
+    for (const KernelSpec& k : test::allKernels()) {
+        const int n = k.taps();
+        for (double t : offsets(true)) {
+            SCOPED_TRACE(k.name() + " at t=" + std::to_string(t));
+            std::vector<double> u(n), w0(n), w1(n), w2(n), w3(n), b0(n), b1(n), b2(n), b3(n);
+            for (int j = 0; j < n; ++j) u[j] = t + (n / 2 - 1 - j);
+            kernelWeights(k, u.data(), n, w0.data(), w1.data(), w2.data(), w3.data());
+            kernelWeightsAt(k, t, b0.data(), b1.data(), b2.data(), b3.data());
+            // Asking for w3 changes nothing else.
+            std::vector<double> c0(n), c1(n), c2(n);
+            kernelWeights(k, u.data(), n, c0.data(), c1.data(), c2.data());
+            EXPECT_EQ(c0, w0);
+            EXPECT_EQ(c1, w1);
+            EXPECT_EQ(c2, w2);
+            double m[4] = {0, 0, 0, 0};
+            for (int j = 0; j < n; ++j) {
+                for (int p = 0; p < 4; ++p) m[p] += w3[j] * std::pow(-u[j], p);
+                EXPECT_NEAR(w3[j], b3[j], 1e-12) << "tap " << j;
+                EXPECT_NEAR(w2[j], b2[j], 1e-13) << "tap " << j;
+            }
+            EXPECT_NEAR(m[0], 0.0, 1e-11);
+            EXPECT_NEAR(m[1], 0.0, 1e-11);
+            EXPECT_NEAR(m[2], 0.0, 1e-11);
+            if (k.type != KernelType::CatmullRom) {
+                EXPECT_NEAR(m[3] / 6.0, 1.0, 1e-11);
+            }
+        }
+    }
+}
+
 // The probe path's per-fraction weights equal the general ones at the same taps, for every
 // kernel (the B-spline's closed form included).
 TEST(Kernel, WeightsAtAFractionMatchTheGeneralForm) {

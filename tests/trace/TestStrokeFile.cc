@@ -152,6 +152,65 @@ TEST(TestStrokeFile, TruncatedFilesAreRefused) {
     EXPECT_TRUE(contains(decodeError(longer), "trailing bytes"));
 }
 
+namespace {
+
+/// Where the kind table starts: after the fixed header, the grid name and the options.
+std::size_t kindTableAt(const std::vector<unsigned char>& b) {
+    auto u32 = [&](std::size_t at) {
+        return b[at] | (b[at + 1] << 8) | (b[at + 2] << 16) | (std::uint32_t(b[at + 3]) << 24);
+    };
+    return 264 + u32(256) + u32(260);
+}
+
+}  // namespace
+
+TEST(TestStrokeFile, TheKindTableNamesEveryCode) {
+    const auto b = encoded();
+    EXPECT_EQ(b[8], 2);
+    const std::string table(b.begin() + long(kindTableAt(b)),
+                            b.begin() + long(kindTableAt(b)) + b[52]);
+    EXPECT_EQ(table, "hatch\ncross\nsilhouette\nridge\nvalley\nsuggestive\n");
+}
+
+TEST(TestStrokeFile, VersionOneFilesStillRead) {
+    // A version 1 file is a version 2 file without the kind table (its length field was
+    // reserved, 0): the table's bytes stay behind as header padding, which readers skip.
+    auto b = encoded();
+    b[8] = 1;
+    for (int i = 52; i < 56; ++i) b[std::size_t(i)] = 0;
+    fixCrc(b);
+    const StrokeSet set = decodeStrokeFile(b.data(), b.size(), "old.strokes");
+    const StrokeSet& now = torusStrokes();
+    ASSERT_EQ(set.strokes.size(), now.strokes.size());
+    for (std::size_t i = 0; i < set.strokes.size(); ++i)
+        EXPECT_EQ(set.strokes[i].kind, now.strokes[i].kind);
+    EXPECT_GT(set.crossCount(), 0u);
+    // Version 1 knew only hatches (0) and cross-hatches (1).
+    b[headerBytes(b) + 6] = 3;
+    fixCrc(b);
+    EXPECT_TRUE(contains(decodeError(b), "unknown kind"));
+}
+
+TEST(TestStrokeFile, CodesAreReadThroughTheFilesKindTable) {
+    // A writer whose code 0 is "ridge" (same length as "hatch"): its code-0 strokes are ridges
+    // here, whatever this build's codes are.
+    auto b = encoded();
+    const std::size_t at = kindTableAt(b);
+    const std::string ridge = "ridge";
+    std::copy(ridge.begin(), ridge.end(), b.begin() + long(at));
+    fixCrc(b);
+    // The cross-hatch count in the header still matches: only hatches were renamed.
+    const StrokeSet set = decodeStrokeFile(b.data(), b.size(), "renamed.strokes");
+    std::size_t ridges = 0;
+    for (const Stroke& s : set.strokes) ridges += s.kind == LineKind::Ridge ? 1 : 0;
+    EXPECT_EQ(ridges, torusStrokes().strokes.size() - torusStrokes().crossCount());
+    // A name this build does not know makes its strokes unreadable, with a message.
+    const std::string other = "xyzzy";
+    std::copy(other.begin(), other.end(), b.begin() + long(at));
+    fixCrc(b);
+    EXPECT_TRUE(contains(decodeError(b), "unknown kind"));
+}
+
 TEST(TestStrokeFile, CorruptFilesAreRefused) {
     const auto good = encoded();
     {
@@ -161,8 +220,8 @@ TEST(TestStrokeFile, CorruptFilesAreRefused) {
     }
     {
         auto b = good;
-        b[8] = 2;
-        EXPECT_TRUE(contains(decodeError(b), "version 2"));
+        b[8] = 3;
+        EXPECT_TRUE(contains(decodeError(b), "version 3"));
     }
     {
         auto b = good;
@@ -255,5 +314,7 @@ TEST(TestStrokeFile, PlyHeaderMatchesItsBody) {
     EXPECT_TRUE(
         contains(s.substr(0, end), "element vertex " + std::to_string(set.positions.size())));
     EXPECT_TRUE(contains(s.substr(0, end), "element edge " + std::to_string(edges)));
-    EXPECT_EQ(s.size() - end - 11, set.positions.size() * 28 + edges * 8);
+    // Per vertex x y z nx ny nz s (float) and the line kind's code (uchar).
+    EXPECT_TRUE(contains(s.substr(0, end), "property uchar kind\n"));
+    EXPECT_EQ(s.size() - end - 11, set.positions.size() * 29 + edges * 8);
 }

@@ -8,25 +8,22 @@
 #include <openvdb/openvdb.h>
 #include <vdbhatch/Volume.h>
 #include <vdbhatch/geometry/Derivatives.h>
+#include <vdbhatch/geometry/SurfaceMesh.h>
 
 #include <vector>
 
 namespace vdbhatch {
 
 /// One contour curve: world points on the surface with the outward normals there.
-struct ContourLine {
-    std::vector<openvdb::Vec3d> points;
-    std::vector<openvdb::Vec3f> normals;
-    bool closed = false;  ///< the last point joins the first
-};
+using ContourLine = MeshCurve;
 
 struct ContourStats {
-    std::size_t meshVertices = 0, meshFaces = 0, segments = 0;
+    std::size_t meshVertices = 0, meshFaces = 0, segments = 0;  ///< faces: triangles
 };
 
 /// The zero set of n.v (n the outward normal from @a normals' gradient, v towards @a eye) on
-/// the triangles of @a surface's iso-surface mesh (OpenVDB's volumeToMesh), linear on each
-/// triangle and chained across shared edges into curves. @a surface is what the strokes'
+/// the triangles of @a surface's iso-surface mesh (meshIsoSurface), linear on each triangle
+/// and chained across shared edges into curves (MeshZeroSet). @a surface is what the strokes'
 /// kernel reconstructs (reconstructedGrid); @a normals samples the original grid with that
 /// kernel and is copied per thread. Deterministic for any thread count. Includes the
 /// contours behind the surface; hiding them is the caller's job.

@@ -253,4 +253,28 @@ void writeDrawing(std::ostream& out, const Drawing& d, DrawingFormat format) {
     if (!out) throw outputError("cannot write the drawing");
 }
 
+void writeLinesObj(std::ostream& out, const Drawing& d) {
+    char buf[128];
+    std::snprintf(buf, sizeof(buf), "# eye %.17g %.17g %.17g\n", d.eye[0], d.eye[1], d.eye[2]);
+    out << buf << "# vdb_hatch draw: the visible lines in world space, a group per kind\n";
+    std::size_t next = 1;  // OBJ indices start at 1
+    for (const LineKindInfo& kind : lineKinds()) {
+        const std::vector<DrawnPath>& paths = d.paths(kind.kind);
+        if (paths.empty()) continue;
+        out << "g " << kind.name << "\n";
+        for (const DrawnPath& p : paths) {
+            for (const openvdb::Vec3d& w : p.world) {
+                std::snprintf(buf, sizeof(buf), "v %.17g %.17g %.17g\n", w[0], w[1], w[2]);
+                out << buf;
+            }
+            out << 'l';
+            for (std::size_t i = 0; i < p.world.size(); ++i) out << ' ' << next + i;
+            if (p.closed && p.world.size() > 2) out << ' ' << next;
+            out << '\n';
+            next += p.world.size();
+        }
+    }
+    if (!out) throw outputError("cannot write the lines' OBJ");
+}
+
 }  // namespace vdbhatch

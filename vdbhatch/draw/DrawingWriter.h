@@ -28,4 +28,11 @@ std::vector<std::vector<openvdb::Vec2d>> outlineRings(const DrawnPath& path);
 /// white background, SVG and PDF none.
 void writeDrawing(std::ostream& out, const Drawing& drawing, DrawingFormat format);
 
+/// Every drawn line of @a drawing, its visible parts only, in world space as Wavefront OBJ:
+/// `# eye X Y Z` (the camera) as the first line, then for each kind that has lines `g NAME`
+/// (`g hatch`, `g cross`, `g silhouette`, ...) with a `v` per point and an `l` per path (a
+/// closed path repeats its first index). Projected with the drawing's camera, the points are
+/// the SVG's; users and tests check a drawing in 3D with it.
+void writeLinesObj(std::ostream& out, const Drawing& drawing);
+
 }  // namespace vdbhatch

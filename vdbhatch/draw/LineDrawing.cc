@@ -3,6 +3,7 @@
 #include <vdbhatch/draw/Contours.h>
 #include <vdbhatch/draw/LineDrawing.h>
 #include <vdbhatch/draw/Occlusion.h>
+#include <vdbhatch/draw/SuggestiveContours.h>
 #include <vdbhatch/geometry/Derivatives.h>
 #include <vdbhatch/geometry/KernelChoice.h>
 #include <vdbhatch/trace/Hatching.h>
@@ -314,6 +315,7 @@ Drawing drawStrokes(const StrokeSet& strokes, const Volume& volume, const Camera
     const glm::dvec3 e = camera.eye();
     const View view{camera.viewProjection(double(o.width) / double(o.height)),
                     openvdb::Vec3d(e.x, e.y, e.z), o.width, o.height};
+    drawing.eye = view.eye;
     openvdb::Vec3d light = o.light;
     light.normalize();
     auto t0 = std::chrono::steady_clock::now();
@@ -326,6 +328,13 @@ Drawing drawStrokes(const StrokeSet& strokes, const Volume& volume, const Camera
     const RegionRanges ranges(*surface);
     const Occluder prototype(*surface, ranges, iso, polarity);
     drawing.stats.surfaceSeconds = secondsSince(t0);
+    // Contour points lie on the surface, their rays graze it: they are tested 0.4 voxel out
+    // along the normal, which moves them across the view, not towards the eye. A quarter
+    // voxel left engine's contours along its rounded creases dashed; 0.6 let contour points
+    // just behind the analytic torus's tube show (TestDrawing). Feature lines lie on the
+    // surface too.
+    const openvdb::Vec3d voxel = volume.grid->voxelSize();
+    const double lift = 0.4 * std::min({voxel[0], voxel[1], voxel[2]});
     // Strokes: visible where they face the eye and nothing lies between.
     t0 = std::chrono::steady_clock::now();
     drawing.stats.strokesIn = strokes.strokes.size();
@@ -345,12 +354,18 @@ Drawing drawStrokes(const StrokeSet& strokes, const Volume& volume, const Camera
             auto lit = [&](const Vertex& v) {
                 return std::max(0.0, light.dot(openvdb::Vec3d(v.n)));
             };
+            // Hatches ride just outside the surface; feature lines lie on it, and are tested
+            // lifted off it as contours are.
+            const bool toned = lineKindInfo(s.kind).toned;
+            const double raise = toned ? 0.0 : lift;
             auto visible = [&](const Vertex& v) {
                 return openvdb::Vec3d(v.n).dot(view.eye - v.p) > 0.0 && view.onPage(v.p) &&
-                       !occluder.hidden(v.p, view.eye);
+                       !occluder.hidden(v.p + raise * openvdb::Vec3d(v.n), view.eye);
             };
-            // Tone by width: thin in light, full in shadow; tapered towards the ends.
+            // Tone by width: thin in light, full in shadow; tapered towards the ends. Feature
+            // lines are drawn at one width.
             auto widthAt = [&](const Vertex& v) {
+                if (!toned) return o.featureWidth;
                 double w = o.lineWidth * (o.lightWidth + (1.0 - o.lightWidth) * (1.0 - lit(v)));
                 if (!s.closed && tmax > tmin) {
                     const double along = (v.t - tmin) / (tmax - tmin);
@@ -359,7 +374,7 @@ Drawing drawStrokes(const StrokeSet& strokes, const Volume& volume, const Camera
                 return w;
             };
             auto greyOf = [&](const std::vector<Vertex>& run) {
-                if (!o.grey) return 0.f;
+                if (!o.grey || !toned) return 0.f;
                 double sum = 0.0;
                 for (const Vertex& v : run) sum += lit(v);
                 return float(0.7 * sum / double(run.size()));
@@ -372,28 +387,15 @@ Drawing drawStrokes(const StrokeSet& strokes, const Volume& volume, const Camera
     }
     drawing.stats.strokeSeconds = secondsSince(t0);
 
-    if (o.kinds[lineKindIndex(LineKind::Silhouette)]) {
+    // Curves found on the surface from the view (contours, suggestive contours): visible where
+    // nothing lies between them and the eye, at one width. Returns the seconds it took.
+    auto drawCurves = [&](const std::vector<MeshCurve>& lines, LineKind kind, double width,
+                          const char* stage) {
         t0 = std::chrono::steady_clock::now();
-        report("contours", 0.0);
-        ContourStats cs;
-        const DerivativeSampler normals(*volume.grid, kernel);
-        const std::vector<ContourLine> lines =
-            traceContours(*surface, iso, polarity, normals, view.eye, &cs);
-        drawing.stats.contourMeshFaces = cs.meshFaces;
-        drawing.stats.contoursIn = lines.size();
-        drawing.stats.contourSeconds = secondsSince(t0);
-
-        // Contour points lie on the surface, their rays graze it: they are tested 0.4 voxel out
-        // along the normal, which moves them across the view, not towards the eye. A quarter
-        // voxel left engine's contours along its rounded creases dashed; 0.6 let contour
-        // points just behind the analytic torus's tube show (TestDrawing).
-        t0 = std::chrono::steady_clock::now();
-        const openvdb::Vec3d voxel = volume.grid->voxelSize();
-        const double lift = 0.4 * std::min({voxel[0], voxel[1], voxel[2]});
         std::vector<LinePaths> perLine = drawEach(
             lines.size(), prototype,
             [&](std::size_t li, Occluder& occluder, LinePaths& out) {
-                const ContourLine& c = lines[li];
+                const MeshCurve& c = lines[li];
                 std::vector<Vertex> line(c.points.size());
                 double length = 0.0;
                 for (std::size_t i = 0; i < line.size(); ++i) {
@@ -406,13 +408,35 @@ Drawing drawStrokes(const StrokeSet& strokes, const Volume& volume, const Camera
                            !occluder.hidden(v.p + lift * openvdb::Vec3d(v.n), view.eye);
                 };
                 addVisiblePaths(
-                    line, c.closed, view, o, 1.0, visible,
-                    [&](const Vertex&) { return o.silhouetteWidth; },
+                    line, c.closed, view, o, 1.0, visible, [&](const Vertex&) { return width; },
                     [](const std::vector<Vertex>&) { return 0.f; }, out);
             },
-            [&](double f) { report("silhouettes", f); });
-        for (LinePaths& l : perLine) append(l, drawing.paths(LineKind::Silhouette), drawing.stats);
-        drawing.stats.silhouetteSeconds = secondsSince(t0);
+            [&](double f) { report(stage, f); });
+        for (LinePaths& l : perLine) append(l, drawing.paths(kind), drawing.stats);
+        return secondsSince(t0);
+    };
+    const DerivativeSampler curvature(*volume.grid, kernel);
+    if (o.kinds[lineKindIndex(LineKind::Silhouette)]) {
+        t0 = std::chrono::steady_clock::now();
+        report("contours", 0.0);
+        ContourStats cs;
+        const std::vector<ContourLine> lines =
+            traceContours(*surface, iso, polarity, curvature, view.eye, &cs);
+        drawing.stats.contourMeshFaces = cs.meshFaces;
+        drawing.stats.contoursIn = lines.size();
+        drawing.stats.contourSeconds = secondsSince(t0);
+        drawing.stats.silhouetteSeconds =
+            drawCurves(lines, LineKind::Silhouette, o.silhouetteWidth, "silhouettes");
+    }
+    if (o.kinds[lineKindIndex(LineKind::Suggestive)]) {
+        t0 = std::chrono::steady_clock::now();
+        report("suggestive contours", 0.0);
+        const std::vector<MeshCurve> lines =
+            traceSuggestiveContours(*surface, iso, polarity, curvature, view.eye, o.suggestive);
+        drawing.stats.suggestiveIn = lines.size();
+        drawing.stats.suggestiveSeconds = secondsSince(t0);
+        drawing.stats.suggestiveSeconds +=
+            drawCurves(lines, LineKind::Suggestive, o.suggestiveWidth, "suggestive");
     }
     drawing.stats.pointsAfterSimplify = drawing.pointCount();
     return drawing;

@@ -9,6 +9,7 @@
 #include <vdbhatch/LineKind.h>
 #include <vdbhatch/Volume.h>
 #include <vdbhatch/draw/Camera.h>
+#include <vdbhatch/draw/SuggestiveContours.h>
 #include <vdbhatch/geometry/Kernel.h>
 #include <vdbhatch/trace/StrokeSet.h>
 #include <vdbhatch/trace/StrokeTracer.h>
@@ -21,10 +22,13 @@
 
 namespace vdbhatch {
 
-/// Every kind switched on: DrawOptions::kinds by default.
-constexpr std::array<bool, kLineKindCount> allLineKinds() {
+/// DrawOptions::kinds by default: every kind but suggestive contours, which are drawn when
+/// asked for. On a scan's flat faces noise crosses kr = 0 everywhere (engine at gauss:1: 227
+/// paths of squiggles, docs/FEATURES.md); on smooth organic shapes they carry the form.
+constexpr std::array<bool, kLineKindCount> defaultLineKinds() {
     std::array<bool, kLineKindCount> all{};
     for (bool& on : all) on = true;
+    all[lineKindIndex(LineKind::Suggestive)] = false;
     return all;
 }
 
@@ -35,11 +39,14 @@ struct DrawOptions {
     double lightWidth = 0.3;               ///< its width in full light, as a fraction of lineWidth
     double taper = 0.2;            ///< fraction of a stroke at each end over which it narrows
     double silhouetteWidth = 1.6;  ///< px
-    double tolerance = 0.2;        ///< simplification: largest distance a point moves, px
-    double minContour = 6.0;       ///< contour curves shorter on screen are dropped, px
-    double sampleSpacing = 4.0;    ///< visibility is tested at least this often along a line, px
-    /// The kinds drawn, indexed by lineKindIndex: every kind unless switched off.
-    std::array<bool, kLineKindCount> kinds = allLineKinds();
+    double featureWidth = 1.1;     ///< ridge and valley lines (untoned traced kinds), px
+    double suggestiveWidth = 1.0;  ///< suggestive contours, px
+    SuggestiveOptions suggestive;
+    double tolerance = 0.2;      ///< simplification: largest distance a point moves, px
+    double minContour = 6.0;     ///< contour curves shorter on screen are dropped, px
+    double sampleSpacing = 4.0;  ///< visibility is tested at least this often along a line, px
+    /// The kinds drawn, indexed by lineKindIndex.
+    std::array<bool, kLineKindCount> kinds = defaultLineKinds();
     bool grey = false;  ///< also tone each line by grey (lighter in light)
     /// The kernel that reconstructs the surface; by default the one the strokes were traced
     /// with (tracedKernel), else the volume's default (defaultKernel).
@@ -58,15 +65,17 @@ struct DrawnPath {
 };
 
 struct DrawStats {
-    std::size_t strokesIn = 0, contoursIn = 0, pointsTested = 0;
+    std::size_t strokesIn = 0, contoursIn = 0, suggestiveIn = 0, pointsTested = 0;
     std::size_t contourMeshFaces = 0;
     std::size_t pointsBeforeSimplify = 0, pointsAfterSimplify = 0;
     double surfaceSeconds = 0.0, contourSeconds = 0.0, strokeSeconds = 0.0, silhouetteSeconds = 0.0;
+    double suggestiveSeconds = 0.0;  ///< finding and drawing them
 };
 
 struct Drawing {
     int width = 0, height = 0;
     std::string title;
+    openvdb::Vec3d eye{0.0};  ///< the camera's position, world space
     /// One layer of paths per kind, indexed by lineKindIndex, drawn in table order.
     std::array<std::vector<DrawnPath>, kLineKindCount> layers;
     DrawStats stats;

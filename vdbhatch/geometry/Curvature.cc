@@ -113,6 +113,17 @@ CurvatureSample principalCurvatures(const Derivatives& d, Polarity polarity,
     return s;
 }
 
+double curvatureChangeAlongE1(const Derivatives3& d, const CurvatureSample& sample,
+                              Polarity polarity) {
+    if (!sample.hasDirections()) return 0.0;
+    const double gl = d.gradient.length();
+    if (!(gl > 0.0)) return 0.0;
+    const Vec3d& e = sample.e1;
+    const Vec3d He = d.hessian * e;
+    const double side = polarity == Polarity::LevelSet ? 1.0 : -1.0;
+    return side / gl * (d.along(e) - 3.0 * e.dot(He) * d.gradient.dot(He) / (gl * gl));
+}
+
 CurvatureValues principalCurvatureValues(const Derivatives& d, Polarity polarity,
                                          const CurvatureOptions& options) {
     Vec3d n;

@@ -57,6 +57,15 @@ struct CurvatureOptions {
 CurvatureSample principalCurvatures(const Derivatives& d, Polarity polarity,
                                     const CurvatureOptions& options);
 
+/// How fast k1 changes along e1 per unit of arc length on the surface (dk1/ds), from the
+/// third derivatives: side/|g| (f_e1e1e1 - 3 (e1.H e1)(g.H e1) / |g|^2), with side = +1 for
+/// level sets and -1 for density, by first-order perturbation of the eigenvalue along the
+/// surface curve through the point in direction e1 (the tangent plane turns with it). Ridge and
+/// valley lines are its zeros. Odd in e1: the sign follows @a sample's choice of e1. Zero when
+/// @a sample has no directions.
+double curvatureChangeAlongE1(const Derivatives3& d, const CurvatureSample& sample,
+                              Polarity polarity);
+
 /// k1, k2 and flags only, from the trace and Frobenius norm of the geometry tensor (no
 /// tangent basis, no eigenvectors): the same values and flags as principalCurvatures().
 CurvatureValues principalCurvatureValues(const Derivatives& d, Polarity polarity,

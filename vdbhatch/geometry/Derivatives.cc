@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <initializer_list>
 #include <vector>
 
 namespace vdbhatch {
@@ -43,6 +44,31 @@ void LinearMap::toWorld(Derivatives& d) const {
     }
     d.gradient = mInvT * d.gradient;
     d.hessian = mInvT * d.hessian * mInv;
+}
+
+double Derivatives3::along(const Vec3d& a) const {
+    double sum = 0.0;
+    for (int i = 0; i < 3; ++i)
+        for (int j = 0; j < 3; ++j)
+            for (int k = 0; k < 3; ++k) sum += third[i][j][k] * a[i] * a[j] * a[k];
+    return sum;
+}
+
+void LinearMap::toWorld(Derivatives3& d) const {
+    toWorld(static_cast<Derivatives&>(d));
+    // d/dw_a = sum_i mInv(i, a) d/dx_i, applied to each of the three indices.
+    double t[3][3][3];
+    for (int a = 0; a < 3; ++a)
+        for (int b = 0; b < 3; ++b)
+            for (int c = 0; c < 3; ++c) {
+                double sum = 0.0;
+                for (int i = 0; i < 3; ++i)
+                    for (int j = 0; j < 3; ++j)
+                        for (int k = 0; k < 3; ++k)
+                            sum += mInv(i, a) * mInv(j, b) * mInv(k, c) * d.third[i][j][k];
+                t[a][b][c] = sum;
+            }
+    std::copy(&t[0][0][0], &t[0][0][0] + 27, &d.third[0][0][0]);
 }
 
 namespace {
@@ -246,6 +272,58 @@ DerivativeSampler::DerivativeSampler(const DerivativeSampler& other)
       mKernel(other.mKernel),
       mMap(other.mMap),
       mAccessor(other.mGrid->getConstAccessor()) {}
+
+Derivatives3 DerivativeSampler::thirdAtWorld(const Vec3d& p) {
+    const Vec3d ijk = mMap.worldToIndex(p);
+    const int n = mKernel.taps();
+    // w[axis][order][tap], and the taps' values: scratch kept per thread, as ridge finding
+    // asks for this at hundreds of thousands of points.
+    thread_local std::vector<double> w, values;
+    w.resize(static_cast<std::size_t>(3 * 4 * n));
+    values.resize(static_cast<std::size_t>(n) * n * n);
+    int first[3];
+    for (int c = 0; c < 3; ++c) {
+        const double base = std::floor(ijk[c]);
+        first[c] = static_cast<int>(base) - n / 2 + 1;
+        double* wc = w.data() + c * 4 * n;
+        kernelWeightsAt(mKernel, ijk[c] - base, wc, wc + n, wc + 2 * n, wc + 3 * n);
+    }
+    gather<0>(mAccessor, first, n, values.data());  // z fastest
+    // s[ox][oy][oz]: the sum of the values weighed by each axis' derivative of that order.
+    double s[4][4][4] = {};
+    for (int x = 0; x < n; ++x) {
+        for (int y = 0; y < n; ++y) {
+            const double* row = values.data() + (x * n + y) * n;
+            double z[4] = {0, 0, 0, 0};
+            for (int oz = 0; oz < 4; ++oz) {
+                const double* wz = w.data() + 2 * 4 * n + oz * n;
+                for (int k = 0; k < n; ++k) z[oz] += wz[k] * row[k];
+            }
+            for (int ox = 0; ox < 4; ++ox) {
+                for (int oy = 0; ox + oy < 4; ++oy) {
+                    const double wxy = w[ox * n + x] * w[(4 + oy) * n + y];
+                    for (int oz = 0; ox + oy + oz < 4; ++oz) s[ox][oy][oz] += wxy * z[oz];
+                }
+            }
+        }
+    }
+    Derivatives3 d;
+    auto orders = [&](std::initializer_list<int> axes) {
+        int o[3] = {0, 0, 0};
+        for (int a : axes) ++o[a];
+        return s[o[0]][o[1]][o[2]];
+    };
+    d.value = s[0][0][0];
+    for (int a = 0; a < 3; ++a) {
+        d.gradient[a] = orders({a});
+        for (int b = 0; b < 3; ++b) {
+            d.hessian(a, b) = orders({a, b});
+            for (int c = 0; c < 3; ++c) d.third[a][b][c] = orders({a, b, c});
+        }
+    }
+    mMap.toWorld(d);
+    return d;
+}
 
 Derivatives DerivativeSampler::atWorld(const Vec3d& p) {
     Derivatives d = atIndex(mMap.worldToIndex(p));

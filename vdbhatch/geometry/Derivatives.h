@@ -18,6 +18,15 @@ struct Derivatives {
     openvdb::math::Mat3d hessian = openvdb::math::Mat3d::zero();  ///< symmetric
 };
 
+/// The third derivatives as well, for what follows the change of curvature along the surface
+/// (ridge and valley lines); only the point sampler computes them.
+struct Derivatives3 : Derivatives {
+    double third[3][3][3] = {};  ///< f_ijk, symmetric in its indices
+
+    /// The third derivative along @a a: sum of f_ijk a_i a_j a_k.
+    double along(const openvdb::Vec3d& a) const;
+};
+
 /// The grid's index-to-world map as an affine matrix, so samples need no virtual calls.
 /// Any linear OpenVDB transform (scale, anisotropic scale, rotation) is handled.
 class LinearMap {
@@ -27,6 +36,7 @@ public:
     openvdb::Vec3d indexToWorld(const openvdb::Vec3d& ijk) const { return mJac * ijk + mOrigin; }
     /// Turns index-space derivatives into world-space ones (g_w = J^-T g, H_w = J^-T H J^-1).
     void toWorld(Derivatives& d) const;
+    void toWorld(Derivatives3& d) const;
     /// The smallest voxel edge, in world units.
     double minVoxelSize() const { return mMinVoxel; }
     /// True for scale (and translate) maps, where toWorld is a per-axis scaling.
@@ -51,6 +61,8 @@ public:
     Derivatives atWorld(const openvdb::Vec3d& p);
     /// @a ijk is a continuous index-space position (voxel centres at integers).
     Derivatives atIndex(const openvdb::Vec3d& ijk);
+    /// With third derivatives (a plain loop over the taps: several times the cost of atWorld).
+    Derivatives3 thirdAtWorld(const openvdb::Vec3d& p);
 
     const KernelSpec& kernel() const { return mKernel; }
     const LinearMap& map() const { return mMap; }

@@ -13,65 +13,79 @@ double tent(double u) {
     return a < 1.0 ? 1.0 - a : 0.0;
 }
 
+/// The slope of the tent just right of u (u -> u+), so piecewise-linear pieces meet as the
+/// other kernels' pieces do.
+double tentSlope(double u) {
+    if (u >= -1.0 && u < 0.0) return 1.0;
+    return u >= 0.0 && u < 1.0 ? -1.0 : 0.0;
+}
+
+/// Whether u lies on a cubic's inner piece (|u| < 1) or its outer one (|u| < 2), taking every
+/// piece on the side a point just right of a voxel sees (u -> u+): samples at voxels are then
+/// the limit of samples between them for the derivatives that jump there (Catmull-Rom's
+/// second, every cubic's third), and their weights still sum as derivative weights must.
+bool innerPiece(double u) { return u < 0 ? u >= -1.0 : u < 1.0; }
+bool outerPiece(double u) { return u < 0 ? u >= -2.0 : u < 2.0; }
+
 // Cubic B-spline and its derivatives, support [-2, 2].
-void bspline(double u, double& k0, double& k1, double& k2) {
+void bspline(double u, double& k0, double& k1, double& k2, double& k3) {
     const double a = std::abs(u), s = u < 0 ? -1.0 : 1.0;
-    if (a < 1.0) {
+    if (innerPiece(u)) {
         k0 = 2.0 / 3.0 - a * a + 0.5 * a * a * a;
         k1 = s * (-2.0 * a + 1.5 * a * a);
         k2 = -2.0 + 3.0 * a;
-    } else if (a < 2.0) {
+        k3 = 3.0 * s;
+    } else if (outerPiece(u)) {
         const double b = 2.0 - a;
         k0 = b * b * b / 6.0;
         k1 = -s * 0.5 * b * b;
         k2 = b;
+        k3 = -s;
     } else {
-        k0 = k1 = k2 = 0.0;
+        k0 = k1 = k2 = k3 = 0.0;
     }
 }
 
 // The cubic B-spline sampled at the voxels is the filter [1 4 1]/6, which blurs by 1/6 of the
 // second difference; applying its truncated inverse [-1 8 -1]/6 first cancels that term, so
 // the kernel below reproduces cubics (order 4) while staying C2. Support [-3, 3].
-void bsplineQI(double u, double& k0, double& k1, double& k2) {
-    double a0, a1, a2, b0, b1, b2, c0, c1, c2;
-    bspline(u - 1.0, a0, a1, a2);
-    bspline(u, b0, b1, b2);
-    bspline(u + 1.0, c0, c1, c2);
+void bsplineQI(double u, double& k0, double& k1, double& k2, double& k3) {
+    double a[4], b[4], c[4];
+    bspline(u - 1.0, a[0], a[1], a[2], a[3]);
+    bspline(u, b[0], b[1], b[2], b[3]);
+    bspline(u + 1.0, c[0], c[1], c[2], c[3]);
     constexpr double side = -1.0 / 6.0, middle = 8.0 / 6.0;
-    k0 = side * (a0 + c0) + middle * b0;
-    k1 = side * (a1 + c1) + middle * b1;
-    k2 = side * (a2 + c2) + middle * b2;
+    double* k[4] = {&k0, &k1, &k2, &k3};
+    for (int d = 0; d < 4; ++d) *k[d] = side * (a[d] + c[d]) + middle * b[d];
 }
 
 // Catmull-Rom (Keys' cubic convolution with a = -1/2) and its derivatives. The kernel is only
-// C1: its second derivative jumps at |u| = 1 and 2. Taking every piece on the side a point
-// just right of a voxel sees (u -> u+) makes samples at voxels the limit of samples between
-// them, and their weights still sum as derivative weights must.
-void catmullRom(double u, double& k0, double& k1, double& k2) {
+// C1: its second derivative jumps at |u| = 1 and 2 (pieces as innerPiece says).
+void catmullRom(double u, double& k0, double& k1, double& k2, double& k3) {
     const double a = std::abs(u), s = u < 0 ? -1.0 : 1.0;
-    const bool inner = u < 0 ? a <= 1.0 : a < 1.0;
-    const bool outer = u < 0 ? a <= 2.0 : a < 2.0;
-    if (inner) {
+    if (innerPiece(u)) {
         k0 = 1.5 * a * a * a - 2.5 * a * a + 1.0;
         k1 = s * (4.5 * a * a - 5.0 * a);
         k2 = 9.0 * a - 5.0;
-    } else if (outer) {
+        k3 = 9.0 * s;
+    } else if (outerPiece(u)) {
         k0 = -0.5 * a * a * a + 2.5 * a * a - 4.0 * a + 2.0;
         k1 = s * (-1.5 * a * a + 5.0 * a - 4.0);
         k2 = -3.0 * a + 5.0;
+        k3 = -3.0 * s;
     } else {
-        k0 = k1 = k2 = 0.0;
+        k0 = k1 = k2 = k3 = 0.0;
     }
 }
 
 // Central differences at the voxels, blended linearly in between: the kernel of the
 // interpolated difference (f[i+1]-f[i-1])/2 is (tent(u+1)-tent(u-1))/2, and of
-// f[i+1]-2f[i]+f[i-1] it is tent(u+1)-2tent(u)+tent(u-1).
-void central(double u, double& k0, double& k1, double& k2) {
+// f[i+1]-2f[i]+f[i-1] it is tent(u+1)-2tent(u)+tent(u-1); its slope is the third derivative.
+void central(double u, double& k0, double& k1, double& k2, double& k3) {
     k0 = tent(u);
     k1 = 0.5 * (tent(u + 1.0) - tent(u - 1.0));
     k2 = tent(u + 1.0) - 2.0 * tent(u) + tent(u - 1.0);
+    k3 = tentSlope(u + 1.0) - 2.0 * tentSlope(u) + tentSlope(u - 1.0);
 }
 
 // Sampled Gaussian derivatives under the window (1 - (u/R)^2)^2, R = ceil(kGaussianCut sigma),
@@ -79,8 +93,10 @@ void central(double u, double& k0, double& k1, double& k2) {
 // across voxel planes. Corrected per sample position so that, despite sampling, window and
 // one-sided taps, w0 reproduces constants and has no first moment, w1 has no response to
 // constants or quadratics and unit response to a ramp, and w2 no response to constants or
-// ramps and unit response to u^2/2.
-void gaussian(double sigma, const double* u, int n, double* w0, double* w1, double* w2) {
+// ramps and unit response to u^2/2; w3, when asked for, none to constants, ramps or
+// quadratics and unit response to u^3/6.
+void gaussian(double sigma, const double* u, int n, double* w0, double* w1, double* w2,
+              double* w3) {
     const double inv2s2 = 0.5 / (sigma * sigma);
     const double R = std::ceil(kGaussianCut * sigma);
     for (int j = 0; j < n; ++j) {
@@ -112,12 +128,26 @@ void gaussian(double sigma, const double* u, int n, double* w0, double* w1, doub
     // w0's first moment (w1 has moments (0, 1, 0)).
     subtract(w1, 0.5 * moment(w1, 2), w2);
     subtract(w0, moment(w0, 1), w1);
+    if (!w3) return;
+    const double s2 = sigma * sigma;
+    for (int j = 0; j < n; ++j) {
+        const double q = u[j] / R;
+        const double window = std::abs(q) < 1.0 ? (1.0 - q * q) * (1.0 - q * q) : 0.0;
+        const double g = window * std::exp(-u[j] * u[j] * inv2s2);
+        w3[j] = -u[j] * (u[j] * u[j] - 3.0 * s2) * g;  // shape of the third derivative G3(u)
+    }
+    // w0, w1, w2 now have moments (1, 0, *), (0, 1, 0) and (0, 0, 2).
+    subtract(w3, moment(w3, 0), w0);
+    subtract(w3, 0.5 * moment(w3, 2), w2);
+    subtract(w3, moment(w3, 1), w1);
+    scale(w3, moment(w3, 3) / 6.0);
 }
 
 /// A kernel given tap by tap as a table row's weights (its shape has no parameter).
-template <void (*K)(double, double&, double&, double&)>
-void pointwise(double, const double* u, int n, double* w0, double* w1, double* w2) {
-    for (int j = 0; j < n; ++j) K(u[j], w0[j], w1[j], w2[j]);
+template <void (*K)(double, double&, double&, double&, double&)>
+void pointwise(double, const double* u, int n, double* w0, double* w1, double* w2, double* w3) {
+    double unused;
+    for (int j = 0; j < n; ++j) K(u[j], w0[j], w1[j], w2[j], w3 ? w3[j] : unused);
 }
 
 int gaussianRadius(double sigma) { return static_cast<int>(std::ceil(kGaussianCut * sigma)); }
@@ -235,11 +265,12 @@ KernelSpec KernelSpec::parse(const std::string& name) {
 }
 
 void kernelWeights(const KernelSpec& spec, const double* u, int n, double* w0, double* w1,
-                   double* w2) {
-    kernelInfo(spec.type).weights(spec.sigma, u, n, w0, w1, w2);
+                   double* w2, double* w3) {
+    kernelInfo(spec.type).weights(spec.sigma, u, n, w0, w1, w2, w3);
 }
 
-void kernelWeightsAt(const KernelSpec& spec, double t, double* w0, double* w1, double* w2) {
+void kernelWeightsAt(const KernelSpec& spec, double t, double* w0, double* w1, double* w2,
+                     double* w3) {
     if (spec.type == KernelType::BSpline) {
         // Taps at u = t + 1, t, t - 1, t - 2: one piece of B(u) each (bspline() above).
         const double s = 1.0 - t, t2 = t * t, t3 = t2 * t;
@@ -255,13 +286,19 @@ void kernelWeightsAt(const KernelSpec& spec, double t, double* w0, double* w1, d
         w2[1] = 3.0 * t - 2.0;
         w2[2] = 1.0 - 3.0 * t;
         w2[3] = t;
+        if (w3) {  // each tap on one cubic piece: constant third derivatives
+            w3[0] = -1.0;
+            w3[1] = 3.0;
+            w3[2] = -3.0;
+            w3[3] = 1.0;
+        }
         return;
     }
     const int n = spec.taps();
     const int first = n / 2 - 1;  // u[0] - t; n is halved in integers on purpose
     double u[64];
     for (int j = 0; j < n; ++j) u[j] = t + (first - j);
-    kernelWeights(spec, u, n, w0, w1, w2);
+    kernelWeights(spec, u, n, w0, w1, w2, w3);
 }
 
 }  // namespace vdbhatch

@@ -1,5 +1,5 @@
 /// @file Kernel.h
-/// @brief Separable reconstruction kernels with their first and second derivatives: the
+/// @brief Separable reconstruction kernels with their first, second and third derivatives: the
 /// choices of `--kernel` and what each costs (taps per axis), in one table (kernelTable) that
 /// the parser, the help and the benchmarks read.
 #pragma once
@@ -55,8 +55,9 @@ struct KernelInfo {
     /// Taps per axis between voxels, and on each side of a voxel for samples at voxels.
     int (*taps)(double sigma);
     int (*voxelRadius)(double sigma);
-    /// Weights of one axis at signed distances u (see kernelWeights).
-    void (*weights)(double sigma, const double* u, int n, double* w0, double* w1, double* w2);
+    /// Weights of one axis at signed distances u (see kernelWeights); w3 may be null.
+    void (*weights)(double sigma, const double* u, int n, double* w0, double* w1, double* w2,
+                    double* w3);
     /// The parameter values the benchmarks compare (empty for a kernel without one).
     std::vector<double> benchmarked;
 };
@@ -73,13 +74,17 @@ std::string kernelChoices(const std::string& separator);
 std::vector<KernelSpec> benchmarkedKernels();
 
 /// Weights of one axis: @a n taps at signed distances u[j] = x - tap_j (index units). Fills
-/// value weights w0, first-derivative weights w1 and second-derivative weights w2.
+/// value weights w0, first-derivative weights w1 and second-derivative weights w2, and, when
+/// @a w3 is not null, third-derivative weights (what ridge and valley lines need: the change
+/// of curvature along the surface). The cubics' third derivatives are piecewise constant,
+/// taken on the side a point just right of a voxel sees, as Catmull-Rom's second derivative.
 void kernelWeights(const KernelSpec& spec, const double* u, int n, double* w0, double* w1,
-                   double* w2);
+                   double* w2, double* w3 = nullptr);
 
 /// The same for the spec.taps() taps around a point a fraction @a t (0 <= t < 1) past a voxel:
 /// u[j] = t + taps/2 - 1 - j. The probe path's entry: the cubic B-spline, its most used
 /// kernel, is evaluated there from its four polynomial pieces without branches.
-void kernelWeightsAt(const KernelSpec& spec, double t, double* w0, double* w1, double* w2);
+void kernelWeightsAt(const KernelSpec& spec, double t, double* w0, double* w1, double* w2,
+                     double* w3 = nullptr);
 
 }  // namespace vdbhatch

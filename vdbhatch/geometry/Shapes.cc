@@ -85,6 +85,33 @@ Derivatives cylinder(const Vec3d& p, double r) {
     return d;
 }
 
+// The signed distance to a box of half-sides @a half whose edges and corners are rounded with
+// radius r: flat faces, quarter cylinders along the 12 edges, sphere octants at the corners.
+Derivatives roundedBox(const Vec3d& p, const Vec3d& half, double r) {
+    Derivatives d;
+    Vec3d q, sign, m;
+    for (int a = 0; a < 3; ++a) {
+        sign[a] = p[a] < 0 ? -1.0 : 1.0;
+        q[a] = std::abs(p[a]) - (half[a] - r);
+        m[a] = std::max(q[a], 0.0);
+    }
+    const double L = m.length();
+    if (!(L > 0.0)) {  // inside the inner box: the distance to the nearest face
+        const int a = q[0] >= q[1] ? (q[0] >= q[2] ? 0 : 2) : (q[1] >= q[2] ? 1 : 2);
+        d.value = q[a] - r;
+        d.gradient[a] = sign[a];
+        return d;
+    }
+    d.value = L - r;
+    for (int a = 0; a < 3; ++a) d.gradient[a] = sign[a] * m[a] / L;
+    for (int a = 0; a < 3; ++a)
+        for (int b = 0; b < 3; ++b) {
+            if (m[a] > 0.0 && m[b] > 0.0)
+                d.hessian(a, b) = ((a == b ? 1.0 : 0.0) - d.gradient[a] * d.gradient[b]) / L;
+        }
+    return d;
+}
+
 Derivatives sheet(const Vec3d& p, double halfThickness) {
     Derivatives d;
     d.value = std::abs(p[2]) - halfThickness;
@@ -109,6 +136,8 @@ Derivatives Shape::at(const Vec3d& world) const {
             return cylinder(p, radius);
         case ShapeKind::Sheet:
             return sheet(p, thickness);
+        case ShapeKind::RoundedBox:
+            return roundedBox(p, axes, fillet);
         case ShapeKind::Plane: {
             Derivatives d;
             d.value = p[2];
@@ -127,6 +156,7 @@ double Shape::halfExtent() const {
         case ShapeKind::Torus:
             return major + minor;
         case ShapeKind::Ellipsoid:
+        case ShapeKind::RoundedBox:
             return std::max({axes[0], axes[1], axes[2]});
         case ShapeKind::Saddle:
             return 1.6 * std::max(axes[0], axes[1]);
@@ -138,7 +168,7 @@ double Shape::halfExtent() const {
 }
 
 std::vector<std::string> Shape::names() {
-    return {"sphere", "torus", "ellipsoid", "saddle", "plane", "cylinder", "sheet"};
+    return {"sphere", "torus", "ellipsoid", "saddle", "plane", "cylinder", "sheet", "rounded-box"};
 }
 
 std::string Shape::name() const { return names()[static_cast<int>(kind)]; }
@@ -150,6 +180,7 @@ Shape Shape::parse(const std::string& name) {
             Shape s;
             s.kind = static_cast<ShapeKind>(i);
             if (s.kind == ShapeKind::Saddle) s.axes = Vec3d(12.0, 12.0, 16.0);
+            if (s.kind == ShapeKind::RoundedBox) s.axes = Vec3d(24.0, 18.0, 12.0);
             return s;
         }
     }

@@ -11,7 +11,7 @@
 
 namespace vdbhatch {
 
-enum class ShapeKind { Sphere, Torus, Ellipsoid, Saddle, Plane, Cylinder, Sheet };
+enum class ShapeKind { Sphere, Torus, Ellipsoid, Saddle, Plane, Cylinder, Sheet, RoundedBox };
 
 /// An implicit function phi (negative inside the object) with its exact derivatives, in
 /// world units, centred at @a center. Sizes are world lengths.
@@ -20,7 +20,8 @@ struct Shape {
     openvdb::Vec3d center{0.0};
     double radius = 20.0;                   ///< sphere, cylinder; torus tube radius is minor
     double major = 30.0, minor = 12.0;      ///< torus (axis z)
-    openvdb::Vec3d axes{30.0, 22.0, 15.0};  ///< ellipsoid semi-axes; saddle a, b, c
+    openvdb::Vec3d axes{30.0, 22.0, 15.0};  ///< ellipsoid semi-axes; saddle a, b, c; box half-sides
+    double fillet = 3.0;                    ///< rounded box: radius of its edges and corners
     double thickness = 1.0;                 ///< sheet: half-thickness (plane z = 0 widened)
 
     /// phi and its derivatives at world point @a p (exact, double precision).
@@ -28,7 +29,8 @@ struct Shape {
     /// Half the side of a box around center that holds the shape's interesting part.
     double halfExtent() const;
     std::string name() const;
-    /// "sphere", "torus", "ellipsoid", "saddle", "plane", "cylinder", "sheet"; default sizes.
+    /// "sphere", "torus", "ellipsoid", "saddle", "plane", "cylinder", "sheet", "rounded-box";
+    /// default sizes.
     static Shape parse(const std::string& name);
     static std::vector<std::string> names();
 };

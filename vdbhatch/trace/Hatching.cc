@@ -18,6 +18,8 @@ const char* hatchStageName(HatchStage stage) {
             return "seeding";
         case HatchStage::Tracing:
             return "tracing";
+        case HatchStage::Lines:
+            return "lines";
     }
     return "?";
 }
@@ -54,6 +56,14 @@ std::string hatchOptionsJson(const HatchOptions& o, const std::string& fingerpri
         j["smoothing"] = jsonNumber(t.smoothing);
         j["tone_layers"] = t.tone.layers;
         j["tone_gamma"] = jsonNumber(t.tone.gamma);
+    }
+    j["lines"] = featureLinesName(o.lines);
+    if (o.lines.ridges || o.lines.valleys) {
+        j["line_strength"] = jsonNumber(o.lines.minStrength);
+        j["line_anisotropy"] = jsonNumber(o.lines.minAnisotropy);
+        j["line_prominence"] = jsonNumber(o.lines.minProminence);
+        j["line_kernel"] = featureLineKernel(o.kernel).name();
+        j["line_min_length"] = jsonNumber(o.lines.minLengthVoxels);
     }
     if (!fingerprint.empty()) j["volume_fingerprint"] = fingerprint;
     return j.dump();
@@ -134,6 +144,15 @@ StrokeSet hatchVolume(const Volume& volume, const StatisticsHierarchy& h, double
     r.fieldSeconds = r.traceStats.fieldSeconds;
     r.tracingSeconds = secondsSince(t0) - r.fieldSeconds;
     tell(HatchStage::Tracing, 1.0);
+    if (options.lines.ridges || options.lines.valleys) {
+        tell(HatchStage::Lines, 0.0);
+        t0 = std::chrono::steady_clock::now();
+        const openvdb::FloatGrid::Ptr surface = reconstructedGrid(*volume.grid, options.kernel);
+        appendStrokes(set, traceFeatureLines(volume, *surface, iso, options.kernel, options.lines,
+                                             &r.lineStats));
+        r.lineSeconds = secondsSince(t0);
+        tell(HatchStage::Lines, 1.0);
+    }
     // Strokes ride just outside the surface, and the kernel's reach puts a cut face's surface
     // a little past the crop: cut, so that no stroke lies outside it.
     if (!volume.crop.empty()) set = clipStrokes(set, volume.crop);

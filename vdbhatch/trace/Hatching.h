@@ -5,6 +5,7 @@
 #pragma once
 
 #include <vdbhatch/hierarchy/SeedPlacer.h>
+#include <vdbhatch/trace/FeatureLines.h>
 #include <vdbhatch/trace/StrokeTracer.h>
 
 #include <functional>
@@ -16,7 +17,8 @@ namespace vdbhatch {
 struct HatchOptions {
     KernelSpec kernel;  ///< tracing kernel (defaultKernel(volume) when the caller has none)
     SeedOptions seeds;
-    TraceOptions trace;  ///< lengths already in world units (TraceOptions::forGrid)
+    TraceOptions trace;        ///< lengths already in world units (TraceOptions::forGrid)
+    FeatureLineOptions lines;  ///< ridge and valley lines added to the strokes (none by default)
 };
 
 struct HatchReport {
@@ -24,12 +26,15 @@ struct HatchReport {
     std::size_t seeds = 0;
     SeedStats seedStats;
     TraceStats traceStats;
+    FeatureLineStats lineStats;
     /// Tone hatching builds the direction field first; tracingSeconds is the rest.
     double hierarchySeconds = 0.0, seedingSeconds = 0.0, fieldSeconds = 0.0, tracingSeconds = 0.0;
+    double lineSeconds =
+        0.0;  ///< ridges and valleys, the reconstruction they are meshed on included
 };
 
 /// The stages a progress callback hears about.
-enum class HatchStage { Hierarchy, Seeding, Tracing };
+enum class HatchStage { Hierarchy, Seeding, Tracing, Lines };
 const char* hatchStageName(HatchStage stage);
 /// Called with a stage and the fraction of it done (0 at its start, 1 at its end).
 using HatchProgress = std::function<void(HatchStage, double)>;

@@ -102,19 +102,25 @@ void writeObj(std::ostream& out, const StrokeSet& set) {
 
 void writePly(std::ostream& out, const StrokeSet& set) {
     std::size_t edges = 0;
-    for (const Stroke& s : set.strokes) edges += segmentCount(s);
+    std::vector<LineKind> kindOf(set.positions.size(), LineKind::Hatch);
+    for (const Stroke& s : set.strokes) {
+        edges += segmentCount(s);
+        std::fill_n(kindOf.begin() + s.first, s.count, s.kind);
+    }
     out << "ply\nformat binary_little_endian 1.0\n"
         << "comment vdbhatch strokes: grid '" << commentSafe(set.source.gridName) << "', iso "
         << set.source.iso << ", " << set.strokes.size() << " strokes\n"
         << "element vertex " << set.positions.size() << "\n"
         << "property float x\nproperty float y\nproperty float z\n"
         << "property float nx\nproperty float ny\nproperty float nz\nproperty float s\n"
+        << "property uchar kind\n"
         << "element edge " << edges << "\nproperty int vertex1\nproperty int vertex2\n"
         << "end_header\n";
     for (std::size_t i = 0; i < set.positions.size(); ++i) {
         for (int a = 0; a < 3; ++a) putLittle(out, static_cast<float>(set.positions[i][a]));
         for (int a = 0; a < 3; ++a) putLittle(out, set.normals[i][a]);
         putLittle(out, set.texcoords[i]);
+        putLittle(out, static_cast<std::uint8_t>(kindOf[i]));
     }
     for (const Stroke& s : set.strokes) {
         for (std::uint32_t i = 0; i + 1 < s.count; ++i) {

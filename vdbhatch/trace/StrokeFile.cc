@@ -37,6 +37,27 @@ std::uint16_t unorm16(double v) {
     return static_cast<std::uint16_t>(std::lround(std::clamp(v, 0.0, 1.0) * 65535.0));
 }
 
+/// The kind table a file of this build writes: every kind's name in code order, each ending
+/// in a newline, so that code i is the i-th name.
+std::string kindTable() {
+    std::string table;
+    for (const LineKindInfo& k : lineKinds()) table += std::string(k.name) + "\n";
+    return table;
+}
+
+/// The kinds of a file's codes, from its kind table (version 1 files have none: their codes
+/// 0 and 1 are hatch and cross); a code without a traced kind of this build maps to nothing.
+std::vector<std::optional<LineKind>> kindsOfCodes(std::uint32_t version, const std::string& table) {
+    if (version == 1) return {LineKind::Hatch, LineKind::Cross};
+    std::vector<std::optional<LineKind>> kinds;
+    std::size_t start = 0;
+    for (std::size_t end; (end = table.find('\n', start)) != std::string::npos; start = end + 1) {
+        const std::optional<LineKind> kind = lineKindFromName(table.substr(start, end - start));
+        kinds.push_back(kind && lineKindInfo(*kind).traced ? kind : std::nullopt);
+    }
+    return kinds;
+}
+
 /// Little-endian writer into a byte vector.
 class Writer {
 public:
@@ -209,22 +230,24 @@ std::vector<unsigned char> encodeStrokeFile(const StrokeSet& set) {
         throw Error(ErrorKind::Internal, "more than 2^32 - 1 points do not fit a stroke file");
     }
     const PackedStrokes p = packStrokes(set);
+    const std::string kinds = kindTable();
     std::vector<unsigned char> out;
-    out.reserve(kFixedHeader + set.source.gridName.size() + set.source.options.size() + 8 +
-                p.strokes.size() * kStrokeBytes + p.points.size() * (kPointBytes + kNormalBytes) +
-                kTrailer);
+    out.reserve(kFixedHeader + set.source.gridName.size() + set.source.options.size() +
+                kinds.size() + 8 + p.strokes.size() * kStrokeBytes +
+                p.points.size() * (kPointBytes + kNormalBytes) + kTrailer);
     Writer w(out);
     w.bytes(std::string(kMagic, sizeof(kMagic)));
     w.put<std::uint32_t>(kStrokeFileVersion);
     const std::size_t headerBytes =
-        (kFixedHeader + set.source.gridName.size() + set.source.options.size() + 7) / 8 * 8;
+        (kFixedHeader + set.source.gridName.size() + set.source.options.size() + kinds.size() + 7) /
+        8 * 8;
     w.put<std::uint32_t>(static_cast<std::uint32_t>(headerBytes));
     w.put<std::uint64_t>(p.strokes.size());
     w.put<std::uint64_t>(p.points.size());
     w.put<std::uint64_t>(set.crossCount());
     w.put<double>(set.source.iso);
     w.put<std::uint32_t>(set.source.polarity == Polarity::LevelSet ? 0 : 1);
-    w.put<std::uint32_t>(0);
+    w.put<std::uint32_t>(static_cast<std::uint32_t>(kinds.size()));
     for (int r = 0; r < 4; ++r)
         for (int c = 0; c < 4; ++c) w.put<double>(set.source.indexToWorld(r, c));
     for (int a = 0; a < 3; ++a) w.put<std::int32_t>(set.source.indexBox.min()[a]);
@@ -235,6 +258,7 @@ std::vector<unsigned char> encodeStrokeFile(const StrokeSet& set) {
     w.put<std::uint32_t>(static_cast<std::uint32_t>(set.source.options.size()));
     w.bytes(set.source.gridName);
     w.bytes(set.source.options);
+    w.bytes(kinds);
     w.padTo(8);
     for (const PackedStroke& s : p.strokes) {
         w.put(s.first);
@@ -268,9 +292,9 @@ PackedStrokes decodePackedStrokeFile(const unsigned char* data, std::size_t size
     }
     const Reader r(data);
     const std::uint32_t version = r.get<std::uint32_t>(8);
-    if (version != kStrokeFileVersion) {
+    if (version < 1 || version > kStrokeFileVersion) {
         throw fail("stroke file version " + std::to_string(version) +
-                   "; this build reads version " + std::to_string(kStrokeFileVersion));
+                   "; this build reads versions 1 to " + std::to_string(kStrokeFileVersion));
     }
     const std::uint64_t headerBytes = r.get<std::uint32_t>(12);
     const std::uint64_t strokeCount = r.get<std::uint64_t>(16);
@@ -278,8 +302,11 @@ PackedStrokes decodePackedStrokeFile(const unsigned char* data, std::size_t size
     const std::uint64_t crossCount = r.get<std::uint64_t>(32);
     const std::uint64_t nameBytes = r.get<std::uint32_t>(256);
     const std::uint64_t optionBytes = r.get<std::uint32_t>(260);
+    // Version 1 kept the kind table's length field reserved (0).
+    const std::uint64_t kindBytes = r.get<std::uint32_t>(52);
     if (headerBytes < kFixedHeader || headerBytes % 8 != 0 ||
-        kFixedHeader + nameBytes + optionBytes > headerBytes) {
+        kFixedHeader + nameBytes + optionBytes + kindBytes > headerBytes ||
+        (version == 1 && kindBytes != 0)) {
         throw fail("corrupt header (header size " + std::to_string(headerBytes) + ")");
     }
     if (strokeCount >= kMaxCount || pointCount >= kMaxCount) {
@@ -325,6 +352,8 @@ PackedStrokes decodePackedStrokeFile(const unsigned char* data, std::size_t size
     }
     source.gridName = r.string(kFixedHeader, nameBytes);
     source.options = r.string(kFixedHeader + nameBytes, optionBytes);
+    const std::vector<std::optional<LineKind>> kindOfCode =
+        kindsOfCodes(version, r.string(kFixedHeader + nameBytes + optionBytes, kindBytes));
 
     at = headerBytes;
     p.strokes.resize(strokeCount);
@@ -340,9 +369,11 @@ PackedStrokes decodePackedStrokeFile(const unsigned char* data, std::size_t size
         if (s.first != next || s.count == 0 || s.first + std::uint64_t(s.count) > pointCount) {
             throw fail("stroke " + std::to_string(i) + " has points out of range");
         }
-        const std::optional<LineKind> kind = tracedKindFromCode(s.kind);
+        const std::optional<LineKind> kind =
+            s.kind < kindOfCode.size() ? kindOfCode[s.kind] : std::nullopt;
         if (!kind || s.flags > 1)
             throw fail("stroke " + std::to_string(i) + " has an unknown kind or flag");
+        s.kind = static_cast<std::uint8_t>(*kind);  // this build's code
         next += s.count;
         crosses += *kind == LineKind::Cross ? 1 : 0;
     }

@@ -13,7 +13,9 @@
 
 namespace vdbhatch {
 
-constexpr std::uint32_t kStrokeFileVersion = 1;
+/// Version 2 added the table of line kinds (docs/FORMAT.md); version 1 files still read, as
+/// hatches and cross-hatches.
+constexpr std::uint32_t kStrokeFileVersion = 2;
 
 /// One point as stored: x, y, z as unorm16 in the file's quantization box, t as unorm16 of
 /// (texcoord + 1) / 2. Upload as 4 x GL_UNSIGNED_SHORT, normalized.
@@ -25,7 +27,7 @@ struct PackedPoint {
 struct PackedStroke {
     std::uint32_t first;
     std::uint16_t count;
-    std::uint8_t kind;          ///< LineKind
+    std::uint8_t kind;          ///< LineKind (the file's code, mapped through its kind table)
     std::uint8_t flags;         ///< bit 0: closed
     std::int16_t axis[3];       ///< cone axis, snorm16
     std::int16_t cosHalfAngle;  ///< snorm16, rounded down so the cone holds the stored normals

@@ -1,0 +1,148 @@
+#!/usr/bin/env python3
+"""Feature lines benchmark (issue 14): ridge and valley lines on analytic shapes against where
+they should lie (bench_features), and what `vdb_hatch hatch --lines ridges,valleys` and
+drawing them cost on engine and foot. Writes the `features` section of docs/RESULTS.md.
+
+Usage: python3 bench/run_features.py [--build build] [--repeat 5]
+"""
+
+import argparse
+import datetime
+import json
+import os
+import platform
+import statistics
+import subprocess
+import sys
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+ROOT = os.path.dirname(HERE)
+sys.path.insert(0, HERE)
+from run_curvature import replace_section  # noqa: E402
+
+DATA = os.path.join(ROOT, "..", "shared", "data", "volumes")
+# name, iso (the gallery's)
+VOLUMES = (("engine", 90), ("foot", 38))
+
+
+def run(cmd):
+    return subprocess.run(cmd, check=True, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                          text=True).stdout
+
+
+def median_report(cmd, report, repeat, key):
+    """The report of the run whose `key` seconds are the median of `repeat` runs."""
+    reports = []
+    for _ in range(repeat):
+        run(cmd + ["--report", report, "--quiet"])
+        reports.append(json.load(open(report)))
+    reports.sort(key=lambda r: r["seconds"][key])
+    return reports[len(reports) // 2]
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--build", default=os.path.join(ROOT, "build"))
+    ap.add_argument("--repeat", type=int, default=5)
+    ap.add_argument("--workdir", default=os.path.join(ROOT, "out", "bench"))
+    ap.add_argument("--results", default=os.path.join(ROOT, "docs", "RESULTS.md"))
+    args = ap.parse_args()
+    os.makedirs(args.workdir, exist_ok=True)
+    cli = os.path.join(args.build, "tools", "vdb_hatch")
+
+    print("features: analytic shapes ...", file=sys.stderr)
+    shapes = json.loads(run([os.path.join(args.build, "bench", "bench_features"),
+                             "--repeat", str(args.repeat)]))
+    rows = {r["scene"]: r for r in shapes["scenes"]}
+    reference = rows["ellipsoid"]["ridge_length"] + rows["ellipsoid"]["valley_length"]
+    opts = shapes["options"]
+    lines = [
+        "## Feature lines",
+        "",
+        "Written by `python3 bench/run_features.py` on %s (%s, %d cores); median of %d runs."
+        % (datetime.date.today().isoformat(), platform.machine(), os.cpu_count(), args.repeat),
+        "Ridges and valleys are where |k1| peaks along e1 (docs/FEATURES.md); the options: "
+        "strength %g rad, anisotropy %g, prominence %g at 4 voxels, %g voxels shortest."
+        % (opts["strength"], opts["anisotropy"], opts["prominence"], opts["min_length_voxels"]),
+        "",
+        "### Analytic shapes (`bench_features`)",
+        "",
+        "Float level sets and 8-bit density (0..255, edge blur 1 voxel), each with the kernel "
+        "`vdb_hatch` picks for it. *interior* counts only what lies 4 voxels or more inside the "
+        "box the shape was sampled in: a plane or a cylinder cut by that box has real creases "
+        "along the cut, which are found (the *all* column).",
+        "",
+        "| scene | kernel | ridges | valleys | length, all | length, interior | "
+        "interior / ellipsoid's | seconds |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
+    for r in shapes["scenes"]:
+        total = r["ridge_length"] + r["valley_length"]
+        lines.append("| %s | %s | %d | %d | %.1f | %.1f | %.2f%% | %.3f |" % (
+            r["scene"], r["kernel"], r["ridges"], r["valleys"], total, r["interior_length"],
+            100.0 * r["interior_length"] / reference, r["seconds"]))
+    e, e8 = rows["ellipsoid"], rows["ellipsoid-8bit"]
+    b, b8 = rows["rounded-box"], rows["rounded-box-8bit"]
+    lines += [
+        "",
+        "| figure | float | 8-bit | target |",
+        "|---|---|---|---|",
+        "| ellipsoid: mean distance of line points to the nearest symmetry plane, voxels | "
+        "%.3f | %.3f | at most 0.2 float, 0.5 8-bit |" % (e["mean_plane_distance"],
+                                                         e8["mean_plane_distance"]),
+        "| ellipsoid: ridge length over the three principal ellipses' (%.0f voxels) | "
+        "%.2f | %.2f | reported |" % (e["principal_ellipses_length"],
+                                     e["ridge_length"] / e["principal_ellipses_length"],
+                                     e8["ridge_length"] / e8["principal_ellipses_length"]),
+        "| rounded box (fillet %g voxels): edges found as ridges (half covered or more) | "
+        "%d of 12 | %d of 12 | 12 |"
+        % (b["fillet"], b["edges_found"], b8["edges_found"]),
+        "| rounded box: coverage of the least covered edge | %.0f%% | %.0f%% | at least 90%% |"
+        % (100 * b["edge_coverage_min"], 100 * b8["edge_coverage_min"]),
+        "| rounded box: mean distance to the fillet's mid-line, voxels | %.3f | %.3f | at most "
+        "0.5 |" % (b["edge_mean_distance"], b8["edge_mean_distance"]),
+        "| sphere, cylinder, plane: interior length over the ellipsoid's | %.2f%% | %.2f%% | "
+        "at most 1%% |" % (
+            100.0 * max(rows[s]["interior_length"] for s in ("sphere", "cylinder", "plane"))
+            / reference,
+            100.0 * max(rows[s + "-8bit"]["interior_length"] for s in ("sphere", "cylinder",
+                                                                          "plane")) / reference),
+        "| 8-bit sphere with noise of 6 levels: longest line, voxels | | %.1f | no long ridges |"
+        % rows["sphere-8bit-noisy"]["longest"],
+        "",
+        "### Cost on scans (`vdb_hatch hatch` and `draw`)",
+        "",
+        "Seconds from the `--report` JSON, median of %d runs each; *lines* is the stage that "
+        "finds ridges and valleys (the kernel's reconstruction it meshes included)." % args.repeat,
+        "",
+        "| volume | iso | ridges | valleys | lines s | hatch total s, without | with | "
+        "draw s, without | with |",
+        "|---|---|---|---|---|---|---|---|---|",
+    ]
+    for name, iso in VOLUMES:
+        volume = os.path.join(DATA, name + ".nrrd")
+        if not os.path.exists(volume):
+            lines.append("| %s | %g | (volume absent) | | | | | | |" % (name, iso))
+            continue
+        print("features: %s ..." % name, file=sys.stderr)
+        plain = os.path.join(args.workdir, name + "-plain.strokes")
+        withl = os.path.join(args.workdir, name + "-lines.strokes")
+        rep = os.path.join(args.workdir, name + "-features.json")
+        base = [cli, "hatch", volume, "--iso", str(iso)]
+        a = median_report(base + ["-o", plain], rep, args.repeat, "total")
+        w = median_report(base + ["-o", withl, "--lines", "ridges,valleys"], rep, args.repeat,
+                          "lines")
+        svg = os.path.join(args.workdir, name + "-features.svg")
+        da = median_report([cli, "draw", plain, "--volume", volume, "-o", svg], rep,
+                           args.repeat, "total")
+        dw = median_report([cli, "draw", withl, "--volume", volume, "-o", svg], rep,
+                           args.repeat, "total")
+        lines.append("| %s | %g | %d | %d | %.3f | %.3f | %.3f | %.3f | %.3f |" % (
+            name, iso, w["ridges"], w["valleys"], w["seconds"]["lines"], a["seconds"]["total"],
+            w["seconds"]["total"], da["seconds"]["total"], dw["seconds"]["total"]))
+    replace_section(args.results, "features", "\n".join(lines) + "\n")
+    print("features: wrote the 'features' section of %s" % args.results, file=sys.stderr)
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,156 @@
+#include <openvdb/tools/VolumeToMesh.h>
+#include <tbb/parallel_for.h>
+#include <vdbhatch/geometry/SurfaceMesh.h>
+
+#include <cmath>
+
+namespace vdbhatch {
+
+SurfaceMesh meshIsoSurface(const openvdb::FloatGrid& surface, double iso) {
+    SurfaceMesh mesh;
+    std::vector<openvdb::Vec4I> quads;
+    if (surface.tree().activeTileCount() == 0) {
+        openvdb::tools::volumeToMesh(surface, mesh.points, mesh.triangles, quads, iso, 0.0);
+    } else {
+        const openvdb::FloatGrid::Ptr copy = surface.deepCopy();
+        auto tile = copy->tree().beginValueOn();
+        tile.setMaxDepth(tile.getLeafDepth() - 1);
+        for (; tile; ++tile) tile.setActiveState(false);
+        openvdb::tools::volumeToMesh(*copy, mesh.points, mesh.triangles, quads, iso, 0.0);
+    }
+    mesh.triangles.reserve(mesh.triangles.size() + 2 * quads.size());
+    for (const openvdb::Vec4I& q : quads) {
+        mesh.triangles.emplace_back(q[0], q[1], q[2]);
+        mesh.triangles.emplace_back(q[0], q[2], q[3]);
+    }
+    return mesh;
+}
+
+void forEachPointCurvature(
+    const SurfaceMesh& mesh, const DerivativeSampler& prototype, Polarity polarity,
+    const std::function<void(std::size_t, const CurvatureSample&, DerivativeSampler&)>& visit) {
+    const CurvatureOptions options = CurvatureOptions::forGrid(prototype.grid());
+    tbb::parallel_for(
+        tbb::blocked_range<std::size_t>(0, mesh.points.size(), 256), [&](const auto& range) {
+            DerivativeSampler sampler(prototype);
+            for (std::size_t i = range.begin(); i != range.end(); ++i) {
+                const CurvatureSample c = principalCurvatures(
+                    sampler.atWorld(openvdb::Vec3d(mesh.points[i])), polarity, options);
+                visit(i, c, sampler);
+            }
+        });
+}
+
+double derivativeOnTriangle(const openvdb::Vec3d& xa, const openvdb::Vec3d& xb,
+                            const openvdb::Vec3d& xc, double fa, double fb, double fc,
+                            const openvdb::Vec3d& t) {
+    const openvdb::Vec3d u = xb - xa, w = xc - xa;
+    const double uu = u.dot(u), uw = u.dot(w), ww = w.dot(w);
+    const double det = uu * ww - uw * uw;
+    if (!(det > 0.0)) return 0.0;
+    // The gradient in the plane, alpha u + beta w, has grad.u = fb - fa and grad.w = fc - fa.
+    const double alpha = (ww * (fb - fa) - uw * (fc - fa)) / det;
+    const double beta = (uu * (fc - fa) - uw * (fb - fa)) / det;
+    return (alpha * u + beta * w).dot(t);
+}
+
+double curveLength(const MeshCurve& c) {
+    double length = 0.0;
+    for (std::size_t i = 1; i < c.points.size(); ++i)
+        length += (c.points[i] - c.points[i - 1]).length();
+    if (c.closed && c.points.size() > 2) length += (c.points.front() - c.points.back()).length();
+    return length;
+}
+
+namespace {
+
+std::uint64_t edgeKey(std::uint32_t a, std::uint32_t b) {
+    if (a > b) std::swap(a, b);
+    return std::uint64_t(a) << 32 | b;
+}
+
+}  // namespace
+
+MeshZeroSet::MeshZeroSet(const SurfaceMesh& mesh, const std::vector<openvdb::Vec3f>& normals)
+    : mMesh(mesh), mNormals(normals) {}
+
+std::uint32_t MeshZeroSet::crossing(std::uint32_t a, std::uint32_t b, float ga, float gb) {
+    const auto [it, fresh] = mPointOfEdge.try_emplace(edgeKey(a, b), std::uint32_t(mPoints.size()));
+    if (fresh) {
+        if (a > b) {  // the same point whichever triangle asks
+            std::swap(a, b);
+            std::swap(ga, gb);
+        }
+        const double s = ga / (double(ga) - double(gb));
+        const openvdb::Vec3d xa(mMesh.points[a]), xb(mMesh.points[b]);
+        mPoints.push_back(xa + s * (xb - xa));
+        const openvdb::Vec3f m = mNormals[a] + float(s) * (mNormals[b] - mNormals[a]);
+        const float l = m.length();
+        mPointNormals.push_back(l > 0.f ? m / l : mNormals[a]);
+    }
+    return it->second;
+}
+
+void MeshZeroSet::addTriangle(std::uint32_t a, std::uint32_t b, std::uint32_t c, float ga, float gb,
+                              float gc) {
+    if (!std::isfinite(ga) || !std::isfinite(gb) || !std::isfinite(gc)) return;
+    const bool pa = ga >= 0.f, pb = gb >= 0.f, pc = gc >= 0.f;
+    if (pa == pb && pb == pc) return;
+    // The odd corner out is shared by both crossing edges.
+    const std::uint32_t odd = pa == pb ? c : (pa == pc ? b : a);
+    const float go = odd == a ? ga : (odd == b ? gb : gc);
+    const std::uint32_t u = odd == a ? b : a, v = odd == c ? b : c;
+    const float gu = odd == a ? gb : ga, gv = odd == c ? gb : gc;
+    mSegments.push_back({crossing(odd, u, go, gu), crossing(odd, v, go, gv)});
+}
+
+std::vector<MeshCurve> MeshZeroSet::curves() const {
+    const std::size_t np = mPoints.size();
+    std::vector<std::array<std::int64_t, 2>> link(np, {-1, -1});  // segments at each point
+    for (std::size_t s = 0; s < mSegments.size(); ++s) {
+        for (std::uint32_t p : mSegments[s]) {
+            auto& l = link[p];
+            if (l[0] < 0)
+                l[0] = std::int64_t(s);
+            else if (l[1] < 0)
+                l[1] = std::int64_t(s);
+            // A third segment at a point (a non-manifold edge) starts a chain of its own.
+        }
+    }
+    std::vector<char> used(mSegments.size(), 0);
+    std::vector<MeshCurve> curves;
+    auto walk = [&](std::size_t s0, std::uint32_t from) {
+        MeshCurve curve;
+        std::uint32_t p = from;
+        curve.points.push_back(mPoints[p]);
+        curve.normals.push_back(mPointNormals[p]);
+        std::int64_t s = std::int64_t(s0);
+        while (s >= 0 && !used[std::size_t(s)]) {
+            used[std::size_t(s)] = 1;
+            const auto& seg = mSegments[std::size_t(s)];
+            p = seg[0] == p ? seg[1] : seg[0];
+            curve.points.push_back(mPoints[p]);
+            curve.normals.push_back(mPointNormals[p]);
+            const auto& l = link[p];
+            s = l[0] == s ? l[1] : (l[1] == s ? l[0] : -1);
+        }
+        if (p == from && curve.points.size() > 2) {
+            curve.closed = true;
+            curve.points.pop_back();
+            curve.normals.pop_back();
+        }
+        curves.push_back(std::move(curve));
+    };
+    for (std::size_t s = 0; s < mSegments.size(); ++s) {
+        if (used[s]) continue;
+        for (std::uint32_t p : mSegments[s]) {
+            if (link[p][1] < 0 && !used[s]) walk(s, p);
+        }
+    }
+    for (std::size_t s = 0; s < mSegments.size(); ++s) {
+        if (!used[s]) walk(s, mSegments[s][0]);
+    }
+    return curves;
+}
+
+}  // namespace vdbhatch

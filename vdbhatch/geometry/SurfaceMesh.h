@@ -1,0 +1,91 @@
+/// @file SurfaceMesh.h
+/// @brief The iso-surface as a triangle mesh (OpenVDB's volumeToMesh over the grid's leaves),
+/// and the zero sets of functions on it, chained into curves: what occluding contours and
+/// ridge and valley lines are found on (after Burns et al. 2005, "Line drawings from volume
+/// data", and Ohtake et al. 2004). The curves are resolution-independent: a vector drawing or
+/// a stroke file holds them as they are.
+#pragma once
+
+#include <openvdb/openvdb.h>
+#include <vdbhatch/geometry/Curvature.h>
+
+#include <array>
+#include <cstdint>
+#include <functional>
+#include <unordered_map>
+#include <vector>
+
+namespace vdbhatch {
+
+struct SurfaceMesh {
+    std::vector<openvdb::Vec3s> points;     ///< world space
+    std::vector<openvdb::Vec3I> triangles;  ///< quads split along the diagonal from corner 0
+};
+
+/// The mesh of @a surface's iso-surface at @a iso over its leaves. Active tiles are meshed as
+/// inactive (volumeToMesh would mesh their faces voxel by voxel: a root tile's six faces are
+/// 10^8 quads; issue 18, row 7); where a leaf meets a tile the leaf's side is meshed as before,
+/// so the work follows the leaves.
+SurfaceMesh meshIsoSurface(const openvdb::FloatGrid& surface, double iso);
+
+/// Calls @a visit(i, curvature, sampler) for every point i of @a mesh with the principal
+/// curvatures there (CurvatureOptions::forGrid of the sampler's grid), in parallel: @a visit
+/// writes only what belongs to i. @a sampler is the calling thread's copy of @a prototype,
+/// for further samples near the point.
+void forEachPointCurvature(
+    const SurfaceMesh& mesh, const DerivativeSampler& prototype, Polarity polarity,
+    const std::function<void(std::size_t, const CurvatureSample&, DerivativeSampler&)>& visit);
+
+/// The derivative along unit @a t (projected into the triangle's plane) of the function that
+/// is linear on the triangle (@a xa, @a xb, @a xc) with values @a fa, @a fb, @a fc there; 0
+/// for a degenerate triangle. Tells a zero set's rising side from its falling one.
+double derivativeOnTriangle(const openvdb::Vec3d& xa, const openvdb::Vec3d& xb,
+                            const openvdb::Vec3d& xc, double fa, double fb, double fc,
+                            const openvdb::Vec3d& t);
+
+/// One curve on the mesh: world points with the unit normals there.
+struct MeshCurve {
+    std::vector<openvdb::Vec3d> points;
+    std::vector<openvdb::Vec3f> normals;
+    bool closed = false;  ///< the last point joins the first
+};
+
+/// The length of @a curve, its closing segment included when it is closed.
+double curveLength(const MeshCurve& curve);
+
+/// The zero set of a function that is linear on each triangle, built triangle by triangle
+/// and chained across shared edges. Values are given per triangle corner, so a function
+/// whose sign depends on a per-vertex orientation (ridges: the sign of e1) can be given
+/// aligned per triangle; two triangles that share an edge must give its two ends values in
+/// the same ratio, so they agree on where it crosses. Deterministic: the result depends only
+/// on the order triangles are added in.
+class MeshZeroSet {
+public:
+    /// @a normals: a unit normal per mesh point, interpolated at the crossings.
+    MeshZeroSet(const SurfaceMesh& mesh, const std::vector<openvdb::Vec3f>& normals);
+
+    /// Adds the segment where the linear interpolant of @a ga, @a gb, @a gc (the values at
+    /// corners @a a, @a b, @a c) vanishes; nothing where no edge changes sign or a value is
+    /// not finite.
+    void addTriangle(std::uint32_t a, std::uint32_t b, std::uint32_t c, float ga, float gb,
+                     float gc);
+
+    std::size_t segmentCount() const { return mSegments.size(); }
+
+    /// The segments chained at shared points into curves: open chains from their free ends
+    /// first, then the loops, each in the order its first segment was added. A point where
+    /// three or more segments meet (a non-manifold edge) ends a chain there.
+    std::vector<MeshCurve> curves() const;
+
+private:
+    std::uint32_t crossing(std::uint32_t a, std::uint32_t b, float ga, float gb);
+
+    const SurfaceMesh& mMesh;
+    const std::vector<openvdb::Vec3f>& mNormals;
+    std::vector<openvdb::Vec3d> mPoints;
+    std::vector<openvdb::Vec3f> mPointNormals;
+    std::unordered_map<std::uint64_t, std::uint32_t> mPointOfEdge;
+    std::vector<std::array<std::uint32_t, 2>> mSegments;  ///< point indices
+};
+
+}  // namespace vdbhatch
