@@ -56,6 +56,13 @@ double Derivatives3::along(const Vec3d& a) const {
 
 void LinearMap::toWorld(Derivatives3& d) const {
     toWorld(static_cast<Derivatives&>(d));
+    if (mDiagonal) {
+        for (int a = 0; a < 3; ++a)
+            for (int b = 0; b < 3; ++b)
+                for (int c = 0; c < 3; ++c)
+                    d.third[a][b][c] *= mInvScale[a] * mInvScale[b] * mInvScale[c];
+        return;
+    }
     // d/dw_a = sum_i mInv(i, a) d/dx_i, applied to each of the three indices.
     double t[3][3][3];
     for (int a = 0; a < 3; ++a)
@@ -273,39 +280,116 @@ DerivativeSampler::DerivativeSampler(const DerivativeSampler& other)
       mMap(other.mMap),
       mAccessor(other.mGrid->getConstAccessor()) {}
 
-Derivatives3 DerivativeSampler::thirdAtWorld(const Vec3d& p) {
-    const Vec3d ijk = mMap.worldToIndex(p);
-    const int n = mKernel.taps();
-    // w[axis][order][tap], and the taps' values: scratch kept per thread, as ridge finding
-    // asks for this at hundreds of thousands of points.
-    thread_local std::vector<double> w, values;
-    w.resize(static_cast<std::size_t>(3 * 4 * n));
-    values.resize(static_cast<std::size_t>(n) * n * n);
+namespace {
+
+/// s[ox][oy][oz] for ox + oy + oz <= 3: the n^3 block @a v (z fastest) weighed by each axis'
+/// derivative weights of those orders (@a w: axis-major, then order, then tap), one axis at a
+/// time as contract() does: z along contiguous rows (4 sums), then y (10), then x (20).
+template <int N>
+inline __attribute__((always_inline)) void contractThird(const double* v, int n, const double* w,
+                                                         double s[4][4][4]) {
+    if constexpr (N > 0) n = N;
+    constexpr int M = N > 0 ? N : 16;  // scratch row length; the generic path asks n <= 16
+    const double* wx = w;
+    const double* wy = w + 4 * n;
+    const double* wz = w + 8 * n;
+    double az[4][M * M];  // az[oz][x * n + y]
+    for (int xy = 0; xy < n * n; ++xy) {
+        const double* row = v + xy * n;
+        for (int oz = 0; oz < 4; ++oz) {
+            double sum = 0.0;
+            for (int k = 0; k < n; ++k) sum += wz[oz * n + k] * row[k];
+            az[oz][xy] = sum;
+        }
+    }
+    double b[4][4][M];  // b[oy][oz][x], oy + oz <= 3
+    for (int oy = 0; oy < 4; ++oy) {
+        for (int oz = 0; oy + oz < 4; ++oz) {
+            for (int x = 0; x < n; ++x) {
+                double sum = 0.0;
+                for (int y = 0; y < n; ++y) sum += wy[oy * n + y] * az[oz][x * n + y];
+                b[oy][oz][x] = sum;
+            }
+        }
+    }
+    for (int ox = 0; ox < 4; ++ox) {
+        for (int oy = 0; ox + oy < 4; ++oy) {
+            for (int oz = 0; ox + oy + oz < 4; ++oz) {
+                double sum = 0.0;
+                for (int x = 0; x < n; ++x) sum += wx[ox * n + x] * b[oy][oz][x];
+                s[ox][oy][oz] = sum;
+            }
+        }
+    }
+}
+
+template <int N>
+void sampleThird(openvdb::FloatGrid::ConstAccessor& acc, const KernelSpec& kernel, const Vec3d& ijk,
+                 double s[4][4][4]) {
+    const int n = N > 0 ? N : kernel.taps();
+    constexpr int M = N > 0 ? N : 16;
+    double w[3 * 4 * M];  // w[axis][order][tap]
     int first[3];
     for (int c = 0; c < 3; ++c) {
         const double base = std::floor(ijk[c]);
         first[c] = static_cast<int>(base) - n / 2 + 1;
-        double* wc = w.data() + c * 4 * n;
-        kernelWeightsAt(mKernel, ijk[c] - base, wc, wc + n, wc + 2 * n, wc + 3 * n);
+        double* wc = w + c * 4 * n;
+        kernelWeightsAt(kernel, ijk[c] - base, wc, wc + n, wc + 2 * n, wc + 3 * n);
     }
-    gather<0>(mAccessor, first, n, values.data());  // z fastest
-    // s[ox][oy][oz]: the sum of the values weighed by each axis' derivative of that order.
+    double values[M * M * M];
+    gather<N>(acc, first, n, values);  // z fastest
+    contractThird<N>(values, n, w, s);
+}
+
+}  // namespace
+
+Derivatives3 DerivativeSampler::thirdAtWorld(const Vec3d& p) {
+    const Vec3d ijk = mMap.worldToIndex(p);
     double s[4][4][4] = {};
-    for (int x = 0; x < n; ++x) {
-        for (int y = 0; y < n; ++y) {
-            const double* row = values.data() + (x * n + y) * n;
-            double z[4] = {0, 0, 0, 0};
-            for (int oz = 0; oz < 4; ++oz) {
-                const double* wz = w.data() + 2 * 4 * n + oz * n;
-                for (int k = 0; k < n; ++k) z[oz] += wz[k] * row[k];
+    switch (mKernel.taps()) {  // B-spline, gauss:1, gauss:1.5 unrolled; the rest up to 16
+        case 4:
+            sampleThird<4>(mAccessor, mKernel, ijk, s);
+            break;
+        case 8:
+            sampleThird<8>(mAccessor, mKernel, ijk, s);
+            break;
+        case 12:
+            sampleThird<12>(mAccessor, mKernel, ijk, s);
+            break;
+        default:
+            if (mKernel.taps() <= 16) {
+                sampleThird<0>(mAccessor, mKernel, ijk, s);
+                break;
             }
-            for (int ox = 0; ox < 4; ++ox) {
-                for (int oy = 0; ox + oy < 4; ++oy) {
-                    const double wxy = w[ox * n + x] * w[(4 + oy) * n + y];
-                    for (int oz = 0; ox + oy + oz < 4; ++oz) s[ox][oy][oz] += wxy * z[oz];
+            // Wider Gaussians (sigma above 2): the plain loop over the taps, scratch per thread.
+            {
+                const int n = mKernel.taps();
+                thread_local std::vector<double> w, values;
+                w.resize(static_cast<std::size_t>(3 * 4 * n));
+                values.resize(static_cast<std::size_t>(n) * n * n);
+                int first[3];
+                for (int c = 0; c < 3; ++c) {
+                    const double base = std::floor(ijk[c]);
+                    first[c] = static_cast<int>(base) - n / 2 + 1;
+                    double* wc = w.data() + c * 4 * n;
+                    kernelWeightsAt(mKernel, ijk[c] - base, wc, wc + n, wc + 2 * n, wc + 3 * n);
+                }
+                gather<0>(mAccessor, first, n, values.data());
+                for (int x = 0; x < n; ++x) {
+                    for (int y = 0; y < n; ++y) {
+                        const double* row = values.data() + (x * n + y) * n;
+                        double z[4] = {0, 0, 0, 0};
+                        for (int oz = 0; oz < 4; ++oz)
+                            for (int k = 0; k < n; ++k) z[oz] += w[(8 + oz) * n + k] * row[k];
+                        for (int ox = 0; ox < 4; ++ox)
+                            for (int oy = 0; ox + oy < 4; ++oy) {
+                                const double wxy = w[ox * n + x] * w[(4 + oy) * n + y];
+                                for (int oz = 0; ox + oy + oz < 4; ++oz)
+                                    s[ox][oy][oz] += wxy * z[oz];
+                            }
+                    }
                 }
             }
-        }
     }
     Derivatives3 d;
     auto orders = [&](std::initializer_list<int> axes) {

@@ -28,13 +28,14 @@ struct SurfaceMesh {
 /// so the work follows the leaves.
 SurfaceMesh meshIsoSurface(const openvdb::FloatGrid& surface, double iso);
 
-/// Calls @a visit(i, curvature, sampler) for every point i of @a mesh with the principal
-/// curvatures there (CurvatureOptions::forGrid of the sampler's grid), in parallel: @a visit
-/// writes only what belongs to i. @a sampler is the calling thread's copy of @a prototype,
-/// for further samples near the point.
+/// Calls @a visit(i, curvature, derivatives) for every point i of @a mesh with the principal
+/// curvatures there (CurvatureOptions::forGrid of the sampler's grid) and the derivatives they
+/// came from, third ones included when @a third (one sample either way: thirdAtWorld costs
+/// 1.6 plain samples with gauss:1, two cost 2.6), in parallel: @a visit writes only what
+/// belongs to i.
 void forEachPointCurvature(
-    const SurfaceMesh& mesh, const DerivativeSampler& prototype, Polarity polarity,
-    const std::function<void(std::size_t, const CurvatureSample&, DerivativeSampler&)>& visit);
+    const SurfaceMesh& mesh, const DerivativeSampler& prototype, Polarity polarity, bool third,
+    const std::function<void(std::size_t, const CurvatureSample&, const Derivatives3&)>& visit);
 
 /// The derivative along unit @a t (projected into the triangle's plane) of the function that
 /// is linear on the triangle (@a xa, @a xb, @a xc) with values @a fa, @a fb, @a fc there; 0

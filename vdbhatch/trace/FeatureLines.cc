@@ -26,8 +26,7 @@ struct VertexCurvature {
 };
 
 /// k1 and e1 at every mesh vertex, and the change of |k1| along e1 where |k1| is defined and
-/// clearly larger than |k2|; outward normals everywhere. Third derivatives cost several
-/// plain samples, so they are taken only there.
+/// clearly larger than |k2|; outward normals everywhere.
 void vertexCurvatures(const SurfaceMesh& mesh, const DerivativeSampler& prototype,
                       Polarity polarity, const FeatureLineOptions& options,
                       std::vector<VertexCurvature>& out, std::vector<Vec3f>& normals) {
@@ -35,14 +34,13 @@ void vertexCurvatures(const SurfaceMesh& mesh, const DerivativeSampler& prototyp
     normals.assign(mesh.points.size(), Vec3f(0, 0, 1));
     const double minCurvature = options.minCurvatureVoxels / prototype.map().minVoxelSize();
     forEachPointCurvature(
-        mesh, prototype, polarity,
-        [&](std::size_t i, const CurvatureSample& c, DerivativeSampler& sampler) {
+        mesh, prototype, polarity, true,
+        [&](std::size_t i, const CurvatureSample& c, const Derivatives3& d) {
             if (c.flags & kNoGradient) return;
             normals[i] = Vec3f(c.normal);
             const double a1 = std::abs(c.k1), a2 = std::abs(c.k2);
             if (!c.hasDirections() || a1 - a2 < options.minAnisotropy * a1 || a1 < minCurvature)
                 return;
-            const Derivatives3 d = sampler.thirdAtWorld(Vec3d(mesh.points[i]));
             const double change = std::copysign(1.0, c.k1) * curvatureChangeAlongE1(d, c, polarity);
             out[i] = {float(c.k1), float(change), Vec3f(c.e1)};
         });
