@@ -110,6 +110,21 @@ def main():
         "| 8-bit sphere with noise of 6 levels: longest line, voxels | | %.1f | no long ridges |"
         % rows["sphere-8bit-noisy"]["longest"],
         "",
+        "### Suggestive contours (`bench_features`)",
+        "",
+        "The analytic torus (R 30, r 12 voxels, float level set, %s) seen from 30 degrees "
+        "above its plane: where the found points lie against the exact zeros of the radial "
+        "curvature kr (hidden ones included)." % shapes["suggestive"]["kernel"],
+        "",
+        "| curves | points | length, voxels | abs(kr) / abs(k1): median | 90th percentile | "
+        "largest | smallest n.v | seconds |",
+        "|---|---|---|---|---|---|---|---|",
+        "| %d | %d | %.1f | %.5f | %.5f | %.5f | %.3f | %.3f |" % (
+            shapes["suggestive"]["curves"], shapes["suggestive"]["points"],
+            shapes["suggestive"]["length"], shapes["suggestive"]["kr_over_k1_median"],
+            shapes["suggestive"]["kr_over_k1_p90"], shapes["suggestive"]["kr_over_k1_max"],
+            shapes["suggestive"]["min_facing"], shapes["suggestive"]["seconds"]),
+        "",
         "### Cost on scans (`vdb_hatch hatch` and `draw`)",
         "",
         "Seconds from the `--report` JSON, median of %d runs each; *lines* is the stage that "

@@ -35,4 +35,19 @@ for spec in "engine 90 1.3" "hydrogen_atom 20 1.5" "neghip 40 1.2"; do
     "$view" "$data/$name.nrrd" --iso "$iso" --strokes "$strokes/$name.strokes" --mode white \
         --zoom "$zoom" --render "$out/${name}_white.png" "${common[@]}"
 done
+# Feature lines (docs/FEATURES.md): engine's creases as ridges and valleys, alone with the
+# silhouettes and over the strokes, as a drawing and in the viewer; foot's skin with a higher
+# strength, which keeps its noise out.
+for spec in "engine 90 1.3 1.5" "foot 38 1.0 4"; do
+    read -r name iso zoom strength <<<"$spec"
+    "$hatch" hatch "$data/$name.nrrd" --iso "$iso" -o "$strokes/$name-lines.strokes" --quiet \
+        --lines ridges,valleys --line-strength "$strength"
+    "$hatch" draw "$strokes/$name-lines.strokes" --volume "$data/$name.nrrd" --zoom "$zoom" \
+        --frame active --size 480x480 -o "$out/${name}_lines.svg" --quiet \
+        --kinds ridge,valley,silhouette
+    "$hatch" draw "$strokes/$name-lines.strokes" --volume "$data/$name.nrrd" --zoom "$zoom" \
+        --frame active --size 480x480 -o "$out/${name}_lines_hatched.svg" --quiet
+    "$view" "$data/$name.nrrd" --iso "$iso" --strokes "$strokes/$name-lines.strokes" \
+        --mode white --zoom "$zoom" --render "$out/${name}_lines_white.png" "${common[@]}"
+done
 echo "gallery: images in $(pwd)/$out"

@@ -453,6 +453,8 @@ void Renderer::render(const Camera& camera, const RenderSettings& s, int width, 
         m.offsets.clear();
         for (const StrokeRange& r : m.strokes) {
             if (r.kind == LineKind::Cross && !s.crossHatches) continue;
+            if ((r.kind == LineKind::Ridge || r.kind == LineKind::Valley) && !s.featureLines)
+                continue;
             if (s.cull && r.cone.cosHalfAngle > -1.f) {
                 // Back-facing as a whole: every normal in the cone points away from the eye.
                 const glm::dvec3 v = glm::normalize(eye - r.anchor);

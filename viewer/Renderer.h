@@ -25,6 +25,7 @@ struct RenderSettings {
     Mode mode = Mode::Phong;
     bool strokes = true;
     bool crossHatches = true;
+    bool featureLines = true;  ///< the stored ridge and valley lines
     float strokeWidth = 1.5f;  ///< pixels
     float taper = 0.2f;        ///< fraction of a stroke at each end over which it narrows
     glm::vec3 frontColor{0.05f, 0.05f, 0.1f};

@@ -21,9 +21,11 @@ namespace vdbhatch::view {
 struct ViewOptions {
     std::string volume, grid, strokes, render, draw, mode = "phong", size = "600x600";
     double iso = NAN;
-    bool noStrokes = false, noCross = false, quiet = false;
-    bool force = false;         ///< show --strokes even when traced on another volume
-    bool rawVoxels = false;     ///< render the voxels as they are, not the reconstruction
+    bool noStrokes = false, noCross = false, noLines = false, quiet = false;
+    std::string lines =
+        "none";              ///< when tracing: ridge and valley lines (`vdb_hatch hatch --lines`)
+    bool force = false;      ///< show --strokes even when traced on another volume
+    bool rawVoxels = false;  ///< render the voxels as they are, not the reconstruction
     cli::CameraOptions camera;  ///< --azimuth ... --frame, as `vdb_hatch draw` takes them
     double width = NAN;
     std::vector<double> light;
@@ -64,7 +66,7 @@ RenderSettings renderSettingsFor(const ViewOptions& o);
 /// @a volumePath names the volume in the title as draw does.
 void writeDrawingOfView(const std::string& path, const StrokeSet& strokes, const Volume& volume,
                         const std::string& volumePath, const Camera& camera, int width, int height,
-                        const openvdb::Vec3d& light, bool crossHatches);
+                        const openvdb::Vec3d& light, bool crossHatches, bool featureLines);
 
 /// Renders one frame headless to o.render (PNG) and its drawing to o.draw; with o.benchFrames,
 /// times that many frames and prints frames per second. Returns the exit code.

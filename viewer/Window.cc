@@ -288,6 +288,8 @@ int runWindow(const ViewOptions& o) {
             ImGui::Checkbox("strokes", &settings.strokes);
             ImGui::SameLine();
             ImGui::Checkbox("cross-hatches", &settings.crossHatches);
+            ImGui::SameLine();
+            ImGui::Checkbox("ridges, valleys", &settings.featureLines);
             ImGui::SliderFloat("width", &settings.strokeWidth, 0.5f, 5.0f);
             ImGui::ColorEdit3("front", &settings.frontColor.x);
             ImGui::ColorEdit3("back", &settings.backColor.x);
@@ -329,7 +331,8 @@ int runWindow(const ViewOptions& o) {
                     const glm::vec3 l = settings.light;
                     try {
                         writeDrawingOfView(name, shown, volume, o.volume, camera, fw, fh,
-                                           openvdb::Vec3d(l.x, l.y, l.z), settings.crossHatches);
+                                           openvdb::Vec3d(l.x, l.y, l.z), settings.crossHatches,
+                                           settings.featureLines);
                         std::cerr << "drawing: " << name << "\n";
                     } catch (const Error& e) {
                         std::cerr << "vdb_hatch_view: " << e.what() << "\n";  // the session goes on

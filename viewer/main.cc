@@ -46,6 +46,7 @@ HatchOptions hatchOptionsFor(const Volume& volume, const ViewOptions& o) {
     h.trace = TraceOptions::forVolume(volume, parseHatchingMode(o.hatching));
     h.trace.maxSeeds = o.maxStrokes;
     h.trace.crossHatch = !o.noCross;
+    parseFeatureLines(o.lines, h.lines);
     if (o.light.size() == 3) h.trace.light = openvdb::Vec3d(o.light[0], o.light[1], o.light[2]);
     return h;
 }
@@ -54,6 +55,7 @@ RenderSettings renderSettingsFor(const ViewOptions& o) {
     RenderSettings s = settingsFor(parseMode(o.mode));
     s.strokes = !o.noStrokes;
     s.crossHatches = !o.noCross;
+    s.featureLines = !o.noLines;
     if (std::isfinite(o.width)) s.strokeWidth = float(o.width);
     if (o.light.size() == 3) s.light = glm::vec3(o.light[0], o.light[1], o.light[2]);
     if (o.background.size() == 3)
@@ -67,12 +69,14 @@ RenderSettings renderSettingsFor(const ViewOptions& o) {
 
 void writeDrawingOfView(const std::string& path, const StrokeSet& strokes, const Volume& volume,
                         const std::string& volumePath, const Camera& camera, int width, int height,
-                        const openvdb::Vec3d& light, bool crossHatches) {
+                        const openvdb::Vec3d& light, bool crossHatches, bool featureLines) {
     DrawOptions d;
     d.width = width;
     d.height = height;
     d.light = light;
     d.kinds[lineKindIndex(LineKind::Cross)] = crossHatches;
+    d.kinds[lineKindIndex(LineKind::Ridge)] = featureLines;
+    d.kinds[lineKindIndex(LineKind::Valley)] = featureLines;
     d.volumeName = std::filesystem::path(volumePath).filename().string();
     const Drawing drawing = drawStrokes(strokes, volume, camera, d);
     AtomicFile file(path);
@@ -175,7 +179,8 @@ int renderHeadless(const ViewOptions& o) {
         const openvdb::Vec3d light = o.light.size() == 3
                                          ? openvdb::Vec3d(o.light[0], o.light[1], o.light[2])
                                          : kDefaultLight;
-        writeDrawingOfView(o.draw, strokes, volume, o.volume, camera, w, h, light, !o.noCross);
+        writeDrawingOfView(o.draw, strokes, volume, o.volume, camera, w, h, light, !o.noCross,
+                           !o.noLines);
         if (!o.quiet) std::cerr << o.draw << ": the same view as a line drawing\n";
     }
     if (!o.render.empty()) {
@@ -219,6 +224,11 @@ int main(int argc, char** argv) {
     app.add_option("--mode", o.mode, "phong|toon|silhouette|white|dvr|none")->capture_default_str();
     app.add_flag("--no-strokes", o.noStrokes, "the volume alone");
     app.add_flag("--no-cross", o.noCross, "no cross-hatches");
+    app.add_option("--lines", o.lines,
+                   "when tracing: ridges, valleys (comma-separated) or none, as `vdb_hatch "
+                   "hatch --lines` (docs/FEATURES.md)")
+        ->capture_default_str();
+    app.add_flag("--no-lines", o.noLines, "hide the ridge and valley lines");
     app.add_flag("--raw-voxels", o.rawVoxels,
                  "render the voxels as they are (trilinear), not the surface the strokes are "
                  "traced on (the hatching kernel's reconstruction)");
@@ -278,6 +288,8 @@ int main(int argc, char** argv) {
             throw usageError("--width must be a positive number");
         parseMode(o.mode);
         parseHatchingMode(o.hatching);
+        FeatureLineOptions lines;
+        parseFeatureLines(o.lines, lines);
         for (double c : o.background)
             if (!(c >= 0.0 && c <= 1.0)) throw usageError("--background: each of R G B is 0 to 1");
         if (!o.render.empty() || !o.draw.empty() || o.benchFrames > 0) return renderHeadless(o);

@@ -233,6 +233,19 @@ TEST_F(Viewer, RollUpAndPanTurnFlipAndSlideThePicture) {
 
 // --crop cuts the volume as vdb_hatch's does (HatchCli.CropRemovesTheCornersAndNoStroke...):
 // half a sphere is another picture, and a crop around it all is the same one.
+// Ridges and valleys traced at start-up (--lines) are drawn with the strokes, and --no-lines
+// hides them again (issue 14).
+TEST_F(Viewer, RidgesAndValleysShowAndHide) {
+    const std::string box = mDir.file("box.vdb");
+    ASSERT_EQ(test::runCli("make rounded-box --half-width 5 -o " + box).exitCode, 0);
+    const std::string look = "--mode white --max-strokes 1 --no-cross ";
+    const Image plain = render(box, look);
+    const Image lines = render(box, look + "--lines ridges,valleys");
+    const Image hidden = render(box, look + "--lines ridges,valleys --no-lines");
+    EXPECT_GT(differing(lines, plain, [](int&, int&) {}), 0.01);
+    EXPECT_EQ(differing(hidden, plain, [](int&, int&) {}), 0.0);
+}
+
 TEST_F(Viewer, CropCutsTheVolume) {
     const std::string shading = "--no-strokes --mode phong --frame active ";
     const Image base = render(sphere, shading);
@@ -269,6 +282,7 @@ TEST_F(Viewer, EveryModeRendersAndBadOptionsAreUsageErrors) {
                              "--frame box",
                              "--crop 1 0 0 0 1 1",
                              "--crop 0 0 0",
+                             "--lines bumps",
                              "--bogus"}) {
         const auto r = runView(torus + " --render " + mDir.file("x.png") + " " + args);
         EXPECT_EQ(r.exitCode, 2) << args << ": " << r.output;
