@@ -40,6 +40,63 @@ def median_report(cmd, report, repeat, key):
     return reports[len(reports) // 2]
 
 
+def silhouette_mode(args, cli):
+    """The viewer's silhouette mode, both styles: the black share of a plane seen 75 degrees
+    from its normal (the middle of a 300 px render at zoom 3, its top face alone), and the
+    contour's width around a sphere in 36 sectors."""
+    from run_tone import read_png_grey  # numpy, for the PNG
+    view = os.path.join(args.build, "viewer", "vdb_hatch_view")
+    plane, sphere = (os.path.join(args.workdir, n + ".vdb") for n in ("plane", "sphere"))
+    run([cli, "make", "plane", "--half-width", "4", "-o", plane])
+    run([cli, "make", "sphere", "--half-width", "4", "-o", sphere])
+    png = os.path.join(args.workdir, "silhouette.png")
+    rows = []
+    for style in ("curvature", "threshold"):
+        run([view, plane, "--mode", "silhouette", "--no-strokes", "--elevation", "15", "--zoom",
+             "3", "--size", "300x300", "--silhouette-style", style, "--render", png, "--quiet"])
+        grey = read_png_grey(png)[1][75:225, 75:225]
+        obj = grey < 0.99
+        black = float((grey[obj] < 0.1).mean()) if obj.any() else 0.0
+        run([view, sphere, "--mode", "silhouette", "--silhouette-base", "white", "--no-strokes",
+             "--size", "300x300", "--silhouette-style", style, "--render", png, "--quiet"])
+        g = read_png_grey(png)[1]
+        import numpy as np
+        ys, xs = np.nonzero(g < 0.1)
+        ang = np.arctan2(ys + 0.5 - 150.0, xs + 0.5 - 150.0)
+        rad = np.hypot(ys + 0.5 - 150.0, xs + 0.5 - 150.0)
+        sector = np.minimum(35, ((ang + np.pi) / (2 * np.pi) * 36).astype(int))
+        widths = []
+        for k in range(36):
+            m = sector == k
+            widths.append(m.sum() / (2 * np.pi * rad[m].mean() / 36.0) if m.any() else 0.0)
+        mean = statistics.mean(widths)
+        spread = max(abs(w - mean) for w in widths) / mean if mean > 0 else 0.0
+        times = []
+        for _ in range(args.repeat):
+            out = run([view, sphere, "--mode", "silhouette", "--no-strokes", "--size", "600x600",
+                       "--silhouette-style", style, "--bench", "20", "--quiet"])
+            times.append(json.loads(out.strip().splitlines()[-1])["fps"])
+        rows.append("| %s | %.1f%% | %.2f | %.0f%% | %.1f |" % (
+            style, 100 * black, mean, 100 * spread, statistics.median(times)))
+    return [
+        "",
+        "### The viewer's silhouette mode",
+        "",
+        "`vdb_hatch_view --mode silhouette`, headless on llvmpipe. *curvature* (the default) "
+        "draws contours 2 px wide from the normal curvature along the view (Kindlmann et al. "
+        "2003); *threshold* blackens (N.V)^2 < 0.15. The plane is seen 75 degrees from its "
+        "normal; the sphere's contour width is measured in 36 sectors around it; fps on the "
+        "sphere at 600x600, median of %d runs of 20 frames." % args.repeat,
+        "",
+        "| style | plane: black share | sphere: mean contour width, px | largest deviation "
+        "from it | fps |",
+        "|---|---|---|---|---|",
+    ] + rows + [
+        "",
+        "Targets: the plane at most 2% black, the sphere's width within 30% of its mean.",
+    ]
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--build", default=os.path.join(ROOT, "build"))
@@ -155,6 +212,7 @@ def main():
         lines.append("| %s | %g | %d | %d | %.3f | %.3f | %.3f | %.3f | %.3f |" % (
             name, iso, w["ridges"], w["valleys"], w["seconds"]["lines"], a["seconds"]["total"],
             w["seconds"]["total"], da["seconds"]["total"], dw["seconds"]["total"]))
+    lines += silhouette_mode(args, cli)
     replace_section(args.results, "features", "\n".join(lines) + "\n")
     print("features: wrote the 'features' section of %s" % args.results, file=sys.stderr)
 

@@ -544,6 +544,7 @@ void Renderer::render(const Camera& camera, const RenderSettings& s, int width, 
     glUniform1f(glGetUniformLocation(p, "toonThreshold"), s.toonThreshold);
     glUniform1f(glGetUniformLocation(p, "toonOffset"), s.toonOffset);
     glUniform1f(glGetUniformLocation(p, "silhouetteThreshold"), s.silhouetteThreshold);
+    glUniform1f(glGetUniformLocation(p, "contourWidth"), s.contourWidth);
     glUniform1i(glGetUniformLocation(p, "silhouetteOverWhite"), s.silhouetteOverWhite ? 1 : 0);
     glUniform1f(glGetUniformLocation(p, "dvrOpacity"), s.dvrOpacity);
     glUniform1f(glGetUniformLocation(p, "strokeBias"), float(1.0 * m.minVoxel * m.factor));

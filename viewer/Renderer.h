@@ -35,7 +35,10 @@ struct RenderSettings {
     glm::vec3 light{float(kDefaultLight[0]), float(kDefaultLight[1]), float(kDefaultLight[2])};
     float toonThreshold = 0.5f;
     float toonOffset = 0.0f;
-    float silhouetteThreshold = 0.15f;  ///< black where (N.V)^2 is below this
+    float silhouetteThreshold = 0.15f;  ///< threshold style: black where (N.V)^2 is below this
+    /// Contour width in px for silhouette mode, from the view-direction curvature (Kindlmann
+    /// 2003): a flat face at a grazing angle stays clear. 0 picks the threshold style.
+    float contourWidth = 2.0f;
     bool silhouetteOverWhite = false;
     float dvrOpacity = 0.25f;
     /// Strokes wholly facing away (by their cone of normals) are skipped in the opaque modes;

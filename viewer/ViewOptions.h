@@ -22,6 +22,7 @@ struct ViewOptions {
     std::string volume, grid, strokes, render, draw, mode = "phong", size = "600x600";
     double iso = NAN;
     bool noStrokes = false, noCross = false, noLines = false, quiet = false;
+    bool suggestive = false;  ///< also show suggestive contours (found for the view)
     std::string lines =
         "none";              ///< when tracing: ridge and valley lines (`vdb_hatch hatch --lines`)
     bool force = false;      ///< show --strokes even when traced on another volume
@@ -39,6 +40,8 @@ struct ViewOptions {
     double benchIso = NAN;  ///< with benchFrames: also time a re-trace at this iso-value
     double toonThreshold = NAN, toonOffset = NAN, silhouetteThreshold = NAN;
     std::string silhouetteBase = "toon";
+    std::string silhouetteStyle;  ///< curvature or threshold; empty: threshold if one is given
+    double contourWidth = 2.0;    ///< px, the curvature style's
 };
 
 /// How to load the volume: the grid and the crop asked for.
@@ -56,6 +59,13 @@ HatchOptions hatchOptionsFor(const Volume& volume, const ViewOptions& o);
 /// with when they name one, else the default), so that noise and thin parts appear in all of
 /// them or in none; with --raw-voxels, the voxels as they are.
 Volume renderedVolume(const Volume& volume, const ViewOptions& o, const StrokeSet& strokes);
+
+/// @a strokes with the suggestive contours (docs/FEATURES.md) of @a surface, the rendered
+/// reconstruction of @a volume at @a iso, seen through @a camera, added as strokes of kind
+/// Suggestive: found on the CPU for one view, as `vdb_hatch draw --suggestive` finds them.
+StrokeSet withSuggestiveContours(const StrokeSet& strokes, const Volume& volume,
+                                 const openvdb::FloatGrid& surface, double iso,
+                                 const Camera& camera);
 
 /// The render settings the options ask for: the mode's look, then strokes, cross-hatches,
 /// width, light, toon and silhouette options; the window starts from these too.

@@ -194,8 +194,13 @@ int runWindow(const ViewOptions& o) {
             shown = readStrokeFile(o.strokes);
             if (!o.force) checkTracedOn(shown, *volume.grid, o.strokes, o.volume);
         }
-        renderer.setVolume(renderedVolume(volume, o, shown), iso);
+        const Volume rendered = renderedVolume(volume, o, shown);
+        renderer.setVolume(rendered, iso);
         Retracer retracer(volume, o);
+        // Suggestive contours depend on the view: found again for the camera at rest and the
+        // strokes on screen (`contoursFor` names what they were last found for).
+        bool suggestive = o.suggestive;
+        std::string contoursFor;
         if (!o.noStrokes) {
             if (!o.strokes.empty()) {
                 renderer.setStrokes(shown);
@@ -225,6 +230,7 @@ int runWindow(const ViewOptions& o) {
             if (auto ready = retracer.take(seconds)) {
                 shown = std::move(*ready);
                 renderer.setStrokes(shown);
+                contoursFor.clear();
                 lastTrace = float(seconds);
                 strokesIn = true;
             }
@@ -290,6 +296,10 @@ int runWindow(const ViewOptions& o) {
             ImGui::Checkbox("cross-hatches", &settings.crossHatches);
             ImGui::SameLine();
             ImGui::Checkbox("ridges, valleys", &settings.featureLines);
+            if (ImGui::Checkbox("suggestive contours", &suggestive)) {
+                if (!suggestive) renderer.setStrokes(shown);
+                contoursFor.clear();
+            }
             ImGui::SliderFloat("width", &settings.strokeWidth, 0.5f, 5.0f);
             ImGui::ColorEdit3("front", &settings.frontColor.x);
             ImGui::ColorEdit3("back", &settings.backColor.x);
@@ -306,6 +316,12 @@ int runWindow(const ViewOptions& o) {
             const std::string view =
                 "--iso " + formatIso(isoUi) + " " + requestFor(camera, framing).arguments();
             ImGui::TextWrapped("%s", view.c_str());
+            const bool moving = mouse.orbit || mouse.pan;
+            if (suggestive && !moving && view != contoursFor) {
+                renderer.setStrokes(
+                    withSuggestiveContours(shown, volume, *rendered.grid, double(isoUi), camera));
+                contoursFor = view;
+            }
             if (ImGui::Button("copy view options") ||
                 (ImGui::IsKeyPressed('C') && !io.WantCaptureKeyboard)) {
                 ImGui::SetClipboardText(view.c_str());

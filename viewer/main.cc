@@ -3,6 +3,7 @@
 #include <vdbhatch/Error.h>
 #include <vdbhatch/draw/DrawingWriter.h>
 #include <vdbhatch/draw/LineDrawing.h>
+#include <vdbhatch/draw/SuggestiveContours.h>
 #include <vdbhatch/geometry/Derivatives.h>
 #include <vdbhatch/geometry/KernelChoice.h>
 #include <vdbhatch/io/VolumeFile.h>
@@ -51,6 +52,19 @@ HatchOptions hatchOptionsFor(const Volume& volume, const ViewOptions& o) {
     return h;
 }
 
+StrokeSet withSuggestiveContours(const StrokeSet& strokes, const Volume& volume,
+                                 const openvdb::FloatGrid& surface, double iso,
+                                 const Camera& camera) {
+    const std::optional<KernelSpec> traced = tracedKernel(strokes.source);
+    const DerivativeSampler sampler(*volume.grid, traced ? *traced : defaultKernel(volume));
+    const glm::dvec3 e = camera.eye();
+    StrokeSet out = strokes;
+    for (const MeshCurve& c : traceSuggestiveContours(surface, iso, volume.polarity, sampler,
+                                                      openvdb::Vec3d(e.x, e.y, e.z)))
+        appendCurveStrokes(c, LineKind::Suggestive, out);
+    return out;
+}
+
 RenderSettings renderSettingsFor(const ViewOptions& o) {
     RenderSettings s = settingsFor(parseMode(o.mode));
     s.strokes = !o.noStrokes;
@@ -63,6 +77,10 @@ RenderSettings renderSettingsFor(const ViewOptions& o) {
     if (std::isfinite(o.toonThreshold)) s.toonThreshold = float(o.toonThreshold);
     if (std::isfinite(o.toonOffset)) s.toonOffset = float(o.toonOffset);
     if (std::isfinite(o.silhouetteThreshold)) s.silhouetteThreshold = float(o.silhouetteThreshold);
+    // A threshold given asks for the threshold style unless a style is named.
+    const bool threshold = o.silhouetteStyle.empty() ? std::isfinite(o.silhouetteThreshold)
+                                                     : o.silhouetteStyle == "threshold";
+    s.contourWidth = threshold ? 0.f : float(o.contourWidth);
     s.silhouetteOverWhite = o.silhouetteBase == "white";
     return s;
 }
@@ -117,9 +135,12 @@ int renderHeadless(const ViewOptions& o) {
     }
     HeadlessContext context;
     Renderer renderer;
-    renderer.setVolume(renderedVolume(volume, o, strokes), iso);
-    renderer.setStrokes(strokes);
+    const Volume rendered = renderedVolume(volume, o, strokes);
+    renderer.setVolume(rendered, iso);
     Camera camera = aimCamera(*volume.grid, iso, o.camera.request());
+    renderer.setStrokes(o.suggestive
+                            ? withSuggestiveContours(strokes, volume, *rendered.grid, iso, camera)
+                            : strokes);
     const RenderSettings settings = renderSettingsFor(o);
     Framebuffer fb(w, h);
     renderer.render(camera, settings, w, h, fb.id());
@@ -229,6 +250,9 @@ int main(int argc, char** argv) {
                    "hatch --lines` (docs/FEATURES.md)")
         ->capture_default_str();
     app.add_flag("--no-lines", o.noLines, "hide the ridge and valley lines");
+    app.add_flag("--suggestive", o.suggestive,
+                 "also show suggestive contours, found for the view on the CPU (in the window: "
+                 "again whenever the camera comes to rest; docs/FEATURES.md)");
     app.add_flag("--raw-voxels", o.rawVoxels,
                  "render the voxels as they are (trilinear), not the surface the strokes are "
                  "traced on (the hatching kernel's reconstruction)");
@@ -254,6 +278,13 @@ int main(int argc, char** argv) {
     app.add_option("--toon-threshold", o.toonThreshold,
                    "toon: light tone where L.N exceeds this (default 0.5)");
     app.add_option("--toon-offset", o.toonOffset, "toon: added to the threshold (default 0)");
+    app.add_option("--silhouette-style", o.silhouetteStyle,
+                   "silhouette mode: curvature (contours --contour-width px wide from the "
+                   "view-direction curvature; a flat face at a grazing angle stays clear) or "
+                   "threshold (black where (N.V)^2 < --silhouette-threshold); default "
+                   "curvature, threshold when a threshold is given");
+    app.add_option("--contour-width", o.contourWidth, "curvature style: contour width, px")
+        ->capture_default_str();
     app.add_option("--silhouette-threshold", o.silhouetteThreshold,
                    "silhouette: black where (N.V)^2 is below this (default 0.15)");
     app.add_option("--silhouette-base", o.silhouetteBase, "silhouette: over toon or white")
@@ -290,6 +321,12 @@ int main(int argc, char** argv) {
         parseHatchingMode(o.hatching);
         FeatureLineOptions lines;
         parseFeatureLines(o.lines, lines);
+        if (!o.silhouetteStyle.empty() && o.silhouetteStyle != "curvature" &&
+            o.silhouetteStyle != "threshold")
+            throw usageError("--silhouette-style must be curvature or threshold, not '" +
+                             o.silhouetteStyle + "'");
+        if (!(o.contourWidth > 0.0 && o.contourWidth <= 64.0))
+            throw usageError("--contour-width must be a number of pixels in (0, 64]");
         for (double c : o.background)
             if (!(c >= 0.0 && c <= 1.0)) throw usageError("--background: each of R G B is 0 to 1");
         if (!o.render.empty() || !o.draw.empty() || o.benchFrames > 0) return renderHeadless(o);

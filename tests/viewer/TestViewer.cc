@@ -13,6 +13,7 @@
 #include <cmath>
 #include <cstdlib>
 #include <map>
+#include <numeric>
 #include <set>
 
 #include "TestUtil.h"
@@ -111,6 +112,59 @@ double ringWidth(const Image& img, bool& closed) {
             ++n;
         }
     return n > 0 ? black / (2 * M_PI * (r / n)) : 0.0;
+}
+
+/// The ring's width in each of 36 sectors around the image centre: its black pixels there
+/// over the sector's arc at their mean radius.
+std::vector<double> sectorWidths(const Image& img) {
+    const double cx = 0.5 * img.w, cy = 0.5 * img.h;
+    std::vector<double> count(36, 0.0), radius(36, 0.0);
+    for (int y = 0; y < img.h; ++y)
+        for (int x = 0; x < img.w; ++x) {
+            if (!isBlack(img.at(x, y))) continue;
+            const double a = std::atan2(y + 0.5 - cy, x + 0.5 - cx);
+            const int s = std::min(35, int((a + M_PI) / (2 * M_PI) * 36));
+            count[std::size_t(s)] += 1.0;
+            radius[std::size_t(s)] += std::hypot(x + 0.5 - cx, y + 0.5 - cy);
+        }
+    std::vector<double> widths;
+    for (int s = 0; s < 36; ++s) {
+        const double r =
+            count[std::size_t(s)] > 0 ? radius[std::size_t(s)] / count[std::size_t(s)] : 1.0;
+        widths.push_back(count[std::size_t(s)] / (2 * M_PI * r / 36.0));
+    }
+    return widths;
+}
+
+// The curvature style (the default): a plane seen 75 degrees from its normal stays clear, where
+// the threshold style blackens it whole, and a sphere's contour has one width all round
+// (measured: 0.9% and 100% black; widths within 15% of their mean). Issue 14.
+TEST_F(Viewer, ContoursFromTheViewCurvatureKeepGrazingFacesClearAndOneWidth) {
+    const std::string plane = mDir.file("plane.vdb");
+    ASSERT_EQ(test::runCli("make plane --half-width 4 -o " + plane).exitCode, 0);
+    const std::string look = "--mode silhouette --no-strokes --elevation 15 --zoom 3 ";
+    auto blackShare = [&](const Image& img) {
+        int object = 0, black = 0;
+        for (int y = 40; y < 120; ++y)
+            for (int x = 40; x < 120; ++x) {
+                if (isWhite(img.at(x, y))) continue;
+                ++object;
+                black += isBlack(img.at(x, y)) ? 1 : 0;
+            }
+        return object ? double(black) / object : 1.0;
+    };
+    EXPECT_LT(blackShare(render(plane, look)), 0.03);
+    EXPECT_GT(blackShare(render(plane, look + "--silhouette-style threshold")), 0.9);
+
+    const std::vector<double> w =
+        sectorWidths(render(sphere, "--mode silhouette --silhouette-base white --no-strokes"));
+    const double mean = std::accumulate(w.begin(), w.end(), 0.0) / double(w.size());
+    EXPECT_GT(mean, 1.0);
+    for (double x : w) EXPECT_LT(std::abs(x - mean), 0.4 * mean) << x << " vs " << mean;
+    // A wider contour when asked for.
+    const std::vector<double> wide = sectorWidths(
+        render(sphere, "--mode silhouette --silhouette-base white --no-strokes --contour-width 5"));
+    EXPECT_GT(std::accumulate(wide.begin(), wide.end(), 0.0) / double(wide.size()), 1.8 * mean);
 }
 
 TEST_F(Viewer, SilhouettesRingTheSphereAndWidenWithTheirThreshold) {
@@ -246,6 +300,16 @@ TEST_F(Viewer, RidgesAndValleysShowAndHide) {
     EXPECT_EQ(differing(hidden, plain, [](int&, int&) {}), 0.0);
 }
 
+// --suggestive adds the suggestive contours found for the view (the torus's inner ones seen
+// from 30 degrees above) to the strokes on screen.
+TEST_F(Viewer, SuggestiveContoursShowWhenAskedFor) {
+    // One stroke traced, so that the contours are all there is to see in white mode.
+    const std::string look = "--mode white --elevation 30 --max-strokes 1 ";
+    const Image plain = render(torus, look);
+    const Image with = render(torus, look + "--suggestive");
+    EXPECT_GT(differing(with, plain, [](int&, int&) {}), 0.0005);
+}
+
 TEST_F(Viewer, CropCutsTheVolume) {
     const std::string shading = "--no-strokes --mode phong --frame active ";
     const Image base = render(sphere, shading);
@@ -283,6 +347,8 @@ TEST_F(Viewer, EveryModeRendersAndBadOptionsAreUsageErrors) {
                              "--crop 1 0 0 0 1 1",
                              "--crop 0 0 0",
                              "--lines bumps",
+                             "--silhouette-style soft",
+                             "--contour-width 0",
                              "--bogus"}) {
         const auto r = runView(torus + " --render " + mDir.file("x.png") + " " + args);
         EXPECT_EQ(r.exitCode, 2) << args << ": " << r.output;

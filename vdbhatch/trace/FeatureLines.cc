@@ -136,35 +136,6 @@ std::vector<MeasuredLine> measure(MeshCurve curve, DerivativeSampler& sampler, d
     return runs;
 }
 
-/// Adds @a line to @a set as strokes of @a kind: 65535 points at most per stroke (the stroke
-/// file's limit), texture coordinates 0 to 1 along each.
-void addLine(const MeshCurve& line, LineKind kind, StrokeSet& set) {
-    constexpr std::size_t kMaxPoints = 65535;
-    const std::size_t n = line.points.size();
-    for (std::size_t first = 0; first + 1 < n || (first == 0 && n > 0); first += kMaxPoints - 1) {
-        const std::size_t count = std::min(kMaxPoints, n - first);
-        if (count < 2) break;
-        Stroke s;
-        s.first = static_cast<std::uint32_t>(set.positions.size());
-        s.count = static_cast<std::uint32_t>(count);
-        s.kind = kind;
-        s.closed = line.closed && count == n;
-        std::vector<double> along(count, 0.0);
-        for (std::size_t i = 1; i < count; ++i)
-            along[i] =
-                along[i - 1] + (line.points[first + i] - line.points[first + i - 1]).length();
-        const double total = along.back() > 0.0 ? along.back() : 1.0;
-        for (std::size_t i = 0; i < count; ++i) {
-            set.positions.push_back(line.points[first + i]);
-            set.normals.push_back(line.normals[first + i]);
-            set.texcoords.push_back(float(along[i] / total));
-        }
-        s.cone = coneOfNormals(set.normals.data() + s.first, s.count);
-        set.strokes.push_back(s);
-        if (count == n) break;
-    }
-}
-
 }  // namespace
 
 KernelSpec featureLineKernel(const KernelSpec& tracing) {
@@ -256,7 +227,7 @@ StrokeSet traceFeatureLines(const Volume& volume, const openvdb::FloatGrid& surf
                 if (line.length < options.minLengthVoxels * voxel ||
                     line.strength < options.minStrength)
                     continue;
-                addLine(line.curve, kinds[k], set);
+                appendCurveStrokes(line.curve, kinds[k], set);
                 ++st.kept[std::size_t(k)];
             }
         }
@@ -294,6 +265,33 @@ std::string featureLinesName(const FeatureLineOptions& options) {
     if (options.ridges && options.valleys) return "ridges,valleys";
     if (options.ridges) return "ridges";
     return options.valleys ? "valleys" : "none";
+}
+
+void appendCurveStrokes(const MeshCurve& line, LineKind kind, StrokeSet& set) {
+    constexpr std::size_t kMaxPoints = 65535;
+    const std::size_t n = line.points.size();
+    for (std::size_t first = 0; first + 1 < n || (first == 0 && n > 0); first += kMaxPoints - 1) {
+        const std::size_t count = std::min(kMaxPoints, n - first);
+        if (count < 2) break;
+        Stroke s;
+        s.first = static_cast<std::uint32_t>(set.positions.size());
+        s.count = static_cast<std::uint32_t>(count);
+        s.kind = kind;
+        s.closed = line.closed && count == n;
+        std::vector<double> along(count, 0.0);
+        for (std::size_t i = 1; i < count; ++i)
+            along[i] =
+                along[i - 1] + (line.points[first + i] - line.points[first + i - 1]).length();
+        const double total = along.back() > 0.0 ? along.back() : 1.0;
+        for (std::size_t i = 0; i < count; ++i) {
+            set.positions.push_back(line.points[first + i]);
+            set.normals.push_back(line.normals[first + i]);
+            set.texcoords.push_back(float(along[i] / total));
+        }
+        s.cone = coneOfNormals(set.normals.data() + s.first, s.count);
+        set.strokes.push_back(s);
+        if (count == n) break;
+    }
 }
 
 void appendStrokes(StrokeSet& set, const StrokeSet& lines) {

@@ -8,6 +8,7 @@
 
 #include <vdbhatch/Volume.h>
 #include <vdbhatch/geometry/Kernel.h>
+#include <vdbhatch/geometry/SurfaceMesh.h>
 #include <vdbhatch/trace/StrokeSet.h>
 
 #include <array>
@@ -68,6 +69,10 @@ KernelSpec featureLineKernel(const KernelSpec& tracing);
 StrokeSet traceFeatureLines(const Volume& volume, const openvdb::FloatGrid& surface, double iso,
                             const KernelSpec& kernel, const FeatureLineOptions& options,
                             FeatureLineStats* stats = nullptr);
+
+/// Appends @a curve to @a set as strokes of @a kind: 65535 points at most per stroke (the
+/// stroke file's limit), texture coordinates 0 to 1 along each, cones from the normals.
+void appendCurveStrokes(const MeshCurve& curve, LineKind kind, StrokeSet& set);
 
 /// Appends @a lines to @a set (strokes and points; the source stays @a set's).
 void appendStrokes(StrokeSet& set, const StrokeSet& lines);

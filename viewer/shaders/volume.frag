@@ -28,6 +28,7 @@ uniform int mode;              // 0 phong, 1 toon, 2 silhouette, 3 white, 4 dvr,
 uniform float toonThreshold;
 uniform float toonOffset;
 uniform float silhouetteThreshold;
+uniform float contourWidth;    // px; > 0: contours of that width from the view's curvature
 uniform int silhouetteOverWhite;
 uniform float dvrOpacity;
 uniform float strokeBias;      // world units a stroke may lie behind the surface and show
@@ -46,6 +47,32 @@ vec3 normalAt(vec3 x) {
     vec3 n = gradientToWorld * (outside * g);
     float l = length(n);
     return l > 0.0 ? n / l : vec3(0.0, 0.0, 1.0);
+}
+
+// The normal curvature along the view direction projected onto the tangent plane (Kindlmann
+// et al. 2003, "Curvature-based transfer functions"), world units, positive where the object
+// is convex: how fast the normal turns along w, from normals a step either side along it
+// (first differences of the gradient; second differences of the trilinear brick vary with
+// where the point lies in its cell, by a third around a sphere).
+float viewCurvature(vec3 x, vec3 n, vec3 v) {
+    vec3 w = v - dot(v, n) * n;
+    float wl = length(w);
+    if (!(wl > 1e-4)) return 0.0;
+    w /= wl;
+    // The step: one texel, in world units, along w; as index offsets through the map.
+    vec3 wi = mat3(worldToIndex) * w;
+    float h = gradStep / length(wi);
+    vec3 step = wi * h;
+    vec3 dn = normalAt(x + step) - normalAt(x - step);
+    return dot(dn, w) / (2.0 * h);
+}
+
+// World units per pixel at world point p (the distance the next pixel's ray is away there).
+float pixelSize(vec3 p) {
+    vec4 c = viewProj * vec4(p, 1.0);
+    float width = float(textureSize(strokeColor, 0).x);
+    vec4 q = invViewProj * vec4(c.xy / c.w + vec2(2.0 / width, 0.0), c.z / c.w, 1.0);
+    return length(q.xyz / q.w - p);
 }
 
 float windowDepth(vec3 world) {
@@ -203,7 +230,17 @@ void main() {
         if (mode == 2) {
             float nv = dot(n, v);
             if (silhouetteOverWhite != 0) c = vec3(1.0);
-            if (nv * nv < silhouetteThreshold) c = vec3(0.0);
+            if (contourWidth > 0.0) {
+                // A contour of width T (world) is where |n.v| <= sqrt(T kv (2 - T kv)), kv the
+                // view-direction curvature: constant width in pixels on curved parts, and
+                // nothing on a flat face however grazing (Kindlmann et al. 2003).
+                // Capped at n.v = 0.5 (60 degrees): a bump of noise smaller than the width
+                // would otherwise be contour all over, facing the eye or not.
+                float tk = min(contourWidth * pixelSize(pw) * viewCurvature(o + prev * d, n, v), 1.0);
+                if (tk > 0.0 && abs(nv) <= min(sqrt(tk * (2.0 - tk)), 0.5)) c = vec3(0.0);
+            } else if (nv * nv < silhouetteThreshold) {
+                c = vec3(0.0);
+            }
         }
     }
     color = vec4(c, 1.0);
