@@ -24,8 +24,10 @@ inline void addNoise(openvdb::FloatGrid& grid, double sigma) {
     auto acc = grid.getAccessor();
     for (auto it = box.begin(); it; ++it) {
         const openvdb::Coord c = *it;
-        std::uint64_t h = std::uint64_t(c[0] * 73856093) ^ std::uint64_t(c[1] * 19349663) ^
-                          std::uint64_t(c[2] * 83492791);
+        // In 64 bits: the products overflow int from coordinates of 30.
+        std::uint64_t h = std::uint64_t(std::int64_t(c[0]) * 73856093) ^
+                          std::uint64_t(std::int64_t(c[1]) * 19349663) ^
+                          std::uint64_t(std::int64_t(c[2]) * 83492791);
         double sum = 0.0;  // Irwin-Hall: twelve uniforms, less six
         for (int k = 0; k < 12; ++k) {
             h = h * 6364136223846793005ULL + 1442695040888963407ULL;
