@@ -120,10 +120,10 @@ py::dict probe(const py::object& volumeArg,
 }
 
 StrokeSet hatch(const py::object& volumeArg, double iso, const py::kwargs& kwargs) {
-    const Options o(
-        kwargs,
-        {"kernel", "hatching", "density", "max_strokes", "cross", "light", "line_spacing", "seed"},
-        "hatch");
+    const Options o(kwargs,
+                    {"kernel", "hatching", "density", "max_strokes", "cross", "light",
+                     "line_spacing", "seed", "lines", "line_strength"},
+                    "hatch");
     if (!std::isfinite(iso)) throw usageError("--iso must be a finite number");
     const Volume volume = volumeOf(volumeArg);
     const HatchingMode mode = parseHatchingMode(o.get<std::string>("hatching").value_or("tone"));
@@ -147,6 +147,12 @@ StrokeSet hatch(const py::object& volumeArg, double iso, const py::kwargs& kwarg
             t.maxLength = 12.0 * t.tone.spacing;
             t.minLength = t.tone.spacing;
         }
+    }
+    if (auto l = o.get<std::string>("lines")) parseFeatureLines(*l, options.lines);
+    if (auto s = o.get<double>("line_strength")) {
+        if (!(*s >= 0.0) || !std::isfinite(*s))
+            throw usageError("--line-strength must be a non-negative number");
+        options.lines.minStrength = *s;
     }
     py::gil_scoped_release free;
     return hatchVolume(volume, iso, options);
@@ -178,7 +184,7 @@ py::dict draw(const StrokeSet& set, const py::object& volumeArg, const std::stri
               const py::kwargs& kwargs) {
     const Options o(kwargs,
                     {"azimuth", "elevation", "roll", "zoom", "pan", "up", "frame", "size", "light",
-                     "cross", "silhouettes", "grey", "width", "tolerance"},
+                     "cross", "silhouettes", "lines", "suggestive", "grey", "width", "tolerance"},
                     "draw");
     const DrawingFormat format = drawingFormatFor(path);
     CameraRequest camera;
@@ -198,6 +204,10 @@ py::dict draw(const StrokeSet& set, const py::object& volumeArg, const std::stri
     if (auto l = o.get<std::vector<double>>("light")) d.light = lightOption(*l);
     d.kinds[lineKindIndex(LineKind::Cross)] = o.get<bool>("cross").value_or(true);
     d.kinds[lineKindIndex(LineKind::Silhouette)] = o.get<bool>("silhouettes").value_or(true);
+    const bool lines = o.get<bool>("lines").value_or(true);
+    d.kinds[lineKindIndex(LineKind::Ridge)] = lines;
+    d.kinds[lineKindIndex(LineKind::Valley)] = lines;
+    d.kinds[lineKindIndex(LineKind::Suggestive)] = o.get<bool>("suggestive").value_or(false);
     d.grey = o.get<bool>("grey").value_or(false);
     if (auto w = o.get<double>("width")) {
         if (!(*w > 0.0) || !std::isfinite(*w)) throw usageError("--width must be positive");
@@ -403,10 +413,12 @@ PYBIND11_MODULE(vdbhatch, m) {
     m.def("hatch", &hatch, "volume"_a, "iso"_a,
           "Hatches the iso-surface at `iso` as `vdb_hatch hatch` does, with its defaults; "
           "options: kernel, hatching ('tone' or 'curvature'), density, max_strokes, cross, "
-          "light, line_spacing, seed. Returns a StrokeSet.");
+          "light, line_spacing, seed, lines ('ridges,valleys', 'ridges', 'valleys' or 'none'), "
+          "line_strength. Returns a StrokeSet.");
     m.def("draw", &draw, "strokes"_a, "volume"_a, "path"_a,
           "Draws `strokes` over `volume` to `path` (.svg, .pdf or .png) with hidden lines "
           "removed, as `vdb_hatch draw` does; options: azimuth, elevation, roll, zoom, pan, "
-          "up, frame, size (w, h), light, cross, silhouettes, grey, width, tolerance. Returns "
+          "up, frame, size (w, h), light, cross, silhouettes, lines, suggestive, grey, width, "
+          "tolerance. Returns "
           "the number of paths of each kind and of points.");
 }

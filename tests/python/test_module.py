@@ -144,3 +144,20 @@ def test_the_gil_is_free_while_hatching(torus_strokes):
         ticks[0] += 1  # runs only while the hatching thread has let the GIL go
     t.join()
     assert ticks[0] > 1000
+
+
+def test_ridges_and_valleys_as_the_cli_finds_them(cli, tmp_path):
+    """hatch(lines=...) adds the ridge lines `vdb_hatch hatch --lines` stores (issue 14): the
+    rounded box's 12 edges, the same strokes as the CLI's file."""
+    volume, strokes = str(tmp_path / "box.vdb"), str(tmp_path / "box.strokes")
+    subprocess.run([cli, "make", "rounded-box", "--half-width", "5", "-o", volume], check=True,
+                   stderr=subprocess.DEVNULL)
+    subprocess.run([cli, "hatch", volume, "--iso", "0", "--lines", "ridges,valleys", "-o",
+                    strokes, "--quiet"], check=True)
+    s = vdbhatch.hatch(vdbhatch.load(volume), 0.0, lines="ridges,valleys")
+    assert int((s.kinds == 3).sum()) == 12 and int((s.kinds == 4).sum()) == 0
+    mine = str(tmp_path / "mine.strokes")
+    s.write(mine)
+    assert open(mine, "rb").read() == open(strokes, "rb").read()
+    with pytest.raises(vdbhatch.UsageError, match="--lines"):
+        vdbhatch.hatch(vdbhatch.load(volume), 0.0, lines="bumps")
