@@ -78,6 +78,10 @@ std::vector<MeasuredLine> measure(MeshCurve curve, DerivativeSampler& sampler, d
     std::vector<double> k1(n, 0.0);
     std::vector<char> prominent(n, 0);
     const double reach = options.prominenceVoxels * voxel;
+    // Prominence changes over voxels, the points are a fraction of one apart: it is measured
+    // at every other point (and at the last), and a point between takes it from both
+    // neighbours. Each measure costs four samples, a third of the stage on engine.
+    std::vector<char> measured(n, 0);
     for (std::size_t i = 0; i < n; ++i) {
         Vec3d& p = curve.points[i];
         const CurvatureSample c =
@@ -85,7 +89,8 @@ std::vector<MeasuredLine> measure(MeshCurve curve, DerivativeSampler& sampler, d
         if (c.flags & kNoGradient) continue;
         curve.normals[i] = Vec3f(c.normal);
         k1[i] = std::abs(c.k1);
-        if (!c.hasDirections()) continue;
+        if (!c.hasDirections() || (i % 2 == 1 && i + 1 != n)) continue;
+        measured[i] = 1;
         double side = 0.0;
         for (double sign : {-1.0, 1.0}) {
             // The sides need |k1| only roughly: one step from the tangent plane is enough.
@@ -96,6 +101,9 @@ std::vector<MeasuredLine> measure(MeshCurve curve, DerivativeSampler& sampler, d
                                             .k1));
         }
         prominent[i] = side <= (1.0 - options.minProminence) * k1[i] ? 1 : 0;
+    }
+    for (std::size_t i = 1; i + 1 < n; i += 2) {
+        if (!measured[i] && k1[i] > 0.0) prominent[i] = prominent[i - 1] && prominent[i + 1];
     }
     std::vector<MeasuredLine> runs;
     const bool whole = std::all_of(prominent.begin(), prominent.end(), [](char c) { return c; });
