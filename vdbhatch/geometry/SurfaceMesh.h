@@ -62,7 +62,8 @@ double curveLength(const MeshCurve& curve);
 /// on the order triangles are added in.
 class MeshZeroSet {
 public:
-    /// @a normals: a unit normal per mesh point, interpolated at the crossings.
+    /// @a normals: a unit normal per mesh point, interpolated at the crossings. Both are held
+    /// by reference and must outlive the zero set.
     MeshZeroSet(const SurfaceMesh& mesh, const std::vector<openvdb::Vec3f>& normals);
 
     /// Adds the segment where the linear interpolant of @a ga, @a gb, @a gc (the values at
