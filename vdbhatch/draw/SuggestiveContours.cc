@@ -38,7 +38,8 @@ std::vector<MeshCurve> traceSuggestiveContours(const openvdb::FloatGrid& surface
     const SurfaceMesh mesh = meshIsoSurface(surface, iso);
     std::vector<VertexView> at(mesh.points.size());
     std::vector<Vec3f> normals(mesh.points.size(), Vec3f(0, 0, 1));
-    forEachPointCurvature(mesh, prototype, polarity, false,
+    const CurvatureOptions curvature = CurvatureOptions::forGrid(prototype.grid());
+    forEachPointCurvature(mesh, prototype, polarity, curvature, false,
                           [&](std::size_t i, const CurvatureSample& c, const Derivatives3&) {
                               const Vec3d p(mesh.points[i]);
                               Vec3d view = eye - p;

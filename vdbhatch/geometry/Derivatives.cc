@@ -285,30 +285,28 @@ namespace {
 /// s[ox][oy][oz] for ox + oy + oz <= 3: the n^3 block @a v (z fastest) weighed by each axis'
 /// derivative weights of those orders (@a w: axis-major, then order, then tap), one axis at a
 /// time as contract() does: z along contiguous rows (4 sums), then y (10), then x (20).
+/// @a az (4 n^2) and @a b (16 n) are scratch.
 template <int N>
 inline __attribute__((always_inline)) void contractThird(const double* v, int n, const double* w,
-                                                         double s[4][4][4]) {
+                                                         double* az, double* b, double s[4][4][4]) {
     if constexpr (N > 0) n = N;
-    constexpr int M = N > 0 ? N : 16;  // scratch row length; the generic path asks n <= 16
     const double* wx = w;
     const double* wy = w + 4 * n;
     const double* wz = w + 8 * n;
-    double az[4][M * M];  // az[oz][x * n + y]
-    for (int xy = 0; xy < n * n; ++xy) {
+    for (int xy = 0; xy < n * n; ++xy) {  // az[oz][x * n + y]
         const double* row = v + xy * n;
         for (int oz = 0; oz < 4; ++oz) {
             double sum = 0.0;
             for (int k = 0; k < n; ++k) sum += wz[oz * n + k] * row[k];
-            az[oz][xy] = sum;
+            az[oz * n * n + xy] = sum;
         }
     }
-    double b[4][4][M];  // b[oy][oz][x], oy + oz <= 3
-    for (int oy = 0; oy < 4; ++oy) {
+    for (int oy = 0; oy < 4; ++oy) {  // b[oy][oz][x], oy + oz <= 3
         for (int oz = 0; oy + oz < 4; ++oz) {
             for (int x = 0; x < n; ++x) {
                 double sum = 0.0;
-                for (int y = 0; y < n; ++y) sum += wy[oy * n + y] * az[oz][x * n + y];
-                b[oy][oz][x] = sum;
+                for (int y = 0; y < n; ++y) sum += wy[oy * n + y] * az[oz * n * n + x * n + y];
+                b[(oy * 4 + oz) * n + x] = sum;
             }
         }
     }
@@ -316,29 +314,40 @@ inline __attribute__((always_inline)) void contractThird(const double* v, int n,
         for (int oy = 0; ox + oy < 4; ++oy) {
             for (int oz = 0; ox + oy + oz < 4; ++oz) {
                 double sum = 0.0;
-                for (int x = 0; x < n; ++x) sum += wx[ox * n + x] * b[oy][oz][x];
+                for (int x = 0; x < n; ++x) sum += wx[ox * n + x] * b[(oy * 4 + oz) * n + x];
                 s[ox][oy][oz] = sum;
             }
         }
     }
 }
 
+/// The sums of contractThird at index point @a ijk: on the stack for the unrolled tap counts,
+/// in scratch kept per thread for any other (up to the widest Gaussian's 32 taps).
 template <int N>
 void sampleThird(openvdb::FloatGrid::ConstAccessor& acc, const KernelSpec& kernel, const Vec3d& ijk,
                  double s[4][4][4]) {
     const int n = N > 0 ? N : kernel.taps();
-    constexpr int M = N > 0 ? N : 16;
-    double w[3 * 4 * M];  // w[axis][order][tap]
-    int first[3];
+    constexpr std::size_t M = N > 0 ? std::size_t(N) : 1;
+    double wFixed[12 * M], valuesFixed[M * M * M], azFixed[4 * M * M], bFixed[16 * M];
+    double *w = wFixed, *values = valuesFixed, *az = azFixed, *b = bFixed;
+    if constexpr (N == 0) {
+        thread_local std::vector<double> scratch;
+        const auto m = std::size_t(n);
+        scratch.resize(12 * m + m * m * m + 4 * m * m + 16 * m);
+        w = scratch.data();
+        values = w + 12 * m;
+        az = values + m * m * m;
+        b = az + 4 * m * m;
+    }
+    int first[3];  // w[axis][order][tap]
     for (int c = 0; c < 3; ++c) {
         const double base = std::floor(ijk[c]);
         first[c] = static_cast<int>(base) - n / 2 + 1;
         double* wc = w + c * 4 * n;
         kernelWeightsAt(kernel, ijk[c] - base, wc, wc + n, wc + 2 * n, wc + 3 * n);
     }
-    double values[M * M * M];
     gather<N>(acc, first, n, values);  // z fastest
-    contractThird<N>(values, n, w, s);
+    contractThird<N>(values, n, w, az, b, s);
 }
 
 }  // namespace
@@ -346,7 +355,7 @@ void sampleThird(openvdb::FloatGrid::ConstAccessor& acc, const KernelSpec& kerne
 Derivatives3 DerivativeSampler::thirdAtWorld(const Vec3d& p) {
     const Vec3d ijk = mMap.worldToIndex(p);
     double s[4][4][4] = {};
-    switch (mKernel.taps()) {  // B-spline, gauss:1, gauss:1.5 unrolled; the rest up to 16
+    switch (mKernel.taps()) {  // B-spline, gauss:1, gauss:1.5 unrolled
         case 4:
             sampleThird<4>(mAccessor, mKernel, ijk, s);
             break;
@@ -357,39 +366,7 @@ Derivatives3 DerivativeSampler::thirdAtWorld(const Vec3d& p) {
             sampleThird<12>(mAccessor, mKernel, ijk, s);
             break;
         default:
-            if (mKernel.taps() <= 16) {
-                sampleThird<0>(mAccessor, mKernel, ijk, s);
-                break;
-            }
-            // Wider Gaussians (sigma above 2): the plain loop over the taps, scratch per thread.
-            {
-                const int n = mKernel.taps();
-                thread_local std::vector<double> w, values;
-                w.resize(static_cast<std::size_t>(3 * 4 * n));
-                values.resize(static_cast<std::size_t>(n) * n * n);
-                int first[3];
-                for (int c = 0; c < 3; ++c) {
-                    const double base = std::floor(ijk[c]);
-                    first[c] = static_cast<int>(base) - n / 2 + 1;
-                    double* wc = w.data() + c * 4 * n;
-                    kernelWeightsAt(mKernel, ijk[c] - base, wc, wc + n, wc + 2 * n, wc + 3 * n);
-                }
-                gather<0>(mAccessor, first, n, values.data());
-                for (int x = 0; x < n; ++x) {
-                    for (int y = 0; y < n; ++y) {
-                        const double* row = values.data() + (x * n + y) * n;
-                        double z[4] = {0, 0, 0, 0};
-                        for (int oz = 0; oz < 4; ++oz)
-                            for (int k = 0; k < n; ++k) z[oz] += w[(8 + oz) * n + k] * row[k];
-                        for (int ox = 0; ox < 4; ++ox)
-                            for (int oy = 0; ox + oy < 4; ++oy) {
-                                const double wxy = w[ox * n + x] * w[(4 + oy) * n + y];
-                                for (int oz = 0; ox + oy + oz < 4; ++oz)
-                                    s[ox][oy][oz] += wxy * z[oz];
-                            }
-                    }
-                }
-            }
+            sampleThird<0>(mAccessor, mKernel, ijk, s);
     }
     Derivatives3 d;
     auto orders = [&](std::initializer_list<int> axes) {

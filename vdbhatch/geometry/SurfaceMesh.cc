@@ -27,9 +27,9 @@ SurfaceMesh meshIsoSurface(const openvdb::FloatGrid& surface, double iso) {
 }
 
 void forEachPointCurvature(
-    const SurfaceMesh& mesh, const DerivativeSampler& prototype, Polarity polarity, bool third,
+    const SurfaceMesh& mesh, const DerivativeSampler& prototype, Polarity polarity,
+    const CurvatureOptions& options, bool third,
     const std::function<void(std::size_t, const CurvatureSample&, const Derivatives3&)>& visit) {
-    const CurvatureOptions options = CurvatureOptions::forGrid(prototype.grid());
     tbb::parallel_for(tbb::blocked_range<std::size_t>(0, mesh.points.size(), 256),
                       [&](const auto& range) {
                           DerivativeSampler sampler(prototype);

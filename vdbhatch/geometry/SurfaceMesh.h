@@ -29,12 +29,13 @@ struct SurfaceMesh {
 SurfaceMesh meshIsoSurface(const openvdb::FloatGrid& surface, double iso);
 
 /// Calls @a visit(i, curvature, derivatives) for every point i of @a mesh with the principal
-/// curvatures there (CurvatureOptions::forGrid of the sampler's grid) and the derivatives they
-/// came from, third ones included when @a third (one sample either way: thirdAtWorld costs
-/// 1.6 plain samples with gauss:1, two cost 2.6), in parallel: @a visit writes only what
-/// belongs to i.
+/// curvatures there (under @a options, which callers take once from the grid) and the
+/// derivatives they came from, third ones included when @a third (one sample either way:
+/// thirdAtWorld costs 1.6 plain samples with gauss:1, two cost 2.6), in parallel: @a visit writes
+/// only what belongs to i.
 void forEachPointCurvature(
-    const SurfaceMesh& mesh, const DerivativeSampler& prototype, Polarity polarity, bool third,
+    const SurfaceMesh& mesh, const DerivativeSampler& prototype, Polarity polarity,
+    const CurvatureOptions& options, bool third,
     const std::function<void(std::size_t, const CurvatureSample&, const Derivatives3&)>& visit);
 
 /// The derivative along unit @a t (projected into the triangle's plane) of the function that

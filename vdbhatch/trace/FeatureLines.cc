@@ -28,13 +28,14 @@ struct VertexCurvature {
 /// k1 and e1 at every mesh vertex, and the change of |k1| along e1 where |k1| is defined and
 /// clearly larger than |k2|; outward normals everywhere.
 void vertexCurvatures(const SurfaceMesh& mesh, const DerivativeSampler& prototype,
-                      Polarity polarity, const FeatureLineOptions& options,
-                      std::vector<VertexCurvature>& out, std::vector<Vec3f>& normals) {
+                      Polarity polarity, const CurvatureOptions& curvature,
+                      const FeatureLineOptions& options, std::vector<VertexCurvature>& out,
+                      std::vector<Vec3f>& normals) {
     out.assign(mesh.points.size(), VertexCurvature{});
     normals.assign(mesh.points.size(), Vec3f(0, 0, 1));
     const double minCurvature = options.minCurvatureVoxels / prototype.map().minVoxelSize();
     forEachPointCurvature(
-        mesh, prototype, polarity, true,
+        mesh, prototype, polarity, curvature, true,
         [&](std::size_t i, const CurvatureSample& c, const Derivatives3& d) {
             if (c.flags & kNoGradient) return;
             normals[i] = Vec3f(c.normal);
@@ -177,7 +178,7 @@ StrokeSet traceFeatureLines(const Volume& volume, const openvdb::FloatGrid& surf
 
     std::vector<VertexCurvature> vc;
     std::vector<Vec3f> normals;
-    vertexCurvatures(mesh, prototype, volume.polarity, options, vc, normals);
+    vertexCurvatures(mesh, prototype, volume.polarity, curvature, options, vc, normals);
     for (const VertexCurvature& v : vc) st.candidates += std::isnan(v.k1) ? 0 : 1;
     st.vertexSeconds = secondsSince(t0) - st.meshSeconds;
 
@@ -209,14 +210,14 @@ StrokeSet traceFeatureLines(const Volume& volume, const openvdb::FloatGrid& surf
     }
 
     const auto measuring = std::chrono::steady_clock::now();
+    const double shortest = options.minLengthVoxels * voxel;
     const LineKind kinds[2] = {LineKind::Ridge, LineKind::Valley};
     for (int k = 0; k < 2; ++k) {
         st.segments += zeros[k].segmentCount();
         std::vector<MeshCurve> curves = zeros[k].curves();
         st.curves += curves.size();
         // A curve shorter than the shortest line cannot hold one: most noise crossings are
-        // specks, and measuring costs nine samples a point.
-        const double shortest = options.minLengthVoxels * voxel;
+        // specks, and measuring costs about five samples a point.
         curves.erase(std::remove_if(curves.begin(), curves.end(),
                                     [&](const MeshCurve& c) { return curveLength(c) < shortest; }),
                      curves.end());
@@ -232,9 +233,7 @@ StrokeSet traceFeatureLines(const Volume& volume, const openvdb::FloatGrid& surf
         for (const std::vector<MeasuredLine>& runs : lines) {
             st.runs += runs.size();
             for (const MeasuredLine& line : runs) {
-                if (line.length < options.minLengthVoxels * voxel ||
-                    line.strength < options.minStrength)
-                    continue;
+                if (line.length < shortest || line.strength < options.minStrength) continue;
                 appendCurveStrokes(line.curve, kinds[k], set);
                 ++st.kept[std::size_t(k)];
             }

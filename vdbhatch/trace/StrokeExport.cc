@@ -13,6 +13,13 @@ namespace vdbhatch {
 
 namespace {
 
+/// The line kind of every point: its stroke's.
+std::vector<LineKind> kindOfPoints(const StrokeSet& set) {
+    std::vector<LineKind> kinds(set.positions.size(), LineKind::Hatch);
+    for (const Stroke& s : set.strokes) std::fill_n(kinds.begin() + s.first, s.count, s.kind);
+    return kinds;
+}
+
 template <class T>
 void putLittle(std::ostream& out, T v) {
     unsigned char b[sizeof(T)];
@@ -102,11 +109,8 @@ void writeObj(std::ostream& out, const StrokeSet& set) {
 
 void writePly(std::ostream& out, const StrokeSet& set) {
     std::size_t edges = 0;
-    std::vector<LineKind> kindOf(set.positions.size(), LineKind::Hatch);
-    for (const Stroke& s : set.strokes) {
-        edges += segmentCount(s);
-        std::fill_n(kindOf.begin() + s.first, s.count, s.kind);
-    }
+    for (const Stroke& s : set.strokes) edges += segmentCount(s);
+    const std::vector<LineKind> kindOf = kindOfPoints(set);
     out << "ply\nformat binary_little_endian 1.0\n"
         << "comment vdbhatch strokes: grid '" << commentSafe(set.source.gridName) << "', iso "
         << set.source.iso << ", " << set.strokes.size() << " strokes\n"
@@ -135,11 +139,10 @@ void writePly(std::ostream& out, const StrokeSet& set) {
 }
 
 void writeVtp(std::ostream& out, const StrokeSet& set) {
-    std::vector<LineKind> kindOf(set.positions.size(), LineKind::Hatch);
+    const std::vector<LineKind> kindOf = kindOfPoints(set);
     VtpArray connectivity, offsets;
     std::int64_t end = 0, lines = 0;
     for (const Stroke& s : set.strokes) {
-        for (std::uint32_t i = 0; i < s.count; ++i) kindOf[s.first + i] = s.kind;
         if (s.count < 2) continue;  // as in the OBJ: a line needs two points
         for (std::uint32_t i = 0; i < s.count; ++i)
             connectivity.add(static_cast<std::int64_t>(s.first + i));
