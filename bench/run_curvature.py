@@ -83,6 +83,20 @@ def fmt(v, digits=3):
     return "%.*g" % (digits, v)
 
 
+def median_report(cmd, report, repeat, key="total"):
+    """Runs `cmd` (a vdb_hatch command) `repeat` times with `--report report --quiet` and
+    returns the report of the run whose `key` seconds are the median (its other stages with
+    it), the way every bench quotes a command's stages."""
+    reports = []
+    for _ in range(repeat):
+        subprocess.run(cmd + ["--report", report, "--quiet"], check=True,
+                       stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+        with open(report) as f:
+            reports.append(json.load(f))
+    reports.sort(key=lambda r: r["seconds"][key])
+    return reports[len(reports) // 2]
+
+
 def replace_section(path, name, body):
     begin, end = "<!-- BEGIN %s -->" % name, "<!-- END %s -->" % name
     text = open(path).read() if os.path.exists(path) else (

@@ -21,7 +21,7 @@ import time
 HERE = os.path.dirname(os.path.abspath(__file__))
 ROOT = os.path.dirname(HERE)
 sys.path.insert(0, HERE)
-from run_curvature import replace_section  # noqa: E402
+from run_curvature import median_report, replace_section  # noqa: E402
 
 DATA = os.path.join(ROOT, "..", "shared", "data", "volumes")
 # name, iso, zoom: the gallery's cameras (examples/gallery.sh)
@@ -36,13 +36,8 @@ def run(cmd):
 
 def draw(cli, strokes, volume, zoom, out, report, repeat, *extra):
     """Median report over `repeat` runs (seconds per stage take the median run's)."""
-    reports = []
-    for _ in range(repeat):
-        run([cli, "draw", strokes, "--volume", volume, "--zoom", str(zoom), "-o", out,
-             "--report", report, "--quiet"] + list(extra))
-        reports.append(json.load(open(report)))
-    reports.sort(key=lambda r: r["seconds"]["total"])
-    return reports[len(reports) // 2]
+    return median_report([cli, "draw", strokes, "--volume", volume, "--zoom", str(zoom), "-o",
+                          out] + list(extra), report, repeat)
 
 
 def parse_seconds(svg, repeat=3):

@@ -18,7 +18,7 @@ import sys
 HERE = os.path.dirname(os.path.abspath(__file__))
 ROOT = os.path.dirname(HERE)
 sys.path.insert(0, HERE)
-from run_curvature import replace_section  # noqa: E402
+from run_curvature import median_report, replace_section  # noqa: E402
 
 DATA = os.path.join(ROOT, "..", "shared", "data", "volumes")
 # name, iso (the gallery's)
@@ -28,16 +28,6 @@ VOLUMES = (("engine", 90), ("foot", 38))
 def run(cmd):
     return subprocess.run(cmd, check=True, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
                           text=True).stdout
-
-
-def median_report(cmd, report, repeat, key):
-    """The report of the run whose `key` seconds are the median of `repeat` runs."""
-    reports = []
-    for _ in range(repeat):
-        run(cmd + ["--report", report, "--quiet"])
-        reports.append(json.load(open(report)))
-    reports.sort(key=lambda r: r["seconds"][key])
-    return reports[len(reports) // 2]
 
 
 def silhouette_mode(args, cli):
