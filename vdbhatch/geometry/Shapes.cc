@@ -5,6 +5,7 @@
 #include <vdbhatch/io/VolumeFile.h>
 
 #include <cmath>
+#include <optional>
 
 namespace vdbhatch {
 
@@ -191,37 +192,84 @@ Shape Shape::parse(const std::string& name) {
 
 namespace {
 
-/// Samples phi over the index box around the shape in parallel and hands each voxel's value
-/// to @a store, which decides what the grid keeps. Per-slab grids are merged in z order.
+/// How fast phi can change, world units of phi per world unit, within @a reach of the
+/// centre: 1 for the exact distances; a bound for the ellipsoid's and saddle's scaled forms.
+double lipschitz(const Shape& shape, double reach) {
+    switch (shape.kind) {
+        case ShapeKind::Ellipsoid:
+            // |grad| = m |D p| / s <= m / min(a): D p / s is the unit-sphere normal, scaled.
+            return std::cbrt(shape.axes[0] * shape.axes[1] * shape.axes[2]) /
+                   std::min({shape.axes[0], shape.axes[1], shape.axes[2]});
+        case ShapeKind::Saddle: {
+            // |grad| = m |D p| <= m max|D_i| |p|.
+            const double d = 1.0 / std::min({shape.axes[0], shape.axes[1], shape.axes[2]});
+            return shape.axes[0] * d * d * reach;
+        }
+        default:
+            return 1.0;
+    }
+}
+
+/// Where one leaf-sized block of a scene lies against the part of phi a grid keeps.
+enum class BlockSide { Outside, Band, Inside };
+
+/// Samples phi over the index box around the shape and hands each voxel's value to @a
+/// store, which decides what the grid keeps; only in the 8^3 blocks that phi's Lipschitz
+/// bound cannot place wholly past @a outside (voxels of phi) or wholly under @a inside. A
+/// block wholly under @a inside is filled with @a interior when one is given (density's
+/// solid core), else left to the caller (a level set's flood fill). So the cost follows
+/// the band, not the box. Slabs of blocks in parallel, merged in z order.
 template <typename StoreT>
 openvdb::FloatGrid::Ptr sampleShape(const Shape& shape, const ShapeGridOptions& o, float background,
+                                    double outside, double inside, std::optional<float> interior,
                                     StoreT store) {
     initialize();
     openvdb::math::Mat4d m = openvdb::math::Mat4d::identity();
     m.preScale(o.voxelSize);
     auto xform = openvdb::math::Transform::createLinearTransform(m);
     const double minVoxel = std::min({o.voxelSize[0], o.voxelSize[1], o.voxelSize[2]});
-    const Vec3d lo = shape.center - Vec3d(shape.halfExtent() + o.margin * minVoxel);
-    const Vec3d hi = shape.center + Vec3d(shape.halfExtent() + o.margin * minVoxel);
-    const openvdb::Coord ilo = openvdb::Coord::floor(xform->worldToIndex(lo));
-    const openvdb::Coord ihi = openvdb::Coord::ceil(xform->worldToIndex(hi));
-    const int nz = ihi[2] - ilo[2] + 1;
-    std::vector<openvdb::FloatGrid::Ptr> slabs(static_cast<size_t>(nz));
-    tbb::parallel_for(0, nz, [&](int kz) {
+    const double half = shape.halfExtent() + o.margin * minVoxel;
+    const openvdb::Coord ilo =
+        openvdb::Coord::floor(xform->worldToIndex(shape.center - Vec3d(half)));
+    const openvdb::Coord ihi =
+        openvdb::Coord::ceil(xform->worldToIndex(shape.center + Vec3d(half)));
+    const openvdb::CoordBBox box(ilo, ihi);
+    // phi at a block's centre is within this many voxels of phi anywhere in the block.
+    const double slack =
+        lipschitz(shape, std::sqrt(3.0) * half) * 4.0 * o.voxelSize.length() / minVoxel + 1e-6;
+    const auto sideOf = [&](const openvdb::Coord& origin) {
+        const double phi =
+            shape.at(xform->indexToWorld(origin.asVec3d() + Vec3d(3.5))).value / minVoxel;
+        if (phi - slack >= outside) return BlockSide::Outside;
+        if (phi + slack < inside) return BlockSide::Inside;
+        return BlockSide::Band;
+    };
+    const int z0 = ilo[2] & ~7, slabs = ((ihi[2] & ~7) - z0) / 8 + 1;
+    std::vector<openvdb::FloatGrid::Ptr> parts(static_cast<size_t>(slabs));
+    tbb::parallel_for(0, slabs, [&](int s) {
         auto slab = openvdb::FloatGrid::create(background);
         auto acc = slab->getAccessor();
-        const int k = ilo[2] + kz;
-        for (int j = ilo[1]; j <= ihi[1]; ++j) {
-            for (int i = ilo[0]; i <= ihi[0]; ++i) {
-                const openvdb::Coord ijk(i, j, k);
-                const double phi = shape.at(xform->indexToWorld(ijk)).value;
-                store(acc, ijk, phi / minVoxel);
+        for (int bx = ilo[0] & ~7; bx <= ihi[0]; bx += 8) {
+            for (int by = ilo[1] & ~7; by <= ihi[1]; by += 8) {
+                const openvdb::Coord origin(bx, by, z0 + 8 * s);
+                const BlockSide side = sideOf(origin);
+                if (side == BlockSide::Outside) continue;
+                openvdb::CoordBBox part = openvdb::CoordBBox::createCube(origin, 8);
+                part.intersect(box);
+                if (side == BlockSide::Inside) {
+                    if (interior) acc.touchLeaf(origin)->fill(part, *interior, true);
+                    continue;
+                }
+                for (auto ijk = part.beginZYX(); ijk; ++ijk) {
+                    const double phi = shape.at(xform->indexToWorld(*ijk)).value;
+                    store(acc, *ijk, phi / minVoxel);
+                }
             }
         }
-        slabs[static_cast<size_t>(kz)] = slab;
+        parts[static_cast<size_t>(s)] = slab;
     });
     auto grid = openvdb::FloatGrid::create(background);
-    for (auto& slab : slabs) grid->tree().merge(slab->tree());
+    for (auto& slab : parts) grid->tree().merge(slab->tree());
     grid->setTransform(xform);
     return grid;
 }
@@ -231,9 +279,12 @@ openvdb::FloatGrid::Ptr sampleShape(const Shape& shape, const ShapeGridOptions& 
 openvdb::FloatGrid::Ptr makeLevelSet(const Shape& shape, const ShapeGridOptions& o) {
     const double minVoxel = std::min({o.voxelSize[0], o.voxelSize[1], o.voxelSize[2]});
     const float bg = static_cast<float>(o.halfWidth * minVoxel);
-    auto grid = sampleShape(shape, o, bg, [&](auto& acc, const openvdb::Coord& ijk, double phi) {
-        if (std::abs(phi) < o.halfWidth) acc.setValue(ijk, static_cast<float>(phi * minVoxel));
-    });
+    const double w = o.halfWidth;
+    auto grid = sampleShape(shape, o, bg, w, -w, std::nullopt,
+                            [&](auto& acc, const openvdb::Coord& ijk, double phi) {
+                                if (std::abs(phi) < w)
+                                    acc.setValue(ijk, static_cast<float>(phi * minVoxel));
+                            });
     openvdb::tools::signedFloodFill(grid->tree());
     grid->setGridClass(openvdb::GRID_LEVEL_SET);
     grid->setName(shape.name());
@@ -241,10 +292,17 @@ openvdb::FloatGrid::Ptr makeLevelSet(const Shape& shape, const ShapeGridOptions&
 }
 
 openvdb::FloatGrid::Ptr makeDensity8(const Shape& shape, const ShapeGridOptions& o) {
-    auto grid = sampleShape(shape, o, 0.0f, [&](auto& acc, const openvdb::Coord& ijk, double phi) {
-        const double v = std::round(255.0 * 0.5 * std::erfc(phi / (o.blur * std::sqrt(2.0))));
-        if (v > 0.0) acc.setValue(ijk, static_cast<float>(v));
-    });
+    const auto density = [&](double phi) {
+        return std::round(255.0 * 0.5 * std::erfc(phi / (o.blur * std::sqrt(2.0))));
+    };
+    // Past this many blurs from the surface the ramp rounds to 0 outside and 255 inside.
+    double reach = 0.0;
+    while (density(reach * o.blur) > 0.0 || density(-reach * o.blur) < 255.0) reach += 0.25;
+    auto grid = sampleShape(shape, o, 0.0f, reach * o.blur, -reach * o.blur, 255.0f,
+                            [&](auto& acc, const openvdb::Coord& ijk, double phi) {
+                                const double v = density(phi);
+                                if (v > 0.0) acc.setValue(ijk, static_cast<float>(v));
+                            });
     grid->setGridClass(openvdb::GRID_FOG_VOLUME);
     grid->setName(shape.name());
     return grid;
