@@ -6,6 +6,7 @@
 #include <vdbhatch/trace/StrokeFile.h>
 #include <vdbhatch/util/AtomicFile.h>
 #include <vdbhatch/util/Json.h>
+#include <vdbhatch/util/Memory.h>
 #include <vdbhatch/util/Stopwatch.h>
 
 #include <algorithm>
@@ -61,6 +62,7 @@ struct Lengths {
 struct HatchCommandOptions {
     VolumeOptions volume;
     KernelOption kernel;
+    MemoryOption memory;
     double iso = NAN;
     std::string output, report;
     int threads = 0;
@@ -136,6 +138,7 @@ void checkOptions(const HatchCommandOptions& o) {
     if (!(o.lineStrength >= 0.0 && std::isfinite(o.lineStrength))) {
         throw usageError("--line-strength must be a non-negative number");
     }
+    o.memory.bytes();
     checkOutputPath(o.output, o.volume.path);
     if (!o.report.empty()) {
         checkOutputPath(o.report, o.volume.path);
@@ -248,6 +251,10 @@ void writeReport(std::ostream& out, const HatchCommandOptions& o, const Volume& 
     j["field_samples"] = t.fieldSamples;
     j["cache_blocks"] = t.cacheBlocks;
     j["cache_bytes"] = t.cacheBytes;
+    j["cache_limit"] = t.cacheLimit;
+    j["cache_evictions"] = t.cacheEvictions;
+    j["memory_limit"] = o.memory.bytes();
+    j["peak_bytes"] = peakResidentBytes();
     if (parseHatchingMode(o.hatching) == HatchingMode::Tone) {
         const CoherenceStats& c = t.coherence;
         j["field"] = {{"blocks", c.blocks},
@@ -275,6 +282,7 @@ Runner addHatchCommand(CLI::App& cmd) {
     auto o = std::make_shared<HatchCommandOptions>();
     o->volume.addTo(cmd);
     o->kernel.addTo(cmd, "chosen from the data, as `vdb_hatch info` prints");
+    o->memory.addTo(cmd);
     cmd.add_option("--iso", o->iso, "iso-value of the surface to hatch")
         ->required()
         ->check(CLI::Number);  // an empty string would read as 0
@@ -400,13 +408,16 @@ Runner addHatchCommand(CLI::App& cmd) {
         ProgressLine line(o->quiet);
         line.update("load", 0.0);
         Summary summary;
+        const std::size_t memoryLimit = o->memory.bytes();
         const Volume volume = o->volume.load();
+        MemoryOption::checkHeld(memoryLimit, "the volume");
         summary.loadSeconds = secondsSince(start);
 
         HatchOptions options;
         options.kernel = chosen ? *chosen : defaultKernel(volume);
         options.seeds = o->seeds;
         options.trace = resolveTrace(*o, volume);
+        options.trace.memoryLimit = memoryLimit;
         parseFeatureLines(o->lines, options.lines);
         options.lines.minStrength = o->lineStrength;
         HatchReport report;

@@ -3,6 +3,7 @@
 #include <vdbhatch/Error.h>
 #include <vdbhatch/io/VolumeFile.h>
 #include <vdbhatch/util/AtomicFile.h>
+#include <vdbhatch/util/Memory.h>
 
 #include <cstdio>
 #include <iostream>
@@ -83,6 +84,26 @@ void writeOutput(const std::string& path, const std::string& input,
     AtomicFile file(path, input);
     write(file.stream());
     file.commit();
+}
+
+void MemoryOption::addTo(CLI::App& cmd) {
+    cmd.add_option("--memory-limit", text,
+                   "memory the run may hold, for example 1G or 512M (K, M, G, T: powers of 1024); "
+                   "the field cache evicts to stay under it, and the output is the same for any "
+                   "limit (default: 3/4 of this machine's memory, " +
+                       byteSizeName(defaultMemoryLimit() >> 20 << 20) + ")");
+}
+
+std::size_t MemoryOption::bytes() const {
+    return text.empty() ? defaultMemoryLimit() : parseByteSize(text);
+}
+
+void MemoryOption::checkHeld(std::size_t limit, const std::string& what) {
+    const std::size_t held = residentBytes();
+    if (held > limit) {
+        throw inputError("--memory-limit " + byteSizeName(limit) + " is too small: " + what +
+                         " alone takes " + byteSizeName(((held >> 20) + 1) << 20));
+    }
 }
 
 void KernelOption::addTo(CLI::App& cmd, const std::string& byDefault) {

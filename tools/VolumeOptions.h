@@ -50,4 +50,17 @@ struct KernelOption {
     KernelSpec resolve(const Volume& volume, KernelSpec (*fallback)(const Volume&)) const;
 };
 
+/// --memory-limit, for the commands that keep to a memory budget (issue 15).
+struct MemoryOption {
+    std::string text;
+
+    void addTo(CLI::App& cmd);
+    /// The limit in bytes: the option's, or defaultMemoryLimit() when absent; checked first,
+    /// so a bad size costs nothing.
+    std::size_t bytes() const;
+    /// Refuses (exit 3, as running out of memory does) when the process already holds more
+    /// than @a limit, once @a what is loaded.
+    static void checkHeld(std::size_t limit, const std::string& what);
+};
+
 }  // namespace vdbhatch::cli

@@ -8,6 +8,7 @@ set(VDBHATCH_CORE_SOURCES
     util/Allocator.cc
     util/AtomicFile.cc
     util/LargeArray.cc
+    util/Memory.cc
     util/Path.cc
     util/ReadRest.cc
     util/Text.cc

@@ -15,6 +15,7 @@
 
 #include "CameraOptions.h"
 #include "Renderer.h"
+#include "VolumeOptions.h"
 
 namespace vdbhatch::view {
 
@@ -28,6 +29,7 @@ struct ViewOptions {
     bool force = false;      ///< show --strokes even when traced on another volume
     bool rawVoxels = false;  ///< render the voxels as they are, not the reconstruction
     cli::CameraOptions camera;  ///< --azimuth ... --frame, as `vdb_hatch draw` takes them
+    cli::MemoryOption memory;   ///< --memory-limit, as `vdb_hatch hatch` takes it
     double width = NAN;
     std::vector<double> light;
     std::vector<double> crop;        ///< X0 Y0 Z0 X1 Y1 Z1, world space; empty: the whole volume

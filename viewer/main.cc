@@ -46,6 +46,7 @@ HatchOptions hatchOptionsFor(const Volume& volume, const ViewOptions& o) {
     h.seeds.density = o.density;
     h.trace = TraceOptions::forVolume(volume, parseHatchingMode(o.hatching));
     h.trace.maxSeeds = o.maxStrokes;
+    h.trace.memoryLimit = o.memory.bytes();
     h.trace.crossHatch = !o.noCross;
     parseFeatureLines(o.lines, h.lines);
     if (o.light.size() == 3) h.trace.light = openvdb::Vec3d(o.light[0], o.light[1], o.light[2]);
@@ -123,6 +124,7 @@ int renderHeadless(const ViewOptions& o) {
         checkDistinctOutputs(o.render, o.draw, "--draw and --render");
     }
     const Volume volume = loadVolume(o.volume, loadOptionsFor(o));
+    cli::MemoryOption::checkHeld(o.memory.bytes(), "the volume");
     const double iso = defaultIso(volume, o.iso);
     StrokeSet strokes;
     if (!o.noStrokes) {
@@ -295,6 +297,7 @@ int main(int argc, char** argv) {
     app.add_option("--bench-iso", o.benchIso,
                    "with --bench: also time re-seeding and re-tracing at this iso-value, from "
                    "the hierarchy built once, until the new strokes are on the GPU");
+    o.memory.addTo(app);
     app.add_flag("--quiet", o.quiet, "no summary");
     app.add_option("--frames", o.windowFrames,
                    "window: close after this many frames, once the start-up strokes are in (for "
@@ -319,6 +322,7 @@ int main(int argc, char** argv) {
             throw usageError("--width must be a positive number");
         parseMode(o.mode);
         parseHatchingMode(o.hatching);
+        o.memory.bytes();
         FeatureLineOptions lines;
         parseFeatureLines(o.lines, lines);
         if (!o.silhouetteStyle.empty() && o.silhouetteStyle != "curvature" &&

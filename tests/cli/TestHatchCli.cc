@@ -1,6 +1,7 @@
 // `vdb_hatch hatch` and `vdb_hatch export` as a user runs them.
 #include <gtest/gtest.h>
 #include <vdbhatch/trace/StrokeFile.h>
+#include <vdbhatch/util/Json.h>
 
 #include <algorithm>
 #include <cmath>
@@ -53,6 +54,43 @@ TEST_F(HatchCli, SameFileForAnyThreadCount) {
               0);
     EXPECT_EQ(readBytes(out.file("1.strokes")), readBytes(out.file("2.strokes")));
     EXPECT_EQ(readBytes(out.file("1.strokes")), readBytes(out.file("n.strokes")));
+}
+
+TEST_F(HatchCli, SameFileForAnyMemoryLimitAndThePeakStaysUnderIt) {
+    // Issue 15: a limit the run fits in gives the same bytes, with the peak under it; one it
+    // cannot fit in is refused with exit 3 and no output; a size that is no size is exit 2.
+    test::TempDir out;
+    ASSERT_EQ(runCli("hatch " + torus + " --iso 0 --quiet -o " + out.file("free.strokes")).exitCode,
+              0);
+    const std::string expected = readBytes(out.file("free.strokes"));
+    int fitted = 0, refused = 0;
+    for (const int mib : {8, 96, 128, 160, 256, 512}) {
+        const std::string name = std::to_string(mib) + "M";
+        const std::string strokes = out.file(name + ".strokes"), json = out.file(name + ".json");
+        const auto r = runCli("hatch " + torus + " --iso 0 --quiet --memory-limit " + name +
+                              " -o " + strokes + " --report " + json);
+        if (r.exitCode == 3) {
+            EXPECT_TRUE(contains(r.output, "--memory-limit " + name + " is too small")) << r.output;
+            EXPECT_FALSE(test::fileExists(strokes));
+            ++refused;
+            continue;
+        }
+        ASSERT_EQ(r.exitCode, 0) << r.output;
+        ++fitted;
+        EXPECT_EQ(readBytes(strokes), expected) << name;
+        const Json report = Json::parse(readBytes(json));
+        EXPECT_EQ(report.at("memory_limit").get<std::size_t>(), std::size_t(mib) << 20);
+        EXPECT_LE(report.at("peak_bytes").get<std::size_t>(), std::size_t(mib) << 20) << name;
+    }
+    EXPECT_GT(fitted, 0);
+    EXPECT_GT(refused, 0);  // 8M holds not even the program
+    for (const char* bad : {"lots", "0", "-1G", "1X", "1.5.2M"}) {
+        const auto r = runCli("hatch " + torus + " --iso 0 --quiet --memory-limit " +
+                              std::string(bad) + " -o " + out.file("bad.strokes"));
+        EXPECT_EQ(r.exitCode, 2) << bad << ": " << r.output;
+        EXPECT_TRUE(contains(r.output, "memory size")) << r.output;
+    }
+    EXPECT_FALSE(test::fileExists(out.file("bad.strokes")));
 }
 
 TEST_F(HatchCli, NoCrossMeansNoCrossHatches) {

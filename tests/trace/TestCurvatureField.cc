@@ -4,6 +4,8 @@
 // is flagged umbilic and the constant background as lost; the cached field agrees with the
 // exact one, in both polarities.
 #include <gtest/gtest.h>
+#include <tbb/enumerable_thread_specific.h>
+#include <tbb/parallel_for.h>
 #include <vdbhatch/geometry/Shapes.h>
 #include <vdbhatch/trace/CurvatureField.h>
 
@@ -317,6 +319,40 @@ TEST(TestCurvatureField, ADensityCylinderHasOutwardNormalsAndPositiveCurvature) 
         cached.sample(p, Principal::Minor, Vec3d(0, 0, 1), m);
         ASSERT_TRUE(m.hasDirection());
         EXPECT_GT(m.direction.dot(Vec3d(0, 0, 1)), 0.999);
+    }
+}
+
+// Issue 15: a bounded cache evicts and computes blocks again, and every sample is the same
+// as an unbounded cache's, bit for bit, from any number of threads.
+TEST(TestCurvatureField, ABoundedCacheEvictsAndSamplesTheSame) {
+    Scene s = levelSet("torus", 0.4);  // fine voxels: several times the blocks one chunk holds
+    FieldCache unbounded(s.volume, s.kernel, s.curvature);
+    FieldCache bounded(s.volume, s.kernel, s.curvature, FieldCache::kMinimumBytes);
+    EXPECT_EQ(bounded.byteLimit(), FieldCache::kMinimumBytes);
+    // Around the tube several times: far more blocks than one chunk holds.
+    std::vector<TorusPoint> points;
+    for (int i = 0; i < 4000; ++i)
+        points.push_back(torusPoint(s.shape, 0.0157 * i, 0.7 + 0.0031 * i, 0.03));
+    const auto run = [&](FieldCache& cache) {
+        std::vector<FieldSample> out(2 * points.size());
+        tbb::enumerable_thread_specific<CachedField> fields{CachedField(cache)};
+        tbb::parallel_for(std::size_t(0), points.size(), [&](std::size_t i) {
+            CachedField& f = fields.local();
+            f.sample(points[i].p, Principal::Major, points[i].meridian, out[2 * i]);
+            f.sample(points[i].p, Principal::Minor, points[i].parallel, out[2 * i + 1]);
+        });
+        return out;
+    };
+    const std::vector<FieldSample> a = run(unbounded), b = run(bounded);
+    EXPECT_EQ(unbounded.evictions(), 0u);
+    EXPECT_GT(bounded.evictions(), 0u);
+    EXPECT_LE(bounded.bytes(), FieldCache::kMinimumBytes);
+    EXPECT_GT(bounded.blockCount(), unbounded.blockCount());
+    for (std::size_t i = 0; i < a.size(); ++i) {
+        ASSERT_EQ(a[i].flags, b[i].flags) << i;
+        ASSERT_EQ(a[i].value, b[i].value) << i;
+        ASSERT_EQ(a[i].direction, b[i].direction) << i;
+        ASSERT_EQ(a[i].curvature, b[i].curvature) << i;
     }
 }
 

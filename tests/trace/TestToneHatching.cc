@@ -6,6 +6,7 @@
 #include <vdbhatch/geometry/Shapes.h>
 #include <vdbhatch/hierarchy/StatisticsHierarchy.h>
 #include <vdbhatch/trace/Hatching.h>
+#include <vdbhatch/trace/StrokeFile.h>
 
 #include <cmath>
 #include <functional>
@@ -289,5 +290,28 @@ TEST(TestToneHatching, AFieldCacheKeptAcrossIsoValuesGivesTheSameStrokes) {
             EXPECT_TRUE(kept.normals == fresh.normals) << hatchingModeName(mode) << " " << iso;
         }
         EXPECT_GT(cache.blockCount(), 0u);
+    }
+}
+
+TEST(TestToneHatching, ABoundedCacheGivesTheSameStrokes) {
+    // Issue 15: with the smallest cache the memory limit allows, blocks of the coherent field
+    // are evicted and computed again, rewritten as they come back; the strokes are the same
+    // bit for bit, at each iso-value of a cache kept across traces too.
+    const Volume v = density8("torus");
+    const StatisticsHierarchy h = StatisticsHierarchy::build(v, statisticsKernel(v));
+    HatchOptions o = toneOptions(v);
+    FieldCache cache(v, o.kernel, CurvatureOptions::forGrid(*v.grid), FieldCache::kMinimumBytes);
+    cache.setReusable(true);
+    for (const double iso : {100.0, 150.0}) {
+        HatchReport fresh, bounded;
+        const StrokeSet a = hatchVolume(v, h, iso, o, &fresh);
+        const StrokeSet b = hatchVolume(v, h, iso, o, &bounded, {}, &cache);
+        ASSERT_GT(a.strokes.size(), 10u) << iso;
+        EXPECT_EQ(fresh.traceStats.cacheEvictions, 0u);
+        EXPECT_GT(bounded.traceStats.cacheEvictions, 0u) << iso;
+        EXPECT_TRUE(a.positions == b.positions) << iso;
+        EXPECT_TRUE(a.normals == b.normals) << iso;
+        EXPECT_TRUE(a.texcoords == b.texcoords) << iso;
+        EXPECT_EQ(encodeStrokeFile(a), encodeStrokeFile(b)) << iso;
     }
 }

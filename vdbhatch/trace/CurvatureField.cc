@@ -1,4 +1,5 @@
 #include <sys/mman.h>
+#include <tbb/parallel_for.h>
 #include <vdbhatch/trace/CurvatureField.h>
 
 #include <algorithm>
@@ -33,11 +34,21 @@ void ExactField::sample(const Vec3d& p, Principal which, const Vec3d& reference,
 namespace {
 constexpr std::size_t kChunkBytes = std::size_t(4) << 20;
 constexpr std::size_t kHugePage = std::size_t(2) << 20;
+constexpr std::size_t kBlocksPerChunk = kChunkBytes / sizeof(FieldCache::Block);
 }  // namespace
 
 FieldCache::FieldCache(const Volume& volume, const KernelSpec& kernel,
-                       const CurvatureOptions& options)
-    : mVolume(volume), mKernel(kernel), mOptions(options) {}
+                       const CurvatureOptions& options, std::size_t byteLimit)
+    : mVolume(volume), mKernel(kernel), mOptions(options) {
+    setByteLimit(byteLimit);
+}
+
+void FieldCache::setByteLimit(std::size_t byteLimit) {
+    // Whole chunks, and at least one: a block never straddles two.
+    const std::size_t chunks = std::max<std::size_t>(byteLimit / kChunkBytes, 1);
+    mMaxBlocks = byteLimit > 0 ? chunks * kBlocksPerChunk : 0;
+    mByteLimit = byteLimit > 0 ? chunks * kChunkBytes : 0;
+}
 
 FieldCache::~FieldCache() {
     for (void* c : mChunks) std::free(c);
@@ -46,7 +57,6 @@ FieldCache::~FieldCache() {
 std::size_t FieldCache::bytes() const { return mChunks.size() * kChunkBytes; }
 
 FieldCache::Block* FieldCache::allocateBlock() {
-    std::lock_guard<std::mutex> lock(mArenaMutex);
     if (mChunks.empty() || mChunkUsed + sizeof(Block) > kChunkBytes) {
         void* chunk = std::aligned_alloc(kHugePage, kChunkBytes);
         if (!chunk) throw std::bad_alloc();
@@ -61,69 +71,136 @@ FieldCache::Block* FieldCache::allocateBlock() {
     return new (at) Block;  // Entry is trivial: nothing to destroy later
 }
 
-const FieldCache::Block& FieldCache::block(const Coord& origin, BlockDerivatives& scratch,
-                                           std::vector<Derivatives>& derivatives) {
-    {
-        decltype(mBlocks)::const_accessor found;
-        if (mBlocks.find(found, origin)) return *found->second;
+std::uint32_t FieldCache::takeSlot() {
+    const auto fresh = [&]() {
+        Slot& s = mSlots.emplace_back();
+        s.block = allocateBlock();
+        return static_cast<std::uint32_t>(mSlots.size() - 1);
+    };
+    if (!mFree.empty()) {
+        const std::uint32_t id = mFree.back();
+        mFree.pop_back();
+        return id;
     }
-    // The write lock on the new element holds other threads that want this block until it
-    // is filled; threads that want other blocks go on.
-    decltype(mBlocks)::accessor slot;
-    if (mBlocks.insert(slot, origin)) try {
-            Block* block = allocateBlock();
-            derivatives.resize(512);
-            scratch.compute(origin, derivatives.data());
-            for (int i = 0; i < 512; ++i) {
-                const Derivatives& d = derivatives[i];
-                const CurvatureSample c = principalCurvatures(d, mVolume.polarity, mOptions);
-                Entry& e = (*block)[i];
-                e.value = static_cast<float>(d.value);
-                for (int a = 0; a < 3; ++a) {
-                    e.gradient[a] = static_cast<float>(d.gradient[a]);
-                    e.e1[a] = static_cast<float>(c.e1[a]);
-                }
-                e.k1 = static_cast<float>(c.k1);
-                e.k2 = static_cast<float>(c.k2);
-                e.flags = c.flags;
-                // Float storage can overflow where double did not (values near 1e38).
-                if (!std::isfinite(e.value) ||
-                    !std::isfinite(e.gradient[0] + e.gradient[1] + e.gradient[2]) ||
-                    !std::isfinite(e.k1 + e.k2 + e.e1[0] + e.e1[1] + e.e1[2])) {
-                    e = Entry{0.f, {0.f, 0.f, 0.f},         {1.f, 0.f, 0.f}, 0.f,
-                              0.f, kNonFinite | kNoGradient};
-                }
-            }
-            slot->second = block;
-        } catch (...) {
-            mBlocks.erase(slot);  // no half-made entry for the next thread to find
-            throw;
+    if (mMaxBlocks == 0 || mSlots.size() < mMaxBlocks) return fresh();
+    // CLOCK: a block used since the hand last passed gets another round.
+    for (std::size_t step = 0; step < 2 * mSlots.size(); ++step) {
+        const std::size_t id = mHand;
+        mHand = (mHand + 1) % mSlots.size();
+        Slot& s = mSlots[id];
+        if (!s.ready || s.pins > 0) continue;
+        if (s.referenced) {
+            s.referenced = false;
+            continue;
         }
-    return *slot->second;
+        mIndex.erase(s.origin);
+        s.ready = false;
+        s.originals.reset();
+        ++mEvicted;
+        return static_cast<std::uint32_t>(id);
+    }
+    // Every block is held (more threads than the limit has room for): exceed it rather
+    // than wait for a block that may be held by this very thread.
+    return fresh();
 }
 
-FieldCache::Original* FieldCache::keepOriginals(std::size_t count) {
-    if (!mReusable) return nullptr;
-    const std::size_t first = mOriginals.size();
-    mOriginals.resize(first + count);
-    return mOriginals.data() + first;
+void FieldCache::compute(const Coord& origin, Block& block, BlockDerivatives& scratch,
+                         std::vector<Derivatives>& derivatives) const {
+    derivatives.resize(512);
+    scratch.compute(origin, derivatives.data());
+    for (int i = 0; i < 512; ++i) {
+        const Derivatives& d = derivatives[std::size_t(i)];
+        const CurvatureSample c = principalCurvatures(d, mVolume.polarity, mOptions);
+        Entry& e = block[std::size_t(i)];
+        e.value = static_cast<float>(d.value);
+        for (int a = 0; a < 3; ++a) {
+            e.gradient[a] = static_cast<float>(d.gradient[a]);
+            e.e1[a] = static_cast<float>(c.e1[a]);
+        }
+        e.k1 = static_cast<float>(c.k1);
+        e.k2 = static_cast<float>(c.k2);
+        e.flags = c.flags;
+        // Float storage can overflow where double did not (values near 1e38).
+        if (!std::isfinite(e.value) ||
+            !std::isfinite(e.gradient[0] + e.gradient[1] + e.gradient[2]) ||
+            !std::isfinite(e.k1 + e.k2 + e.e1[0] + e.e1[1] + e.e1[2])) {
+            e = Entry{0.f, {0.f, 0.f, 0.f}, {1.f, 0.f, 0.f}, 0.f, 0.f, kNonFinite | kNoGradient};
+        }
+    }
+}
+
+void FieldCache::rewrite(Slot& slot) {
+    if (mReusable) {
+        slot.originals.reset(new Original[512]);
+        for (std::size_t i = 0; i < 512; ++i) {
+            const Entry& e = (*slot.block)[i];
+            slot.originals[i] = {{e.e1[0], e.e1[1], e.e1[2]}, e.flags};
+        }
+    }
+    mRewrite(slot.origin, *slot.block);
+}
+
+FieldCache::Held FieldCache::acquire(const Coord& origin, BlockDerivatives& scratch,
+                                     std::vector<Derivatives>& derivatives) {
+    std::unique_lock<std::mutex> lock(mMutex);
+    for (auto it = mIndex.find(origin); it != mIndex.end(); it = mIndex.find(origin)) {
+        Slot& s = mSlots[it->second];
+        if (s.ready) {
+            ++s.pins;
+            s.referenced = true;
+            return {s.block, it->second};
+        }
+        mFilled.wait(lock);  // another thread is computing it
+    }
+    const std::uint32_t id = takeSlot();
+    Slot& s = mSlots[id];
+    s.origin = origin;
+    s.pins = 1;
+    s.referenced = true;
+    mIndex.emplace(origin, id);
+    lock.unlock();
+    try {
+        compute(origin, *s.block, scratch, derivatives);
+        if (mRewrite) rewrite(s);
+    } catch (...) {
+        lock.lock();
+        mIndex.erase(origin);  // no half-made block for the next thread to find
+        s.pins = 0;
+        mFree.push_back(id);
+        mFilled.notify_all();
+        throw;
+    }
+    lock.lock();
+    s.ready = true;
+    ++mComputed;
+    mFilled.notify_all();
+    return {s.block, id};
+}
+
+void FieldCache::release(const Held& held) {
+    if (!held.block) return;
+    std::lock_guard<std::mutex> lock(mMutex);
+    --mSlots[held.slot].pins;
+}
+
+void FieldCache::setRewrite(Rewrite rewrite) {
+    mRewrite = std::move(rewrite);
+    tbb::parallel_for(std::size_t(0), mSlots.size(), [&](std::size_t i) {
+        if (mSlots[i].ready) this->rewrite(mSlots[i]);
+    });
 }
 
 void FieldCache::restore() {
-    // Newest first, so that the oldest record of an entry rewritten twice wins; slots a pass
-    // cut short never filled hold no entry.
-    for (auto o = mOriginals.rbegin(); o != mOriginals.rend(); ++o) {
-        if (!o->entry) continue;
-        std::copy(o->e1, o->e1 + 3, o->entry->e1);
-        o->entry->flags = o->flags;
+    for (Slot& s : mSlots) {
+        if (!s.originals) continue;
+        for (std::size_t i = 0; i < 512; ++i) {
+            Entry& e = (*s.block)[i];
+            std::copy(s.originals[i].e1, s.originals[i].e1 + 3, e.e1);
+            e.flags = s.originals[i].flags;
+        }
+        s.originals.reset();
     }
-    mOriginals.clear();  // its capacity stays: the next pass needs about as much
-    mCoherent = false;
-}
-
-FieldCache::Block* FieldCache::find(const Coord& origin) {
-    decltype(mBlocks)::const_accessor found;
-    return mBlocks.find(found, origin) ? found->second : nullptr;
+    mRewrite = nullptr;
 }
 
 CachedField::CachedField(FieldCache& cache)
@@ -134,14 +211,24 @@ CachedField::CachedField(FieldCache& cache)
 
 CachedField::CachedField(const CachedField& other) : CachedField(*other.mCache) {}
 
+void CachedField::releaseMemo() {
+    for (FieldCache::Held& h : mMemo) {
+        mCache->release(h);
+        h = {};
+    }
+}
+
 const FieldCache::Entry& CachedField::entry(const Coord& ijk) {
     const Coord origin(ijk[0] & ~7, ijk[1] & ~7, ijk[2] & ~7);
     const int slot = ((origin[0] >> 3) * 5 + (origin[1] >> 3) * 3 + (origin[2] >> 3)) & (kMemo - 1);
-    if (mMemo[slot] == nullptr || mMemoKey[slot] != origin) {
-        mMemo[slot] = &mCache->block(origin, mScratch, mDerivatives);
+    if (mMemo[slot].block == nullptr || mMemoKey[slot] != origin) {
+        // Acquire before release: on a small cache the block let go could be the one asked.
+        const FieldCache::Held held = mCache->acquire(origin, mScratch, mDerivatives);
+        mCache->release(mMemo[slot]);
+        mMemo[slot] = held;
         mMemoKey[slot] = origin;
     }
-    return (*mMemo[slot])[((ijk[0] & 7) << 6) | ((ijk[1] & 7) << 3) | (ijk[2] & 7)];
+    return (*mMemo[slot].block)[((ijk[0] & 7) << 6) | ((ijk[1] & 7) << 3) | (ijk[2] & 7)];
 }
 
 void CachedField::sample(const Vec3d& p, Principal which, const Vec3d& reference,

@@ -6,15 +6,18 @@
 /// touched 8^3 block, in bulk, and interpolates trilinearly as the paper does (section 4.2).
 #pragma once
 
-#include <tbb/concurrent_hash_map.h>
 #include <vdbhatch/geometry/Curvature.h>
 #include <vdbhatch/geometry/Derivatives.h>
 
 #include <array>
 #include <atomic>
 #include <cmath>
+#include <condition_variable>
+#include <deque>
+#include <functional>
 #include <memory>
 #include <mutex>
+#include <unordered_map>
 #include <vector>
 
 namespace vdbhatch {
@@ -68,8 +71,10 @@ private:
 };
 
 /// Per-voxel field values for the 8^3 blocks strokes visit, computed on first use by any
-/// thread (deterministic: a block's content does not depend on who computes it). Shared by
-/// every CachedField of one tracing run.
+/// thread (deterministic: a block's content does not depend on who computes it, nor on what
+/// was evicted before). Shared by every CachedField of one tracing run. With a byte limit the
+/// cache holds at most that many bytes of blocks and evicts the least recently used one
+/// (CLOCK) that no thread holds, so that output is the same for any limit (issue 15).
 class FieldCache {
 public:
     struct Entry {
@@ -80,73 +85,105 @@ public:
         std::uint32_t flags;
     };
     using Block = std::array<Entry, 512>;
+    /// A block held resident: what acquire gives and release takes back.
+    struct Held {
+        const Block* block = nullptr;
+        std::uint32_t slot = 0;
+    };
+    /// Rewrites a freshly computed block in place (the coherence pass's directions).
+    using Rewrite = std::function<void(const openvdb::Coord& origin, Block& block)>;
 
-    FieldCache(const Volume& volume, const KernelSpec& kernel, const CurvatureOptions& options);
+    /// The least a limit leaves the blocks: one arena chunk, room for 16 threads' held blocks.
+    static constexpr std::size_t kMinimumBytes = std::size_t(4) << 20;
 
-    /// The block whose lowest voxel is @a origin, computing it with @a scratch if needed.
-    const Block& block(const openvdb::Coord& origin, BlockDerivatives& scratch,
-                       std::vector<Derivatives>& derivatives);
-
+    /// @a byteLimit bounds the blocks' memory (whole 4 MiB chunks); 0 leaves it unbounded.
+    FieldCache(const Volume& volume, const KernelSpec& kernel, const CurvatureOptions& options,
+               std::size_t byteLimit = 0);
     ~FieldCache();
     FieldCache(const FieldCache&) = delete;
     FieldCache& operator=(const FieldCache&) = delete;
 
-    /// The block whose lowest voxel is @a origin if it was computed, else null: the coherence
-    /// pass (DirectionField.h) rewrites directions in place before tracing starts.
-    Block* find(const openvdb::Coord& origin);
+    /// The block whose lowest voxel is @a origin, computing it with @a scratch if needed; it
+    /// stays resident until released.
+    Held acquire(const openvdb::Coord& origin, BlockDerivatives& scratch,
+                 std::vector<Derivatives>& derivatives);
+    void release(const Held& held);
 
-    /// After the coherence pass the directions form a cross field: e1 stands for the hatch
-    /// direction and n x e1 for the cross-hatch, and samples match neighbouring directions up
-    /// to quarter turns instead of up to sign.
-    void setCoherent(bool coherent) { mCoherent = coherent; }
-    bool coherent() const { return mCoherent; }
+    /// Sets the rewrite every block gets once computed, and applies it now to the resident
+    /// blocks (in parallel). While one is set the cache is coherent: the directions form a
+    /// cross field, e1 stands for the hatch direction and n x e1 for the cross-hatch, and
+    /// samples match neighbouring directions up to quarter turns instead of up to sign.
+    /// Not thread-safe: no block may be held.
+    void setRewrite(Rewrite rewrite);
+    bool coherent() const { return static_cast<bool>(mRewrite); }
 
-    /// A reusable cache keeps what the coherence pass overwrites, so that restore() can give
-    /// back the principal directions for another iso-value or light: the blocks depend on
-    /// neither, and the viewer keeps one cache across re-traces.
-    struct Original {
-        Entry* entry;
-        float e1[3];
-        std::uint32_t flags;
-    };
+    /// A reusable cache keeps what a rewrite overwrites, so that restore() can give back the
+    /// principal directions for another iso-value or light: the blocks depend on neither,
+    /// and the viewer keeps one cache across re-traces.
     void setReusable(bool reusable) { mReusable = reusable; }
     bool reusable() const { return mReusable; }
-    /// Room for @a count more originals, to be filled before the entries are rewritten; null
-    /// unless reusable. Not thread-safe; the slots may be filled from any thread.
-    Original* keepOriginals(std::size_t count);
-    /// The principal directions back where the coherence pass rewrote them; not coherent.
+    /// The principal directions back in every rewritten block, and no rewrite.
     void restore();
 
-    std::size_t blockCount() const { return mBlocks.size(); }
-    /// Memory the blocks took (whole arena chunks).
+    /// Blocks computed so far, recomputations after eviction included.
+    std::size_t blockCount() const { return mComputed; }
+    /// Blocks evicted so far.
+    std::size_t evictions() const { return mEvicted; }
+    /// Memory the blocks took at most (whole arena chunks).
     std::size_t bytes() const;
+    /// A new limit (0: none), for a cache kept across traces: past it blocks are evicted
+    /// instead of added; memory already taken stays with the cache. Not thread-safe.
+    void setByteLimit(std::size_t byteLimit);
+    /// The byte limit, rounded down to whole chunks but at least one block per slot a run can
+    /// hold (0: none).
+    std::size_t byteLimit() const { return mByteLimit; }
     const Volume& volume() const { return mVolume; }
     const KernelSpec& kernel() const { return mKernel; }
     Polarity polarity() const { return mVolume.polarity; }
 
 private:
+    struct Original {
+        float e1[3];
+        std::uint32_t flags;
+    };
+    struct Slot {
+        Block* block = nullptr;
+        openvdb::Coord origin;
+        int pins = 0;                           ///< holders; a held block is never evicted
+        bool referenced = false;                ///< used since the clock hand last passed
+        bool ready = false;                     ///< computed (else free, or being computed)
+        std::unique_ptr<Original[]> originals;  ///< a reusable cache's directions before rewrite
+    };
     struct CoordHash {
-        static std::size_t hash(const openvdb::Coord& c) {
+        std::size_t operator()(const openvdb::Coord& c) const {
             // Origins are multiples of 8: hash the block index, or the low bits stay zero.
             return std::size_t(c[0] >> 3) * 73856093u ^ std::size_t(c[1] >> 3) * 19349663u ^
                    std::size_t(c[2] >> 3) * 83492791u;
         }
-        static bool equal(const openvdb::Coord& a, const openvdb::Coord& b) { return a == b; }
     };
 
-    Block* allocateBlock();
+    void compute(const openvdb::Coord& origin, Block& block, BlockDerivatives& scratch,
+                 std::vector<Derivatives>& derivatives) const;
+    void rewrite(Slot& slot);
+    std::uint32_t takeSlot();  ///< with mMutex held
+    Block* allocateBlock();    ///< with mMutex held
 
     const Volume& mVolume;
     KernelSpec mKernel;
     CurvatureOptions mOptions;
-    tbb::concurrent_hash_map<openvdb::Coord, Block*, CoordHash> mBlocks;
+    std::size_t mByteLimit = 0, mMaxBlocks = 0;
+    std::mutex mMutex;
+    std::condition_variable mFilled;
+    std::unordered_map<openvdb::Coord, std::uint32_t, CoordHash> mIndex;
+    std::deque<Slot> mSlots;  // a deque: slots stay where they are while it grows
+    std::vector<std::uint32_t> mFree;
+    std::size_t mHand = 0, mComputed = 0, mEvicted = 0;
     // Blocks are carved from large chunks that may be backed by huge pages: page faults, not
     // arithmetic, dominated block creation when each block was its own allocation.
-    std::mutex mArenaMutex;
     std::vector<void*> mChunks;
     std::size_t mChunkUsed = 0;
-    bool mCoherent = false, mReusable = false;
-    std::vector<Original> mOriginals;
+    bool mReusable = false;
+    Rewrite mRewrite;
 };
 
 /// Trilinear interpolation of a FieldCache. Directions are aligned to the reference before
@@ -157,6 +194,7 @@ public:
     explicit CachedField(FieldCache& cache);
     CachedField(const CachedField& other);
     CachedField& operator=(const CachedField&) = delete;
+    ~CachedField() { releaseMemo(); }
 
     void sample(const openvdb::Vec3d& p, Principal which, const openvdb::Vec3d& reference,
                 FieldSample& out);
@@ -164,16 +202,18 @@ public:
 
 private:
     const FieldCache::Entry& entry(const openvdb::Coord& ijk);
+    void releaseMemo();
 
     FieldCache* mCache;
     LinearMap mMap;
     double mSide;  ///< +1: normal along the gradient (level sets), -1 (density)
     BlockDerivatives mScratch;
     std::vector<Derivatives> mDerivatives;
-    // A small direct-mapped memo of recently used blocks, so most lookups skip the hash map.
+    // A small direct-mapped memo of recently used blocks, held resident, so most lookups
+    // skip the cache's lock.
     static constexpr int kMemo = 16;
     openvdb::Coord mMemoKey[kMemo];
-    const FieldCache::Block* mMemo[kMemo] = {};
+    FieldCache::Held mMemo[kMemo] = {};
 };
 
 }  // namespace vdbhatch

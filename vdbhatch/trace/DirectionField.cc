@@ -65,11 +65,17 @@ Vec3d tangential(const Vec3d& v, const Vec3d& n) { return v - n * v.dot(n); }
 /// The band's coarse cells over the blocks, and how to find them.
 class CellGrid {
 public:
-    CellGrid(const std::vector<Coord>& blocks, int cellVoxels)
-        : mBlocks(blocks), mEdge(cellVoxels), mPerAxis(8 / cellVoxels) {
-        mIndex.reserve(blocks.size());
-        for (std::size_t b = 0; b < blocks.size(); ++b) mIndex.emplace(blocks[b], int(b));
-        cells.resize(blocks.size() * perBlock());
+    CellGrid(std::vector<Coord> blocks, int cellVoxels)
+        : mBlocks(std::move(blocks)), mEdge(cellVoxels), mPerAxis(8 / cellVoxels) {
+        mIndex.reserve(mBlocks.size());
+        for (std::size_t b = 0; b < mBlocks.size(); ++b) mIndex.emplace(mBlocks[b], int(b));
+        cells.resize(mBlocks.size() * std::size_t(perBlock()));
+    }
+
+    /// The index of the block whose lowest voxel is @a origin, or -1.
+    int block(const Coord& origin) const {
+        const auto it = mIndex.find(origin);
+        return it == mIndex.end() ? -1 : it->second;
     }
 
     int perBlock() const { return mPerAxis * mPerAxis * mPerAxis; }
@@ -120,7 +126,7 @@ public:
     std::vector<Cell> cells;
 
 private:
-    const std::vector<Coord>& mBlocks;
+    std::vector<Coord> mBlocks;
     int mEdge, mPerAxis;
     std::unordered_map<Coord, int, CoordHash> mIndex;
 };
@@ -147,51 +153,148 @@ Vec3d unit(const float v[3]) {
     return l > 0.0 ? u / l : Vec3d(0.0);
 }
 
+/// What the coherence pass leaves for the cache to rewrite blocks with, as they are computed
+/// (FieldCache::setRewrite): the coarse cells' field and labels.
+struct CoherentField {
+    CellGrid grid;
+    std::vector<Vec3d> dir, label;
+    CoherenceOptions options;
+    double iso, band, side;
+    Vec3d light;
+
+    /// A voxel's confidence, or -1 off the band (or outside the box): the voxels that take
+    /// part.
+    double trust(const FieldCache::Entry& e, const Coord& v) const {
+        if (e.flags & (kNoGradient | kNonFinite)) return -1.0;
+        const Vec3d g(e.gradient[0], e.gradient[1], e.gradient[2]);
+        const double gl = g.length();
+        if (!(gl > 0.0) || std::abs(e.value - iso) > band * gl) return -1.0;
+        if (!options.box.contains(v.asVec3d())) return -1.0;
+        return confidence(e, options);
+    }
+
+    /// The cells' field interpolated at each band voxel of the block at @a origin, blended
+    /// with its own principal direction by its confidence. Blocks away from the band keep
+    /// their principal directions.
+    void rewrite(const Coord& origin, FieldCache::Block& block) const;
+};
+
+void CoherentField::rewrite(const Coord& origin, FieldCache::Block& block) const {
+    const int found = grid.block(origin);
+    if (found < 0) return;
+    const auto b = std::size_t(found);
+    const int edge = grid.edge();
+    const std::array<int, 27> near = grid.around(b);
+    for (int i = 0; i < 512; ++i) {
+        FieldCache::Entry& e = block[std::size_t(i)];
+        const Coord v = origin.offsetBy(i >> 6, (i >> 3) & 7, i & 7);
+        float c = float(trust(e, v));
+        if (c < 0.f) continue;
+        const Vec3d n = unit(e.gradient) * side;
+        // A voxel is trusted no more than its cell's voxels agree: noise on a scan's skin
+        // has a large |k1 - k2| but directions that disagree from voxel to voxel.
+        c *= float(agreementTrust(grid.cells[std::size_t(grid.cellOfVoxel(b, v))].agreement));
+        // Cell centres sit at (g + 1/2) edge - 1/2 in voxel coordinates.
+        Vec3d q;
+        for (int a = 0; a < 3; ++a) q[a] = (v[a] + 0.5) / edge - 0.5;
+        const Coord base(int(std::floor(q[0])), int(std::floor(q[1])), int(std::floor(q[2])));
+        const Vec3d f = q - base.asVec3d();
+        Vec3d field(0.0), ref(0.0), hatch(0.0);
+        for (int k = 0; k < 8; ++k) {
+            const int at = grid.at(base.offsetBy(k >> 2, (k >> 1) & 1, k & 1), b, near);
+            if (at < 0 || dir[std::size_t(at)].lengthSqr() == 0.0) continue;
+            const double w = ((k >> 2) ? f[0] : 1 - f[0]) * (((k >> 1) & 1) ? f[1] : 1 - f[1]) *
+                             ((k & 1) ? f[2] : 1 - f[2]);
+            const Vec3d& d = dir[std::size_t(at)];
+            if (ref.lengthSqr() == 0.0) ref = d;
+            field += (w + 1e-6) * matchCross(d, grid.cells[std::size_t(at)].normal, ref);
+            const Vec3d& l = label[std::size_t(at)];
+            hatch += (w + 1e-6) * (l.dot(hatch) < 0.0 ? -l : l);
+        }
+        field = tangential(field, n);
+        if (!(field.length() > 1e-9)) continue;  // nothing to say: keep the voxel as it is
+        field /= field.length();
+        Vec3d d = (1.0 - c) * field;
+        if (c > 0.f) d += double(c) * matchCross(unit(e.e1), n, field);
+        d = tangential(d, n);
+        const double dl = d.length();
+        if (!(dl > 1e-9)) continue;
+        d /= dl;
+        // The hatch is the branch the cells' labels pick (3b); the one nearer the isophote
+        // where they have none, so that a face's hatches run parallel.
+        hatch = tangential(hatch, n);
+        const Vec3d pick = hatch.length() > 0.05 ? hatch : n.cross(light);
+        if (pick.length() > 0.05) d = matchCross(d, n, pick);
+        for (int a = 0; a < 3; ++a) e.e1[a] = float(d[a]);
+        e.flags &= ~(kUmbilic | kFlat);
+    }
+}
+
+/// The coarse cells' edge in voxels: 1, 2, 4 or 8, the first whose 1.5 edges reach the
+/// smoothing scale.
+int cellEdge(const CoherenceOptions& o, double voxel) {
+    int edge = 1;
+    while (edge < 8 && 1.5 * edge * voxel < o.smoothing) edge *= 2;
+    return edge;
+}
+
 }  // namespace
+
+std::size_t coherenceBytes(std::size_t blocks, const CoherenceOptions& o, double voxel) {
+    const int edge = cellEdge(o, voxel);
+    const std::size_t cells = std::size_t(512 / (edge * edge * edge));
+    // Per cell: the cell, its neighbours, and the double-buffered field and labels.
+    const std::size_t perCell =
+        sizeof(Cell) + 26 * sizeof(int) + 4 * sizeof(Vec3d) + 4 * sizeof(double) + sizeof(int);
+    const std::size_t perBlock = cells * perCell + sizeof(Coord) + 64;  // and the block index
+    return blocks * perBlock;
+}
 
 void makeCoherent(FieldCache& cache, const std::vector<Coord>& blocks, double iso,
                   const CoherenceOptions& o, CoherenceStats* stats) {
     const Volume& volume = cache.volume();
     const double voxel = LinearMap(volume.grid->transform()).minVoxelSize();
-    const double side = volume.polarity == Polarity::LevelSet ? 1.0 : -1.0;
-    const double band = 2.0 * voxel;
     Vec3d light = o.light;
     light = light.length() > 0.0 ? light / light.length() : Vec3d(0, 0, 1);
+    const int edge = cellEdge(o, voxel);
+    const auto field = std::make_shared<CoherentField>(
+        CoherentField{CellGrid(blocks, edge),
+                      {},
+                      {},
+                      o,
+                      iso,
+                      2.0 * voxel,
+                      volume.polarity == Polarity::LevelSet ? 1.0 : -1.0,
+                      light});
+    CellGrid& grid = field->grid;
+    const double side = field->side;
 
-    // 1. The blocks, in parallel (the tracer would compute most of them anyway).
+    // 1. Each block (in parallel; the tracer would compute most of them anyway): its band
+    // voxels' confidence, and the coarse cells' data. A block is held only while it is read,
+    // so a bounded cache may evict it again.
     struct Scratch {
         BlockDerivatives block;
         std::vector<Derivatives> derivatives;
     };
     tbb::enumerable_thread_specific<std::unique_ptr<Scratch>> scratch;
-    std::vector<FieldCache::Block*> data(blocks.size());
+    tbb::enumerable_thread_specific<std::pair<std::size_t, std::size_t>> counts;
     tbb::parallel_for(std::size_t(0), blocks.size(), [&](std::size_t b) {
         auto& s = scratch.local();
         if (!s) s.reset(new Scratch{BlockDerivatives(*volume.grid, cache.kernel()), {}});
-        cache.block(blocks[b], s->block, s->derivatives);
-        data[b] = cache.find(blocks[b]);
-    });
-
-    // 2. Each voxel's confidence (-1 off the band), and the coarse cells' data.
-    int edge = 1;
-    while (edge < 8 && 1.5 * edge * voxel < o.smoothing) edge *= 2;
-    CellGrid grid(blocks, edge);
-    std::vector<float> trust(blocks.size() * 512, -1.f);
-    tbb::parallel_for(std::size_t(0), blocks.size(), [&](std::size_t b) {
+        const FieldCache::Held held = cache.acquire(blocks[b], s->block, s->derivatives);
+        const FieldCache::Block& data = *held.block;
+        std::array<float, 512> trust;
         std::vector<Vec3d> first(std::size_t(grid.perBlock()), Vec3d(0.0));
         for (int i = 0; i < 512; ++i) {
-            const FieldCache::Entry& e = (*data[b])[std::size_t(i)];
-            if (e.flags & (kNoGradient | kNonFinite)) continue;
-            const Vec3d g(e.gradient[0], e.gradient[1], e.gradient[2]);
-            const double gl = g.length();
-            if (!(gl > 0.0) || std::abs(e.value - iso) > band * gl) continue;
+            const FieldCache::Entry& e = data[std::size_t(i)];
             const Coord v = blocks[b].offsetBy(i >> 6, (i >> 3) & 7, i & 7);
-            if (!o.box.contains(v.asVec3d())) continue;
-            const double c = confidence(e, o);
-            trust[b * 512 + std::size_t(i)] = float(c);
+            const double c = field->trust(e, v);
+            trust[std::size_t(i)] = float(c);
+            if (c < 0.0) continue;
             const int ci = grid.cellOfVoxel(b, v);
             Cell& cell = grid.cells[std::size_t(ci)];
-            const Vec3d n = (side / gl) * g;
+            const Vec3d g(e.gradient[0], e.gradient[1], e.gradient[2]);
+            const Vec3d n = (side / g.length()) * g;
             cell.normal += n;
             ++cell.voxels;
             if (c > 0.0) {
@@ -208,6 +311,7 @@ void makeCoherent(FieldCache& cache, const std::vector<Coord>& blocks, double is
                 }
             }
         }
+        cache.release(held);
         for (int l = 0; l < grid.perBlock(); ++l) {
             Cell& cell = grid.cells[b * std::size_t(grid.perBlock()) + std::size_t(l)];
             if (cell.voxels == 0) continue;
@@ -222,8 +326,15 @@ void makeCoherent(FieldCache& cache, const std::vector<Coord>& blocks, double is
             const Vec3d ring = cell.normal.cross(light);
             cell.isophote = ring.length() > 0.05 ? ring / ring.length() : Vec3d(0.0);
         }
+        auto& count = counts.local();
+        for (int i = 0; i < 512; ++i) {
+            if (trust[std::size_t(i)] < 0.f) continue;
+            const Coord v = blocks[b].offsetBy(i >> 6, (i >> 3) & 7, i & 7);
+            const double agreement = grid.cells[std::size_t(grid.cellOfVoxel(b, v))].agreement;
+            ++count.first;
+            count.second += trust[std::size_t(i)] * float(agreementTrust(agreement)) >= 1.f;
+        }
     });
-
     // 3. Propagation: Jacobi sweeps of the confidence-weighted cross average over the 26
     // neighbours, each matched to the cell's current direction, with the cell's own data and
     // the isophote fallback as weak anchors. Double-buffered: no order dependence.
@@ -388,80 +499,20 @@ void makeCoherent(FieldCache& cache, const std::vector<Coord>& blocks, double is
         }
     }
 
-    // 4. Back to the voxels: the cells' field interpolated at each band voxel, blended with
-    // its own principal direction by its confidence.
-    std::size_t confident = 0, bandVoxels = 0;
-    tbb::enumerable_thread_specific<std::pair<std::size_t, std::size_t>> counts;
-    // A reusable cache keeps what is rewritten: each block's band voxels in their own slots.
-    std::vector<std::size_t> slot(blocks.size() + 1, 0);
-    for (std::size_t b = 0; b < blocks.size(); ++b) {
-        const float* t = &trust[b * 512];
-        slot[b + 1] =
-            slot[b] + std::size_t(std::count_if(t, t + 512, [](float c) { return c >= 0.f; }));
-    }
-    FieldCache::Original* const originals = cache.keepOriginals(slot.back());
-    tbb::parallel_for(std::size_t(0), blocks.size(), [&](std::size_t b) {
-        auto& count = counts.local();
-        std::size_t kept = slot[b];
-        const std::array<int, 27> near = grid.around(b);
-        for (int i = 0; i < 512; ++i) {
-            float c = trust[b * 512 + std::size_t(i)];
-            if (c < 0.f) continue;
-            FieldCache::Entry& e = (*data[b])[std::size_t(i)];
-            if (originals) originals[kept++] = {&e, {e.e1[0], e.e1[1], e.e1[2]}, e.flags};
-            const Vec3d n = unit(e.gradient) * side;
-            const Coord v = blocks[b].offsetBy(i >> 6, (i >> 3) & 7, i & 7);
-            // A voxel is trusted no more than its cell's voxels agree: noise on a scan's skin
-            // has a large |k1 - k2| but directions that disagree from voxel to voxel.
-            c *= float(agreementTrust(grid.cells[std::size_t(grid.cellOfVoxel(b, v))].agreement));
-            // Cell centres sit at (g + 1/2) edge - 1/2 in voxel coordinates.
-            Vec3d q;
-            for (int a = 0; a < 3; ++a) q[a] = (v[a] + 0.5) / edge - 0.5;
-            const Coord base(int(std::floor(q[0])), int(std::floor(q[1])), int(std::floor(q[2])));
-            const Vec3d f = q - base.asVec3d();
-            Vec3d field(0.0), ref(0.0), hatch(0.0);
-            for (int k = 0; k < 8; ++k) {
-                const int at = grid.at(base.offsetBy(k >> 2, (k >> 1) & 1, k & 1), b, near);
-                if (at < 0 || dir[std::size_t(at)].lengthSqr() == 0.0) continue;
-                const double w = ((k >> 2) ? f[0] : 1 - f[0]) * (((k >> 1) & 1) ? f[1] : 1 - f[1]) *
-                                 ((k & 1) ? f[2] : 1 - f[2]);
-                const Vec3d& d = dir[std::size_t(at)];
-                if (ref.lengthSqr() == 0.0) ref = d;
-                field += (w + 1e-6) * matchCross(d, grid.cells[std::size_t(at)].normal, ref);
-                const Vec3d& l = label[std::size_t(at)];
-                hatch += (w + 1e-6) * (l.dot(hatch) < 0.0 ? -l : l);
-            }
-            field = tangential(field, n);
-            if (!(field.length() > 1e-9)) continue;  // nothing to say: keep the voxel as it is
-            field /= field.length();
-            Vec3d d = (1.0 - c) * field;
-            if (c > 0.f) d += double(c) * matchCross(unit(e.e1), n, field);
-            d = tangential(d, n);
-            const double dl = d.length();
-            if (!(dl > 1e-9)) continue;
-            d /= dl;
-            // The hatch is the branch the cells' labels pick (3b); the one nearer the
-            // isophote where they have none, so that a face's hatches run parallel.
-            hatch = tangential(hatch, n);
-            const Vec3d pick = hatch.length() > 0.05 ? hatch : n.cross(light);
-            if (pick.length() > 0.05) d = matchCross(d, n, pick);
-            for (int a = 0; a < 3; ++a) e.e1[a] = float(d[a]);
-            e.flags &= ~(kUmbilic | kFlat);
-            ++count.first;
-            if (c >= 1.f) ++count.second;
-        }
-    });
-    for (const auto& c : counts) {
-        bandVoxels += c.first;
-        confident += c.second;
-    }
-    cache.setCoherent(true);
+    // 4. Back to the voxels: the cache rewrites the band's blocks with the cells' field now
+    // and whenever it computes one of them again.
+    field->dir = std::move(dir);
+    field->label = std::move(label);
+    cache.setRewrite(
+        [field](const Coord& origin, FieldCache::Block& block) { field->rewrite(origin, block); });
     if (stats) {
+        *stats = CoherenceStats{};
         stats->blocks = blocks.size();
-        stats->bandVoxels = bandVoxels;
-        stats->confidentVoxels = confident;
+        for (const auto& c : counts) {
+            stats->bandVoxels += c.first;
+            stats->confidentVoxels += c.second;
+        }
         stats->cells = live.size();
-        stats->isophoteCells = 0;
         for (int i : live) {
             const Cell& c = grid.cells[std::size_t(i)];
             if (c.strength == 0.0 && strength[std::size_t(i)] <= kIsophoteWeight)

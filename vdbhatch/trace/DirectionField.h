@@ -56,6 +56,9 @@ struct CoherenceStats {
 /// those holding any corner of any of the cells, sorted.
 std::vector<openvdb::Coord> blocksAround(const std::vector<openvdb::Coord>& cells);
 
+/// The most memory makeCoherent takes over @a blocks band blocks, beyond the cache's own.
+std::size_t coherenceBytes(std::size_t blocks, const CoherenceOptions& options, double voxel);
+
 /// Computes @a blocks in @a cache (in parallel), then makes its directions coherent at the
 /// voxels within 2 voxels of the iso-surface @a iso, and marks the cache coherent.
 /// Deterministic: the result does not depend on the thread count.

@@ -4,6 +4,7 @@
 #include <vdbhatch/geometry/KernelChoice.h>
 #include <vdbhatch/trace/SpacingGrid.h>
 #include <vdbhatch/trace/StrokeTracer.h>
+#include <vdbhatch/util/Memory.h>
 #include <vdbhatch/util/Stopwatch.h>
 
 #include <algorithm>
@@ -704,6 +705,34 @@ void traceTone(FieldCache& cache, const Volume& volume, const std::vector<Seed>&
     for (const Worker& w : workers) addStats(total, w.tracer.stats);
 }
 
+/// Bytes held for the strokes of each traced seed (its points, normals, texture coordinates
+/// and spacing-grid samples), and beyond them for everything else a run allocates: measured
+/// on the torus and engine (docs/RESULTS.md, "Scale"), with room to spare.
+constexpr std::size_t kBytesPerSeed = 512;
+constexpr std::size_t kReserve = std::size_t(32) << 20;
+
+/// What @a memoryLimit leaves the field cache once the process's resident memory (less the
+/// @a cacheHeld bytes of a kept cache), the direction field over @a bandBlocks and the
+/// strokes of @a seeds are set aside; 0 for no limit. A limit that leaves less than one arena chunk
+/// is refused (exit 3, as running out of memory is): the volume itself does not fit.
+std::size_t cacheLimit(std::size_t memoryLimit, std::size_t bandBlocks, std::size_t seeds,
+                       const CoherenceOptions& coherence, double voxel, std::size_t cacheHeld) {
+    if (memoryLimit == 0) return 0;
+    // A cache kept from an earlier trace is part of what the process holds: it is not lost.
+    const std::size_t resident = residentBytes();
+    const std::size_t held = resident > cacheHeld ? resident - cacheHeld : 0;
+    const std::size_t needs = held + coherenceBytes(bandBlocks, coherence, voxel) +
+                              seeds * kBytesPerSeed + kReserve + FieldCache::kMinimumBytes;
+    if (needs > memoryLimit) {
+        throw inputError("--memory-limit " + byteSizeName(memoryLimit) +
+                         " is too small for this run: the process holds " +
+                         byteSizeName(held >> 20 << 20) + " and tracing needs about " +
+                         byteSizeName((needs - held + (std::size_t(1) << 20)) >> 20 << 20) +
+                         " more");
+    }
+    return memoryLimit - needs + FieldCache::kMinimumBytes;
+}
+
 }  // namespace
 
 StrokeSet traceStrokes(const Volume& volume, const std::vector<Seed>& allSeeds, double iso,
@@ -719,40 +748,51 @@ StrokeSet traceStrokes(const Volume& volume, const std::vector<Seed>& allSeeds, 
     TraceStats total;
     total.seeds = seeds.size();
     StrokeSet set;
+    CoherenceOptions coherence;
+    coherence.minAnisotropy = options.minAnisotropy;
+    coherence.minRelativeAnisotropy = options.minRelativeAnisotropy;
+    coherence.smoothing = options.smoothing;
+    coherence.light = options.light;
+    // The field's data ends where strokes do: a band cut by its box curls there.
+    if (tone) coherence.box = tracingBox(volume, iso, kernel);
     // A cache kept from an earlier call, back to the plain principal directions, or a new one.
     std::optional<FieldCache> own;
     const bool reusable =
         reuse && reuse->reusable() && &reuse->volume() == &volume && reuse->kernel() == kernel;
     if (reusable) reuse->restore();
-    const auto cacheOfThisCall = [&]() -> FieldCache& {
-        return reusable ? *reuse : own.emplace(volume, kernel, curvature);
+    const auto cacheOfThisCall = [&](std::size_t bandBlocks) -> FieldCache& {
+        const std::size_t limit = cacheLimit(
+            options.memoryLimit, bandBlocks, seeds.size(), coherence,
+            LinearMap(volume.grid->transform()).minVoxelSize(), reusable ? reuse->bytes() : 0);
+        if (!reusable) return own.emplace(volume, kernel, curvature, limit);
+        if (options.memoryLimit > 0) reuse->setByteLimit(limit);
+        return *reuse;
     };
-    if (tone) {
-        // The coherent field lives in the cache: tone hatching always takes the cached field.
-        FieldCache& cache = cacheOfThisCall();
-        const auto t0 = std::chrono::steady_clock::now();
-        CoherenceOptions coherence;
-        coherence.minAnisotropy = options.minAnisotropy;
-        coherence.minRelativeAnisotropy = options.minRelativeAnisotropy;
-        coherence.smoothing = options.smoothing;
-        coherence.light = options.light;
-        // The field's data ends where strokes do: a band cut by its box curls there.
-        coherence.box = tracingBox(volume, iso, kernel);
-        std::vector<Coord> cells(seeds.size());
-        for (std::size_t i = 0; i < seeds.size(); ++i) cells[i] = seeds[i].cell;
-        makeCoherent(cache, blocksAround(cells), iso, coherence, &total.coherence);
-        total.fieldSeconds = secondsSince(t0);
-        traceTone(cache, volume, seeds, iso, kernel, options, total, progress, set);
+    const auto keepCacheStats = [&](const FieldCache& cache) {
         total.cacheBlocks = cache.blockCount();
         total.cacheBytes = cache.bytes();
+        total.cacheLimit = cache.byteLimit();
+        total.cacheEvictions = cache.evictions();
+    };
+    if (tone) {
+        std::vector<Coord> cells(seeds.size());
+        for (std::size_t i = 0; i < seeds.size(); ++i) cells[i] = seeds[i].cell;
+        const std::vector<Coord> band = blocksAround(cells);
+        cells = {};
+        // The coherent field lives in the cache: tone hatching always takes the cached field.
+        FieldCache& cache = cacheOfThisCall(band.size());
+        const auto t0 = std::chrono::steady_clock::now();
+        makeCoherent(cache, band, iso, coherence, &total.coherence);
+        total.fieldSeconds = secondsSince(t0);
+        traceTone(cache, volume, seeds, iso, kernel, options, total, progress, set);
+        keepCacheStats(cache);
     } else if (options.field == FieldMode::Exact) {
         traceAll(ExactField(volume, kernel, curvature), volume, seeds, iso, kernel, options, total,
                  progress, set);
     } else {
-        FieldCache& cache = cacheOfThisCall();
+        FieldCache& cache = cacheOfThisCall(0);
         traceAll(CachedField(cache), volume, seeds, iso, kernel, options, total, progress, set);
-        total.cacheBlocks = cache.blockCount();
-        total.cacheBytes = cache.bytes();
+        keepCacheStats(cache);
     }
     set.source = strokeSourceFor(volume, iso);
     if (stats) *stats = total;

@@ -80,6 +80,10 @@ struct TraceOptions {
     /// paper's upper count: beyond it a drawing turns grey, and noisy surfaces (skin in CT,
     /// whose speckle has a huge area) would otherwise flood the file.
     std::size_t maxSeeds = 50000;
+    /// Bytes the process may hold while tracing (0: no limit): the field cache takes what the
+    /// volume, the direction field and a reserve leave, and evicts. Strokes do not depend on
+    /// it, so the stroke file's options do not record it.
+    std::size_t memoryLimit = 0;
 
     /// Defaults for @a grid: tolerance 0.01 voxel, steps 0.05 to 2 voxels, strokes 2 to 12
     /// voxels, points 0.03 voxel outside (0.02 to 0.04), chords within 0.02 voxel, anisotropy
@@ -118,8 +122,10 @@ struct TraceStats {
     std::size_t steps = 0;         ///< accepted RK steps
     std::size_t rejected = 0;      ///< steps redone with a smaller size
     std::size_t fieldSamples = 0;
-    std::size_t cacheBlocks = 0;  ///< 8^3 blocks the cached field computed
-    std::size_t cacheBytes = 0;
+    std::size_t cacheBlocks = 0;  ///< 8^3 blocks the cached field computed, again after eviction
+    std::size_t cacheBytes = 0;   ///< the most the blocks took
+    std::size_t cacheLimit = 0;   ///< what the memory limit left them (0: none)
+    std::size_t cacheEvictions = 0;
     std::size_t rejectedSeeds = 0;  ///< tone: seeds too close to a stroke, or in the light
     CoherenceStats coherence;       ///< tone: the direction field
     double fieldSeconds = 0.0;      ///< tone: building the direction field (inside tracing)

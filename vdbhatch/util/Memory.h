@@ -1,0 +1,31 @@
+/// @file Memory.h
+/// @brief The memory budget a run keeps to (`--memory-limit`, issue 15): sizes as users
+/// write them, what this machine has, and what the process holds now.
+#pragma once
+
+#include <cstddef>
+#include <string>
+
+namespace vdbhatch {
+
+/// Bytes from text such as "1G", "512M", "1.5GiB", "64k" or "2000000": a decimal number
+/// with an optional suffix K, M, G or T (powers of 1024; "B", "iB" and any case accepted).
+/// A usage error for anything else, for zero, or for more than 2^60 bytes.
+std::size_t parseByteSize(const std::string& text);
+
+/// @a bytes the way parseByteSize reads them back, shortest exact: "1G", "1536M", "12345".
+std::string byteSizeName(std::size_t bytes);
+
+/// The machine's physical memory (or the cgroup's limit, where one is set and smaller).
+std::size_t physicalMemory();
+
+/// The budget when none is given: 3/4 of physicalMemory(), leaving room for the system.
+std::size_t defaultMemoryLimit();
+
+/// The process's resident memory now, from /proc/self/statm (0 where that is unreadable).
+std::size_t residentBytes();
+
+/// The most resident memory the process has held so far (getrusage's maximum RSS).
+std::size_t peakResidentBytes();
+
+}  // namespace vdbhatch
