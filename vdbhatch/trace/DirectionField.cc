@@ -14,6 +14,7 @@ namespace vdbhatch {
 
 using openvdb::Coord;
 using openvdb::Vec3d;
+using openvdb::Vec3f;
 
 std::vector<Coord> blocksAround(const std::vector<Coord>& cells) {
     std::vector<Coord> blocks;
@@ -30,19 +31,6 @@ std::vector<Coord> blocksAround(const std::vector<Coord>& cells) {
 }
 
 namespace {
-
-/// A coarse cell of the band: what its voxels say, and its normal.
-struct Cell {
-    Vec3d normal{0.0};    ///< unit; the mean of its voxels'
-    Vec3d data{0.0};      ///< unit cross representative of its confident voxels (or zero)
-    Vec3d isophote{0.0};  ///< unit n x l, or zero near the light's poles
-    double strength = 0;  ///< how much the data says: |confidence-weighted mean|, in [0, 1]
-    /// How well its confident voxels agree, up to quarter turns: the confidence-weighted mean
-    /// of (cos 4a, sin 4a), a their angles in the tangent plane; 1 aligned, near 0 for noise.
-    double agreement = 0;
-    Vec3d quarter{0.0};  ///< the sum behind agreement (x, y) and the confidence sum (z)
-    int voxels = 0;      ///< band voxels in it; cells with none take no part
-};
 
 /// Weight of the isophote fallback against full-confidence data (which weighs 4): enough to
 /// settle parts no data reaches, too little to bend a field the data sets.
@@ -61,74 +49,83 @@ struct CoordHash {
 };
 
 Vec3d tangential(const Vec3d& v, const Vec3d& n) { return v - n * v.dot(n); }
+Vec3d wide(const Vec3f& v) { return Vec3d(v[0], v[1], v[2]); }
+Vec3f narrow(const Vec3d& v) { return Vec3f(float(v[0]), float(v[1]), float(v[2])); }
 
-/// The band's coarse cells over the blocks, and how to find them.
+/// The band's coarse cells over the blocks, and how to find them. Only live cells, those
+/// holding band voxels, have a place in the per-cell arrays (memory follows the band: about
+/// half the cells of a band block are live).
 class CellGrid {
 public:
     CellGrid(std::vector<Coord> blocks, int cellVoxels)
         : mBlocks(std::move(blocks)), mEdge(cellVoxels), mPerAxis(8 / cellVoxels) {
         mIndex.reserve(mBlocks.size());
         for (std::size_t b = 0; b < mBlocks.size(); ++b) mIndex.emplace(mBlocks[b], int(b));
-        cells.resize(mBlocks.size() * std::size_t(perBlock()));
+        mNear.resize(mBlocks.size());
+        tbb::parallel_for(std::size_t(0), mBlocks.size(), [&](std::size_t b) {
+            for (int k = 0; k < 27; ++k) {
+                mNear[b][std::size_t(k)] = block(
+                    mBlocks[b].offsetBy(8 * (k / 9 - 1), 8 * (k / 3 % 3 - 1), 8 * (k % 3 - 1)));
+            }
+        });
+        live.assign(mBlocks.size() * std::size_t(perBlock()), -1);
     }
 
+    int perBlock() const { return mPerAxis * mPerAxis * mPerAxis; }
+    int edge() const { return mEdge; }
     /// The index of the block whose lowest voxel is @a origin, or -1.
     int block(const Coord& origin) const {
         const auto it = mIndex.find(origin);
         return it == mIndex.end() ? -1 : it->second;
     }
-
-    int perBlock() const { return mPerAxis * mPerAxis * mPerAxis; }
-    int edge() const { return mEdge; }
-    /// The cell holding voxel @a v of block @a b (v in the block).
+    /// The cell (its place among every block's cells) holding voxel @a v of block @a b.
     int cellOfVoxel(std::size_t b, const Coord& v) const {
         const Coord l = v - mBlocks[b];
         return int(b) * perBlock() + ((l[0] / mEdge) * mPerAxis + l[1] / mEdge) * mPerAxis +
                l[2] / mEdge;
     }
-    /// The cell at cell coordinate @a g (voxel / edge), or -1 outside the blocks.
-    int at(const Coord& g) const {
-        const Coord o((g[0] * mEdge) & ~7, (g[1] * mEdge) & ~7, (g[2] * mEdge) & ~7);
-        const auto it = mIndex.find(o);
-        if (it == mIndex.end()) return -1;
-        const Coord l(g[0] - o[0] / mEdge, g[1] - o[1] / mEdge, g[2] - o[2] / mEdge);
-        return it->second * perBlock() + (l[0] * mPerAxis + l[1]) * mPerAxis + l[2];
-    }
-    /// The indices of the 27 blocks around block @a b (itself in the middle), -1 where none:
-    /// what at() needs for any cell a voxel of the block or its neighbours' cells reach.
-    std::array<int, 27> around(std::size_t b) const {
-        std::array<int, 27> near;
-        for (int k = 0; k < 27; ++k) {
-            const auto it = mIndex.find(
-                mBlocks[b].offsetBy(8 * (k / 9 - 1), 8 * (k / 3 % 3 - 1), 8 * (k % 3 - 1)));
-            near[std::size_t(k)] = it == mIndex.end() ? -1 : it->second;
-        }
-        return near;
-    }
-    /// at(g) for a cell within a block of block @a b, from its around(b).
-    int at(const Coord& g, std::size_t b, const std::array<int, 27>& near) const {
+    /// The live cell at cell coordinate @a g (voxel / edge), looked up from block @a b, whose
+    /// neighbours' cells are found without hashing; -1 where there is none.
+    int liveAt(const Coord& g, std::size_t b) const {
         const Coord o((g[0] * mEdge) & ~7, (g[1] * mEdge) & ~7, (g[2] * mEdge) & ~7);
         const Coord d = (o - mBlocks[b]) >> 3;
-        if (std::abs(d[0]) > 1 || std::abs(d[1]) > 1 || std::abs(d[2]) > 1) return at(g);
-        const int blk = near[std::size_t((d[0] + 1) * 9 + (d[1] + 1) * 3 + d[2] + 1)];
+        const int blk = std::abs(d[0]) > 1 || std::abs(d[1]) > 1 || std::abs(d[2]) > 1
+                            ? block(o)
+                            : mNear[b][std::size_t((d[0] + 1) * 9 + (d[1] + 1) * 3 + d[2] + 1)];
         if (blk < 0) return -1;
         const Coord l(g[0] - o[0] / mEdge, g[1] - o[1] / mEdge, g[2] - o[2] / mEdge);
-        return blk * perBlock() + (l[0] * mPerAxis + l[1]) * mPerAxis + l[2];
+        return live[std::size_t(blk * perBlock() + (l[0] * mPerAxis + l[1]) * mPerAxis + l[2])];
     }
-    /// The cell coordinate of cell @a i.
+    /// The cell coordinate of cell @a i (its place among every block's cells).
     Coord coord(int i) const {
         const int b = i / perBlock(), l = i % perBlock();
         const Coord& o = mBlocks[std::size_t(b)];
         return Coord(o[0] / mEdge + l / (mPerAxis * mPerAxis),
                      o[1] / mEdge + (l / mPerAxis) % mPerAxis, o[2] / mEdge + l % mPerAxis);
     }
+    /// Calls @a visit with each live neighbour of live cell @a k, in a fixed order.
+    template <typename F>
+    void forNeighbours(std::size_t k, F&& visit) const {
+        const int c = cells[k];
+        const auto b = std::size_t(c / perBlock());
+        const Coord g = coord(c);
+        for (int dx = -1; dx <= 1; ++dx)
+            for (int dy = -1; dy <= 1; ++dy)
+                for (int dz = -1; dz <= 1; ++dz) {
+                    if (!dx && !dy && !dz) continue;
+                    const int n = liveAt(g.offsetBy(dx, dy, dz), b);
+                    if (n >= 0) visit(std::size_t(n));
+                }
+    }
 
-    std::vector<Cell> cells;
+    std::vector<std::int32_t> live;   ///< per cell of every block: its live index, or -1
+    std::vector<std::int32_t> cells;  ///< per live cell: its place among every block's cells
 
 private:
     std::vector<Coord> mBlocks;
     int mEdge, mPerAxis;
     std::unordered_map<Coord, int, CoordHash> mIndex;
+    std::vector<std::array<int, 27>> mNear;  ///< per block: the 27 blocks around it, or -1
 };
 
 /// How far the principal directions at one voxel can be trusted, in [0, 1].
@@ -140,9 +137,9 @@ double confidence(const FieldCache::Entry& e, const CoherenceOptions& o) {
     return std::clamp((gap - floor) / floor, 0.0, 1.0);
 }
 
-/// How far a cell's agreement (see Cell) lets its voxels be trusted: not at all below 0.3,
-/// which noise reaches in a cell of a few dozen voxels, fully from 0.7, which smooth surfaces
-/// exceed (0.9 and more on a torus; mostly 0.5 to 1 on engine, 0.1 to 0.4 on foot's skin).
+/// How far a cell's agreement lets its voxels be trusted: not at all below 0.3, which noise
+/// reaches in a cell of a few dozen voxels, fully from 0.7, which smooth surfaces exceed (0.9
+/// and more on a torus; mostly 0.5 to 1 on engine, 0.1 to 0.4 on foot's skin).
 double agreementTrust(double agreement) { return std::clamp((agreement - 0.3) / 0.4, 0.0, 1.0); }
 
 double sqr(double x) { return x * x; }
@@ -153,11 +150,39 @@ Vec3d unit(const float v[3]) {
     return l > 0.0 ? u / l : Vec3d(0.0);
 }
 
+/// The coarse cells' edge in voxels: 1, 2, 4 or 8, the first whose 1.5 edges reach the
+/// smoothing scale.
+int cellEdge(const CoherenceOptions& o, double voxel) {
+    int edge = 1;
+    while (edge < 8 && 1.5 * edge * voxel < o.smoothing) edge *= 2;
+    return edge;
+}
+
+/// What one live cell's voxels say, from the first pass.
+struct CellData {
+    std::uint16_t local;  ///< the cell within its block
+    Vec3f normal;         ///< unit; the mean of its voxels'
+    Vec3f data;           ///< unit cross representative of its confident voxels (or zero)
+    Vec3f isophote;       ///< unit n x l, or zero near the light's poles
+    float strength;       ///< how much the data says: |confidence-weighted mean|, in [0, 1]
+    /// How well its confident voxels agree, up to quarter turns: the confidence-weighted mean
+    /// of (cos 4a, sin 4a), a their angles in the tangent plane; 1 aligned, near 0 for noise.
+    float agreement;
+};
+
+/// Bytes per cell of a band block that makeCoherent holds at most: a cell's first-pass data
+/// and its place in the live arrays, then the field's arrays (persistent, and the double
+/// buffers of the sweeps).
+constexpr std::size_t kBytesPerCell = sizeof(CellData) + 2 * sizeof(std::int32_t) +
+                                      3 * sizeof(Vec3f) + 2 * sizeof(float) + 2 * sizeof(Vec3f) +
+                                      2 * sizeof(float);
+
 /// What the coherence pass leaves for the cache to rewrite blocks with, as they are computed
-/// (FieldCache::setRewrite): the coarse cells' field and labels.
+/// (FieldCache::setRewrite): the live cells' normals, agreement, field and labels.
 struct CoherentField {
     CellGrid grid;
-    std::vector<Vec3d> dir, label;
+    std::vector<Vec3f> normal, dir, label;
+    std::vector<float> agreement;
     CoherenceOptions options;
     double iso, band, side;
     Vec3d light;
@@ -184,7 +209,6 @@ void CoherentField::rewrite(const Coord& origin, FieldCache::Block& block) const
     if (found < 0) return;
     const auto b = std::size_t(found);
     const int edge = grid.edge();
-    const std::array<int, 27> near = grid.around(b);
     for (int i = 0; i < 512; ++i) {
         FieldCache::Entry& e = block[std::size_t(i)];
         const Coord v = origin.offsetBy(i >> 6, (i >> 3) & 7, i & 7);
@@ -192,8 +216,10 @@ void CoherentField::rewrite(const Coord& origin, FieldCache::Block& block) const
         if (c < 0.f) continue;
         const Vec3d n = unit(e.gradient) * side;
         // A voxel is trusted no more than its cell's voxels agree: noise on a scan's skin
-        // has a large |k1 - k2| but directions that disagree from voxel to voxel.
-        c *= float(agreementTrust(grid.cells[std::size_t(grid.cellOfVoxel(b, v))].agreement));
+        // has a large |k1 - k2| but directions that disagree from voxel to voxel. (A band
+        // voxel's cell is live: the first pass counted the voxel.)
+        const int own = grid.live[std::size_t(grid.cellOfVoxel(b, v))];
+        c *= float(agreementTrust(agreement[std::size_t(own)]));
         // Cell centres sit at (g + 1/2) edge - 1/2 in voxel coordinates.
         Vec3d q;
         for (int a = 0; a < 3; ++a) q[a] = (v[a] + 0.5) / edge - 0.5;
@@ -201,14 +227,14 @@ void CoherentField::rewrite(const Coord& origin, FieldCache::Block& block) const
         const Vec3d f = q - base.asVec3d();
         Vec3d field(0.0), ref(0.0), hatch(0.0);
         for (int k = 0; k < 8; ++k) {
-            const int at = grid.at(base.offsetBy(k >> 2, (k >> 1) & 1, k & 1), b, near);
-            if (at < 0 || dir[std::size_t(at)].lengthSqr() == 0.0) continue;
+            const int at = grid.liveAt(base.offsetBy(k >> 2, (k >> 1) & 1, k & 1), b);
+            if (at < 0 || dir[std::size_t(at)].lengthSqr() == 0.f) continue;
             const double w = ((k >> 2) ? f[0] : 1 - f[0]) * (((k >> 1) & 1) ? f[1] : 1 - f[1]) *
                              ((k & 1) ? f[2] : 1 - f[2]);
-            const Vec3d& d = dir[std::size_t(at)];
+            const Vec3d d = wide(dir[std::size_t(at)]);
             if (ref.lengthSqr() == 0.0) ref = d;
-            field += (w + 1e-6) * matchCross(d, grid.cells[std::size_t(at)].normal, ref);
-            const Vec3d& l = label[std::size_t(at)];
+            field += (w + 1e-6) * matchCross(d, wide(normal[std::size_t(at)]), ref);
+            const Vec3d l = wide(label[std::size_t(at)]);
             hatch += (w + 1e-6) * (l.dot(hatch) < 0.0 ? -l : l);
         }
         field = tangential(field, n);
@@ -230,23 +256,14 @@ void CoherentField::rewrite(const Coord& origin, FieldCache::Block& block) const
     }
 }
 
-/// The coarse cells' edge in voxels: 1, 2, 4 or 8, the first whose 1.5 edges reach the
-/// smoothing scale.
-int cellEdge(const CoherenceOptions& o, double voxel) {
-    int edge = 1;
-    while (edge < 8 && 1.5 * edge * voxel < o.smoothing) edge *= 2;
-    return edge;
-}
-
 }  // namespace
 
 std::size_t coherenceBytes(std::size_t blocks, const CoherenceOptions& o, double voxel) {
     const int edge = cellEdge(o, voxel);
     const std::size_t cells = std::size_t(512 / (edge * edge * edge));
-    // Per cell: the cell, its neighbours, and the double-buffered field and labels.
-    const std::size_t perCell =
-        sizeof(Cell) + 26 * sizeof(int) + 4 * sizeof(Vec3d) + 4 * sizeof(double) + sizeof(int);
-    const std::size_t perBlock = cells * perCell + sizeof(Coord) + 64;  // and the block index
+    // Every cell counted live, its index among every block's cells, and the block's index.
+    const std::size_t perBlock =
+        cells * (kBytesPerCell + sizeof(std::int32_t)) + sizeof(Coord) + 27 * sizeof(int) + 64;
     return blocks * perBlock;
 }
 
@@ -261,6 +278,8 @@ void makeCoherent(FieldCache& cache, const std::vector<Coord>& blocks, double is
         CoherentField{CellGrid(blocks, edge),
                       {},
                       {},
+                      {},
+                      {},
                       o,
                       iso,
                       2.0 * voxel,
@@ -268,38 +287,45 @@ void makeCoherent(FieldCache& cache, const std::vector<Coord>& blocks, double is
                       light});
     CellGrid& grid = field->grid;
     const double side = field->side;
+    const auto perBlock = std::size_t(grid.perBlock());
 
     // 1. Each block (in parallel; the tracer would compute most of them anyway): its band
-    // voxels' confidence, and the coarse cells' data. A block is held only while it is read,
+    // voxels' confidence, and its live cells' data. A block is held only while it is read,
     // so a bounded cache may evict it again.
     struct Scratch {
         BlockDerivatives block;
         std::vector<Derivatives> derivatives;
+        struct Sum {
+            Vec3d normal, data, quarter;  ///< quarter: (cos 4a, sin 4a) sums and their weight
+            Vec3d first;                  ///< the cross reference of the cell's voxels
+            int voxels;
+        };
+        std::vector<Sum> sums;
     };
     tbb::enumerable_thread_specific<std::unique_ptr<Scratch>> scratch;
     tbb::enumerable_thread_specific<std::pair<std::size_t, std::size_t>> counts;
+    std::vector<std::vector<CellData>> found(blocks.size());
     tbb::parallel_for(std::size_t(0), blocks.size(), [&](std::size_t b) {
         auto& s = scratch.local();
-        if (!s) s.reset(new Scratch{BlockDerivatives(*volume.grid, cache.kernel()), {}});
+        if (!s) s.reset(new Scratch{BlockDerivatives(*volume.grid, cache.kernel()), {}, {}});
+        s->sums.assign(perBlock, Scratch::Sum{Vec3d(0.0), Vec3d(0.0), Vec3d(0.0), Vec3d(0.0), 0});
         const FieldCache::Held held = cache.acquire(blocks[b], s->block, s->derivatives);
         const FieldCache::Block& data = *held.block;
         std::array<float, 512> trust;
-        std::vector<Vec3d> first(std::size_t(grid.perBlock()), Vec3d(0.0));
         for (int i = 0; i < 512; ++i) {
             const FieldCache::Entry& e = data[std::size_t(i)];
             const Coord v = blocks[b].offsetBy(i >> 6, (i >> 3) & 7, i & 7);
             const double c = field->trust(e, v);
             trust[std::size_t(i)] = float(c);
             if (c < 0.0) continue;
-            const int ci = grid.cellOfVoxel(b, v);
-            Cell& cell = grid.cells[std::size_t(ci)];
+            auto& cell = s->sums[std::size_t(grid.cellOfVoxel(b, v)) - b * perBlock];
             const Vec3d g(e.gradient[0], e.gradient[1], e.gradient[2]);
             const Vec3d n = (side / g.length()) * g;
             cell.normal += n;
             ++cell.voxels;
             if (c > 0.0) {
                 const Vec3d d = unit(e.e1);
-                Vec3d& ref = first[std::size_t(ci % grid.perBlock())];
+                Vec3d& ref = cell.first;
                 if (ref.lengthSqr() == 0.0) ref = d;
                 cell.data += c * matchCross(d, n, ref);
                 Vec3d t1 = tangential(ref, n);
@@ -312,66 +338,73 @@ void makeCoherent(FieldCache& cache, const std::vector<Coord>& blocks, double is
             }
         }
         cache.release(held);
-        for (int l = 0; l < grid.perBlock(); ++l) {
-            Cell& cell = grid.cells[b * std::size_t(grid.perBlock()) + std::size_t(l)];
-            if (cell.voxels == 0) continue;
-            const double nl = cell.normal.length();
-            cell.normal = nl > 0.0 ? cell.normal / nl : Vec3d(0, 0, 1);
-            const Vec3d d = tangential(cell.data, cell.normal);
+        std::array<float, 512> agreementOf{};
+        for (std::size_t l = 0; l < perBlock; ++l) {
+            const auto& sum = s->sums[l];
+            if (sum.voxels == 0) continue;
+            const double nl = sum.normal.length();
+            const Vec3d normal = nl > 0.0 ? sum.normal / nl : Vec3d(0, 0, 1);
+            const Vec3d d = tangential(sum.data, normal);
             const double dl = d.length();
-            const Vec3d& q = cell.quarter;
-            cell.agreement = q[2] > 0.0 ? std::hypot(q[0], q[1]) / q[2] : 0.0;
-            cell.strength = std::min(1.0, dl / cell.voxels) * agreementTrust(cell.agreement);
-            cell.data = dl > 0.0 ? d / dl : Vec3d(0.0);
-            const Vec3d ring = cell.normal.cross(light);
-            cell.isophote = ring.length() > 0.05 ? ring / ring.length() : Vec3d(0.0);
+            const Vec3d& q = sum.quarter;
+            const double agreement = q[2] > 0.0 ? std::hypot(q[0], q[1]) / q[2] : 0.0;
+            const Vec3d ring = normal.cross(light);
+            found[b].push_back(
+                CellData{std::uint16_t(l), narrow(normal), narrow(dl > 0.0 ? d / dl : Vec3d(0.0)),
+                         narrow(ring.length() > 0.05 ? ring / ring.length() : Vec3d(0.0)),
+                         float(std::min(1.0, dl / sum.voxels) * agreementTrust(agreement)),
+                         float(agreement)});
+            agreementOf[l] = float(agreement);
         }
         auto& count = counts.local();
         for (int i = 0; i < 512; ++i) {
             if (trust[std::size_t(i)] < 0.f) continue;
             const Coord v = blocks[b].offsetBy(i >> 6, (i >> 3) & 7, i & 7);
-            const double agreement = grid.cells[std::size_t(grid.cellOfVoxel(b, v))].agreement;
+            const float agreement = agreementOf[std::size_t(grid.cellOfVoxel(b, v)) - b * perBlock];
             ++count.first;
             count.second += trust[std::size_t(i)] * float(agreementTrust(agreement)) >= 1.f;
         }
     });
-    // 3. Propagation: Jacobi sweeps of the confidence-weighted cross average over the 26
+
+    // The live cells in block order, into flat arrays.
+    std::vector<std::size_t> first(blocks.size() + 1, 0);
+    for (std::size_t b = 0; b < blocks.size(); ++b) first[b + 1] = first[b] + found[b].size();
+    const std::size_t live = first.back();
+    grid.cells.resize(live);
+    std::vector<Vec3f>& normal = field->normal;
+    normal.resize(live);
+    field->agreement.resize(live);
+    std::vector<Vec3f> data(live), isophote(live);
+    std::vector<float> cellStrength(live);
+    tbb::parallel_for(std::size_t(0), blocks.size(), [&](std::size_t b) {
+        for (std::size_t j = 0; j < found[b].size(); ++j) {
+            const CellData& c = found[b][j];
+            const std::size_t k = first[b] + j;
+            const std::size_t at = b * perBlock + c.local;
+            grid.cells[k] = std::int32_t(at);
+            grid.live[at] = std::int32_t(k);
+            normal[k] = c.normal;
+            field->agreement[k] = c.agreement;
+            data[k] = c.data;
+            isophote[k] = c.isophote;
+            cellStrength[k] = c.strength;
+        }
+        std::vector<CellData>().swap(found[b]);
+    });
+    found = {};
+
+    // 2. Propagation: Jacobi sweeps of the confidence-weighted cross average over the 26
     // neighbours, each matched to the cell's current direction, with the cell's own data and
     // the isophote fallback as weak anchors. Double-buffered: no order dependence.
-    std::vector<int> live;
-    for (std::size_t i = 0; i < grid.cells.size(); ++i)
-        if (grid.cells[i].voxels > 0) live.push_back(int(i));
-    std::vector<int> neighbours(live.size() * 26, -1);
-    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, live.size()),
-                      [&](const tbb::blocked_range<std::size_t>& range) {
-                          std::size_t block = std::size_t(-1);
-                          std::array<int, 27> near{};
-                          for (std::size_t k = range.begin(); k != range.end(); ++k) {
-                              const Coord g = grid.coord(live[k]);
-                              const auto b = std::size_t(live[k] / grid.perBlock());
-                              if (b != block) near = grid.around(block = b);
-                              int m = 0;
-                              for (int dx = -1; dx <= 1; ++dx)
-                                  for (int dy = -1; dy <= 1; ++dy)
-                                      for (int dz = -1; dz <= 1; ++dz) {
-                                          if (!dx && !dy && !dz) continue;
-                                          const int n = grid.at(g.offsetBy(dx, dy, dz), b, near);
-                                          if (n >= 0 && grid.cells[std::size_t(n)].voxels > 0)
-                                              neighbours[k * 26 + m++] = n;
-                                      }
-                          }
-                      });
-    const std::size_t total = grid.cells.size();
-    std::vector<Vec3d> dir(total, Vec3d(0.0)), nextDir(total, Vec3d(0.0));
-    std::vector<double> strength(total, 0.0), nextStrength(total, 0.0);
-    for (int i : live) {
-        const Cell& c = grid.cells[std::size_t(i)];
-        if (c.strength > 0.0) {
-            dir[std::size_t(i)] = c.data;
-            strength[std::size_t(i)] = c.strength;
-        } else if (c.isophote.lengthSqr() > 0.0) {
-            dir[std::size_t(i)] = c.isophote;
-            strength[std::size_t(i)] = kIsophoteWeight;
+    std::vector<Vec3f> dir(live, Vec3f(0.f)), nextDir(live, Vec3f(0.f));
+    std::vector<float> strength(live, 0.f), nextStrength(live, 0.f);
+    for (std::size_t i = 0; i < live; ++i) {
+        if (cellStrength[i] > 0.f) {
+            dir[i] = data[i];
+            strength[i] = cellStrength[i];
+        } else if (isophote[i].lengthSqr() > 0.f) {
+            dir[i] = isophote[i];
+            strength[i] = float(kIsophoteWeight);
         }
     }
     int sweeps = 0;
@@ -379,41 +412,40 @@ void makeCoherent(FieldCache& cache, const std::vector<Coord>& blocks, double is
         // Cells that still turn by more than about 2.5 degrees (an integer count, so the
         // stopping sweep does not depend on the order of a floating-point reduction).
         const std::size_t moving = tbb::parallel_reduce(
-            tbb::blocked_range<std::size_t>(0, live.size()), std::size_t(0),
+            tbb::blocked_range<std::size_t>(0, live), std::size_t(0),
             [&](const tbb::blocked_range<std::size_t>& r, std::size_t count) {
-                for (std::size_t k = r.begin(); k != r.end(); ++k) {
-                    const auto i = std::size_t(live[k]);
-                    const Cell& c = grid.cells[i];
-                    Vec3d ref = dir[i];
-                    const int* nb = &neighbours[k * 26];
-                    for (int m = 0; m < 26 && nb[m] >= 0 && ref.lengthSqr() == 0.0; ++m)
-                        ref = dir[std::size_t(nb[m])];
+                for (std::size_t i = r.begin(); i != r.end(); ++i) {
+                    const Vec3d n = wide(normal[i]);
+                    Vec3d ref = wide(dir[i]);
+                    grid.forNeighbours(i, [&](std::size_t m) {
+                        if (ref.lengthSqr() == 0.0) ref = wide(dir[m]);
+                    });
                     nextDir[i] = dir[i];
                     nextStrength[i] = strength[i];
                     if (ref.lengthSqr() == 0.0) continue;
                     // The cell's own direction, as much as any neighbour: damps the flips a
                     // cross field's Jacobi sweeps otherwise keep making near singularities.
-                    Vec3d sum = strength[i] * ref;
+                    Vec3d sum = double(strength[i]) * ref;
                     double reach = kIsophoteWeight;
-                    if (c.strength > 0.0)
-                        sum += 4.0 * c.strength * matchCross(c.data, c.normal, ref);
-                    if (c.isophote.lengthSqr() > 0.0)
-                        sum += kIsophoteWeight * matchCross(c.isophote, c.normal, ref);
-                    for (int m = 0; m < 26 && nb[m] >= 0; ++m) {
-                        const auto n = std::size_t(nb[m]);
-                        if (strength[n] <= 0.0) continue;
-                        sum += strength[n] * matchCross(dir[n], grid.cells[n].normal, ref);
-                        reach = std::max(reach, kFade * strength[n]);
-                    }
-                    sum = tangential(sum, c.normal);
+                    if (cellStrength[i] > 0.f)
+                        sum += 4.0 * cellStrength[i] * matchCross(wide(data[i]), n, ref);
+                    if (isophote[i].lengthSqr() > 0.f)
+                        sum += kIsophoteWeight * matchCross(wide(isophote[i]), n, ref);
+                    grid.forNeighbours(i, [&](std::size_t m) {
+                        if (strength[m] <= 0.f) return;
+                        sum += double(strength[m]) * matchCross(wide(dir[m]), wide(normal[m]), ref);
+                        reach = std::max(reach, kFade * strength[m]);
+                    });
+                    sum = tangential(sum, n);
                     const double l = sum.length();
                     if (!(l > 1e-12)) continue;
-                    nextDir[i] = sum / l;
-                    nextStrength[i] = std::max(c.strength, reach);
-                    const double moved = dir[i].lengthSqr() == 0.0
-                                             ? 1.0
-                                             : 1.0 - std::abs(nextDir[i].dot(
-                                                         matchCross(dir[i], c.normal, nextDir[i])));
+                    const Vec3d now = sum / l;
+                    nextDir[i] = narrow(now);
+                    nextStrength[i] = float(std::max(double(cellStrength[i]), reach));
+                    const double moved =
+                        dir[i].lengthSqr() == 0.f
+                            ? 1.0
+                            : 1.0 - std::abs(now.dot(matchCross(wide(dir[i]), n, now)));
                     count += moved > 1e-3;
                 }
                 return count;
@@ -424,68 +456,70 @@ void makeCoherent(FieldCache& cache, const std::vector<Coord>& blocks, double is
         // Settled enough: the last 3% creep towards a field no stroke would tell apart
         // (measured on engine: 2% gives the same neighbour angles and fidelity after 20
         // sweeps instead of 14).
-        if (moving <= live.size() / 33) {
+        if (moving <= live / 33) {
             ++sweeps;
             break;
         }
     }
+    std::vector<Vec3f>().swap(nextDir);
+    std::vector<float>().swap(nextStrength);
 
-    // 3b. Which branch of each cell's cross is the hatch, where data says so: the data's e1
+    // 3. Which branch of each cell's cross is the hatch, where data says so: the data's e1
     // where it is trusted, carried to the cells around by neighbours' votes, so that the
     // branch changes only where a cross field must (its singularities), not wherever noise
     // swaps e1 and e2. Cells without trusted data vote weakly for the branch nearer the
     // isophote, so far from any data (a sphere, a plane's face) the hatch rings the light's
     // axis or runs parallel. Jacobi sweeps, as above. A voxel whose cells hold no label at
-    // all takes the branch nearer its own isophote (step 5).
-    std::vector<Vec3d> label(total, Vec3d(0.0)), nextLabel(total, Vec3d(0.0));
-    std::vector<double> vote(total, 0.0), nextVote(total, 0.0);
+    // all takes the branch nearer its own isophote (CoherentField::rewrite).
+    std::vector<Vec3f> label(live, Vec3f(0.f)), nextLabel(live, Vec3f(0.f));
+    std::vector<float> vote(live, 0.f), nextVote(live, 0.f);
     // The data names the hatch where at least half of it is trusted (weak data may set the
     // field's lines, but not which of them is the hatch).
-    const auto anchorOf = [&](const Cell& c, double& weight) {
-        const bool trusted = c.strength >= 0.5;
-        weight = trusted ? 4.0 * c.strength : c.isophote.lengthSqr() > 0.0 ? kIsophoteLabel : 0.0;
-        return trusted ? c.data : c.isophote;
+    const auto anchorOf = [&](std::size_t i, double& weight) {
+        const bool trusted = cellStrength[i] >= 0.5f;
+        weight = trusted                         ? 4.0 * cellStrength[i]
+                 : isophote[i].lengthSqr() > 0.f ? kIsophoteLabel
+                                                 : 0.0;
+        return trusted ? wide(data[i]) : wide(isophote[i]);
     };
-    for (int i : live) {
-        const auto u = std::size_t(i);
-        const Cell& c = grid.cells[u];
+    for (std::size_t i = 0; i < live; ++i) {
         double w;
-        const Vec3d a = anchorOf(c, w);
-        if (dir[u].lengthSqr() == 0.0 || a.lengthSqr() == 0.0) continue;
-        const Vec3d other = c.normal.cross(dir[u]);
-        label[u] = std::abs(a.dot(dir[u])) >= std::abs(a.dot(other)) ? dir[u] : other;
-        vote[u] = w;
+        const Vec3d a = anchorOf(i, w);
+        const Vec3d d = wide(dir[i]);
+        if (d.lengthSqr() == 0.0 || a.lengthSqr() == 0.0) continue;
+        const Vec3d other = wide(normal[i]).cross(d);
+        label[i] = narrow(std::abs(a.dot(d)) >= std::abs(a.dot(other)) ? d : other);
+        vote[i] = float(w);
     }
     int labelSweeps = 0;
     for (; labelSweeps < o.maxIterations; ++labelSweeps) {
         const std::size_t changed = tbb::parallel_reduce(
-            tbb::blocked_range<std::size_t>(0, live.size()), std::size_t(0),
+            tbb::blocked_range<std::size_t>(0, live), std::size_t(0),
             [&](const tbb::blocked_range<std::size_t>& r, std::size_t count) {
-                for (std::size_t k = r.begin(); k != r.end(); ++k) {
-                    const auto i = std::size_t(live[k]);
-                    const Cell& c = grid.cells[i];
+                for (std::size_t i = r.begin(); i != r.end(); ++i) {
                     nextLabel[i] = label[i];
                     nextVote[i] = vote[i];
-                    if (dir[i].lengthSqr() == 0.0) continue;
-                    const Vec3d b0 = dir[i], b1 = c.normal.cross(dir[i]);
+                    if (dir[i].lengthSqr() == 0.f) continue;
+                    const Vec3d b0 = wide(dir[i]), b1 = wide(normal[i]).cross(b0);
                     double w;
-                    const Vec3d a = anchorOf(c, w);
+                    const Vec3d a = anchorOf(i, w);
+                    const Vec3d own = wide(label[i]);
                     // Squared dots: labels are lines, without sign.
-                    double s0 = w * sqr(a.dot(b0)) + vote[i] * sqr(label[i].dot(b0));
-                    double s1 = w * sqr(a.dot(b1)) + vote[i] * sqr(label[i].dot(b1));
+                    double s0 = w * sqr(a.dot(b0)) + vote[i] * sqr(own.dot(b0));
+                    double s1 = w * sqr(a.dot(b1)) + vote[i] * sqr(own.dot(b1));
                     double reach = a.lengthSqr() > 0.0 ? w : 0.0;
-                    const int* nb = &neighbours[k * 26];
-                    for (int m = 0; m < 26 && nb[m] >= 0; ++m) {
-                        const auto n = std::size_t(nb[m]);
-                        if (vote[n] <= 0.0) continue;
-                        s0 += vote[n] * sqr(label[n].dot(b0));
-                        s1 += vote[n] * sqr(label[n].dot(b1));
-                        reach = std::max(reach, kFade * vote[n]);
-                    }
+                    grid.forNeighbours(i, [&](std::size_t m) {
+                        if (vote[m] <= 0.f) return;
+                        const Vec3d l = wide(label[m]);
+                        s0 += vote[m] * sqr(l.dot(b0));
+                        s1 += vote[m] * sqr(l.dot(b1));
+                        reach = std::max(reach, kFade * vote[m]);
+                    });
                     if (!(s0 > 0.0 || s1 > 0.0)) continue;
-                    nextLabel[i] = s0 >= s1 ? b0 : b1;
-                    nextVote[i] = reach;
-                    count += std::abs(nextLabel[i].dot(label[i])) < 0.5;
+                    const Vec3d pick = s0 >= s1 ? b0 : b1;
+                    nextLabel[i] = narrow(pick);
+                    nextVote[i] = float(reach);
+                    count += std::abs(pick.dot(own)) < 0.5;
                 }
                 return count;
             },
@@ -493,10 +527,25 @@ void makeCoherent(FieldCache& cache, const std::vector<Coord>& blocks, double is
         label.swap(nextLabel);
         vote.swap(nextVote);
         // The last 0.5% take as many sweeps again, one cell at a time, for no visible change.
-        if (changed <= live.size() / 200) {
+        if (changed <= live / 200) {
             ++labelSweeps;
             break;
         }
+    }
+
+    if (stats) {
+        *stats = CoherenceStats{};
+        stats->blocks = blocks.size();
+        for (const auto& c : counts) {
+            stats->bandVoxels += c.first;
+            stats->confidentVoxels += c.second;
+        }
+        stats->cells = live;
+        for (std::size_t i = 0; i < live; ++i)
+            stats->isophoteCells += cellStrength[i] == 0.f && strength[i] <= float(kIsophoteWeight);
+        stats->iterations = sweeps;
+        stats->labelSweeps = labelSweeps;
+        stats->cellVoxels = edge;
     }
 
     // 4. Back to the voxels: the cache rewrites the band's blocks with the cells' field now
@@ -505,23 +554,6 @@ void makeCoherent(FieldCache& cache, const std::vector<Coord>& blocks, double is
     field->label = std::move(label);
     cache.setRewrite(
         [field](const Coord& origin, FieldCache::Block& block) { field->rewrite(origin, block); });
-    if (stats) {
-        *stats = CoherenceStats{};
-        stats->blocks = blocks.size();
-        for (const auto& c : counts) {
-            stats->bandVoxels += c.first;
-            stats->confidentVoxels += c.second;
-        }
-        stats->cells = live.size();
-        for (int i : live) {
-            const Cell& c = grid.cells[std::size_t(i)];
-            if (c.strength == 0.0 && strength[std::size_t(i)] <= kIsophoteWeight)
-                ++stats->isophoteCells;
-        }
-        stats->iterations = sweeps;
-        stats->labelSweeps = labelSweeps;
-        stats->cellVoxels = edge;
-    }
 }
 
 }  // namespace vdbhatch
