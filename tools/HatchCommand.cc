@@ -254,6 +254,8 @@ void writeReport(std::ostream& out, const HatchCommandOptions& o, const Volume& 
     j["cache_limit"] = t.cacheLimit;
     j["cache_evictions"] = t.cacheEvictions;
     j["memory_limit"] = o.memory.bytes();
+    j["volume_bytes"] = volume.grid->memUsage();
+    j["active_voxels"] = volume.grid->activeVoxelCount();
     j["peak_bytes"] = peakResidentBytes();
     if (parseHatchingMode(o.hatching) == HatchingMode::Tone) {
         const CoherenceStats& c = t.coherence;

@@ -706,32 +706,38 @@ void traceTone(FieldCache& cache, const Volume& volume, const std::vector<Seed>&
 }
 
 /// Bytes held for the strokes of each traced seed (its points, normals, texture coordinates
-/// and spacing-grid samples), and beyond them for everything else a run allocates: measured
-/// on the torus and engine (docs/RESULTS.md, "Scale"), with room to spare.
-constexpr std::size_t kBytesPerSeed = 512;
-constexpr std::size_t kReserve = std::size_t(32) << 20;
+/// and spacing-grid samples, and the seed's copies), and beyond them for everything else a
+/// run allocates: measured on the torus and engine (docs/RESULTS.md, "Scale"), with room to
+/// spare.
+constexpr std::size_t kBytesPerSeed = 256;
+constexpr std::size_t kReserve = std::size_t(64) << 20;
 
-/// What @a memoryLimit leaves the field cache once the process's resident memory (less the
-/// @a cacheHeld bytes of a kept cache), the direction field over @a bandBlocks and the
-/// strokes of @a seeds are set aside; 0 for no limit. A limit that leaves less than one arena chunk
-/// is refused (exit 3, as running out of memory is): the volume itself does not fit.
-std::size_t cacheLimit(std::size_t memoryLimit, std::size_t bandBlocks, std::size_t seeds,
-                       const CoherenceOptions& coherence, double voxel, std::size_t cacheHeld) {
+/// What @a memoryLimit leaves the field cache (0: no limit) beside what the process holds
+/// now, the strokes of @a seeds, and @a ahead more bytes the run allocates while the cache is
+/// in use (the direction field's, bounded from above). Held is resident memory less the
+/// allocator's free memory, which later allocations reuse, and less @a cacheHeld, the cache's
+/// own. Where @a needed of @a ahead (the direction field's expected size) leave less than
+/// the cache's minimum, the limit is refused (exit 3, as running out of memory is).
+std::size_t cacheLimit(std::size_t memoryLimit, std::size_t seeds, std::size_t cacheHeld,
+                       std::size_t ahead, std::size_t needed) {
     if (memoryLimit == 0) return 0;
-    // A cache kept from an earlier trace is part of what the process holds: it is not lost.
-    const std::size_t resident = residentBytes();
-    const std::size_t held = resident > cacheHeld ? resident - cacheHeld : 0;
-    const std::size_t needs = held + coherenceBytes(bandBlocks, coherence, voxel) +
-                              seeds * kBytesPerSeed + kReserve + FieldCache::kMinimumBytes;
-    if (needs > memoryLimit) {
-        throw inputError("--memory-limit " + byteSizeName(memoryLimit) +
-                         " is too small for this run: the process holds " +
-                         byteSizeName(held >> 20 << 20) + " and tracing needs about " +
-                         byteSizeName((needs - held + (std::size_t(1) << 20)) >> 20 << 20) +
-                         " more");
+    const std::size_t resident = residentBytes(), unheld = heapFreeBytes() + cacheHeld;
+    const std::size_t held = resident > unheld ? resident - unheld : 0;
+    const std::size_t base = held + seeds * kBytesPerSeed + kReserve;
+    if (base + needed + FieldCache::kMinimumBytes > memoryLimit) {
+        throw inputError(
+            "--memory-limit " + byteSizeName(memoryLimit) +
+            " is too small for this run: the process holds " + byteSizeName(held >> 20 << 20) +
+            " and tracing needs about " +
+            byteSizeName((base - held + needed + FieldCache::kMinimumBytes) >> 20 << 20) + " more");
     }
-    return memoryLimit - needs + FieldCache::kMinimumBytes;
+    if (base + ahead + FieldCache::kMinimumBytes > memoryLimit) return FieldCache::kMinimumBytes;
+    return memoryLimit - base - ahead;
 }
+
+/// Of the direction field's bound (every cell of a band block live), the share expected:
+/// measured 46% on the torus and 58% on engine.
+constexpr double kLiveShare = 0.65;
 
 }  // namespace
 
@@ -760,13 +766,19 @@ StrokeSet traceStrokes(const Volume& volume, const std::vector<Seed>& allSeeds, 
     const bool reusable =
         reuse && reuse->reusable() && &reuse->volume() == &volume && reuse->kernel() == kernel;
     if (reusable) reuse->restore();
-    const auto cacheOfThisCall = [&](std::size_t bandBlocks) -> FieldCache& {
-        const std::size_t limit = cacheLimit(
-            options.memoryLimit, bandBlocks, seeds.size(), coherence,
-            LinearMap(volume.grid->transform()).minVoxelSize(), reusable ? reuse->bytes() : 0);
-        if (!reusable) return own.emplace(volume, kernel, curvature, limit);
-        if (options.memoryLimit > 0) reuse->setByteLimit(limit);
-        return *reuse;
+    // The cache's limit, set again once the direction field's transient memory is freed.
+    const auto limitCache = [&](FieldCache* cache, std::size_t ahead, std::size_t needed) {
+        const std::size_t limit = cacheLimit(options.memoryLimit, seeds.size(),
+                                             cache ? cache->bytes() : 0, ahead, needed);
+        if (cache && options.memoryLimit > 0) cache->setByteLimit(limit);
+        return limit;
+    };
+    const auto cacheOfThisCall = [&](std::size_t ahead, std::size_t needed) -> FieldCache& {
+        if (reusable) {
+            limitCache(reuse, ahead, needed);
+            return *reuse;
+        }
+        return own.emplace(volume, kernel, curvature, limitCache(nullptr, ahead, needed));
     };
     const auto keepCacheStats = [&](const FieldCache& cache) {
         total.cacheBlocks = cache.blockCount();
@@ -780,9 +792,13 @@ StrokeSet traceStrokes(const Volume& volume, const std::vector<Seed>& allSeeds, 
         const std::vector<Coord> band = blocksAround(cells);
         cells = {};
         // The coherent field lives in the cache: tone hatching always takes the cached field.
-        FieldCache& cache = cacheOfThisCall(band.size());
+        const std::size_t field = coherenceBytes(
+            band.size(), coherence, LinearMap(volume.grid->transform()).minVoxelSize());
+        FieldCache& cache =
+            cacheOfThisCall(field, static_cast<std::size_t>(kLiveShare * double(field)));
         const auto t0 = std::chrono::steady_clock::now();
         makeCoherent(cache, band, iso, coherence, &total.coherence);
+        limitCache(&cache, 0, 0);
         total.fieldSeconds = secondsSince(t0);
         traceTone(cache, volume, seeds, iso, kernel, options, total, progress, set);
         keepCacheStats(cache);
@@ -790,7 +806,7 @@ StrokeSet traceStrokes(const Volume& volume, const std::vector<Seed>& allSeeds, 
         traceAll(ExactField(volume, kernel, curvature), volume, seeds, iso, kernel, options, total,
                  progress, set);
     } else {
-        FieldCache& cache = cacheOfThisCall(0);
+        FieldCache& cache = cacheOfThisCall(0, 0);
         traceAll(CachedField(cache), volume, seeds, iso, kernel, options, total, progress, set);
         keepCacheStats(cache);
     }
