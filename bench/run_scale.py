@@ -1,0 +1,149 @@
+#!/usr/bin/env python3
+"""Scale benchmark (issue 15): peak memory and seconds per stage against volume size, for
+dense 8-bit scans (foot at 256^3 and upsampled to 512^3) and sparse level-set tori of 10M and
+18M active voxels (100M with --large); the 18M torus under --memory-limit; what `make` costs.
+Peak memory is the whole process's (getrusage), against the grid's own (OpenVDB memUsage).
+Writes the `scale` section of docs/RESULTS.md.
+
+Usage: python3 bench/run_scale.py [--build build] [--repeat 3] [--large]
+"""
+
+import argparse
+import datetime
+import filecmp
+import json
+import os
+import platform
+import subprocess
+import sys
+import time
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+ROOT = os.path.dirname(HERE)
+sys.path.insert(0, HERE)
+from run_curvature import median_report, replace_section  # noqa: E402
+
+DATA = os.path.join(ROOT, "..", "shared", "data", "volumes")
+MIB = 1048576.0
+# name, major, minor: active voxels grow with major x minor (18.2M at 480 x 160)
+TORI = (("torus_10m", 360, 120), ("torus_18m", 480, 160))
+LARGE = (("torus_100m", 1120, 380),)
+LIMITS = ("1G", "900M")
+
+
+def timed(cmd):
+    t0 = time.monotonic()
+    subprocess.run(cmd, check=True, stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    return time.monotonic() - t0
+
+
+def hatch_row(cli, name, volume, iso, out, repeat, extra=()):
+    strokes = os.path.join(out, name + ".strokes")
+    r = median_report([cli, "hatch", volume, "--iso", str(iso), "-o", strokes] + list(extra),
+                      os.path.join(out, name + ".json"), repeat)
+    return r, strokes
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--build", default=os.path.join(ROOT, "build"))
+    ap.add_argument("--repeat", type=int, default=3)
+    ap.add_argument("--large", action="store_true", help="also the 100M-voxel torus")
+    ap.add_argument("--workdir", default=os.path.join(ROOT, "out", "bench", "scale"))
+    ap.add_argument("--results", default=os.path.join(ROOT, "docs", "RESULTS.md"))
+    args = ap.parse_args()
+    os.makedirs(args.workdir, exist_ok=True)
+    cli = os.path.join(args.build, "tools", "vdb_hatch")
+    w = args.workdir
+
+    print("scale: scenes ...", file=sys.stderr)
+    make = []
+    scenes = []  # (label, kind, path, iso)
+    for name, major, minor in TORI + (LARGE if args.large else ()):
+        path = os.path.join(w, name + ".vdb")
+        seconds = timed([cli, "make", "torus", "--major", str(major), "--minor", str(minor),
+                         "-o", path])
+        make.append((name, major, minor, seconds))
+        scenes.append((name, "level set, torus R %d r %d" % (major, minor), path, 0))
+    subprocess.run([os.path.join(ROOT, "scripts", "upsample.sh"), w, "512"], check=True)
+    scenes = [("foot_256", "8-bit CT, 256^3", os.path.join(DATA, "foot.nrrd"), 60),
+              ("foot_512", "8-bit CT upsampled, 512^3", os.path.join(w, "foot_512.nrrd"), 60)
+              ] + scenes
+
+    print("scale: hatching ...", file=sys.stderr)
+    rows = []
+    for name, kind, path, iso in scenes:
+        repeat = args.repeat if not name.endswith("100m") else 1
+        r, strokes = hatch_row(cli, name, path, iso, w, repeat)
+        rows.append((name, kind, r, repeat))
+        if name == "torus_18m":
+            free, free_strokes = r, strokes
+
+    print("scale: memory limits ...", file=sys.stderr)
+    torus = os.path.join(w, "torus_18m.vdb")
+    limited = []
+    for limit in LIMITS:
+        r, strokes = hatch_row(cli, "torus_18m_" + limit, torus, 0, w, args.repeat,
+                               ["--memory-limit", limit])
+        limited.append((limit, r, filecmp.cmp(strokes, free_strokes, shallow=False)))
+
+    lines = [
+        "## Scale",
+        "",
+        "Written by `python3 bench/run_scale.py%s` on %s (%s, %d cores); median of %d runs "
+        "(1 for the 100M torus). `vdb_hatch hatch` with default options at the iso-value shown; "
+        "peak is the whole process's resident maximum, *grid* the loaded OpenVDB grid's own "
+        "memory (`volume_bytes` in the report)." % (
+            " --large" if args.large else "", datetime.date.today().isoformat(),
+            platform.machine(), os.cpu_count(), args.repeat),
+        "",
+        "### Memory and seconds per stage against size",
+        "",
+        "| volume | kind | active voxels | grid MiB | peak MiB | peak / grid | load s | "
+        "hierarchy s | seeding s | field s | tracing s | total s | cache blocks |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|",
+    ]
+    for name, kind, r, _ in rows:
+        s = r["seconds"]
+        lines.append("| %s | %s | %.1fM | %.0f | %.0f | %.1fx | %.2f | %.2f | %.2f | %.2f | %.2f | "
+                     "%.2f | %d |" % (
+                         name, kind, r.get("active_voxels", 0) / 1e6, r["volume_bytes"] / MIB,
+                         r["peak_bytes"] / MIB, r["peak_bytes"] / r["volume_bytes"], s["load"],
+                         s["hierarchy"], s["seeding"], s["field"], s["tracing"], s["total"],
+                         r["cache_blocks"]))
+    lines += [
+        "",
+        "### The 18M-voxel torus under `--memory-limit`",
+        "",
+        "The field cache keeps to what the limit leaves it and evicts (CLOCK); blocks evicted "
+        "are computed again, so *cache blocks* counts computations. *same bytes* compares the "
+        "stroke file with the one written without a limit.",
+        "",
+        "| limit | peak MiB | peak / limit | peak / grid | cache MiB | cache blocks | evictions | "
+        "field s | tracing s | total s | same bytes |",
+        "|---|---|---|---|---|---|---|---|---|---|---|",
+    ]
+    for limit, r, same in [("none (default %.0f GiB)" % (free["memory_limit"] / MIB / 1024),
+                            free, True)] + limited:
+        s = r["seconds"]
+        lines.append("| %s | %.0f | %.2f | %.1fx | %.0f | %d | %d | %.2f | %.2f | %.2f | %s |" % (
+            limit, r["peak_bytes"] / MIB, r["peak_bytes"] / r["memory_limit"],
+            r["peak_bytes"] / r["volume_bytes"], r["cache_bytes"] / MIB, r["cache_blocks"],
+            r["cache_evictions"], s["field"], s["tracing"], s["total"], "yes" if same else "NO"))
+    lines += [
+        "",
+        "### `vdb_hatch make torus`: cost follows the band",
+        "",
+        "Only the 8^3 blocks that a Lipschitz bound cannot place wholly off the band are sampled.",
+        "",
+        "| scene | major | minor | seconds (one run) |",
+        "|---|---|---|---|",
+    ]
+    for name, major, minor, seconds in make:
+        lines.append("| %s | %d | %d | %.2f |" % (name, major, minor, seconds))
+    replace_section(args.results, "scale", "\n".join(lines))
+    print("scale: wrote the scale section of %s" % args.results, file=sys.stderr)
+
+
+if __name__ == "__main__":
+    main()
