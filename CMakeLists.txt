@@ -26,6 +26,13 @@ find_package(ZLIB REQUIRED)
 find_package(Threads REQUIRED)
 find_package(glm REQUIRED)
 find_package(nlohmann_json 3 REQUIRED)
+# MPI (issue 15): `mpirun -np N vdb_hatch hatch ...` splits the work by region; on by default
+# where an MPI is found (Debian: libopenmpi-dev).
+find_package(MPI COMPONENTS CXX QUIET)
+option(VDBHATCH_MPI "Build vdb_hatch with MPI (mpirun splits hatching over ranks)" ${MPI_CXX_FOUND})
+if(VDBHATCH_MPI AND NOT MPI_CXX_FOUND)
+    message(FATAL_ERROR "VDBHATCH_MPI=ON but no MPI was found (Debian: apt-get install libopenmpi-dev)")
+endif()
 # Debian's interpreter, where python3-vtk9, numpy and pyopenvdb are, rather than a pyenv or
 # virtual environment's earlier on PATH.
 if(NOT DEFINED Python3_EXECUTABLE AND EXISTS /usr/bin/python3)

@@ -14,7 +14,7 @@ scripts/setup.sh --fuzz --no-build
 cmake -S . -B build-asan -DCMAKE_CXX_COMPILER=clang++-14 -DCMAKE_BUILD_TYPE=RelWithDebInfo \
     -DCMAKE_CXX_FLAGS_RELWITHDEBINFO="-O2 -gline-tables-only -DNDEBUG" \
     -DVDBHATCH_BUILD_FUZZERS=ON -DVDBHATCH_BUILD_TESTS=ON -DVDBHATCH_BUILD_BENCH=OFF \
-    -DVDBHATCH_BUILD_VIEWER=OFF -DVDBHATCH_BUILD_PYTHON=OFF > /dev/null
+    -DVDBHATCH_BUILD_VIEWER=OFF -DVDBHATCH_BUILD_PYTHON=OFF -DVDBHATCH_MPI=OFF > /dev/null
 if (($#)); then
     cmake --build build-asan -j"$(nproc)" --target "$@"
 else

@@ -20,7 +20,9 @@ packages=(cmake g++ make pkg-config libopenvdb-dev libboost-dev libboost-iostrea
           # the Python module (pybind11; pyopenvdb's grids through boost.python) and its tests:
           # pytest, numpy, pyopenvdb, and VTK's readers for the .vtp export
           python3 python3-dev pybind11-dev libboost-python1.74-dev python3-openvdb python3-pytest
-          python3-numpy python3-vtk9)
+          python3-numpy python3-vtk9
+          # MPI (`mpirun -np N vdb_hatch hatch`, -DVDBHATCH_MPI): Open MPI
+          openmpi-bin libopenmpi-dev)
 build=1
 for arg in "$@"; do
     case "$arg" in

@@ -27,6 +27,13 @@ add_test(NAME InstallConsumer
          COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/install_consumer.sh ${PROJECT_BINARY_DIR} ${PROJECT_SOURCE_DIR})
 set_tests_properties(InstallConsumer PROPERTIES TIMEOUT 600)
 
+# MPI (issue 15): 1, 2 and 3 ranks write one process's bytes.
+if(VDBHATCH_MPI)
+    add_test(NAME MpiSameBytes
+             COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/mpi/same_bytes.sh $<TARGET_FILE:vdb_hatch>)
+    set_tests_properties(MpiSameBytes PROPERTIES TIMEOUT 600)
+endif()
+
 # The library's dependency direction and include form (docs/ARCHITECTURE.md).
 add_test(NAME Layers COMMAND ${PROJECT_SOURCE_DIR}/scripts/check_layers.sh ${PROJECT_SOURCE_DIR})
 

@@ -13,9 +13,14 @@ add_library(vdb_hatch_cli STATIC
     DrawCommand.cc
     Progress.cc
     VolumeOptions.cc
+    Mpi.cc
 )
 target_include_directories(vdb_hatch_cli PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(vdb_hatch_cli PUBLIC vdbhatch_draw PRIVATE nlohmann_json::nlohmann_json)
+if(VDBHATCH_MPI)
+    target_link_libraries(vdb_hatch_cli PUBLIC MPI::MPI_CXX)
+    target_compile_definitions(vdb_hatch_cli PRIVATE VDBHATCH_MPI=1)
+endif()
 
 add_executable(vdb_hatch main.cc)
 target_link_libraries(vdb_hatch PRIVATE vdb_hatch_cli)

@@ -20,6 +20,7 @@
 #include <string>
 
 #include "Commands.h"
+#include "Mpi.h"
 #include "Progress.h"
 #include "VolumeOptions.h"
 
@@ -254,6 +255,7 @@ void writeReport(std::ostream& out, const HatchCommandOptions& o, const Volume& 
     j["cache_limit"] = t.cacheLimit;
     j["cache_evictions"] = t.cacheEvictions;
     j["memory_limit"] = o.memory.bytes();
+    j["ranks"] = worldSize();
     j["volume_bytes"] = volume.grid->memUsage();
     j["active_voxels"] = volume.grid->activeVoxelCount();
     j["peak_bytes"] = peakResidentBytes();
@@ -407,7 +409,11 @@ Runner addHatchCommand(CLI::App& cmd) {
                 tbb::global_control::max_allowed_parallelism, static_cast<std::size_t>(o->threads));
         }
         const auto start = std::chrono::steady_clock::now();
-        ProgressLine line(o->quiet);
+        // Under mpirun every rank traces its share and the first writes the outputs.
+        Ranks* const ranks = worldRanks();
+        const bool writes = !ranks || ranks->rank() == 0;
+        const bool quiet = o->quiet || !writes;
+        ProgressLine line(quiet);
         line.update("load", 0.0);
         Summary summary;
         const std::size_t memoryLimit = o->memory.bytes();
@@ -420,12 +426,14 @@ Runner addHatchCommand(CLI::App& cmd) {
         options.seeds = o->seeds;
         options.trace = resolveTrace(*o, volume);
         options.trace.memoryLimit = memoryLimit;
+        options.trace.ranks = ranks;
         parseFeatureLines(o->lines, options.lines);
         options.lines.minStrength = o->lineStrength;
         HatchReport report;
         StrokeSet set = hatchVolume(volume, o->iso, options, &report, [&](HatchStage s, double f) {
             line.update(hatchStageName(s), f);
         });
+        if (!writes) return;
         line.update("write", 0.0);
         auto t0 = std::chrono::steady_clock::now();
         // Both outputs are finished before either is committed: a report that cannot be
@@ -451,7 +459,7 @@ Runner addHatchCommand(CLI::App& cmd) {
         strokes.commit();
         if (json) json->commit();
         if (report.seeds == 0) std::cerr << "warning: " << whyNoSeeds(volume, o->iso) << "\n";
-        if (o->quiet) return;
+        if (quiet) return;
         const double segments =
             summary.strokes ? double(summary.points - summary.strokes) / double(summary.strokes)
                             : 0.0;

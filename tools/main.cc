@@ -5,33 +5,55 @@
 #include <vdbhatch/util/AtomicFile.h>
 
 #include <iostream>
+#include <memory>
 #include <new>
+#include <sstream>
 
 #include "App.h"
+#include "Mpi.h"
 
 int main(int argc, char** argv) {
     using namespace vdbhatch;
     keepFreedMemory();
+    std::unique_ptr<cli::MpiSession> mpi;
+    try {
+        mpi = std::make_unique<cli::MpiSession>(argc, argv);
+    } catch (const Error& e) {
+        std::cerr << "vdb_hatch: " << e.what() << "\n";
+        return e.exitCode();
+    }
     const auto app = cli::makeApp();
     try {
         app->app.parse(argc, argv);
     } catch (const CLI::ParseError& e) {
-        const int rc = app->app.exit(e);
+        // Every rank parses the same line: one of them tells.
+        std::ostringstream quiet;
+        const int rc = mpi->speaks() ? app->app.exit(e) : app->app.exit(e, quiet, quiet);
         return rc == 0 ? 0 : static_cast<int>(ErrorKind::Usage);
     }
+    // Only hatch splits its work over ranks; under mpirun the other commands run once.
+    const auto chosen = app->app.get_subcommands();
+    if (!mpi->speaks() && !(chosen.size() == 1 && chosen[0]->get_name() == "hatch")) return 0;
     installInterruptCleanup();
+    // An error on one rank ends them all: the others may wait for it in a collective.
+    const auto fail = [&](int code) {
+        mpi->abortOthers(code);
+        return code;
+    };
     try {
         app->run();
     } catch (const Error& e) {
-        std::cerr << "vdb_hatch: " << e.what() << "\n";
-        return e.exitCode();
+        if (mpi->tellsErrors()) std::cerr << "vdb_hatch: " << e.what() << "\n";
+        return fail(e.exitCode());
     } catch (const std::bad_alloc&) {
         // Not a bug: the input needs more memory than the machine has (docs/INPUT.md).
-        std::cerr << "vdb_hatch: out of memory: this input needs more memory than is available\n";
-        return static_cast<int>(ErrorKind::Input);
+        if (mpi->tellsErrors())
+            std::cerr << "vdb_hatch: out of memory: this input needs more memory than is "
+                         "available\n";
+        return fail(static_cast<int>(ErrorKind::Input));
     } catch (const std::exception& e) {
-        std::cerr << "vdb_hatch: internal error: " << e.what() << "\n";
-        return static_cast<int>(ErrorKind::Internal);
+        if (mpi->tellsErrors()) std::cerr << "vdb_hatch: internal error: " << e.what() << "\n";
+        return fail(static_cast<int>(ErrorKind::Internal));
     }
     return 0;
 }

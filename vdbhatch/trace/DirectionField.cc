@@ -268,7 +268,7 @@ std::size_t coherenceBytes(std::size_t blocks, const CoherenceOptions& o, double
 }
 
 void makeCoherent(FieldCache& cache, const std::vector<Coord>& blocks, double iso,
-                  const CoherenceOptions& o, CoherenceStats* stats) {
+                  const CoherenceOptions& o, CoherenceStats* stats, Ranks* ranks) {
     const Volume& volume = cache.volume();
     const double voxel = LinearMap(volume.grid->transform()).minVoxelSize();
     Vec3d light = o.light;
@@ -305,7 +305,9 @@ void makeCoherent(FieldCache& cache, const std::vector<Coord>& blocks, double is
     tbb::enumerable_thread_specific<std::unique_ptr<Scratch>> scratch;
     tbb::enumerable_thread_specific<std::pair<std::size_t, std::size_t>> counts;
     std::vector<std::vector<CellData>> found(blocks.size());
-    tbb::parallel_for(std::size_t(0), blocks.size(), [&](std::size_t b) {
+    const auto share = ranks ? rankShare(blocks.size(), ranks->rank(), ranks->size())
+                             : std::pair<std::size_t, std::size_t>(0, blocks.size());
+    tbb::parallel_for(share.first, share.second, [&](std::size_t b) {
         auto& s = scratch.local();
         if (!s) s.reset(new Scratch{BlockDerivatives(*volume.grid, cache.kernel()), {}, {}});
         s->sums.assign(perBlock, Scratch::Sum{Vec3d(0.0), Vec3d(0.0), Vec3d(0.0), Vec3d(0.0), 0});
@@ -365,6 +367,28 @@ void makeCoherent(FieldCache& cache, const std::vector<Coord>& blocks, double is
             count.second += trust[std::size_t(i)] * float(agreementTrust(agreement)) >= 1.f;
         }
     });
+
+    std::size_t bandVoxels = 0, confidentVoxels = 0;
+    for (const auto& c : counts) {
+        bandVoxels += c.first;
+        confidentVoxels += c.second;
+    }
+    if (ranks) {
+        std::vector<unsigned char> mine;
+        ByteWriter out(mine);
+        out.put(bandVoxels);
+        out.put(confidentVoxels);
+        for (std::size_t b = share.first; b < share.second; ++b) out.putVector(found[b]);
+        const std::vector<std::vector<unsigned char>> all = ranks->allGather(mine);
+        for (int r = 0; r < ranks->size(); ++r) {
+            if (r == ranks->rank()) continue;
+            ByteReader in(all[std::size_t(r)]);
+            bandVoxels += in.get<std::size_t>();
+            confidentVoxels += in.get<std::size_t>();
+            const auto [from, to] = rankShare(blocks.size(), r, ranks->size());
+            for (std::size_t b = from; b < to; ++b) in.getVector(found[b]);
+        }
+    }
 
     // The live cells in block order, into flat arrays.
     std::vector<std::size_t> first(blocks.size() + 1, 0);
@@ -536,10 +560,8 @@ void makeCoherent(FieldCache& cache, const std::vector<Coord>& blocks, double is
     if (stats) {
         *stats = CoherenceStats{};
         stats->blocks = blocks.size();
-        for (const auto& c : counts) {
-            stats->bandVoxels += c.first;
-            stats->confidentVoxels += c.second;
-        }
+        stats->bandVoxels = bandVoxels;
+        stats->confidentVoxels = confidentVoxels;
         stats->cells = live;
         for (std::size_t i = 0; i < live; ++i)
             stats->isophoteCells += cellStrength[i] == 0.f && strength[i] <= float(kIsophoteWeight);

@@ -9,6 +9,7 @@
 
 #include <vdbhatch/trace/CurvatureField.h>
 #include <vdbhatch/trace/Tone.h>
+#include <vdbhatch/util/Ranks.h>
 
 #include <limits>
 #include <vector>
@@ -62,7 +63,10 @@ std::size_t coherenceBytes(std::size_t blocks, const CoherenceOptions& options, 
 /// Computes @a blocks in @a cache (in parallel), then makes its directions coherent at the
 /// voxels within 2 voxels of the iso-surface @a iso, and marks the cache coherent.
 /// Deterministic: the result does not depend on the thread count.
+/// With @a ranks, each computes the first pass over its share of the blocks (a region: they
+/// are sorted) and all gather the cells, so every rank ends with the same field.
 void makeCoherent(FieldCache& cache, const std::vector<openvdb::Coord>& blocks, double iso,
-                  const CoherenceOptions& options, CoherenceStats* stats = nullptr);
+                  const CoherenceOptions& options, CoherenceStats* stats = nullptr,
+                  Ranks* ranks = nullptr);
 
 }  // namespace vdbhatch

@@ -5,6 +5,7 @@
 #include <vdbhatch/trace/SpacingGrid.h>
 #include <vdbhatch/trace/StrokeTracer.h>
 #include <vdbhatch/util/Memory.h>
+#include <vdbhatch/util/Ranks.h>
 #include <vdbhatch/util/Stopwatch.h>
 
 #include <algorithm>
@@ -551,6 +552,48 @@ void append(StrokeSet& set, const StrokeSet& part) {
     }
 }
 
+/// With ranks: each traced parts[indices[i]] for i in its rankShare of @a indices; afterwards
+/// every rank holds every part, and the budget counts them all.
+void gatherParts(Ranks& ranks, const std::vector<std::size_t>& indices,
+                 std::vector<StrokeSet>& parts, PointBudget& budget) {
+    const auto [first, last] = rankShare(indices.size(), ranks.rank(), ranks.size());
+    std::vector<unsigned char> mine;
+    ByteWriter out(mine);
+    for (std::size_t i = first; i < last; ++i) {
+        const StrokeSet& p = parts[indices[i]];
+        out.putVector(p.strokes);
+        out.putVector(p.positions);
+        out.putVector(p.normals);
+        out.putVector(p.texcoords);
+    }
+    const std::vector<std::vector<unsigned char>> all = ranks.allGather(mine);
+    for (int r = 0; r < ranks.size(); ++r) {
+        if (r == ranks.rank()) continue;
+        ByteReader in(all[std::size_t(r)]);
+        const auto [from, to] = rankShare(indices.size(), r, ranks.size());
+        for (std::size_t i = from; i < to; ++i) {
+            StrokeSet& p = parts[indices[i]];
+            in.getVector(p.strokes);
+            in.getVector(p.positions);
+            in.getVector(p.normals);
+            in.getVector(p.texcoords);
+            budget.add(p.positions.size());
+        }
+    }
+}
+
+/// With ranks: @a stats summed over every rank's, on every rank.
+void sumStats(Ranks& ranks, TraceStats& stats) {
+    std::vector<unsigned char> mine;
+    ByteWriter(mine).put(stats);
+    const std::vector<std::vector<unsigned char>> all = ranks.allGather(mine);
+    for (int r = 0; r < ranks.size(); ++r) {
+        if (r == ranks.rank()) continue;
+        ByteReader in(all[std::size_t(r)]);
+        addStats(stats, in.get<TraceStats>());
+    }
+}
+
 template <class F>
 void traceAll(F prototypeField, const Volume& volume, const std::vector<Seed>& seeds, double iso,
               const KernelSpec& kernel, const TraceOptions& options, TraceStats& total,
@@ -562,7 +605,11 @@ void traceAll(F prototypeField, const Volume& volume, const std::vector<Seed>& s
     std::atomic<std::size_t> done{0};
     std::mutex progressMutex;
     PointBudget budget(seeds.size());
-    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, chunks),
+    // With ranks, each traces a contiguous share of the chunks and all gather them.
+    Ranks* const ranks = options.ranks;
+    const auto share = ranks ? rankShare(chunks, ranks->rank(), ranks->size())
+                             : std::pair<std::size_t, std::size_t>(0, chunks);
+    tbb::parallel_for(tbb::blocked_range<std::size_t>(share.first, share.second),
                       [&](const tbb::blocked_range<std::size_t>& range) {
                           Tracer<F>& t = tracers.local();
                           for (std::size_t c = range.begin(); c != range.end(); ++c) {
@@ -582,6 +629,11 @@ void traceAll(F prototypeField, const Volume& volume, const std::vector<Seed>& s
                               }
                           }
                       });
+    if (ranks) {
+        std::vector<std::size_t> all(chunks);
+        for (std::size_t c = 0; c < chunks; ++c) all[c] = c;
+        gatherParts(*ranks, all, parts, budget);
+    }
     budget.check();
     std::size_t points = 0, strokes = 0;
     for (const StrokeSet& p : parts) {
@@ -596,7 +648,10 @@ void traceAll(F prototypeField, const Volume& volume, const std::vector<Seed>& s
         append(set, p);
         p = StrokeSet();  // release as we go
     }
-    for (const Tracer<F>& t : tracers) addStats(total, t.stats);
+    TraceStats traced;
+    for (const Tracer<F>& t : tracers) addStats(traced, t.stats);
+    if (ranks) sumStats(*ranks, traced);
+    addStats(total, traced);
 }
 
 /// Tone hatching's schedule: candidates grouped into tiles of space, each tile's traced in
@@ -662,13 +717,18 @@ void traceTone(FieldCache& cache, const Volume& volume, const std::vector<Seed>&
     std::atomic<std::size_t> done{0};
     std::mutex progressMutex;
     PointBudget budget(seeds.size());
+    Ranks* const ranks = options.ranks;
     for (int phase = 0; phase < 8; ++phase) {
         std::vector<std::size_t> mine;
         for (std::size_t t = 0; t < tiles.size(); ++t) {
             const Coord& k = tiles[t].key;
             if (((k[0] & 1) | (k[1] & 1) << 1 | (k[2] & 1) << 2) == phase) mine.push_back(t);
         }
-        tbb::parallel_for(tbb::blocked_range<std::size_t>(0, mine.size(), 1),
+        // With ranks, each traces a contiguous share of the phase's tiles (they are in
+        // coordinate order: a region of space), and all gather the strokes before the next.
+        const auto share = ranks ? rankShare(mine.size(), ranks->rank(), ranks->size())
+                                 : std::pair<std::size_t, std::size_t>(0, mine.size());
+        tbb::parallel_for(tbb::blocked_range<std::size_t>(share.first, share.second, 1),
                           [&](const tbb::blocked_range<std::size_t>& range) {
                               Worker& w = workers.local();
                               for (std::size_t m = range.begin(); m != range.end(); ++m) {
@@ -690,6 +750,7 @@ void traceTone(FieldCache& cache, const Volume& volume, const std::vector<Seed>&
                                   }
                               }
                           });
+        if (ranks) gatherParts(*ranks, mine, parts, budget);
         budget.check();
         for (std::size_t t : mine) {
             for (const Stroke& s : parts[t].strokes) {
@@ -702,7 +763,10 @@ void traceTone(FieldCache& cache, const Volume& volume, const std::vector<Seed>&
         append(set, p);
         p = StrokeSet();
     }
-    for (const Worker& w : workers) addStats(total, w.tracer.stats);
+    TraceStats traced;
+    for (const Worker& w : workers) addStats(traced, w.tracer.stats);
+    if (ranks) sumStats(*ranks, traced);
+    addStats(total, traced);
 }
 
 /// Bytes held for the strokes of each traced seed (its points, normals, texture coordinates
@@ -797,7 +861,7 @@ StrokeSet traceStrokes(const Volume& volume, const std::vector<Seed>& allSeeds, 
         FieldCache& cache =
             cacheOfThisCall(field, static_cast<std::size_t>(kLiveShare * double(field)));
         const auto t0 = std::chrono::steady_clock::now();
-        makeCoherent(cache, band, iso, coherence, &total.coherence);
+        makeCoherent(cache, band, iso, coherence, &total.coherence, options.ranks);
         limitCache(&cache, 0, 0);
         total.fieldSeconds = secondsSince(t0);
         traceTone(cache, volume, seeds, iso, kernel, options, total, progress, set);

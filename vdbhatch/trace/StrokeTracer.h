@@ -11,6 +11,7 @@
 #include <vdbhatch/trace/DirectionField.h>
 #include <vdbhatch/trace/StrokeSet.h>
 #include <vdbhatch/trace/Tone.h>
+#include <vdbhatch/util/Ranks.h>
 
 #include <array>
 #include <functional>
@@ -84,6 +85,10 @@ struct TraceOptions {
     /// volume, the direction field and a reserve leave, and evicts. Strokes do not depend on
     /// it, so the stroke file's options do not record it.
     std::size_t memoryLimit = 0;
+    /// The processes the run is split over (MPI, issue 15), or none: the direction field's
+    /// first pass and the tracing go by region, each rank its share, and every rank ends with
+    /// every stroke, the same as one process traces. Not owned.
+    Ranks* ranks = nullptr;
 
     /// Defaults for @a grid: tolerance 0.01 voxel, steps 0.05 to 2 voxels, strokes 2 to 12
     /// voxels, points 0.03 voxel outside (0.02 to 0.04), chords within 0.02 voxel, anisotropy

@@ -1,0 +1,44 @@
+#include <gtest/gtest.h>
+#include <vdbhatch/util/Ranks.h>
+
+#include <cstdint>
+#include <vector>
+
+namespace vdbhatch {
+namespace {
+
+TEST(TestRanks, SharesCoverEveryItemOnceInOrder) {
+    for (const std::size_t count : {0u, 1u, 2u, 7u, 100u}) {
+        for (int size = 1; size <= 5; ++size) {
+            std::size_t next = 0;
+            for (int r = 0; r < size; ++r) {
+                const auto [first, last] = rankShare(count, r, size);
+                EXPECT_EQ(first, next) << count << " over " << size;
+                EXPECT_LE(last - first, count / std::size_t(size) + 1);
+                next = last;
+            }
+            EXPECT_EQ(next, count);
+        }
+    }
+}
+
+TEST(TestRanks, BytesReadBackAsWritten) {
+    std::vector<unsigned char> bytes;
+    ByteWriter out(bytes);
+    out.put(std::uint32_t(7));
+    out.putVector(std::vector<double>{1.5, -2.25});
+    out.putVector(std::vector<float>{});
+    ByteReader in(bytes);
+    EXPECT_EQ(in.get<std::uint32_t>(), 7u);
+    std::vector<double> d;
+    in.getVector(d);
+    EXPECT_EQ(d, (std::vector<double>{1.5, -2.25}));
+    std::vector<float> f{1.f};
+    in.getVector(f);
+    EXPECT_TRUE(f.empty());
+    EXPECT_TRUE(in.done());
+    EXPECT_THROW(in.get<char>(), std::logic_error);
+}
+
+}  // namespace
+}  // namespace vdbhatch

@@ -1,0 +1,85 @@
+/// @file Ranks.h
+/// @brief The processes a run is split over (MPI ranks, issue 15), as the library sees them:
+/// who this is, how many there are, and one collective, all-gather. The library never calls
+/// MPI itself; `vdb_hatch` built with -DVDBHATCH_MPI=ON passes an implementation
+/// (tools/Mpi.h). Bytes travel as the machine lays them out: every rank runs the same build.
+#pragma once
+
+#include <cstddef>
+#include <cstring>
+#include <stdexcept>
+#include <type_traits>
+#include <utility>
+#include <vector>
+
+namespace vdbhatch {
+
+class Ranks {
+public:
+    virtual ~Ranks() = default;
+    virtual int rank() const = 0;
+    virtual int size() const = 0;
+    /// Every rank's @a mine, in rank order, on every rank. Collective: every rank calls it,
+    /// the same number of times, in the same order.
+    virtual std::vector<std::vector<unsigned char>> allGather(
+        const std::vector<unsigned char>& mine) = 0;
+};
+
+/// The part [first, second) of @a count items, in order, that rank @a rank of @a size takes:
+/// contiguous runs of sizes that differ by at most one.
+inline std::pair<std::size_t, std::size_t> rankShare(std::size_t count, int rank, int size) {
+    const auto r = std::size_t(rank), n = std::size_t(size);
+    return {count * r / n, count * (r + 1) / n};
+}
+
+/// Appends trivially copyable values to a byte buffer.
+class ByteWriter {
+public:
+    explicit ByteWriter(std::vector<unsigned char>& out) : mOut(out) {}
+    template <typename T>
+    void put(const T& value) {
+        static_assert(std::is_trivially_copyable_v<T>);
+        const auto* p = reinterpret_cast<const unsigned char*>(&value);
+        mOut.insert(mOut.end(), p, p + sizeof(T));
+    }
+    template <typename T>
+    void putVector(const std::vector<T>& values) {
+        static_assert(std::is_trivially_copyable_v<T>);
+        put(values.size());
+        const auto* p = reinterpret_cast<const unsigned char*>(values.data());
+        mOut.insert(mOut.end(), p, p + values.size() * sizeof(T));
+    }
+
+private:
+    std::vector<unsigned char>& mOut;
+};
+
+/// Reads what a ByteWriter wrote, in the same order; a short buffer is a logic error.
+class ByteReader {
+public:
+    explicit ByteReader(const std::vector<unsigned char>& in) : mIn(in) {}
+    template <typename T>
+    T get() {
+        static_assert(std::is_trivially_copyable_v<T>);
+        T value;
+        take(&value, sizeof(T));
+        return value;
+    }
+    template <typename T>
+    void getVector(std::vector<T>& values) {
+        values.resize(get<std::size_t>());
+        take(values.data(), values.size() * sizeof(T));
+    }
+    bool done() const { return mAt == mIn.size(); }
+
+private:
+    void take(void* to, std::size_t bytes) {
+        if (bytes > mIn.size() - mAt) throw std::logic_error("ByteReader: buffer too short");
+        if (bytes) std::memcpy(to, mIn.data() + mAt, bytes);
+        mAt += bytes;
+    }
+    const std::vector<unsigned char>& mIn;
+    std::size_t mAt = 0;
+};
+
+}  // namespace vdbhatch
