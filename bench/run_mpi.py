@@ -30,7 +30,9 @@ def hatch(cli, ranks, threads, volume, iso, out, report):
     cmd = [cli, "hatch", volume, "--iso", str(iso), "-o", out, "--report", report, "--quiet",
            "--threads", str(threads)]
     if ranks > 0:
-        cmd = ["mpirun", "-np", str(ranks), "--oversubscribe"] + cmd
+        # Open MPI binds each of up to 2 ranks to a core by default, which would hold a rank's
+        # TBB threads to one core: unbound, ranks x threads is what the row says.
+        cmd = ["mpirun", "-np", str(ranks), "--oversubscribe", "--bind-to", "none"] + cmd
     subprocess.run(cmd, check=True, env=ENV, stdout=subprocess.PIPE, stderr=subprocess.PIPE)
     with open(report) as f:
         return json.load(f)
@@ -61,7 +63,8 @@ def main():
         "## MPI",
         "",
         "Written by `python3 bench/run_mpi.py` on %s (%s, %d cores); median of %d runs; Open "
-        "MPI from Debian, `mpirun -np N --oversubscribe`. Each rank loads the volume and builds "
+        "MPI from Debian, `mpirun -np N --oversubscribe --bind-to none`; the speed-up is against one "
+        "process without mpirun and with 1 thread. Each rank loads the volume and builds "
         "the hierarchy and seeds itself (replicated); the direction field's first pass and the "
         "tracing are split by region (contiguous shares of the sorted band blocks and of each "
         "phase's tiles) and gathered, so every rank holds every stroke and the first writes. "
