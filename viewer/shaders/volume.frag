@@ -80,6 +80,27 @@ float windowDepth(vec3 world) {
     return clamp(0.5 * c.z / c.w + 0.5, 0.0, 1.0);
 }
 
+// The error function, within 1.5e-7 (Abramowitz and Stegun 7.1.26).
+float erfApprox(float x) {
+    float t = 1.0 / (1.0 + 0.3275911 * abs(x));
+    float y = 1.0 - (((((1.061405429 * t - 1.453152027) * t) + 1.421413741) * t - 0.284496736) *
+                         t + 0.254829592) * t * exp(-x * x);
+    return sign(x) * y;
+}
+
+// DVR's opacity peak exp(-((v - iso) / w)^2), averaged over a segment whose value runs
+// linearly from v0 to v1.
+const float kPeakWidth = 0.04;
+float peakMean(float v0, float v1) {
+    float dv = v1 - v0;
+    if (abs(dv) < 1e-4) {
+        float m = (0.5 * (v0 + v1) - iso) / kPeakWidth;
+        return exp(-m * m);
+    }
+    float e = erfApprox((v1 - iso) / kPeakWidth) - erfApprox((v0 - iso) / kPeakWidth);
+    return 0.886226925 * kPeakWidth * e / dv;  // sqrt(pi) / 2
+}
+
 void main() {
     vec2 ndc = gl_FragCoord.xy / vec2(textureSize(strokeColor, 0)) * 2.0 - 1.0;
     vec4 nearH = invViewProj * vec4(ndc, -1.0, 1.0);
@@ -138,18 +159,33 @@ void main() {
         float alpha = 0.0;
         float tEnd = min(t1, tStroke);
         float t = t0;
+        // One texel per segment, pre-integrated (Engel et al. 2001): the opacity peak's mean
+        // over the segment, the value taken as linear between its ends, so a thin peak
+        // between two samples still counts, without the moire that point samples this far
+        // apart leave; each segment then weighs as two half-texel samples of that mean
+        // would (1 - (1 - a)^2). One fetch per segment, and the normal only where it shows.
+        float ds = 2.0 * dt;
+        float s = t0;
+        float v0 = value(o + s * d);
         while (t < tEnd && alpha < 0.99) {
             float tExit = min(min(min(tMax.x, tMax.y), tMax.z), tEnd);
             vec2 r = texelFetch(ranges, cell, 0).rg;
             if (r.y >= lowWant && r.x <= highWant) {
-                for (float s = t; s < tExit && alpha < 0.99; s += dt) {
-                    vec3 x = o + s * d;
-                    float v = value(x);
-                    float a = dvrOpacity * exp(-pow((v - iso) / 0.04, 2.0));
+                if (s < t) {
+                    s = t;
+                    v0 = value(o + s * d);
+                }
+                for (; s < tExit && alpha < 0.99; s += ds) {
+                    float v1 = value(o + (s + ds) * d);
+                    float mean = peakMean(v0, v1);
+                    v0 = v1;
+                    float a = dvrOpacity * mean;
                     if (a < 1e-4) continue;
+                    vec3 x = o + (s + 0.5 * ds) * d;
                     vec3 n = normalAt(x);
                     float nv = abs(dot(n, -dir));
                     a = clamp(a * (0.25 + 1.5 * pow(1.0 - nv, 2.0)), 0.0, 1.0);
+                    a = 1.0 - (1.0 - a) * (1.0 - a);
                     float lit = 0.35 + 0.65 * max(dot(n, light), 0.0);
                     acc += (1.0 - alpha) * a * lit * surfaceColor;
                     alpha += (1.0 - alpha) * a;
