@@ -1,11 +1,12 @@
 #!/usr/bin/env python3
 """Scale benchmark (issue 15): peak memory and seconds per stage against volume size, for
-dense 8-bit scans (foot at 256^3 and upsampled to 512^3) and sparse level-set tori of 10M and
+dense 8-bit scans (foot at 256^3, upsampled to 512^3 and with --large 1024^3) and sparse level-set tori of 10M and
 18M active voxels (100M with --large); the 18M torus under --memory-limit; what `make` costs.
 Peak memory is the whole process's (getrusage), against the grid's own (OpenVDB memUsage).
 Writes the `scale` section of docs/RESULTS.md.
 
 Usage: python3 bench/run_scale.py [--build build] [--repeat 3] [--large]
+(--large adds foot at 1024^3 and the 100M-voxel torus)
 """
 
 import argparse
@@ -48,7 +49,8 @@ def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--build", default=os.path.join(ROOT, "build"))
     ap.add_argument("--repeat", type=int, default=3)
-    ap.add_argument("--large", action="store_true", help="also the 100M-voxel torus")
+    ap.add_argument("--large", action="store_true",
+                    help="also the 100M-voxel torus and foot at 1024^3 (minutes, about 12 GB)")
     ap.add_argument("--workdir", default=os.path.join(ROOT, "out", "bench", "scale"))
     ap.add_argument("--results", default=os.path.join(ROOT, "docs", "RESULTS.md"))
     args = ap.parse_args()
@@ -65,15 +67,18 @@ def main():
                          "-o", path])
         make.append((name, major, minor, seconds))
         scenes.append((name, "level set, torus R %d r %d" % (major, minor), path, 0))
-    subprocess.run([os.path.join(ROOT, "scripts", "upsample.sh"), w, "512"], check=True)
-    scenes = [("foot_256", "8-bit CT, 256^3", os.path.join(DATA, "foot.nrrd"), 60),
-              ("foot_512", "8-bit CT upsampled, 512^3", os.path.join(w, "foot_512.nrrd"), 60)
-              ] + scenes
+    sizes = ["512", "1024"] if args.large else ["512"]
+    subprocess.run([os.path.join(ROOT, "scripts", "upsample.sh"), w] + sizes, check=True)
+    dense = [("foot_256", "8-bit CT, 256^3", os.path.join(DATA, "foot.nrrd"), 60)]
+    for n in sizes:
+        dense.append(("foot_%s" % n, "8-bit CT upsampled, %s^3" % n,
+                      os.path.join(w, "foot_%s.nrrd" % n), 60))
+    scenes = dense + scenes
 
     print("scale: hatching ...", file=sys.stderr)
     rows = []
     for name, kind, path, iso in scenes:
-        repeat = args.repeat if not name.endswith("100m") else 1
+        repeat = 1 if name in ("torus_100m", "foot_1024") else args.repeat
         r, strokes = hatch_row(cli, name, path, iso, w, repeat)
         rows.append((name, kind, r, repeat))
         if name == "torus_18m":
@@ -91,7 +96,7 @@ def main():
         "## Scale",
         "",
         "Written by `python3 bench/run_scale.py%s` on %s (%s, %d cores); median of %d runs "
-        "(1 for the 100M torus). `vdb_hatch hatch` with default options at the iso-value shown; "
+        "(1 for the 100M torus and foot at 1024^3). `vdb_hatch hatch` with default options at the iso-value shown; "
         "peak is the whole process's resident maximum, *grid* the loaded OpenVDB grid's own "
         "memory (`volume_bytes` in the report)." % (
             " --large" if args.large else "", datetime.date.today().isoformat(),
@@ -111,6 +116,29 @@ def main():
                          r["peak_bytes"] / MIB, r["peak_bytes"] / r["volume_bytes"], s["load"],
                          s["hierarchy"], s["seeding"], s["field"], s["tracing"], s["total"],
                          r["cache_blocks"]))
+    largest = max(rows, key=lambda row: row[2]["active_voxels"])
+    lines += ["", "The largest volume hatched here: %s (%s), %.1fM active voxels, in %.0f s at a "
+              "peak of %.1f GiB of this machine's %.0f GiB." % (
+                  largest[0], largest[1], largest[2]["active_voxels"] / 1e6,
+                  largest[2]["seconds"]["total"], largest[2]["peak_bytes"] / MIB / 1024,
+                  os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES") / MIB / 1024)]
+    lines += ["", "### Throughput of dense 8-bit input", "",
+              "Load plus hierarchy in voxels of the box per second, and `vdb_hatch stats` (load, "
+              "hierarchy, summary) as a whole process against `teem-unu minmax` reading the same "
+              "file, median of %d runs each; the file is in the page cache." % args.repeat, "",
+              "| volume | voxels | load + hierarchy M voxels/s | stats s | teem-unu minmax s | "
+              "stats / minmax |", "|---|---|---|---|---|---|"]
+    for name, kind, r, _ in rows:
+        if not name.startswith("foot_"):
+            continue
+        n = int(name.split("_")[1])
+        path = os.path.join(DATA, "foot.nrrd") if n == 256 else os.path.join(w, name + ".nrrd")
+        rate = n ** 3 / (r["seconds"]["load"] + r["seconds"]["hierarchy"])
+        stats = sorted(timed([cli, "stats", path]) for _ in range(args.repeat))[args.repeat // 2]
+        unu = sorted(timed(["teem-unu", "minmax", path]) for _ in range(args.repeat))[
+            args.repeat // 2]
+        lines.append("| %s | %d^3 | %.0f | %.2f | %.2f | %.1fx |" % (
+            name, n, rate / 1e6, stats, unu, stats / unu))
     lines += [
         "",
         "### The 18M-voxel torus under `--memory-limit`",
