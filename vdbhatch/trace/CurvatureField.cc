@@ -73,8 +73,7 @@ FieldCache::Block* FieldCache::allocateBlock() {
 
 std::uint32_t FieldCache::takeSlot() {
     const auto fresh = [&]() {
-        Slot& s = mSlots.emplace_back();
-        s.block = allocateBlock();
+        mSlots.emplace_back().block = allocateBlock();
         return static_cast<std::uint32_t>(mSlots.size() - 1);
     };
     if (!mFree.empty()) {
@@ -86,13 +85,10 @@ std::uint32_t FieldCache::takeSlot() {
     // CLOCK: a block used since the hand last passed gets another round.
     for (std::size_t step = 0; step < 2 * mSlots.size(); ++step) {
         const std::size_t id = mHand;
-        mHand = (mHand + 1) % mSlots.size();
         Slot& s = mSlots[id];
-        if (!s.ready || s.pins > 0) continue;
-        if (s.referenced) {
-            s.referenced = false;
-            continue;
-        }
+        mHand = (mHand + 1) % mSlots.size();
+        if (!s.ready || s.pins.load() > 0) continue;
+        if (s.referenced.exchange(false, std::memory_order_relaxed)) continue;
         mIndex.erase(s.origin);
         s.ready = false;
         s.originals.reset();
@@ -142,21 +138,33 @@ void FieldCache::rewrite(Slot& slot) {
 
 FieldCache::Held FieldCache::acquire(const Coord& origin, BlockDerivatives& scratch,
                                      std::vector<Derivatives>& derivatives) {
-    std::unique_lock<std::mutex> lock(mMutex);
+    {
+        std::shared_lock<std::shared_mutex> lock(mMutex);
+        const auto it = mIndex.find(origin);
+        if (it != mIndex.end()) {
+            Slot& s = mSlots[it->second];
+            if (s.ready) {
+                s.pins.fetch_add(1);
+                s.referenced.store(true, std::memory_order_relaxed);
+                return {s.block, &s};
+            }
+        }
+    }
+    std::unique_lock<std::shared_mutex> lock(mMutex);
     for (auto it = mIndex.find(origin); it != mIndex.end(); it = mIndex.find(origin)) {
         Slot& s = mSlots[it->second];
         if (s.ready) {
-            ++s.pins;
-            s.referenced = true;
-            return {s.block, it->second};
+            s.pins.fetch_add(1);
+            s.referenced.store(true, std::memory_order_relaxed);
+            return {s.block, &s};
         }
         mFilled.wait(lock);  // another thread is computing it
     }
     const std::uint32_t id = takeSlot();
     Slot& s = mSlots[id];
     s.origin = origin;
-    s.pins = 1;
-    s.referenced = true;
+    s.pins.store(1);
+    s.referenced.store(true, std::memory_order_relaxed);
     mIndex.emplace(origin, id);
     lock.unlock();
     try {
@@ -165,7 +173,7 @@ FieldCache::Held FieldCache::acquire(const Coord& origin, BlockDerivatives& scra
     } catch (...) {
         lock.lock();
         mIndex.erase(origin);  // no half-made block for the next thread to find
-        s.pins = 0;
+        s.pins.store(0);
         mFree.push_back(id);
         mFilled.notify_all();
         throw;
@@ -174,13 +182,11 @@ FieldCache::Held FieldCache::acquire(const Coord& origin, BlockDerivatives& scra
     s.ready = true;
     ++mComputed;
     mFilled.notify_all();
-    return {s.block, id};
+    return {s.block, &s};
 }
 
 void FieldCache::release(const Held& held) {
-    if (!held.block) return;
-    std::lock_guard<std::mutex> lock(mMutex);
-    --mSlots[held.slot].pins;
+    if (held.slot) held.slot->pins.fetch_sub(1);
 }
 
 void FieldCache::setRewrite(Rewrite rewrite) {

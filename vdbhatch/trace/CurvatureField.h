@@ -17,6 +17,7 @@
 #include <functional>
 #include <memory>
 #include <mutex>
+#include <shared_mutex>
 #include <unordered_map>
 #include <vector>
 
@@ -85,10 +86,15 @@ public:
         std::uint32_t flags;
     };
     using Block = std::array<Entry, 512>;
+
+private:
+    struct Slot;
+
+public:
     /// A block held resident: what acquire gives and release takes back.
     struct Held {
         const Block* block = nullptr;
-        std::uint32_t slot = 0;
+        Slot* slot = nullptr;
     };
     /// Rewrites a freshly computed block in place (the coherence pass's directions).
     using Rewrite = std::function<void(const openvdb::Coord& origin, Block& block)>;
@@ -146,11 +152,13 @@ private:
         float e1[3];
         std::uint32_t flags;
     };
+    // Pins and the reference bit change under the shared lock (a hit) or none (a release);
+    // the rest only under the exclusive one.
     struct Slot {
         Block* block = nullptr;
         openvdb::Coord origin;
-        int pins = 0;                           ///< holders; a held block is never evicted
-        bool referenced = false;                ///< used since the clock hand last passed
+        std::atomic<int> pins{0};               ///< holders; a held block is never evicted
+        std::atomic<bool> referenced{false};    ///< used since the clock hand last passed
         bool ready = false;                     ///< computed (else free, or being computed)
         std::unique_ptr<Original[]> originals;  ///< a reusable cache's directions before rewrite
     };
@@ -172,8 +180,9 @@ private:
     KernelSpec mKernel;
     CurvatureOptions mOptions;
     std::size_t mByteLimit = 0, mMaxBlocks = 0;
-    std::mutex mMutex;
-    std::condition_variable mFilled;
+    // Shared for hits, so that threads finding their blocks do not wait on each other.
+    std::shared_mutex mMutex;
+    std::condition_variable_any mFilled;
     std::unordered_map<openvdb::Coord, std::uint32_t, CoordHash> mIndex;
     std::deque<Slot> mSlots;  // a deque: slots stay where they are while it grows
     std::vector<std::uint32_t> mFree;
