@@ -823,6 +823,8 @@ StrokeSet traceStrokes(const Volume& volume, const std::vector<Seed>& allSeeds, 
     coherence.minRelativeAnisotropy = options.minRelativeAnisotropy;
     coherence.smoothing = options.smoothing;
     coherence.light = options.light;
+    // The direction field's time starts here: its box and its blocks are part of it.
+    const auto fieldStart = std::chrono::steady_clock::now();
     // The field's data ends where strokes do: a band cut by its box curls there.
     if (tone) coherence.box = tracingBox(volume, iso, kernel);
     // A cache kept from an earlier call, back to the plain principal directions, or a new one.
@@ -860,10 +862,9 @@ StrokeSet traceStrokes(const Volume& volume, const std::vector<Seed>& allSeeds, 
             band.size(), coherence, LinearMap(volume.grid->transform()).minVoxelSize());
         FieldCache& cache =
             cacheOfThisCall(field, static_cast<std::size_t>(kLiveShare * double(field)));
-        const auto t0 = std::chrono::steady_clock::now();
         makeCoherent(cache, band, iso, coherence, &total.coherence, options.ranks);
         limitCache(&cache, 0, 0);
-        total.fieldSeconds = secondsSince(t0);
+        total.fieldSeconds = secondsSince(fieldStart);
         traceTone(cache, volume, seeds, iso, kernel, options, total, progress, set);
         keepCacheStats(cache);
     } else if (options.field == FieldMode::Exact) {
