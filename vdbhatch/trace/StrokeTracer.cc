@@ -778,14 +778,17 @@ constexpr std::size_t kReserve = std::size_t(64) << 20;
 
 /// What @a memoryLimit leaves the field cache (0: no limit) beside what the process holds
 /// now, the strokes of @a seeds, and @a ahead more bytes the run allocates while the cache is
-/// in use (the direction field's, bounded from above). Held is resident memory less the
-/// allocator's free memory, which later allocations reuse, and less @a cacheHeld, the cache's
-/// own. Where @a needed of @a ahead (the direction field's expected size) leave less than
+/// in use (the direction field's, bounded from above). Held is resident memory less half
+/// the allocator's free memory, which later allocations reuse, and less @a cacheHeld, the
+/// cache's own. Where @a needed of @a ahead (the direction field's expected size) leave less than
 /// the cache's minimum, the limit is refused (exit 3, as running out of memory is).
 std::size_t cacheLimit(std::size_t memoryLimit, std::size_t seeds, std::size_t cacheHeld,
                        std::size_t ahead, std::size_t needed) {
     if (memoryLimit == 0) return 0;
-    const std::size_t resident = residentBytes(), unheld = heapFreeBytes() + cacheHeld;
+    // The allocator's free memory is credited at half: its chunks lie scattered, and only
+    // some fit what comes next (the cache's chunks are 4 MiB, 2 MiB aligned). Engine under
+    // 200M peaked 4% over the limit with all of it credited.
+    const std::size_t resident = residentBytes(), unheld = heapFreeBytes() / 2 + cacheHeld;
     const std::size_t held = resident > unheld ? resident - unheld : 0;
     const std::size_t base = held + seeds * kBytesPerSeed + kReserve;
     if (base + needed + FieldCache::kMinimumBytes > memoryLimit) {
