@@ -777,29 +777,33 @@ constexpr std::size_t kBytesPerSeed = 256;
 constexpr std::size_t kReserve = std::size_t(64) << 20;
 
 /// What @a memoryLimit leaves the field cache (0: no limit) beside what the process holds
-/// now, the strokes of @a seeds, and @a ahead more bytes the run allocates while the cache is
-/// in use (the direction field's, bounded from above). Held is resident memory less half
-/// the allocator's free memory, which later allocations reuse, and less @a cacheHeld, the
-/// cache's own. Where @a needed of @a ahead (the direction field's expected size) leave less than
-/// the cache's minimum, the limit is refused (exit 3, as running out of memory is).
+/// now (resident memory less @a cacheHeld, the cache's own), the strokes of @a seeds and a
+/// reserve, and @a ahead more bytes the run allocates while the cache is in use (the
+/// direction field's, bounded from above). Those allocations may reuse the allocator's free
+/// chunks, credited at half (they lie scattered); the cache's 4 MiB chunks take new memory.
+/// Where @a needed of @a ahead (the direction field's expected size) leave less than the
+/// cache's minimum, the limit is refused (exit 3, as running out of memory is).
 std::size_t cacheLimit(std::size_t memoryLimit, std::size_t seeds, std::size_t cacheHeld,
                        std::size_t ahead, std::size_t needed) {
     if (memoryLimit == 0) return 0;
-    // The allocator's free memory is credited at half: its chunks lie scattered, and only
-    // some fit what comes next (the cache's chunks are 4 MiB, 2 MiB aligned). Engine under
-    // 200M peaked 4% over the limit with all of it credited.
-    const std::size_t resident = residentBytes(), unheld = heapFreeBytes() / 2 + cacheHeld;
-    const std::size_t held = resident > unheld ? resident - unheld : 0;
-    const std::size_t base = held + seeds * kBytesPerSeed + kReserve;
-    if (base + needed + FieldCache::kMinimumBytes > memoryLimit) {
+    const std::size_t resident = residentBytes(), freeChunks = heapFreeBytes() / 2;
+    const std::size_t held = resident > cacheHeld ? resident - cacheHeld : 0;
+    const std::size_t small = seeds * kBytesPerSeed + kReserve;
+    // Held, plus what allocations of @a more bytes add beyond the free chunks they reuse.
+    const auto after = [&](std::size_t more) {
+        const std::size_t fresh = small + more;
+        return held + fresh - std::min(fresh, freeChunks);
+    };
+    if (after(needed) + FieldCache::kMinimumBytes > memoryLimit) {
         throw inputError(
             "--memory-limit " + byteSizeName(memoryLimit) +
             " is too small for this run: the process holds " + byteSizeName(held >> 20 << 20) +
             " and tracing needs about " +
-            byteSizeName((base - held + needed + FieldCache::kMinimumBytes) >> 20 << 20) + " more");
+            byteSizeName((after(needed) - held + FieldCache::kMinimumBytes) >> 20 << 20) + " more");
     }
-    if (base + ahead + FieldCache::kMinimumBytes > memoryLimit) return FieldCache::kMinimumBytes;
-    return memoryLimit - base - ahead;
+    const std::size_t base = after(ahead);
+    if (base + FieldCache::kMinimumBytes > memoryLimit) return FieldCache::kMinimumBytes;
+    return memoryLimit - base;
 }
 
 /// Of the direction field's bound (every cell of a band block live), the share expected:
