@@ -411,7 +411,7 @@ Runner addHatchCommand(CLI::App& cmd) {
         const auto start = std::chrono::steady_clock::now();
         // Under mpirun every rank traces its share and the first writes the outputs.
         Ranks* const ranks = worldRanks();
-        const bool writes = !ranks || ranks->rank() == 0;
+        const bool writes = firstRank(ranks);
         const bool quiet = o->quiet || !writes;
         ProgressLine line(quiet);
         line.update("load", 0.0);

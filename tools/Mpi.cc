@@ -117,10 +117,7 @@ void MpiSession::abortOthers(int code) {
     (void)code;
 }
 
-bool MpiSession::speaks() const {
-    const Ranks* r = worldRanks();
-    return !r || r->rank() == 0;
-}
+bool MpiSession::speaks() const { return firstRank(worldRanks()); }
 
 bool MpiSession::tellsErrors() const {
 #ifdef VDBHATCH_MPI

@@ -379,15 +379,12 @@ void makeCoherent(FieldCache& cache, const std::vector<Coord>& blocks, double is
         out.put(bandVoxels);
         out.put(confidentVoxels);
         for (std::size_t b = share.first; b < share.second; ++b) out.putVector(found[b]);
-        const std::vector<std::vector<unsigned char>> all = ranks->allGather(mine);
-        for (int r = 0; r < ranks->size(); ++r) {
-            if (r == ranks->rank()) continue;
-            ByteReader in(all[std::size_t(r)]);
+        gatherFromOthers(*ranks, mine, [&](int r, ByteReader& in) {
             bandVoxels += in.get<std::size_t>();
             confidentVoxels += in.get<std::size_t>();
             const auto [from, to] = rankShare(blocks.size(), r, ranks->size());
             for (std::size_t b = from; b < to; ++b) in.getVector(found[b]);
-        }
+        });
     }
 
     // The live cells in block order, into flat arrays.

@@ -145,8 +145,7 @@ StrokeSet hatchVolume(const Volume& volume, const StatisticsHierarchy& h, double
     r.tracingSeconds = secondsSince(t0) - r.fieldSeconds;
     tell(HatchStage::Tracing, 1.0);
     // Under ranks the first writes the file: the others skip the lines.
-    const bool writes = !options.trace.ranks || options.trace.ranks->rank() == 0;
-    if (writes && (options.lines.ridges || options.lines.valleys)) {
+    if (firstRank(options.trace.ranks) && (options.lines.ridges || options.lines.valleys)) {
         tell(HatchStage::Lines, 0.0);
         t0 = std::chrono::steady_clock::now();
         const openvdb::FloatGrid::Ptr surface = reconstructedGrid(*volume.grid, options.kernel);

@@ -566,10 +566,7 @@ void gatherParts(Ranks& ranks, const std::vector<std::size_t>& indices,
         out.putVector(p.normals);
         out.putVector(p.texcoords);
     }
-    const std::vector<std::vector<unsigned char>> all = ranks.allGather(mine);
-    for (int r = 0; r < ranks.size(); ++r) {
-        if (r == ranks.rank()) continue;
-        ByteReader in(all[std::size_t(r)]);
+    gatherFromOthers(ranks, mine, [&](int r, ByteReader& in) {
         const auto [from, to] = rankShare(indices.size(), r, ranks.size());
         for (std::size_t i = from; i < to; ++i) {
             StrokeSet& p = parts[indices[i]];
@@ -579,19 +576,15 @@ void gatherParts(Ranks& ranks, const std::vector<std::size_t>& indices,
             in.getVector(p.texcoords);
             budget.add(p.positions.size());
         }
-    }
+    });
 }
 
 /// With ranks: @a stats summed over every rank's, on every rank.
 void sumStats(Ranks& ranks, TraceStats& stats) {
     std::vector<unsigned char> mine;
     ByteWriter(mine).put(stats);
-    const std::vector<std::vector<unsigned char>> all = ranks.allGather(mine);
-    for (int r = 0; r < ranks.size(); ++r) {
-        if (r == ranks.rank()) continue;
-        ByteReader in(all[std::size_t(r)]);
-        addStats(stats, in.get<TraceStats>());
-    }
+    gatherFromOthers(ranks, mine,
+                     [&](int, ByteReader& in) { addStats(stats, in.get<TraceStats>()); });
 }
 
 template <class F>
@@ -825,15 +818,6 @@ StrokeSet traceStrokes(const Volume& volume, const std::vector<Seed>& allSeeds, 
     TraceStats total;
     total.seeds = seeds.size();
     StrokeSet set;
-    CoherenceOptions coherence;
-    coherence.minAnisotropy = options.minAnisotropy;
-    coherence.minRelativeAnisotropy = options.minRelativeAnisotropy;
-    coherence.smoothing = options.smoothing;
-    coherence.light = options.light;
-    // The direction field's time starts here: its box and its blocks are part of it.
-    const auto fieldStart = std::chrono::steady_clock::now();
-    // The field's data ends where strokes do: a band cut by its box curls there.
-    if (tone) coherence.box = tracingBox(volume, iso, kernel);
     // A cache kept from an earlier call, back to the plain principal directions, or a new one.
     std::optional<FieldCache> own;
     const bool reusable =
@@ -860,6 +844,15 @@ StrokeSet traceStrokes(const Volume& volume, const std::vector<Seed>& allSeeds, 
         total.cacheEvictions = cache.evictions();
     };
     if (tone) {
+        // The direction field's time: its box and its blocks are part of it.
+        const auto fieldStart = std::chrono::steady_clock::now();
+        CoherenceOptions coherence;
+        coherence.minAnisotropy = options.minAnisotropy;
+        coherence.minRelativeAnisotropy = options.minRelativeAnisotropy;
+        coherence.smoothing = options.smoothing;
+        coherence.light = options.light;
+        // The field's data ends where strokes do: a band cut by its box curls there.
+        coherence.box = tracingBox(volume, iso, kernel);
         std::vector<Coord> cells(seeds.size());
         for (std::size_t i = 0; i < seeds.size(); ++i) cells[i] = seeds[i].cell;
         const std::vector<Coord> band = blocksAround(cells);

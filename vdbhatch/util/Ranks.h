@@ -25,6 +25,10 @@ public:
         const std::vector<unsigned char>& mine) = 0;
 };
 
+/// Whether @a ranks' member is the first, which writes a split run's outputs; true without
+/// ranks (one process).
+inline bool firstRank(const Ranks* ranks) { return !ranks || ranks->rank() == 0; }
+
 /// The part [first, second) of @a count items, in order, that rank @a rank of @a size takes:
 /// contiguous runs of sizes that differ by at most one.
 inline std::pair<std::size_t, std::size_t> rankShare(std::size_t count, int rank, int size) {
@@ -81,5 +85,17 @@ private:
     const std::vector<unsigned char>& mIn;
     std::size_t mAt = 0;
 };
+
+/// All-gathers @a mine over @a ranks and calls @a visit(rank, reader) for every other rank's
+/// bytes, in rank order. Collective, as Ranks::allGather.
+template <typename F>
+void gatherFromOthers(Ranks& ranks, const std::vector<unsigned char>& mine, F&& visit) {
+    const std::vector<std::vector<unsigned char>> all = ranks.allGather(mine);
+    for (int r = 0; r < ranks.size(); ++r) {
+        if (r == ranks.rank()) continue;
+        ByteReader in(all[std::size_t(r)]);
+        visit(r, in);
+    }
+}
 
 }  // namespace vdbhatch
