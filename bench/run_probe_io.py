@@ -55,6 +55,29 @@ def write_points(work, points):
 HUGE_PAGES = dict(os.environ, GLIBC_TUNABLES="glibc.malloc.hugetlb=1")
 
 
+def relocation_count(cmd):
+    """The symbol relocations the dynamic loader processes to start @a cmd (LD_DEBUG)."""
+    run = subprocess.run(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True,
+                         env=dict(os.environ, LD_DEBUG="statistics"))
+    for line in run.stderr.splitlines():
+        if "final number of relocations:" in line:
+            return "{:,}".format(int(line.split(":")[-1]))
+    return "an unknown number of"
+
+
+def openvdb_symbol_relocations(cli):
+    """Symbol (not relative) relocations in the libopenvdb that @a cli loads (readelf)."""
+    ldd = subprocess.run(["ldd", cli], capture_output=True, text=True).stdout
+    for line in ldd.splitlines():
+        if "libopenvdb" in line and "=>" in line:
+            lib = os.path.realpath(line.split("=>")[1].split()[0])
+            out = subprocess.run(["readelf", "-rW", lib], capture_output=True, text=True).stdout
+            return "{:,}".format(sum(1 for l in out.splitlines()
+                                     if l[:1] in "0123456789abcdef" and " R_X86_64_" in l
+                                     and "RELATIVE" not in l))
+    return "?"
+
+
 def timed(cmd, env=None):
     t = time.perf_counter()
     subprocess.run(cmd, check=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
@@ -97,10 +120,12 @@ def main():
             "npy": ours(files["npy"], "out.npy"),
             "teem one": teem(one["nrrd"]),
             "ours one": ours(one["nrrd"], "one.nrrd"),
+            "ours start": [cli, "--version"],
             "csv thp": ours(files["text"], "out.csv"),
             "nrrd thp": ours(files["nrrd"], "out.nrrd"),
         }
         times = {k: [] for k in runs}
+        marginal = {k: [] for k in ("csv", "nrrd", "npy")}
         ratios = {k: [] for k in ("csv", "nrrd", "npy", "csv thp", "nrrd thp")}
         for _ in range(args.rounds):
             t = {k: timed(cmd, HUGE_PAGES if k.endswith("thp") else None)
@@ -109,6 +134,9 @@ def main():
                 times[k].append(t[k])
             for k in ratios:
                 ratios[k].append(t["teem"] / t[k])
+            # The cost per point beyond the fixed cost, each side's one-point run subtracted.
+            for k in ("csv", "nrrd", "npy"):
+                marginal[k].append((t["teem"] - t["teem one"]) / (t[k] - t["ours one"]))
         sizes = {k: os.path.getsize(os.path.join(work, n))
                  for k, n in (("csv", "out.csv"), ("nrrd", "out.nrrd"), ("npy", "out.npy"))}
     med = statistics.median
@@ -129,13 +157,18 @@ def main():
         lines.append("| %s | %.3f | %.3f | **%.2fx** (%.2f..%.2f) | %.1f |" % (
             label[k], med(times[k]), med(times["teem"]), med(ratios[k]), min(ratios[k]),
             max(ratios[k]), sizes[k.split()[0]] / 1e6))
-    lines += ["", "Fixed cost (one point: start, volume load, write): Teem %.3f s, ours %.3f s. "
-              "Ours starts by loading Debian's libopenvdb, whose 68,866 symbol relocations "
-              "(bound at load) take about 60 ms before main, and builds a sparse grid of the "
-              "whole scan (16K leaves); Teem probes the dense array it read. The tunable rows "
-              "show what the page faults of that memory cost on this VM: glibc's malloc asks "
-              "for transparent huge pages only when told at process start." % (
-                  med(times["teem one"]), med(times["ours one"]))]
+    relocations = relocation_count([cli, "--version"])
+    lines += ["", "Fixed cost (one point: start, volume load, write): Teem %.3f s, ours %.3f s, "
+              "of which %.3f s is starting the process (`vdb_hatch --version`: the dynamic "
+              "loader binds %s symbols; Debian's libopenvdb, linked with BIND_NOW, holds %s "
+              "symbol relocations). Ours then builds a sparse grid of the whole scan; Teem probes "
+              "the dense array it read. Per point beyond the fixed cost (each side's one-point "
+              "run subtracted), Teem / ours is %.2fx for CSV, %.2fx for NRRD and %.2fx for "
+              ".npy. The tunable rows show what page faults cost on this VM: glibc's malloc "
+              "asks for transparent huge pages only when told at process start." % (
+                  med(times["teem one"]), med(times["ours one"]), med(times["ours start"]),
+                  relocations, openvdb_symbol_relocations(cli), med(marginal["csv"]), med(marginal["nrrd"]),
+                  med(marginal["npy"]))]
     replace_section(args.results, "probe_io", "\n".join(lines))
     print("\n".join(lines))
 

@@ -3,8 +3,10 @@
 /// polarity. Every stage takes one; io/VolumeFile.h loads them from .vdb, NRRD or raw files.
 #pragma once
 
+#include <openvdb/math/Stats.h>
 #include <openvdb/openvdb.h>
 
+#include <optional>
 #include <string>
 
 namespace vdbhatch {
@@ -33,6 +35,16 @@ struct Volume {
     /// The world box the volume was cropped to (--crop): the grid holds the background
     /// outside it, and strokes traced on it are cut to it. Empty when not cropped.
     openvdb::BBoxd crop{};
+    /// The smallest and largest of the grid's active values and its background, when the
+    /// loader met them while reading (dense files); valueRange() computes it otherwise. Reset
+    /// it when the grid's values change.
+    std::optional<openvdb::math::MinMax<float>> knownRange{};
 };
+
+/// The smallest and largest of @a grid's active values and its background, by a pass over
+/// the grid (openvdb::tools::minMax).
+openvdb::math::MinMax<float> gridValueRange(const openvdb::FloatGrid& grid);
+/// The same for @a volume: knownRange, or gridValueRange when the loader did not record it.
+openvdb::math::MinMax<float> valueRange(const Volume& volume);
 
 }  // namespace vdbhatch

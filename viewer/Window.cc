@@ -102,7 +102,7 @@ private:
                 if (!mCache || !(mCache->kernel() == options.kernel) ||
                     mCache->bytes() > kCacheBytes) {
                     mCache = std::make_unique<FieldCache>(mVolume, options.kernel,
-                                                          CurvatureOptions::forGrid(*mVolume.grid));
+                                                          CurvatureOptions::forVolume(mVolume));
                     mCache->setReusable(true);
                 }
                 StrokeSet set = hatchVolume(

@@ -167,7 +167,7 @@ int renderHeadless(const ViewOptions& o) {
             const StatisticsHierarchy hierarchy =
                 StatisticsHierarchy::build(volume, statisticsKernel(volume));
             const HatchOptions options = hatchOptionsFor(volume, o);
-            FieldCache cache(volume, options.kernel, CurvatureOptions::forGrid(*volume.grid));
+            FieldCache cache(volume, options.kernel, CurvatureOptions::forVolume(volume));
             cache.setReusable(true);
             hatchVolume(volume, hierarchy, iso, options, nullptr, {}, &cache);
             const auto t0 = std::chrono::steady_clock::now();

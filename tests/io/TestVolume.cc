@@ -99,6 +99,10 @@ TEST_F(TestVolume, EverySharedNrrdLoadsAsDensity) {
         EXPECT_EQ(v.polarity, Polarity::Density);
         EXPECT_EQ(v.maskedVoxels, 0u);
         EXPECT_TRUE(v.grid->transform().isLinear());
+        // The value range the loader recorded is the one a pass over the grid finds.
+        ASSERT_TRUE(v.knownRange);
+        EXPECT_EQ(v.knownRange->min(), gridValueRange(*v.grid).min());
+        EXPECT_EQ(v.knownRange->max(), gridValueRange(*v.grid).max());
         const auto bbox = v.grid->evalActiveVoxelBoundingBox();
         EXPECT_GE(bbox.min().x(), 0);
         EXPECT_GE(bbox.min().y(), 0);
@@ -266,13 +270,19 @@ TEST_F(TestVolume, NonFiniteNrrdVoxelsBecomeTheSmallestValue) {
                 7.0f, 3.0f};
     const std::string path = mDir.file("nan.nrrd");
     writeNrrd(path, d);
-    const Volume v = loadVolume(path);
+    Volume v = loadVolume(path);
     EXPECT_EQ(v.maskedVoxels, 2u);
     EXPECT_EQ(v.grid->background(), 2.0f);
+    EXPECT_EQ(valueRange(v).min(), 2.0f);
+    EXPECT_EQ(valueRange(v).max(), 7.0f);
     auto acc = v.grid->getConstAccessor();
     EXPECT_EQ(acc.getValue(openvdb::Coord(1, 0, 0)), 2.0f);
     EXPECT_EQ(acc.getValue(openvdb::Coord(0, 1, 0)), 2.0f);
     EXPECT_EQ(acc.getValue(openvdb::Coord(1, 1, 0)), 7.0f);
+    // Cropping away the largest value forgets the recorded range.
+    cropVolume(v, openvdb::BBoxd(openvdb::Vec3d(-0.5), openvdb::Vec3d(1.5, 0.5, 0.5)));
+    EXPECT_FALSE(v.knownRange);
+    EXPECT_EQ(valueRange(v).max(), 4.0f);
 }
 
 /// What gridFromSamples must equal: OpenVDB's own copyFromDense with tolerance 0 on the
@@ -319,7 +329,17 @@ TEST_F(TestVolume, GridFromSamplesBuildsTheTreeCopyFromDenseBuilds) {
     expectSameTree(*ours, *copyFromDenseAsBefore(d, 0.0f), "mixed");
     EXPECT_EQ(masked, d.dims[2] + d.dims[1]);
     EXPECT_GT(ours->tree().activeTileCount(), 0u);
-    EXPECT_EQ(smallestFiniteSample(DenseSamples::viewOf(d)), -0.0f);
+    const auto range = finiteSampleRange(DenseSamples::viewOf(d));
+    EXPECT_EQ(range.min(), -0.0f);
+    float largest = 0.0f;
+    for (float v : d.values) largest = std::isfinite(v) ? std::max(largest, v) : largest;
+    EXPECT_EQ(range.max(), largest);  // NaN and Inf are not samples of the range
+    // The range the loader records is the grid's (active values and background).
+    Volume loaded;
+    loaded.grid = gridFromSamples(DenseSamples::viewOf(d), range.min());
+    const auto grid = gridValueRange(*loaded.grid);
+    EXPECT_EQ(grid.min(), range.min());
+    EXPECT_EQ(grid.max(), range.max());
 
     // Every sample type and byte order decodes as decodeSamples does.
     for (SampleType type :
@@ -352,8 +372,10 @@ TEST_F(TestVolume, GridFromSamplesBuildsTheTreeCopyFromDenseBuilds) {
             s.type = type;
             s.endian = endian;
             s.data = reinterpret_cast<const unsigned char*>(bytes.data());
-            const float bg = smallestFiniteSample(s);
+            const auto samples = finiteSampleRange(s);
+            const float bg = samples.min();
             EXPECT_EQ(bg, *std::min_element(v.values.begin(), v.values.end()));
+            EXPECT_EQ(samples.max(), *std::max_element(v.values.begin(), v.values.end()));
             expectSameTree(*gridFromSamples(s, bg), *copyFromDenseAsBefore(v, bg),
                            sampleTypeName(type));
         }

@@ -1,4 +1,3 @@
-#include <openvdb/tools/Statistics.h>
 #include <vdbhatch/geometry/Curvature.h>
 
 #include <cmath>
@@ -8,14 +7,17 @@ namespace vdbhatch {
 using openvdb::Vec3d;
 
 CurvatureOptions CurvatureOptions::forGrid(const openvdb::FloatGrid& grid) {
+    const auto range = gridValueRange(grid);
+    return forRange(range.min(), range.max(), LinearMap(grid.transform()).minVoxelSize());
+}
+
+CurvatureOptions CurvatureOptions::forVolume(const Volume& volume) {
+    const auto range = valueRange(volume);
+    return forRange(range.min(), range.max(), LinearMap(volume.grid->transform()).minVoxelSize());
+}
+
+CurvatureOptions CurvatureOptions::forRange(float lo, float hi, double voxel) {
     CurvatureOptions o;
-    float lo = grid.background(), hi = grid.background();
-    if (grid.activeVoxelCount() > 0) {
-        const auto ex = openvdb::tools::minMax(grid.tree());
-        lo = std::min(lo, ex.min());
-        hi = std::max(hi, ex.max());
-    }
-    const double voxel = LinearMap(grid.transform()).minVoxelSize();
     double range = static_cast<double>(hi) - static_cast<double>(lo);
     // A constant grid scales by its value; Inf values (possible only through the library: files
     // are masked on load) must not switch every gradient off, so they leave only zero flagged.

@@ -51,6 +51,10 @@ struct CurvatureOptions {
     /// Thresholds scaled to @a grid: minGradient = 1e-6 of the value range per voxel, flat
     /// below a curvature radius of 1000 voxels. Value scale does not change any result.
     static CurvatureOptions forGrid(const openvdb::FloatGrid& grid);
+    /// The same for a volume, from valueRange(): no pass over a grid whose loader recorded it.
+    static CurvatureOptions forVolume(const Volume& volume);
+    /// The same from the value range [@a lo, @a hi] and the smallest voxel side @a voxel.
+    static CurvatureOptions forRange(float lo, float hi, double voxel);
 };
 
 /// The geometry tensor restricted to the tangent plane, solved in closed form.

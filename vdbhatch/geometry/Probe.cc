@@ -1,6 +1,7 @@
 #include <tbb/enumerable_thread_specific.h>
 #include <tbb/parallel_for.h>
 #include <tbb/task_arena.h>
+#include <tbb/task_group.h>
 #include <vdbhatch/Error.h>
 #include <vdbhatch/geometry/Probe.h>
 #include <vdbhatch/io/Npy.h>
@@ -171,13 +172,13 @@ std::vector<ProbeResult> probePoints(const Volume& volume, const KernelSpec& ker
 
 namespace {
 
-/// Calls @a f(sampler, i, result) for every point in parallel, each thread with its own
+/// Calls @a f(i, result) for every point in parallel, each thread with its own
 /// sampler: probePoints and probeTable share it, so the two hold the same numbers.
 template <typename F>
 void forEachProbe(const Volume& volume, const KernelSpec& kernel,
                   const std::vector<openvdb::Vec3d>& points, F&& f) {
     const DerivativeSampler prototype(*volume.grid, kernel);
-    const CurvatureOptions options = CurvatureOptions::forGrid(*volume.grid);
+    const CurvatureOptions options = CurvatureOptions::forVolume(volume);
     tbb::enumerable_thread_specific<DerivativeSampler> samplers(prototype);
     tbb::parallel_for(tbb::blocked_range<std::size_t>(0, points.size(), 256),
                       [&](const tbb::blocked_range<std::size_t>& r) {
@@ -249,17 +250,19 @@ void writeProbeCsv(std::ostream& out, const ProbeTable& table) {
     out << kProbeCsvHeader << '\n';
     // Shortest text that reads back as the same double (std::to_chars): the values are the
     // computed ones exactly, and no longer than they need to be. Formatting is most of a
-    // probe's time, so blocks of rows are formatted in parallel and written in order, a
-    // batch at a time: two blocks a thread, whose buffers every batch reuses (fresh pages
-    // for the whole text cost more than the formatting on a VM).
+    // probe's time, so blocks of rows are formatted in parallel, a batch at a time, and the
+    // next batch is formatted while this one is written: two sets of two blocks a thread,
+    // whose buffers every batch reuses (fresh pages for the whole text cost more than the
+    // formatting on a VM).
     constexpr std::size_t kRowsPerBlock = 2048;
     constexpr std::size_t kMaxNumber = 24;  // "-1.2345678901234567e-308"
     const std::size_t blocksPerBatch =
         2 * static_cast<std::size_t>(std::max(1, tbb::this_task_arena::max_concurrency()));
-    std::vector<std::string> blocks(blocksPerBatch);
-    for (std::size_t batch = 0; batch < table.rows; batch += kRowsPerBlock * blocksPerBatch) {
-        const std::size_t batchEnd = std::min(table.rows, batch + kRowsPerBlock * blocksPerBatch);
+    const std::size_t rowsPerBatch = kRowsPerBlock * blocksPerBatch;
+    auto format = [&](std::size_t batch, std::vector<std::string>& blocks) {
+        const std::size_t batchEnd = std::min(table.rows, batch + rowsPerBatch);
         const std::size_t count = (batchEnd - batch + kRowsPerBlock - 1) / kRowsPerBlock;
+        blocks.resize(count);
         tbb::parallel_for(std::size_t(0), count, [&](std::size_t b) {
             const std::size_t first = batch + b * kRowsPerBlock;
             const std::size_t last = std::min(batchEnd, first + kRowsPerBlock);
@@ -275,7 +278,16 @@ void writeProbeCsv(std::ostream& out, const ProbeTable& table) {
             }
             text.resize(std::size_t(p - text.data()));
         });
-        for (std::size_t b = 0; b < count; ++b) out << blocks[b];
+    };
+    std::vector<std::string> current, next;
+    if (table.rows > 0) format(0, current);
+    for (std::size_t batch = 0; batch < table.rows; batch += rowsPerBatch) {
+        tbb::task_group formatting;
+        const std::size_t following = batch + rowsPerBatch;
+        if (following < table.rows) formatting.run([&] { format(following, next); });
+        for (const std::string& block : current) out << block;
+        formatting.wait();
+        current.swap(next);
     }
 }
 

@@ -100,7 +100,7 @@ StatisticsHierarchy StatisticsHierarchy::build(const Volume& volume, const Kerne
     leafIndex.reserve(leaves.leafCount());
     for (std::size_t i = 0; i < leaves.leafCount(); ++i) leafIndex[leaves.leaf(i).origin()] = i;
     std::vector<Partial> partials(leaves.leafCount());
-    const CurvatureOptions options = CurvatureOptions::forGrid(grid);
+    const CurvatureOptions options = CurvatureOptions::forVolume(volume);
     forEachLeafDerivatives(grid, kernel, [&](const FloatLeaf& leaf, const Derivatives* d) {
         Partial& p = partials[leafIndex.at(leaf.origin())];
         p.lo.fill(std::numeric_limits<float>::infinity());

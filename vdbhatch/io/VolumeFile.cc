@@ -185,7 +185,11 @@ Volume denseVolume(const DenseSamples& dense, const std::string& path) {
     checkPlacement(openvdb::Vec3d(dense.spacing[0], dense.spacing[1], dense.spacing[2]),
                    openvdb::Vec3d(dense.origin[0], dense.origin[1], dense.origin[2]), 0.0, path);
     Volume volume;
-    volume.grid = gridFromSamples(dense, smallestFiniteSample(dense), &volume.maskedVoxels);
+    const auto range = finiteSampleRange(dense);
+    volume.grid = gridFromSamples(dense, range.min(), &volume.maskedVoxels);
+    // Inactive voxels hold the background, the smallest sample: the grid's range is the
+    // samples' (NaN and Inf became the background).
+    volume.knownRange = range;
     volume.polarity = Polarity::Density;
     return volume;
 }
@@ -271,31 +275,39 @@ std::size_t convertBlockRow(const DenseSamples& dense, float background, std::si
     float values[FloatLeaf::SIZE];
     FloatLeaf::NodeMaskType mask;
     for (std::size_t bx = 0; bx < blocksX; ++bx) {
-        std::fill(values, values + FloatLeaf::SIZE, background);
-        mask.setOff();
         const std::size_t x0 = bx * kDim, x1 = std::min(nx, x0 + kDim);
         const std::size_t y0 = by * kDim, y1 = std::min(ny, y0 + kDim);
         const std::size_t z0 = bz * kDim, z1 = std::min(nz, z0 + kDim);
+        // Only a block cut by the box's far faces has voxels no sample writes.
+        if (x1 - x0 < kDim || y1 - y0 < kDim || z1 - z0 < kDim) {
+            std::fill(values, values + FloatLeaf::SIZE, background);
+        }
+        // Leaf offsets: x slowest, then y, then z (LeafNode::coordToOffset), so mask word x
+        // holds bit (y << 3 | z). Every sample is stored (a sample equal to the background, -0
+        // for 0 included, as the background) and its bit set without a branch: noisy scans
+        // would mispredict one per voxel.
+        std::uint64_t words[kDim] = {};
         for (std::size_t z = z0; z < z1; ++z) {
             for (std::size_t y = y0; y < y1; ++y) {
                 const unsigned char* src = dense.data + ((z * ny + y) * nx + x0) * sizeof(T);
-                // Leaf offsets: z fastest, then y, then x (LeafNode::coordToOffset).
-                const auto n =
-                    openvdb::Index(((y & (kDim - 1)) << FloatLeaf::LOG2DIM) | (z & (kDim - 1)));
+                const unsigned bit =
+                    unsigned(((y & (kDim - 1)) << FloatLeaf::LOG2DIM) | (z & (kDim - 1)));
                 for (std::size_t x = x0; x < x1; ++x, src += sizeof(T)) {
                     float v = static_cast<float>(loadSample<T>(src, swap));
-                    if (!std::isfinite(v)) {
-                        v = background;
-                        ++masked;
+                    if constexpr (std::is_floating_point_v<T>) {
+                        if (!std::isfinite(v)) {
+                            v = background;
+                            ++masked;
+                        }
                     }
-                    const auto i = n + openvdb::Index((x & (kDim - 1)) << (2 * FloatLeaf::LOG2DIM));
-                    if (v != background) {
-                        values[i] = v;
-                        mask.setOn(i);
-                    }
+                    const std::size_t lx = x & (kDim - 1);
+                    const bool on = v != background;
+                    values[(lx << (2 * FloatLeaf::LOG2DIM)) | bit] = on ? v : background;  // -0
+                    words[lx] |= std::uint64_t(on) << bit;
                 }
             }
         }
+        for (openvdb::Index w = 0; w < kDim; ++w) mask.getWord<std::uint64_t>(w) = words[w];
         DenseBlock& block = row[bx];
         bool state = false;
         const bool constant =
@@ -316,25 +328,33 @@ std::size_t convertBlockRow(const DenseSamples& dense, float background, std::si
 
 }  // namespace
 
-float smallestFiniteSample(const DenseSamples& dense) {
-    float lo = std::numeric_limits<float>::infinity();
+openvdb::math::MinMax<float> finiteSampleRange(const DenseSamples& dense) {
+    using Range = openvdb::math::MinMax<float>;
+    Range range;  // empty: lo = +max, hi = lowest
     withSampleType(dense.type, [&](auto sample) {
         using T = decltype(sample);
         const bool swap = swapsBytes(dense.endian);
         const std::size_t slice = dense.dims[0] * dense.dims[1];
-        lo = tbb::parallel_reduce(
-            tbb::blocked_range<std::size_t>(0, dense.dims[2]), lo,
-            [&](const tbb::blocked_range<std::size_t>& r, float m) {
+        range = tbb::parallel_reduce(
+            tbb::blocked_range<std::size_t>(0, dense.dims[2]), range,
+            [&](const tbb::blocked_range<std::size_t>& r, Range m) {
                 const unsigned char* p = dense.data + r.begin() * slice * sizeof(T);
+                float lo = m.min(), hi = m.max();
                 for (std::size_t i = 0, n = r.size() * slice; i < n; ++i, p += sizeof(T)) {
                     const float v = static_cast<float>(loadSample<T>(p, swap));
-                    if (std::isfinite(v) && v < m) m = v;
+                    if constexpr (std::is_floating_point_v<T>) {
+                        if (!std::isfinite(v)) continue;
+                    }
+                    lo = std::min(lo, v);
+                    hi = std::max(hi, v);
                 }
-                return m;
+                return Range(lo, hi);
             },
-            [](float a, float b) { return std::min(a, b); });
+            [](const Range& a, const Range& b) {
+                return Range(std::min(a.min(), b.min()), std::max(a.max(), b.max()));
+            });
     });
-    return std::isfinite(lo) ? lo : 0.0f;
+    return range.min() <= range.max() ? range : Range(0.0f, 0.0f);
 }
 
 openvdb::FloatGrid::Ptr gridFromSamples(const DenseSamples& dense, float background,
@@ -433,6 +453,7 @@ void cropVolume(Volume& volume, const openvdb::BBoxd& box) {
         b.max()[a] = std::min(b.max()[a], kFarthest);
     }
     volume.grid->clipGrid(b);
+    volume.knownRange.reset();  // the voxels cut away may have held the extremes
     volume.crop = box;
 }
 

@@ -107,8 +107,9 @@ openvdb::FloatGrid::Ptr gridFromSamples(const DenseSamples& dense, float backgro
 /// The same from floats.
 openvdb::FloatGrid::Ptr gridFromDense(const DenseVolume& dense, float background);
 
-/// The smallest finite sample (0 when there is none): a dense density volume's background.
-float smallestFiniteSample(const DenseSamples& dense);
+/// The smallest and largest finite samples (both 0 when there is none): the smallest is a
+/// dense density volume's background, and the two are its grid's value range.
+openvdb::math::MinMax<float> finiteSampleRange(const DenseSamples& dense);
 
 /// The inverse of gridFromDense: the grid's active bounding box as a dense volume, every voxel
 /// read through an accessor (inactive ones and tiles included). Axis-aligned transforms only.

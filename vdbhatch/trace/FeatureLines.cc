@@ -173,7 +173,7 @@ StrokeSet traceFeatureLines(const Volume& volume, const openvdb::FloatGrid& surf
     st.meshTriangles = mesh.triangles.size();
     st.meshSeconds = secondsSince(t0);
     const DerivativeSampler prototype(*volume.grid, kernel);
-    const CurvatureOptions curvature = CurvatureOptions::forGrid(*volume.grid);
+    const CurvatureOptions curvature = CurvatureOptions::forVolume(volume);
     const double voxel = prototype.map().minVoxelSize();
 
     std::vector<VertexCurvature> vc;

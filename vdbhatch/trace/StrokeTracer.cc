@@ -814,7 +814,7 @@ StrokeSet traceStrokes(const Volume& volume, const std::vector<Seed>& allSeeds, 
                                 ? 4 * options.maxSeeds
                                 : options.maxSeeds;
     const std::vector<Seed> seeds = thinSeeds(allSeeds, cap);
-    const CurvatureOptions curvature = CurvatureOptions::forGrid(*volume.grid);
+    const CurvatureOptions curvature = CurvatureOptions::forVolume(volume);
     TraceStats total;
     total.seeds = seeds.size();
     StrokeSet set;
