@@ -11,6 +11,8 @@ cd "$(dirname "$0")/.."
 
 packages=(cmake g++ make pkg-config libopenvdb-dev libboost-dev libboost-iostreams-dev
           libtbb-dev zlib1g-dev libgtest-dev libgmock-dev libcli11-dev libglm-dev nlohmann-json3-dev
+          # gzip NRRD payloads: libdeflate decodes whole buffers, zlib streams
+          libdeflate-dev
           # vector drawings (`vdb_hatch draw`): PDF and PNG through Cairo; xmllint checks the SVG
           libcairo2-dev libxml2-utils
           # the viewer: OpenGL through GLVND and EGL (Mesa's llvmpipe renders headless), GLFW,

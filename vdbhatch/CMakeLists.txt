@@ -62,8 +62,12 @@ target_include_directories(vdbhatch PUBLIC
     $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}>
     $<BUILD_INTERFACE:${PROJECT_BINARY_DIR}/include>
     $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
+# libdeflate inflates whole gzip payloads; zlib streams and diagnoses bad ones.
+find_path(LIBDEFLATE_INCLUDE_DIR libdeflate.h REQUIRED)
+find_library(LIBDEFLATE_LIBRARY deflate REQUIRED)
 target_link_libraries(vdbhatch PUBLIC OpenVDB::openvdb TBB::tbb
-                      PRIVATE ZLIB::ZLIB nlohmann_json::nlohmann_json)
+                      PRIVATE ZLIB::ZLIB ${LIBDEFLATE_LIBRARY} nlohmann_json::nlohmann_json)
+target_include_directories(vdbhatch PRIVATE ${LIBDEFLATE_INCLUDE_DIR})
 target_compile_features(vdbhatch PUBLIC cxx_std_17)
 
 # Cairo writes the PDF and PNG drawings; an absolute library path exports cleanly.

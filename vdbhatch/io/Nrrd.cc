@@ -1,3 +1,4 @@
+#include <libdeflate.h>
 #include <vdbhatch/Error.h>
 #include <vdbhatch/io/Nrrd.h>
 #include <vdbhatch/util/AtomicFile.h>
@@ -11,6 +12,7 @@
 #include <cstring>
 #include <fstream>
 #include <map>
+#include <memory>
 #include <sstream>
 
 namespace vdbhatch {
@@ -122,9 +124,11 @@ constexpr std::size_t kMaxDeflateRatio = 1032;
 
 /// Inflates a whole gzip (or zlib) stream: discards its first @a skip bytes (NRRD's `byte skip`
 /// counts decompressed bytes for gzip), writes the next @a size into @a out, and checks that
-/// the stream then ends with a valid trailer (CRC and length) and nothing more.
-void inflateInto(const std::string& path, const ByteArray& compressed, std::size_t skip,
-                 unsigned char* out, std::size_t size) {
+/// the stream then ends with a valid trailer (CRC and length) and nothing more. zlib's
+/// streaming decoder: it alone can say how a bad stream is bad (inflateInto tries libdeflate
+/// first).
+void inflateStreaming(const std::string& path, const ByteArray& compressed, std::size_t skip,
+                      unsigned char* out, std::size_t size) {
     z_stream zs{};
     if (inflateInit2(&zs, 15 + 32) != Z_OK) throw inputError(path + ": cannot start gzip decoder");
     std::size_t fed = 0;
@@ -176,6 +180,41 @@ void inflateInto(const std::string& path, const ByteArray& compressed, std::size
         throw inputError(path + ": gzip data holds " + std::to_string(produced - skip) +
                          " bytes but sizes need " + std::to_string(size));
     }
+}
+
+/// Whole-buffer decoding when the stream is good: libdeflate inflates 2.5 times as fast as
+/// zlib (engine's 8 MiB in 14 ms against 36 here), a fixed cost of every gzip NRRD. It checks
+/// the CRC and length and refuses a stream longer than its buffer, so success with exactly
+/// skip + size bytes is a valid stream; anything else is decoded again by zlib for the message.
+bool inflateWhole(const ByteArray& compressed, std::size_t skip, unsigned char* out,
+                  std::size_t size) {
+    const bool gzipMagic =
+        compressed.size >= 2 && compressed.data[0] == 0x1f && compressed.data[1] == 0x8b;
+    if (skip > (std::size_t{1} << 20)) return false;  // not worth a buffer that large
+    LargeArray<unsigned char> skipped;  // a buffer for the skipped prefix too, only if any
+    unsigned char* dst = out;
+    if (skip > 0) {
+        skipped = uninitializedBytes(skip + size);
+        dst = skipped.get();
+    }
+    std::unique_ptr<libdeflate_decompressor, void (*)(libdeflate_decompressor*)> decoder(
+        libdeflate_alloc_decompressor(), libdeflate_free_decompressor);
+    if (!decoder) return false;
+    std::size_t produced = 0;
+    const auto rc = gzipMagic
+                        ? libdeflate_gzip_decompress(decoder.get(), compressed.data.get(),
+                                                     compressed.size, dst, skip + size, &produced)
+                        : libdeflate_zlib_decompress(decoder.get(), compressed.data.get(),
+                                                     compressed.size, dst, skip + size, &produced);
+    if (rc != LIBDEFLATE_SUCCESS || produced != skip + size) return false;
+    if (skip > 0) std::memcpy(out, dst + skip, size);
+    return true;
+}
+
+void inflateInto(const std::string& path, const ByteArray& compressed, std::size_t skip,
+                 unsigned char* out, std::size_t size) {
+    if (!inflateWhole(compressed, skip, out, size))
+        inflateStreaming(path, compressed, skip, out, size);
 }
 
 std::string directoryOf(const std::string& path) {

@@ -282,30 +282,47 @@ std::size_t convertBlockRow(const DenseSamples& dense, float background, std::si
         if (x1 - x0 < kDim || y1 - y0 < kDim || z1 - z0 < kDim) {
             std::fill(values, values + FloatLeaf::SIZE, background);
         }
-        // Leaf offsets: x slowest, then y, then z (LeafNode::coordToOffset), so mask word x
-        // holds bit (y << 3 | z). Every sample is stored (a sample equal to the background, -0
-        // for 0 included, as the background) and its bit set without a branch: noisy scans
-        // would mispredict one per voxel.
-        std::uint64_t words[kDim] = {};
+        // Leaf offsets: x slowest, then y, then z (LeafNode::coordToOffset). The samples are
+        // transposed into place first; the pass over the leaf's order that follows stores a
+        // sample equal to the background (-0 for 0 included) as the background and sets the
+        // mask's bits, without a branch (noisy scans would mispredict one per voxel) and in
+        // a loop the compiler vectorizes.
         for (std::size_t z = z0; z < z1; ++z) {
             for (std::size_t y = y0; y < y1; ++y) {
                 const unsigned char* src = dense.data + ((z * ny + y) * nx + x0) * sizeof(T);
-                const unsigned bit =
-                    unsigned(((y & (kDim - 1)) << FloatLeaf::LOG2DIM) | (z & (kDim - 1)));
-                for (std::size_t x = x0; x < x1; ++x, src += sizeof(T)) {
-                    float v = static_cast<float>(loadSample<T>(src, swap));
+                const std::size_t at = ((y & (kDim - 1)) << FloatLeaf::LOG2DIM) | (z & (kDim - 1));
+                float run[kDim];  // decoded in a loop that vectorizes, then scattered
+                for (std::size_t i = 0; i < x1 - x0; ++i)
+                    run[i] = static_cast<float>(loadSample<T>(src + i * sizeof(T), swap));
+                for (std::size_t i = 0; i < x1 - x0; ++i) {
+                    float v = run[i];
                     if constexpr (std::is_floating_point_v<T>) {
                         if (!std::isfinite(v)) {
                             v = background;
                             ++masked;
                         }
                     }
-                    const std::size_t lx = x & (kDim - 1);
-                    const bool on = v != background;
-                    values[(lx << (2 * FloatLeaf::LOG2DIM)) | bit] = on ? v : background;  // -0
-                    words[lx] |= std::uint64_t(on) << bit;
+                    values[(i << (2 * FloatLeaf::LOG2DIM)) | at] = v;
                 }
             }
+        }
+        std::uint8_t on[FloatLeaf::SIZE];
+        for (std::size_t i = 0; i < FloatLeaf::SIZE; ++i) {
+            on[i] = values[i] != background;
+            values[i] = on[i] ? values[i] : background;
+        }
+        std::uint64_t words[kDim];
+        for (std::size_t w = 0; w < kDim; ++w) {
+            std::uint64_t bits = 0;
+            for (std::size_t b = 0; b < 64; b += 8) {
+                // Eight 0-or-1 bytes to eight bits: byte i of the product's top byte is the
+                // sum of the one product term that lands there, byte i's bit (no carries).
+                std::uint64_t bytes = 0;  // one 8-byte load on a little-endian host
+                for (unsigned i = 0; i < 8; ++i)
+                    bytes |= std::uint64_t(on[w * 64 + b + i]) << (8 * i);
+                bits |= ((bytes * 0x0102040810204080ull) >> 56) << b;
+            }
+            words[w] = bits;
         }
         for (openvdb::Index w = 0; w < kDim; ++w) mask.getWord<std::uint64_t>(w) = words[w];
         DenseBlock& block = row[bx];
@@ -339,16 +356,29 @@ openvdb::math::MinMax<float> finiteSampleRange(const DenseSamples& dense) {
             tbb::blocked_range<std::size_t>(0, dense.dims[2]), range,
             [&](const tbb::blocked_range<std::size_t>& r, Range m) {
                 const unsigned char* p = dense.data + r.begin() * slice * sizeof(T);
-                float lo = m.min(), hi = m.max();
-                for (std::size_t i = 0, n = r.size() * slice; i < n; ++i, p += sizeof(T)) {
-                    const float v = static_cast<float>(loadSample<T>(p, swap));
-                    if constexpr (std::is_floating_point_v<T>) {
+                const std::size_t n = r.size() * slice;
+                if constexpr (std::is_floating_point_v<T>) {
+                    float lo = m.min(), hi = m.max();
+                    for (std::size_t i = 0; i < n; ++i, p += sizeof(T)) {
+                        const float v = static_cast<float>(loadSample<T>(p, swap));
                         if (!std::isfinite(v)) continue;
+                        lo = std::min(lo, v);
+                        hi = std::max(hi, v);
                     }
-                    lo = std::min(lo, v);
-                    hi = std::max(hi, v);
+                    return Range(lo, hi);
+                } else {
+                    // Integers in their own type: the loop vectorizes (8-bit engine: 11 ms of
+                    // CPU as floats, under 1 as bytes), and every one is finite.
+                    T lo = std::numeric_limits<T>::max(), hi = std::numeric_limits<T>::lowest();
+                    for (std::size_t i = 0; i < n; ++i, p += sizeof(T)) {
+                        const T v = loadSample<T>(p, swap);
+                        lo = std::min(lo, v);
+                        hi = std::max(hi, v);
+                    }
+                    if (n == 0) return m;
+                    return Range(std::min(m.min(), static_cast<float>(lo)),
+                                 std::max(m.max(), static_cast<float>(hi)));
                 }
-                return Range(lo, hi);
             },
             [](const Range& a, const Range& b) {
                 return Range(std::min(a.min(), b.min()), std::max(a.max(), b.max()));
