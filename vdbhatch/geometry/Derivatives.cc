@@ -6,6 +6,7 @@
 #include <array>
 #include <cmath>
 #include <initializer_list>
+#include <type_traits>
 #include <vector>
 
 namespace vdbhatch {
@@ -438,8 +439,22 @@ struct LeafPass {
     }
 };
 
+/// One tap of a sum: the first sets it (0 + w a is w a, so no zeroing pass is needed), the
+/// others add to it.
+template <bool First>
+inline void addTap(double& sum, double w, double a) {
+    if constexpr (First) {
+        sum = w * a;
+    } else {
+        sum += w * a;
+    }
+}
+
 /// The separable passes over one leaf's block (already gathered into c.values), writing
-/// world-space derivatives by the leaf's linear offset.
+/// world-space derivatives by the leaf's linear offset. Every pass keeps x, the fastest axis
+/// of its input, innermost over the leaf's 8 voxels, so the taps' sums run 8 wide in vector
+/// registers; each voxel's sum still adds its taps in order j = 0 .. n-1 (the first sets it),
+/// so the values are those of one sum per voxel, bit for bit.
 VDBHATCH_HOT_CLONES
 void leafPasses(LeafPass& c, Derivatives* out) {
     const int n = c.n, block = c.block;
@@ -447,66 +462,83 @@ void leafPasses(LeafPass& c, Derivatives* out) {
     const size_t axStride = static_cast<size_t>(kDim) * block * block;
     for (int zy = 0; zy < block * block; ++zy) {
         const double* row = c.values.data() + zy * block;
-        for (int x = 0; x < kDim; ++x) {
-            double s0 = 0, s1 = 0, s2 = 0;
-            for (int j = 0; j < n; ++j) {
-                s0 += c.w0[j] * row[x + j];
-                s1 += c.w1[j] * row[x + j];
-                s2 += c.w2[j] * row[x + j];
+        double s0[kDim], s1[kDim], s2[kDim];
+        auto tap = [&](auto first, int j) {
+            const double w0 = c.w0[j], w1 = c.w1[j], w2 = c.w2[j];
+            for (int x = 0; x < kDim; ++x) {
+                addTap<decltype(first)::value>(s0[x], w0, row[x + j]);
+                addTap<decltype(first)::value>(s1[x], w1, row[x + j]);
+                addTap<decltype(first)::value>(s2[x], w2, row[x + j]);
             }
-            const size_t at = static_cast<size_t>(zy) * kDim + x;
-            c.ax[at] = s0;
-            c.ax[axStride + at] = s1;
-            c.ax[2 * axStride + at] = s2;
+        };
+        tap(std::true_type{}, 0);
+        for (int j = 1; j < n; ++j) tap(std::false_type{}, j);
+        const size_t at = static_cast<size_t>(zy) * kDim;
+        for (int x = 0; x < kDim; ++x) {
+            c.ax[at + x] = s0[x];
+            c.ax[axStride + at + x] = s1[x];
+            c.ax[2 * axStride + at + x] = s2[x];
         }
     }
     // y: by[k][(z*D + y)*D + x], k = 0:(x0,y0) 1:(x0,y1) 2:(x0,y2) 3:(x1,y0) 4:(x1,y1) 5:(x2,y0).
     const size_t byStride = static_cast<size_t>(kDim) * kDim * block;
     for (int z = 0; z < block; ++z) {
         for (int y = 0; y < kDim; ++y) {
-            for (int x = 0; x < kDim; ++x) {
-                double s[6] = {0, 0, 0, 0, 0, 0};
-                for (int j = 0; j < n; ++j) {
-                    const size_t at = (static_cast<size_t>(z) * block + y + j) * kDim + x;
-                    const double a0 = c.ax[at], a1 = c.ax[axStride + at],
-                                 a2 = c.ax[2 * axStride + at];
-                    s[0] += c.w0[j] * a0;
-                    s[1] += c.w1[j] * a0;
-                    s[2] += c.w2[j] * a0;
-                    s[3] += c.w0[j] * a1;
-                    s[4] += c.w1[j] * a1;
-                    s[5] += c.w0[j] * a2;
+            double s[6][kDim];
+            auto tap = [&](auto first, int j) {
+                const double w0 = c.w0[j], w1 = c.w1[j], w2 = c.w2[j];
+                const double* a0 = c.ax.data() + (static_cast<size_t>(z) * block + y + j) * kDim;
+                const double* a1 = a0 + axStride;
+                const double* a2 = a1 + axStride;
+                for (int x = 0; x < kDim; ++x) {
+                    addTap<decltype(first)::value>(s[0][x], w0, a0[x]);
+                    addTap<decltype(first)::value>(s[1][x], w1, a0[x]);
+                    addTap<decltype(first)::value>(s[2][x], w2, a0[x]);
+                    addTap<decltype(first)::value>(s[3][x], w0, a1[x]);
+                    addTap<decltype(first)::value>(s[4][x], w1, a1[x]);
+                    addTap<decltype(first)::value>(s[5][x], w0, a2[x]);
                 }
-                const size_t at = (static_cast<size_t>(z) * kDim + y) * kDim + x;
-                for (int k = 0; k < 6; ++k) c.by[k * byStride + at] = s[k];
-            }
+            };
+            tap(std::true_type{}, 0);
+            for (int j = 1; j < n; ++j) tap(std::false_type{}, j);
+            const size_t at = (static_cast<size_t>(z) * kDim + y) * kDim;
+            for (int k = 0; k < 6; ++k)
+                for (int x = 0; x < kDim; ++x) c.by[k * byStride + at + x] = s[k][x];
         }
     }
     // z, then world space; the leaf's linear offset is x*64 + y*8 + z.
     for (int z = 0; z < kDim; ++z) {
         for (int y = 0; y < kDim; ++y) {
-            for (int x = 0; x < kDim; ++x) {
-                double t[10] = {0, 0, 0, 0, 0, 0, 0, 0, 0, 0};
-                for (int j = 0; j < n; ++j) {
-                    const size_t at = (static_cast<size_t>(z + j) * kDim + y) * kDim + x;
-                    const double b0 = c.by[at], b1 = c.by[byStride + at],
-                                 b2 = c.by[2 * byStride + at], b3 = c.by[3 * byStride + at],
-                                 b4 = c.by[4 * byStride + at], b5 = c.by[5 * byStride + at];
-                    t[0] += c.w0[j] * b0;  // value
-                    t[1] += c.w1[j] * b0;  // gz
-                    t[2] += c.w2[j] * b0;  // hzz
-                    t[3] += c.w0[j] * b1;  // gy
-                    t[4] += c.w1[j] * b1;  // hyz
-                    t[5] += c.w0[j] * b2;  // hyy
-                    t[6] += c.w0[j] * b3;  // gx
-                    t[7] += c.w1[j] * b3;  // hxz
-                    t[8] += c.w0[j] * b4;  // hxy
-                    t[9] += c.w0[j] * b5;  // hxx
+            double t[10][kDim];
+            auto tap = [&](auto first, int j) {
+                const double w0 = c.w0[j], w1 = c.w1[j], w2 = c.w2[j];
+                const double* b0 = c.by.data() + (static_cast<size_t>(z + j) * kDim + y) * kDim;
+                const double* b1 = b0 + byStride;
+                const double* b2 = b1 + byStride;
+                const double* b3 = b2 + byStride;
+                const double* b4 = b3 + byStride;
+                const double* b5 = b4 + byStride;
+                for (int x = 0; x < kDim; ++x) {
+                    addTap<decltype(first)::value>(t[0][x], w0, b0[x]);  // value
+                    addTap<decltype(first)::value>(t[1][x], w1, b0[x]);  // gz
+                    addTap<decltype(first)::value>(t[2][x], w2, b0[x]);  // hzz
+                    addTap<decltype(first)::value>(t[3][x], w0, b1[x]);  // gy
+                    addTap<decltype(first)::value>(t[4][x], w1, b1[x]);  // hyz
+                    addTap<decltype(first)::value>(t[5][x], w0, b2[x]);  // hyy
+                    addTap<decltype(first)::value>(t[6][x], w0, b3[x]);  // gx
+                    addTap<decltype(first)::value>(t[7][x], w1, b3[x]);  // hxz
+                    addTap<decltype(first)::value>(t[8][x], w0, b4[x]);  // hxy
+                    addTap<decltype(first)::value>(t[9][x], w0, b5[x]);  // hxx
                 }
+            };
+            tap(std::true_type{}, 0);
+            for (int j = 1; j < n; ++j) tap(std::false_type{}, j);
+            for (int x = 0; x < kDim; ++x) {
                 Derivatives& d = out[(x << 6) | (y << 3) | z];
-                d.value = t[0];
-                d.gradient = Vec3d(t[6], t[3], t[1]);
-                d.hessian = Mat3d(t[9], t[8], t[7], t[8], t[5], t[4], t[7], t[4], t[2]);
+                d.value = t[0][x];
+                d.gradient = Vec3d(t[6][x], t[3][x], t[1][x]);
+                d.hessian = Mat3d(t[9][x], t[8][x], t[7][x], t[8][x], t[5][x], t[4][x], t[7][x],
+                                  t[4][x], t[2][x]);
                 c.map.toWorld(d);
             }
         }

@@ -86,6 +86,61 @@ Coord firstRegion(const Coord& origin) {
     return Coord(origin[0] / 2 - 1, origin[1] / 2 - 1, origin[2] / 2 - 1);
 }
 
+/// Voxel v (local, per axis) lies in region v / 2 + 1 of the 5 a leaf touches and, when v is
+/// even, in region v / 2 too: region r holds voxels 2r - 2 .. 2r, clipped to the leaf.
+constexpr int kFirstVoxel[kSpan] = {0, 0, 2, 4, 6};
+constexpr int kLastVoxel[kSpan] = {0, 2, 4, 6, 7};
+
+/// One leaf's statistics per voxel (by linear offset, x * 64 + y * 8 + z), before reduction.
+struct VoxelStats {
+    std::array<float, 512> lo, hi, grad, curv;
+};
+
+/// Reduces @a in (sizes nx x ny x nz, z fastest) along z into @a out (nx x ny x 5): each
+/// region's minimum (lo) or maximum of its voxels. Called once per axis, the axes rotating,
+/// it turns the leaf's 8^3 voxels into its 5^3 regions with 3 x 5 comparisons per row
+/// instead of one update per region a voxel is in (up to 8).
+template <typename Op>
+void reduceAxis(const float* in, int rows, float* out, Op op) {
+    for (int row = 0; row < rows; ++row, in += 8, out += kSpan)
+        for (int r = 0; r < kSpan; ++r) {
+            float v = in[kFirstVoxel[r]];
+            for (int i = kFirstVoxel[r] + 1; i <= kLastVoxel[r]; ++i) v = op(v, in[i]);
+            out[r] = v;
+        }
+}
+
+/// Moves the fastest axis of @a in (a x b x c, c fastest) to the slowest: out is c x a x b.
+void rotateAxes(const float* in, int a, int b, int c, float* out) {
+    for (int i = 0; i < a; ++i)
+        for (int j = 0; j < b; ++j)
+            for (int k = 0; k < c; ++k) out[(k * a + i) * b + j] = in[(i * b + j) * c + k];
+}
+
+/// One statistic of the leaf's 8^3 voxels reduced to its 5^3 regions, in regionIndex order.
+template <typename Op>
+void reduceStatistic(const std::array<float, 512>& voxels, std::array<float, kRegions>& out,
+                     Op op) {
+    float a[8 * 8 * kSpan], b[8 * 8 * kSpan], c[8 * kSpan * kSpan], d[8 * kSpan * kSpan];
+    reduceAxis(voxels.data(), 64, a, op);  // x y rz
+    rotateAxes(a, 8, 8, kSpan, b);         // rz x y
+    reduceAxis(b, kSpan * 8, c, op);       // rz x ry
+    rotateAxes(c, kSpan, 8, kSpan, d);     // ry rz x
+    float e[kRegions], f[kRegions];
+    reduceAxis(d, kSpan * kSpan, e, op);    // ry rz rx
+    rotateAxes(e, kSpan, kSpan, kSpan, f);  // rx ry rz
+    std::copy(f, f + kRegions, out.begin());
+}
+
+void reduceToRegions(const VoxelStats& voxels, Partial& out) {
+    const auto smaller = [](float x, float y) { return std::min(x, y); };
+    const auto larger = [](float x, float y) { return std::max(x, y); };
+    reduceStatistic(voxels.lo, out.lo, smaller);
+    reduceStatistic(voxels.hi, out.hi, larger);
+    reduceStatistic(voxels.grad, out.grad, larger);
+    reduceStatistic(voxels.curv, out.curv, larger);
+}
+
 }  // namespace
 
 StatisticsHierarchy StatisticsHierarchy::build(const Volume& volume, const KernelSpec& kernel) {
@@ -102,33 +157,21 @@ StatisticsHierarchy StatisticsHierarchy::build(const Volume& volume, const Kerne
     std::vector<Partial> partials(leaves.leafCount());
     const CurvatureOptions options = CurvatureOptions::forVolume(volume);
     forEachLeafDerivatives(grid, kernel, [&](const FloatLeaf& leaf, const Derivatives* d) {
-        Partial& p = partials[leafIndex.at(leaf.origin())];
-        p.lo.fill(std::numeric_limits<float>::infinity());
-        p.hi.fill(-std::numeric_limits<float>::infinity());
-        p.grad.fill(0.0f);
-        p.curv.fill(0.0f);
+        // Per voxel first (a non-finite gradient or curvature counts as 0, below any other;
+        // a NaN value as neither extreme), then each region's extremes, one axis at a time.
+        VoxelStats voxels;
         for (openvdb::Index i = 0; i < FloatLeaf::SIZE; ++i) {
-            const float value = leaf.getValue(i);
             const float g = static_cast<float>(d[i].gradient.length());
             const CurvatureValues c = principalCurvatureValues(d[i], volume.polarity, options);
             const float k = static_cast<float>(std::abs(c.meanCurvature()));
-            const Coord v = FloatLeaf::offsetToLocalCoord(i);
-            // Voxel v (local) lies in region floor(v/2) and, when v is even, also the one below.
-            int from[3], to[3];
-            for (int a = 0; a < 3; ++a) {
-                to[a] = v[a] / 2 + 1;
-                from[a] = v[a] % 2 == 0 ? to[a] - 1 : to[a];
-            }
-            for (int x = from[0]; x <= to[0]; ++x)
-                for (int y = from[1]; y <= to[1]; ++y)
-                    for (int z = from[2]; z <= to[2]; ++z) {
-                        const int r = regionIndex(x, y, z);
-                        p.lo[r] = std::min(p.lo[r], value);
-                        p.hi[r] = std::max(p.hi[r], value);
-                        if (std::isfinite(g)) p.grad[r] = std::max(p.grad[r], g);
-                        if (std::isfinite(k)) p.curv[r] = std::max(p.curv[r], k);
-                    }
+            const float value = leaf.getValue(i);
+            const bool number = !std::isnan(value);  // NaN is no one's minimum or maximum
+            voxels.lo[i] = number ? value : std::numeric_limits<float>::infinity();
+            voxels.hi[i] = number ? value : -std::numeric_limits<float>::infinity();
+            voxels.grad[i] = std::isfinite(g) ? g : 0.0f;
+            voxels.curv[i] = std::isfinite(k) ? k : 0.0f;
         }
+        reduceToRegions(voxels, partials[leafIndex.at(leaf.origin())]);
     });
     // Ranges for the quantizers: every value a region can hold, that is every leaf voxel
     // (active or not: a level set's inside reads -background), every tile, the background.
