@@ -5,6 +5,7 @@
 #include <openvdb/tools/LevelSetSphere.h>
 #include <vdbhatch/Error.h>
 #include <vdbhatch/io/Nrrd.h>
+#include <vdbhatch/io/Raw.h>
 #include <vdbhatch/io/VolumeFile.h>
 
 #include <algorithm>
@@ -380,6 +381,70 @@ TEST_F(TestVolume, GridFromSamplesBuildsTheTreeCopyFromDenseBuilds) {
                            sampleTypeName(type));
         }
     }
+}
+
+/// 21 x 11 x 43 small integers (5.4 layers of blocks): a third at the background 0, and two
+/// layers of one value, which become tiles.
+DenseVolume layeredDense() {
+    DenseVolume d;
+    d.dims = {21, 11, 43};
+    d.spacing = {0.5, 1.0, 2.0};
+    d.values.resize(d.voxelCount());
+    std::mt19937 rng(7);
+    std::uniform_int_distribution<int> level(-4, 9);
+    for (float& v : d.values) v = float(std::max(0, level(rng)));
+    for (std::size_t k = 16; k < 32; ++k)
+        for (std::size_t j = 0; j < d.dims[1]; ++j)
+            for (std::size_t i = 0; i < d.dims[0]; ++i) d.at(i, j, k) = 4.0f;
+    return d;
+}
+
+// Loading reads the box in slabs and gives back a mapped file's pages after each: the grid and
+// the range are the same for any slab size, and the same from the file as from memory.
+TEST_F(TestVolume, MappedFilesAndEverySlabSizeGiveTheSameGrid) {
+    const DenseVolume d = layeredDense();
+    const auto reference = copyFromDenseAsBefore(d, 0.0f);
+    EXPECT_GT(reference->tree().activeTileCount(), 0u);
+    const DenseSamples memory = DenseSamples::viewOf(d);
+    for (std::size_t slab : {1, 2, 3, 6, 100}) {
+        const std::string what = "slab " + std::to_string(slab);
+        expectSameTree(*gridFromSamples(memory, 0.0f, nullptr, slab), *reference, what);
+        const auto range = finiteSampleRange(memory, slab);
+        EXPECT_EQ(range.min(), 0.0f) << what;
+        EXPECT_EQ(range.max(), 9.0f) << what;
+    }
+
+    // A raw NRRD's samples are mapped, not read; pages given back by one pass are mapped
+    // again by the next.
+    const std::string nrrd = mDir.file("layers.nrrd");
+    writeNrrd(nrrd, d, /*asUInt8=*/true);
+    const DenseSamples mapped = readNrrdSamples(nrrd);
+    EXPECT_TRUE(mapped.owner.get_deleter().fileMapping);
+    for (std::size_t slab : {1, 2, 100}) {
+        const std::string what = "mapped NRRD, slab " + std::to_string(slab);
+        expectSameTree(*gridFromSamples(mapped, 0.0f, nullptr, slab), *reference, what);
+        EXPECT_EQ(finiteSampleRange(mapped, slab).max(), 9.0f) << what;
+    }
+    expectSameTree(*loadVolume(nrrd).grid, *reference, "loadVolume");
+
+    // A raw file alike, and a detached NRRD header whose data is the last bytes of its file.
+    const std::string raw = mDir.file("layers.raw");
+    std::string bytes;
+    for (float v : d.values) bytes.push_back(char(v));
+    test::writeFile(raw, "junk" + bytes);
+    test::writeFile(mDir.file("layers.nhdr"),
+                    "NRRD0004\ntype: uchar\ndimension: 3\nsizes: 21 11 43\n"
+                    "spacings: 0.5 1 2\nencoding: raw\nbyte skip: -1\ndata file: layers.raw\n\n");
+    const DenseSamples detached = readNrrdSamples(mDir.file("layers.nhdr"));
+    EXPECT_TRUE(detached.owner.get_deleter().fileMapping);
+    expectSameTree(*gridFromSamples(detached, 0.0f), *reference, "detached, byte skip -1");
+    test::writeFile(raw, bytes);
+    RawSpec spec;
+    spec.dims = d.dims;
+    spec.spacing = d.spacing;
+    const DenseSamples rawSamples = readRawSamples(raw, spec);
+    EXPECT_TRUE(rawSamples.owner.get_deleter().fileMapping);
+    expectSameTree(*gridFromSamples(rawSamples, 0.0f), *reference, "raw");
 }
 
 TEST_F(TestVolume, SharedScansLoadAsCopyFromDenseLoadsThem) {

@@ -44,7 +44,9 @@ struct DenseSamples {
     SampleType type = SampleType::Float32;
     Endian endian = Endian::Little;
     const unsigned char* data = nullptr;  ///< voxelCount() samples, x fastest
-    LargeArray<unsigned char> owner;      ///< holds data, unless this is a view
+    /// Holds data, unless this is a view: read or inflated into memory, or a raw payload
+    /// mapped from its file (mapFileReadOnly), whose pages loading gives back as it goes.
+    LargeArray<const unsigned char> owner;
 
     std::size_t voxelCount() const { return dims[0] * dims[1] * dims[2]; }
     /// The samples as floats.

@@ -288,9 +288,43 @@ private:
 
 /// A NRRD's samples, undecoded, and the buffer that holds them.
 struct Payload {
-    LargeArray<unsigned char> owner;
+    LargeArray<const unsigned char> owner;
     const unsigned char* samples = nullptr;
 };
+
+/// Where a raw payload of @a bytes starts among the @a available bytes after the header (or
+/// in the data file): `byte skip`, or -1 for "the last @a bytes"; refuses too few bytes.
+std::size_t rawPayloadOffset(const std::string& dataPath, std::size_t available, long long byteSkip,
+                             std::size_t bytes) {
+    const std::size_t offset = byteSkip == -1 ? (available >= bytes ? available - bytes : 0)
+                                              : static_cast<std::size_t>(byteSkip);
+    if (offset > available || available - offset < bytes) {
+        throw inputError(dataPath + ": NRRD data holds " +
+                         std::to_string(available > offset ? available - offset : 0) +
+                         " bytes but sizes need " + std::to_string(bytes) + " (truncated file?)");
+    }
+    return offset;
+}
+
+/// A raw payload mapped from the file rather than read (mapFileReadOnly): empty when @a source
+/// cannot seek or the file cannot be mapped, and the caller reads it instead.
+Payload mapRawPayload(std::istream& source, const std::string& dataPath, long long byteSkip,
+                      std::size_t bytes) {
+    const std::streamoff start = source.tellg();
+    if (start < 0 || !source.seekg(0, std::ios::end)) {
+        source.clear();
+        return {};
+    }
+    const std::streamoff end = source.tellg();
+    source.seekg(start);
+    if (end < start) return {};
+    const std::size_t offset =
+        rawPayloadOffset(dataPath, static_cast<std::size_t>(end - start), byteSkip, bytes);
+    Payload payload;
+    payload.owner = mapFileReadOnly(dataPath, static_cast<std::size_t>(start) + offset, bytes);
+    payload.samples = payload.owner.get();
+    return payload;
+}
 
 /// The @a count samples of a NRRD's payload: from the rest of @a in or the detached data file,
 /// inflated when gzip, after `byte skip`.
@@ -317,8 +351,9 @@ Payload readPayload(std::istream& in, const NrrdHeader& header, const std::strin
         throw inputError(path + ": NRRD 'line skip' is not supported");
     }
 
-    ByteArray storage;
     std::string dataPath = path;
+    std::ifstream data;
+    std::istream* source = &in;
     const std::string* dataFile = header.field("data file");
     if (!dataFile) dataFile = header.field("datafile");
     if (dataFile) {
@@ -327,34 +362,31 @@ Payload readPayload(std::istream& in, const NrrdHeader& header, const std::strin
         }
         dataPath = (*dataFile)[0] == '/' ? *dataFile : directoryOf(path) + *dataFile;
         checkReadableFile(dataPath);  // /dev/zero or a FIFO would never end
-        std::ifstream data(dataPath, std::ios::binary);
+        data.open(dataPath, std::ios::binary);
         if (!data) throw openFailure(path, "its data file '" + dataPath + "'");
-        storage = readRest(data);
-    } else {
-        storage = readRest(in);
+        source = &data;
     }
 
     const std::size_t bytes = count * sampleSize(type);
+    if (!gzip) {
+        if (Payload mapped = mapRawPayload(*source, dataPath, byteSkip, bytes); mapped.samples)
+            return mapped;
+    }
+    ByteArray storage = readRest(*source);
     if (gzip) {
         if (storage.size * kMaxDeflateRatio + 64 < bytes) {
             throw inputError(dataPath + ": gzip data of " + std::to_string(storage.size) +
                              " bytes cannot hold the " + std::to_string(bytes) +
                              " bytes the sizes need (truncated file?)");
         }
+        auto inflated = uninitializedBytes(bytes);
+        inflateInto(dataPath, storage, static_cast<std::size_t>(byteSkip), inflated.get(), bytes);
         Payload payload;
-        payload.owner = uninitializedBytes(bytes);
-        inflateInto(dataPath, storage, static_cast<std::size_t>(byteSkip), payload.owner.get(),
-                    bytes);
-        payload.samples = payload.owner.get();
+        payload.samples = inflated.get();
+        payload.owner = std::move(inflated);
         return payload;
     }
-    const std::size_t offset = byteSkip == -1 ? (storage.size >= bytes ? storage.size - bytes : 0)
-                                              : static_cast<std::size_t>(byteSkip);
-    if (offset > storage.size || storage.size - offset < bytes) {
-        throw inputError(dataPath + ": NRRD data holds " +
-                         std::to_string(storage.size > offset ? storage.size - offset : 0) +
-                         " bytes but sizes need " + std::to_string(bytes) + " (truncated file?)");
-    }
+    const std::size_t offset = rawPayloadOffset(dataPath, storage.size, byteSkip, bytes);
     Payload payload;
     payload.samples = storage.data.get() + offset;
     payload.owner = std::move(storage.data);

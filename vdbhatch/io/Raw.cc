@@ -43,12 +43,14 @@ DenseSamples readRawSamples(const std::string& path, const RawSpec& spec) {
                          std::to_string(spec.dims[2]) + " " + sampleTypeName(spec.type) +
                          " needs " + std::to_string(bytes));
     }
-    in.seekg(0);
     DenseSamples volume;
-    volume.owner = uninitializedBytes(bytes);
-    if (!in.read(reinterpret_cast<char*>(volume.owner.get()),
-                 static_cast<std::streamsize>(bytes))) {
-        throw inputError(path + ": read failed");
+    volume.owner = mapFileReadOnly(path, 0, bytes);
+    if (!volume.owner) {
+        auto read = uninitializedBytes(bytes);
+        in.seekg(0);
+        if (!in.read(reinterpret_cast<char*>(read.get()), static_cast<std::streamsize>(bytes)))
+            throw inputError(path + ": read failed");
+        volume.owner = std::move(read);
     }
     volume.data = volume.owner.get();
     volume.dims = spec.dims;

@@ -262,6 +262,19 @@ struct DenseBlock {
     bool activeTile = false;
 };
 
+/// Calls @a f(z0, z1) for the box's slabs of @a slabLayers layers of blocks, z0 to z1 - 1 in
+/// slices, in order; after each, gives back the mapped pages of the slices done.
+template <typename F>
+void forEachSlab(const DenseSamples& dense, std::size_t slabLayers, F&& f) {
+    const std::size_t slices = std::max<std::size_t>(slabLayers, 1) * FloatLeaf::DIM;
+    const std::size_t sliceBytes = dense.dims[0] * dense.dims[1] * sampleSize(dense.type);
+    for (std::size_t z0 = 0; z0 < dense.dims[2]; z0 += slices) {
+        const std::size_t z1 = std::min(dense.dims[2], z0 + slices);
+        f(z0, z1);
+        dropMappedPages(dense.owner, dense.data + z1 * sliceBytes);
+    }
+}
+
 /// Decodes the blocks of one row (fixed block y and z, every block x) of @a dense, and
 /// returns how many non-finite samples became the background.
 template <typename T>
@@ -345,50 +358,52 @@ std::size_t convertBlockRow(const DenseSamples& dense, float background, std::si
 
 }  // namespace
 
-openvdb::math::MinMax<float> finiteSampleRange(const DenseSamples& dense) {
+openvdb::math::MinMax<float> finiteSampleRange(const DenseSamples& dense, std::size_t slabLayers) {
     using Range = openvdb::math::MinMax<float>;
     Range range;  // empty: lo = +max, hi = lowest
     withSampleType(dense.type, [&](auto sample) {
         using T = decltype(sample);
         const bool swap = swapsBytes(dense.endian);
         const std::size_t slice = dense.dims[0] * dense.dims[1];
-        range = tbb::parallel_reduce(
-            tbb::blocked_range<std::size_t>(0, dense.dims[2]), range,
-            [&](const tbb::blocked_range<std::size_t>& r, Range m) {
-                const unsigned char* p = dense.data + r.begin() * slice * sizeof(T);
-                const std::size_t n = r.size() * slice;
-                if constexpr (std::is_floating_point_v<T>) {
-                    float lo = m.min(), hi = m.max();
-                    for (std::size_t i = 0; i < n; ++i, p += sizeof(T)) {
-                        const float v = static_cast<float>(loadSample<T>(p, swap));
-                        if (!std::isfinite(v)) continue;
-                        lo = std::min(lo, v);
-                        hi = std::max(hi, v);
+        forEachSlab(dense, slabLayers, [&](std::size_t z0, std::size_t z1) {
+            range = tbb::parallel_reduce(
+                tbb::blocked_range<std::size_t>(z0, z1), range,
+                [&](const tbb::blocked_range<std::size_t>& r, Range m) {
+                    const unsigned char* p = dense.data + r.begin() * slice * sizeof(T);
+                    const std::size_t n = r.size() * slice;
+                    if constexpr (std::is_floating_point_v<T>) {
+                        float lo = m.min(), hi = m.max();
+                        for (std::size_t i = 0; i < n; ++i, p += sizeof(T)) {
+                            const float v = static_cast<float>(loadSample<T>(p, swap));
+                            if (!std::isfinite(v)) continue;
+                            lo = std::min(lo, v);
+                            hi = std::max(hi, v);
+                        }
+                        return Range(lo, hi);
+                    } else {
+                        // Integers in their own type: the loop vectorizes (8-bit engine: 11 ms of
+                        // CPU as floats, under 1 as bytes), and every one is finite.
+                        T lo = std::numeric_limits<T>::max(), hi = std::numeric_limits<T>::lowest();
+                        for (std::size_t i = 0; i < n; ++i, p += sizeof(T)) {
+                            const T v = loadSample<T>(p, swap);
+                            lo = std::min(lo, v);
+                            hi = std::max(hi, v);
+                        }
+                        if (n == 0) return m;
+                        return Range(std::min(m.min(), static_cast<float>(lo)),
+                                     std::max(m.max(), static_cast<float>(hi)));
                     }
-                    return Range(lo, hi);
-                } else {
-                    // Integers in their own type: the loop vectorizes (8-bit engine: 11 ms of
-                    // CPU as floats, under 1 as bytes), and every one is finite.
-                    T lo = std::numeric_limits<T>::max(), hi = std::numeric_limits<T>::lowest();
-                    for (std::size_t i = 0; i < n; ++i, p += sizeof(T)) {
-                        const T v = loadSample<T>(p, swap);
-                        lo = std::min(lo, v);
-                        hi = std::max(hi, v);
-                    }
-                    if (n == 0) return m;
-                    return Range(std::min(m.min(), static_cast<float>(lo)),
-                                 std::max(m.max(), static_cast<float>(hi)));
-                }
-            },
-            [](const Range& a, const Range& b) {
-                return Range(std::min(a.min(), b.min()), std::max(a.max(), b.max()));
-            });
+                },
+                [](const Range& a, const Range& b) {
+                    return Range(std::min(a.min(), b.min()), std::max(a.max(), b.max()));
+                });
+        });
     });
     return range.min() <= range.max() ? range : Range(0.0f, 0.0f);
 }
 
 openvdb::FloatGrid::Ptr gridFromSamples(const DenseSamples& dense, float background,
-                                        std::size_t* maskedVoxels) {
+                                        std::size_t* maskedVoxels, std::size_t slabLayers) {
     initialize();
     constexpr std::size_t kDim = FloatLeaf::DIM;
     std::array<std::size_t, 3> blocks{};
@@ -399,10 +414,15 @@ openvdb::FloatGrid::Ptr gridFromSamples(const DenseSamples& dense, float backgro
     std::vector<std::size_t> masked(blocks[1] * blocks[2], 0);
     withSampleType(dense.type, [&](auto sample) {
         using T = decltype(sample);
-        tbb::parallel_for(std::size_t(0), blocks[1] * blocks[2], [&](std::size_t r) {
-            const std::size_t by = r % blocks[1], bz = r / blocks[1];
-            masked[r] =
-                convertBlockRow<T>(dense, background, by, bz, converted.data() + r * blocks[0]);
+        forEachSlab(dense, slabLayers, [&](std::size_t z0, std::size_t z1) {
+            // The slab's rows of blocks: z0 and z1 are multiples of 8, or z1 the box's end.
+            const std::size_t first = z0 / kDim * blocks[1];
+            const std::size_t last = (z1 + kDim - 1) / kDim * blocks[1];
+            tbb::parallel_for(first, last, [&](std::size_t r) {
+                const std::size_t by = r % blocks[1], bz = r / blocks[1];
+                masked[r] =
+                    convertBlockRow<T>(dense, background, by, bz, converted.data() + r * blocks[0]);
+            });
         });
     });
     auto grid = openvdb::FloatGrid::create(background);

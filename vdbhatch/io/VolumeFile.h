@@ -97,19 +97,31 @@ struct GridCheck {
 /// Throws an input Error for a damaged layout; value problems come back per grid.
 std::vector<GridCheck> verifyVdb(const std::string& path);
 
+/// Layers of blocks (8 z-slices each) that loading reads at a time: 4 MiB of a 512^2 8-bit
+/// scan, 128 rows of blocks for the threads to share; 64 MiB of a 2048^2 16-bit one.
+constexpr std::size_t kSlabLayers = 2;
+
 /// Makes a sparse float grid from dense samples, as tools::copyFromDense would with tolerance
 /// 0 but decoding each leaf-sized block straight from the file's bytes, in parallel: voxels
 /// equal to @a background are inactive, constant blocks become tiles, and NaN or Inf samples
 /// become the background (counted into @a maskedVoxels when given). The transform carries
 /// spacing and origin. The same tree for any thread count.
+///
+/// The box is read in slabs of @a slabLayers layers of blocks (8 z-slices each), in order:
+/// when the samples are mapped from their file, each slab's pages are given back once it is
+/// converted, so the input never needs to be resident beside the grid. The same tree for any
+/// slab size.
 openvdb::FloatGrid::Ptr gridFromSamples(const DenseSamples& dense, float background,
-                                        std::size_t* maskedVoxels = nullptr);
+                                        std::size_t* maskedVoxels = nullptr,
+                                        std::size_t slabLayers = kSlabLayers);
 /// The same from floats.
 openvdb::FloatGrid::Ptr gridFromDense(const DenseVolume& dense, float background);
 
 /// The smallest and largest finite samples (both 0 when there is none): the smallest is a
-/// dense density volume's background, and the two are its grid's value range.
-openvdb::math::MinMax<float> finiteSampleRange(const DenseSamples& dense);
+/// dense density volume's background, and the two are its grid's value range. Read in slabs
+/// as gridFromSamples reads them, giving back mapped pages alike.
+openvdb::math::MinMax<float> finiteSampleRange(const DenseSamples& dense,
+                                               std::size_t slabLayers = kSlabLayers);
 
 /// The inverse of gridFromDense: the grid's active bounding box as a dense volume, every voxel
 /// read through an accessor (inactive ones and tiles included). Axis-aligned transforms only.

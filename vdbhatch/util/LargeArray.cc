@@ -1,11 +1,14 @@
 #include <vdbhatch/util/LargeArray.h>
 
+#include <algorithm>
 #include <cstdint>
 #include <cstdlib>
 #include <new>
 
 #if defined(__linux__)
+#include <fcntl.h>
 #include <sys/mman.h>
+#include <unistd.h>
 #endif
 
 namespace vdbhatch {
@@ -41,7 +44,7 @@ void* allocateLarge(std::size_t bytes, LargeArrayDeleter& deleter) {
     return p;
 }
 
-void LargeArrayDeleter::operator()(void* p) const {
+void LargeArrayDeleter::operator()(const void* p) const {
     if (!p) return;
 #if defined(__linux__)
     if (mapping) {
@@ -49,7 +52,49 @@ void LargeArrayDeleter::operator()(void* p) const {
         return;
     }
 #endif
-    std::free(p);
+    std::free(const_cast<void*>(p));
+}
+
+LargeArray<const unsigned char> mapFileReadOnly(const std::string& path, std::size_t offset,
+                                                std::size_t bytes) {
+#if defined(__linux__)
+    if (bytes == 0) return {};
+    const int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
+    if (fd < 0) return {};
+    const auto page = static_cast<std::size_t>(sysconf(_SC_PAGESIZE));
+    const std::size_t start = offset / page * page;  // mmap's offset must be page-aligned
+    const std::size_t length = offset - start + bytes;
+    void* base = mmap(nullptr, length, PROT_READ, MAP_PRIVATE, fd, static_cast<off_t>(start));
+    ::close(fd);  // the mapping keeps the file
+    if (base == MAP_FAILED) return {};
+    madvise(base, length, MADV_SEQUENTIAL);  // read ahead; advice only
+    LargeArrayDeleter deleter;
+    deleter.mapping = base;
+    deleter.mappedBytes = length;
+    deleter.fileMapping = true;
+    return LargeArray<const unsigned char>(
+        static_cast<const unsigned char*>(base) + (offset - start), deleter);
+#else
+    (void)path;
+    (void)offset;
+    (void)bytes;
+    return {};
+#endif
+}
+
+void dropMappedPages(const LargeArray<const unsigned char>& array, const unsigned char* end) {
+#if defined(__linux__)
+    const LargeArrayDeleter& d = array.get_deleter();
+    if (!d.fileMapping) return;  // dropping anonymous pages would lose their contents
+    const auto page = static_cast<std::uintptr_t>(sysconf(_SC_PAGESIZE));
+    const auto base = reinterpret_cast<std::uintptr_t>(d.mapping);
+    const auto last = std::min(reinterpret_cast<std::uintptr_t>(end), base + d.mappedBytes);
+    const std::uintptr_t whole = (last - base) / page * page;
+    if (last > base && whole > 0) madvise(d.mapping, whole, MADV_DONTNEED);
+#else
+    (void)array;
+    (void)end;
+#endif
 }
 
 }  // namespace vdbhatch

@@ -6,6 +6,7 @@
 
 #include <cstddef>
 #include <memory>
+#include <string>
 #include <type_traits>
 
 namespace vdbhatch {
@@ -14,7 +15,8 @@ namespace vdbhatch {
 struct LargeArrayDeleter {
     void* mapping = nullptr;  ///< the mapping's start, or null when from the heap
     std::size_t mappedBytes = 0;
-    void operator()(void* p) const;
+    bool fileMapping = false;  ///< a read-only map of a file (mapFileReadOnly)
+    void operator()(const void* p) const;
 };
 
 template <class T>
@@ -32,5 +34,16 @@ LargeArray<T> largeArray(std::size_t count) {
     void* p = allocateLarge(count * sizeof(T), deleter);
     return LargeArray<T>(static_cast<T*>(p), deleter);
 }
+
+/// The @a bytes of the file at @a path from byte @a offset, mapped read-only: the samples of
+/// a raw payload straight from the page cache, never copied, so a scan need not fit in
+/// memory beside the grid built from it (dropMappedPages lets the kernel take back what was
+/// read). Null where the file cannot be mapped (not Linux, or mmap refuses): read it then.
+LargeArray<const unsigned char> mapFileReadOnly(const std::string& path, std::size_t offset,
+                                                std::size_t bytes);
+
+/// Gives back the pages of a mapFileReadOnly array that lie wholly before @a end (a pointer
+/// into it): reading them again maps them again from the file. A no-op for other arrays.
+void dropMappedPages(const LargeArray<const unsigned char>& array, const unsigned char* end);
 
 }  // namespace vdbhatch
