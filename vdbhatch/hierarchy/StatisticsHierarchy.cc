@@ -7,8 +7,11 @@
 
 #include <algorithm>
 #include <array>
+#include <atomic>
 #include <cmath>
+#include <cstring>
 #include <limits>
+#include <memory>
 #include <unordered_map>
 
 namespace vdbhatch {
@@ -70,9 +73,55 @@ namespace {
 constexpr int kSpan = 5;
 constexpr int kRegions = kSpan * kSpan * kSpan;
 
-/// One input leaf's contribution to the level-1 regions it touches.
+/// One input leaf's statistics of the level-1 regions it touches, before they are merged.
 struct Partial {
     std::array<float, kRegions> lo, hi, grad, curv;
+};
+
+/// A float as an unsigned key in the same order (-0 below +0, infinities at the ends), so
+/// that atomic integer minima and maxima merge floats.
+std::uint32_t orderKey(float f) {
+    std::uint32_t b;
+    std::memcpy(&b, &f, sizeof(b));
+    return (b & 0x80000000u) ? ~b : b | 0x80000000u;
+}
+
+float fromOrderKey(std::uint32_t k) {
+    const std::uint32_t b = (k & 0x80000000u) ? k & 0x7fffffffu : ~k;
+    float f;
+    std::memcpy(&f, &b, sizeof(f));
+    return f;
+}
+
+void atomicMin(std::atomic<std::uint32_t>& a, std::uint32_t v) {
+    std::uint32_t cur = a.load(std::memory_order_relaxed);
+    while (v < cur && !a.compare_exchange_weak(cur, v, std::memory_order_relaxed)) {
+    }
+}
+
+void atomicMax(std::atomic<std::uint32_t>& a, std::uint32_t v) {
+    std::uint32_t cur = a.load(std::memory_order_relaxed);
+    while (v > cur && !a.compare_exchange_weak(cur, v, std::memory_order_relaxed)) {
+    }
+}
+
+/// The 4^3 level-1 regions of one hierarchy leaf (by its linear offset) while the input
+/// leaves are read: each input leaf merges its regions into the (up to 8) hierarchy leaves
+/// they fall in, with atomic minima and maxima, so the result is the same in any order and
+/// the build holds 1 KiB per hierarchy leaf rather than 2 KB per input leaf until the end.
+struct RegionAccumulator {
+    std::array<std::atomic<std::uint32_t>, 64> lo, hi, grad, curv;
+
+    RegionAccumulator() {
+        for (int i = 0; i < 64; ++i) {
+            lo[i].store(orderKey(std::numeric_limits<float>::infinity()),
+                        std::memory_order_relaxed);
+            hi[i].store(orderKey(-std::numeric_limits<float>::infinity()),
+                        std::memory_order_relaxed);
+            grad[i].store(orderKey(0.0f), std::memory_order_relaxed);
+            curv[i].store(orderKey(0.0f), std::memory_order_relaxed);
+        }
+    }
 };
 
 struct CoordHash {
@@ -148,13 +197,27 @@ StatisticsHierarchy StatisticsHierarchy::build(const Volume& volume, const Kerne
     using FloatTree = openvdb::FloatGrid::TreeType;
     StatisticsHierarchy h;
 
-    // Pass 1, TBB over input leaves: value range, largest |gradient| and |mean curvature| of
-    // every level-1 region each leaf touches.
+    using PackedLeaf = PackedTree::LeafNodeType;
+    static_assert(PackedLeaf::DIM == 4, "a hierarchy leaf spans 8 cells: one input leaf per axis");
+
+    // The level-1 leaves: every region an input leaf touches (a leaf at origin o touches the
+    // hierarchy leaves at o / 2 and, through its first region, the ones 4 regions below).
     openvdb::tree::LeafManager<const FloatTree> leaves(grid.tree());
-    std::unordered_map<Coord, std::size_t, CoordHash> leafIndex;
-    leafIndex.reserve(leaves.leafCount());
-    for (std::size_t i = 0; i < leaves.leafCount(); ++i) leafIndex[leaves.leaf(i).origin()] = i;
-    std::vector<Partial> partials(leaves.leafCount());
+    auto level1 = PackedGrid::create(0u);
+    for (std::size_t i = 0; i < leaves.leafCount(); ++i) {
+        const Coord base = firstRegion(leaves.leaf(i).origin());
+        for (int x = 0; x < kSpan; x += 2)
+            for (int y = 0; y < kSpan; y += 2)
+                for (int z = 0; z < kSpan; z += 2) level1->tree().touchLeaf(base + Coord(x, y, z));
+    }
+    openvdb::tree::LeafManager<PackedTree> out1(level1->tree());
+    std::unordered_map<Coord, std::size_t, CoordHash> outIndex;
+    outIndex.reserve(out1.leafCount());
+    for (std::size_t i = 0; i < out1.leafCount(); ++i) outIndex[out1.leaf(i).origin()] = i;
+    const std::unique_ptr<RegionAccumulator[]> regions(new RegionAccumulator[out1.leafCount()]);
+
+    // Pass 1, TBB over input leaves: value range, largest |gradient| and |mean curvature| of
+    // every level-1 region each leaf touches, merged into the hierarchy leaves.
     const CurvatureOptions options = CurvatureOptions::forVolume(volume);
     forEachLeafDerivatives(grid, kernel, [&](const FloatLeaf& leaf, const Derivatives* d) {
         // Per voxel first (a non-finite gradient or curvature counts as 0, below any other;
@@ -171,16 +234,40 @@ StatisticsHierarchy StatisticsHierarchy::build(const Volume& volume, const Kerne
             voxels.grad[i] = std::isfinite(g) ? g : 0.0f;
             voxels.curv[i] = std::isfinite(k) ? k : 0.0f;
         }
-        reduceToRegions(voxels, partials[leafIndex.at(leaf.origin())]);
+        Partial p;
+        reduceToRegions(voxels, p);
+        // Region index 0 along an axis is local region 3 of the hierarchy leaf below; 1 .. 4
+        // are local 0 .. 3 of the leaf at origin / 2.
+        const Coord own(leaf.origin()[0] / 2, leaf.origin()[1] / 2, leaf.origin()[2] / 2);
+        RegionAccumulator* into[2][2][2];
+        for (int bx = 0; bx < 2; ++bx)
+            for (int by = 0; by < 2; ++by)
+                for (int bz = 0; bz < 2; ++bz)
+                    into[bx][by][bz] = &regions[outIndex.at(own - Coord(4 * bx, 4 * by, 4 * bz))];
+        for (int x = 0; x < kSpan; ++x)
+            for (int y = 0; y < kSpan; ++y)
+                for (int z = 0; z < kSpan; ++z) {
+                    RegionAccumulator& a = *into[x == 0][y == 0][z == 0];
+                    const openvdb::Index at = PackedLeaf::coordToOffset(
+                        Coord(x == 0 ? 3 : x - 1, y == 0 ? 3 : y - 1, z == 0 ? 3 : z - 1));
+                    const int r = regionIndex(x, y, z);
+                    atomicMin(a.lo[at], orderKey(p.lo[r]));
+                    atomicMax(a.hi[at], orderKey(p.hi[r]));
+                    atomicMax(a.grad[at], orderKey(p.grad[r]));
+                    atomicMax(a.curv[at], orderKey(p.curv[r]));
+                }
     });
     // Ranges for the quantizers: every value a region can hold, that is every leaf voxel
     // (active or not: a level set's inside reads -background), every tile, the background.
     double vlo = grid.background(), vhi = grid.background(), gmax = 0.0, kmax = 0.0;
-    for (const Partial& p : partials) {
-        vlo = std::min<double>(vlo, *std::min_element(p.lo.begin(), p.lo.end()));
-        vhi = std::max<double>(vhi, *std::max_element(p.hi.begin(), p.hi.end()));
-        gmax = std::max<double>(gmax, *std::max_element(p.grad.begin(), p.grad.end()));
-        kmax = std::max<double>(kmax, *std::max_element(p.curv.begin(), p.curv.end()));
+    for (std::size_t li = 0; li < out1.leafCount(); ++li) {
+        const RegionAccumulator& a = regions[li];
+        for (int i = 0; i < 64; ++i) {
+            vlo = std::min<double>(vlo, fromOrderKey(a.lo[i].load(std::memory_order_relaxed)));
+            vhi = std::max<double>(vhi, fromOrderKey(a.hi[i].load(std::memory_order_relaxed)));
+            gmax = std::max<double>(gmax, fromOrderKey(a.grad[i].load(std::memory_order_relaxed)));
+            kmax = std::max<double>(kmax, fromOrderKey(a.curv[i].load(std::memory_order_relaxed)));
+        }
     }
     auto tiles = grid.tree().cbeginValueAll();
     tiles.setMaxDepth(FloatTree::ValueAllCIter::LEAF_DEPTH - 1);
@@ -192,65 +279,48 @@ StatisticsHierarchy StatisticsHierarchy::build(const Volume& volume, const Kerne
     h.mGradient = Quantizer(0.0, gmax);
     h.mCurvature = Quantizer(0.0, kmax);
 
-    // Level 1: every region touched by an input leaf, combined from the (at most 2 per axis)
-    // leaves that hold its voxels; voxels outside leaves (tiles, background) count with their
-    // constant value, so a surface between a leaf and a tile is not lost.
-    auto level1 = PackedGrid::create(0u);
-    for (std::size_t i = 0; i < leaves.leafCount(); ++i) {
-        const Coord base = firstRegion(leaves.leaf(i).origin());
-        for (int x = 0; x < kSpan; x += 2)
-            for (int y = 0; y < kSpan; y += 2)
-                for (int z = 0; z < kSpan; z += 2) level1->tree().touchLeaf(base + Coord(x, y, z));
-    }
-    openvdb::tree::LeafManager<PackedTree> out1(level1->tree());
-    using PackedLeaf = PackedTree::LeafNodeType;
-    static_assert(PackedLeaf::DIM == 4, "a hierarchy leaf spans 8 cells: one input leaf per axis");
+    // Level 1: every region touched by an input leaf, as merged above; voxels outside leaves
+    // (tiles, background) count with their constant value, so a surface between a leaf and a
+    // tile is not lost.
     tbb::parallel_for(
         tbb::blocked_range<std::size_t>(0, out1.leafCount()),
         [&](const tbb::blocked_range<std::size_t>& range) {
             auto acc = grid.getConstAccessor();
             for (std::size_t li = range.begin(); li != range.end(); ++li) {
                 auto& leaf = out1.leaf(li);
+                const RegionAccumulator& a = regions[li];
                 // The leaf's regions R0 .. R0+3 have corner voxels 2 R0 .. 2 R0 + 8: the input
                 // leaves at 2 R0 + (0 or 8) per axis, looked up once here.
                 const Coord v0(2 * leaf.origin()[0], 2 * leaf.origin()[1], 2 * leaf.origin()[2]);
-                const Partial* part[2][2][2];
+                bool present[2][2][2];
                 float tile[2][2][2];
                 for (int bx = 0; bx < 2; ++bx)
                     for (int by = 0; by < 2; ++by)
                         for (int bz = 0; bz < 2; ++bz) {
                             const Coord o = v0 + Coord(8 * bx, 8 * by, 8 * bz);
-                            const auto it = leafIndex.find(o);
-                            part[bx][by][bz] =
-                                it == leafIndex.end() ? nullptr : &partials[it->second];
+                            present[bx][by][bz] = acc.probeConstLeaf(o) != nullptr;
                             tile[bx][by][bz] = acc.getValue(o);  // a tile or background if no leaf
                         }
                 for (openvdb::Index i = 0; i < PackedLeaf::SIZE; ++i) {
                     const Coord l = PackedLeaf::offsetToLocalCoord(i);
-                    float lo = std::numeric_limits<float>::infinity(), hi = -lo, g = 0.f, k = 0.f;
+                    float lo = fromOrderKey(a.lo[i].load(std::memory_order_relaxed));
+                    float hi = fromOrderKey(a.hi[i].load(std::memory_order_relaxed));
                     bool touched = false;
                     // Region R0 + l has voxels 2l .. 2l+2 (local): in the first input leaf, and in
                     // the second too when 2l + 2 reaches 8 (l = 3).
                     for (int bx = 0; bx <= (l[0] == 3); ++bx)
                         for (int by = 0; by <= (l[1] == 3); ++by)
                             for (int bz = 0; bz <= (l[2] == 3); ++bz) {
-                                const Partial* p = part[bx][by][bz];
-                                if (!p) {
+                                if (present[bx][by][bz]) {
+                                    touched = true;
+                                } else {
                                     lo = std::min(lo, tile[bx][by][bz]);
                                     hi = std::max(hi, tile[bx][by][bz]);
-                                    continue;
                                 }
-                                touched = true;
-                                // Index among the 5 regions the input leaf touches (from its
-                                // origin / 2 - 1): l + 1 in the first leaf, 0 in the second.
-                                const int ri = regionIndex(bx ? 0 : l[0] + 1, by ? 0 : l[1] + 1,
-                                                           bz ? 0 : l[2] + 1);
-                                lo = std::min(lo, p->lo[ri]);
-                                hi = std::max(hi, p->hi[ri]);
-                                g = std::max(g, p->grad[ri]);
-                                k = std::max(k, p->curv[ri]);
                             }
                     if (!touched) continue;
+                    const float g = fromOrderKey(a.grad[i].load(std::memory_order_relaxed));
+                    const float k = fromOrderKey(a.curv[i].load(std::memory_order_relaxed));
                     leaf.setValueOn(i, pack(h.mValue.down(lo), h.mValue.up(hi), h.mGradient.up(g),
                                             h.mCurvature.up(k)));
                 }
