@@ -371,28 +371,23 @@ openvdb::math::MinMax<float> finiteSampleRange(const DenseSamples& dense, std::s
                 [&](const tbb::blocked_range<std::size_t>& r, Range m) {
                     const unsigned char* p = dense.data + r.begin() * slice * sizeof(T);
                     const std::size_t n = r.size() * slice;
-                    if constexpr (std::is_floating_point_v<T>) {
-                        float lo = m.min(), hi = m.max();
-                        for (std::size_t i = 0; i < n; ++i, p += sizeof(T)) {
-                            const float v = static_cast<float>(loadSample<T>(p, swap));
+                    if (n == 0) return m;
+                    // Integers are compared in their own type, where the loop vectorizes
+                    // (8-bit engine: 11 ms of CPU as floats, under 1 as bytes), and are all
+                    // finite; floating-point samples as the floats the grid will hold.
+                    using Value = std::conditional_t<std::is_floating_point_v<T>, float, T>;
+                    Value lo = std::numeric_limits<Value>::max();
+                    Value hi = std::numeric_limits<Value>::lowest();
+                    for (std::size_t i = 0; i < n; ++i, p += sizeof(T)) {
+                        const auto v = static_cast<Value>(loadSample<T>(p, swap));
+                        if constexpr (std::is_floating_point_v<T>) {
                             if (!std::isfinite(v)) continue;
-                            lo = std::min(lo, v);
-                            hi = std::max(hi, v);
                         }
-                        return Range(lo, hi);
-                    } else {
-                        // Integers in their own type: the loop vectorizes (8-bit engine: 11 ms of
-                        // CPU as floats, under 1 as bytes), and every one is finite.
-                        T lo = std::numeric_limits<T>::max(), hi = std::numeric_limits<T>::lowest();
-                        for (std::size_t i = 0; i < n; ++i, p += sizeof(T)) {
-                            const T v = loadSample<T>(p, swap);
-                            lo = std::min(lo, v);
-                            hi = std::max(hi, v);
-                        }
-                        if (n == 0) return m;
-                        return Range(std::min(m.min(), static_cast<float>(lo)),
-                                     std::max(m.max(), static_cast<float>(hi)));
+                        lo = std::min(lo, v);
+                        hi = std::max(hi, v);
                     }
+                    return Range(std::min(m.min(), static_cast<float>(lo)),
+                                 std::max(m.max(), static_cast<float>(hi)));
                 },
                 [](const Range& a, const Range& b) {
                     return Range(std::min(a.min(), b.min()), std::max(a.max(), b.max()));
