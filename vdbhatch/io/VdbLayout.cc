@@ -1,12 +1,12 @@
 #include <fcntl.h>
 #include <openvdb/io/DelayedLoadMetadata.h>
 #include <openvdb/io/io.h>
-#include <sys/mman.h>
 #include <sys/stat.h>
 #include <unistd.h>
 #include <vdbhatch/Error.h>
 #include <vdbhatch/io/VdbLayout.h>
 #include <vdbhatch/io/VolumeFile.h>
+#include <vdbhatch/util/LargeArray.h>
 #include <vdbhatch/util/LittleEndian.h>
 #include <vdbhatch/util/Path.h>
 #include <vdbhatch/util/Text.h>
@@ -60,25 +60,20 @@ public:
         }
         mSize = static_cast<std::uint64_t>(st.st_size);
         if (mSize > 0) {
-            void* p = ::mmap(nullptr, mSize, PROT_READ, MAP_PRIVATE, fd, 0);
-            if (p == MAP_FAILED) {
+            mData = mapDescriptorReadOnly(fd, 0, mSize);
+            if (!mData) {
+                const int saved = errno;
                 ::close(fd);
-                throw inputError(path + ": cannot map file (" + std::strerror(errno) + ")");
+                throw inputError(path + ": cannot map file (" + std::strerror(saved) + ")");
             }
-            mData = static_cast<const unsigned char*>(p);
         }
         ::close(fd);
     }
-    ~MappedFile() {
-        if (mData) ::munmap(const_cast<unsigned char*>(mData), mSize);
-    }
-    MappedFile(const MappedFile&) = delete;
-    MappedFile& operator=(const MappedFile&) = delete;
-    const unsigned char* data() const { return mData; }
+    const unsigned char* data() const { return mData.get(); }
     std::uint64_t size() const { return mSize; }
 
 private:
-    const unsigned char* mData = nullptr;
+    LargeArray<const unsigned char> mData;
     std::uint64_t mSize = 0;
 };
 

@@ -55,25 +55,41 @@ void LargeArrayDeleter::operator()(const void* p) const {
     std::free(const_cast<void*>(p));
 }
 
-LargeArray<const unsigned char> mapFileReadOnly(const std::string& path, std::size_t offset,
-                                                std::size_t bytes) {
+LargeArray<const unsigned char> mapDescriptorReadOnly(int fd, std::size_t offset,
+                                                      std::size_t bytes) {
 #if defined(__linux__)
     if (bytes == 0) return {};
-    const int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
-    if (fd < 0) return {};
     const auto page = static_cast<std::size_t>(sysconf(_SC_PAGESIZE));
     const std::size_t start = offset / page * page;  // mmap's offset must be page-aligned
     const std::size_t length = offset - start + bytes;
     void* base = mmap(nullptr, length, PROT_READ, MAP_PRIVATE, fd, static_cast<off_t>(start));
-    ::close(fd);  // the mapping keeps the file
     if (base == MAP_FAILED) return {};
-    madvise(base, length, MADV_SEQUENTIAL);  // read ahead; advice only
     LargeArrayDeleter deleter;
     deleter.mapping = base;
     deleter.mappedBytes = length;
     deleter.fileMapping = true;
     return LargeArray<const unsigned char>(
         static_cast<const unsigned char*>(base) + (offset - start), deleter);
+#else
+    (void)fd;
+    (void)offset;
+    (void)bytes;
+    return {};
+#endif
+}
+
+LargeArray<const unsigned char> mapFileReadOnly(const std::string& path, std::size_t offset,
+                                                std::size_t bytes) {
+#if defined(__linux__)
+    const int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
+    if (fd < 0) return {};
+    auto array = mapDescriptorReadOnly(fd, offset, bytes);
+    ::close(fd);  // the mapping keeps the file
+    if (array) {  // read ahead: loading reads the samples in order; advice only
+        const LargeArrayDeleter& d = array.get_deleter();
+        madvise(d.mapping, d.mappedBytes, MADV_SEQUENTIAL);
+    }
+    return array;
 #else
     (void)path;
     (void)offset;

@@ -42,6 +42,11 @@ LargeArray<T> largeArray(std::size_t count) {
 LargeArray<const unsigned char> mapFileReadOnly(const std::string& path, std::size_t offset,
                                                 std::size_t bytes);
 
+/// The same from the open descriptor @a fd, which stays open (the mapping does not need it):
+/// null where mmap refuses, with errno saying why.
+LargeArray<const unsigned char> mapDescriptorReadOnly(int fd, std::size_t offset,
+                                                      std::size_t bytes);
+
 /// Gives back the pages of a mapFileReadOnly array that lie wholly before @a end (a pointer
 /// into it): reading them again maps them again from the file. A no-op for other arrays.
 void dropMappedPages(const LargeArray<const unsigned char>& array, const unsigned char* end);
