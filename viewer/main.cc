@@ -37,6 +37,7 @@ Volume renderedVolume(const Volume& volume, const ViewOptions& o, const StrokeSe
     const std::optional<KernelSpec> traced = tracedKernel(strokes.source);
     Volume shown = volume;
     shown.grid = reconstructedGrid(*volume.grid, traced ? *traced : defaultKernel(volume));
+    shown.knownRange.reset();  // the loader's range is the raw voxels', not the kernel's
     return shown;
 }
 
