@@ -16,6 +16,7 @@ target_compile_definitions(vdbhatch_tests PRIVATE
 add_dependencies(vdbhatch_tests vdb_hatch)
 if(VDBHATCH_BUILD_VIEWER)
     target_compile_definitions(vdbhatch_tests PRIVATE VDBHATCH_VIEW="$<TARGET_FILE:vdb_hatch_view>")
+    target_link_libraries(vdbhatch_tests PRIVATE vdbhatch_render)  # BrickAtlas, CPU side
     add_dependencies(vdbhatch_tests vdb_hatch_view)
 endif()
 

@@ -10,6 +10,7 @@
 #include <cstring>
 #include <glm/gtc/type_ptr.hpp>
 
+#include "BrickAtlas.h"
 #include "Gl.h"
 #include "Shaders.h"
 
@@ -199,6 +200,17 @@ struct Renderer::Impl {
     std::vector<const void*> offsets;
     GLuint rangeTexture = 0;
     glm::ivec3 blocks{1};
+    double blockTexels = kRangeBlock;
+    // Brick atlas (BrickAtlas.h) in place of the dense brick: `texture` holds the slots.
+    bool atlas = false;
+    GLuint atlasProgram = 0, tableTexture = 0;
+
+    /// Uploads the volume as an atlas and returns its summary, or nothing where it does not fit.
+    std::string uploadAtlas(const openvdb::FloatGrid& grid, const openvdb::CoordBBox& box,
+                            double valueLo, double scale, std::size_t maxBytes);
+    /// Uploads the volume as one dense brick and returns its summary.
+    std::string uploadDense(const openvdb::FloatGrid& grid, const openvdb::CoordBBox& box,
+                            double valueLo, double scale, std::size_t maxTexels);
 
     void ensureLayer(int w, int h) {
         if (layerFbo && w == layerW && h == layerH) return;
@@ -239,12 +251,21 @@ Renderer::Renderer() : mImpl(new Impl) {
     m.volumeProgram = link({compile(GL_VERTEX_SHADER, shaders::volume_vert, "volume.vert"),
                             compile(GL_FRAGMENT_SHADER, shaders::volume_frag, "volume.frag")},
                            "volume");
+    // The atlas variant: the same source with ATLAS defined after its #version line.
+    const std::string source = shaders::volume_frag;
+    const std::size_t line = source.find('\n') + 1;
+    const std::string atlasSource =
+        source.substr(0, line) + "#define ATLAS 1\n" + source.substr(line);
+    m.atlasProgram = link({compile(GL_VERTEX_SHADER, shaders::volume_vert, "volume.vert"),
+                           compile(GL_FRAGMENT_SHADER, atlasSource.c_str(), "volume.frag (atlas)")},
+                          "volume (atlas)");
     glGenVertexArrays(1, &m.vao);
     glGenVertexArrays(1, &m.emptyVao);
     glGenBuffers(1, &m.vbo);
     glGenBuffers(1, &m.ibo);
     glGenTextures(1, &m.texture);
     glGenTextures(1, &m.rangeTexture);
+    glGenTextures(1, &m.tableTexture);
 }
 
 Renderer::~Renderer() {
@@ -257,6 +278,8 @@ Renderer::~Renderer() {
     glDeleteBuffers(1, &m.ibo);
     glDeleteTextures(1, &m.texture);
     glDeleteTextures(1, &m.rangeTexture);
+    glDeleteTextures(1, &m.tableTexture);
+    glDeleteProgram(m.atlasProgram);
     if (m.layerFbo) {
         glDeleteFramebuffers(1, &m.layerFbo);
         glDeleteTextures(1, &m.layerColor);
@@ -265,31 +288,38 @@ Renderer::~Renderer() {
     delete mImpl;
 }
 
-void Renderer::setVolume(const Volume& volume, double iso, std::size_t maxTexels) {
-    Impl& m = *mImpl;
-    const openvdb::FloatGrid& grid = *volume.grid;
-    openvdb::CoordBBox box = grid.evalActiveVoxelBoundingBox();
-    if (box.empty()) box = openvdb::CoordBBox(openvdb::Coord(0), openvdb::Coord(0));
-    GLint maxSize = 256;
-    glGetIntegerv(GL_MAX_3D_TEXTURE_SIZE, &maxSize);
-    const int f = brickFactor(box, maxSize, std::min(maxTexels, detailTexels(grid)));
-    const int nx = texelsAlong(box, 0, f), ny = texelsAlong(box, 1, f), nz = texelsAlong(box, 2, f);
-    float lo = grid.background(), hi = grid.background();
-    if (grid.activeVoxelCount() > 0) {
-        const auto ex = openvdb::tools::minMax(grid.tree());
-        lo = std::min(lo, ex.min());
-        hi = std::max(hi, ex.max());
+namespace {
+
+/// Uploads one 3D texture; false when GL refuses it (out of memory, or past a size limit
+/// that GL_MAX_3D_TEXTURE_SIZE does not name, as llvmpipe's total size).
+bool upload3D(GLuint texture, GLenum internalFormat, const openvdb::Coord& size, GLenum format,
+              GLenum type, const void* data, GLint filter) {
+    while (glGetError() != GL_NO_ERROR) {
     }
-    if (!(hi > lo)) hi = lo + 1.0f;
-    std::vector<std::uint16_t> texels16(std::size_t(nx) * ny * nz);
-    const double scale = 65535.0 / (double(hi) - double(lo));
-    tbb::parallel_for(0, nz, [&](int z) {
+    glBindTexture(GL_TEXTURE_3D, texture);
+    glPixelStorei(GL_UNPACK_ALIGNMENT, 1);
+    glTexImage3D(GL_TEXTURE_3D, 0, GLint(internalFormat), size.x(), size.y(), size.z(), 0, format,
+                 type, data);
+    glTexParameteri(GL_TEXTURE_3D, GL_TEXTURE_MIN_FILTER, filter);
+    glTexParameteri(GL_TEXTURE_3D, GL_TEXTURE_MAG_FILTER, filter);
+    for (GLenum w : {GL_TEXTURE_WRAP_S, GL_TEXTURE_WRAP_T, GL_TEXTURE_WRAP_R}) {
+        glTexParameteri(GL_TEXTURE_3D, w, GL_CLAMP_TO_EDGE);
+    }
+    return glGetError() == GL_NO_ERROR;
+}
+
+/// The dense brick's texels over @a box at factor @a f, quantized.
+std::vector<std::uint16_t> denseTexels(const openvdb::FloatGrid& grid,
+                                       const openvdb::CoordBBox& box, int f,
+                                       const openvdb::Coord& n, double lo, double scale) {
+    std::vector<std::uint16_t> texels16(std::size_t(n.x()) * n.y() * n.z());
+    tbb::parallel_for(0, n.z(), [&](int z) {
         auto acc = grid.getConstAccessor();
         TexelSamples sz, sy, sx;
         texelSamples(box, 2, f, z, sz);
-        for (int y = 0; y < ny; ++y) {
+        for (int y = 0; y < n.y(); ++y) {
             texelSamples(box, 1, f, y, sy);
-            for (int x = 0; x < nx; ++x) {
+            for (int x = 0; x < n.x(); ++x) {
                 texelSamples(box, 0, f, x, sx);
                 double sum = 0.0;
                 for (int k = 0; k < sz.count; ++k)
@@ -298,29 +328,24 @@ void Renderer::setVolume(const Volume& volume, double iso, std::size_t maxTexels
                             sum += acc.getValue(openvdb::Coord(sx.at[i], sy.at[j], sz.at[k]));
                         }
                 const double v = sum / double(sx.count * sy.count * sz.count);
-                const double u = std::isfinite(v) ? (v - lo) * scale : 0.0;
-                texels16[(std::size_t(z) * ny + y) * nx + x] =
-                    static_cast<std::uint16_t>(std::lround(std::clamp(u, 0.0, 65535.0)));
+                texels16[(std::size_t(z) * n.y() + y) * n.x() + x] = quantizeSample(v, lo, scale);
             }
         }
     });
-    glBindTexture(GL_TEXTURE_3D, m.texture);
-    glPixelStorei(GL_UNPACK_ALIGNMENT, 1);
-    glTexImage3D(GL_TEXTURE_3D, 0, GL_R16, nx, ny, nz, 0, GL_RED, GL_UNSIGNED_SHORT,
-                 texels16.data());
-    glTexParameteri(GL_TEXTURE_3D, GL_TEXTURE_MIN_FILTER, GL_LINEAR);
-    glTexParameteri(GL_TEXTURE_3D, GL_TEXTURE_MAG_FILTER, GL_LINEAR);
-    for (GLenum w : {GL_TEXTURE_WRAP_S, GL_TEXTURE_WRAP_T, GL_TEXTURE_WRAP_R}) {
-        glTexParameteri(GL_TEXTURE_3D, w, GL_CLAMP_TO_EDGE);
-    }
-    // Empty-space skipping: the value range of every 8^3 block of texels, widened by one
-    // texel on each side (trilinear samples near a block's faces read its neighbours).
+    return texels16;
+}
+
+/// Empty-space skipping over the dense brick: the value range of every 8^3 block of texels,
+/// widened by one texel on each side (trilinear samples near a block's faces read its
+/// neighbours).
+std::vector<std::uint16_t> denseRanges(const std::vector<std::uint16_t>& texels16,
+                                       const openvdb::Coord& n, const openvdb::Coord& blocks) {
     constexpr int B = kRangeBlock;
-    const int bx = (nx + B - 1) / B, by = (ny + B - 1) / B, bz = (nz + B - 1) / B;
-    std::vector<std::uint16_t> ranges(std::size_t(bx) * by * bz * 2);
-    tbb::parallel_for(0, bz, [&](int k) {
-        for (int j = 0; j < by; ++j)
-            for (int i = 0; i < bx; ++i) {
+    const int nx = n.x(), ny = n.y(), nz = n.z();
+    std::vector<std::uint16_t> ranges(std::size_t(blocks.x()) * blocks.y() * blocks.z() * 2);
+    tbb::parallel_for(0, blocks.z(), [&](int k) {
+        for (int j = 0; j < blocks.y(); ++j)
+            for (int i = 0; i < blocks.x(); ++i) {
                 std::uint16_t lo16 = 65535, hi16 = 0;
                 for (int z = std::max(0, k * B - 1); z < std::min(nz, (k + 1) * B + 1); ++z)
                     for (int y = std::max(0, j * B - 1); y < std::min(ny, (j + 1) * B + 1); ++y)
@@ -330,38 +355,134 @@ void Renderer::setVolume(const Volume& volume, double iso, std::size_t maxTexels
                             lo16 = std::min(lo16, v);
                             hi16 = std::max(hi16, v);
                         }
-                const std::size_t at = ((std::size_t(k) * by + j) * bx + i) * 2;
+                const std::size_t at = ((std::size_t(k) * blocks.y() + j) * blocks.x() + i) * 2;
                 ranges[at] = lo16;
                 ranges[at + 1] = hi16;
             }
     });
-    glBindTexture(GL_TEXTURE_3D, m.rangeTexture);
-    glTexImage3D(GL_TEXTURE_3D, 0, GL_RG16, bx, by, bz, 0, GL_RG, GL_UNSIGNED_SHORT, ranges.data());
-    glTexParameteri(GL_TEXTURE_3D, GL_TEXTURE_MIN_FILTER, GL_NEAREST);
-    glTexParameteri(GL_TEXTURE_3D, GL_TEXTURE_MAG_FILTER, GL_NEAREST);
-    m.blocks = glm::ivec3(bx, by, bz);
-    const openvdb::math::Mat4d xf =
+    return ranges;
+}
+
+double mebibytes(std::size_t bytes) { return double(bytes) / 1048576.0; }
+
+/// GL_MAX_3D_TEXTURE_SIZE of the current context.
+int maxTextureSize() {
+    GLint size = 256;
+    glGetIntegerv(GL_MAX_3D_TEXTURE_SIZE, &size);
+    return size;
+}
+
+}  // namespace
+
+VolumeTexture parseVolumeTexture(const std::string& name) {
+    if (name == "auto") return VolumeTexture::Auto;
+    if (name == "dense") return VolumeTexture::Dense;
+    if (name == "atlas") return VolumeTexture::Atlas;
+    throw usageError("unknown volume texture '" + name + "': use auto, dense or atlas");
+}
+
+std::string Renderer::Impl::uploadAtlas(const openvdb::FloatGrid& grid,
+                                        const openvdb::CoordBBox& box, double valueLo, double scale,
+                                        std::size_t maxBytes) {
+    Impl& m = *this;
+    AtlasLimits limits;
+    limits.maxSize = maxTextureSize();
+    limits.maxBytes = maxBytes;
+    const std::optional<BrickAtlas> packed = buildBrickAtlas(grid, box, valueLo, scale, limits);
+    if (!packed) return {};
+    if (!upload3D(m.texture, GL_R16, packed->atlasSize(), GL_RED, GL_UNSIGNED_SHORT,
+                  packed->texels.data(), GL_LINEAR) ||
+        !upload3D(m.tableTexture, GL_RGBA16UI, packed->tableSize, GL_RGBA_INTEGER,
+                  GL_UNSIGNED_SHORT, packed->table.data(), GL_NEAREST) ||
+        !upload3D(m.rangeTexture, GL_RG16, packed->tableSize, GL_RG, GL_UNSIGNED_SHORT,
+                  packed->ranges.data(), GL_NEAREST)) {
+        return {};
+    }
+    m.atlas = true;
+    m.factor = 1.0;
+    m.blockTexels = kAtlasBlock;
+    m.blocks = glm::ivec3(packed->tableSize.x(), packed->tableSize.y(), packed->tableSize.z());
+    m.texOrigin =
+        glm::dvec3(packed->firstBlock.x(), packed->firstBlock.y(), packed->firstBlock.z()) *
+        double(kAtlasBlock);
+    const openvdb::Coord size = packed->atlasSize();
+    m.texScale = 1.0 / glm::dvec3(size.x(), size.y(), size.z());
+    char buf[200];
+    std::snprintf(buf, sizeof(buf),
+                  "atlas of %zu blocks in %dx%dx%d, table %dx%dx%d (factor 1), %.1f MiB",
+                  packed->usedSlots, size.x(), size.y(), size.z(), packed->tableSize.x(),
+                  packed->tableSize.y(), packed->tableSize.z(), mebibytes(packed->bytes()));
+    return buf;
+}
+
+std::string Renderer::Impl::uploadDense(const openvdb::FloatGrid& grid,
+                                        const openvdb::CoordBBox& box, double valueLo, double scale,
+                                        std::size_t maxTexels) {
+    Impl& m = *this;
+    const int f = brickFactor(box, maxTextureSize(), std::min(maxTexels, detailTexels(grid)));
+    const openvdb::Coord n(texelsAlong(box, 0, f), texelsAlong(box, 1, f), texelsAlong(box, 2, f));
+    const std::vector<std::uint16_t> texels16 = denseTexels(grid, box, f, n, valueLo, scale);
+    const openvdb::Coord blockCount((n.x() + kRangeBlock - 1) / kRangeBlock,
+                                    (n.y() + kRangeBlock - 1) / kRangeBlock,
+                                    (n.z() + kRangeBlock - 1) / kRangeBlock);
+    const std::vector<std::uint16_t> ranges = denseRanges(texels16, n, blockCount);
+    if (!upload3D(m.texture, GL_R16, n, GL_RED, GL_UNSIGNED_SHORT, texels16.data(), GL_LINEAR) ||
+        !upload3D(m.rangeTexture, GL_RG16, blockCount, GL_RG, GL_UNSIGNED_SHORT, ranges.data(),
+                  GL_NEAREST)) {
+        throw Error(ErrorKind::Internal, "OpenGL refuses a 3D texture of " + std::to_string(n.x()) +
+                                             "x" + std::to_string(n.y()) + "x" +
+                                             std::to_string(n.z()) + " texels");
+    }
+    m.atlas = false;
+    m.factor = f;
+    m.blockTexels = kRangeBlock;
+    m.blocks = glm::ivec3(blockCount.x(), blockCount.y(), blockCount.z());
+    // Texel i covers index voxels [min + i f, min + (i + 1) f); its centre is at
+    // min + (i + 0.5) f - 0.5 in voxel-centre coordinates.
+    m.texOrigin = glm::dvec3(box.min().x(), box.min().y(), box.min().z()) - glm::dvec3(0.5);
+    m.texScale = 1.0 / (glm::dvec3(n.x(), n.y(), n.z()) * double(f));
+    char buf[160];
+    std::snprintf(buf, sizeof(buf), "brick %dx%dx%d (factor %d), %.1f MiB", n.x(), n.y(), n.z(), f,
+                  mebibytes((texels16.size() + ranges.size()) * sizeof(std::uint16_t)));
+    return buf;
+}
+
+void Renderer::setVolume(const Volume& volume, double iso, VolumeTexture texture,
+                         std::size_t bytes) {
+    const std::size_t maxTexels = std::min(std::size_t(1) << 28, bytes / 2 / sizeof(std::uint16_t));
+    Impl& m = *mImpl;
+    const openvdb::FloatGrid& grid = *volume.grid;
+    openvdb::CoordBBox box = grid.evalActiveVoxelBoundingBox();
+    if (box.empty()) box = openvdb::CoordBBox(openvdb::Coord(0), openvdb::Coord(0));
+    float lo = grid.background(), hi = grid.background();
+    if (grid.activeVoxelCount() > 0) {
+        const auto ex = openvdb::tools::minMax(grid.tree());
+        lo = std::min(lo, ex.min());
+        hi = std::max(hi, ex.max());
+    }
+    if (!(hi > lo)) hi = lo + 1.0f;
+    const double scale = 65535.0 / (double(hi) - double(lo));
+    // Auto takes the atlas only where the dense brick would be downsampled: at factor 1 the
+    // dense brick reads one texture per sample, the atlas two.
+    const bool tryAtlas =
+        texture == VolumeTexture::Atlas ||
+        (texture == VolumeTexture::Auto &&
+         brickFactor(box, maxTextureSize(), std::min(maxTexels, detailTexels(grid))) > 1);
+    mBrickInfo = tryAtlas ? m.uploadAtlas(grid, box, lo, scale, bytes) : std::string();
+    if (mBrickInfo.empty()) mBrickInfo = m.uploadDense(grid, box, lo, scale, maxTexels);
+    const openvdb::Mat4d xf =
         grid.transform().baseMap()->getAffineMap()->getMat4();  // row vectors: p * M
     for (int r = 0; r < 4; ++r)
         for (int c = 0; c < 4; ++c) m.indexToWorld[r][c] = xf(r, c);  // glm: [column][row]
     m.worldToIndex = glm::inverse(m.indexToWorld);
-    m.factor = f;
     m.boxMin = glm::dvec3(box.min()[0], box.min()[1], box.min()[2]);
     m.boxMax = glm::dvec3(box.max()[0], box.max()[1], box.max()[2]);
-    // Texel i covers index voxels [min + i f, min + (i + 1) f); its centre is at
-    // min + (i + 0.5) f - 0.5 in voxel-centre coordinates.
-    m.texOrigin = m.boxMin - glm::dvec3(0.5);
-    m.texScale = 1.0 / (glm::dvec3(nx, ny, nz) * double(f));
     m.lo = lo;
     m.hi = hi;
     m.levelSet = volume.polarity == Polarity::LevelSet;
     m.minVoxel = std::min({grid.voxelSize()[0], grid.voxelSize()[1], grid.voxelSize()[2]});
     m.haveVolume = true;
     setIso(iso);
-    char buf[160];
-    std::snprintf(buf, sizeof(buf), "brick %dx%dx%d (factor %d), %.1f MiB", nx, ny, nz, f,
-                  static_cast<double>(texels16.size()) * 2.0 / 1048576.0);
-    mBrickInfo = buf;
 }
 
 void Renderer::setIso(double iso) { mImpl->iso = iso; }
@@ -502,7 +623,7 @@ void Renderer::render(const Camera& camera, const RenderSettings& s, int width, 
     glEnable(GL_DEPTH_TEST);
     glDepthFunc(GL_ALWAYS);
     glClear(GL_DEPTH_BUFFER_BIT);
-    const GLuint p = m.volumeProgram;
+    const GLuint p = m.atlas ? m.atlasProgram : m.volumeProgram;
     glUseProgram(p);
     glActiveTexture(GL_TEXTURE0);
     glBindTexture(GL_TEXTURE_3D, m.texture);
@@ -513,7 +634,17 @@ void Renderer::render(const Camera& camera, const RenderSettings& s, int width, 
     glActiveTexture(GL_TEXTURE3);
     glBindTexture(GL_TEXTURE_3D, m.rangeTexture);
     glUniform1i(glGetUniformLocation(p, "ranges"), 3);
-    glUniform1f(glGetUniformLocation(p, "blockTexels"), float(kRangeBlock));
+    glUniform1f(glGetUniformLocation(p, "blockTexels"), float(m.blockTexels));
+    if (m.atlas) {
+        glActiveTexture(GL_TEXTURE4);
+        glBindTexture(GL_TEXTURE_3D, m.tableTexture);
+        glUniform1i(glGetUniformLocation(p, "table"), 4);
+        const glm::vec3 atlasScale(m.texScale);
+        glUniform3fv(glGetUniformLocation(p, "atlasScale"), 1, glm::value_ptr(atlasScale));
+        const glm::vec3 lo(m.boxMin), hi(m.boxMax);
+        glUniform3fv(glGetUniformLocation(p, "clampLo"), 1, glm::value_ptr(lo));
+        glUniform3fv(glGetUniformLocation(p, "clampHi"), 1, glm::value_ptr(hi));
+    }
     glUniform3i(glGetUniformLocation(p, "blocks"), m.blocks.x, m.blocks.y, m.blocks.z);
     glUniform1f(glGetUniformLocation(p, "factor"), float(m.factor));
     glUniform1i(glGetUniformLocation(p, "volume"), 0);

@@ -1,6 +1,7 @@
 /// @file Renderer.h
-/// @brief Draws strokes and the volume (a dense 3D-texture brick, ray cast in one pass) into
-/// the current OpenGL context; the same code serves the window and headless renders.
+/// @brief Draws strokes and the volume (a dense 3D-texture brick or a brick atlas, ray cast in
+/// one pass) into the current OpenGL context; the same code serves the window and headless
+/// renders.
 #pragma once
 
 #include <vdbhatch/Volume.h>
@@ -50,6 +51,13 @@ struct RenderSettings {
 /// dark ink over `white`, illuminated strokes over Phong).
 RenderSettings settingsFor(Mode mode);
 
+/// How the volume goes to the GPU: one dense brick (downsampled where it exceeds its budget),
+/// a brick atlas of the blocks that vary (BrickAtlas.h) at full resolution, or `auto`: the
+/// dense brick where it fits at full resolution, else the atlas where that fits, else the
+/// downsampled brick. The names are what --volume-texture takes.
+enum class VolumeTexture { Auto, Dense, Atlas };
+VolumeTexture parseVolumeTexture(const std::string& name);
+
 class Renderer {
 public:
     /// Compiles the shaders; a context must be current. Throws an Error on a GL failure.
@@ -58,11 +66,15 @@ public:
     Renderer(const Renderer&) = delete;
     Renderer& operator=(const Renderer&) = delete;
 
-    /// Builds the 3D texture from the grid's active bounding box, downsampled by whole
-    /// factors where it exceeds the GL 3D-texture limit, @a maxTexels, or 32 texels per voxel
-    /// the grid stores in leaves and active tiles (the rest of the box is constant). Each
-    /// texel reads at most 8 voxels, so the cost follows the texels, not the box.
-    void setVolume(const Volume& volume, double iso, std::size_t maxTexels = std::size_t(1) << 28);
+    /// Builds the textures over the grid's active bounding box as @a texture asks, within
+    /// @a bytes of GPU memory. The dense brick takes at most half of them and 2^28 texels,
+    /// and is downsampled by whole factors where it exceeds that, the GL 3D-texture limit or
+    /// 32 texels per voxel the grid stores in leaves and active tiles (the rest of the box is
+    /// constant); each texel reads at most 8 voxels, so the cost follows the texels, not the
+    /// box. The atlas, 9^3 texels per block that varies and a table entry per 8^3 block of
+    /// the box (at most 2^24 of them), takes at most all of them.
+    void setVolume(const Volume& volume, double iso, VolumeTexture texture = VolumeTexture::Auto,
+                   std::size_t bytes = std::size_t(1) << 30);
     void setIso(double iso);
     void setStrokes(const StrokeSet& strokes);
 
@@ -72,7 +84,8 @@ public:
 
     /// Strokes drawn in the last frame (after culling).
     std::size_t drawnStrokes() const { return mDrawn; }
-    /// "brick WxHxD (factor F), N MiB" for reports.
+    /// "brick WxHxD (factor F), N MiB" or "atlas of B blocks in WxHxD, table TxUxV (factor 1),
+    /// N MiB" (every texture the volume takes) for reports.
     const std::string& brickInfo() const { return mBrickInfo; }
 
 private:

@@ -28,8 +28,10 @@ struct ViewOptions {
         "none";              ///< when tracing: ridge and valley lines (`vdb_hatch hatch --lines`)
     bool force = false;      ///< show --strokes even when traced on another volume
     bool rawVoxels = false;  ///< render the voxels as they are, not the reconstruction
-    cli::CameraOptions camera;  ///< --azimuth ... --frame, as `vdb_hatch draw` takes them
-    cli::MemoryOption memory;   ///< --memory-limit, as `vdb_hatch hatch` takes it
+    std::string volumeTexture = "auto";  ///< auto, dense or atlas (Renderer.h)
+    std::string gpuMemory = "1G";        ///< what the volume's textures may take
+    cli::CameraOptions camera;           ///< --azimuth ... --frame, as `vdb_hatch draw` takes them
+    cli::MemoryOption memory;            ///< --memory-limit, as `vdb_hatch hatch` takes it
     double width = NAN;
     std::vector<double> light;
     std::vector<double> crop;        ///< X0 Y0 Z0 X1 Y1 Z1, world space; empty: the whole volume

@@ -13,6 +13,7 @@
 #include <vdbhatch/geometry/KernelChoice.h>
 #include <vdbhatch/io/VolumeFile.h>
 #include <vdbhatch/trace/StrokeFile.h>
+#include <vdbhatch/util/Memory.h>
 
 #include <atomic>
 #include <charconv>
@@ -163,6 +164,7 @@ struct Mouse {
 int runWindow(const ViewOptions& o) {
     int w = 0, h = 0;
     parseImageSize(o.size, w, h);
+    const std::size_t gpuBytes = parseByteSize(o.gpuMemory);
     const Volume volume = loadVolume(o.volume, loadOptionsFor(o));
     double iso = defaultIso(volume, o.iso);
     const auto range = openvdb::tools::minMax(volume.grid->tree());
@@ -195,7 +197,7 @@ int runWindow(const ViewOptions& o) {
             if (!o.force) checkTracedOn(shown, *volume.grid, o.strokes, o.volume);
         }
         const Volume rendered = renderedVolume(volume, o, shown);
-        renderer.setVolume(rendered, iso);
+        renderer.setVolume(rendered, iso, parseVolumeTexture(o.volumeTexture), gpuBytes);
         Retracer retracer(volume, o);
         // Suggestive contours depend on the view: found again for the camera at rest and the
         // strokes on screen (`contoursFor` names what they were last found for).

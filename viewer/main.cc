@@ -11,6 +11,7 @@
 #include <vdbhatch/util/Allocator.h>
 #include <vdbhatch/util/AtomicFile.h>
 #include <vdbhatch/util/Json.h>
+#include <vdbhatch/util/Memory.h>
 
 #include <CLI/CLI.hpp>
 #include <chrono>
@@ -118,6 +119,7 @@ int renderHeadless(const ViewOptions& o) {
     int w = 0, h = 0;
     parseImageSize(o.size, w, h);
     const Mode mode = parseMode(o.mode);
+    const std::size_t gpuBytes = parseByteSize(o.gpuMemory);
     if (!o.render.empty()) checkOutputPath(o.render, o.volume);
     if (!o.draw.empty()) {
         drawingFormatFor(o.draw);
@@ -139,7 +141,7 @@ int renderHeadless(const ViewOptions& o) {
     HeadlessContext context;
     Renderer renderer;
     const Volume rendered = renderedVolume(volume, o, strokes);
-    renderer.setVolume(rendered, iso);
+    renderer.setVolume(rendered, iso, parseVolumeTexture(o.volumeTexture), gpuBytes);
     Camera camera = aimCamera(*volume.grid, iso, o.camera.request());
     renderer.setStrokes(o.suggestive
                             ? withSuggestiveContours(strokes, volume, *rendered.grid, iso, camera)
@@ -259,6 +261,17 @@ int main(int argc, char** argv) {
     app.add_flag("--raw-voxels", o.rawVoxels,
                  "render the voxels as they are (trilinear), not the surface the strokes are "
                  "traced on (the hatching kernel's reconstruction)");
+    app.add_option("--volume-texture", o.volumeTexture,
+                   "how the volume goes to the GPU: dense (one 16-bit brick, downsampled past "
+                   "half of --gpu-memory or 2^28 texels), atlas (only the 8^3 blocks whose "
+                   "values vary, at full resolution, within --gpu-memory; the dense brick "
+                   "where they do not fit) or auto (dense where it fits at full resolution, "
+                   "else the atlas where it fits, else the downsampled brick)")
+        ->capture_default_str()
+        ->check(CLI::IsMember({"auto", "dense", "atlas"}));
+    app.add_option("--gpu-memory", o.gpuMemory,
+                   "GPU memory the volume's textures may take, for example 512M or 2G")
+        ->capture_default_str();
     o.camera.addTo(app);
     app.add_option("--width", o.width, "stroke width in pixels (default: by mode, about 1.5)");
     app.add_option("--light", o.light, "direction towards the light, world space")->expected(3);

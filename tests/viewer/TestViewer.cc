@@ -488,6 +488,82 @@ TEST_F(Viewer, ActiveTilesAndObjectsFarApartGetABoundedBrick) {
     }
 }
 
+/// Share of pixels whose channels differ by more than @a tolerance, and the largest difference.
+std::pair<double, int> pixelDifference(const Image& a, const Image& b, int tolerance) {
+    EXPECT_EQ(a.rgb.size(), b.rgb.size());
+    std::size_t over = 0;
+    int largest = 0;
+    for (std::size_t p = 0; p + 2 < std::min(a.rgb.size(), b.rgb.size()); p += 3) {
+        int d = 0;
+        for (int c = 0; c < 3; ++c)
+            d = std::max(d, std::abs(int(a.rgb[p + c]) - int(b.rgb[p + c])));
+        over += d > tolerance;
+        largest = std::max(largest, d);
+    }
+    return {double(over) / double(a.rgb.size() / 3), largest};
+}
+
+TEST_F(Viewer, TheAtlasRendersWhatTheDenseBrickRenders) {
+    // Issue 15, item 5: where both fit, the brick atlas (the 8^3 blocks that vary, each with
+    // its apron, and a table) gives the dense brick's picture. They read the same 16-bit
+    // samples and march the same lattice along each ray, so only rounding differs; measured
+    // here: at most 1 level on any channel, on a few pixels in 25600.
+    const std::string density = mDir.file("ellipsoid.nrrd");
+    ASSERT_EQ(test::runCli("make ellipsoid --form density8 --axes 20 14 9 --center 3.5 -2 1 -o " +
+                           density)
+                  .exitCode,
+              0);
+    const std::vector<std::pair<std::string, std::string>> scenes = {
+        {torus, "--strokes " + strokes}, {sphere, "--no-strokes"}, {density, "--no-strokes"}};
+    for (const auto& [volume, extra] : scenes) {
+        for (const char* mode : {"phong", "toon", "silhouette", "white", "dvr", "none"}) {
+            const std::string args = extra + " --mode " + mode + " --azimuth 35";
+            const Image dense = render(volume, args + " --volume-texture dense");
+            const Image atlas = render(volume, args + " --volume-texture atlas");
+            const auto [share, largest] = pixelDifference(dense, atlas, 16);
+            EXPECT_LE(share, 0.002) << volume << " " << mode << ": largest " << largest;
+        }
+    }
+    const auto r = runView(density + " --no-strokes --size 64x64 --volume-texture atlas --render " +
+                           mDir.file("a.png"));
+    EXPECT_TRUE(contains(r.output, "atlas of ")) << r.output;
+    EXPECT_TRUE(contains(r.output, "(factor 1)")) << r.output;
+}
+
+TEST_F(Viewer, AVolumeBeyondOneBrickRendersAtFullResolutionThroughTheAtlas) {
+    // Two tori 600 voxels apart: their dense brick takes 4.2 MB, the atlas of the blocks that
+    // vary about 2 MB. Under --gpu-memory 3M the brick (at most half) would be downsampled;
+    // by default the atlas takes its place at factor 1 and shows what the full brick shows.
+    const std::string apart = mDir.file("apart.vdb");
+    test::writeTwoToriApart(apart, 600);
+    const std::string png = mDir.file("apart.png"), full = mDir.file("full.png");
+    const auto r = runView(apart + " --no-strokes --size 160x160 --gpu-memory 3M --render " + png);
+    ASSERT_EQ(r.exitCode, 0) << r.output;
+    EXPECT_TRUE(contains(r.output, "atlas of ")) << r.output;
+    EXPECT_TRUE(contains(r.output, "(factor 1)")) << r.output;
+    const auto dense =
+        runView(apart + " --no-strokes --size 160x160 --gpu-memory 16M --render " + full);
+    ASSERT_EQ(dense.exitCode, 0) << dense.output;
+    EXPECT_TRUE(contains(dense.output, "brick ")) << dense.output;
+    EXPECT_TRUE(contains(dense.output, "(factor 1)")) << dense.output;
+    const Image a = readPng(png), b = readPng(full);
+    int object = 0;
+    for (int y = 0; y < b.h; ++y)
+        for (int x = 0; x < b.w; ++x) object += !isWhite(b.at(x, y));
+    EXPECT_GT(object, 300) << "both tori show";
+    EXPECT_LE(pixelDifference(a, b, 16).first, 0.002);
+    // Forced dense under the same budget: downsampled, and said so.
+    const auto low = runView(apart +
+                             " --no-strokes --size 160x160 --gpu-memory 3M "
+                             "--volume-texture dense --render " +
+                             png);
+    ASSERT_EQ(low.exitCode, 0) << low.output;
+    EXPECT_TRUE(contains(low.output, "(factor 2)")) << low.output;
+    // Bad choices are usage errors.
+    EXPECT_EQ(runView(apart + " --volume-texture sparse --render " + png).exitCode, 2);
+    EXPECT_EQ(runView(apart + " --gpu-memory lots --render " + png).exitCode, 2);
+}
+
 TEST_F(Viewer, MissingEglIsAClearErrorNotACrash) {
     // No EGL vendor library: GLVND finds no driver.
     const auto r = test::runCommand("__EGL_VENDOR_LIBRARY_FILENAMES=/nonexistent.json " +

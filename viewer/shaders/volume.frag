@@ -3,11 +3,18 @@
 // it: first hit of the iso-surface refined by bisection and shaded by the mode, or direct
 // volume rendering with view-dependent opacity; strokes show where they are not behind the
 // surface (opaque modes) and under what the rays accumulated in front of them (dvr).
-uniform sampler3D volume;      // values mapped to [0, 1]
-uniform sampler3D ranges;      // per block of blockTexels^3 texels: min, max (with a 1-texel apron)
+// Compiled twice: over one dense brick, and (ATLAS defined) over a brick atlas, where a table
+// names each 8^3 block's 9^3-texel slot or its constant value (BrickAtlas.h).
+uniform sampler3D volume;      // values mapped to [0, 1]: the brick, or the atlas
+uniform sampler3D ranges;      // per block: min, max of what samples inside it can read
 uniform ivec3 blocks;
 uniform float blockTexels;
 uniform float factor;          // index units per texel
+#ifdef ATLAS
+uniform usampler3D table;      // per block: slot x, y, z and 1, or the constant value and 0
+uniform vec3 atlasScale;       // texture coordinates per atlas texel
+uniform vec3 clampLo, clampHi; // the box's first and last voxel centres
+#endif
 uniform sampler2D strokeColor; // alpha 1 where a stroke was drawn
 uniform sampler2D strokeDepth;
 
@@ -15,7 +22,7 @@ uniform mat4 invViewProj;
 uniform mat4 viewProj;
 uniform mat4 worldToIndex;
 uniform mat3 gradientToWorld;  // J^-T: index-space gradients to world space
-uniform vec3 texOrigin;        // index position of the brick's texture coordinate 0
+uniform vec3 texOrigin;        // index position where texels (blocks) start: texture coordinate 0
 uniform vec3 texScale;         // texture coordinates per index unit
 uniform vec3 boxMin, boxMax;   // index-space box the rays march through
 uniform float stepIndex;       // march step, index units
@@ -37,7 +44,19 @@ uniform vec3 surfaceColor;
 
 out vec4 color;
 
+#ifdef ATLAS
+// texOrigin is block (0, 0, 0)'s first voxel. Clamping to the box is what the dense brick's
+// clamp-to-edge does at factor 1, so both read the same samples.
+float value(vec3 x) {
+    vec3 r = clamp(x, clampLo, clampHi) - texOrigin;
+    ivec3 b = ivec3(floor(r * 0.125));
+    uvec4 e = texelFetch(table, b, 0);
+    if (e.a == 0u) return float(e.r) * (1.0 / 65535.0);
+    return texture(volume, (vec3(e.rgb) * 9.0 + (r - 8.0 * vec3(b)) + 0.5) * atlasScale).r;
+}
+#else
 float value(vec3 x) { return texture(volume, (x - texOrigin) * texScale).r; }
+#endif
 bool inside(float v) { return outside * (v - iso) < 0.0; }
 
 vec3 normalAt(vec3 x) {
@@ -164,18 +183,20 @@ void main() {
         // between two samples still counts, without the moire that point samples this far
         // apart leave; each segment then weighs as two half-texel samples of that mean
         // would (1 - (1 - a)^2). One fetch per segment, and the normal only where it shows.
+        // Segments lie on one lattice along the ray, t0 + k ds, whatever the blocks: a marched
+        // block takes up the segments from the one it starts in (without repeating any), so
+        // the dense brick and the atlas, whose blocks lie differently, sample alike.
         float ds = 2.0 * dt;
-        float s = t0;
-        float v0 = value(o + s * d);
+        int next = 0;  // the first segment not yet taken
+        float v0 = value(o + t0 * d);
         while (t < tEnd && alpha < 0.99) {
             float tExit = min(min(min(tMax.x, tMax.y), tMax.z), tEnd);
             vec2 r = texelFetch(ranges, cell, 0).rg;
             if (r.y >= lowWant && r.x <= highWant) {
-                if (s < t) {
-                    s = t;
-                    v0 = value(o + s * d);
-                }
-                for (; s < tExit && alpha < 0.99; s += ds) {
+                int k = max(next, int(floor((t - t0) / ds)));
+                if (k != next) v0 = value(o + (t0 + float(k) * ds) * d);
+                for (; t0 + float(k) * ds < tExit && alpha < 0.99; ++k) {
+                    float s = t0 + float(k) * ds;
                     float v1 = value(o + (s + ds) * d);
                     float mean = peakMean(v0, v1);
                     v0 = v1;
@@ -190,6 +211,7 @@ void main() {
                     acc += (1.0 - alpha) * a * lit * surfaceColor;
                     alpha += (1.0 - alpha) * a;
                 }
+                next = k;
             }
             t = tExit;
             if (tMax.x <= tMax.y && tMax.x <= tMax.z) { cell.x += int(stepDir.x); tMax.x += tDelta.x; }
@@ -215,14 +237,19 @@ void main() {
             break;
         }
         if (r.x <= iso && iso <= r.y) {
-            float last = t;
-            // One texel per step for the first hit (bisection recovers the position); half a
-            // texel for the accumulation above.
-            for (float s = t; s <= tExit + 2.0 * dt; s += 2.0 * dt) {
-                float sc = min(s, tExit);
-                if (inside(value(o + sc * d))) {
+            // One texel per step for the first hit (bisection recovers the position), on one
+            // lattice along the ray, t0 + k step, from the point at or before the block's
+            // entry to the first at or past its exit: the same samples however the volume
+            // is blocked. A block wholly outside holds no crossing, so starting a step
+            // before it loses none.
+            float step = 2.0 * dt;
+            int k = int(floor((t - t0) / step));
+            float last = t0 + float(k) * step;
+            for (;; ++k) {
+                float s = min(t0 + float(k) * step, t1);
+                if (inside(value(o + s * d))) {
                     hit = true;
-                    float a = last, b = sc;
+                    float a = last, b = s;
                     for (int i = 0; i < 5; ++i) {
                         float m = 0.5 * (a + b);
                         if (inside(value(o + m * d))) b = m; else a = m;
@@ -230,8 +257,8 @@ void main() {
                     prev = a;
                     break;
                 }
-                last = sc;
-                if (sc >= tExit) break;
+                last = s;
+                if (s >= tExit) break;
             }
         }
         t = tExit;
