@@ -74,7 +74,7 @@ public:
     /// box. The atlas, 9^3 texels per block that varies and a table entry per 8^3 block of
     /// the box (at most 2^24 of them), takes at most all of them.
     void setVolume(const Volume& volume, double iso, VolumeTexture texture = VolumeTexture::Auto,
-                   std::size_t bytes = std::size_t(1) << 30);
+                   std::size_t bytes = std::size_t(2) << 30);
     void setIso(double iso);
     void setStrokes(const StrokeSet& strokes);
 

@@ -29,7 +29,7 @@ struct ViewOptions {
     bool force = false;      ///< show --strokes even when traced on another volume
     bool rawVoxels = false;  ///< render the voxels as they are, not the reconstruction
     std::string volumeTexture = "auto";  ///< auto, dense or atlas (Renderer.h)
-    std::string gpuMemory = "1G";        ///< what the volume's textures may take
+    std::string gpuMemory = "2G";        ///< what the volume's textures may take
     cli::CameraOptions camera;           ///< --azimuth ... --frame, as `vdb_hatch draw` takes them
     cli::MemoryOption memory;            ///< --memory-limit, as `vdb_hatch hatch` takes it
     double width = NAN;
