@@ -9,6 +9,7 @@
 #include <cmath>
 #include <cstring>
 #include <glm/gtc/type_ptr.hpp>
+#include <map>
 
 #include "BrickAtlas.h"
 #include "Gl.h"
@@ -184,7 +185,9 @@ struct StrokeRange {
 };
 
 struct Renderer::Impl {
-    GLuint strokeProgram = 0, volumeProgram = 0;
+    GLuint strokeProgram = 0;
+    /// The volume pass's programs, compiled at first use, one per mode and texture (below).
+    std::map<int, GLuint> volumePrograms;
     GLuint vao = 0, emptyVao = 0, vbo = 0, ibo = 0;
     GLuint texture = 0;
     GLuint layerFbo = 0, layerColor = 0, layerDepth = 0;
@@ -203,7 +206,40 @@ struct Renderer::Impl {
     double blockTexels = kRangeBlock;
     // Brick atlas (BrickAtlas.h) in place of the dense brick: `texture` holds the slots.
     bool atlas = false;
-    GLuint atlasProgram = 0, tableTexture = 0;
+    GLuint tableTexture = 0;
+    // DVR's gradient texture over the dense brick, built on the GPU at the first DVR frame.
+    enum class Gradients { Stale, Built, Unavailable };
+    Gradients gradients = Gradients::Stale;
+    GLuint gradientProgram = 0, gradientTexture = 0;
+    openvdb::Coord brickSize{1};
+    std::size_t budget = 0, volumeBytes = 0;  ///< --gpu-memory, and what the volume takes
+
+    /// Builds the gradient texture where it fits the budget beside the brick; true when built.
+    bool ensureGradients();
+
+    /// volume.frag for @a mode over the atlas or the brick, with or without the gradient
+    /// texture: the choices are compiled in (MODE, ATLAS, GRADIENTS after the #version line),
+    /// since llvmpipe runs both sides of a branch on a uniform, so a mode chosen at run time
+    /// would pay for every other mode's code.
+    GLuint volumeProgram(Mode mode, bool overAtlas, bool withGradients) {
+        const int key = int(mode) * 4 + (overAtlas ? 2 : 0) + (withGradients ? 1 : 0);
+        const auto found = volumePrograms.find(key);
+        if (found != volumePrograms.end()) return found->second;
+        const std::string source = shaders::volume_frag;
+        const std::size_t line = source.find('\n') + 1;
+        std::string defines = "#define MODE " + std::to_string(int(mode)) + "\n";
+        if (overAtlas) defines += "#define ATLAS 1\n";
+        if (withGradients) defines += "#define GRADIENTS 1\n";
+        const std::string variant = source.substr(0, line) + defines + source.substr(line);
+        const std::string name = std::string("volume.frag (") + modeName(mode) +
+                                 (overAtlas ? ", atlas" : "") +
+                                 (withGradients ? ", gradients" : "") + ")";
+        const GLuint program = link({compile(GL_VERTEX_SHADER, shaders::volume_vert, "volume.vert"),
+                                     compile(GL_FRAGMENT_SHADER, variant.c_str(), name.c_str())},
+                                    name.c_str());
+        volumePrograms.emplace(key, program);
+        return program;
+    }
 
     /// Uploads the volume as an atlas and returns its summary, or nothing where it does not fit.
     std::string uploadAtlas(const openvdb::FloatGrid& grid, const openvdb::CoordBBox& box,
@@ -248,17 +284,9 @@ Renderer::Renderer() : mImpl(new Impl) {
                             compile(GL_GEOMETRY_SHADER, shaders::strokes_geom, "strokes.geom"),
                             compile(GL_FRAGMENT_SHADER, shaders::strokes_frag, "strokes.frag")},
                            "strokes");
-    m.volumeProgram = link({compile(GL_VERTEX_SHADER, shaders::volume_vert, "volume.vert"),
-                            compile(GL_FRAGMENT_SHADER, shaders::volume_frag, "volume.frag")},
-                           "volume");
-    // The atlas variant: the same source with ATLAS defined after its #version line.
-    const std::string source = shaders::volume_frag;
-    const std::size_t line = source.find('\n') + 1;
-    const std::string atlasSource =
-        source.substr(0, line) + "#define ATLAS 1\n" + source.substr(line);
-    m.atlasProgram = link({compile(GL_VERTEX_SHADER, shaders::volume_vert, "volume.vert"),
-                           compile(GL_FRAGMENT_SHADER, atlasSource.c_str(), "volume.frag (atlas)")},
-                          "volume (atlas)");
+    m.gradientProgram = link({compile(GL_VERTEX_SHADER, shaders::volume_vert, "volume.vert"),
+                              compile(GL_FRAGMENT_SHADER, shaders::gradient_frag, "gradient.frag")},
+                             "gradient");
     glGenVertexArrays(1, &m.vao);
     glGenVertexArrays(1, &m.emptyVao);
     glGenBuffers(1, &m.vbo);
@@ -266,12 +294,13 @@ Renderer::Renderer() : mImpl(new Impl) {
     glGenTextures(1, &m.texture);
     glGenTextures(1, &m.rangeTexture);
     glGenTextures(1, &m.tableTexture);
+    glGenTextures(1, &m.gradientTexture);
 }
 
 Renderer::~Renderer() {
     Impl& m = *mImpl;
     glDeleteProgram(m.strokeProgram);
-    glDeleteProgram(m.volumeProgram);
+    for (const auto& entry : m.volumePrograms) glDeleteProgram(entry.second);
     glDeleteVertexArrays(1, &m.vao);
     glDeleteVertexArrays(1, &m.emptyVao);
     glDeleteBuffers(1, &m.vbo);
@@ -279,7 +308,8 @@ Renderer::~Renderer() {
     glDeleteTextures(1, &m.texture);
     glDeleteTextures(1, &m.rangeTexture);
     glDeleteTextures(1, &m.tableTexture);
-    glDeleteProgram(m.atlasProgram);
+    glDeleteTextures(1, &m.gradientTexture);
+    glDeleteProgram(m.gradientProgram);
     if (m.layerFbo) {
         glDeleteFramebuffers(1, &m.layerFbo);
         glDeleteTextures(1, &m.layerColor);
@@ -399,6 +429,7 @@ std::string Renderer::Impl::uploadAtlas(const openvdb::FloatGrid& grid,
         return {};
     }
     m.atlas = true;
+    m.volumeBytes = packed->bytes();
     m.factor = 1.0;
     m.blockTexels = kAtlasBlock;
     m.blocks = glm::ivec3(packed->tableSize.x(), packed->tableSize.y(), packed->tableSize.z());
@@ -434,6 +465,8 @@ std::string Renderer::Impl::uploadDense(const openvdb::FloatGrid& grid,
                                              std::to_string(n.z()) + " texels");
     }
     m.atlas = false;
+    m.brickSize = n;
+    m.volumeBytes = (texels16.size() + ranges.size()) * sizeof(std::uint16_t);
     m.factor = f;
     m.blockTexels = kRangeBlock;
     m.blocks = glm::ivec3(blockCount.x(), blockCount.y(), blockCount.z());
@@ -482,7 +515,42 @@ void Renderer::setVolume(const Volume& volume, double iso, VolumeTexture texture
     m.levelSet = volume.polarity == Polarity::LevelSet;
     m.minVoxel = std::min({grid.voxelSize()[0], grid.voxelSize()[1], grid.voxelSize()[2]});
     m.haveVolume = true;
+    m.budget = bytes;
+    m.gradients = Impl::Gradients::Stale;
     setIso(iso);
+}
+
+bool Renderer::Impl::ensureGradients() {
+    if (gradients != Gradients::Stale) return gradients == Gradients::Built;
+    gradients = Gradients::Unavailable;
+    const std::size_t texels = std::size_t(brickSize.x()) * brickSize.y() * brickSize.z();
+    if (atlas || !haveVolume || volumeBytes + 8 * texels > budget) return false;
+    if (!upload3D(gradientTexture, GL_RGBA16, brickSize, GL_RGBA, GL_UNSIGNED_SHORT, nullptr,
+                  GL_LINEAR)) {
+        return false;
+    }
+    GLuint fbo = 0;
+    glGenFramebuffers(1, &fbo);
+    glBindFramebuffer(GL_FRAMEBUFFER, fbo);
+    glViewport(0, 0, brickSize.x(), brickSize.y());
+    glDisable(GL_DEPTH_TEST);
+    glUseProgram(gradientProgram);
+    glActiveTexture(GL_TEXTURE0);
+    glBindTexture(GL_TEXTURE_3D, texture);
+    glUniform1i(glGetUniformLocation(gradientProgram, "volume"), 0);
+    glBindVertexArray(emptyVao);
+    bool complete = true;
+    for (int z = 0; z < brickSize.z() && complete; ++z) {
+        glFramebufferTextureLayer(GL_FRAMEBUFFER, GL_COLOR_ATTACHMENT0, gradientTexture, 0, z);
+        if (z == 0) complete = glCheckFramebufferStatus(GL_FRAMEBUFFER) == GL_FRAMEBUFFER_COMPLETE;
+        glUniform1i(glGetUniformLocation(gradientProgram, "layer"), z);
+        if (complete) glDrawArrays(GL_TRIANGLES, 0, 3);
+    }
+    glBindVertexArray(0);
+    glBindFramebuffer(GL_FRAMEBUFFER, 0);
+    glDeleteFramebuffers(1, &fbo);
+    if (complete) gradients = Gradients::Built;
+    return complete;
 }
 
 void Renderer::setIso(double iso) { mImpl->iso = iso; }
@@ -556,6 +624,15 @@ void Renderer::setStrokes(const StrokeSet& set) {
 void Renderer::render(const Camera& camera, const RenderSettings& s, int width, int height,
                       unsigned target) {
     Impl& m = *mImpl;
+    const bool fresh = m.gradients == Impl::Gradients::Stale;
+    const bool gradients = s.mode == Mode::Dvr && m.ensureGradients();
+    if (gradients && fresh) {
+        char buf[64];
+        std::snprintf(
+            buf, sizeof(buf), "; dvr gradients %.1f MiB",
+            mebibytes(8 * std::size_t(m.brickSize.x()) * m.brickSize.y() * m.brickSize.z()));
+        mBrickInfo += buf;
+    }
     m.ensureLayer(width, height);
     const double aspect = double(width) / double(height);
     const glm::dmat4 viewProj = camera.viewProjection(aspect);
@@ -623,7 +700,8 @@ void Renderer::render(const Camera& camera, const RenderSettings& s, int width, 
     glEnable(GL_DEPTH_TEST);
     glDepthFunc(GL_ALWAYS);
     glClear(GL_DEPTH_BUFFER_BIT);
-    const GLuint p = m.atlas ? m.atlasProgram : m.volumeProgram;
+    const Mode mode = m.haveVolume ? s.mode : Mode::None;
+    const GLuint p = m.volumeProgram(mode, m.atlas, gradients);
     glUseProgram(p);
     glActiveTexture(GL_TEXTURE0);
     glBindTexture(GL_TEXTURE_3D, m.texture);
@@ -635,6 +713,11 @@ void Renderer::render(const Camera& camera, const RenderSettings& s, int width, 
     glBindTexture(GL_TEXTURE_3D, m.rangeTexture);
     glUniform1i(glGetUniformLocation(p, "ranges"), 3);
     glUniform1f(glGetUniformLocation(p, "blockTexels"), float(m.blockTexels));
+    if (gradients) {
+        glActiveTexture(GL_TEXTURE5);
+        glBindTexture(GL_TEXTURE_3D, m.gradientTexture);
+        glUniform1i(glGetUniformLocation(p, "gradients"), 5);
+    }
     if (m.atlas) {
         glActiveTexture(GL_TEXTURE4);
         glBindTexture(GL_TEXTURE_3D, m.tableTexture);
@@ -671,7 +754,6 @@ void Renderer::render(const Camera& camera, const RenderSettings& s, int width, 
     glUniform1f(glGetUniformLocation(p, "iso"), float((m.iso - m.lo) / (m.hi - m.lo)));
     glUniform1f(glGetUniformLocation(p, "outside"), m.levelSet ? 1.0f : -1.0f);
     glUniform3fv(glGetUniformLocation(p, "light"), 1, glm::value_ptr(light));
-    glUniform1i(glGetUniformLocation(p, "mode"), m.haveVolume ? int(s.mode) : int(Mode::None));
     glUniform1f(glGetUniformLocation(p, "toonThreshold"), s.toonThreshold);
     glUniform1f(glGetUniformLocation(p, "toonOffset"), s.toonOffset);
     glUniform1f(glGetUniformLocation(p, "silhouetteThreshold"), s.silhouetteThreshold);

@@ -528,6 +528,20 @@ TEST_F(Viewer, TheAtlasRendersWhatTheDenseBrickRenders) {
                            mDir.file("a.png"));
     EXPECT_TRUE(contains(r.output, "atlas of ")) << r.output;
     EXPECT_TRUE(contains(r.output, "(factor 1)")) << r.output;
+    // In dvr the dense brick's normals come from a gradient texture (one fetch, where the
+    // atlas above takes six), within the same bound; it is built only where the budget holds
+    // it beside the brick.
+    const auto dvr =
+        runView(density + " --no-strokes --size 64x64 --mode dvr --render " + mDir.file("d.png"));
+    EXPECT_TRUE(contains(dvr.output, "(factor 1)")) << dvr.output;
+    EXPECT_TRUE(contains(dvr.output, "; dvr gradients ")) << dvr.output;
+    const auto tight = runView(density +
+                               " --no-strokes --size 64x64 --mode dvr --gpu-memory 300K "
+                               "--render " +
+                               mDir.file("d.png"));
+    EXPECT_TRUE(contains(tight.output, "brick ")) << tight.output;
+    EXPECT_TRUE(contains(tight.output, "(factor 1)")) << tight.output;
+    EXPECT_FALSE(contains(tight.output, "gradients")) << tight.output;
 }
 
 TEST_F(Viewer, AVolumeBeyondOneBrickRendersAtFullResolutionThroughTheAtlas) {

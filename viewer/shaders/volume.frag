@@ -3,13 +3,16 @@
 // it: first hit of the iso-surface refined by bisection and shaded by the mode, or direct
 // volume rendering with view-dependent opacity; strokes show where they are not behind the
 // surface (opaque modes) and under what the rays accumulated in front of them (dvr).
-// Compiled twice: over one dense brick, and (ATLAS defined) over a brick atlas, where a table
-// names each 8^3 block's 9^3-texel slot or its constant value (BrickAtlas.h).
+// Compiled per variant (Renderer.cc, volumeProgram): MODE, the render mode; ATLAS, over a
+// brick atlas, where a table names each 8^3 block's 9^3-texel slot or its constant value
+// (BrickAtlas.h), else over one dense brick; GRADIENTS, DVR's normals from the gradient
+// texture (gradient.frag) instead of six fetches.
 uniform sampler3D volume;      // values mapped to [0, 1]: the brick, or the atlas
 uniform sampler3D ranges;      // per block: min, max of what samples inside it can read
 uniform ivec3 blocks;
 uniform float blockTexels;
 uniform float factor;          // index units per texel
+uniform sampler3D gradients;   // GRADIENTS: unit gradients mapped to [0, 1], value in alpha
 #ifdef ATLAS
 uniform usampler3D table;      // per block: slot x, y, z and 1, or the constant value and 0
 uniform vec3 atlasScale;       // texture coordinates per atlas texel
@@ -31,7 +34,7 @@ uniform float iso;             // in texture units
 uniform float outside;         // +1: object where value < iso (level set), -1: where value > iso
 uniform vec3 eye;
 uniform vec3 light;
-uniform int mode;              // 0 phong, 1 toon, 2 silhouette, 3 white, 4 dvr, 5 none
+const int mode = MODE;         // 0 phong, 1 toon, 2 silhouette, 3 white, 4 dvr, 5 none
 uniform float toonThreshold;
 uniform float toonOffset;
 uniform float silhouetteThreshold;
@@ -68,6 +71,16 @@ vec3 normalAt(vec3 x) {
     return l > 0.0 ? n / l : vec3(0.0, 0.0, 1.0);
 }
 
+#ifdef GRADIENTS
+// The world normal from a unit gradient as the gradient texture stores it (dense brick only).
+vec3 gradientNormal(vec3 stored) {
+    vec3 g = stored * 2.0 - 1.0;
+    vec3 n = gradientToWorld * (outside * g);
+    float l = length(n);
+    return l > 1e-3 ? n / l : vec3(0.0, 0.0, 1.0);
+}
+#endif
+
 // The normal curvature along the view direction projected onto the tangent plane (Kindlmann
 // et al. 2003, "Curvature-based transfer functions"), world units, positive where the object
 // is convex: how fast the normal turns along w, from normals a step either side along it
@@ -99,25 +112,24 @@ float windowDepth(vec3 world) {
     return clamp(0.5 * c.z / c.w + 0.5, 0.0, 1.0);
 }
 
-// The error function, within 1.5e-7 (Abramowitz and Stegun 7.1.26).
-float erfApprox(float x) {
+// The error function, within 1.5e-7 (Abramowitz and Stegun 7.1.26), of (v - iso) / w, and the
+// peak exp(-((v - iso) / w)^2) it needs anyway: one exp for both.
+const float kPeakWidth = 0.04;
+vec2 peakErf(float v) {
+    float x = (v - iso) / kPeakWidth;
     float t = 1.0 / (1.0 + 0.3275911 * abs(x));
+    float peak = exp(-x * x);
     float y = 1.0 - (((((1.061405429 * t - 1.453152027) * t) + 1.421413741) * t - 0.284496736) *
-                         t + 0.254829592) * t * exp(-x * x);
-    return sign(x) * y;
+                         t + 0.254829592) * t * peak;
+    return vec2(sign(x) * y, peak);
 }
 
 // DVR's opacity peak exp(-((v - iso) / w)^2), averaged over a segment whose value runs
-// linearly from v0 to v1.
-const float kPeakWidth = 0.04;
-float peakMean(float v0, float v1) {
+// linearly from v0 to v1, from peakErf of both ends (e0, e1), which the next segment reuses;
+// a segment too flat to divide by takes the peak at its end.
+float peakMean(float v0, float v1, vec2 e0, vec2 e1) {
     float dv = v1 - v0;
-    if (abs(dv) < 1e-4) {
-        float m = (0.5 * (v0 + v1) - iso) / kPeakWidth;
-        return exp(-m * m);
-    }
-    float e = erfApprox((v1 - iso) / kPeakWidth) - erfApprox((v0 - iso) / kPeakWidth);
-    return 0.886226925 * kPeakWidth * e / dv;  // sqrt(pi) / 2
+    return abs(dv) < 1e-5 ? e1.y : 0.886226925 * kPeakWidth * (e1.x - e0.x) / dv;  // sqrt(pi) / 2
 }
 
 void main() {
@@ -182,30 +194,47 @@ void main() {
         // over the segment, the value taken as linear between its ends, so a thin peak
         // between two samples still counts, without the moire that point samples this far
         // apart leave; each segment then weighs as two half-texel samples of that mean
-        // would (1 - (1 - a)^2). One fetch per segment, and the normal only where it shows.
+        // would (1 - (1 - a)^2). One fetch per segment: with the gradient texture (GRADIENTS)
+        // the value at its end and the normal there together, else the value, and the
+        // normal at its middle from six more. llvmpipe runs masked-off code too, so every
+        // fetch in the loop costs on every segment.
         // Segments lie on one lattice along the ray, t0 + k ds, whatever the blocks: a marched
         // block takes up the segments from the one it starts in (without repeating any), so
         // the dense brick and the atlas, whose blocks lie differently, sample alike.
         float ds = 2.0 * dt;
         int next = 0;  // the first segment not yet taken
         float v0 = value(o + t0 * d);
+        vec2 e0 = peakErf(v0);
         while (t < tEnd && alpha < 0.99) {
             float tExit = min(min(min(tMax.x, tMax.y), tMax.z), tEnd);
             vec2 r = texelFetch(ranges, cell, 0).rg;
             if (r.y >= lowWant && r.x <= highWant) {
                 int k = max(next, int(floor((t - t0) / ds)));
-                if (k != next) v0 = value(o + (t0 + float(k) * ds) * d);
+                if (k != next) {
+                    v0 = value(o + (t0 + float(k) * ds) * d);
+                    e0 = peakErf(v0);
+                }
                 for (; t0 + float(k) * ds < tExit && alpha < 0.99; ++k) {
                     float s = t0 + float(k) * ds;
+#ifdef GRADIENTS
+                    vec4 q = texture(gradients, (o + (s + ds) * d - texOrigin) * texScale);
+                    float v1 = q.a;
+#else
                     float v1 = value(o + (s + ds) * d);
-                    float mean = peakMean(v0, v1);
+#endif
+                    vec2 e1 = peakErf(v1);
+                    float mean = peakMean(v0, v1, e0, e1);
                     v0 = v1;
+                    e0 = e1;
                     float a = dvrOpacity * mean;
                     if (a < 1e-4) continue;
-                    vec3 x = o + (s + 0.5 * ds) * d;
-                    vec3 n = normalAt(x);
+#ifdef GRADIENTS
+                    vec3 n = gradientNormal(q.rgb);
+#else
+                    vec3 n = normalAt(o + (s + 0.5 * ds) * d);
+#endif
                     float nv = abs(dot(n, -dir));
-                    a = clamp(a * (0.25 + 1.5 * pow(1.0 - nv, 2.0)), 0.0, 1.0);
+                    a = clamp(a * (0.25 + 1.5 * (1.0 - nv) * (1.0 - nv)), 0.0, 1.0);
                     a = 1.0 - (1.0 - a) * (1.0 - a);
                     float lit = 0.35 + 0.65 * max(dot(n, light), 0.0);
                     acc += (1.0 - alpha) * a * lit * surfaceColor;
