@@ -71,6 +71,12 @@ def main():
     for r in rows:
         lines.append("| %s | %d | %d | %.1f | %.2f |" % (r["mode"], r["strokes"], r["drawn_last"],
                                                       1000 * r["median_seconds"], r["fps"]))
+    by_mode = {r["mode"]: r for r in rows}
+    dvr, phong = by_mode["dvr"], by_mode["phong"]
+    lines.append("\nDVR against Phong in this run (issue 15 asks 4 fps and at least 0.7x): %.2f fps, "
+                 "%.2fx Phong's frame rate. DVR's textures: %s." % (
+                     dvr["fps"], phong["median_seconds"] / dvr["median_seconds"],
+                     dvr["brick"].replace("; ", ", ")))
     stages = d0.get("retrace_stages", {})
     lines.append("\nVolume brick: %s. Re-trace after an iso change (90 to 100), from the request "
                  "to the new strokes on the GPU, as the window does it: the statistics hierarchy "
