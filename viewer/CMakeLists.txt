@@ -6,7 +6,7 @@ find_path(IMGUI_INCLUDE_DIR imgui.h PATH_SUFFIXES imgui REQUIRED)
 find_library(STB_LIBRARY stb REQUIRED)  # Debian's Dear ImGui uses the shared stb
 
 # Shaders are embedded into the binary at build time.
-file(GLOB SHADER_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/shaders/*.vert
+file(GLOB SHADER_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/shaders/*.glsl ${CMAKE_CURRENT_SOURCE_DIR}/shaders/*.vert
      ${CMAKE_CURRENT_SOURCE_DIR}/shaders/*.geom ${CMAKE_CURRENT_SOURCE_DIR}/shaders/*.frag)
 set(SHADER_HEADER ${CMAKE_CURRENT_BINARY_DIR}/generated/Shaders.h)
 string(REPLACE ";" "|" SHADER_LIST "${SHADER_SOURCES}")  # a shell would split on ';' 

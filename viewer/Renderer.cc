@@ -118,6 +118,32 @@ GLuint link(std::initializer_list<GLuint> shaders, const char* name) {
 
 glm::mat4 toFloat(const glm::dmat4& m) { return glm::mat4(m); }
 
+/// Binds 3D texture @a texture to unit @a unit as sampler @a name of program @a p.
+void bindTexture3D(GLuint p, const char* name, int unit, GLuint texture) {
+    glActiveTexture(GLenum(GL_TEXTURE0 + unit));
+    glBindTexture(GL_TEXTURE_3D, texture);
+    glUniform1i(glGetUniformLocation(p, name), unit);
+}
+
+void setVec3(GLuint p, const char* name, const glm::dvec3& v) {
+    glUniform3f(glGetUniformLocation(p, name), float(v.x), float(v.y), float(v.z));
+}
+
+/// A fragment shader that samples the volume: @a body's #version line, @a defines, the
+/// shared sampling code (sample.glsl), then the rest of @a body.
+std::string samplingShader(const char* body, const std::string& defines) {
+    const std::string source = body;
+    const std::size_t line = source.find('\n') + 1;
+    return source.substr(0, line) + defines + shaders::sample_glsl + source.substr(line);
+}
+
+/// The program of the full-screen triangle and @a fragment (source text) named @a name.
+GLuint fullScreenProgram(const std::string& fragment, const std::string& name) {
+    return link({compile(GL_VERTEX_SHADER, shaders::volume_vert, "volume.vert"),
+                 compile(GL_FRAGMENT_SHADER, fragment.c_str(), name.c_str())},
+                name.c_str());
+}
+
 }  // namespace
 
 const char* modeName(Mode m) {
@@ -210,12 +236,27 @@ struct Renderer::Impl {
     // DVR's gradient texture over the dense brick, built on the GPU at the first DVR frame.
     enum class Gradients { Stale, Built, Unavailable };
     Gradients gradients = Gradients::Stale;
-    GLuint gradientProgram = 0, gradientTexture = 0;
+    GLuint gradientPrograms[2] = {0, 0};  ///< over the brick, over the atlas; at first use
+    GLuint gradientTexture = 0, slotBlockTexture = 0;
     openvdb::Coord brickSize{1};
     std::size_t budget = 0, volumeBytes = 0;  ///< --gpu-memory, and what the volume takes
 
-    /// Builds the gradient texture where it fits the budget beside the brick; true when built.
+    /// Builds the gradient texture where it fits the budget beside the volume's textures;
+    /// true when built.
     bool ensureGradients();
+
+    /// Binds the value texture (unit 0; the table on unit 4 for the atlas) and sets what
+    /// sample.glsl reads, for program @a p.
+    void setSamplingUniforms(GLuint p) const {
+        bindTexture3D(p, "volume", 0, texture);
+        setVec3(p, "texOrigin", texOrigin);
+        setVec3(p, "texScale", texScale);
+        if (atlas) {
+            bindTexture3D(p, "table", 4, tableTexture);
+            setVec3(p, "clampLo", boxMin);
+            setVec3(p, "clampHi", boxMax);
+        }
+    }
 
     /// volume.frag for @a mode over the atlas or the brick, with or without the gradient
     /// texture: the choices are compiled in (MODE, ATLAS, GRADIENTS after the #version line),
@@ -225,18 +266,14 @@ struct Renderer::Impl {
         const int key = int(mode) * 4 + (overAtlas ? 2 : 0) + (withGradients ? 1 : 0);
         const auto found = volumePrograms.find(key);
         if (found != volumePrograms.end()) return found->second;
-        const std::string source = shaders::volume_frag;
-        const std::size_t line = source.find('\n') + 1;
         std::string defines = "#define MODE " + std::to_string(int(mode)) + "\n";
         if (overAtlas) defines += "#define ATLAS 1\n";
         if (withGradients) defines += "#define GRADIENTS 1\n";
-        const std::string variant = source.substr(0, line) + defines + source.substr(line);
         const std::string name = std::string("volume.frag (") + modeName(mode) +
                                  (overAtlas ? ", atlas" : "") +
                                  (withGradients ? ", gradients" : "") + ")";
-        const GLuint program = link({compile(GL_VERTEX_SHADER, shaders::volume_vert, "volume.vert"),
-                                     compile(GL_FRAGMENT_SHADER, variant.c_str(), name.c_str())},
-                                    name.c_str());
+        const GLuint program =
+            fullScreenProgram(samplingShader(shaders::volume_frag, defines), name);
         volumePrograms.emplace(key, program);
         return program;
     }
@@ -284,9 +321,6 @@ Renderer::Renderer() : mImpl(new Impl) {
                             compile(GL_GEOMETRY_SHADER, shaders::strokes_geom, "strokes.geom"),
                             compile(GL_FRAGMENT_SHADER, shaders::strokes_frag, "strokes.frag")},
                            "strokes");
-    m.gradientProgram = link({compile(GL_VERTEX_SHADER, shaders::volume_vert, "volume.vert"),
-                              compile(GL_FRAGMENT_SHADER, shaders::gradient_frag, "gradient.frag")},
-                             "gradient");
     glGenVertexArrays(1, &m.vao);
     glGenVertexArrays(1, &m.emptyVao);
     glGenBuffers(1, &m.vbo);
@@ -295,6 +329,7 @@ Renderer::Renderer() : mImpl(new Impl) {
     glGenTextures(1, &m.rangeTexture);
     glGenTextures(1, &m.tableTexture);
     glGenTextures(1, &m.gradientTexture);
+    glGenTextures(1, &m.slotBlockTexture);
 }
 
 Renderer::~Renderer() {
@@ -309,7 +344,8 @@ Renderer::~Renderer() {
     glDeleteTextures(1, &m.rangeTexture);
     glDeleteTextures(1, &m.tableTexture);
     glDeleteTextures(1, &m.gradientTexture);
-    glDeleteProgram(m.gradientProgram);
+    for (GLuint g : m.gradientPrograms) glDeleteProgram(g);
+    glDeleteTextures(1, &m.slotBlockTexture);
     if (m.layerFbo) {
         glDeleteFramebuffers(1, &m.layerFbo);
         glDeleteTextures(1, &m.layerColor);
@@ -428,8 +464,31 @@ std::string Renderer::Impl::uploadAtlas(const openvdb::FloatGrid& grid,
                   packed->ranges.data(), GL_NEAREST)) {
         return {};
     }
+    // Which block each slot holds, for the gradient pass (gradient.frag).
+    std::vector<std::uint16_t> slotBlocks(
+        4 * std::size_t(packed->slots.x()) * packed->slots.y() * packed->slots.z(), 0);
+    const openvdb::Coord& n = packed->tableSize;
+    for (int k = 0; k < n.z(); ++k)
+        for (int j = 0; j < n.y(); ++j)
+            for (int i = 0; i < n.x(); ++i) {
+                const std::uint16_t* e =
+                    &packed->table[4 * ((std::size_t(k) * n.y() + j) * n.x() + i)];
+                if (e[3] != 1) continue;
+                std::uint16_t* b = &slotBlocks[4 * ((std::size_t(e[2]) * packed->slots.y() + e[1]) *
+                                                        packed->slots.x() +
+                                                    e[0])];
+                b[0] = std::uint16_t(i);
+                b[1] = std::uint16_t(j);
+                b[2] = std::uint16_t(k);
+                b[3] = 1;
+            }
+    if (!upload3D(m.slotBlockTexture, GL_RGBA16UI, packed->slots, GL_RGBA_INTEGER,
+                  GL_UNSIGNED_SHORT, slotBlocks.data(), GL_NEAREST)) {
+        return {};
+    }
     m.atlas = true;
-    m.volumeBytes = packed->bytes();
+    m.brickSize = packed->atlasSize();
+    m.volumeBytes = packed->bytes() + slotBlocks.size() * sizeof(std::uint16_t);
     m.factor = 1.0;
     m.blockTexels = kAtlasBlock;
     m.blocks = glm::ivec3(packed->tableSize.x(), packed->tableSize.y(), packed->tableSize.z());
@@ -524,31 +583,38 @@ bool Renderer::Impl::ensureGradients() {
     if (gradients != Gradients::Stale) return gradients == Gradients::Built;
     gradients = Gradients::Unavailable;
     const std::size_t texels = std::size_t(brickSize.x()) * brickSize.y() * brickSize.z();
-    if (atlas || !haveVolume || volumeBytes + 8 * texels > budget) return false;
+    if (!haveVolume || volumeBytes + 8 * texels > budget) return false;
     if (!upload3D(gradientTexture, GL_RGBA16, brickSize, GL_RGBA, GL_UNSIGNED_SHORT, nullptr,
                   GL_LINEAR)) {
         return false;
+    }
+    GLuint& program = gradientPrograms[atlas ? 1 : 0];
+    if (!program) {
+        program = fullScreenProgram(
+            samplingShader(shaders::gradient_frag, atlas ? "#define ATLAS 1\n" : ""),
+            atlas ? "gradient.frag (atlas)" : "gradient.frag");
     }
     GLuint fbo = 0;
     glGenFramebuffers(1, &fbo);
     glBindFramebuffer(GL_FRAMEBUFFER, fbo);
     glViewport(0, 0, brickSize.x(), brickSize.y());
     glDisable(GL_DEPTH_TEST);
-    glUseProgram(gradientProgram);
-    glActiveTexture(GL_TEXTURE0);
-    glBindTexture(GL_TEXTURE_3D, texture);
-    glUniform1i(glGetUniformLocation(gradientProgram, "volume"), 0);
+    glUseProgram(program);
+    setSamplingUniforms(program);
+    glUniform1f(glGetUniformLocation(program, "gradStep"), float(factor));
+    if (atlas) bindTexture3D(program, "slotBlocks", 6, slotBlockTexture);
     glBindVertexArray(emptyVao);
     bool complete = true;
     for (int z = 0; z < brickSize.z() && complete; ++z) {
         glFramebufferTextureLayer(GL_FRAMEBUFFER, GL_COLOR_ATTACHMENT0, gradientTexture, 0, z);
         if (z == 0) complete = glCheckFramebufferStatus(GL_FRAMEBUFFER) == GL_FRAMEBUFFER_COMPLETE;
-        glUniform1i(glGetUniformLocation(gradientProgram, "layer"), z);
+        glUniform1i(glGetUniformLocation(program, "layer"), z);
         if (complete) glDrawArrays(GL_TRIANGLES, 0, 3);
     }
     glBindVertexArray(0);
     glBindFramebuffer(GL_FRAMEBUFFER, 0);
     glDeleteFramebuffers(1, &fbo);
+    glActiveTexture(GL_TEXTURE0);
     if (complete) gradients = Gradients::Built;
     return complete;
 }
@@ -703,34 +769,16 @@ void Renderer::render(const Camera& camera, const RenderSettings& s, int width, 
     const Mode mode = m.haveVolume ? s.mode : Mode::None;
     const GLuint p = m.volumeProgram(mode, m.atlas, gradients);
     glUseProgram(p);
-    glActiveTexture(GL_TEXTURE0);
-    glBindTexture(GL_TEXTURE_3D, m.texture);
+    m.setSamplingUniforms(p);
     glActiveTexture(GL_TEXTURE1);
     glBindTexture(GL_TEXTURE_2D, m.layerColor);
     glActiveTexture(GL_TEXTURE2);
     glBindTexture(GL_TEXTURE_2D, m.layerDepth);
-    glActiveTexture(GL_TEXTURE3);
-    glBindTexture(GL_TEXTURE_3D, m.rangeTexture);
-    glUniform1i(glGetUniformLocation(p, "ranges"), 3);
+    bindTexture3D(p, "ranges", 3, m.rangeTexture);
     glUniform1f(glGetUniformLocation(p, "blockTexels"), float(m.blockTexels));
-    if (gradients) {
-        glActiveTexture(GL_TEXTURE5);
-        glBindTexture(GL_TEXTURE_3D, m.gradientTexture);
-        glUniform1i(glGetUniformLocation(p, "gradients"), 5);
-    }
-    if (m.atlas) {
-        glActiveTexture(GL_TEXTURE4);
-        glBindTexture(GL_TEXTURE_3D, m.tableTexture);
-        glUniform1i(glGetUniformLocation(p, "table"), 4);
-        const glm::vec3 atlasScale(m.texScale);
-        glUniform3fv(glGetUniformLocation(p, "atlasScale"), 1, glm::value_ptr(atlasScale));
-        const glm::vec3 lo(m.boxMin), hi(m.boxMax);
-        glUniform3fv(glGetUniformLocation(p, "clampLo"), 1, glm::value_ptr(lo));
-        glUniform3fv(glGetUniformLocation(p, "clampHi"), 1, glm::value_ptr(hi));
-    }
+    if (gradients) bindTexture3D(p, "gradients", 5, m.gradientTexture);
     glUniform3i(glGetUniformLocation(p, "blocks"), m.blocks.x, m.blocks.y, m.blocks.z);
     glUniform1f(glGetUniformLocation(p, "factor"), float(m.factor));
-    glUniform1i(glGetUniformLocation(p, "volume"), 0);
     glUniform1i(glGetUniformLocation(p, "strokeColor"), 1);
     glUniform1i(glGetUniformLocation(p, "strokeDepth"), 2);
     const glm::mat4 vp = toFloat(viewProj), ivp = toFloat(glm::inverse(viewProj));
@@ -741,14 +789,9 @@ void Renderer::render(const Camera& camera, const RenderSettings& s, int width, 
     const glm::mat3 g2w = glm::mat3(glm::transpose(glm::dmat3(m.worldToIndex)));
     glUniformMatrix3fv(glGetUniformLocation(p, "gradientToWorld"), 1, GL_FALSE,
                        glm::value_ptr(g2w));
-    auto vec3 = [&](const char* name, const glm::dvec3& v) {
-        glUniform3f(glGetUniformLocation(p, name), float(v.x), float(v.y), float(v.z));
-    };
-    vec3("texOrigin", m.texOrigin);
-    vec3("texScale", m.texScale);
-    vec3("boxMin", m.boxMin - glm::dvec3(0.5));
-    vec3("boxMax", m.boxMax + glm::dvec3(0.5));
-    vec3("eye", eye);
+    setVec3(p, "boxMin", m.boxMin - glm::dvec3(0.5));
+    setVec3(p, "boxMax", m.boxMax + glm::dvec3(0.5));
+    setVec3(p, "eye", eye);
     glUniform1f(glGetUniformLocation(p, "stepIndex"), float(0.5 * m.factor));
     glUniform1f(glGetUniformLocation(p, "gradStep"), float(m.factor));
     glUniform1f(glGetUniformLocation(p, "iso"), float((m.iso - m.lo) / (m.hi - m.lo)));

@@ -528,9 +528,9 @@ TEST_F(Viewer, TheAtlasRendersWhatTheDenseBrickRenders) {
                            mDir.file("a.png"));
     EXPECT_TRUE(contains(r.output, "atlas of ")) << r.output;
     EXPECT_TRUE(contains(r.output, "(factor 1)")) << r.output;
-    // In dvr the dense brick's normals come from a gradient texture (one fetch, where the
-    // atlas above takes six), within the same bound; it is built only where the budget holds
-    // it beside the brick.
+    // In dvr, value and normal come from a gradient texture in the value texture's layout
+    // (the comparison above covers it for both); it is built only where the budget holds it
+    // beside the volume's textures, else the six-fetch normals serve.
     const auto dvr =
         runView(density + " --no-strokes --size 64x64 --mode dvr --render " + mDir.file("d.png"));
     EXPECT_TRUE(contains(dvr.output, "(factor 1)")) << dvr.output;

@@ -1,23 +1,34 @@
 #version 330 core
-// One layer of the dense brick's DVR texture, RGBA16: the central difference of the texels
-// one texel either side along each axis (the clamp-to-edge neighbour at the faces) as a unit
-// vector mapped to [0, 1], and the texel's value in alpha. Trilinear filtering of per-texel
-// central differences is the central difference of the trilinear brick, which normalAt takes
-// with six fetches; DVR takes value and normal with one.
-uniform sampler3D volume;
+// One layer of DVR's gradient texture, RGBA16, in the layout of the value texture (compiled
+// after sample.glsl, with ATLAS over an atlas): each texel's unit central-difference gradient
+// mapped to [0, 1], and its value in alpha. Trilinear filtering of per-texel central
+// differences is the central difference of the trilinear volume, which normalAt takes with six
+// fetches; DVR takes value and normal with one.
 uniform int layer;
+uniform float gradStep;        // index units between texels
+#ifdef ATLAS
+uniform usampler3D slotBlocks; // per slot: the table coordinates of its block
+#endif
 
 out vec4 color;
 
 void main() {
-    ivec3 last = textureSize(volume, 0) - 1;
     ivec3 p = ivec3(ivec2(gl_FragCoord.xy), layer);
+#ifdef ATLAS
+    // The texel's voxel: local texel (0..8) of its slot's block; 8 is the next block's first,
+    // which value() reads from there, so neighbouring slots agree.
+    ivec3 slot = p / 9;
+    uvec4 block = texelFetch(slotBlocks, slot, 0);
+    vec3 x = texOrigin + 8.0 * vec3(block.xyz) + vec3(p - 9 * slot);
+#else
+    vec3 x = texOrigin + (vec3(p) + 0.5) * gradStep;
+#endif
     vec3 g;
     for (int a = 0; a < 3; ++a) {
-        ivec3 e = ivec3(0);
-        e[a] = 1;
-        g[a] = texelFetch(volume, min(p + e, last), 0).r - texelFetch(volume, max(p - e, 0), 0).r;
+        vec3 e = vec3(0.0);
+        e[a] = gradStep;
+        g[a] = value(x + e) - value(x - e);
     }
     float l = length(g);
-    color = vec4(l > 0.0 ? 0.5 + 0.5 * g / l : vec3(0.5), texelFetch(volume, p, 0).r);
+    color = vec4(l > 0.0 ? 0.5 + 0.5 * g / l : vec3(0.5), value(x));
 }

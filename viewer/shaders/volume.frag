@@ -3,21 +3,13 @@
 // it: first hit of the iso-surface refined by bisection and shaded by the mode, or direct
 // volume rendering with view-dependent opacity; strokes show where they are not behind the
 // surface (opaque modes) and under what the rays accumulated in front of them (dvr).
-// Compiled per variant (Renderer.cc, volumeProgram): MODE, the render mode; ATLAS, over a
-// brick atlas, where a table names each 8^3 block's 9^3-texel slot or its constant value
-// (BrickAtlas.h), else over one dense brick; GRADIENTS, DVR's normals from the gradient
-// texture (gradient.frag) instead of six fetches.
-uniform sampler3D volume;      // values mapped to [0, 1]: the brick, or the atlas
+// Compiled per variant (Renderer.cc, volumeProgram) after sample.glsl: MODE, the render
+// mode; ATLAS, over a brick atlas, else over one dense brick; GRADIENTS, DVR's value and
+// normal from the gradient texture (gradient.frag) in one fetch instead of seven.
 uniform sampler3D ranges;      // per block: min, max of what samples inside it can read
 uniform ivec3 blocks;
 uniform float blockTexels;
-uniform float factor;          // index units per texel
-uniform sampler3D gradients;   // GRADIENTS: unit gradients mapped to [0, 1], value in alpha
-#ifdef ATLAS
-uniform usampler3D table;      // per block: slot x, y, z and 1, or the constant value and 0
-uniform vec3 atlasScale;       // texture coordinates per atlas texel
-uniform vec3 clampLo, clampHi; // the box's first and last voxel centres
-#endif
+uniform float factor;          // index units per texel (blocks are blockTexels texels)
 uniform sampler2D strokeColor; // alpha 1 where a stroke was drawn
 uniform sampler2D strokeDepth;
 
@@ -25,8 +17,6 @@ uniform mat4 invViewProj;
 uniform mat4 viewProj;
 uniform mat4 worldToIndex;
 uniform mat3 gradientToWorld;  // J^-T: index-space gradients to world space
-uniform vec3 texOrigin;        // index position where texels (blocks) start: texture coordinate 0
-uniform vec3 texScale;         // texture coordinates per index unit
 uniform vec3 boxMin, boxMax;   // index-space box the rays march through
 uniform float stepIndex;       // march step, index units
 uniform float gradStep;        // central-difference step, index units
@@ -47,19 +37,6 @@ uniform vec3 surfaceColor;
 
 out vec4 color;
 
-#ifdef ATLAS
-// texOrigin is block (0, 0, 0)'s first voxel. Clamping to the box is what the dense brick's
-// clamp-to-edge does at factor 1, so both read the same samples.
-float value(vec3 x) {
-    vec3 r = clamp(x, clampLo, clampHi) - texOrigin;
-    ivec3 b = ivec3(floor(r * 0.125));
-    uvec4 e = texelFetch(table, b, 0);
-    if (e.a == 0u) return float(e.r) * (1.0 / 65535.0);
-    return texture(volume, (vec3(e.rgb) * 9.0 + (r - 8.0 * vec3(b)) + 0.5) * atlasScale).r;
-}
-#else
-float value(vec3 x) { return texture(volume, (x - texOrigin) * texScale).r; }
-#endif
 bool inside(float v) { return outside * (v - iso) < 0.0; }
 
 vec3 normalAt(vec3 x) {
@@ -72,7 +49,7 @@ vec3 normalAt(vec3 x) {
 }
 
 #ifdef GRADIENTS
-// The world normal from a unit gradient as the gradient texture stores it (dense brick only).
+// The world normal from a unit gradient as the gradient texture stores it.
 vec3 gradientNormal(vec3 stored) {
     vec3 g = stored * 2.0 - 1.0;
     vec3 n = gradientToWorld * (outside * g);
@@ -217,7 +194,7 @@ void main() {
                 for (; t0 + float(k) * ds < tExit && alpha < 0.99; ++k) {
                     float s = t0 + float(k) * ds;
 #ifdef GRADIENTS
-                    vec4 q = texture(gradients, (o + (s + ds) * d - texOrigin) * texScale);
+                    vec4 q = valueAndGradient(o + (s + ds) * d);
                     float v1 = q.a;
 #else
                     float v1 = value(o + (s + ds) * d);
