@@ -1,7 +1,7 @@
 #!/usr/bin/env python3
 """Viewer at scale (issue 15, item 5): frames per second, texture memory, start-up time and
 peak memory of `vdb_hatch_view` headless for volumes past one dense brick, with the dense
-brick and with the brick atlas, at 600x600 in phong without strokes. Scenes: foot upsampled
+brick and with the brick atlas, at 600x600 in phong and in dvr, without strokes. Scenes: foot upsampled
 to 512^3 (and 1024^3 with --large) and the 18M-voxel level-set torus (100M with --large), made
 as bench/run_scale.py makes them, in the same folder (kept between runs). Writes the
 `viewer_scale` section of docs/RESULTS.md.
@@ -44,9 +44,9 @@ def ensure_scenes(cli, workdir, large):
     return scenes
 
 
-def run_view(view, path, iso, texture, frames):
+def run_view(view, path, iso, texture, frames, mode):
     """The bench JSON of one run, with its wall time and peak resident memory."""
-    cmd = [view, path, "--iso", str(iso), "--no-strokes", "--mode", "phong", "--size", "600x600",
+    cmd = [view, path, "--iso", str(iso), "--no-strokes", "--mode", mode, "--size", "600x600",
            "--bench", str(frames), "--volume-texture", texture, "--quiet"]
     t0 = time.monotonic()
     proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, text=True)
@@ -75,34 +75,41 @@ def main():
     for name, path, iso in ensure_scenes(cli, args.workdir, args.large):
         for texture in ("dense", "atlas"):
             print("bench: %s, %s ..." % (name, texture), file=sys.stderr)
-            r = run_view(view, path, iso, texture, args.frames)
+            r = run_view(view, path, iso, texture, args.frames, "phong")
+            r["dvr"] = run_view(view, path, iso, texture, args.frames, "dvr")
             rows.append((name, texture, r))
     renderer = rows[0][2]["renderer"]
     lines = ["## Viewer at scale (issue 15)\n",
              "Written by `python3 bench/run_viewer_scale.py%s` on %s (%s, %d cores): "
-             "`vdb_hatch_view VOLUME --iso ISO --no-strokes --mode phong --size 600x600 --bench %d "
-             "--volume-texture dense|atlas`, headless through %s, the default `--gpu-memory 2G` "
-             "(the dense brick at most half of it and 2^28 texels). Frames are timed to "
-             "`glFinish` while the camera orbits; the median is shown. `texture MiB` is every "
-             "texture the volume takes (on llvmpipe, in system memory); start-up and peak are "
-             "the whole process's (load, the kernel's reconstruction, the textures, the frames)."
+             "`vdb_hatch_view VOLUME --iso ISO --no-strokes --mode phong|dvr --size 600x600 "
+             "--bench %d --volume-texture dense|atlas`, headless through %s, the default "
+             "`--gpu-memory 2G` (the dense brick at most half of it and 2^28 texels). Frames are "
+             "timed to `glFinish` while the camera orbits; the median is shown. `texture MiB` "
+             "is every texture the volume takes (on llvmpipe, in system memory), and in dvr "
+             "the gradient texture besides; the whole run and its peak are phong's (load, the "
+             "kernel's reconstruction, the textures, the frames)."
              "\n" % (" --large" if args.large else "", datetime.date.today().isoformat(),
                      platform.machine(), os.cpu_count(), args.frames, renderer),
-             "| volume | asked | built | texture MiB | ms per frame | fps | whole run s | peak MiB |",
-             "|---|---|---|---|---|---|---|---|"]
+             "| volume | asked | built | texture MiB | phong ms | phong fps | dvr gradients MiB "
+             "| dvr ms | dvr fps | whole run s | peak MiB |",
+             "|---|---|---|---|---|---|---|---|---|---|---|"]
     for name, texture, r in rows:
         built = r["brick"]
         mib = float(re.search(r"([0-9.]+) MiB", built).group(1))
         shape = built.rsplit(", ", 1)[0]
-        lines.append("| %s | %s | %s | %.1f | %.0f | %.2f | %.1f | %.0f |" % (
-            name, texture, shape, mib, 1000 * r["median_seconds"], r["fps"], r["wall_seconds"],
-            r["peak_mib"]))
+        grad = re.search(r"dvr gradients ([0-9.]+) MiB", r["dvr"]["brick"])
+        lines.append("| %s | %s | %s | %.1f | %.0f | %.2f | %s | %.0f | %.2f | %.1f | %.0f |" % (
+            name, texture, shape, mib, 1000 * r["median_seconds"], r["fps"],
+            grad.group(1) if grad else "none", 1000 * r["dvr"]["median_seconds"],
+            r["dvr"]["fps"], r["wall_seconds"], r["peak_mib"]))
     by = {(n, t): r for n, t, r in rows}
     ratios = []
     for name in sorted({n for n, _, _ in rows}):
         d, a = by[(name, "dense")], by[(name, "atlas")]
         if "factor 1" in d["brick"] and "atlas" in a["brick"]:
-            ratios.append("%s %.2fx" % (name, d["median_seconds"] / a["median_seconds"]))
+            ratios.append("%s %.2fx in phong, %.2fx in dvr" % (
+                name, d["median_seconds"] / a["median_seconds"],
+                d["dvr"]["median_seconds"] / a["dvr"]["median_seconds"]))
     lines.append("\nWhere both are at factor 1, the atlas's frame rate against the dense "
                  "brick's (the same run): %s. The atlas reads two textures per sample (the "
                  "table, then the slot) where the brick reads one, so `auto` takes it only "

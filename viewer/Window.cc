@@ -198,6 +198,10 @@ int runWindow(const ViewOptions& o) {
         }
         const Volume rendered = renderedVolume(volume, o, shown);
         renderer.setVolume(rendered, iso, parseVolumeTexture(o.volumeTexture), gpuBytes);
+        if (!o.quiet) {
+            std::cerr << o.volume << ": " << renderer.brickInfo() << "; "
+                      << reinterpret_cast<const char*>(glGetString(GL_RENDERER)) << "\n";
+        }
         Retracer retracer(volume, o);
         // Suggestive contours depend on the view: found again for the camera at rest and the
         // strokes on screen (`contoursFor` names what they were last found for).

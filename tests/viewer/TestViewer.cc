@@ -602,6 +602,7 @@ TEST_F(Viewer, WindowOpensDrawsAndClosesUnderXvfb) {
         test::runCommand("xvfb-run -a -s '-screen 0 800x600x24' " + std::string(VDBHATCH_VIEW) +
                          " " + torus + " --size 320x240 --frames 5");
     EXPECT_EQ(r.exitCode, 0) << r.output;
+    EXPECT_TRUE(contains(r.output, "(factor 1)")) << "the start-up summary: " << r.output;
     // Without a display the window path says so and exits 5.
     const auto none = test::runCommand("env -u DISPLAY -u WAYLAND_DISPLAY " +
                                        std::string(VDBHATCH_VIEW) + " " + torus + " --frames 1");
