@@ -2,6 +2,7 @@
 #include <vdbhatch/geometry/KernelChoice.h>
 #include <vdbhatch/hierarchy/StatisticsHierarchy.h>
 #include <vdbhatch/util/Json.h>
+#include <vdbhatch/util/Memory.h>
 
 #include <chrono>
 #include <cstdio>
@@ -17,6 +18,7 @@ namespace {
 struct StatsOptions {
     VolumeOptions volume;
     KernelOption kernel;
+    MemoryOption memory;
     bool json = false;
 };
 
@@ -26,17 +28,22 @@ Runner addStatsCommand(CLI::App& cmd) {
     auto o = std::make_shared<StatsOptions>();
     o->volume.addTo(cmd);
     o->kernel.addTo(cmd, "chosen from the data, Gaussians capped at sigma 1");
+    o->memory.addTo(cmd,
+                    "a limit the volume and the hierarchy would pass is refused (exit 3) before "
+                    "the build, and the statistics are the same for any limit");
     cmd.add_flag("--json", o->json, "print the statistics as JSON");
     cmd.footer(
         "Level l holds one region per 2^l x 2^l x 2^l cells: min/max value, max |gradient| and\n"
         "max |mean curvature| over its voxels, each quantized to 8 bits conservatively (bounds\n"
         "never tighter than the data; the step is the range / 255).");
     return [o] {
-        o->kernel.parse();  // a bad name fails before any work
+        o->kernel.parse();  // a bad name or size fails before any work
+        const std::size_t memoryLimit = o->memory.bytes();
         const Volume volume = o->volume.load();
+        MemoryOption::checkHeld(memoryLimit, "the volume");
         const KernelSpec kernel = o->kernel.resolve(volume, statisticsKernel);
         const auto t0 = std::chrono::steady_clock::now();
-        const StatisticsHierarchy h = StatisticsHierarchy::build(volume, kernel);
+        const StatisticsHierarchy h = StatisticsHierarchy::build(volume, kernel, memoryLimit);
         const double seconds =
             std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
         const auto& v = h.valueQuantizer();
@@ -50,6 +57,8 @@ Runner addStatsCommand(CLI::App& cmd) {
             j["build_seconds"] = seconds;
             j["memory_bytes"] = h.memoryBytes();
             j["volume_memory_bytes"] = volume.grid->tree().memUsage();
+            j["memory_limit"] = memoryLimit;
+            j["peak_bytes"] = peakResidentBytes();
             j["value_range"] = {jsonNumber(v.decode(0)), jsonNumber(v.decode(255))};
             j["value_step"] = jsonNumber(v.step);
             j["max_gradient"] = jsonNumber(g.decode(255));

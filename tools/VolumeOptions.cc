@@ -86,12 +86,12 @@ void writeOutput(const std::string& path, const std::string& input,
     file.commit();
 }
 
-void MemoryOption::addTo(CLI::App& cmd) {
-    cmd.add_option("--memory-limit", text,
-                   "memory the run may hold, for example 1G or 512M (K, M, G, T: powers of 1024); "
-                   "the field cache evicts to stay under it, and the output is the same for any "
-                   "limit (default: 3/4 of this machine's memory, " +
-                       byteSizeName(defaultMemoryLimit() >> 20 << 20) + ")");
+void MemoryOption::addTo(CLI::App& cmd, const std::string& effect) {
+    cmd.add_option(
+        "--memory-limit", text,
+        "memory the run may hold, for example 1G or 512M (K, M, G, T: powers of 1024); " + effect +
+            " (default: 3/4 of this machine's memory, " +
+            byteSizeName(defaultMemoryLimit() >> 20 << 20) + ")");
 }
 
 std::size_t MemoryOption::bytes() const {

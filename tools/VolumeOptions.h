@@ -54,7 +54,10 @@ struct KernelOption {
 struct MemoryOption {
     std::string text;
 
-    void addTo(CLI::App& cmd);
+    /// @a effect says what the command does to keep the limit.
+    void addTo(CLI::App& cmd, const std::string& effect =
+                                  "the field cache evicts to stay under it, and the output is "
+                                  "the same for any limit");
     /// The limit in bytes: the option's, or defaultMemoryLimit() when absent; checked first,
     /// so a bad size costs nothing.
     std::size_t bytes() const;

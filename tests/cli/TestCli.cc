@@ -11,6 +11,7 @@
 #include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <nlohmann/json.hpp>
 #include <sstream>
 #include <string>
 #include <vector>
@@ -514,6 +515,41 @@ TEST_F(TestCli, StatsPrintsLevelsAsTextAndJson) {
                             "\"value_range\"", "\"max_gradient\"", "\"max_mean_curvature\""}) {
         EXPECT_NE(json.output.find(key), std::string::npos) << key << "\n" << json.output;
     }
+}
+
+TEST_F(TestCli, StatsKeepsAMemoryLimitOrRefusesIt) {
+    // Issue 15, item 1: --memory-limit on stats. Too small: exit 3, a message naming it, no
+    // statistics; large enough: the same statistics as without, the limit and peak reported.
+    const std::string in = sphereVdb();
+    for (const char* limit : {"1M", "40M"}) {
+        const auto small = runCli("stats " + q(in) + " --json --memory-limit " + limit);
+        EXPECT_EQ(small.exitCode, 3) << limit << ": " << small.output;
+        EXPECT_TRUE(
+            test::contains(small.output, std::string("--memory-limit ") + limit + " is too small"))
+            << small.output;
+        EXPECT_FALSE(test::contains(small.output, "\"levels\"")) << small.output;
+    }
+    EXPECT_EQ(runCli("stats " + q(in) + " --memory-limit lots").exitCode, 2);
+    const auto limited = runCli("stats " + q(in) + " --json --memory-limit 8G");
+    const auto free = runCli("stats " + q(in) + " --json");
+    ASSERT_EQ(limited.exitCode, 0) << limited.output;
+    ASSERT_EQ(free.exitCode, 0) << free.output;
+    // The JSON line of the output (progress, if any, goes before it on stderr).
+    auto parse = [](const std::string& output) {
+        return nlohmann::json::parse(output.substr(output.find('{')));
+    };
+    auto statistics = [&](const std::string& output) {
+        nlohmann::json j = parse(output);
+        for (const char* key : {"build_seconds", "peak_bytes", "memory_limit"}) {
+            EXPECT_TRUE(j.contains(key)) << key;
+            j.erase(key);
+        }
+        return j.dump();
+    };
+    EXPECT_EQ(statistics(limited.output), statistics(free.output));
+    const nlohmann::json j = parse(limited.output);
+    EXPECT_EQ(j["memory_limit"].get<std::size_t>(), std::size_t(8) << 30);
+    EXPECT_LT(j["peak_bytes"].get<std::size_t>(), std::size_t(8) << 30);
 }
 
 TEST_F(TestCli, StatsWithBadInputOrKernelFails) {

@@ -10,6 +10,8 @@
 #include <cmath>
 #include <random>
 
+#include "TestUtil.h"
+
 using namespace vdbhatch;
 using openvdb::Coord;
 
@@ -187,6 +189,31 @@ TEST(TestStatistics, FarFromOriginMatchesNear) {
     const auto hb = StatisticsHierarchy::build(b, KernelSpec::parse("bspline"));
     EXPECT_EQ(ha.level(1).activeVoxelCount(), hb.level(1).activeVoxelCount());
     checkAgainstBruteForce(b, KernelSpec::parse("bspline"), 200);
+}
+
+// Issue 15: a memory limit the build cannot keep is refused before the build, saying what it
+// holds and needs; one it can keep gives the same levels as none.
+TEST(TestStatistics, AMemoryLimitIsKeptOrRefusedAndChangesNothing) {
+    const Volume v = denseRandom(40, 33, 19, 3);
+    const KernelSpec kernel = KernelSpec::parse("bspline");
+    const std::string message =
+        test::errorMessage([&] { StatisticsHierarchy::build(v, kernel, std::size_t(1) << 20); });
+    EXPECT_TRUE(test::contains(message, "--memory-limit 1M is too small for the statistics"))
+        << message;
+    EXPECT_TRUE(test::contains(message, "needs about")) << message;
+    const auto free = StatisticsHierarchy::build(v, kernel);
+    const auto kept = StatisticsHierarchy::build(v, kernel, std::size_t(64) << 30);
+    ASSERT_EQ(free.levelCount(), kept.levelCount());
+    for (int l = 1; l <= free.levelCount(); ++l) {
+        ASSERT_EQ(free.level(l).activeVoxelCount(), kept.level(l).activeVoxelCount());
+        auto acc = kept.level(l).getConstAccessor();
+        for (auto it = free.level(l).cbeginValueOn(); it; ++it) {
+            ASSERT_EQ(*it, acc.getValue(it.getCoord())) << "level " << l << " " << it.getCoord();
+        }
+    }
+    // The estimate grows with the layout and keeps a reserve.
+    EXPECT_GT(StatisticsHierarchy::buildBytes(1000), StatisticsHierarchy::buildBytes(0) + 1000000);
+    EXPECT_GE(StatisticsHierarchy::buildBytes(0), std::size_t(32) << 20);
 }
 
 // The same input gives the same hierarchy, value for value, for any thread count.

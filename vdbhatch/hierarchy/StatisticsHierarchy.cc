@@ -1,9 +1,11 @@
 #include <openvdb/tree/LeafManager.h>
 #include <tbb/parallel_for.h>
+#include <vdbhatch/Error.h>
 #include <vdbhatch/geometry/BulkCurvature.h>
 #include <vdbhatch/geometry/Curvature.h>
 #include <vdbhatch/geometry/Derivatives.h>
 #include <vdbhatch/hierarchy/StatisticsHierarchy.h>
+#include <vdbhatch/util/Memory.h>
 
 #include <algorithm>
 #include <array>
@@ -192,7 +194,20 @@ void reduceToRegions(const VoxelStats& voxels, Partial& out) {
 
 }  // namespace
 
-StatisticsHierarchy StatisticsHierarchy::build(const Volume& volume, const KernelSpec& kernel) {
+std::size_t StatisticsHierarchy::buildBytes(std::size_t leaves) {
+    // Per leaf: its accumulator, its entry in the index (a hash node and a bucket), and the
+    // coarser levels, about a seventh of the first (each level an eighth of the one below),
+    // leaf for leaf. The reserve covers the threads' derivative blocks and the allocator's
+    // slack; measured on foot at 512^3 (docs/SCALE.md) with room to spare.
+    constexpr std::size_t kIndexBytes = 64;
+    constexpr std::size_t kReserve = std::size_t(48) << 20;
+    const std::size_t perLeaf =
+        sizeof(RegionAccumulator) + kIndexBytes + sizeof(PackedTree::LeafNodeType) / 7 + 1;
+    return leaves * perLeaf + kReserve;
+}
+
+StatisticsHierarchy StatisticsHierarchy::build(const Volume& volume, const KernelSpec& kernel,
+                                               std::size_t memoryLimit) {
     const openvdb::FloatGrid& grid = *volume.grid;
     using FloatTree = openvdb::FloatGrid::TreeType;
     StatisticsHierarchy h;
@@ -211,6 +226,15 @@ StatisticsHierarchy StatisticsHierarchy::build(const Volume& volume, const Kerne
                 for (int z = 0; z < kSpan; z += 2) level1->tree().touchLeaf(base + Coord(x, y, z));
     }
     openvdb::tree::LeafManager<PackedTree> out1(level1->tree());
+    if (memoryLimit > 0) {
+        const std::size_t held = residentBytes(), needed = buildBytes(out1.leafCount());
+        if (held + needed > memoryLimit) {
+            throw inputError("--memory-limit " + byteSizeName(memoryLimit) +
+                             " is too small for the statistics hierarchy: the process holds " +
+                             byteSizeName(held >> 20 << 20) + " and the hierarchy needs about " +
+                             byteSizeName(((needed >> 20) + 1) << 20) + " more");
+        }
+    }
     std::unordered_map<Coord, std::size_t, CoordHash> outIndex;
     outIndex.reserve(out1.leafCount());
     for (std::size_t i = 0; i < out1.leafCount(); ++i) outIndex[out1.leaf(i).origin()] = i;

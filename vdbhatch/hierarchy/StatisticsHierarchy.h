@@ -47,7 +47,16 @@ public:
     using PackedGrid = openvdb::Grid<PackedTree>;
 
     /// Builds every level in parallel over the active leaves (derivatives with @a kernel).
-    static StatisticsHierarchy build(const Volume& volume, const KernelSpec& kernel);
+    /// With @a memoryLimit (bytes, 0: none), once the first level's layout is known, refuses
+    /// (an input Error, exit 3, as running out of memory is) when what the process holds and
+    /// what the build still takes (buildBytes) exceed it; the levels are the same either way.
+    static StatisticsHierarchy build(const Volume& volume, const KernelSpec& kernel,
+                                     std::size_t memoryLimit = 0);
+
+    /// Bytes a build takes beyond the first level's layout, at most, for @a leaves hierarchy
+    /// leaves in it: the merge accumulators and their index, the coarser levels, and a
+    /// reserve for each thread's derivatives and the allocator.
+    static std::size_t buildBytes(std::size_t leaves);
 
     int levelCount() const { return static_cast<int>(mLevels.size()); }
     /// Level @a l, 1 <= l <= levelCount().
