@@ -107,7 +107,10 @@ StrokeSet hatchVolume(const Volume& volume, double iso, const HatchOptions& opti
                       HatchReport* report, const HatchProgress& progress) {
     if (progress) progress(HatchStage::Hierarchy, 0.0);
     const auto t0 = std::chrono::steady_clock::now();
-    const StatisticsHierarchy h = StatisticsHierarchy::build(volume, statisticsKernel(volume));
+    // The memory limit binds the hierarchy too: one it cannot keep is refused before it is
+    // built, not once tracing finds the process past it.
+    const StatisticsHierarchy h =
+        StatisticsHierarchy::build(volume, statisticsKernel(volume), options.trace.memoryLimit);
     const double seconds = secondsSince(t0);
     if (progress) progress(HatchStage::Hierarchy, 1.0);
     StrokeSet set = hatchVolume(volume, h, iso, options, report, progress);

@@ -83,7 +83,8 @@ struct TraceOptions {
     std::size_t maxSeeds = 50000;
     /// Bytes the process may hold while tracing (0: no limit): the field cache takes what the
     /// volume, the direction field and a reserve leave, and evicts. Strokes do not depend on
-    /// it, so the stroke file's options do not record it.
+    /// it, so the stroke file's options do not record it. hatchVolume holds the statistics
+    /// hierarchy's build to it as well.
     std::size_t memoryLimit = 0;
     /// The processes the run is split over (MPI, issue 15), or none: the direction field's
     /// first pass and the tracing go by region, each rank its share, and every rank ends with
