@@ -233,7 +233,8 @@ struct Renderer::Impl {
     // Brick atlas (BrickAtlas.h) in place of the dense brick: `texture` holds the slots.
     bool atlas = false;
     GLuint tableTexture = 0;
-    // DVR's gradient texture over the dense brick, built on the GPU at the first DVR frame.
+    // DVR's gradient texture in the value texture's layout (brick or atlas), built on the GPU
+    // at the first DVR frame.
     enum class Gradients { Stale, Built, Unavailable };
     Gradients gradients = Gradients::Stale;
     GLuint gradientPrograms[2] = {0, 0};  ///< over the brick, over the atlas; at first use
@@ -360,7 +361,8 @@ namespace {
 /// that GL_MAX_3D_TEXTURE_SIZE does not name, as llvmpipe's total size).
 bool upload3D(GLuint texture, GLenum internalFormat, const openvdb::Coord& size, GLenum format,
               GLenum type, const void* data, GLint filter) {
-    while (glGetError() != GL_NO_ERROR) {
+    for (int i = 0; i < 16 && glGetError() != GL_NO_ERROR; ++i) {
+        // Clear errors left by earlier calls (a lost context would report one forever).
     }
     glBindTexture(GL_TEXTURE_3D, texture);
     glPixelStorei(GL_UNPACK_ALIGNMENT, 1);
