@@ -3,6 +3,8 @@
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
 
+#include <limits>
+
 namespace vdbhatch::view {
 
 namespace {
@@ -115,6 +117,14 @@ std::optional<BrickAtlas> buildBrickAtlas(const openvdb::FloatGrid& grid,
                                           const openvdb::CoordBBox& box, double lo, double scale,
                                           const AtlasLimits& limits) {
     BrickAtlas atlas;
+    // Block origins and aprons reach a block past the box each way: a box at the very edge of
+    // the 32-bit index space stays with the dense brick.
+    for (int a = 0; a < 3; ++a) {
+        if (std::int64_t(box.min()[a]) - 2 * kAtlasBlock < std::numeric_limits<int>::min() ||
+            std::int64_t(box.max()[a]) + 2 * kAtlasBlock > std::numeric_limits<int>::max()) {
+            return std::nullopt;
+        }
+    }
     // Rays march from half a voxel before the box's first voxel centres, so the table starts
     // at the block that holds that half voxel: one layer more where the box starts on a
     // block's first voxel. Its samples, clamped to the box, lie on its upper apron.

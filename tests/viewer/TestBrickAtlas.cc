@@ -4,6 +4,7 @@
 #include <gtest/gtest.h>
 #include <openvdb/tools/LevelSetSphere.h>
 
+#include <limits>
 #include <set>
 
 #include "BrickAtlas.h"
@@ -87,6 +88,11 @@ TEST(TestBrickAtlas, ATableOrAtlasPastItsLimitIsRefused) {
     limits = AtlasLimits{};
     limits.maxSize = 18;  // two slots per axis
     EXPECT_FALSE(buildBrickAtlas(*grid, box, -3.0, 1000.0, limits));
+    // A box at the edge of the 32-bit index space is left to the dense brick.
+    auto edge = openvdb::FloatGrid::create(0.0f);
+    edge->tree().setValue(openvdb::Coord(std::numeric_limits<int>::max() - 3, 0, 0), 1.0f);
+    EXPECT_FALSE(
+        buildBrickAtlas(*edge, edge->evalActiveVoxelBoundingBox(), 0.0, 1000.0, AtlasLimits{}));
     // The same grid packs the same way.
     const auto a = buildBrickAtlas(*grid, box, -3.0, 1000.0, AtlasLimits{});
     const auto b = buildBrickAtlas(*grid, box, -3.0, 1000.0, AtlasLimits{});
