@@ -12,11 +12,6 @@ namespace {
 using Leaf = openvdb::FloatGrid::TreeType::LeafNodeType;
 static_assert(Leaf::DIM == kAtlasBlock, "a block is one leaf");
 
-/// Voxel coordinate to block coordinate, rounding down for negative voxels too.
-int blockOf(int voxel) {
-    return voxel >= 0 ? voxel / kAtlasBlock : -((-voxel - 1) / kAtlasBlock) - 1;
-}
-
 /// What fills each block from the table's first block to one past its last on every axis (the
 /// aprons read one voxel into the next block): its leaf, or else the value of the tile or
 /// background that covers it.
@@ -128,10 +123,9 @@ std::optional<BrickAtlas> buildBrickAtlas(const openvdb::FloatGrid& grid,
     // Rays march from half a voxel before the box's first voxel centres, so the table starts
     // at the block that holds that half voxel: one layer more where the box starts on a
     // block's first voxel. Its samples, clamped to the box, lie on its upper apron.
-    atlas.firstBlock = openvdb::Coord(blockOf(box.min().x() - 1), blockOf(box.min().y() - 1),
-                                      blockOf(box.min().z() - 1));
-    const openvdb::Coord lastBlock(blockOf(box.max().x()), blockOf(box.max().y()),
-                                   blockOf(box.max().z()));
+    // (An arithmetic shift rounds down for negative voxels too.)
+    atlas.firstBlock = box.min().offsetBy(-1) >> 3;
+    const openvdb::Coord lastBlock = box.max() >> 3;
     atlas.tableSize = lastBlock - atlas.firstBlock + openvdb::Coord(1);
     const openvdb::Coord& n = atlas.tableSize;
     const double blocks = double(n.x()) * n.y() * n.z();
@@ -177,9 +171,13 @@ std::optional<BrickAtlas> buildBrickAtlas(const openvdb::FloatGrid& grid,
     atlas.usedSlots = used;
     const openvdb::Coord size = atlas.atlasSize();
     const std::size_t texels = std::size_t(size.x()) * size.y() * size.z();
-    if ((texels + 6 * count) * sizeof(std::uint16_t) > limits.maxBytes) return std::nullopt;
+    const std::size_t slotCount = std::size_t(atlas.slots.x()) * atlas.slots.y() * atlas.slots.z();
+    if ((texels + 6 * count + 4 * slotCount) * sizeof(std::uint16_t) > limits.maxBytes) {
+        return std::nullopt;
+    }
 
-    // Slots in table order, so the same grid packs the same way.
+    // Slots in table order, so the same grid packs the same way; each slot names its block.
+    atlas.slotBlocks.assign(4 * slotCount, 0);
     std::uint32_t next = 0;
     for (std::size_t b = 0; b < count; ++b) {
         if (!stored[b]) continue;
@@ -191,6 +189,11 @@ std::optional<BrickAtlas> buildBrickAtlas(const openvdb::FloatGrid& grid,
         atlas.table[4 * b + 1] = std::uint16_t(sy);
         atlas.table[4 * b + 2] = std::uint16_t(sz);
         atlas.table[4 * b + 3] = 1;
+        std::uint16_t* block = &atlas.slotBlocks[4 * std::size_t(next)];
+        block[0] = std::uint16_t(b % std::size_t(n.x()));
+        block[1] = std::uint16_t(b / std::size_t(n.x()) % std::size_t(n.y()));
+        block[2] = std::uint16_t(b / (std::size_t(n.x()) * n.y()));
+        block[3] = 1;
         ++next;
     }
 

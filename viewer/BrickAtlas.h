@@ -37,20 +37,24 @@ struct BrickAtlas {
     std::vector<std::uint16_t> ranges;
     /// The atlas texture, R16, (9 slots.x) x (9 slots.y) x (9 slots.z), x fastest.
     std::vector<std::uint16_t> texels;
+    /// RGBA16UI per slot, x fastest: the table coordinates of the block it holds and 1 (0 for
+    /// a slot left empty), so a pass over the atlas finds each texel's voxel.
+    std::vector<std::uint16_t> slotBlocks;
 
     openvdb::Coord atlasSize() const {
         return openvdb::Coord(slots.x() * kAtlasSlot, slots.y() * kAtlasSlot,
                               slots.z() * kAtlasSlot);
     }
-    /// Bytes the three textures take.
+    /// Bytes the four textures take.
     std::size_t bytes() const {
-        return (table.size() + ranges.size() + texels.size()) * sizeof(std::uint16_t);
+        return (table.size() + ranges.size() + texels.size() + slotBlocks.size()) *
+               sizeof(std::uint16_t);
     }
 };
 
 struct AtlasLimits {
     int maxSize = 2048;                            ///< GL_MAX_3D_TEXTURE_SIZE
-    std::size_t maxBytes = std::size_t(1) << 30;   ///< the atlas, its table and ranges
+    std::size_t maxBytes = std::size_t(1) << 30;   ///< every texture of bytes()
     std::size_t maxBlocks = std::size_t(1) << 24;  ///< table entries
 };
 

@@ -282,9 +282,9 @@ struct Renderer::Impl {
     /// Uploads the volume as an atlas and returns its summary, or nothing where it does not fit.
     std::string uploadAtlas(const openvdb::FloatGrid& grid, const openvdb::CoordBBox& box,
                             double valueLo, double scale, std::size_t maxBytes);
-    /// Uploads the volume as one dense brick and returns its summary.
+    /// Uploads the volume as one dense brick, downsampled by @a f, and returns its summary.
     std::string uploadDense(const openvdb::FloatGrid& grid, const openvdb::CoordBBox& box,
-                            double valueLo, double scale, std::size_t maxTexels);
+                            double valueLo, double scale, int f);
 
     void ensureLayer(int w, int h) {
         if (layerFbo && w == layerW && h == layerH) return;
@@ -466,31 +466,13 @@ std::string Renderer::Impl::uploadAtlas(const openvdb::FloatGrid& grid,
                   packed->ranges.data(), GL_NEAREST)) {
         return {};
     }
-    // Which block each slot holds, for the gradient pass (gradient.frag).
-    std::vector<std::uint16_t> slotBlocks(
-        4 * std::size_t(packed->slots.x()) * packed->slots.y() * packed->slots.z(), 0);
-    const openvdb::Coord& n = packed->tableSize;
-    for (int k = 0; k < n.z(); ++k)
-        for (int j = 0; j < n.y(); ++j)
-            for (int i = 0; i < n.x(); ++i) {
-                const std::uint16_t* e =
-                    &packed->table[4 * ((std::size_t(k) * n.y() + j) * n.x() + i)];
-                if (e[3] != 1) continue;
-                std::uint16_t* b = &slotBlocks[4 * ((std::size_t(e[2]) * packed->slots.y() + e[1]) *
-                                                        packed->slots.x() +
-                                                    e[0])];
-                b[0] = std::uint16_t(i);
-                b[1] = std::uint16_t(j);
-                b[2] = std::uint16_t(k);
-                b[3] = 1;
-            }
     if (!upload3D(m.slotBlockTexture, GL_RGBA16UI, packed->slots, GL_RGBA_INTEGER,
-                  GL_UNSIGNED_SHORT, slotBlocks.data(), GL_NEAREST)) {
+                  GL_UNSIGNED_SHORT, packed->slotBlocks.data(), GL_NEAREST)) {
         return {};
     }
     m.atlas = true;
     m.brickSize = packed->atlasSize();
-    m.volumeBytes = packed->bytes() + slotBlocks.size() * sizeof(std::uint16_t);
+    m.volumeBytes = packed->bytes();
     m.factor = 1.0;
     m.blockTexels = kAtlasBlock;
     m.blocks = glm::ivec3(packed->tableSize.x(), packed->tableSize.y(), packed->tableSize.z());
@@ -503,15 +485,14 @@ std::string Renderer::Impl::uploadAtlas(const openvdb::FloatGrid& grid,
     std::snprintf(buf, sizeof(buf),
                   "atlas of %zu blocks in %dx%dx%d, table %dx%dx%d (factor 1), %.1f MiB",
                   packed->usedSlots, size.x(), size.y(), size.z(), packed->tableSize.x(),
-                  packed->tableSize.y(), packed->tableSize.z(), mebibytes(packed->bytes()));
+                  packed->tableSize.y(), packed->tableSize.z(), mebibytes(m.volumeBytes));
     return buf;
 }
 
 std::string Renderer::Impl::uploadDense(const openvdb::FloatGrid& grid,
                                         const openvdb::CoordBBox& box, double valueLo, double scale,
-                                        std::size_t maxTexels) {
+                                        int f) {
     Impl& m = *this;
-    const int f = brickFactor(box, maxTextureSize(), std::min(maxTexels, detailTexels(grid)));
     const openvdb::Coord n(texelsAlong(box, 0, f), texelsAlong(box, 1, f), texelsAlong(box, 2, f));
     const std::vector<std::uint16_t> texels16 = denseTexels(grid, box, f, n, valueLo, scale);
     const openvdb::Coord blockCount((n.x() + kRangeBlock - 1) / kRangeBlock,
@@ -537,7 +518,7 @@ std::string Renderer::Impl::uploadDense(const openvdb::FloatGrid& grid,
     m.texScale = 1.0 / (glm::dvec3(n.x(), n.y(), n.z()) * double(f));
     char buf[160];
     std::snprintf(buf, sizeof(buf), "brick %dx%dx%d (factor %d), %.1f MiB", n.x(), n.y(), n.z(), f,
-                  mebibytes((texels16.size() + ranges.size()) * sizeof(std::uint16_t)));
+                  mebibytes(m.volumeBytes));
     return buf;
 }
 
@@ -558,12 +539,11 @@ void Renderer::setVolume(const Volume& volume, double iso, VolumeTexture texture
     const double scale = 65535.0 / (double(hi) - double(lo));
     // Auto takes the atlas only where the dense brick would be downsampled: at factor 1 the
     // dense brick reads one texture per sample, the atlas two.
+    const int factor = brickFactor(box, maxTextureSize(), std::min(maxTexels, detailTexels(grid)));
     const bool tryAtlas =
-        texture == VolumeTexture::Atlas ||
-        (texture == VolumeTexture::Auto &&
-         brickFactor(box, maxTextureSize(), std::min(maxTexels, detailTexels(grid))) > 1);
+        texture == VolumeTexture::Atlas || (texture == VolumeTexture::Auto && factor > 1);
     mBrickInfo = tryAtlas ? m.uploadAtlas(grid, box, lo, scale, bytes) : std::string();
-    if (mBrickInfo.empty()) mBrickInfo = m.uploadDense(grid, box, lo, scale, maxTexels);
+    if (mBrickInfo.empty()) mBrickInfo = m.uploadDense(grid, box, lo, scale, factor);
     const openvdb::Mat4d xf =
         grid.transform().baseMap()->getAffineMap()->getMat4();  // row vectors: p * M
     for (int r = 0; r < 4; ++r)

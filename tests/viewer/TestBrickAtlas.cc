@@ -1,9 +1,11 @@
 // The brick atlas on the CPU (viewer/BrickAtlas.h): every sample a block's slot or constant
 // stands for is the grid's value there, quantized as the dense brick quantizes it; ranges
-// bound them; only blocks that vary take a slot, each its own; limits are kept.
+// bound them; only blocks that vary take a slot, each its own, naming its block; limits are
+// kept.
 #include <gtest/gtest.h>
 #include <openvdb/tools/LevelSetSphere.h>
 
+#include <array>
 #include <limits>
 #include <set>
 
@@ -45,6 +47,13 @@ TEST(TestBrickAtlas, EverySampleIsTheGridsValueAndRangesBoundThem) {
                 if (inSlot) {
                     ++stored;
                     EXPECT_TRUE(slotsSeen.insert({e[0], e[1], e[2]}).second) << "slot used twice";
+                    const std::uint16_t* back =
+                        &atlas->slotBlocks[4 * ((std::size_t(e[2]) * atlas->slots.y() + e[1]) *
+                                                    atlas->slots.x() +
+                                                e[0])];
+                    EXPECT_EQ((std::array<int, 4>{back[0], back[1], back[2], back[3]}),
+                              (std::array<int, 4>{i, j, k, 1}))
+                        << "the slot names its block";
                 }
                 std::uint16_t smallest = 65535, largest = 0;
                 for (int z = 0; z < kAtlasSlot; ++z)

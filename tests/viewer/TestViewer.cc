@@ -236,10 +236,10 @@ void writeTwoSpheres(const std::string& path, bool flipZ) {
     openvdb::io::File(path).write({a});
 }
 
-/// The share of pixels of @a a and @a b, the same size, whose colours differ by more than 40
-/// in a channel, with @a b read through @a map (x, y) -> (x', y').
+/// The share of pixels of @a a and @a b, the same size, whose colours differ by more than
+/// @a tolerance in a channel, with @a b read through @a map (x, y) -> (x', y').
 template <typename Map>
-double differing(const Image& a, const Image& b, Map map) {
+double differing(const Image& a, const Image& b, Map map, int tolerance = 40) {
     int n = 0, total = 0;
     for (int y = 0; y < a.h; ++y)
         for (int x = 0; x < a.w; ++x) {
@@ -249,7 +249,7 @@ double differing(const Image& a, const Image& b, Map map) {
             ++total;
             const unsigned char *p = a.at(x, y), *q = b.at(bx, by);
             for (int c = 0; c < 3; ++c)
-                if (std::abs(int(p[c]) - int(q[c])) > 40) {
+                if (std::abs(int(p[c]) - int(q[c])) > tolerance) {
                     ++n;
                     break;
                 }
@@ -488,21 +488,6 @@ TEST_F(Viewer, ActiveTilesAndObjectsFarApartGetABoundedBrick) {
     }
 }
 
-/// Share of pixels whose channels differ by more than @a tolerance, and the largest difference.
-std::pair<double, int> pixelDifference(const Image& a, const Image& b, int tolerance) {
-    EXPECT_EQ(a.rgb.size(), b.rgb.size());
-    std::size_t over = 0;
-    int largest = 0;
-    for (std::size_t p = 0; p + 2 < std::min(a.rgb.size(), b.rgb.size()); p += 3) {
-        int d = 0;
-        for (int c = 0; c < 3; ++c)
-            d = std::max(d, std::abs(int(a.rgb[p + c]) - int(b.rgb[p + c])));
-        over += d > tolerance;
-        largest = std::max(largest, d);
-    }
-    return {double(over) / double(a.rgb.size() / 3), largest};
-}
-
 TEST_F(Viewer, TheAtlasRendersWhatTheDenseBrickRenders) {
     // Issue 15, item 5: where both fit, the brick atlas (the 8^3 blocks that vary, each with
     // its apron, and a table) gives the dense brick's picture. They read the same 16-bit
@@ -520,8 +505,11 @@ TEST_F(Viewer, TheAtlasRendersWhatTheDenseBrickRenders) {
             const std::string args = extra + " --mode " + mode + " --azimuth 35";
             const Image dense = render(volume, args + " --volume-texture dense");
             const Image atlas = render(volume, args + " --volume-texture atlas");
-            const auto [share, largest] = pixelDifference(dense, atlas, 16);
-            EXPECT_LE(share, 0.002) << volume << " " << mode << ": largest " << largest;
+            EXPECT_EQ(dense.rgb.size(), atlas.rgb.size());
+            EXPECT_LE(differing(
+                          dense, atlas, [](int&, int&) {}, 16),
+                      0.002)
+                << volume << " " << mode;
         }
     }
     const auto r = runView(density + " --no-strokes --size 64x64 --volume-texture atlas --render " +
@@ -565,7 +553,10 @@ TEST_F(Viewer, AVolumeBeyondOneBrickRendersAtFullResolutionThroughTheAtlas) {
     for (int y = 0; y < b.h; ++y)
         for (int x = 0; x < b.w; ++x) object += !isWhite(b.at(x, y));
     EXPECT_GT(object, 300) << "both tori show";
-    EXPECT_LE(pixelDifference(a, b, 16).first, 0.002);
+    EXPECT_EQ(a.rgb.size(), b.rgb.size());
+    EXPECT_LE(differing(
+                  a, b, [](int&, int&) {}, 16),
+              0.002);
     // Forced dense under the same budget: downsampled, and said so.
     const auto low = runView(apart +
                              " --no-strokes --size 160x160 --gpu-memory 3M "
