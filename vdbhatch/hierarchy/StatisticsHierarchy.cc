@@ -1,6 +1,5 @@
 #include <openvdb/tree/LeafManager.h>
 #include <tbb/parallel_for.h>
-#include <vdbhatch/Error.h>
 #include <vdbhatch/geometry/BulkCurvature.h>
 #include <vdbhatch/geometry/Curvature.h>
 #include <vdbhatch/geometry/Derivatives.h>
@@ -229,10 +228,8 @@ StatisticsHierarchy StatisticsHierarchy::build(const Volume& volume, const Kerne
     if (memoryLimit > 0) {
         const std::size_t held = residentBytes(), needed = buildBytes(out1.leafCount());
         if (held + needed > memoryLimit) {
-            throw inputError("--memory-limit " + byteSizeName(memoryLimit) +
-                             " is too small for the statistics hierarchy: the process holds " +
-                             byteSizeName(held >> 20 << 20) + " and the hierarchy needs about " +
-                             byteSizeName(((needed >> 20) + 1) << 20) + " more");
+            throw memoryLimitError(memoryLimit, "the statistics hierarchy", held, "the hierarchy",
+                                   needed);
         }
     }
     std::unordered_map<Coord, std::size_t, CoordHash> outIndex;

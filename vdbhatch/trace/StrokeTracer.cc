@@ -788,11 +788,8 @@ std::size_t cacheLimit(std::size_t memoryLimit, std::size_t seeds, std::size_t c
         return held + fresh - std::min(fresh, freeChunks);
     };
     if (after(needed) + FieldCache::kMinimumBytes > memoryLimit) {
-        throw inputError(
-            "--memory-limit " + byteSizeName(memoryLimit) +
-            " is too small for this run: the process holds " + byteSizeName(held >> 20 << 20) +
-            " and tracing needs about " +
-            byteSizeName((after(needed) - held + FieldCache::kMinimumBytes) >> 20 << 20) + " more");
+        throw memoryLimitError(memoryLimit, "this run", held, "tracing",
+                               after(needed) - held + FieldCache::kMinimumBytes);
     }
     const std::size_t base = after(ahead);
     if (base + FieldCache::kMinimumBytes > memoryLimit) return FieldCache::kMinimumBytes;

@@ -98,4 +98,12 @@ std::size_t peakResidentBytes() {
     return std::size_t(usage.ru_maxrss) * 1024;  // kilobytes on Linux
 }
 
+Error memoryLimitError(std::size_t limit, const std::string& what, std::size_t held,
+                       const std::string& who, std::size_t needed) {
+    return inputError("--memory-limit " + byteSizeName(limit) + " is too small for " + what +
+                      ": the process holds " + byteSizeName(held >> 20 << 20) + " and " + who +
+                      " needs about " + byteSizeName(((needed + (1 << 20) - 1) >> 20) << 20) +
+                      " more");
+}
+
 }  // namespace vdbhatch

@@ -3,6 +3,8 @@
 /// write them, what this machine has, and what the process holds now.
 #pragma once
 
+#include <vdbhatch/Error.h>
+
 #include <cstddef>
 #include <string>
 
@@ -15,6 +17,12 @@ std::size_t parseByteSize(const std::string& text);
 
 /// @a bytes the way parseByteSize reads them back, shortest exact: "1G", "1536M", "12345".
 std::string byteSizeName(std::size_t bytes);
+
+/// The error (an input Error, exit 3, as running out of memory is) for a --memory-limit of
+/// @a limit too small for @a what: "the process holds @a held and @a who needs about @a needed
+/// more", held rounded down and needed up to whole MiB.
+Error memoryLimitError(std::size_t limit, const std::string& what, std::size_t held,
+                       const std::string& who, std::size_t needed);
 
 /// The machine's physical memory (or the cgroup's limit, where one is set and smaller).
 std::size_t physicalMemory();
