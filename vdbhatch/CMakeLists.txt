@@ -49,6 +49,7 @@ set(VDBHATCH_DRAW_SOURCES
 # Headers only the library's own sources (and the in-tree programs) include: not installed.
 set(VDBHATCH_PRIVATE_HEADERS
     util/Allocator.h
+    util/Clones.h
     util/Json.h
     util/LittleEndian.h)
 
@@ -58,6 +59,11 @@ configure_file(Version.h.in ${PROJECT_BINARY_DIR}/include/vdbhatch/Version.h @ON
 
 add_library(vdbhatch ${VDBHATCH_CORE_SOURCES})
 add_library(vdbhatch::vdbhatch ALIAS vdbhatch)
+# The bulk magnitudes' square roots and divisions run 8 voxels to a vector only when they need
+# neither set errno nor keep floating-point traps (nothing reads either; the results are the
+# same bits).
+set_source_files_properties(geometry/BulkCurvature.cc PROPERTIES COMPILE_OPTIONS
+                            "-fno-math-errno;-fno-trapping-math")
 target_include_directories(vdbhatch PUBLIC
     $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}>
     $<BUILD_INTERFACE:${PROJECT_BINARY_DIR}/include>

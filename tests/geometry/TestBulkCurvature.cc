@@ -1,10 +1,12 @@
-// Bulk curvature at every active voxel equals the point path at the same voxels.
+// Bulk curvature at every active voxel equals the point path at the same voxels, and the
+// statistics' magnitudes equal the derivative passes'.
 #include <gtest/gtest.h>
 #include <vdbhatch/geometry/BulkCurvature.h>
 #include <vdbhatch/geometry/Shapes.h>
 
 #include <atomic>
 #include <cmath>
+#include <vector>
 
 using namespace vdbhatch;
 
@@ -40,6 +42,51 @@ TEST(TestBulkCurvature, MatchesPointSamplesAtActiveVoxels) {
             EXPECT_GT(checked.load(), 1000u) << name;
             // Voxels right at the umbilic tolerance may flip their flag between the solves.
             EXPECT_LE(bad.load(), checked.load() / 1000) << name;
+        }
+    }
+}
+
+// The statistics' magnitudes equal |gradient| and |mean curvature| of the derivative passes at
+// every voxel of every leaf, active or not: on a level set and an 8-bit fog (whose plateaus
+// beside the edges, in the Gaussian's tail, have gradients of 1e-6 of the range: a single-
+// precision pass was off by half there), under a rotated anisotropic map, for three kernels.
+TEST(TestBulkCurvature, MagnitudesMatchTheDerivativePasses) {
+    Shape torus = Shape::parse("torus");
+    torus.major = 10.0;
+    torus.minor = 4.0;
+    auto rotated = makeDensity8(torus)->deepCopy();
+    auto map = openvdb::math::Transform::createLinearTransform(0.5);
+    map->preScale(openvdb::Vec3d(1.0, 1.5, 0.75));
+    map->postRotate(0.7, openvdb::math::X_AXIS);
+    map->postRotate(-0.4, openvdb::math::Z_AXIS);
+    rotated->setTransform(map);
+    for (const Volume& v : {Volume{makeLevelSet(torus), "ls", Polarity::LevelSet},
+                            Volume{makeDensity8(torus), "fog", Polarity::Density},
+                            Volume{rotated, "rotated", Polarity::Density}}) {
+        for (const char* name : {"central", "bspline", "gauss:1"}) {
+            const KernelSpec k = KernelSpec::parse(name);
+            const CurvatureOptions options = CurvatureOptions::forVolume(v);
+            std::atomic<std::size_t> leaves{0}, bad{0}, curved{0};
+            forEachLeafMagnitudes(v, k, [&](const FloatLeaf& leaf, const LeafMagnitudes& m) {
+                BlockDerivatives block(*v.grid, k);
+                std::vector<Derivatives> d(FloatLeaf::SIZE);
+                block.compute(leaf.origin(), d.data());
+                for (openvdb::Index i = 0; i < FloatLeaf::SIZE; ++i) {
+                    const double g = d[i].gradient.length();
+                    const double c = std::abs(
+                        principalCurvatureValues(d[i], v.polarity, options).meanCurvature());
+                    // Both in double; they add their products in different orders.
+                    if (std::abs(m.gradient[i] - g) > 1e-6 * g + 1e-12 ||
+                        std::abs(m.meanCurvature[i] - c) > 1e-6 * c + 1e-12) {
+                        ++bad;
+                    }
+                    if (c > 0.0) ++curved;
+                }
+                ++leaves;
+            });
+            EXPECT_GT(leaves.load(), 10u) << v.name << " " << name;
+            EXPECT_GT(curved.load(), 1000u) << v.name << " " << name;
+            EXPECT_EQ(bad.load(), 0u) << v.name << " " << name;
         }
     }
 }

@@ -1,8 +1,19 @@
+#include <openvdb/tree/LeafManager.h>
+#include <tbb/parallel_for.h>
 #include <vdbhatch/geometry/BulkCurvature.h>
+#include <vdbhatch/util/Clones.h>
 
+#include <algorithm>
 #include <array>
+#include <cmath>
+#include <cstring>
+#include <limits>
+#include <type_traits>
+#include <vector>
 
 namespace vdbhatch {
+
+using openvdb::Coord;
 
 void forEachLeafCurvature(
     const Volume& volume, const KernelSpec& kernel,
@@ -14,6 +25,299 @@ void forEachLeafCurvature(
             c[it.pos()] = principalCurvatureValues(d[it.pos()], volume.polarity, options);
         }
         visit(leaf, c.data());
+    });
+}
+
+namespace {
+
+constexpr int kDim = FloatLeaf::DIM;
+
+/// Weights and scratch of the pass over one leaf. Blocks are z fastest, the leaf buffer's own
+/// order, so gathering copies runs of z and every sum takes 8 voxels of z at once. The block
+/// is swept one x plane at a time: z is contracted in the plane (3 kinds: d^0, d^1, d^2), then
+/// y (6 kinds) into a ring of the last n planes, from which x gives the 9 first and second
+/// derivatives of an output plane (the value is not needed). The scratch is then about 30 KB
+/// for gauss:1, where passes over the whole block at once hold 100 KB.
+struct MagnitudePass {
+    int r, n, block;
+    std::vector<double> w0, w1, w2;
+    std::vector<float> values;          ///< the block (gatherBlockZ)
+    std::vector<double> az;             ///< [3][block][8]: one plane after z
+    std::vector<double> ring;           ///< [n][6][8][8]: the last n planes after y
+    std::vector<const float*> buffers;  ///< gatherBlockZ's leaves around the block
+    std::vector<float> constants;       ///< and the values where there is no leaf
+    double inverse[3][3];               ///< J^-1
+    double minGradient;
+
+    MagnitudePass(const KernelSpec& kernel, const LinearMap& map, double minGradient_)
+        : minGradient(minGradient_) {
+        r = kernel.voxelRadius();
+        n = 2 * r + 1;
+        block = kDim + 2 * r;
+        voxelCentreWeights(kernel, w0, w1, w2);
+        for (int i = 0; i < 3; ++i)
+            for (int j = 0; j < 3; ++j) inverse[i][j] = map.inverse()(i, j);
+        values.resize(static_cast<size_t>(block) * block * block);
+        az.resize(3 * static_cast<size_t>(block) * kDim);
+        ring.resize(static_cast<size_t>(n) * 6 * kDim * kDim);
+    }
+};
+
+/// The block^3 voxels from @a origin - r, z fastest: the leaves around the block are looked up
+/// once, and each z run is copied from a leaf's buffer or filled with the tile or background
+/// value where there is no leaf.
+void gatherBlockZ(openvdb::FloatGrid::ConstAccessor& acc, const Coord& origin, MagnitudePass& c) {
+    const int r = c.r, block = c.block;
+    float* out = c.values.data();
+    const int reach = (r + kDim - 1) / kDim;  // leaves on each side the block reaches into
+    const int span = 2 * reach + 1;
+    std::vector<const float*>& buffers = c.buffers;
+    std::vector<float>& constants = c.constants;
+    buffers.resize(static_cast<size_t>(span) * span * span);
+    constants.resize(buffers.size());
+    for (int i = 0; i < span; ++i)
+        for (int j = 0; j < span; ++j)
+            for (int k = 0; k < span; ++k) {
+                const Coord o =
+                    origin + Coord((i - reach) * kDim, (j - reach) * kDim, (k - reach) * kDim);
+                const size_t at = (static_cast<size_t>(i) * span + j) * span + k;
+                const FloatLeaf* leaf = acc.probeConstLeaf(o);
+                buffers[at] = leaf ? leaf->buffer().data() : nullptr;
+                constants[at] = leaf ? 0.0f : acc.getValue(o);
+            }
+    // Block offset b along an axis lies in leaf (b - r) >> 3 (+ reach) at local (b - r) & 7.
+    auto leafOf = [&](int b) { return ((b - r) >> 3) + reach; };
+    auto localOf = [&](int b) { return (b - r) & 7; };
+    for (int x = 0; x < block; ++x)
+        for (int y = 0; y < block; ++y) {
+            int z = 0;
+            while (z < block) {
+                const int lz = localOf(z), run = std::min(block - z, kDim - lz);
+                const size_t at =
+                    (static_cast<size_t>(leafOf(x)) * span + leafOf(y)) * span + leafOf(z);
+                if (const float* buf = buffers[at]) {
+                    const float* from = buf + ((localOf(x) << 6) | (localOf(y) << 3) | lz);
+                    std::memcpy(out, from, sizeof(float) * static_cast<size_t>(run));
+                } else {
+                    std::fill(out, out + run, constants[at]);
+                }
+                out += run;
+                z += run;
+            }
+        }
+}
+
+/// From the 9 index-space derivatives of 8 voxels (gx gy gz hxx hyy hzz hxy hxz hyz) to
+/// |gradient| and |mean curvature| in world space, from the closed form of the mean curvature
+/// rather than the principal curvatures (which the statistics do not need).
+inline void worldMagnitudes(const MagnitudePass& c, const double (&t)[9][kDim], float* gradient,
+                            float* meanCurvature) {
+    double g[3][kDim], h[3][3][kDim];
+    const int hi[3][3] = {{3, 6, 7}, {6, 4, 8}, {7, 8, 5}};
+    // g_w = J^-T g and H_w = J^-T H J^-1 (LinearMap::toWorld); J^-1 is diagonal for scale maps.
+    for (int i = 0; i < 3; ++i) {
+        for (int z = 0; z < kDim; ++z) g[i][z] = 0.0;
+        for (int k = 0; k < 3; ++k) {
+            const double m = c.inverse[k][i];
+            if (m == 0.0) continue;
+            for (int z = 0; z < kDim; ++z) g[i][z] += m * t[k][z];
+        }
+    }
+    double hj[3][3][kDim];  // H J^-1
+    for (int a = 0; a < 3; ++a)
+        for (int j = 0; j < 3; ++j) {
+            for (int z = 0; z < kDim; ++z) hj[a][j][z] = 0.0;
+            for (int l = 0; l < 3; ++l) {
+                const double m = c.inverse[l][j];
+                if (m == 0.0) continue;
+                for (int z = 0; z < kDim; ++z) hj[a][j][z] += t[hi[a][l]][z] * m;
+            }
+        }
+    for (int i = 0; i < 3; ++i)
+        for (int j = 0; j < 3; ++j) {
+            for (int z = 0; z < kDim; ++z) h[i][j][z] = 0.0;
+            for (int a = 0; a < 3; ++a) {
+                const double m = c.inverse[a][i];
+                if (m == 0.0) continue;
+                for (int z = 0; z < kDim; ++z) h[i][j][z] += m * hj[a][j][z];
+            }
+        }
+    constexpr double kFloatMax = std::numeric_limits<float>::max();
+    for (int z = 0; z < kDim; ++z) {
+        const double g2 = g[0][z] * g[0][z] + g[1][z] * g[1][z] + g[2][z] * g[2][z];
+        const double gl = std::sqrt(g2);
+        const double gHg = g[0][z] * (h[0][0][z] * g[0][z] + 2.0 * h[0][1][z] * g[1][z]) +
+                           g[1][z] * (h[1][1][z] * g[1][z] + 2.0 * h[1][2][z] * g[2][z]) +
+                           g[2][z] * (h[2][2][z] * g[2][z] + 2.0 * h[0][2][z] * g[0][z]);
+        // Mean curvature: half the Hessian's trace across the normal, over |g|.
+        const double mean = std::abs(0.5 * (h[0][0][z] + h[1][1][z] + h[2][2][z] - gHg / g2) / gl);
+        // Selections without branches (bitwise &), so the loop runs as vectors; NaN fails
+        // every comparison and so gives 0, as infinity does.
+        const bool finiteGradient = gl <= kFloatMax;
+        const bool curved = (gl > c.minGradient) & finiteGradient & (mean <= kFloatMax);
+        gradient[z] = static_cast<float>(finiteGradient ? gl : 0.0);
+        meanCurvature[z] = static_cast<float>(curved ? mean : 0.0);
+    }
+}
+
+/// Four voxels of z in double: one AVX register (two SSE ones in the baseline clone). A row of
+/// 8 is summed as two of these, each sum's taps held in registers. Written as a vector type
+/// because the compiler, left to itself, unrolled the voxels and vectorized the taps instead,
+/// as an in-order reduction.
+typedef double Quad __attribute__((vector_size(32)));
+
+inline __attribute__((always_inline)) void loadQuad(Quad& v, const double* p) {
+    std::memcpy(&v, p, sizeof(v));
+}
+
+/// Four floats of a gathered row, widened, less @a offset (exact: two floats' difference
+/// fits a double).
+inline __attribute__((always_inline)) void loadQuad(Quad& v, const float* p, double offset) {
+    for (int i = 0; i < 4; ++i) v[i] = double(p[i]) - offset;
+}
+
+inline __attribute__((always_inline)) void storeQuad(double* p, const Quad& v) {
+    std::memcpy(p, &v, sizeof(v));
+}
+
+/// One tap of a sum, lane by lane: the first sets it (0 + w v is w v, so nothing is zeroed
+/// first), the others add to it.
+template <bool First>
+inline __attribute__((always_inline)) void addTap(Quad& s, double w, const Quad& v) {
+    if constexpr (First) {
+        s = w * v;
+    } else {
+        s += w * v;
+    }
+}
+
+/// Runs @a body(first, j) for the taps j = 0 .. n-1, the first with std::true_type.
+template <class Body>
+inline __attribute__((always_inline)) void forTaps(int n, Body body) {
+    body(std::true_type{}, 0);
+    for (int j = 1; j < n; ++j) body(std::false_type{}, j);
+}
+
+/// The passes and the magnitudes for one gathered block, plane by plane (MagnitudePass).
+///
+/// The block's values are taken less the value at its centre: the derivative weights sum to
+/// zero, so this changes no derivative, but the products summed are then of the size of the
+/// field's variation rather than of its level. Where the field is nearly flat at a large value
+/// (a plateau in the tail of the kernel from an edge), the gradient is a small difference of
+/// large products, and the mean curvature (|H| / |g|, ill-conditioned there) keeps its digits.
+///
+/// Each lane adds its taps in order j = 0 .. n-1, so the values do not depend on the thread
+/// or the order of leaves; the two clones may differ in the last bit (the AVX2 one fuses
+/// multiply and add).
+VDBHATCH_HOT_CLONES
+void magnitudePasses(MagnitudePass& c, LeafMagnitudes& out) {
+    const int n = c.n, r = c.r, block = c.block;
+    const double* w0 = c.w0.data();
+    const double* w1 = c.w1.data();
+    const double* w2 = c.w2.data();
+    const size_t centre = (static_cast<size_t>(r + kDim / 2) * block + r + kDim / 2) * block +
+                          static_cast<size_t>(r + kDim / 2);
+    const double offset = std::isfinite(c.values[centre]) ? double(c.values[centre]) : 0.0;
+    const size_t azStride = static_cast<size_t>(block) * kDim;  // kinds in az
+    constexpr size_t kPlane = kDim * kDim;                      // kinds in a ring plane
+    for (int x = 0; x < block; ++x) {
+        // z: az[k][y*8 + z] for this plane.
+        for (int y = 0; y < block; ++y)
+            for (int h = 0; h < kDim; h += 4) {
+                const float* row =
+                    c.values.data() + (static_cast<size_t>(x) * block + y) * block + h;
+                Quad s0, s1, s2;
+                forTaps(n, [&](auto first, int j) {
+                    constexpr bool kFirst = decltype(first)::value;
+                    Quad v;
+                    loadQuad(v, row + j, offset);
+                    addTap<kFirst>(s0, w0[j], v);
+                    addTap<kFirst>(s1, w1[j], v);
+                    addTap<kFirst>(s2, w2[j], v);
+                });
+                double* a = c.az.data() + static_cast<size_t>(y) * kDim + h;
+                storeQuad(a, s0);
+                storeQuad(a + azStride, s1);
+                storeQuad(a + 2 * azStride, s2);
+            }
+        // y: ring[x % n][k][y*8 + z], k = 0:(z0,y0) 1:(z0,y1) 2:(z0,y2) 3:(z1,y0) 4:(z1,y1)
+        // 5:(z2,y0).
+        double* plane = c.ring.data() + static_cast<size_t>(x % n) * 6 * kPlane;
+        for (int y = 0; y < kDim; ++y)
+            for (int h = 0; h < kDim; h += 4) {
+                Quad s[6];
+                forTaps(n, [&](auto first, int j) {
+                    constexpr bool kFirst = decltype(first)::value;
+                    const double* a = c.az.data() + static_cast<size_t>(y + j) * kDim + h;
+                    Quad a0, a1, a2;
+                    loadQuad(a0, a);
+                    loadQuad(a1, a + azStride);
+                    loadQuad(a2, a + 2 * azStride);
+                    addTap<kFirst>(s[0], w0[j], a0);
+                    addTap<kFirst>(s[1], w1[j], a0);
+                    addTap<kFirst>(s[2], w2[j], a0);
+                    addTap<kFirst>(s[3], w0[j], a1);
+                    addTap<kFirst>(s[4], w1[j], a1);
+                    addTap<kFirst>(s[5], w0[j], a2);
+                });
+                for (int k = 0; k < 6; ++k) storeQuad(plane + k * kPlane + y * kDim + h, s[k]);
+            }
+        if (x < n - 1) continue;
+        // x: output plane xo from ring planes xo .. xo + n - 1, then world space.
+        const int xo = x - (n - 1);
+        for (int y = 0; y < kDim; ++y) {
+            double rows[9][kDim];  // gx gy gz hxx hyy hzz hxy hxz hyz (index space)
+            for (int h = 0; h < kDim; h += 4) {
+                Quad t[9];
+                forTaps(n, [&](auto first, int j) {
+                    constexpr bool kFirst = decltype(first)::value;
+                    const double* at = c.ring.data() +
+                                       static_cast<size_t>((xo + j) % n) * 6 * kPlane +
+                                       static_cast<size_t>(y) * kDim + h;
+                    Quad b0, b1, b2, b3, b4, b5;
+                    loadQuad(b0, at);
+                    loadQuad(b1, at + kPlane);
+                    loadQuad(b2, at + 2 * kPlane);
+                    loadQuad(b3, at + 3 * kPlane);
+                    loadQuad(b4, at + 4 * kPlane);
+                    loadQuad(b5, at + 5 * kPlane);
+                    addTap<kFirst>(t[0], w1[j], b0);
+                    addTap<kFirst>(t[1], w0[j], b1);
+                    addTap<kFirst>(t[2], w0[j], b3);
+                    addTap<kFirst>(t[3], w2[j], b0);
+                    addTap<kFirst>(t[4], w0[j], b2);
+                    addTap<kFirst>(t[5], w0[j], b5);
+                    addTap<kFirst>(t[6], w1[j], b1);
+                    addTap<kFirst>(t[7], w1[j], b3);
+                    addTap<kFirst>(t[8], w0[j], b4);
+                });
+                for (int k = 0; k < 9; ++k) storeQuad(rows[k] + h, t[k]);
+            }
+            worldMagnitudes(c, rows, out.gradient + ((xo << 6) | (y << 3)),
+                            out.meanCurvature + ((xo << 6) | (y << 3)));
+        }
+    }
+}
+
+}  // namespace
+
+void forEachLeafMagnitudes(
+    const Volume& volume, const KernelSpec& kernel,
+    const std::function<void(const FloatLeaf&, const LeafMagnitudes&)>& visit) {
+    const openvdb::FloatGrid& grid = *volume.grid;
+    const LinearMap map(grid.transform());
+    const double minGradient = CurvatureOptions::forVolume(volume).minGradient;
+    openvdb::tree::LeafManager<const openvdb::FloatGrid::TreeType> leaves(grid.tree());
+    tbb::parallel_for(tbb::blocked_range<size_t>(0, leaves.leafCount()), [&](const auto& range) {
+        MagnitudePass pass(kernel, map, minGradient);
+        auto acc = grid.getConstAccessor();
+        LeafMagnitudes out;
+        for (size_t li = range.begin(); li != range.end(); ++li) {
+            const FloatLeaf& leaf = leaves.leaf(li);
+            gatherBlockZ(acc, leaf.origin(), pass);
+            magnitudePasses(pass, out);
+            visit(leaf, out);
+        }
     });
 }
 

@@ -1,5 +1,6 @@
 /// @file BulkCurvature.h
-/// @brief Principal curvatures at every active voxel of a volume, in parallel over its leaves.
+/// @brief Curvature at every voxel of a volume, in parallel over its leaves: the principal
+/// curvatures, or the magnitudes the statistics hierarchy keeps.
 #pragma once
 
 #include <vdbhatch/geometry/Curvature.h>
@@ -16,5 +17,27 @@ namespace vdbhatch {
 void forEachLeafCurvature(
     const Volume& volume, const KernelSpec& kernel,
     const std::function<void(const FloatLeaf&, const CurvatureValues*)>& visit);
+
+/// |gradient| (world units) and |mean curvature| (1 / world length) at a leaf's 512 voxels,
+/// by linear offset.
+struct LeafMagnitudes {
+    alignas(32) float gradient[FloatLeaf::SIZE];
+    alignas(32) float meanCurvature[FloatLeaf::SIZE];
+};
+
+/// Calls @a visit for every leaf with the magnitudes at all its voxels, active or not: what
+/// the statistics hierarchy keeps. As principalCurvatureValues has it, the curvature is 0
+/// where the gradient is at most CurvatureOptions' minGradient, and a magnitude that is not
+/// finite is 0. What forEachLeafDerivatives and principalCurvatureValues give, to rounding
+/// (tested), at about half the cost: the passes skip the value and keep their sums in vector
+/// registers, and the mean curvature comes from its closed form. Leaves run in parallel (TBB);
+/// @a visit must be safe to call concurrently for different leaves.
+///
+/// Double precision, as the other passes: in single precision the magnitudes in the tail of
+/// the kernel beside an edge (a gradient of 1e-6 of the values' range, summed from products
+/// of the edge's full size) were off by half, and those decide some regions' maxima.
+void forEachLeafMagnitudes(
+    const Volume& volume, const KernelSpec& kernel,
+    const std::function<void(const FloatLeaf&, const LeafMagnitudes&)>& visit);
 
 }  // namespace vdbhatch

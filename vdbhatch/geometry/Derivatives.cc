@@ -1,6 +1,7 @@
 #include <openvdb/tree/LeafManager.h>
 #include <tbb/parallel_for.h>
 #include <vdbhatch/geometry/Derivatives.h>
+#include <vdbhatch/util/Clones.h>
 
 #include <algorithm>
 #include <array>
@@ -393,13 +394,7 @@ Derivatives DerivativeSampler::atWorld(const Vec3d& p) {
     return d;
 }
 
-// The probe path is where tracing spends its time: on x86-64 it is compiled twice, for the
-// baseline and for x86-64-v3 (AVX2, FMA), and the loader picks what the CPU runs.
-#if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__)
-#define VDBHATCH_HOT_CLONES __attribute__((target_clones("arch=x86-64-v3", "default")))
-#else
-#define VDBHATCH_HOT_CLONES
-#endif
+// The probe path is where tracing spends its time (util/Clones.h).
 
 VDBHATCH_HOT_CLONES
 Derivatives sampleDispatch(openvdb::FloatGrid::ConstAccessor& acc, const KernelSpec& kernel,
@@ -426,13 +421,7 @@ struct LeafPass {
         r = kernel.voxelRadius();
         n = 2 * r + 1;  // taps per axis at a voxel centre
         block = kDim + 2 * r;
-        // Weights at a voxel centre are the same everywhere: taps at offsets -r..r.
-        std::vector<double> u(n);
-        w0.resize(n);
-        w1.resize(n);
-        w2.resize(n);
-        for (int j = 0; j < n; ++j) u[j] = static_cast<double>(r - j);
-        kernelWeights(kernel, u.data(), n, w0.data(), w1.data(), w2.data());
+        voxelCentreWeights(kernel, w0, w1, w2);
         values.resize(static_cast<size_t>(block) * block * block);
         ax.resize(3 * kDim * block * block);
         by.resize(6 * kDim * kDim * block);

@@ -41,6 +41,9 @@ public:
     double minVoxelSize() const { return mMinVoxel; }
     /// True for scale (and translate) maps, where toWorld is a per-axis scaling.
     bool isDiagonal() const { return mDiagonal; }
+    /// J^-1, world to index (toWorld's g_w = J^-T g, H_w = J^-T H J^-1 for bulk passes that
+    /// apply it themselves).
+    const openvdb::math::Mat3d& inverse() const { return mInv; }
 
 private:
     openvdb::math::Mat3d mJac, mInv, mInvT;

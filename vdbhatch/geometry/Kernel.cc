@@ -269,6 +269,17 @@ void kernelWeights(const KernelSpec& spec, const double* u, int n, double* w0, d
     kernelInfo(spec.type).weights(spec.sigma, u, n, w0, w1, w2, w3);
 }
 
+void voxelCentreWeights(const KernelSpec& spec, std::vector<double>& w0, std::vector<double>& w1,
+                        std::vector<double>& w2) {
+    const int r = spec.voxelRadius(), n = 2 * r + 1;
+    std::vector<double> u(static_cast<size_t>(n));
+    for (int j = 0; j < n; ++j) u[static_cast<size_t>(j)] = static_cast<double>(r - j);
+    w0.resize(u.size());
+    w1.resize(u.size());
+    w2.resize(u.size());
+    kernelWeights(spec, u.data(), n, w0.data(), w1.data(), w2.data());
+}
+
 void kernelWeightsAt(const KernelSpec& spec, double t, double* w0, double* w1, double* w2,
                      double* w3) {
     if (spec.type == KernelType::BSpline) {

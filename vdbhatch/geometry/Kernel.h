@@ -81,6 +81,11 @@ std::vector<KernelSpec> benchmarkedKernels();
 void kernelWeights(const KernelSpec& spec, const double* u, int n, double* w0, double* w1,
                    double* w2, double* w3 = nullptr);
 
+/// The weights of the 2 voxelRadius() + 1 taps at offsets -r .. r of a voxel centre, the same
+/// at every voxel: what the bulk passes apply (@a w0 to @a w2 are resized to fit).
+void voxelCentreWeights(const KernelSpec& spec, std::vector<double>& w0, std::vector<double>& w1,
+                        std::vector<double>& w2);
+
 /// The same for the spec.taps() taps around a point a fraction @a t (0 <= t < 1) past a voxel:
 /// u[j] = t + taps/2 - 1 - j. The probe path's entry: the cubic B-spline, its most used
 /// kernel, is evaluated there from its four polynomial pieces without branches.

@@ -37,6 +37,14 @@ DataTraits analyzeData(const Volume& volume) {
     std::size_t seen = 0, integers = 0;
     openvdb::Index64 n = 0;
     for (auto leaf = grid.tree().cbeginLeaf(); leaf; ++leaf) {
+        // A leaf that holds no sample is counted, not walked: the walk costs more than the
+        // rest of the analysis on a dense volume.
+        const openvdb::Index64 on = leaf->onVoxelCount();
+        const openvdb::Index64 next = (n + stride - 1) / stride * stride;
+        if (next >= n + on) {
+            n += on;
+            continue;
+        }
         for (auto it = leaf->cbeginValueOn(); it; ++it, ++n) {
             if (n % stride != 0) continue;
             const double f = *it;

@@ -1,4 +1,5 @@
 #include <openvdb/tree/LeafManager.h>
+#include <tbb/enumerable_thread_specific.h>
 #include <tbb/parallel_for.h>
 #include <vdbhatch/geometry/BulkCurvature.h>
 #include <vdbhatch/geometry/Curvature.h>
@@ -13,7 +14,6 @@
 #include <cstring>
 #include <limits>
 #include <memory>
-#include <unordered_map>
 
 namespace vdbhatch {
 
@@ -125,10 +125,6 @@ struct RegionAccumulator {
     }
 };
 
-struct CoordHash {
-    std::size_t operator()(const Coord& c) const { return c.hash<24>(); }
-};
-
 int regionIndex(int x, int y, int z) { return (x * kSpan + y) * kSpan + z; }
 
 /// The first level-1 region an input leaf at @a origin touches (origin / 2 - 1 per axis).
@@ -191,17 +187,63 @@ void reduceToRegions(const VoxelStats& voxels, Partial& out) {
     reduceStatistic(voxels.curv, out.curv, larger);
 }
 
+/// The level above @a child: each region the merge of its (up to 8) children. In parallel over
+/// the parent's leaves, each reading its children through an accessor, so a child that a
+/// prune made part of a tile counts at every voxel of the tile.
+StatisticsHierarchy::PackedGrid::Ptr coarserLevel(const StatisticsHierarchy::PackedGrid& child) {
+    using PackedTree = StatisticsHierarchy::PackedTree;
+    using PackedLeaf = PackedTree::LeafNodeType;
+    auto parent = StatisticsHierarchy::PackedGrid::create(0u);
+    {
+        auto acc = parent->getAccessor();
+        auto half = [](const Coord& c) { return Coord(c[0] >> 1, c[1] >> 1, c[2] >> 1); };
+        for (auto it = child.tree().cbeginLeaf(); it; ++it) acc.touchLeaf(half(it->origin()));
+        auto tiles = child.tree().cbeginValueOn();
+        tiles.setMaxDepth(PackedTree::ValueOnCIter::LEAF_DEPTH - 1);
+        for (; tiles; ++tiles) {
+            const openvdb::CoordBBox box = tiles.getBoundingBox();
+            const Coord lo = half(box.min()), hi = half(box.max());
+            for (int x = lo[0]; x <= hi[0]; x += PackedLeaf::DIM)
+                for (int y = lo[1]; y <= hi[1]; y += PackedLeaf::DIM)
+                    for (int z = lo[2]; z <= hi[2]; z += PackedLeaf::DIM)
+                        acc.touchLeaf(Coord(x, y, z));
+        }
+    }
+    openvdb::tree::LeafManager<PackedTree> leaves(parent->tree());
+    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, leaves.leafCount()),
+                      [&](const auto& range) {
+                          auto below = child.getConstAccessor();
+                          for (std::size_t li = range.begin(); li != range.end(); ++li) {
+                              PackedLeaf& leaf = leaves.leaf(li);
+                              for (openvdb::Index i = 0; i < PackedLeaf::SIZE; ++i) {
+                                  const Coord p = leaf.offsetToGlobalCoord(i);
+                                  std::uint32_t merged = 0, v = 0;
+                                  bool any = false;
+                                  for (int c = 0; c < 8; ++c) {
+                                      const Coord q(2 * p[0] + (c >> 2), 2 * p[1] + ((c >> 1) & 1),
+                                                    2 * p[2] + (c & 1));
+                                      if (!below.probeValue(q, v)) continue;
+                                      merged = any ? StatisticsHierarchy::merge(merged, v) : v;
+                                      any = true;
+                                  }
+                                  if (any) leaf.setValueOn(i, merged);
+                              }
+                          }
+                      });
+    parent->setTransform(child.transform().copy());
+    parent->transform().preScale(2.0);
+    return parent;
+}
+
 }  // namespace
 
 std::size_t StatisticsHierarchy::buildBytes(std::size_t leaves) {
-    // Per leaf: its accumulator, its entry in the index (a hash node and a bucket), and the
-    // coarser levels, about a seventh of the first (each level an eighth of the one below),
-    // leaf for leaf. The reserve covers the threads' derivative blocks and the allocator's
-    // slack; measured on foot at 512^3 (docs/SCALE.md) with room to spare.
-    constexpr std::size_t kIndexBytes = 64;
+    // Per leaf: its accumulator and the coarser levels, about a seventh of the first (each level an
+    // eighth of the one below), leaf for leaf. The reserve covers the threads' derivative blocks
+    // and the allocator's slack; measured on foot at 512^3 (docs/SCALE.md) with room to spare.
     constexpr std::size_t kReserve = std::size_t(48) << 20;
     const std::size_t perLeaf =
-        sizeof(RegionAccumulator) + kIndexBytes + sizeof(PackedTree::LeafNodeType) / 7 + 1;
+        sizeof(RegionAccumulator) + sizeof(PackedTree::LeafNodeType) / 7 + 1;
     return leaves * perLeaf + kReserve;
 }
 
@@ -218,11 +260,15 @@ StatisticsHierarchy StatisticsHierarchy::build(const Volume& volume, const Kerne
     // hierarchy leaves at o / 2 and, through its first region, the ones 4 regions below).
     openvdb::tree::LeafManager<const FloatTree> leaves(grid.tree());
     auto level1 = PackedGrid::create(0u);
-    for (std::size_t i = 0; i < leaves.leafCount(); ++i) {
-        const Coord base = firstRegion(leaves.leaf(i).origin());
-        for (int x = 0; x < kSpan; x += 2)
-            for (int y = 0; y < kSpan; y += 2)
-                for (int z = 0; z < kSpan; z += 2) level1->tree().touchLeaf(base + Coord(x, y, z));
+    {
+        // Through an accessor: neighbouring input leaves share the hierarchy's nodes.
+        auto acc = level1->getAccessor();
+        for (std::size_t i = 0; i < leaves.leafCount(); ++i) {
+            const Coord base = firstRegion(leaves.leaf(i).origin());
+            for (int x = 0; x < kSpan; x += 2)
+                for (int y = 0; y < kSpan; y += 2)
+                    for (int z = 0; z < kSpan; z += 2) acc.touchLeaf(base + Coord(x, y, z));
+        }
     }
     openvdb::tree::LeafManager<PackedTree> out1(level1->tree());
     if (memoryLimit > 0) {
@@ -232,39 +278,47 @@ StatisticsHierarchy StatisticsHierarchy::build(const Volume& volume, const Kerne
                                    needed);
         }
     }
-    std::unordered_map<Coord, std::size_t, CoordHash> outIndex;
-    outIndex.reserve(out1.leafCount());
-    for (std::size_t i = 0; i < out1.leafCount(); ++i) outIndex[out1.leaf(i).origin()] = i;
+    // Each hierarchy leaf's first value holds its accumulator's index until level 1 is
+    // written: the input leaves find their accumulators by a probe, with no index beside.
+    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, out1.leafCount()), [&](const auto& range) {
+        for (std::size_t i = range.begin(); i != range.end(); ++i) {
+            out1.leaf(i).setValueOnly(0, static_cast<std::uint32_t>(i));
+        }
+    });
     const std::unique_ptr<RegionAccumulator[]> regions(new RegionAccumulator[out1.leafCount()]);
+    using Level1Accessor = openvdb::tree::ValueAccessor<const PackedTree>;
+    tbb::enumerable_thread_specific<Level1Accessor> level1Accessors(
+        [&] { return Level1Accessor(level1->tree()); });
 
     // Pass 1, TBB over input leaves: value range, largest |gradient| and |mean curvature| of
     // every level-1 region each leaf touches, merged into the hierarchy leaves.
-    const CurvatureOptions options = CurvatureOptions::forVolume(volume);
-    forEachLeafDerivatives(grid, kernel, [&](const FloatLeaf& leaf, const Derivatives* d) {
-        // Per voxel first (a non-finite gradient or curvature counts as 0, below any other;
-        // a NaN value as neither extreme), then each region's extremes, one axis at a time.
+    forEachLeafMagnitudes(volume, kernel, [&](const FloatLeaf& leaf, const LeafMagnitudes& m) {
+        // Per voxel first (a non-finite gradient or curvature counts as 0, below any other:
+        // forEachLeafMagnitudes gives it so; a NaN value as neither extreme), then each
+        // region's extremes, one axis at a time.
         VoxelStats voxels;
+        const float* values = leaf.buffer().data();
         for (openvdb::Index i = 0; i < FloatLeaf::SIZE; ++i) {
-            const float g = static_cast<float>(d[i].gradient.length());
-            const CurvatureValues c = principalCurvatureValues(d[i], volume.polarity, options);
-            const float k = static_cast<float>(std::abs(c.meanCurvature()));
-            const float value = leaf.getValue(i);
-            const bool number = !std::isnan(value);  // NaN is no one's minimum or maximum
+            const float value = values[i];
+            const bool number = value == value;  // NaN is no one's minimum or maximum
             voxels.lo[i] = number ? value : std::numeric_limits<float>::infinity();
             voxels.hi[i] = number ? value : -std::numeric_limits<float>::infinity();
-            voxels.grad[i] = std::isfinite(g) ? g : 0.0f;
-            voxels.curv[i] = std::isfinite(k) ? k : 0.0f;
         }
+        std::copy(m.gradient, m.gradient + FloatLeaf::SIZE, voxels.grad.begin());
+        std::copy(m.meanCurvature, m.meanCurvature + FloatLeaf::SIZE, voxels.curv.begin());
         Partial p;
         reduceToRegions(voxels, p);
         // Region index 0 along an axis is local region 3 of the hierarchy leaf below; 1 .. 4
         // are local 0 .. 3 of the leaf at origin / 2.
         const Coord own(leaf.origin()[0] / 2, leaf.origin()[1] / 2, leaf.origin()[2] / 2);
+        Level1Accessor& level1Leaves = level1Accessors.local();
         RegionAccumulator* into[2][2][2];
         for (int bx = 0; bx < 2; ++bx)
             for (int by = 0; by < 2; ++by)
-                for (int bz = 0; bz < 2; ++bz)
-                    into[bx][by][bz] = &regions[outIndex.at(own - Coord(4 * bx, 4 * by, 4 * bz))];
+                for (int bz = 0; bz < 2; ++bz) {
+                    const Coord o = own - Coord(4 * bx, 4 * by, 4 * bz);
+                    into[bx][by][bz] = &regions[level1Leaves.probeConstLeaf(o)->getValue(0)];
+                }
         for (int x = 0; x < kSpan; ++x)
             for (int y = 0; y < kSpan; ++y)
                 for (int z = 0; z < kSpan; ++z) {
@@ -309,6 +363,7 @@ StatisticsHierarchy StatisticsHierarchy::build(const Volume& volume, const Kerne
             auto acc = grid.getConstAccessor();
             for (std::size_t li = range.begin(); li != range.end(); ++li) {
                 auto& leaf = out1.leaf(li);
+                leaf.setValueOff(0, 0u);  // the accumulator's index, no longer needed
                 const RegionAccumulator& a = regions[li];
                 // The leaf's regions R0 .. R0+3 have corner voxels 2 R0 .. 2 R0 + 8: the input
                 // leaves at 2 R0 + (0 or 8) per axis, looked up once here.
@@ -355,17 +410,8 @@ StatisticsHierarchy StatisticsHierarchy::build(const Volume& volume, const Kerne
     // Coarser levels: a region's children are the 2x2x2 regions below it. Regions on both
     // sides of the origin meet only at -1 and 0, so stop when a level no longer shrinks.
     while (h.mLevels.back()->activeVoxelCount() > 1) {
-        const PackedGrid& child = *h.mLevels.back();
-        auto parent = PackedGrid::create(0u);
-        auto acc = parent->getAccessor();
-        for (auto it = child.cbeginValueOn(); it; ++it) {
-            const Coord p(it.getCoord()[0] >> 1, it.getCoord()[1] >> 1, it.getCoord()[2] >> 1);
-            std::uint32_t cur;
-            acc.setValueOn(p, acc.probeValue(p, cur) ? merge(cur, *it) : *it);
-        }
-        parent->setTransform(child.transform().copy());
-        parent->transform().preScale(2.0);
-        const bool shrank = parent->activeVoxelCount() < child.activeVoxelCount();
+        auto parent = coarserLevel(*h.mLevels.back());
+        const bool shrank = parent->activeVoxelCount() < h.mLevels.back()->activeVoxelCount();
         h.mLevels.push_back(parent);
         if (!shrank) break;
     }

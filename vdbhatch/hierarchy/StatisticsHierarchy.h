@@ -46,7 +46,8 @@ public:
     using PackedTree = openvdb::tree::Tree3<std::uint32_t, 3, 2>::Type;
     using PackedGrid = openvdb::Grid<PackedTree>;
 
-    /// Builds every level in parallel over the active leaves (derivatives with @a kernel).
+    /// Builds every level in parallel over the active leaves (magnitudes with @a kernel:
+    /// forEachLeafMagnitudes).
     /// With @a memoryLimit (bytes, 0: none), once the first level's layout is known, refuses
     /// (an input Error, exit 3, as running out of memory is) when what the process holds and
     /// what the build still takes (buildBytes) exceed it; the levels are the same either way.
@@ -54,8 +55,8 @@ public:
                                      std::size_t memoryLimit = 0);
 
     /// Bytes a build takes beyond the first level's layout, at most, for @a leaves hierarchy
-    /// leaves in it: the merge accumulators and their index, the coarser levels, and a
-    /// reserve for each thread's derivatives and the allocator.
+    /// leaves in it: the merge accumulators, the coarser levels, and a reserve for each
+    /// thread's scratch and the allocator.
     static std::size_t buildBytes(std::size_t leaves);
 
     int levelCount() const { return static_cast<int>(mLevels.size()); }
