@@ -7,6 +7,7 @@
 #include <vdbhatch/trace/Tone.h>
 #include <vdbhatch/util/AtomicFile.h>
 #include <vdbhatch/util/Json.h>
+#include <vdbhatch/util/Memory.h>
 #include <vdbhatch/util/Stopwatch.h>
 
 #include <chrono>
@@ -29,6 +30,7 @@ struct DrawCommandOptions {
     std::string strokes, output, report, size = "600x600", kinds, linesObj;
     VolumeOptions volume;
     KernelOption kernel;
+    MemoryOption memory;
     CameraOptions camera;
     std::vector<double> light;
     bool noSilhouettes = false, suggestive = false, noCross = false, noLines = false;
@@ -62,6 +64,8 @@ void writeReport(std::ostream& out, const DrawCommandOptions& o, const CameraReq
     j["points_before_simplify"] = s.pointsBeforeSimplify;
     j["visibility_tests"] = s.pointsTested;
     j["bytes"] = bytes;
+    j["memory_limit"] = o.draw.memoryLimit;
+    j["peak_bytes"] = peakResidentBytes();
     j["seconds"] = {{"load", loadSeconds},
                     {"surface", s.surfaceSeconds},
                     {"strokes", s.strokeSeconds},
@@ -123,6 +127,10 @@ Runner addDrawCommand(CLI::App& cmd) {
                    "contour curves shorter than this on the page are dropped (noise), px")
         ->capture_default_str();
     o->kernel.addTo(cmd, "the one the strokes were traced with, from the stroke file");
+    o->memory.addTo(cmd,
+                    "the strokes and volume past it, or the reconstructed surface or the "
+                    "contours' mesh that would take the run past it, are refused (exit 3) with "
+                    "no drawing written; a drawing made under a limit is the one made without");
     cmd.add_option("--report", o->report, "also write the figures as JSON to this file");
     cmd.add_option("--lines-obj", o->linesObj,
                    "also write every drawn line, its visible parts only, in world space as OBJ: "
@@ -136,6 +144,7 @@ Runner addDrawCommand(CLI::App& cmd) {
         DrawOptions& d = o->draw;
         d.width = w;
         d.height = h;
+        d.memoryLimit = o->memory.bytes();  // a bad size fails before any work
         if (!o->light.empty()) d.light = lightOption(o->light);
         auto positive = [](double v, const char* name) {
             if (!(v > 0.0) || !std::isfinite(v))
@@ -180,6 +189,7 @@ Runner addDrawCommand(CLI::App& cmd) {
         line.update("loading", 0.0);
         const StrokeSet set = readStrokeFile(o->strokes);
         const Volume volume = o->volume.load();
+        MemoryOption::checkHeld(d.memoryLimit, "the strokes and the volume");
         checkTracedOn(set, *volume.grid, o->strokes, o->volume.path);
         d.kernel = chosen;
         const double loadSeconds = secondsSince(start);

@@ -101,8 +101,9 @@ std::size_t MemoryOption::bytes() const {
 void MemoryOption::checkHeld(std::size_t limit, const std::string& what) {
     const std::size_t held = residentBytes();
     if (held > limit) {
-        throw inputError("--memory-limit " + byteSizeName(limit) + " is too small: " + what +
-                         " alone takes " + byteSizeName(((held >> 20) + 1) << 20));
+        throw inputError("--memory-limit " + byteSizeName(limit) +
+                         " is too small: the process holds " +
+                         byteSizeName(((held >> 20) + 1) << 20) + " with " + what + " loaded");
     }
 }
 

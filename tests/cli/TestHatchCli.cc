@@ -107,6 +107,41 @@ TEST_F(HatchCli, SameFileForAnyMemoryLimitAndThePeakStaysUnderIt) {
     EXPECT_FALSE(test::fileExists(out.file("bad.strokes")));
 }
 
+TEST_F(HatchCli, DrawKeepsAMemoryLimitOrRefusesIt) {
+    // Issue 15, item 1, for draw: a limit the drawing fits in gives the same bytes; one it does
+    // not is refused with exit 3, a message and no drawing, whichever stage it stops at (the
+    // load, the reconstructed surface, the contours' mesh).
+    test::TempDir out;
+    const std::string strokes = out.file("t.strokes");
+    ASSERT_EQ(runCli("hatch " + torus + " --iso 0 --quiet -o " + strokes).exitCode, 0);
+    const std::string draw = "draw " + strokes + " --volume " + torus + " --quiet";
+    ASSERT_EQ(runCli(draw + " -o " + out.file("free.svg")).exitCode, 0);
+    const std::string expected = readBytes(out.file("free.svg"));
+    int fitted = 0, refused = 0;
+    for (const int mib : {8, 64, 80, 96, 128, 2048}) {
+        const std::string name = std::to_string(mib) + "M", svg = out.file(name + ".svg");
+        const auto r = runCli(draw + " --memory-limit " + name + " -o " + svg + " --report " +
+                              out.file(name + ".json"));
+        if (r.exitCode == 3) {
+            EXPECT_TRUE(contains(r.output, "--memory-limit " + name + " is too small")) << r.output;
+            EXPECT_FALSE(fileExists(svg));
+            EXPECT_FALSE(fileExists(out.file(name + ".json")));
+            ++refused;
+            continue;
+        }
+        ASSERT_EQ(r.exitCode, 0) << r.output;
+        ++fitted;
+        EXPECT_EQ(readBytes(svg), expected) << name;
+        const Json report = Json::parse(readBytes(out.file(name + ".json")));
+        EXPECT_EQ(report.at("memory_limit").get<std::size_t>(), std::size_t(mib) << 20);
+        EXPECT_GT(report.at("peak_bytes").get<std::size_t>(), 0u);
+    }
+    EXPECT_GT(fitted, 0);
+    EXPECT_GT(refused, 0);  // 8M holds not even the program
+    EXPECT_EQ(runCli(draw + " --memory-limit lots -o " + out.file("bad.svg")).exitCode, 2);
+    EXPECT_FALSE(fileExists(out.file("bad.svg")));
+}
+
 TEST_F(HatchCli, NoCrossMeansNoCrossHatches) {
     test::TempDir out;
     ASSERT_EQ(runCli("hatch " + torus + " --iso 0 --quiet --no-cross -o " + out.file("t.strokes"))

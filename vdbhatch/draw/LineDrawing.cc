@@ -6,7 +6,9 @@
 #include <vdbhatch/draw/SuggestiveContours.h>
 #include <vdbhatch/geometry/Derivatives.h>
 #include <vdbhatch/geometry/KernelChoice.h>
+#include <vdbhatch/geometry/SurfaceMesh.h>
 #include <vdbhatch/trace/Hatching.h>
+#include <vdbhatch/util/Memory.h>
 #include <vdbhatch/util/Stopwatch.h>
 
 #include <algorithm>
@@ -229,6 +231,15 @@ void append(LinePaths& from, std::vector<DrawnPath>& to, DrawStats& stats) {
     stats.pointsBeforeSimplify += from.before;
 }
 
+/// Refuses (memoryLimitError) a stage that would take the process past @a limit (0: none)
+/// by @a needed bytes.
+void checkMemory(std::size_t limit, const std::string& what, const std::string& who,
+                 std::size_t needed) {
+    if (limit == 0) return;
+    const std::size_t held = residentBytes();
+    if (held + needed > limit) throw memoryLimitError(limit, what, held, who, needed);
+}
+
 }  // namespace
 
 std::size_t Drawing::pathCount() const {
@@ -324,6 +335,9 @@ Drawing drawStrokes(const StrokeSet& strokes, const Volume& volume, const Camera
     // and contours are found on it, not on the raw samples'.
     const std::optional<KernelSpec> traced = tracedKernel(strokes.source);
     const KernelSpec kernel = o.kernel ? *o.kernel : traced ? *traced : defaultKernel(volume);
+    // The reconstructed surface is a copy of the grid's tree.
+    checkMemory(o.memoryLimit, "the drawing", "the reconstructed surface",
+                volume.grid->tree().memUsage());
     const openvdb::FloatGrid::Ptr surface = reconstructedGrid(*volume.grid, kernel);
     const RegionRanges ranges(*surface);
     const Occluder prototype(*surface, ranges, iso, polarity);
@@ -416,6 +430,12 @@ Drawing drawStrokes(const StrokeSet& strokes, const Volume& volume, const Camera
         return secondsSince(t0);
     };
     const DerivativeSampler curvature(*volume.grid, kernel);
+    const bool meshed = o.kinds[lineKindIndex(LineKind::Silhouette)] ||
+                        o.kinds[lineKindIndex(LineKind::Suggestive)];
+    if (meshed && o.memoryLimit > 0) {
+        checkMemory(o.memoryLimit, "the drawing's contours", "the surface mesh",
+                    estimateMeshTriangles(*surface, iso) * kContourBytesPerTriangle);
+    }
     if (o.kinds[lineKindIndex(LineKind::Silhouette)]) {
         t0 = std::chrono::steady_clock::now();
         report("contours", 0.0);

@@ -53,6 +53,10 @@ struct DrawOptions {
     std::optional<KernelSpec> kernel;
     /// The volume's name in the drawing's title ("NAME at iso V") when its grid has none.
     std::string volumeName = "volume";
+    /// Bytes the process may hold (0: no limit): before the reconstructed surface and before
+    /// the contours' mesh, a stage that would take the process past it is refused (an input
+    /// Error, exit 3), so a drawing is either the same as without a limit or not made.
+    std::size_t memoryLimit = 0;
 };
 
 /// One drawn line: a centreline in page coordinates with a width at each point.

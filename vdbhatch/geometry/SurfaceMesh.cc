@@ -1,5 +1,7 @@
 #include <openvdb/tools/VolumeToMesh.h>
+#include <openvdb/tree/LeafManager.h>
 #include <tbb/parallel_for.h>
+#include <tbb/parallel_reduce.h>
 #include <vdbhatch/geometry/SurfaceMesh.h>
 
 #include <cmath>
@@ -24,6 +26,54 @@ SurfaceMesh meshIsoSurface(const openvdb::FloatGrid& surface, double iso) {
         mesh.triangles.emplace_back(q[0], q[2], q[3]);
     }
     return mesh;
+}
+
+std::size_t estimateMeshTriangles(const openvdb::FloatGrid& surface, double iso) {
+    using Tree = openvdb::FloatGrid::TreeType;
+    using Leaf = Tree::LeafNodeType;
+    openvdb::tree::LeafManager<const Tree> leaves(surface.tree());
+    const float level = static_cast<float>(iso);
+    constexpr openvdb::Index kStride[3] = {64, 8, 1};  // a step along x, y, z in a leaf
+    const std::size_t crossed = tbb::parallel_reduce(
+        tbb::blocked_range<std::size_t>(0, leaves.leafCount()), std::size_t(0),
+        [&](const tbb::blocked_range<std::size_t>& range, std::size_t count) {
+            auto acc = surface.getConstAccessor();
+            for (std::size_t li = range.begin(); li != range.end(); ++li) {
+                const Leaf& leaf = leaves.leaf(li);
+                const float* v = leaf.buffer().data();
+                bool below = false, above = false;
+                for (openvdb::Index i = 0; i < Leaf::SIZE; ++i) {
+                    below |= v[i] < level;
+                    above |= !(v[i] < level);
+                }
+                // Edges inside the leaf: only where its values reach across the level.
+                if (below && above) {
+                    for (openvdb::Index i = 0; i < Leaf::SIZE; ++i) {
+                        const openvdb::Coord l = Leaf::offsetToLocalCoord(i);
+                        for (int a = 0; a < 3; ++a) {
+                            if (l[a] == 7) continue;
+                            count += (v[i] < level) != (v[i + kStride[a]] < level);
+                        }
+                    }
+                }
+                // Edges into the next leaf (or tile) along each axis, from the upper face.
+                for (int a = 0; a < 3; ++a) {
+                    openvdb::Coord next = leaf.origin();
+                    next[a] += int(Leaf::DIM);
+                    const Leaf* beyond = acc.probeConstLeaf(next);
+                    const float tile = beyond ? 0.0f : acc.getValue(next);
+                    for (openvdb::Index i = 0; i < Leaf::SIZE; ++i) {
+                        const openvdb::Coord l = Leaf::offsetToLocalCoord(i);
+                        if (l[a] != 7) continue;
+                        const float w = beyond ? beyond->buffer().data()[i - 7 * kStride[a]] : tile;
+                        count += (v[i] < level) != (w < level);
+                    }
+                }
+            }
+            return count;
+        },
+        std::plus<std::size_t>());
+    return 2 * crossed;
 }
 
 void forEachPointCurvature(

@@ -28,6 +28,17 @@ struct SurfaceMesh {
 /// so the work follows the leaves.
 SurfaceMesh meshIsoSurface(const openvdb::FloatGrid& surface, double iso);
 
+/// About how many triangles meshIsoSurface(@a surface, @a iso) gives, without meshing: two
+/// (one quad) per grid edge from a leaf voxel to its +x, +y or +z neighbour that the
+/// iso-surface crosses, counted in parallel over the leaves whose values reach across @a iso.
+/// What a memory budget is checked against before a mesh is built.
+std::size_t estimateMeshTriangles(const openvdb::FloatGrid& surface, double iso);
+
+/// Bytes a contour pass holds per mesh triangle at its peak, about: the mesh, volumeToMesh's
+/// scratch, the per-point curvature and the zero set's edges (measured with foot at 512^3:
+/// 270 MiB for 5.8M triangles; docs/SCALE.md), with room to spare.
+constexpr std::size_t kContourBytesPerTriangle = 64;
+
 /// Calls @a visit(i, curvature, derivatives) for every point i of @a mesh with the principal
 /// curvatures there (under @a options, which callers take once from the grid) and the
 /// derivatives they came from, third ones included when @a third (one sample either way:
