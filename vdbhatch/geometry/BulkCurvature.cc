@@ -163,7 +163,8 @@ inline void worldMagnitudes(const MagnitudePass& c, const double (&t)[9][kDim], 
 /// Four voxels of z in double: one AVX register (two SSE ones in the baseline clone). A row of
 /// 8 is summed as two of these, each sum's taps held in registers. Written as a vector type
 /// because the compiler, left to itself, unrolled the voxels and vectorized the taps instead,
-/// as an in-order reduction.
+/// as an in-order reduction (1.7 times slower); and each sum is set by its first tap, since
+/// sums zeroed first lived in memory (docs/SCALE.md, "The statistics hierarchy's cost").
 typedef double Quad __attribute__((vector_size(32)));
 
 inline __attribute__((always_inline)) void loadQuad(Quad& v, const double* p) {
