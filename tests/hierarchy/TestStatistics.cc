@@ -158,6 +158,35 @@ TEST(TestStatistics, SparseGridWithTiles) {
     EXPECT_TRUE(s.mayContain(150.0));
 }
 
+// A constant block stored as leaves: its level-1 regions are alike, so the prune makes a tile
+// of them. Every voxel of the tile still has its parent at level 2 (the coarser levels once
+// counted a tile only at its origin, and the seeding walk skipped the rest).
+TEST(TestStatistics, APrunedTileHasParentsAtEveryVoxel) {
+    auto grid = openvdb::FloatGrid::create(0.0f);
+    for (int x = 0; x < 48; ++x)
+        for (int y = 0; y < 48; ++y)
+            for (int z = 0; z < 48; ++z) grid->tree().setValue(Coord(x, y, z), 100.0f);
+    grid->tree().setValue(Coord(60, 60, 60), 200.0f);  // a second value, for the range
+    const Volume v{grid, "constant", Polarity::Density};
+    const StatisticsHierarchy h = StatisticsHierarchy::build(v, KernelSpec::parse("bspline"));
+    ASSERT_GE(h.levelCount(), 3);
+    auto tiles = h.level(1).tree().cbeginValueOn();
+    tiles.setMaxDepth(StatisticsHierarchy::PackedTree::ValueOnCIter::LEAF_DEPTH - 1);
+    std::size_t tileVoxels = 0;
+    for (; tiles; ++tiles) {
+        for (auto c = tiles.getBoundingBox().begin(); c; ++c, ++tileVoxels) {
+            const Coord r = *c;
+            RegionStats child, parent;
+            ASSERT_TRUE(h.region(1, r, child));
+            ASSERT_TRUE(h.region(2, Coord(r[0] >> 1, r[1] >> 1, r[2] >> 1), parent))
+                << r[0] << " " << r[1] << " " << r[2];
+            EXPECT_LE(parent.minValue, child.minValue);
+            EXPECT_GE(parent.maxValue, child.maxValue);
+        }
+    }
+    EXPECT_GT(tileVoxels, 64u);  // the scene makes tiles, or this tests nothing
+}
+
 TEST(TestStatistics, SingleVoxel) {
     auto grid = openvdb::FloatGrid::create(0.0f);
     grid->tree().setValue(Coord(-5, 2, 9), 1.0f);
