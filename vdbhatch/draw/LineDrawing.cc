@@ -231,15 +231,6 @@ void append(LinePaths& from, std::vector<DrawnPath>& to, DrawStats& stats) {
     stats.pointsBeforeSimplify += from.before;
 }
 
-/// Refuses (memoryLimitError) a stage that would take the process past @a limit (0: none)
-/// by @a needed bytes.
-void checkMemory(std::size_t limit, const std::string& what, const std::string& who,
-                 std::size_t needed) {
-    if (limit == 0) return;
-    const std::size_t held = residentBytes();
-    if (held + needed > limit) throw memoryLimitError(limit, what, held, who, needed);
-}
-
 }  // namespace
 
 std::size_t Drawing::pathCount() const {
@@ -336,8 +327,8 @@ Drawing drawStrokes(const StrokeSet& strokes, const Volume& volume, const Camera
     const std::optional<KernelSpec> traced = tracedKernel(strokes.source);
     const KernelSpec kernel = o.kernel ? *o.kernel : traced ? *traced : defaultKernel(volume);
     // The reconstructed surface is a copy of the grid's tree.
-    checkMemory(o.memoryLimit, "the drawing", "the reconstructed surface",
-                volume.grid->tree().memUsage());
+    checkRoomFor(o.memoryLimit, "the drawing", "the reconstructed surface",
+                 volume.grid->tree().memUsage());
     const openvdb::FloatGrid::Ptr surface = reconstructedGrid(*volume.grid, kernel);
     const RegionRanges ranges(*surface);
     const Occluder prototype(*surface, ranges, iso, polarity);
@@ -433,8 +424,8 @@ Drawing drawStrokes(const StrokeSet& strokes, const Volume& volume, const Camera
     const bool meshed = o.kinds[lineKindIndex(LineKind::Silhouette)] ||
                         o.kinds[lineKindIndex(LineKind::Suggestive)];
     if (meshed && o.memoryLimit > 0) {
-        checkMemory(o.memoryLimit, "the drawing's contours", "the surface mesh",
-                    estimateMeshTriangles(*surface, iso) * kContourBytesPerTriangle);
+        checkRoomFor(o.memoryLimit, "the drawing's contours", "the surface mesh",
+                     estimateMeshTriangles(*surface, iso) * kContourBytesPerTriangle);
     }
     if (o.kinds[lineKindIndex(LineKind::Silhouette)]) {
         t0 = std::chrono::steady_clock::now();

@@ -49,6 +49,9 @@ struct MagnitudePass {
     double inverse[3][3];               ///< J^-1
     double minGradient;
 
+    /// Leaves on each side of the block's own that it reaches into.
+    int reach() const { return (r + kDim - 1) / kDim; }
+
     MagnitudePass(const KernelSpec& kernel, const LinearMap& map, double minGradient_)
         : minGradient(minGradient_) {
         r = kernel.voxelRadius();
@@ -60,6 +63,9 @@ struct MagnitudePass {
         values.resize(static_cast<size_t>(block) * block * block);
         az.resize(3 * static_cast<size_t>(block) * kDim);
         ring.resize(static_cast<size_t>(n) * 6 * kDim * kDim);
+        const size_t span = 2 * static_cast<size_t>(reach()) + 1;
+        buffers.resize(span * span * span);
+        constants.resize(buffers.size());
     }
 };
 
@@ -69,12 +75,9 @@ struct MagnitudePass {
 void gatherBlockZ(openvdb::FloatGrid::ConstAccessor& acc, const Coord& origin, MagnitudePass& c) {
     const int r = c.r, block = c.block;
     float* out = c.values.data();
-    const int reach = (r + kDim - 1) / kDim;  // leaves on each side the block reaches into
-    const int span = 2 * reach + 1;
+    const int reach = c.reach(), span = 2 * reach + 1;
     std::vector<const float*>& buffers = c.buffers;
     std::vector<float>& constants = c.constants;
-    buffers.resize(static_cast<size_t>(span) * span * span);
-    constants.resize(buffers.size());
     for (int i = 0; i < span; ++i)
         for (int j = 0; j < span; ++j)
             for (int k = 0; k < span; ++k) {

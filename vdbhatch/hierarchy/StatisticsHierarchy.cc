@@ -137,9 +137,10 @@ Coord firstRegion(const Coord& origin) {
 constexpr int kFirstVoxel[kSpan] = {0, 0, 2, 4, 6};
 constexpr int kLastVoxel[kSpan] = {0, 2, 4, 6, 7};
 
-/// One leaf's statistics per voxel (by linear offset, x * 64 + y * 8 + z), before reduction.
-struct VoxelStats {
-    std::array<float, 512> lo, hi, grad, curv;
+/// One leaf's value extremes per voxel (by linear offset, x * 64 + y * 8 + z), before
+/// reduction; the magnitudes are reduced from forEachLeafMagnitudes' arrays as they come.
+struct VoxelRange {
+    std::array<float, 512> lo, hi;
 };
 
 /// Reduces @a in (sizes nx x ny x nz, z fastest) along z into @a out (nx x ny x 5): each
@@ -165,26 +166,25 @@ void rotateAxes(const float* in, int a, int b, int c, float* out) {
 
 /// One statistic of the leaf's 8^3 voxels reduced to its 5^3 regions, in regionIndex order.
 template <typename Op>
-void reduceStatistic(const std::array<float, 512>& voxels, std::array<float, kRegions>& out,
-                     Op op) {
+void reduceStatistic(const float* voxels, std::array<float, kRegions>& out, Op op) {
     float a[8 * 8 * kSpan], b[8 * 8 * kSpan], c[8 * kSpan * kSpan], d[8 * kSpan * kSpan];
-    reduceAxis(voxels.data(), 64, a, op);  // x y rz
-    rotateAxes(a, 8, 8, kSpan, b);         // rz x y
-    reduceAxis(b, kSpan * 8, c, op);       // rz x ry
-    rotateAxes(c, kSpan, 8, kSpan, d);     // ry rz x
+    reduceAxis(voxels, 64, a, op);      // x y rz
+    rotateAxes(a, 8, 8, kSpan, b);      // rz x y
+    reduceAxis(b, kSpan * 8, c, op);    // rz x ry
+    rotateAxes(c, kSpan, 8, kSpan, d);  // ry rz x
     float e[kRegions], f[kRegions];
     reduceAxis(d, kSpan * kSpan, e, op);    // ry rz rx
     rotateAxes(e, kSpan, kSpan, kSpan, f);  // rx ry rz
     std::copy(f, f + kRegions, out.begin());
 }
 
-void reduceToRegions(const VoxelStats& voxels, Partial& out) {
+void reduceToRegions(const VoxelRange& range, const LeafMagnitudes& m, Partial& out) {
     const auto smaller = [](float x, float y) { return std::min(x, y); };
     const auto larger = [](float x, float y) { return std::max(x, y); };
-    reduceStatistic(voxels.lo, out.lo, smaller);
-    reduceStatistic(voxels.hi, out.hi, larger);
-    reduceStatistic(voxels.grad, out.grad, larger);
-    reduceStatistic(voxels.curv, out.curv, larger);
+    reduceStatistic(range.lo.data(), out.lo, smaller);
+    reduceStatistic(range.hi.data(), out.hi, larger);
+    reduceStatistic(m.gradient, out.grad, larger);
+    reduceStatistic(m.meanCurvature, out.curv, larger);
 }
 
 /// The level above @a child: each region the merge of its (up to 8) children. In parallel over
@@ -271,13 +271,8 @@ StatisticsHierarchy StatisticsHierarchy::build(const Volume& volume, const Kerne
         }
     }
     openvdb::tree::LeafManager<PackedTree> out1(level1->tree());
-    if (memoryLimit > 0) {
-        const std::size_t held = residentBytes(), needed = buildBytes(out1.leafCount());
-        if (held + needed > memoryLimit) {
-            throw memoryLimitError(memoryLimit, "the statistics hierarchy", held, "the hierarchy",
-                                   needed);
-        }
-    }
+    checkRoomFor(memoryLimit, "the statistics hierarchy", "the hierarchy",
+                 buildBytes(out1.leafCount()));
     // Each hierarchy leaf's first value holds its accumulator's index until level 1 is
     // written: the input leaves find their accumulators by a probe, with no index beside.
     tbb::parallel_for(tbb::blocked_range<std::size_t>(0, out1.leafCount()), [&](const auto& range) {
@@ -296,18 +291,16 @@ StatisticsHierarchy StatisticsHierarchy::build(const Volume& volume, const Kerne
         // Per voxel first (a non-finite gradient or curvature counts as 0, below any other:
         // forEachLeafMagnitudes gives it so; a NaN value as neither extreme), then each
         // region's extremes, one axis at a time.
-        VoxelStats voxels;
+        VoxelRange range;
         const float* values = leaf.buffer().data();
         for (openvdb::Index i = 0; i < FloatLeaf::SIZE; ++i) {
             const float value = values[i];
             const bool number = value == value;  // NaN is no one's minimum or maximum
-            voxels.lo[i] = number ? value : std::numeric_limits<float>::infinity();
-            voxels.hi[i] = number ? value : -std::numeric_limits<float>::infinity();
+            range.lo[i] = number ? value : std::numeric_limits<float>::infinity();
+            range.hi[i] = number ? value : -std::numeric_limits<float>::infinity();
         }
-        std::copy(m.gradient, m.gradient + FloatLeaf::SIZE, voxels.grad.begin());
-        std::copy(m.meanCurvature, m.meanCurvature + FloatLeaf::SIZE, voxels.curv.begin());
         Partial p;
-        reduceToRegions(voxels, p);
+        reduceToRegions(range, m, p);
         // Region index 0 along an axis is local region 3 of the hierarchy leaf below; 1 .. 4
         // are local 0 .. 3 of the leaf at origin / 2.
         const Coord own(leaf.origin()[0] / 2, leaf.origin()[1] / 2, leaf.origin()[2] / 2);

@@ -98,6 +98,13 @@ std::size_t peakResidentBytes() {
     return std::size_t(usage.ru_maxrss) * 1024;  // kilobytes on Linux
 }
 
+void checkRoomFor(std::size_t limit, const std::string& what, const std::string& who,
+                  std::size_t needed) {
+    if (limit == 0) return;
+    const std::size_t held = residentBytes();
+    if (held + needed > limit) throw memoryLimitError(limit, what, held, who, needed);
+}
+
 Error memoryLimitError(std::size_t limit, const std::string& what, std::size_t held,
                        const std::string& who, std::size_t needed) {
     return inputError("--memory-limit " + byteSizeName(limit) + " is too small for " + what +

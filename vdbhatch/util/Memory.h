@@ -24,6 +24,10 @@ std::string byteSizeName(std::size_t bytes);
 Error memoryLimitError(std::size_t limit, const std::string& what, std::size_t held,
                        const std::string& who, std::size_t needed);
 
+/// Refuses (memoryLimitError) a stage @a who that needs about @a needed more bytes when that
+/// and what the process holds now are past @a limit; nothing when @a limit is 0 (none).
+void checkRoomFor(std::size_t limit, const std::string& what, const std::string& who,
+                  std::size_t needed);
 /// The machine's physical memory (or the cgroup's limit, where one is set and smaller).
 std::size_t physicalMemory();
 
