@@ -58,7 +58,7 @@ Vec3f narrow(const Vec3d& v) { return Vec3f(float(v[0]), float(v[1]), float(v[2]
 class CellGrid {
 public:
     CellGrid(std::vector<Coord> blocks, int cellVoxels)
-        : mBlocks(std::move(blocks)), mEdge(cellVoxels), mPerAxis(8 / cellVoxels) {
+        : mBlocks(std::move(blocks)), mShift(log2Of(cellVoxels)), mAxisShift(3 - mShift) {
         mIndex.reserve(mBlocks.size());
         for (std::size_t b = 0; b < mBlocks.size(); ++b) mIndex.emplace(mBlocks[b], int(b));
         mNear.resize(mBlocks.size());
@@ -69,10 +69,13 @@ public:
             }
         });
         live.assign(mBlocks.size() * std::size_t(perBlock()), -1);
+        makeSteps();
     }
 
-    int perBlock() const { return mPerAxis * mPerAxis * mPerAxis; }
-    int edge() const { return mEdge; }
+    // Edges are powers of two, so the cell arithmetic is shifts; an arithmetic right shift
+    // of a negative coordinate rounds down, which is what a cell coordinate wants.
+    int perBlock() const { return 1 << (3 * mAxisShift); }
+    int edge() const { return 1 << mShift; }
     /// The index of the block whose lowest voxel is @a origin, or -1.
     int block(const Coord& origin) const {
         const auto it = mIndex.find(origin);
@@ -81,51 +84,91 @@ public:
     /// The cell (its place among every block's cells) holding voxel @a v of block @a b.
     int cellOfVoxel(std::size_t b, const Coord& v) const {
         const Coord l = v - mBlocks[b];
-        return int(b) * perBlock() + ((l[0] / mEdge) * mPerAxis + l[1] / mEdge) * mPerAxis +
-               l[2] / mEdge;
+        return (int(b) << (3 * mAxisShift)) |
+               (((l[0] >> mShift) << mAxisShift | (l[1] >> mShift)) << mAxisShift) |
+               (l[2] >> mShift);
     }
     /// The live cell at cell coordinate @a g (voxel / edge), looked up from block @a b, whose
     /// neighbours' cells are found without hashing; -1 where there is none.
     int liveAt(const Coord& g, std::size_t b) const {
-        const Coord o((g[0] * mEdge) & ~7, (g[1] * mEdge) & ~7, (g[2] * mEdge) & ~7);
+        const Coord o((g[0] << mShift) & ~7, (g[1] << mShift) & ~7, (g[2] << mShift) & ~7);
         const Coord d = (o - mBlocks[b]) >> 3;
         const int blk = std::abs(d[0]) > 1 || std::abs(d[1]) > 1 || std::abs(d[2]) > 1
                             ? block(o)
                             : mNear[b][std::size_t((d[0] + 1) * 9 + (d[1] + 1) * 3 + d[2] + 1)];
         if (blk < 0) return -1;
-        const Coord l(g[0] - o[0] / mEdge, g[1] - o[1] / mEdge, g[2] - o[2] / mEdge);
-        return live[std::size_t(blk * perBlock() + (l[0] * mPerAxis + l[1]) * mPerAxis + l[2])];
+        const int mask = (1 << mAxisShift) - 1;
+        return live[std::size_t((blk << (3 * mAxisShift)) |
+                                (((g[0] & mask) << mAxisShift | (g[1] & mask)) << mAxisShift) |
+                                (g[2] & mask))];
     }
     /// The cell coordinate of cell @a i (its place among every block's cells).
     Coord coord(int i) const {
-        const int b = i / perBlock(), l = i % perBlock();
-        const Coord& o = mBlocks[std::size_t(b)];
-        return Coord(o[0] / mEdge + l / (mPerAxis * mPerAxis),
-                     o[1] / mEdge + (l / mPerAxis) % mPerAxis, o[2] / mEdge + l % mPerAxis);
+        const int l = i & (perBlock() - 1), mask = (1 << mAxisShift) - 1;
+        const Coord& o = mBlocks[std::size_t(i >> (3 * mAxisShift))];
+        return Coord((o[0] >> mShift) + (l >> (2 * mAxisShift)),
+                     (o[1] >> mShift) + ((l >> mAxisShift) & mask), (o[2] >> mShift) + (l & mask));
     }
-    /// Calls @a visit with each live neighbour of live cell @a k, in a fixed order.
+    /// Calls @a visit with each live neighbour of live cell @a k, in a fixed order (dx, then
+    /// dy, then dz, from -1 to 1). The sweeps visit them dozens of times: a table gives each
+    /// neighbour's block (of the 27 around) and place in it, so no coordinate is formed.
     template <typename F>
     void forNeighbours(std::size_t k, F&& visit) const {
         const int c = cells[k];
-        const auto b = std::size_t(c / perBlock());
-        const Coord g = coord(c);
-        for (int dx = -1; dx <= 1; ++dx)
-            for (int dy = -1; dy <= 1; ++dy)
-                for (int dz = -1; dz <= 1; ++dz) {
-                    if (!dx && !dy && !dz) continue;
-                    const int n = liveAt(g.offsetBy(dx, dy, dz), b);
-                    if (n >= 0) visit(std::size_t(n));
-                }
+        const auto b = std::size_t(c >> (3 * mAxisShift));
+        const auto& near = mNear[b];
+        for (const NeighbourStep& step : mSteps[std::size_t(c & (perBlock() - 1))]) {
+            const int blk = near[step.block];
+            if (blk < 0) continue;
+            const int n = live[std::size_t((blk << (3 * mAxisShift)) | step.cell)];
+            if (n >= 0) visit(std::size_t(n));
+        }
     }
 
     std::vector<std::int32_t> live;   ///< per cell of every block: its live index, or -1
     std::vector<std::int32_t> cells;  ///< per live cell: its place among every block's cells
 
 private:
+    static int log2Of(int edge) {
+        int shift = 0;
+        while ((1 << shift) < edge) ++shift;
+        return shift;
+    }
+    /// Where a neighbour of a cell lies: which of the 27 blocks around (mNear's order), and
+    /// which cell of it.
+    struct NeighbourStep {
+        std::uint8_t block;
+        std::uint16_t cell;
+    };
+    /// Per cell of a block, its 26 neighbours' steps in forNeighbours' order.
+    void makeSteps() {
+        const int axis = 1 << mAxisShift, mask = axis - 1;
+        mSteps.resize(std::size_t(perBlock()));
+        for (int l = 0; l < perBlock(); ++l) {
+            const Coord g(l >> (2 * mAxisShift), (l >> mAxisShift) & mask, l & mask);
+            int j = 0;
+            for (int dx = -1; dx <= 1; ++dx)
+                for (int dy = -1; dy <= 1; ++dy)
+                    for (int dz = -1; dz <= 1; ++dz) {
+                        if (!dx && !dy && !dz) continue;
+                        const Coord n = g.offsetBy(dx, dy, dz);
+                        // Which block along each axis: -1, 0 or 1 (a shift rounds down).
+                        const Coord side(n[0] >> mAxisShift, n[1] >> mAxisShift,
+                                         n[2] >> mAxisShift);
+                        mSteps[std::size_t(l)][std::size_t(j++)] = NeighbourStep{
+                            std::uint8_t((side[0] + 1) * 9 + (side[1] + 1) * 3 + side[2] + 1),
+                            std::uint16_t(
+                                (((n[0] & mask) << mAxisShift | (n[1] & mask)) << mAxisShift) |
+                                (n[2] & mask))};
+                    }
+        }
+    }
+
     std::vector<Coord> mBlocks;
-    int mEdge, mPerAxis;
+    int mShift, mAxisShift;  ///< log2 of the cell's edge, and of the cells per block's edge
     std::unordered_map<Coord, int, CoordHash> mIndex;
     std::vector<std::array<int, 27>> mNear;  ///< per block: the 27 blocks around it, or -1
+    std::vector<std::array<NeighbourStep, 26>> mSteps;  ///< per cell of a block
 };
 
 /// How far the principal directions at one voxel can be trusted, in [0, 1].
