@@ -102,6 +102,20 @@ public:
                                 (((g[0] & mask) << mAxisShift | (g[1] & mask)) << mAxisShift) |
                                 (g[2] & mask))];
     }
+    /// The live cells that voxels of block @a b, at @a origin, interpolate between: cell
+    /// coordinates from one before its first cell to one past its last along each axis, x
+    /// slowest, into @a out ((8 / edge + 2)^3 of them; -1 where none). Returns the first.
+    Coord liveAround(std::size_t b, const Coord& origin, std::array<int, 1000>& out) const {
+        const int axis = (8 >> mShift) + 2;
+        const Coord first(origin[0] >> mShift, origin[1] >> mShift, origin[2] >> mShift);
+        const Coord low = first.offsetBy(-1);
+        int k = 0;
+        for (int x = 0; x < axis; ++x)
+            for (int y = 0; y < axis; ++y)
+                for (int z = 0; z < axis; ++z)
+                    out[std::size_t(k++)] = liveAt(low.offsetBy(x, y, z), b);
+        return low;
+    }
     /// The cell coordinate of cell @a i (its place among every block's cells).
     Coord coord(int i) const {
         const int l = i & (perBlock() - 1), mask = (1 << mAxisShift) - 1;
@@ -252,6 +266,18 @@ void CoherentField::rewrite(const Coord& origin, FieldCache::Block& block) const
     if (found < 0) return;
     const auto b = std::size_t(found);
     const int edge = grid.edge();
+    // The cells around, looked up once for the block's voxels (each reads 8 of them).
+    std::array<int, 1000> around;
+    const Coord low = grid.liveAround(b, origin, around);
+    const int axis = 8 / edge + 2;
+    const int cornerStep[8] = {0,
+                               1,
+                               axis,
+                               axis + 1,
+                               axis * axis,
+                               axis * axis + 1,
+                               axis * axis + axis,
+                               axis * axis + axis + 1};
     for (int i = 0; i < 512; ++i) {
         FieldCache::Entry& e = block[std::size_t(i)];
         const Coord v = origin.offsetBy(i >> 6, (i >> 3) & 7, i & 7);
@@ -268,9 +294,11 @@ void CoherentField::rewrite(const Coord& origin, FieldCache::Block& block) const
         for (int a = 0; a < 3; ++a) q[a] = (v[a] + 0.5) / edge - 0.5;
         const Coord base(int(std::floor(q[0])), int(std::floor(q[1])), int(std::floor(q[2])));
         const Vec3d f = q - base.asVec3d();
+        const Coord r = base - low;
+        const int corner = (r[0] * axis + r[1]) * axis + r[2];
         Vec3d field(0.0), ref(0.0), hatch(0.0);
         for (int k = 0; k < 8; ++k) {
-            const int at = grid.liveAt(base.offsetBy(k >> 2, (k >> 1) & 1, k & 1), b);
+            const int at = around[std::size_t(corner + cornerStep[k])];
             if (at < 0 || dir[std::size_t(at)].lengthSqr() == 0.f) continue;
             const double w = ((k >> 2) ? f[0] : 1 - f[0]) * (((k >> 1) & 1) ? f[1] : 1 - f[1]) *
                              ((k & 1) ? f[2] : 1 - f[2]);
