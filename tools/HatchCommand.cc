@@ -254,6 +254,7 @@ void writeReport(std::ostream& out, const HatchCommandOptions& o, const Volume& 
     j["cache_bytes"] = t.cacheBytes;
     j["cache_limit"] = t.cacheLimit;
     j["cache_evictions"] = t.cacheEvictions;
+    j["cache_completions"] = t.cacheCompletions;
     j["memory_limit"] = o.memory.bytes();
     j["ranks"] = worldSize();
     j["volume_bytes"] = volume.grid->memUsage();

@@ -322,6 +322,19 @@ TEST(TestCurvatureField, ADensityCylinderHasOutwardNormalsAndPositiveCurvature) 
     }
 }
 
+/// e1 and e2 at each point, from as many threads as TBB runs, each with its own field.
+std::vector<FieldSample> sampleInParallel(FieldCache& cache,
+                                          const std::vector<TorusPoint>& points) {
+    std::vector<FieldSample> out(2 * points.size());
+    tbb::enumerable_thread_specific<CachedField> fields{CachedField(cache)};
+    tbb::parallel_for(std::size_t(0), points.size(), [&](std::size_t i) {
+        CachedField& f = fields.local();
+        f.sample(points[i].p, Principal::Major, points[i].meridian, out[2 * i]);
+        f.sample(points[i].p, Principal::Minor, points[i].parallel, out[2 * i + 1]);
+    });
+    return out;
+}
+
 // Issue 15: a bounded cache evicts and computes blocks again, and every sample is the same
 // as an unbounded cache's, bit for bit, from any number of threads.
 TEST(TestCurvatureField, ABoundedCacheEvictsAndSamplesTheSame) {
@@ -333,17 +346,8 @@ TEST(TestCurvatureField, ABoundedCacheEvictsAndSamplesTheSame) {
     std::vector<TorusPoint> points;
     for (int i = 0; i < 4000; ++i)
         points.push_back(torusPoint(s.shape, 0.0157 * i, 0.7 + 0.0031 * i, 0.03));
-    const auto run = [&](FieldCache& cache) {
-        std::vector<FieldSample> out(2 * points.size());
-        tbb::enumerable_thread_specific<CachedField> fields{CachedField(cache)};
-        tbb::parallel_for(std::size_t(0), points.size(), [&](std::size_t i) {
-            CachedField& f = fields.local();
-            f.sample(points[i].p, Principal::Major, points[i].meridian, out[2 * i]);
-            f.sample(points[i].p, Principal::Minor, points[i].parallel, out[2 * i + 1]);
-        });
-        return out;
-    };
-    const std::vector<FieldSample> a = run(unbounded), b = run(bounded);
+    const std::vector<FieldSample> a = sampleInParallel(unbounded, points),
+                                   b = sampleInParallel(bounded, points);
     EXPECT_EQ(unbounded.evictions(), 0u);
     EXPECT_GT(bounded.evictions(), 0u);
     EXPECT_LE(bounded.bytes(), FieldCache::kMinimumBytes);
@@ -353,6 +357,76 @@ TEST(TestCurvatureField, ABoundedCacheEvictsAndSamplesTheSame) {
         ASSERT_EQ(a[i].value, b[i].value) << i;
         ASSERT_EQ(a[i].direction, b[i].direction) << i;
         ASSERT_EQ(a[i].curvature, b[i].curvature) << i;
+    }
+}
+
+// Issue 15: a cache with a band keeps only the voxels near the surface, gets a block again in
+// full where a sample reads past them, and samples the same as a cache keeping every voxel,
+// bit for bit, bounded or not.
+TEST(TestCurvatureField, ABandCacheKeepsLessAndSamplesTheSame) {
+    Scene s = levelSet("torus", 0.4);
+    const double voxel = 0.4;
+    FieldCache full(s.volume, s.kernel, s.curvature);
+    FieldCache band(s.volume, s.kernel, s.curvature);
+    FieldCache bounded(s.volume, s.kernel, s.curvature, FieldCache::kMinimumBytes);
+    band.keepBand(0.0, 3 * voxel);
+    bounded.keepBand(0.0, 3 * voxel);
+    // On the surface, and a few (every 50th) 5 voxels off it, past the band kept.
+    std::vector<TorusPoint> points;
+    for (int i = 0; i < 4000; ++i) {
+        const double off = i % 50 == 0 ? 5 * voxel : 0.03;
+        points.push_back(torusPoint(s.shape, 0.0157 * i, 0.7 + 0.0031 * i, off));
+    }
+    const std::vector<FieldSample> a = sampleInParallel(full, points),
+                                   b = sampleInParallel(band, points),
+                                   c = sampleInParallel(bounded, points);
+    EXPECT_EQ(full.completions(), 0u);
+    EXPECT_GT(band.completions(), 0u);
+    EXPECT_LT(band.completions(), band.blockCount() / 4);
+    // The same blocks, and fewer entries (71% here: this level set is stored 5 voxels to
+    // each side of its surface, of which 3 are kept, and a few blocks are kept in full).
+    EXPECT_EQ(band.blockCount(), full.blockCount() + band.completions());
+    EXPECT_LT(band.entryBytes(), full.entryBytes() * 8 / 10)
+        << band.completions() << " of " << band.blockCount();
+    EXPECT_GT(bounded.evictions(), 0u);
+    for (std::size_t i = 0; i < a.size(); ++i) {
+        for (const FieldSample* other : {&b[i], &c[i]}) {
+            ASSERT_EQ(a[i].flags, other->flags) << i;
+            ASSERT_EQ(a[i].value, other->value) << i;
+            ASSERT_EQ(a[i].gradient, other->gradient) << i;
+            ASSERT_EQ(a[i].direction, other->direction) << i;
+            ASSERT_EQ(a[i].curvature, other->curvature) << i;
+            ASSERT_EQ(a[i].anisotropy, other->anisotropy) << i;
+        }
+    }
+}
+
+// A band changed while blocks are resident drops the blocks kept for the old one, so that a
+// voxel the new band counts on is never missing.
+TEST(TestCurvatureField, ANewBandDropsBlocksKeptForTheOldOne) {
+    Scene s = levelSet("torus", 0.4);
+    FieldCache full(s.volume, s.kernel, s.curvature);
+    FieldCache cache(s.volume, s.kernel, s.curvature);
+    cache.keepBand(0.0, 1.2);
+    const auto sampleAt = [&](FieldCache& c, double offset) {
+        CachedField field(c);  // lets go of its blocks when done
+        std::vector<FieldSample> out(200);
+        for (std::size_t i = 0; i < out.size(); ++i) {
+            const TorusPoint t = torusPoint(s.shape, 0.031 * double(i), 0.2, offset);
+            field.sample(t.p, Principal::Major, t.meridian, out[i]);
+        }
+        return out;
+    };
+    sampleAt(cache, 0.0);
+    ASSERT_GT(cache.blockCount(), 0u);
+    EXPECT_EQ(cache.evictions(), 0u);
+    cache.keepBand(2.0, 1.2);  // the level set's surface 2 world units further out
+    EXPECT_GT(cache.evictions(), 0u);
+    const std::vector<FieldSample> a = sampleAt(full, 2.0), b = sampleAt(cache, 2.0);
+    for (std::size_t i = 0; i < a.size(); ++i) {
+        ASSERT_EQ(a[i].flags, b[i].flags) << i;
+        ASSERT_EQ(a[i].value, b[i].value) << i;
+        ASSERT_EQ(a[i].direction, b[i].direction) << i;
     }
 }
 

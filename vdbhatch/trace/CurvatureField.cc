@@ -1,4 +1,5 @@
 #include <sys/mman.h>
+#include <tbb/enumerable_thread_specific.h>
 #include <tbb/parallel_for.h>
 #include <vdbhatch/trace/CurvatureField.h>
 
@@ -34,8 +35,23 @@ void ExactField::sample(const Vec3d& p, Principal which, const Vec3d& reference,
 namespace {
 constexpr std::size_t kChunkBytes = std::size_t(4) << 20;
 constexpr std::size_t kHugePage = std::size_t(2) << 20;
-constexpr std::size_t kBlocksPerChunk = kChunkBytes / sizeof(FieldCache::Block);
+constexpr std::size_t kPageBytes = FieldCache::kPageEntries * sizeof(FieldCache::Entry);
+constexpr std::size_t kPagesPerChunk = kChunkBytes / kPageBytes;
+constexpr int kBlockPages = 512 / FieldCache::kPageEntries;
+/// What a voxel left out of a block reads as, where a whole block is needed: no gradient,
+/// so no pass counts it.
+constexpr FieldCache::Entry kLeftOut{0.f, {0.f, 0.f, 0.f}, {1.f, 0.f, 0.f}, 0.f, 0.f, kNoGradient};
+
+int pagesFor(int entries) {
+    return (entries + FieldCache::kPageEntries - 1) / FieldCache::kPageEntries;
+}
 }  // namespace
+
+FieldCache::Workspace::Workspace(const Volume& volume, const KernelSpec& kernel)
+    : derivatives(*volume.grid, kernel), block(new Block) {}
+
+FieldCache::Workspace::Workspace(const Workspace& other)
+    : derivatives(other.derivatives), block(new Block) {}
 
 FieldCache::FieldCache(const Volume& volume, const KernelSpec& kernel,
                        const CurvatureOptions& options, std::size_t byteLimit)
@@ -44,9 +60,9 @@ FieldCache::FieldCache(const Volume& volume, const KernelSpec& kernel,
 }
 
 void FieldCache::setByteLimit(std::size_t byteLimit) {
-    // Whole chunks, and at least one: a block never straddles two.
+    // Whole chunks, and at least one.
     const std::size_t chunks = std::max<std::size_t>(byteLimit / kChunkBytes, 1);
-    mMaxBlocks = byteLimit > 0 ? chunks * kBlocksPerChunk : 0;
+    mMaxPages = byteLimit > 0 ? chunks * kPagesPerChunk : 0;
     mByteLimit = byteLimit > 0 ? chunks * kChunkBytes : 0;
 }
 
@@ -56,56 +72,111 @@ FieldCache::~FieldCache() {
 
 std::size_t FieldCache::bytes() const { return mChunks.size() * kChunkBytes; }
 
-FieldCache::Block* FieldCache::allocateBlock() {
-    if (mChunks.empty() || mChunkUsed + sizeof(Block) > kChunkBytes) {
-        void* chunk = std::aligned_alloc(kHugePage, kChunkBytes);
-        if (!chunk) throw std::bad_alloc();
-#ifdef MADV_HUGEPAGE
-        madvise(chunk, kChunkBytes, MADV_HUGEPAGE);  // a hint; fine if refused
-#endif
-        mChunks.push_back(chunk);
-        mChunkUsed = 0;
+std::size_t FieldCache::entryBytes() const { return mPagesInUse * kPageBytes; }
+
+void FieldCache::keepBand(double iso, double halfWidth) {
+    if (mReusable) return;
+    if (mBand && iso == mBandIso && halfWidth == mBandHalfWidth) return;
+    // Blocks kept for another band may lack voxels this one counts on.
+    for (std::size_t id = 0; id < mSlots.size(); ++id) {
+        Slot& s = mSlots[id];
+        if (s.ready && !s.replaced && !s.block.complete()) {  // replaced: freed by freeReplaced
+            mIndex.erase(s.origin);
+            freeSlot(std::uint32_t(id));
+            ++mEvicted;
+        }
     }
-    void* at = static_cast<char*>(mChunks.back()) + mChunkUsed;
-    mChunkUsed += sizeof(Block);
-    return new (at) Block;  // Entry is trivial: nothing to destroy later
+    mBand = true;
+    mBandIso = iso;
+    mBandHalfWidth = halfWidth;
 }
 
-std::uint32_t FieldCache::takeSlot() {
-    const auto fresh = [&]() {
-        mSlots.emplace_back().block = allocateBlock();
-        return static_cast<std::uint32_t>(mSlots.size() - 1);
-    };
-    if (!mFree.empty()) {
-        const std::uint32_t id = mFree.back();
-        mFree.pop_back();
-        return id;
+void FieldCache::freeSlot(std::uint32_t id) {
+    Slot& s = mSlots[id];
+    for (Entry* page : s.block.pages) {
+        if (!page) continue;  // pages are taken one by one: an allocation may have failed
+        mFreePages.push_back(page);
+        --mPagesInUse;
     }
-    if (mMaxBlocks == 0 || mSlots.size() < mMaxBlocks) return fresh();
+    s.block = Stored{};
+    s.ready = false;
+    s.replaced = false;
+    s.originals.reset();
+    mFree.push_back(id);
+}
+
+bool FieldCache::evictOne() {
     // CLOCK: a block used since the hand last passed gets another round.
     for (std::size_t step = 0; step < 2 * mSlots.size(); ++step) {
         const std::size_t id = mHand;
         Slot& s = mSlots[id];
         mHand = (mHand + 1) % mSlots.size();
-        if (!s.ready || s.pins.load() > 0) continue;
+        if (!s.ready || s.replaced || s.pins.load() > 0) continue;
         if (s.referenced.exchange(false, std::memory_order_relaxed)) continue;
         mIndex.erase(s.origin);
-        s.ready = false;
-        s.originals.reset();
+        freeSlot(std::uint32_t(id));
         ++mEvicted;
-        return static_cast<std::uint32_t>(id);
+        return true;
     }
-    // Every block is held (more threads than the limit has room for): exceed it rather
-    // than wait for a block that may be held by this very thread.
-    return fresh();
+    return false;
 }
 
-void FieldCache::compute(const Coord& origin, Block& block, BlockDerivatives& scratch,
-                         std::vector<Derivatives>& derivatives) const {
-    derivatives.resize(512);
-    scratch.compute(origin, derivatives.data());
+void FieldCache::freeReplaced() {
+    std::size_t kept = 0;
+    for (std::uint32_t id : mReplaced) {
+        if (mSlots[id].pins.load() > 0)
+            mReplaced[kept++] = id;
+        else
+            freeSlot(id);
+    }
+    mReplaced.resize(kept);
+}
+
+void FieldCache::allocatePages(Slot& slot) {
+    const int needed = pagesFor(slot.block.count);
+    freeReplaced();
+    // Past the limit, evict; where every block is held (more threads than the limit has
+    // room for), exceed it rather than wait for a block that may be held by this very thread.
+    while (mMaxPages > 0 && mPagesInUse + std::size_t(needed) > mMaxPages && evictOne()) {
+    }
+    for (int p = 0; p < needed; ++p) {
+        if (mFreePages.empty()) {
+            if (mChunks.empty() || mChunkUsed + kPageBytes > kChunkBytes) {
+                void* chunk = std::aligned_alloc(kHugePage, kChunkBytes);
+                if (!chunk) throw std::bad_alloc();
+#ifdef MADV_HUGEPAGE
+                madvise(chunk, kChunkBytes, MADV_HUGEPAGE);  // a hint; fine if refused
+#endif
+                mChunks.push_back(chunk);
+                mChunkUsed = 0;
+            }
+            // Entry is trivial: nothing to construct or destroy.
+            mFreePages.push_back(
+                reinterpret_cast<Entry*>(static_cast<char*>(mChunks.back()) + mChunkUsed));
+            mChunkUsed += kPageBytes;
+        }
+        slot.block.pages[p] = mFreePages.back();
+        mFreePages.pop_back();
+        ++mPagesInUse;
+    }
+}
+
+std::uint32_t FieldCache::takeSlot() {
+    if (!mFree.empty()) {
+        const std::uint32_t id = mFree.back();
+        mFree.pop_back();
+        return id;
+    }
+    mSlots.emplace_back();
+    return static_cast<std::uint32_t>(mSlots.size() - 1);
+}
+
+void FieldCache::compute(const Coord& origin, Workspace& work) const {
+    work.values.resize(512);
+    work.derivatives.compute(origin, work.values.data());
+    Block& block = *work.block;
     for (int i = 0; i < 512; ++i) {
-        const Derivatives& d = derivatives[std::size_t(i)];
+        const Derivatives& d = work.values[std::size_t(i)];
         const CurvatureSample c = principalCurvatures(d, mVolume.polarity, mOptions);
         Entry& e = block[std::size_t(i)];
         e.value = static_cast<float>(d.value);
@@ -125,38 +196,96 @@ void FieldCache::compute(const Coord& origin, Block& block, BlockDerivatives& sc
     }
 }
 
-void FieldCache::rewrite(Slot& slot) {
-    if (mReusable) {
-        slot.originals.reset(new Original[512]);
-        for (std::size_t i = 0; i < 512; ++i) {
-            const Entry& e = (*slot.block)[i];
-            slot.originals[i] = {{e.e1[0], e.e1[1], e.e1[2]}, e.flags};
-        }
+void FieldCache::choose(const Block& block, bool complete, Stored& stored) const {
+    const auto length = [](const Entry& e) {
+        return Vec3d(e.gradient[0], e.gradient[1], e.gradient[2]).length();
+    };
+    double floor = 0.0;
+    if (mBand && !complete) {
+        for (const Entry& e : block) floor = std::max(floor, length(e));
+        floor *= 0.25;
     }
-    mRewrite(slot.origin, *slot.block);
+    int count = 0;
+    for (int w = 0; w < 8; ++w) {
+        std::uint64_t word = 0;
+        for (int b = 0; b < 64; ++b) {
+            const Entry& e = block[std::size_t(w * 64 + b)];
+            // The same test as the coherence pass's band (|value - iso| against a multiple
+            // of |gradient|), with a width at least its own and a gradient at least the
+            // voxel's: a band voxel is always kept.
+            const bool keep =
+                !mBand || complete ||
+                std::abs(e.value - mBandIso) <= mBandHalfWidth * std::max(length(e), floor);
+            word |= std::uint64_t(keep) << b;
+        }
+        stored.kept[w] = word;
+        stored.before[w] = std::uint16_t(count);
+        count += __builtin_popcountll(word);
+    }
+    stored.count = std::uint16_t(count);
 }
 
-FieldCache::Held FieldCache::acquire(const Coord& origin, BlockDerivatives& scratch,
-                                     std::vector<Derivatives>& derivatives) {
+void FieldCache::rewrite(Slot& slot, Block& full) {
+    if (mReusable) {
+        slot.originals.reset(new Original[slot.block.count]);
+        std::size_t rank = 0;
+        for (int i = 0; i < 512; ++i) {
+            if (!slot.block.find(i)) continue;
+            const Entry& e = full[std::size_t(i)];
+            slot.originals[rank++] = {{e.e1[0], e.e1[1], e.e1[2]}, e.flags};
+        }
+    }
+    mRewrite(slot.origin, full);
+}
+
+namespace {
+/// The entries @a full keeps in @a stored, in order.
+void store(const FieldCache::Block& full, const FieldCache::Stored& stored) {
+    int rank = 0;
+    for (int i = 0; i < 512; ++i)
+        if (stored.find(i)) stored.at(rank++) = full[std::size_t(i)];
+}
+/// @a stored's entries into @a full, with kLeftOut where it kept none.
+void expand(const FieldCache::Stored& stored, FieldCache::Block& full) {
+    for (int i = 0; i < 512; ++i) {
+        const FieldCache::Entry* e = stored.find(i);
+        full[std::size_t(i)] = e ? *e : kLeftOut;
+    }
+}
+}  // namespace
+
+FieldCache::Held FieldCache::acquire(const Coord& origin, Workspace& work, bool complete) {
+    const auto fits = [complete](const Slot& s) {
+        return s.ready && (!complete || s.block.complete());
+    };
     {
         std::shared_lock<std::shared_mutex> lock(mMutex);
         const auto it = mIndex.find(origin);
         if (it != mIndex.end()) {
             Slot& s = mSlots[it->second];
-            if (s.ready) {
+            if (fits(s)) {
                 s.pins.fetch_add(1);
                 s.referenced.store(true, std::memory_order_relaxed);
-                return {s.block, &s};
+                return {&s.block, &s};
             }
         }
     }
     std::unique_lock<std::shared_mutex> lock(mMutex);
     for (auto it = mIndex.find(origin); it != mIndex.end(); it = mIndex.find(origin)) {
         Slot& s = mSlots[it->second];
-        if (s.ready) {
+        if (fits(s)) {
             s.pins.fetch_add(1);
             s.referenced.store(true, std::memory_order_relaxed);
-            return {s.block, &s};
+            return {&s.block, &s};
+        }
+        if (s.ready) {
+            // Kept in part and asked in full: this one replaces it, and holders of the part
+            // keep reading it until they let go.
+            s.replaced = true;
+            mReplaced.push_back(it->second);
+            mIndex.erase(it);
+            ++mCompleted;
+            break;
         }
         mFilled.wait(lock);  // another thread is computing it
     }
@@ -168,13 +297,20 @@ FieldCache::Held FieldCache::acquire(const Coord& origin, BlockDerivatives& scra
     mIndex.emplace(origin, id);
     lock.unlock();
     try {
-        compute(origin, *s.block, scratch, derivatives);
-        if (mRewrite) rewrite(s);
-    } catch (...) {
+        compute(origin, work);
+        Stored chosen;
+        choose(*work.block, complete, chosen);
         lock.lock();
+        s.block = chosen;
+        allocatePages(s);
+        lock.unlock();
+        if (mRewrite) rewrite(s, *work.block);
+        store(*work.block, s.block);
+    } catch (...) {
+        if (!lock.owns_lock()) lock.lock();
         mIndex.erase(origin);  // no half-made block for the next thread to find
         s.pins.store(0);
-        mFree.push_back(id);
+        freeSlot(id);
         mFilled.notify_all();
         throw;
     }
@@ -182,7 +318,7 @@ FieldCache::Held FieldCache::acquire(const Coord& origin, BlockDerivatives& scra
     s.ready = true;
     ++mComputed;
     mFilled.notify_all();
-    return {s.block, &s};
+    return {&s.block, &s};
 }
 
 void FieldCache::release(const Held& held) {
@@ -191,18 +327,25 @@ void FieldCache::release(const Held& held) {
 
 void FieldCache::setRewrite(Rewrite rewrite) {
     mRewrite = std::move(rewrite);
+    tbb::enumerable_thread_specific<std::unique_ptr<Block>> blocks;
     tbb::parallel_for(std::size_t(0), mSlots.size(), [&](std::size_t i) {
-        if (mSlots[i].ready) this->rewrite(mSlots[i]);
+        Slot& s = mSlots[i];
+        if (!s.ready || s.replaced) return;
+        auto& full = blocks.local();
+        if (!full) full.reset(new Block);
+        expand(s.block, *full);
+        this->rewrite(s, *full);
+        store(*full, s.block);
     });
 }
 
 void FieldCache::restore() {
     for (Slot& s : mSlots) {
         if (!s.originals) continue;
-        for (std::size_t i = 0; i < 512; ++i) {
-            Entry& e = (*s.block)[i];
-            std::copy(s.originals[i].e1, s.originals[i].e1 + 3, e.e1);
-            e.flags = s.originals[i].flags;
+        for (int r = 0; r < s.block.count; ++r) {
+            Entry& e = s.block.at(r);
+            std::copy(s.originals[std::size_t(r)].e1, s.originals[std::size_t(r)].e1 + 3, e.e1);
+            e.flags = s.originals[std::size_t(r)].flags;
         }
         s.originals.reset();
     }
@@ -213,7 +356,7 @@ CachedField::CachedField(FieldCache& cache)
     : mCache(&cache),
       mMap(cache.volume().grid->transform()),
       mSide(cache.polarity() == Polarity::LevelSet ? 1.0 : -1.0),
-      mScratch(*cache.volume().grid, cache.kernel()) {}
+      mWork(cache.volume(), cache.kernel()) {}
 
 CachedField::CachedField(const CachedField& other) : CachedField(*other.mCache) {}
 
@@ -224,17 +367,17 @@ void CachedField::releaseMemo() {
     }
 }
 
-const FieldCache::Entry& CachedField::entry(const Coord& ijk) {
-    const Coord origin(ijk[0] & ~7, ijk[1] & ~7, ijk[2] & ~7);
+const FieldCache::Stored& CachedField::block(const Coord& origin, bool complete) {
     const int slot = ((origin[0] >> 3) * 5 + (origin[1] >> 3) * 3 + (origin[2] >> 3)) & (kMemo - 1);
-    if (mMemo[slot].block == nullptr || mMemoKey[slot] != origin) {
+    if (mMemo[slot].block == nullptr || mMemoKey[slot] != origin ||
+        (complete && !mMemo[slot].block->complete())) {
         // Acquire before release: on a small cache the block let go could be the one asked.
-        const FieldCache::Held held = mCache->acquire(origin, mScratch, mDerivatives);
+        const FieldCache::Held held = mCache->acquire(origin, mWork, complete);
         mCache->release(mMemo[slot]);
         mMemo[slot] = held;
         mMemoKey[slot] = origin;
     }
-    return (*mMemo[slot].block)[((ijk[0] & 7) << 6) | ((ijk[1] & 7) << 3) | (ijk[2] & 7)];
+    return *mMemo[slot].block;
 }
 
 void CachedField::sample(const Vec3d& p, Principal which, const Vec3d& reference,
@@ -250,11 +393,28 @@ void CachedField::sample(const Vec3d& p, Principal which, const Vec3d& reference
     // The eight corners, from one block when the cell does not straddle two.
     const FieldCache::Entry* c[8];
     if ((base[0] & 7) != 7 && (base[1] & 7) != 7 && (base[2] & 7) != 7) {
-        const FieldCache::Entry* first = &entry(base);
         static constexpr int kOffset[8] = {0, 1, 8, 9, 64, 65, 72, 73};
-        for (int i = 0; i < 8; ++i) c[i] = first + kOffset[i];
+        const Coord origin(base[0] & ~7, base[1] & ~7, base[2] & ~7);
+        const int first = ((base[0] & 7) << 6) | ((base[1] & 7) << 3) | (base[2] & 7);
+        const FieldCache::Stored* b = &block(origin);
+        bool kept = true;
+        for (int i = 0; i < 8 && kept; ++i) kept = (c[i] = b->find(first + kOffset[i])) != nullptr;
+        if (!kept) {
+            b = &block(origin, true);
+            for (int i = 0; i < 8; ++i) c[i] = b->find(first + kOffset[i]);
+        }
     } else {
-        for (int i = 0; i < 8; ++i) c[i] = &entry(base.offsetBy(i >> 2, (i >> 1) & 1, i & 1));
+        // The corners' blocks take distinct places in the memo, so none lets another go; a
+        // block asked again in full does, so the corners are found again after it.
+        for (int i = 0; i < 8; ++i) {
+            const Coord v = base.offsetBy(i >> 2, (i >> 1) & 1, i & 1);
+            const Coord origin(v[0] & ~7, v[1] & ~7, v[2] & ~7);
+            c[i] = block(origin).find(((v[0] & 7) << 6) | ((v[1] & 7) << 3) | (v[2] & 7));
+            if (!c[i]) {
+                block(origin, true);
+                i = -1;
+            }
+        }
     }
     double w[8];
     for (int i = 0; i < 8; ++i) {

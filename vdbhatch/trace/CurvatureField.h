@@ -76,6 +76,10 @@ private:
 /// was evicted before). Shared by every CachedField of one tracing run. With a byte limit the
 /// cache holds at most that many bytes of blocks and evicts the least recently used one
 /// (CLOCK) that no thread holds, so that output is the same for any limit (issue 15).
+///
+/// With a band (keepBand) a block keeps only the voxels near the iso-surface, those strokes
+/// read: about 40% of a band block's (docs/SCALE.md). A sample that reads past them gets the
+/// block again in full, so every sample is the same as with every voxel kept.
 class FieldCache {
 public:
     struct Entry {
@@ -85,7 +89,38 @@ public:
         float k1, k2;
         std::uint32_t flags;
     };
+    /// A block as computed, every voxel in a leaf's linear order.
     using Block = std::array<Entry, 512>;
+    /// Entries are stored in pages of this many, so that blocks of any size share one pool.
+    static constexpr int kPageEntries = 64;
+
+    /// A block as stored: the voxels kept (a bit per voxel) and their entries, in order.
+    struct Stored {
+        std::uint64_t kept[8] = {};
+        std::uint16_t before[8] = {};  ///< entries kept in the words before each
+        std::uint16_t count = 0;
+        Entry* pages[512 / kPageEntries] = {};
+
+        bool complete() const { return count == 512; }
+        /// The entry of voxel @a i (x * 64 + y * 8 + z), or null where it was not kept.
+        const Entry* find(int i) const {
+            const std::uint64_t word = kept[i >> 6], bit = std::uint64_t(1) << (i & 63);
+            if (!(word & bit)) return nullptr;
+            const int rank = before[i >> 6] + __builtin_popcountll(word & (bit - 1));
+            return pages[rank / kPageEntries] + rank % kPageEntries;
+        }
+        /// The @a rank-th entry kept.
+        Entry& at(int rank) const { return pages[rank / kPageEntries][rank % kPageEntries]; }
+    };
+
+    /// What computing a block takes, one per thread.
+    struct Workspace {
+        Workspace(const Volume& volume, const KernelSpec& kernel);
+        Workspace(const Workspace& other);
+        BlockDerivatives derivatives;
+        std::vector<Derivatives> values;
+        std::unique_ptr<Block> block;  ///< the block in full, before it is stored
+    };
 
 private:
     struct Slot;
@@ -93,7 +128,7 @@ private:
 public:
     /// A block held resident: what acquire gives and release takes back.
     struct Held {
-        const Block* block = nullptr;
+        const Stored* block = nullptr;
         Slot* slot = nullptr;
     };
     /// Rewrites a freshly computed block in place (the coherence pass's directions).
@@ -109,11 +144,18 @@ public:
     FieldCache(const FieldCache&) = delete;
     FieldCache& operator=(const FieldCache&) = delete;
 
-    /// The block whose lowest voxel is @a origin, computing it with @a scratch if needed; it
-    /// stays resident until released.
-    Held acquire(const openvdb::Coord& origin, BlockDerivatives& scratch,
-                 std::vector<Derivatives>& derivatives);
+    /// The block whose lowest voxel is @a origin, computing it with @a work if needed; with
+    /// @a complete, every voxel of it. It stays resident until released.
+    Held acquire(const openvdb::Coord& origin, Workspace& work, bool complete = false);
     void release(const Held& held);
+
+    /// Blocks computed from now on keep only the voxels within @a halfWidth world units of
+    /// the iso-surface @a iso, estimated as |value - iso| / |gradient|, the gradient taken
+    /// at least a quarter of the block's largest (where it nearly vanishes the estimate says
+    /// little). A voxel the coherence pass counts as band (within a narrower width) is always
+    /// kept. Ignored by a reusable cache, whose blocks serve any iso-value. Not thread-safe:
+    /// no block may be held; blocks kept for another band are dropped.
+    void keepBand(double iso, double halfWidth);
 
     /// Sets the rewrite every block gets once computed, and applies it now to the resident
     /// blocks (in parallel). While one is set the cache is coherent: the directions form a
@@ -135,13 +177,16 @@ public:
     std::size_t blockCount() const { return mComputed; }
     /// Blocks evicted so far.
     std::size_t evictions() const { return mEvicted; }
+    /// Blocks computed again in full because a sample read past their band.
+    std::size_t completions() const { return mCompleted; }
     /// Memory the blocks took at most (whole arena chunks).
     std::size_t bytes() const;
+    /// Memory the resident blocks' entries take now (whole pages).
+    std::size_t entryBytes() const;
     /// A new limit (0: none), for a cache kept across traces: past it blocks are evicted
     /// instead of added; memory already taken stays with the cache. Not thread-safe.
     void setByteLimit(std::size_t byteLimit);
-    /// The byte limit, rounded down to whole chunks but at least one block per slot a run can
-    /// hold (0: none).
+    /// The byte limit, rounded down to whole chunks but at least one chunk (0: none).
     std::size_t byteLimit() const { return mByteLimit; }
     const Volume& volume() const { return mVolume; }
     const KernelSpec& kernel() const { return mKernel; }
@@ -155,11 +200,12 @@ private:
     // Pins and the reference bit change under the shared lock (a hit) or none (a release);
     // the rest only under the exclusive one.
     struct Slot {
-        Block* block = nullptr;
+        Stored block;
         openvdb::Coord origin;
         std::atomic<int> pins{0};               ///< holders; a held block is never evicted
         std::atomic<bool> referenced{false};    ///< used since the clock hand last passed
         bool ready = false;                     ///< computed (else free, or being computed)
+        bool replaced = false;                  ///< by its block in full; freed once let go
         std::unique_ptr<Original[]> originals;  ///< a reusable cache's directions before rewrite
     };
     struct CoordHash {
@@ -170,27 +216,35 @@ private:
         }
     };
 
-    void compute(const openvdb::Coord& origin, Block& block, BlockDerivatives& scratch,
-                 std::vector<Derivatives>& derivatives) const;
-    void rewrite(Slot& slot);
+    void compute(const openvdb::Coord& origin, Workspace& work) const;
+    /// Which voxels of a computed block to keep, into @a stored's mask and counts.
+    void choose(const Block& block, bool complete, Stored& stored) const;
+    void rewrite(Slot& slot, Block& full);
     std::uint32_t takeSlot();  ///< with mMutex held
-    Block* allocateBlock();    ///< with mMutex held
+    /// Pages for @a slot's entries, evicting others past the limit; with mMutex held.
+    void allocatePages(Slot& slot);
+    void freeSlot(std::uint32_t id);  ///< its pages back to the pool; with mMutex held
+    bool evictOne();                  ///< CLOCK; false where every block is held
+    void freeReplaced();              ///< replaced slots no thread holds; with mMutex held
 
     const Volume& mVolume;
     KernelSpec mKernel;
     CurvatureOptions mOptions;
-    std::size_t mByteLimit = 0, mMaxBlocks = 0;
+    std::size_t mByteLimit = 0, mMaxPages = 0;
+    bool mBand = false;
+    double mBandIso = 0.0, mBandHalfWidth = 0.0;
     // Shared for hits, so that threads finding their blocks do not wait on each other.
     std::shared_mutex mMutex;
     std::condition_variable_any mFilled;
     std::unordered_map<openvdb::Coord, std::uint32_t, CoordHash> mIndex;
     std::deque<Slot> mSlots;  // a deque: slots stay where they are while it grows
-    std::vector<std::uint32_t> mFree;
-    std::size_t mHand = 0, mComputed = 0, mEvicted = 0;
-    // Blocks are carved from large chunks that may be backed by huge pages: page faults, not
+    std::vector<std::uint32_t> mFree, mReplaced;
+    std::size_t mHand = 0, mComputed = 0, mEvicted = 0, mCompleted = 0;
+    // Pages are carved from large chunks that may be backed by huge pages: page faults, not
     // arithmetic, dominated block creation when each block was its own allocation.
     std::vector<void*> mChunks;
-    std::size_t mChunkUsed = 0;
+    std::size_t mChunkUsed = 0, mPagesInUse = 0;
+    std::vector<Entry*> mFreePages;
     bool mReusable = false;
     Rewrite mRewrite;
 };
@@ -210,14 +264,14 @@ public:
     const LinearMap& map() const { return mMap; }
 
 private:
-    const FieldCache::Entry& entry(const openvdb::Coord& ijk);
+    /// The resident block at @a origin (held in the memo), in full with @a complete.
+    const FieldCache::Stored& block(const openvdb::Coord& origin, bool complete = false);
     void releaseMemo();
 
     FieldCache* mCache;
     LinearMap mMap;
     double mSide;  ///< +1: normal along the gradient (level sets), -1 (density)
-    BlockDerivatives mScratch;
-    std::vector<Derivatives> mDerivatives;
+    FieldCache::Workspace mWork;
     // A small direct-mapped memo of recently used blocks, held resident, so most lookups
     // skip the cache's lock.
     static constexpr int kMemo = 16;

@@ -356,6 +356,8 @@ void makeCoherent(FieldCache& cache, const std::vector<Coord>& blocks, double is
                       2.0 * voxel,
                       volume.polarity == Polarity::LevelSet ? 1.0 : -1.0,
                       light});
+    // Blocks keep a wider band than the one below, so that strokes rarely step past it.
+    cache.keepBand(iso, 1.5 * field->band);
     CellGrid& grid = field->grid;
     const double side = field->side;
     const auto perBlock = std::size_t(grid.perBlock());
@@ -364,8 +366,7 @@ void makeCoherent(FieldCache& cache, const std::vector<Coord>& blocks, double is
     // voxels' confidence, and its live cells' data. A block is held only while it is read,
     // so a bounded cache may evict it again.
     struct Scratch {
-        BlockDerivatives block;
-        std::vector<Derivatives> derivatives;
+        FieldCache::Workspace work;
         struct Sum {
             Vec3d normal, data, quarter;  ///< quarter: (cos 4a, sin 4a) sums and their weight
             Vec3d first;                  ///< the cross reference of the cell's voxels
@@ -380,13 +381,18 @@ void makeCoherent(FieldCache& cache, const std::vector<Coord>& blocks, double is
                              : std::pair<std::size_t, std::size_t>(0, blocks.size());
     tbb::parallel_for(share.first, share.second, [&](std::size_t b) {
         auto& s = scratch.local();
-        if (!s) s.reset(new Scratch{BlockDerivatives(*volume.grid, cache.kernel()), {}, {}});
+        if (!s) s.reset(new Scratch{FieldCache::Workspace(volume, cache.kernel()), {}});
         s->sums.assign(perBlock, Scratch::Sum{Vec3d(0.0), Vec3d(0.0), Vec3d(0.0), Vec3d(0.0), 0});
-        const FieldCache::Held held = cache.acquire(blocks[b], s->block, s->derivatives);
-        const FieldCache::Block& data = *held.block;
+        const FieldCache::Held held = cache.acquire(blocks[b], s->work);
         std::array<float, 512> trust;
         for (int i = 0; i < 512; ++i) {
-            const FieldCache::Entry& e = data[std::size_t(i)];
+            // A voxel the cache left out lies off the band (FieldCache::keepBand).
+            const FieldCache::Entry* kept = held.block->find(i);
+            if (!kept) {
+                trust[std::size_t(i)] = -1.f;
+                continue;
+            }
+            const FieldCache::Entry& e = *kept;
             const Coord v = blocks[b].offsetBy(i >> 6, (i >> 3) & 7, i & 7);
             const double c = field->trust(e, v);
             trust[std::size_t(i)] = float(c);

@@ -839,6 +839,7 @@ StrokeSet traceStrokes(const Volume& volume, const std::vector<Seed>& allSeeds, 
         total.cacheBytes = cache.bytes();
         total.cacheLimit = cache.byteLimit();
         total.cacheEvictions = cache.evictions();
+        total.cacheCompletions = cache.completions();
     };
     if (tone) {
         // The direction field's time: its box and its blocks are part of it.

@@ -132,9 +132,10 @@ struct TraceStats {
     std::size_t cacheBytes = 0;   ///< the most the blocks took
     std::size_t cacheLimit = 0;   ///< what the memory limit left them (0: none)
     std::size_t cacheEvictions = 0;
-    std::size_t rejectedSeeds = 0;  ///< tone: seeds too close to a stroke, or in the light
-    CoherenceStats coherence;       ///< tone: the direction field
-    double fieldSeconds = 0.0;      ///< tone: building the direction field (inside tracing)
+    std::size_t cacheCompletions = 0;  ///< blocks computed again in full: read past the band
+    std::size_t rejectedSeeds = 0;     ///< tone: seeds too close to a stroke, or in the light
+    CoherenceStats coherence;          ///< tone: the direction field
+    double fieldSeconds = 0.0;         ///< tone: building the direction field (inside tracing)
     std::array<std::size_t, std::size_t(StopReason::Count)> stops{};
 };
 
