@@ -27,6 +27,7 @@ std::vector<Coord> blocksAround(const std::vector<Coord>& cells) {
     }
     std::sort(blocks.begin(), blocks.end());
     blocks.erase(std::unique(blocks.begin(), blocks.end()), blocks.end());
+    blocks.shrink_to_fit();  // an eighth of the corners, or less: kept through tracing
     return blocks;
 }
 

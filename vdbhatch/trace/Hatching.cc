@@ -103,44 +103,36 @@ std::optional<KernelSpec> tracedKernel(const StrokeSource& source) {
     }
 }
 
-StrokeSet hatchVolume(const Volume& volume, double iso, const HatchOptions& options,
-                      HatchReport* report, const HatchProgress& progress) {
-    if (progress) progress(HatchStage::Hierarchy, 0.0);
-    const auto t0 = std::chrono::steady_clock::now();
-    // The memory limit binds the hierarchy too: one it cannot keep is refused before it is
-    // built, not once tracing finds the process past it.
-    const StatisticsHierarchy h =
-        StatisticsHierarchy::build(volume, statisticsKernel(volume), options.trace.memoryLimit);
-    const double seconds = secondsSince(t0);
-    if (progress) progress(HatchStage::Hierarchy, 1.0);
-    StrokeSet set = hatchVolume(volume, h, iso, options, report, progress);
-    if (report) report->hierarchySeconds = seconds;
-    return set;
-}
+namespace {
 
-StrokeSet hatchVolume(const Volume& volume, const StatisticsHierarchy& h, double iso,
-                      const HatchOptions& options, HatchReport* report,
-                      const HatchProgress& progress, FieldCache* cache) {
-    HatchReport r;
-    r.kernel = options.kernel;
-    auto tell = [&](HatchStage s, double f) {
-        if (progress) progress(s, f);
-    };
-    tell(HatchStage::Seeding, 0.0);
-    auto t0 = std::chrono::steady_clock::now();
+/// Seeds on the surface from the hierarchy, into @a r.
+std::vector<Seed> seedSurface(const Volume& volume, const StatisticsHierarchy& h, double iso,
+                              const HatchOptions& options, HatchReport& r,
+                              const HatchProgress& progress) {
+    if (progress) progress(HatchStage::Seeding, 0.0);
+    const auto t0 = std::chrono::steady_clock::now();
     // Placement needs only value and gradient near the surface, and the tracer re-projects
     // every seed with its own kernel: the cheap B-spline is enough here.
     const SeedOptions seeding = options.trace.hatching == HatchingMode::Tone
                                     ? candidateOptions(options.seeds, options.trace, volume)
                                     : options.seeds;
-    const std::vector<Seed> seeds =
+    std::vector<Seed> seeds =
         placeSeeds(volume, h, iso, KernelSpec{KernelType::BSpline, 1.0}, seeding, &r.seedStats);
     r.seeds = seeds.size();
     r.seedingSeconds = secondsSince(t0);
-    tell(HatchStage::Seeding, 1.0);
+    if (progress) progress(HatchStage::Seeding, 1.0);
+    return seeds;
+}
 
+/// The strokes from @a seeds, and the feature lines, into @a r.
+StrokeSet traceSurface(const Volume& volume, const std::vector<Seed>& seeds, double iso,
+                       const HatchOptions& options, HatchReport& r, const HatchProgress& progress,
+                       FieldCache* cache) {
+    auto tell = [&](HatchStage s, double f) {
+        if (progress) progress(s, f);
+    };
     tell(HatchStage::Tracing, 0.0);
-    t0 = std::chrono::steady_clock::now();
+    auto t0 = std::chrono::steady_clock::now();
     StrokeSet set = traceStrokes(
         volume, seeds, iso, options.kernel, options.trace, &r.traceStats,
         [&](double f) { tell(HatchStage::Tracing, f); }, cache);
@@ -161,6 +153,39 @@ StrokeSet hatchVolume(const Volume& volume, const StatisticsHierarchy& h, double
     // a little past the crop: cut, so that no stroke lies outside it.
     if (!volume.crop.empty()) set = clipStrokes(set, volume.crop);
     set.source.options = hatchOptionsJson(options, volumeFingerprint(*volume.grid));
+    return set;
+}
+
+}  // namespace
+
+StrokeSet hatchVolume(const Volume& volume, double iso, const HatchOptions& options,
+                      HatchReport* report, const HatchProgress& progress) {
+    HatchReport r;
+    r.kernel = options.kernel;
+    std::vector<Seed> seeds;
+    {
+        if (progress) progress(HatchStage::Hierarchy, 0.0);
+        const auto t0 = std::chrono::steady_clock::now();
+        // The memory limit binds the hierarchy too: one it cannot keep is refused before it
+        // is built, not once tracing finds the process past it.
+        const StatisticsHierarchy h =
+            StatisticsHierarchy::build(volume, statisticsKernel(volume), options.trace.memoryLimit);
+        r.hierarchySeconds = secondsSince(t0);
+        if (progress) progress(HatchStage::Hierarchy, 1.0);
+        seeds = seedSurface(volume, h, iso, options, r, progress);
+    }  // the hierarchy is done with: its memory goes back before tracing takes its own
+    StrokeSet set = traceSurface(volume, seeds, iso, options, r, progress, nullptr);
+    if (report) *report = r;
+    return set;
+}
+
+StrokeSet hatchVolume(const Volume& volume, const StatisticsHierarchy& h, double iso,
+                      const HatchOptions& options, HatchReport* report,
+                      const HatchProgress& progress, FieldCache* cache) {
+    HatchReport r;
+    r.kernel = options.kernel;
+    const std::vector<Seed> seeds = seedSurface(volume, h, iso, options, r, progress);
+    StrokeSet set = traceSurface(volume, seeds, iso, options, r, progress, cache);
     if (report) *report = r;
     return set;
 }
