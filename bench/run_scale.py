@@ -29,7 +29,7 @@ MIB = 1048576.0
 # name, major, minor: active voxels grow with major x minor (18.2M at 480 x 160)
 TORI = (("torus_10m", 360, 120), ("torus_18m", 480, 160))
 LARGE = (("torus_100m", 1120, 380),)
-LIMITS = ("1536M", "1G")
+LIMITS = ("1G", "900M")
 
 
 def timed(cmd):
@@ -105,17 +105,25 @@ def main():
         "### Memory and seconds per stage against size",
         "",
         "| volume | kind | active voxels | grid MiB | peak MiB | peak / grid | load s | "
-        "hierarchy s | seeding s | field s | tracing s | total s | cache blocks |",
-        "|---|---|---|---|---|---|---|---|---|---|---|---|---|",
+        "hierarchy s | seeding s | field s | tracing s | total s | cache MiB | cache blocks | "
+        "completions |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for name, kind, r, _ in rows:
         s = r["seconds"]
         lines.append("| %s | %s | %.1fM | %.0f | %.0f | %.1fx | %.2f | %.2f | %.2f | %.2f | %.2f | "
-                     "%.2f | %d |" % (
+                     "%.2f | %.0f | %d | %d |" % (
                          name, kind, r.get("active_voxels", 0) / 1e6, r["volume_bytes"] / MIB,
                          r["peak_bytes"] / MIB, r["peak_bytes"] / r["volume_bytes"], s["load"],
                          s["hierarchy"], s["seeding"], s["field"], s["tracing"], s["total"],
-                         r["cache_blocks"]))
+                         r["cache_bytes"] / MIB, r["cache_blocks"], r.get("cache_completions", 0)))
+    lines += ["", "*cache MiB* is the field cache's arena at its largest; a block keeps only its "
+              "voxels within 3 voxels of the surface, and *completions* counts the blocks "
+              "computed again in full because a stroke's cell reached past them "
+              "(docs/TRACING.md). Issue 15 asks a peak of at most 2x the grid; without a limit "
+              "it is %.1fx to %.1fx here." % (
+                  min(r["peak_bytes"] / r["volume_bytes"] for _, _, r, _ in rows),
+                  max(r["peak_bytes"] / r["volume_bytes"] for _, _, r, _ in rows))]
     largest = max(rows, key=lambda row: row[2]["active_voxels"])
     lines += ["", "The largest volume hatched here: %s (%s), %.1fM active voxels, in %.0f s at a "
               "peak of %.1f GiB of this machine's %.0f GiB." % (
