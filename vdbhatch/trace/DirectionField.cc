@@ -419,6 +419,10 @@ void makeCoherent(FieldCache& cache, const std::vector<Coord>& blocks, double is
         }
         cache.release(held);
         std::array<float, 512> agreementOf{};
+        // Exactly the block's live cells: grown one by one, the lists of all blocks took
+        // up to twice that, at the pass's peak, beside a full cache.
+        found[b].reserve(std::size_t(std::count_if(
+            s->sums.begin(), s->sums.end(), [](const auto& sum) { return sum.voxels > 0; })));
         for (std::size_t l = 0; l < perBlock; ++l) {
             const auto& sum = s->sums[l];
             if (sum.voxels == 0) continue;
