@@ -256,11 +256,36 @@ struct CoherentField {
         return confidence(e, options);
     }
 
+    /// The 8 cells a voxel interpolates between, from @a corner of a block's table of the
+    /// cells around (CellGrid::liveAround) and its 8 @a step s: which hold a direction, and
+    /// theirs matched to the first one's (up to quarter turns), with their labels.
+    struct Corners {
+        std::uint8_t present = 0;
+        Vec3d field[8], label[8];
+    };
+    Corners cornersAt(const std::array<int, 1000>& around, int corner, const int (&step)[8]) const;
+
     /// The cells' field interpolated at each band voxel of the block at @a origin, blended
     /// with its own principal direction by its confidence. Blocks away from the band keep
     /// their principal directions.
     void rewrite(const Coord& origin, FieldCache::Block& block) const;
 };
+
+CoherentField::Corners CoherentField::cornersAt(const std::array<int, 1000>& around, int corner,
+                                                const int (&step)[8]) const {
+    Corners out;
+    Vec3d ref(0.0);
+    for (int k = 0; k < 8; ++k) {
+        const int at = around[std::size_t(corner + step[k])];
+        if (at < 0 || dir[std::size_t(at)].lengthSqr() == 0.f) continue;
+        const Vec3d d = wide(dir[std::size_t(at)]);
+        if (ref.lengthSqr() == 0.0) ref = d;
+        out.present |= std::uint8_t(1 << k);
+        out.field[k] = matchCross(d, wide(normal[std::size_t(at)]), ref);
+        out.label[k] = wide(label[std::size_t(at)]);
+    }
+    return out;
+}
 
 void CoherentField::rewrite(const Coord& origin, FieldCache::Block& block) const {
     const int found = grid.block(origin);
@@ -279,6 +304,11 @@ void CoherentField::rewrite(const Coord& origin, FieldCache::Block& block) const
                                axis * axis + 1,
                                axis * axis + axis,
                                axis * axis + axis + 1};
+    // Voxels between the same cells (64 of them for 4-voxel cells) read the same matched
+    // directions: each set is made once, when a band voxel first needs it.
+    static thread_local std::vector<Corners> corners;
+    corners.resize(std::size_t(axis * axis * axis));
+    std::array<bool, 1000> known{};
     for (int i = 0; i < 512; ++i) {
         FieldCache::Entry& e = block[std::size_t(i)];
         const Coord v = origin.offsetBy(i >> 6, (i >> 3) & 7, i & 7);
@@ -297,16 +327,18 @@ void CoherentField::rewrite(const Coord& origin, FieldCache::Block& block) const
         const Vec3d f = q - base.asVec3d();
         const Coord r = base - low;
         const int corner = (r[0] * axis + r[1]) * axis + r[2];
-        Vec3d field(0.0), ref(0.0), hatch(0.0);
+        Corners& cells = corners[std::size_t(corner)];
+        if (!known[std::size_t(corner)]) {
+            cells = cornersAt(around, corner, cornerStep);
+            known[std::size_t(corner)] = true;
+        }
+        Vec3d field(0.0), hatch(0.0);
         for (int k = 0; k < 8; ++k) {
-            const int at = around[std::size_t(corner + cornerStep[k])];
-            if (at < 0 || dir[std::size_t(at)].lengthSqr() == 0.f) continue;
+            if (!(cells.present & (1 << k))) continue;
             const double w = ((k >> 2) ? f[0] : 1 - f[0]) * (((k >> 1) & 1) ? f[1] : 1 - f[1]) *
                              ((k & 1) ? f[2] : 1 - f[2]);
-            const Vec3d d = wide(dir[std::size_t(at)]);
-            if (ref.lengthSqr() == 0.0) ref = d;
-            field += (w + 1e-6) * matchCross(d, wide(normal[std::size_t(at)]), ref);
-            const Vec3d l = wide(label[std::size_t(at)]);
+            field += (w + 1e-6) * cells.field[k];
+            const Vec3d& l = cells.label[k];
             hatch += (w + 1e-6) * (l.dot(hatch) < 0.0 ? -l : l);
         }
         field = tangential(field, n);
