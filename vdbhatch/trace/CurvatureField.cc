@@ -171,28 +171,37 @@ std::uint32_t FieldCache::takeSlot() {
     return static_cast<std::uint32_t>(mSlots.size() - 1);
 }
 
-void FieldCache::compute(const Coord& origin, Workspace& work) const {
+void FieldCache::compute(const Coord& origin, Workspace& work, bool complete,
+                         Stored& chosen) const {
     work.values.resize(512);
     work.derivatives.compute(origin, work.values.data());
     Block& block = *work.block;
+    constexpr Entry kNotFinite{0.f, {0.f, 0.f, 0.f},         {1.f, 0.f, 0.f}, 0.f,
+                               0.f, kNonFinite | kNoGradient};
+    // Value and gradient first: they decide which voxels the block keeps, and only those
+    // need their principal curvatures. The others read as kLeftOut does meanwhile.
     for (int i = 0; i < 512; ++i) {
         const Derivatives& d = work.values[std::size_t(i)];
-        const CurvatureSample c = principalCurvatures(d, mVolume.polarity, mOptions);
         Entry& e = block[std::size_t(i)];
+        e = kLeftOut;
         e.value = static_cast<float>(d.value);
-        for (int a = 0; a < 3; ++a) {
-            e.gradient[a] = static_cast<float>(d.gradient[a]);
-            e.e1[a] = static_cast<float>(c.e1[a]);
-        }
+        for (int a = 0; a < 3; ++a) e.gradient[a] = static_cast<float>(d.gradient[a]);
+        // Float storage can overflow where double did not (values near 1e38).
+        if (!std::isfinite(e.value) ||
+            !std::isfinite(e.gradient[0] + e.gradient[1] + e.gradient[2]))
+            e = kNotFinite;
+    }
+    choose(block, complete, chosen);
+    for (int i = 0; i < 512; ++i) {
+        Entry& e = block[std::size_t(i)];
+        if (!chosen.keeps(i) || (e.flags & kNonFinite)) continue;
+        const CurvatureSample c =
+            principalCurvatures(work.values[std::size_t(i)], mVolume.polarity, mOptions);
+        for (int a = 0; a < 3; ++a) e.e1[a] = static_cast<float>(c.e1[a]);
         e.k1 = static_cast<float>(c.k1);
         e.k2 = static_cast<float>(c.k2);
         e.flags = c.flags;
-        // Float storage can overflow where double did not (values near 1e38).
-        if (!std::isfinite(e.value) ||
-            !std::isfinite(e.gradient[0] + e.gradient[1] + e.gradient[2]) ||
-            !std::isfinite(e.k1 + e.k2 + e.e1[0] + e.e1[1] + e.e1[2])) {
-            e = Entry{0.f, {0.f, 0.f, 0.f}, {1.f, 0.f, 0.f}, 0.f, 0.f, kNonFinite | kNoGradient};
-        }
+        if (!std::isfinite(e.k1 + e.k2 + e.e1[0] + e.e1[1] + e.e1[2])) e = kNotFinite;
     }
 }
 
@@ -230,7 +239,7 @@ void FieldCache::rewrite(Slot& slot, Block& full) {
         slot.originals.reset(new Original[slot.block.count]);
         std::size_t rank = 0;
         for (int i = 0; i < 512; ++i) {
-            if (!slot.block.find(i)) continue;
+            if (!slot.block.keeps(i)) continue;
             const Entry& e = full[std::size_t(i)];
             slot.originals[rank++] = {{e.e1[0], e.e1[1], e.e1[2]}, e.flags};
         }
@@ -243,7 +252,7 @@ namespace {
 void store(const FieldCache::Block& full, const FieldCache::Stored& stored) {
     int rank = 0;
     for (int i = 0; i < 512; ++i)
-        if (stored.find(i)) stored.at(rank++) = full[std::size_t(i)];
+        if (stored.keeps(i)) stored.at(rank++) = full[std::size_t(i)];
 }
 /// @a stored's entries into @a full, with kLeftOut where it kept none.
 void expand(const FieldCache::Stored& stored, FieldCache::Block& full) {
@@ -297,9 +306,8 @@ FieldCache::Held FieldCache::acquire(const Coord& origin, Workspace& work, bool 
     mIndex.emplace(origin, id);
     lock.unlock();
     try {
-        compute(origin, work);
         Stored chosen;
-        choose(*work.block, complete, chosen);
+        compute(origin, work, complete, chosen);
         lock.lock();
         s.block = chosen;
         allocatePages(s);

@@ -102,6 +102,8 @@ public:
         Entry* pages[512 / kPageEntries] = {};
 
         bool complete() const { return count == 512; }
+        /// Whether voxel @a i (x * 64 + y * 8 + z) was kept.
+        bool keeps(int i) const { return (kept[i >> 6] >> (i & 63)) & 1; }
         /// The entry of voxel @a i (x * 64 + y * 8 + z), or null where it was not kept.
         const Entry* find(int i) const {
             const std::uint64_t word = kept[i >> 6], bit = std::uint64_t(1) << (i & 63);
@@ -216,8 +218,12 @@ private:
         }
     };
 
-    void compute(const openvdb::Coord& origin, Workspace& work) const;
-    /// Which voxels of a computed block to keep, into @a stored's mask and counts.
+    /// The block at @a origin into @a work's, and which of its voxels to keep into @a chosen
+    /// (all with @a complete); the voxels left out have no principal curvatures.
+    void compute(const openvdb::Coord& origin, Workspace& work, bool complete,
+                 Stored& chosen) const;
+    /// Which voxels of a block (value and gradient known) to keep, into @a stored's mask
+    /// and counts.
     void choose(const Block& block, bool complete, Stored& stored) const;
     void rewrite(Slot& slot, Block& full);
     std::uint32_t takeSlot();  ///< with mMutex held
