@@ -296,6 +296,7 @@ void CoherentField::rewrite(const Coord& origin, FieldCache::Block& block) const
     std::array<int, 1000> around;
     const Coord low = grid.liveAround(b, origin, around);
     const int axis = 8 / edge + 2;
+    const double perEdge = 1.0 / edge;  // a power of two: the product is the quotient's bits
     const int cornerStep[8] = {0,
                                1,
                                axis,
@@ -322,7 +323,7 @@ void CoherentField::rewrite(const Coord& origin, FieldCache::Block& block) const
         c *= float(agreementTrust(agreement[std::size_t(own)]));
         // Cell centres sit at (g + 1/2) edge - 1/2 in voxel coordinates.
         Vec3d q;
-        for (int a = 0; a < 3; ++a) q[a] = (v[a] + 0.5) / edge - 0.5;
+        for (int a = 0; a < 3; ++a) q[a] = (v[a] + 0.5) * perEdge - 0.5;
         const Coord base(int(std::floor(q[0])), int(std::floor(q[1])), int(std::floor(q[2])));
         const Vec3d f = q - base.asVec3d();
         const Coord r = base - low;
