@@ -92,7 +92,9 @@ public:
     /// The live cell at cell coordinate @a g (voxel / edge), looked up from block @a b, whose
     /// neighbours' cells are found without hashing; -1 where there is none.
     int liveAt(const Coord& g, std::size_t b) const {
-        const Coord o((g[0] << mShift) & ~7, (g[1] << mShift) & ~7, (g[2] << mShift) & ~7);
+        // Cell coordinates may be negative: multiplied, as shifting them left is undefined.
+        const int edge = 1 << mShift;
+        const Coord o((g[0] * edge) & ~7, (g[1] * edge) & ~7, (g[2] * edge) & ~7);
         const Coord d = (o - mBlocks[b]) >> 3;
         const int blk = std::abs(d[0]) > 1 || std::abs(d[1]) > 1 || std::abs(d[2]) > 1
                             ? block(o)
