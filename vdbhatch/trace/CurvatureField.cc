@@ -37,7 +37,6 @@ constexpr std::size_t kChunkBytes = std::size_t(4) << 20;
 constexpr std::size_t kHugePage = std::size_t(2) << 20;
 constexpr std::size_t kPageBytes = FieldCache::kPageEntries * sizeof(FieldCache::Entry);
 constexpr std::size_t kPagesPerChunk = kChunkBytes / kPageBytes;
-constexpr int kBlockPages = 512 / FieldCache::kPageEntries;
 /// What a voxel left out of a block reads as, where a whole block is needed: no gradient,
 /// so no pass counts it.
 constexpr FieldCache::Entry kLeftOut{0.f, {0.f, 0.f, 0.f}, {1.f, 0.f, 0.f}, 0.f, 0.f, kNoGradient};
