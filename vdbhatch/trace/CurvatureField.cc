@@ -40,6 +40,9 @@ constexpr std::size_t kPagesPerChunk = kChunkBytes / kPageBytes;
 /// What a voxel left out of a block reads as, where a whole block is needed: no gradient,
 /// so no pass counts it.
 constexpr FieldCache::Entry kLeftOut{0.f, {0.f, 0.f, 0.f}, {1.f, 0.f, 0.f}, 0.f, 0.f, kNoGradient};
+/// A voxel whose float entry overflowed.
+constexpr FieldCache::Entry kNotFinite{0.f, {0.f, 0.f, 0.f},         {1.f, 0.f, 0.f}, 0.f,
+                                       0.f, kNonFinite | kNoGradient};
 
 int pagesFor(int entries) {
     return (entries + FieldCache::kPageEntries - 1) / FieldCache::kPageEntries;
@@ -175,8 +178,6 @@ void FieldCache::compute(const Coord& origin, Workspace& work, bool complete,
     work.values.resize(512);
     work.derivatives.compute(origin, work.values.data());
     Block& block = *work.block;
-    constexpr Entry kNotFinite{0.f, {0.f, 0.f, 0.f},         {1.f, 0.f, 0.f}, 0.f,
-                               0.f, kNonFinite | kNoGradient};
     // Value and gradient first: they decide which voxels the block keeps, and only those
     // need their principal curvatures. The others read as kLeftOut does meanwhile.
     for (int i = 0; i < 512; ++i) {
@@ -402,7 +403,7 @@ void CachedField::sample(const Vec3d& p, Principal which, const Vec3d& reference
     if ((base[0] & 7) != 7 && (base[1] & 7) != 7 && (base[2] & 7) != 7) {
         static constexpr int kOffset[8] = {0, 1, 8, 9, 64, 65, 72, 73};
         const Coord origin(base[0] & ~7, base[1] & ~7, base[2] & ~7);
-        const int first = ((base[0] & 7) << 6) | ((base[1] & 7) << 3) | (base[2] & 7);
+        const auto first = int(openvdb::FloatTree::LeafNodeType::coordToOffset(base));
         const FieldCache::Stored* b = &block(origin);
         bool kept = true;
         for (int i = 0; i < 8 && kept; ++i) kept = (c[i] = b->find(first + kOffset[i])) != nullptr;
@@ -416,7 +417,7 @@ void CachedField::sample(const Vec3d& p, Principal which, const Vec3d& reference
         for (int i = 0; i < 8; ++i) {
             const Coord v = base.offsetBy(i >> 2, (i >> 1) & 1, i & 1);
             const Coord origin(v[0] & ~7, v[1] & ~7, v[2] & ~7);
-            c[i] = block(origin).find(((v[0] & 7) << 6) | ((v[1] & 7) << 3) | (v[2] & 7));
+            c[i] = block(origin).find(int(openvdb::FloatTree::LeafNodeType::coordToOffset(v)));
             if (!c[i]) {
                 block(origin, true);
                 i = -1;

@@ -78,8 +78,9 @@ private:
 /// (CLOCK) that no thread holds, so that output is the same for any limit (issue 15).
 ///
 /// With a band (keepBand) a block keeps only the voxels near the iso-surface, those strokes
-/// read: about 40% of a band block's (docs/SCALE.md). A sample that reads past them gets the
-/// block again in full, so every sample is the same as with every voxel kept.
+/// read: 41% (torus) to 60% (foot) of a band block's in RESULTS "Scale" (docs/SCALE.md). A sample
+/// that reads past them gets the block again in full, so every sample is the same as with every
+/// voxel kept.
 class FieldCache {
 public:
     struct Entry {

@@ -105,11 +105,13 @@ public:
                                 (((g[0] & mask) << mAxisShift | (g[1] & mask)) << mAxisShift) |
                                 (g[2] & mask))];
     }
+    /// The edge of liveAround's table, in cells: a block's cells and one more on each side.
+    int aroundAxis() const { return (8 >> mShift) + 2; }
     /// The live cells that voxels of block @a b, at @a origin, interpolate between: cell
     /// coordinates from one before its first cell to one past its last along each axis, x
-    /// slowest, into @a out ((8 / edge + 2)^3 of them; -1 where none). Returns the first.
+    /// slowest, into @a out (aroundAxis()^3 of them; -1 where none). Returns the first.
     Coord liveAround(std::size_t b, const Coord& origin, std::array<int, 1000>& out) const {
-        const int axis = (8 >> mShift) + 2;
+        const int axis = aroundAxis();
         const Coord first(origin[0] >> mShift, origin[1] >> mShift, origin[2] >> mShift);
         const Coord low = first.offsetBy(-1);
         int k = 0;
@@ -297,7 +299,7 @@ void CoherentField::rewrite(const Coord& origin, FieldCache::Block& block) const
     // The cells around, looked up once for the block's voxels (each reads 8 of them).
     std::array<int, 1000> around;
     const Coord low = grid.liveAround(b, origin, around);
-    const int axis = 8 / edge + 2;
+    const int axis = grid.aroundAxis();
     const double perEdge = 1.0 / edge;  // a power of two: the product is the quotient's bits
     const int cornerStep[8] = {0,
                                1,
