@@ -9,6 +9,7 @@
 #include <cstring>
 #include <limits>
 #include <type_traits>
+#include <utility>
 #include <vector>
 
 namespace vdbhatch {
@@ -41,12 +42,13 @@ constexpr int kDim = FloatLeaf::DIM;
 struct MagnitudePass {
     int r, n, block;
     std::vector<double> w0, w1, w2;
-    std::vector<float> values;          ///< the block (gatherBlockZ)
-    std::vector<double> az;             ///< [3][block][8]: one plane after z
-    std::vector<double> ring;           ///< [n][6][8][8]: the last n planes after y
-    std::vector<const float*> buffers;  ///< gatherBlockZ's leaves around the block
-    std::vector<float> constants;       ///< and the values where there is no leaf
-    double inverse[3][3];               ///< J^-1
+    std::vector<float> values;             ///< the block (gatherBlockZ)
+    std::vector<double> az;                ///< [3][block][8]: one plane after z
+    std::vector<double> ring;              ///< [n][6][8][8]: the last n planes after y
+    std::vector<const double*> tapPlanes;  ///< the ring planes of an output plane's n taps
+    std::vector<const float*> buffers;     ///< gatherBlockZ's leaves around the block
+    std::vector<float> constants;          ///< and the values where there is no leaf
+    double inverse[3][3];                  ///< J^-1
     double minGradient;
 
     /// Leaves on each side of the block's own that it reaches into.
@@ -63,6 +65,7 @@ struct MagnitudePass {
         values.resize(static_cast<size_t>(block) * block * block);
         az.resize(3 * static_cast<size_t>(block) * kDim);
         ring.resize(static_cast<size_t>(n) * 6 * kDim * kDim);
+        tapPlanes.resize(static_cast<size_t>(n));
         const size_t span = 2 * static_cast<size_t>(reach()) + 1;
         buffers.resize(span * span * span);
         constants.resize(buffers.size());
@@ -195,14 +198,27 @@ inline __attribute__((always_inline)) void addTap(Quad& s, double w, const Quad&
     }
 }
 
-/// Runs @a body(first, j) for the taps j = 0 .. n-1, the first with std::true_type.
-template <class Body>
-inline __attribute__((always_inline)) void forTaps(int n, Body body) {
-    body(std::true_type{}, 0);
-    for (int j = 1; j < n; ++j) body(std::false_type{}, j);
+template <class Body, int... J>
+inline __attribute__((always_inline)) void forLaterTaps(Body& body,
+                                                        std::integer_sequence<int, J...>) {
+    (body(std::false_type{}, J + 1), ...);
 }
 
-/// The passes and the magnitudes for one gathered block, plane by plane (MagnitudePass).
+/// Runs @a body(first, j) for the taps j = 0 .. n-1, the first with std::true_type. With a
+/// tap count known at compile time (N > 0) the taps are unrolled, so each weight is a
+/// constant offset and the sums stay in registers.
+template <int N, class Body>
+inline __attribute__((always_inline)) void forTaps(int n, Body body) {
+    body(std::true_type{}, 0);
+    if constexpr (N > 0) {
+        forLaterTaps(body, std::make_integer_sequence<int, N - 1>{});
+    } else {
+        for (int j = 1; j < n; ++j) body(std::false_type{}, j);
+    }
+}
+
+/// The passes and the magnitudes for one gathered block, plane by plane (MagnitudePass), with
+/// N taps (0: c.n, known at run time).
 ///
 /// The block's values are taken less the value at its centre: the derivative weights sum to
 /// zero, so this changes no derivative, but the products summed are then of the size of the
@@ -210,12 +226,13 @@ inline __attribute__((always_inline)) void forTaps(int n, Body body) {
 /// (a plateau in the tail of the kernel from an edge), the gradient is a small difference of
 /// large products, and the mean curvature (|H| / |g|, ill-conditioned there) keeps its digits.
 ///
-/// Each lane adds its taps in order j = 0 .. n-1, so the values do not depend on the thread
-/// or the order of leaves; the two clones may differ in the last bit (the AVX2 one fuses
+/// Each lane adds its taps in order j = 0 .. n-1, so the values do not depend on the thread,
+/// the order of leaves or N; the two clones may differ in the last bit (the AVX2 one fuses
 /// multiply and add).
-VDBHATCH_HOT_CLONES
-void magnitudePasses(MagnitudePass& c, LeafMagnitudes& out) {
-    const int n = c.n, r = c.r, block = c.block;
+template <int N>
+inline __attribute__((always_inline)) void magnitudePassesOf(MagnitudePass& c,
+                                                             LeafMagnitudes& out) {
+    const int n = N > 0 ? N : c.n, r = (n - 1) / 2, block = kDim + n - 1;
     const double* w0 = c.w0.data();
     const double* w1 = c.w1.data();
     const double* w2 = c.w2.data();
@@ -225,81 +242,134 @@ void magnitudePasses(MagnitudePass& c, LeafMagnitudes& out) {
     const size_t azStride = static_cast<size_t>(block) * kDim;  // kinds in az
     constexpr size_t kPlane = kDim * kDim;                      // kinds in a ring plane
     for (int x = 0; x < block; ++x) {
-        // z: az[k][y*8 + z] for this plane.
-        for (int y = 0; y < block; ++y)
-            for (int h = 0; h < kDim; h += 4) {
-                const float* row =
-                    c.values.data() + (static_cast<size_t>(x) * block + y) * block + h;
-                Quad s0, s1, s2;
-                forTaps(n, [&](auto first, int j) {
-                    constexpr bool kFirst = decltype(first)::value;
-                    Quad v;
-                    loadQuad(v, row + j, offset);
-                    addTap<kFirst>(s0, w0[j], v);
-                    addTap<kFirst>(s1, w1[j], v);
-                    addTap<kFirst>(s2, w2[j], v);
-                });
-                double* a = c.az.data() + static_cast<size_t>(y) * kDim + h;
-                storeQuad(a, s0);
-                storeQuad(a + azStride, s1);
-                storeQuad(a + 2 * azStride, s2);
-            }
+        // z: az[k][y*8 + z] for this plane, both halves of a row at once (6 sums in flight).
+        for (int y = 0; y < block; ++y) {
+            const float* row = c.values.data() + (static_cast<size_t>(x) * block + y) * block;
+            Quad s0, s1, s2, t0, t1, t2;
+            forTaps<N>(n, [&](auto first, int j) {
+                constexpr bool kFirst = decltype(first)::value;
+                Quad v, u;
+                loadQuad(v, row + j, offset);
+                loadQuad(u, row + 4 + j, offset);
+                addTap<kFirst>(s0, w0[j], v);
+                addTap<kFirst>(s1, w1[j], v);
+                addTap<kFirst>(s2, w2[j], v);
+                addTap<kFirst>(t0, w0[j], u);
+                addTap<kFirst>(t1, w1[j], u);
+                addTap<kFirst>(t2, w2[j], u);
+            });
+            double* a = c.az.data() + static_cast<size_t>(y) * kDim;
+            storeQuad(a, s0);
+            storeQuad(a + 4, t0);
+            storeQuad(a + azStride, s1);
+            storeQuad(a + azStride + 4, t1);
+            storeQuad(a + 2 * azStride, s2);
+            storeQuad(a + 2 * azStride + 4, t2);
+        }
         // y: ring[x % n][k][y*8 + z], k = 0:(z0,y0) 1:(z0,y1) 2:(z0,y2) 3:(z1,y0) 4:(z1,y1)
         // 5:(z2,y0).
         double* plane = c.ring.data() + static_cast<size_t>(x % n) * 6 * kPlane;
         for (int y = 0; y < kDim; ++y)
             for (int h = 0; h < kDim; h += 4) {
-                Quad s[6];
-                forTaps(n, [&](auto first, int j) {
+                // Named sums, not an array: an array of vectors indexed in a loop lives on
+                // the stack.
+                Quad s0, s1, s2, s3, s4, s5;
+                forTaps<N>(n, [&](auto first, int j) {
                     constexpr bool kFirst = decltype(first)::value;
                     const double* a = c.az.data() + static_cast<size_t>(y + j) * kDim + h;
                     Quad a0, a1, a2;
                     loadQuad(a0, a);
                     loadQuad(a1, a + azStride);
                     loadQuad(a2, a + 2 * azStride);
-                    addTap<kFirst>(s[0], w0[j], a0);
-                    addTap<kFirst>(s[1], w1[j], a0);
-                    addTap<kFirst>(s[2], w2[j], a0);
-                    addTap<kFirst>(s[3], w0[j], a1);
-                    addTap<kFirst>(s[4], w1[j], a1);
-                    addTap<kFirst>(s[5], w0[j], a2);
+                    addTap<kFirst>(s0, w0[j], a0);
+                    addTap<kFirst>(s1, w1[j], a0);
+                    addTap<kFirst>(s2, w2[j], a0);
+                    addTap<kFirst>(s3, w0[j], a1);
+                    addTap<kFirst>(s4, w1[j], a1);
+                    addTap<kFirst>(s5, w0[j], a2);
                 });
-                for (int k = 0; k < 6; ++k) storeQuad(plane + k * kPlane + y * kDim + h, s[k]);
+                double* to = plane + y * kDim + h;
+                storeQuad(to, s0);
+                storeQuad(to + kPlane, s1);
+                storeQuad(to + 2 * kPlane, s2);
+                storeQuad(to + 3 * kPlane, s3);
+                storeQuad(to + 4 * kPlane, s4);
+                storeQuad(to + 5 * kPlane, s5);
             }
         if (x < n - 1) continue;
-        // x: output plane xo from ring planes xo .. xo + n - 1, then world space.
+        // x: output plane xo from ring planes xo .. xo + n - 1, then world space. The planes'
+        // places in the ring are found once per output plane, not per tap.
         const int xo = x - (n - 1);
+        const double** taps = c.tapPlanes.data();
+        for (int j = 0; j < n; ++j)
+            taps[j] = c.ring.data() + static_cast<size_t>((xo + j) % n) * 6 * kPlane;
         for (int y = 0; y < kDim; ++y) {
             double rows[9][kDim];  // gx gy gz hxx hyy hzz hxy hxz hyz (index space)
             for (int h = 0; h < kDim; h += 4) {
-                Quad t[9];
-                forTaps(n, [&](auto first, int j) {
+                Quad t0, t1, t2, t3, t4, t5, t6, t7, t8;
+                const size_t at = static_cast<size_t>(y) * kDim + h;
+                forTaps<N>(n, [&](auto first, int j) {
                     constexpr bool kFirst = decltype(first)::value;
-                    const double* at = c.ring.data() +
-                                       static_cast<size_t>((xo + j) % n) * 6 * kPlane +
-                                       static_cast<size_t>(y) * kDim + h;
+                    const double* in = taps[j] + at;
                     Quad b0, b1, b2, b3, b4, b5;
-                    loadQuad(b0, at);
-                    loadQuad(b1, at + kPlane);
-                    loadQuad(b2, at + 2 * kPlane);
-                    loadQuad(b3, at + 3 * kPlane);
-                    loadQuad(b4, at + 4 * kPlane);
-                    loadQuad(b5, at + 5 * kPlane);
-                    addTap<kFirst>(t[0], w1[j], b0);
-                    addTap<kFirst>(t[1], w0[j], b1);
-                    addTap<kFirst>(t[2], w0[j], b3);
-                    addTap<kFirst>(t[3], w2[j], b0);
-                    addTap<kFirst>(t[4], w0[j], b2);
-                    addTap<kFirst>(t[5], w0[j], b5);
-                    addTap<kFirst>(t[6], w1[j], b1);
-                    addTap<kFirst>(t[7], w1[j], b3);
-                    addTap<kFirst>(t[8], w0[j], b4);
+                    loadQuad(b0, in);
+                    loadQuad(b1, in + kPlane);
+                    loadQuad(b2, in + 2 * kPlane);
+                    loadQuad(b3, in + 3 * kPlane);
+                    loadQuad(b4, in + 4 * kPlane);
+                    loadQuad(b5, in + 5 * kPlane);
+                    addTap<kFirst>(t0, w1[j], b0);
+                    addTap<kFirst>(t1, w0[j], b1);
+                    addTap<kFirst>(t2, w0[j], b3);
+                    addTap<kFirst>(t3, w2[j], b0);
+                    addTap<kFirst>(t4, w0[j], b2);
+                    addTap<kFirst>(t5, w0[j], b5);
+                    addTap<kFirst>(t6, w1[j], b1);
+                    addTap<kFirst>(t7, w1[j], b3);
+                    addTap<kFirst>(t8, w0[j], b4);
                 });
-                for (int k = 0; k < 9; ++k) storeQuad(rows[k] + h, t[k]);
+                storeQuad(rows[0] + h, t0);
+                storeQuad(rows[1] + h, t1);
+                storeQuad(rows[2] + h, t2);
+                storeQuad(rows[3] + h, t3);
+                storeQuad(rows[4] + h, t4);
+                storeQuad(rows[5] + h, t5);
+                storeQuad(rows[6] + h, t6);
+                storeQuad(rows[7] + h, t7);
+                storeQuad(rows[8] + h, t8);
             }
             worldMagnitudes(c, rows, out.gradient + ((xo << 6) | (y << 3)),
                             out.meanCurvature + ((xo << 6) | (y << 3)));
         }
+    }
+}
+
+/// magnitudePassesOf for the kernels' own tap counts (central and the cubics 3, bspline-qi and
+/// catmull-rom 5, gauss:1 7), each cloned for the CPU; other Gaussians take the count at run
+/// time.
+VDBHATCH_HOT_CLONES void magnitudePasses3(MagnitudePass& c, LeafMagnitudes& out) {
+    magnitudePassesOf<3>(c, out);
+}
+VDBHATCH_HOT_CLONES void magnitudePasses5(MagnitudePass& c, LeafMagnitudes& out) {
+    magnitudePassesOf<5>(c, out);
+}
+VDBHATCH_HOT_CLONES void magnitudePasses7(MagnitudePass& c, LeafMagnitudes& out) {
+    magnitudePassesOf<7>(c, out);
+}
+VDBHATCH_HOT_CLONES void magnitudePassesAny(MagnitudePass& c, LeafMagnitudes& out) {
+    magnitudePassesOf<0>(c, out);
+}
+
+void magnitudePasses(MagnitudePass& c, LeafMagnitudes& out) {
+    switch (c.n) {
+        case 3:
+            return magnitudePasses3(c, out);
+        case 5:
+            return magnitudePasses5(c, out);
+        case 7:
+            return magnitudePasses7(c, out);
+        default:
+            return magnitudePassesAny(c, out);
     }
 }
 

@@ -132,50 +132,43 @@ Coord firstRegion(const Coord& origin) {
     return Coord(origin[0] / 2 - 1, origin[1] / 2 - 1, origin[2] / 2 - 1);
 }
 
-/// Voxel v (local, per axis) lies in region v / 2 + 1 of the 5 a leaf touches and, when v is
-/// even, in region v / 2 too: region r holds voxels 2r - 2 .. 2r, clipped to the leaf.
-constexpr int kFirstVoxel[kSpan] = {0, 0, 2, 4, 6};
-constexpr int kLastVoxel[kSpan] = {0, 2, 4, 6, 7};
-
 /// One leaf's value extremes per voxel (by linear offset, x * 64 + y * 8 + z), before
 /// reduction; the magnitudes are reduced from forEachLeafMagnitudes' arrays as they come.
 struct VoxelRange {
-    std::array<float, 512> lo, hi;
+    alignas(32) std::array<float, 512> lo, hi;
 };
 
-/// Reduces @a in (sizes nx x ny x nz, z fastest) along z into @a out (nx x ny x 5): each
-/// region's minimum (lo) or maximum of its voxels. Called once per axis, the axes rotating,
-/// it turns the leaf's 8^3 voxels into its 5^3 regions with 3 x 5 comparisons per row
-/// instead of one update per region a voxel is in (up to 8).
-template <typename Op>
-void reduceAxis(const float* in, int rows, float* out, Op op) {
-    for (int row = 0; row < rows; ++row, in += 8, out += kSpan)
-        for (int r = 0; r < kSpan; ++r) {
-            float v = in[kFirstVoxel[r]];
-            for (int i = kFirstVoxel[r] + 1; i <= kLastVoxel[r]; ++i) v = op(v, in[i]);
-            out[r] = v;
+/// Reduces @a count lines of 8 slices (slice s of line l at in[(l * 8 + s) * width], its
+/// @a width values contiguous) to the 5 regions along the slices' axis, into
+/// out[(l * 5 + r) * width]: region r holds slices 2r - 2 .. 2r, clipped to the leaf (voxel
+/// v lies in region v / 2 + 1 and, when v is even, in region v / 2 too). Each slice is a run
+/// of @a width values, so the comparisons run across it as vectors.
+template <int Width, typename Op>
+inline void reduceSlices(const float* in, int count, float* out, Op op) {
+    for (int l = 0; l < count; ++l, in += 8 * Width, out += kSpan * Width) {
+        for (int i = 0; i < Width; ++i) {
+            const float* v = in + i;
+            const float p12 = op(v[Width], v[2 * Width]), p34 = op(v[3 * Width], v[4 * Width]);
+            const float p56 = op(v[5 * Width], v[6 * Width]);
+            out[i] = v[0];
+            out[Width + i] = op(v[0], p12);
+            out[2 * Width + i] = op(v[2 * Width], p34);
+            out[3 * Width + i] = op(v[4 * Width], p56);
+            out[4 * Width + i] = op(v[6 * Width], v[7 * Width]);
         }
+    }
 }
 
-/// Moves the fastest axis of @a in (a x b x c, c fastest) to the slowest: out is c x a x b.
-void rotateAxes(const float* in, int a, int b, int c, float* out) {
-    for (int i = 0; i < a; ++i)
-        for (int j = 0; j < b; ++j)
-            for (int k = 0; k < c; ++k) out[(k * a + i) * b + j] = in[(i * b + j) * c + k];
-}
-
-/// One statistic of the leaf's 8^3 voxels reduced to its 5^3 regions, in regionIndex order.
+/// One statistic of the leaf's 8^3 voxels reduced to its 5^3 regions, in regionIndex order:
+/// x (planes of 64), then y (rows of 8), then z within each row. Minima and maxima are exact,
+/// so the order of the comparisons changes nothing.
 template <typename Op>
 void reduceStatistic(const float* voxels, std::array<float, kRegions>& out, Op op) {
-    float a[8 * 8 * kSpan], b[8 * 8 * kSpan], c[8 * kSpan * kSpan], d[8 * kSpan * kSpan];
-    reduceAxis(voxels, 64, a, op);      // x y rz
-    rotateAxes(a, 8, 8, kSpan, b);      // rz x y
-    reduceAxis(b, kSpan * 8, c, op);    // rz x ry
-    rotateAxes(c, kSpan, 8, kSpan, d);  // ry rz x
-    float e[kRegions], f[kRegions];
-    reduceAxis(d, kSpan * kSpan, e, op);    // ry rz rx
-    rotateAxes(e, kSpan, kSpan, kSpan, f);  // rx ry rz
-    std::copy(f, f + kRegions, out.begin());
+    alignas(32) float planes[kSpan * 64];
+    alignas(32) float rows[kSpan * kSpan * 8];
+    reduceSlices<64>(voxels, 1, planes, op);               // rx, y, z
+    reduceSlices<8>(planes, kSpan, rows, op);              // rx, ry, z
+    reduceSlices<1>(rows, kSpan * kSpan, out.data(), op);  // rx, ry, rz
 }
 
 void reduceToRegions(const VoxelRange& range, const LeafMagnitudes& m, Partial& out) {
