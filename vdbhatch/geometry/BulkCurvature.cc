@@ -33,6 +33,70 @@ namespace {
 
 constexpr int kDim = FloatLeaf::DIM;
 
+/// The leaves a block reads, span^3 of them around its own (span = 2 reach + 1), found a
+/// few leaves ahead of the block so that their memory is on its way when the block is
+/// gathered: the grid is far larger than the caches, and gathering waited on it for most of
+/// its time. `find` probes the tree and prefetches the leaf nodes; `prefetchRows`, a leaf
+/// later, reads their buffers' addresses and prefetches the rows of z the block takes.
+struct LeavesAround {
+    int span = 0;
+    std::vector<const FloatLeaf*> leaves;  ///< null where there is no leaf
+    std::vector<const float*> buffers;     ///< their values (prefetchRows)
+    std::vector<float> constants;          ///< the tile or background value where no leaf
+    /// Per axis, for each of the span leaves, the first and last local coordinate read.
+    std::vector<int> first, last;
+
+    void resize(int r, int reach) {
+        span = 2 * reach + 1;
+        const size_t count = static_cast<size_t>(span) * span * span;
+        leaves.resize(count);
+        buffers.resize(count);
+        constants.resize(count);
+        first.assign(static_cast<size_t>(span), kDim);
+        last.assign(static_cast<size_t>(span), -1);
+        // Block offset b (0 .. 8 + 2r - 1) lies in leaf (b - r) >> 3 (+ reach) at (b - r) & 7.
+        for (int b = 0; b < kDim + 2 * r; ++b) {
+            const size_t l = static_cast<size_t>(((b - r) >> 3) + reach);
+            first[l] = std::min(first[l], (b - r) & 7);
+            last[l] = std::max(last[l], (b - r) & 7);
+        }
+    }
+
+    void find(openvdb::FloatGrid::ConstAccessor& acc, const Coord& origin) {
+        const int reach = span / 2;
+        size_t at = 0;
+        for (int i = 0; i < span; ++i)
+            for (int j = 0; j < span; ++j)
+                for (int k = 0; k < span; ++k, ++at) {
+                    const Coord o =
+                        origin + Coord((i - reach) * kDim, (j - reach) * kDim, (k - reach) * kDim);
+                    const FloatLeaf* leaf = acc.probeConstLeaf(o);
+                    leaves[at] = leaf;
+                    constants[at] = leaf ? 0.0f : acc.getValue(o);
+                    if (leaf) __builtin_prefetch(&leaf->buffer());
+                }
+    }
+
+    void prefetchRows() {
+        size_t at = 0;
+        for (int i = 0; i < span; ++i)
+            for (int j = 0; j < span; ++j)
+                for (int k = 0; k < span; ++k, ++at) {
+                    buffers[at] = leaves[at] ? leaves[at]->buffer().data() : nullptr;
+                    const float* values = buffers[at];
+                    if (!values) continue;
+                    const size_t ui = static_cast<size_t>(i), uj = static_cast<size_t>(j),
+                                 uk = static_cast<size_t>(k);
+                    for (int x = first[ui]; x <= last[ui]; ++x)
+                        for (int y = first[uj]; y <= last[uj]; ++y) {
+                            const float* row = values + ((x << 6) | (y << 3));
+                            __builtin_prefetch(row + first[uk]);
+                            __builtin_prefetch(row + last[uk]);
+                        }
+                }
+    }
+};
+
 /// Weights and scratch of the pass over one leaf. Blocks are z fastest, the leaf buffer's own
 /// order, so gathering copies runs of z and every sum takes 8 voxels of z at once. The block
 /// is swept one x plane at a time: z is contracted in the plane (3 kinds: d^0, d^1, d^2), then
@@ -46,9 +110,10 @@ struct MagnitudePass {
     std::vector<double> az;                ///< [3][block][8]: one plane after z
     std::vector<double> ring;              ///< [n][6][8][8]: the last n planes after y
     std::vector<const double*> tapPlanes;  ///< the ring planes of an output plane's n taps
-    std::vector<const float*> buffers;     ///< gatherBlockZ's leaves around the block
-    std::vector<float> constants;          ///< and the values where there is no leaf
-    double inverse[3][3];                  ///< J^-1
+    /// The leaves around the blocks of the next kSlots leaves (LeavesAround), one slot each.
+    static constexpr int kSlots = 3;
+    LeavesAround around[kSlots];
+    double inverse[3][3];  ///< J^-1
     double minGradient;
 
     /// Leaves on each side of the block's own that it reaches into.
@@ -66,31 +131,17 @@ struct MagnitudePass {
         az.resize(3 * static_cast<size_t>(block) * kDim);
         ring.resize(static_cast<size_t>(n) * 6 * kDim * kDim);
         tapPlanes.resize(static_cast<size_t>(n));
-        const size_t span = 2 * static_cast<size_t>(reach()) + 1;
-        buffers.resize(span * span * span);
-        constants.resize(buffers.size());
+        for (LeavesAround& a : around) a.resize(r, reach());
     }
 };
 
-/// The block^3 voxels from @a origin - r, z fastest: the leaves around the block are looked up
-/// once, and each z run is copied from a leaf's buffer or filled with the tile or background
+/// The block^3 voxels from the leaf's origin - r, z fastest, from the leaves @a around found
+/// for it: each z run is copied from a leaf's buffer or filled with the tile or background
 /// value where there is no leaf.
-void gatherBlockZ(openvdb::FloatGrid::ConstAccessor& acc, const Coord& origin, MagnitudePass& c) {
+void gatherBlockZ(const LeavesAround& around, MagnitudePass& c) {
     const int r = c.r, block = c.block;
     float* out = c.values.data();
-    const int reach = c.reach(), span = 2 * reach + 1;
-    std::vector<const float*>& buffers = c.buffers;
-    std::vector<float>& constants = c.constants;
-    for (int i = 0; i < span; ++i)
-        for (int j = 0; j < span; ++j)
-            for (int k = 0; k < span; ++k) {
-                const Coord o =
-                    origin + Coord((i - reach) * kDim, (j - reach) * kDim, (k - reach) * kDim);
-                const size_t at = (static_cast<size_t>(i) * span + j) * span + k;
-                const FloatLeaf* leaf = acc.probeConstLeaf(o);
-                buffers[at] = leaf ? leaf->buffer().data() : nullptr;
-                constants[at] = leaf ? 0.0f : acc.getValue(o);
-            }
+    const int reach = c.reach(), span = around.span;
     // Block offset b along an axis lies in leaf (b - r) >> 3 (+ reach) at local (b - r) & 7.
     auto leafOf = [&](int b) { return ((b - r) >> 3) + reach; };
     auto localOf = [&](int b) { return (b - r) & 7; };
@@ -101,11 +152,11 @@ void gatherBlockZ(openvdb::FloatGrid::ConstAccessor& acc, const Coord& origin, M
                 const int lz = localOf(z), run = std::min(block - z, kDim - lz);
                 const size_t at =
                     (static_cast<size_t>(leafOf(x)) * span + leafOf(y)) * span + leafOf(z);
-                if (const float* buf = buffers[at]) {
+                if (const float* buf = around.buffers[at]) {
                     const float* from = buf + ((localOf(x) << 6) | (localOf(y) << 3) | lz);
                     std::memcpy(out, from, sizeof(float) * static_cast<size_t>(run));
                 } else {
-                    std::fill(out, out + run, constants[at]);
+                    std::fill(out, out + run, around.constants[at]);
                 }
                 out += run;
                 z += run;
@@ -116,8 +167,9 @@ void gatherBlockZ(openvdb::FloatGrid::ConstAccessor& acc, const Coord& origin, M
 /// From the 9 index-space derivatives of 8 voxels (gx gy gz hxx hyy hzz hxy hxz hyz) to
 /// |gradient| and |mean curvature| in world space, from the closed form of the mean curvature
 /// rather than the principal curvatures (which the statistics do not need).
-inline void worldMagnitudes(const MagnitudePass& c, const double (&t)[9][kDim], float* gradient,
-                            float* meanCurvature) {
+inline __attribute__((always_inline)) void worldMagnitudes(const MagnitudePass& c,
+                                                           const double (&t)[9][kDim],
+                                                           float* gradient, float* meanCurvature) {
     double g[3][kDim], h[3][3][kDim];
     const int hi[3][3] = {{3, 6, 7}, {6, 4, 8}, {7, 8, 5}};
     // g_w = J^-T g and H_w = J^-T H J^-1 (LinearMap::toWorld); J^-1 is diagonal for scale maps.
@@ -386,9 +438,19 @@ void forEachLeafMagnitudes(
         MagnitudePass pass(kernel, map, minGradient);
         auto acc = grid.getConstAccessor();
         LeafMagnitudes out;
-        for (size_t li = range.begin(); li != range.end(); ++li) {
+        // A pipeline of kSlots leaves: the leaves around leaf li + 2 are found, those around
+        // li + 1 have their rows prefetched, and leaf li is computed (LeavesAround).
+        constexpr size_t kSlots = MagnitudePass::kSlots;
+        auto slot = [&](size_t li) -> LeavesAround& { return pass.around[li % kSlots]; };
+        const size_t begin = range.begin(), end = range.end();
+        for (size_t li = begin; li < std::min(end, begin + 2); ++li)
+            slot(li).find(acc, leaves.leaf(li).origin());
+        slot(begin).prefetchRows();
+        for (size_t li = begin; li != end; ++li) {
+            if (li + 2 < end) slot(li + 2).find(acc, leaves.leaf(li + 2).origin());
+            if (li + 1 < end) slot(li + 1).prefetchRows();
             const FloatLeaf& leaf = leaves.leaf(li);
-            gatherBlockZ(acc, leaf.origin(), pass);
+            gatherBlockZ(slot(li), pass);
             magnitudePasses(pass, out);
             visit(leaf, out);
         }
