@@ -24,20 +24,6 @@ Quantizer::Quantizer(double lo_, double hi_) : lo(lo_) {
     step = span > 0.0 && std::isfinite(span) ? span / 255.0 : 1.0;
 }
 
-std::uint8_t Quantizer::down(double v) const {
-    const double q = std::floor((v - lo) / step);
-    std::uint8_t r = static_cast<std::uint8_t>(std::clamp(q, 0.0, 255.0));
-    while (r > 0 && decode(r) > v) --r;  // guard against rounding in (v - lo) / step
-    return r;
-}
-
-std::uint8_t Quantizer::up(double v) const {
-    const double q = std::ceil((v - lo) / step);
-    std::uint8_t r = static_cast<std::uint8_t>(std::clamp(q, 0.0, 255.0));
-    while (r < 255 && decode(r) < v) ++r;
-    return r;
-}
-
 std::uint32_t StatisticsHierarchy::merge(std::uint32_t a, std::uint32_t b) {
     auto byte = [](std::uint32_t v, int i) { return std::uint8_t(v >> (8 * i)); };
     return pack(std::min(byte(a, 0), byte(b, 0)), std::max(byte(a, 1), byte(b, 1)),
@@ -94,15 +80,21 @@ float fromOrderKey(std::uint32_t k) {
     return f;
 }
 
-void atomicMin(std::atomic<std::uint32_t>& a, std::uint32_t v) {
-    std::uint32_t cur = a.load(std::memory_order_relaxed);
-    while (v < cur && !a.compare_exchange_weak(cur, v, std::memory_order_relaxed)) {
-    }
+/// Two order keys in one word, each merged by its maximum: one compare-and-swap updates both
+/// (a lock cmpxchg per statistic was a tenth of the build on foot at 512^3). A minimum is kept
+/// as the maximum of the key's complement.
+std::uint64_t keyPair(std::uint32_t high, std::uint32_t low) {
+    return std::uint64_t(high) << 32 | low;
 }
+std::uint32_t highKey(std::uint64_t pair) { return std::uint32_t(pair >> 32); }
+std::uint32_t lowKey(std::uint64_t pair) { return std::uint32_t(pair); }
 
-void atomicMax(std::atomic<std::uint32_t>& a, std::uint32_t v) {
-    std::uint32_t cur = a.load(std::memory_order_relaxed);
-    while (v > cur && !a.compare_exchange_weak(cur, v, std::memory_order_relaxed)) {
+void atomicMaxPair(std::atomic<std::uint64_t>& a, std::uint64_t v) {
+    std::uint64_t cur = a.load(std::memory_order_relaxed);
+    for (;;) {
+        const std::uint64_t want =
+            keyPair(std::max(highKey(cur), highKey(v)), std::max(lowKey(cur), lowKey(v)));
+        if (want == cur || a.compare_exchange_weak(cur, want, std::memory_order_relaxed)) return;
     }
 }
 
@@ -110,22 +102,45 @@ void atomicMax(std::atomic<std::uint32_t>& a, std::uint32_t v) {
 /// leaves are read: each input leaf merges its regions into the (up to 8) hierarchy leaves
 /// they fall in, with atomic minima and maxima, so the result is the same in any order and
 /// the build holds 1 KiB per hierarchy leaf rather than 2 KB per input leaf until the end.
+/// range: the largest value's key over the smallest's complemented; magnitudes: the largest
+/// |gradient|'s key over the largest |mean curvature|'s.
 struct RegionAccumulator {
-    std::array<std::atomic<std::uint32_t>, 64> lo, hi, grad, curv;
+    std::array<std::atomic<std::uint64_t>, 64> range, magnitudes;
+
+    static std::uint64_t rangeOf(float lo, float hi) {
+        return keyPair(orderKey(hi), ~orderKey(lo));
+    }
+    static std::uint64_t magnitudesOf(float g, float k) {
+        return keyPair(orderKey(g), orderKey(k));
+    }
 
     RegionAccumulator() {
+        constexpr float kInf = std::numeric_limits<float>::infinity();
         for (int i = 0; i < 64; ++i) {
-            lo[i].store(orderKey(std::numeric_limits<float>::infinity()),
-                        std::memory_order_relaxed);
-            hi[i].store(orderKey(-std::numeric_limits<float>::infinity()),
-                        std::memory_order_relaxed);
-            grad[i].store(orderKey(0.0f), std::memory_order_relaxed);
-            curv[i].store(orderKey(0.0f), std::memory_order_relaxed);
+            range[i].store(rangeOf(kInf, -kInf), std::memory_order_relaxed);
+            magnitudes[i].store(magnitudesOf(0.0f, 0.0f), std::memory_order_relaxed);
         }
+    }
+    float lo(int i) const {
+        return fromOrderKey(~lowKey(range[i].load(std::memory_order_relaxed)));
+    }
+    float hi(int i) const {
+        return fromOrderKey(highKey(range[i].load(std::memory_order_relaxed)));
+    }
+    float gradient(int i) const {
+        return fromOrderKey(highKey(magnitudes[i].load(std::memory_order_relaxed)));
+    }
+    float curvature(int i) const {
+        return fromOrderKey(lowKey(magnitudes[i].load(std::memory_order_relaxed)));
     }
 };
 
 int regionIndex(int x, int y, int z) { return (x * kSpan + y) * kSpan + z; }
+
+/// Whether the regions at index @a i (of the kSpan) along an axis are touched by this input
+/// leaf alone along it: the leaves beside it reach indices 0 and 4 (regions o / 2 - 1 and
+/// o / 2 + 3), never 1 .. 3.
+bool exclusive(int i) { return i >= 1 && i <= 3; }
 
 /// The first level-1 region an input leaf at @a origin touches (origin / 2 - 1 per axis).
 Coord firstRegion(const Coord& origin) {
@@ -312,10 +327,17 @@ StatisticsHierarchy StatisticsHierarchy::build(const Volume& volume, const Kerne
                     const openvdb::Index at = PackedLeaf::coordToOffset(
                         Coord(x == 0 ? 3 : x - 1, y == 0 ? 3 : y - 1, z == 0 ? 3 : z - 1));
                     const int r = regionIndex(x, y, z);
-                    atomicMin(a.lo[at], orderKey(p.lo[r]));
-                    atomicMax(a.hi[at], orderKey(p.hi[r]));
-                    atomicMax(a.grad[at], orderKey(p.grad[r]));
-                    atomicMax(a.curv[at], orderKey(p.curv[r]));
+                    const std::uint64_t extremes = RegionAccumulator::rangeOf(p.lo[r], p.hi[r]);
+                    const std::uint64_t magnitudes =
+                        RegionAccumulator::magnitudesOf(p.grad[r], p.curv[r]);
+                    if (exclusive(x) && exclusive(y) && exclusive(z)) {
+                        // No other input leaf touches this region: no merge.
+                        a.range[at].store(extremes, std::memory_order_relaxed);
+                        a.magnitudes[at].store(magnitudes, std::memory_order_relaxed);
+                    } else {
+                        atomicMaxPair(a.range[at], extremes);
+                        atomicMaxPair(a.magnitudes[at], magnitudes);
+                    }
                 }
     });
     // Ranges for the quantizers: every value a region can hold, that is every leaf voxel
@@ -324,10 +346,10 @@ StatisticsHierarchy StatisticsHierarchy::build(const Volume& volume, const Kerne
     for (std::size_t li = 0; li < out1.leafCount(); ++li) {
         const RegionAccumulator& a = regions[li];
         for (int i = 0; i < 64; ++i) {
-            vlo = std::min<double>(vlo, fromOrderKey(a.lo[i].load(std::memory_order_relaxed)));
-            vhi = std::max<double>(vhi, fromOrderKey(a.hi[i].load(std::memory_order_relaxed)));
-            gmax = std::max<double>(gmax, fromOrderKey(a.grad[i].load(std::memory_order_relaxed)));
-            kmax = std::max<double>(kmax, fromOrderKey(a.curv[i].load(std::memory_order_relaxed)));
+            vlo = std::min<double>(vlo, a.lo(i));
+            vhi = std::max<double>(vhi, a.hi(i));
+            gmax = std::max<double>(gmax, a.gradient(i));
+            kmax = std::max<double>(kmax, a.curvature(i));
         }
     }
     auto tiles = grid.tree().cbeginValueAll();
@@ -365,8 +387,8 @@ StatisticsHierarchy StatisticsHierarchy::build(const Volume& volume, const Kerne
                         }
                 for (openvdb::Index i = 0; i < PackedLeaf::SIZE; ++i) {
                     const Coord l = PackedLeaf::offsetToLocalCoord(i);
-                    float lo = fromOrderKey(a.lo[i].load(std::memory_order_relaxed));
-                    float hi = fromOrderKey(a.hi[i].load(std::memory_order_relaxed));
+                    float lo = a.lo(static_cast<int>(i));
+                    float hi = a.hi(static_cast<int>(i));
                     bool touched = false;
                     // Region R0 + l has voxels 2l .. 2l+2 (local): in the first input leaf, and in
                     // the second too when 2l + 2 reaches 8 (l = 3).
@@ -381,8 +403,8 @@ StatisticsHierarchy StatisticsHierarchy::build(const Volume& volume, const Kerne
                                 }
                             }
                     if (!touched) continue;
-                    const float g = fromOrderKey(a.grad[i].load(std::memory_order_relaxed));
-                    const float k = fromOrderKey(a.curv[i].load(std::memory_order_relaxed));
+                    const float g = a.gradient(static_cast<int>(i));
+                    const float k = a.curvature(static_cast<int>(i));
                     leaf.setValueOn(i, pack(h.mValue.down(lo), h.mValue.up(hi), h.mGradient.up(g),
                                             h.mCurvature.up(k)));
                 }

@@ -8,6 +8,8 @@
 #include <vdbhatch/Volume.h>
 #include <vdbhatch/geometry/Kernel.h>
 
+#include <algorithm>
+#include <cmath>
 #include <cstdint>
 #include <vector>
 
@@ -24,6 +26,22 @@ struct Quantizer {
     std::uint8_t up(double v) const;    ///< smallest q with decode(q) >= v
     double decode(std::uint8_t q) const { return lo + step * q; }
 };
+
+// Inline: the hierarchy's first level quantizes four bounds of every region (8.5M regions on
+// foot at 512^3), and the calls were a twentieth of its build.
+inline std::uint8_t Quantizer::down(double v) const {
+    const double q = std::floor((v - lo) / step);
+    std::uint8_t r = static_cast<std::uint8_t>(std::clamp(q, 0.0, 255.0));
+    while (r > 0 && decode(r) > v) --r;  // guard against rounding in (v - lo) / step
+    return r;
+}
+
+inline std::uint8_t Quantizer::up(double v) const {
+    const double q = std::ceil((v - lo) / step);
+    std::uint8_t r = static_cast<std::uint8_t>(std::clamp(q, 0.0, 255.0));
+    while (r < 255 && decode(r) < v) ++r;
+    return r;
+}
 
 /// One region's statistics, decoded (bounds are conservative, see Quantizer).
 struct RegionStats {
