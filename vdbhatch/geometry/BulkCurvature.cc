@@ -8,6 +8,7 @@
 #include <cmath>
 #include <cstring>
 #include <limits>
+#include <tuple>
 #include <type_traits>
 #include <utility>
 #include <vector>
@@ -33,22 +34,23 @@ namespace {
 
 constexpr int kDim = FloatLeaf::DIM;
 
-/// The leaves a block reads, span^3 of them around its own (span = 2 reach + 1), found a
-/// few leaves ahead of the block so that their memory is on its way when the block is
-/// gathered: the grid is far larger than the caches, and gathering waited on it for most of
-/// its time. `find` probes the tree and prefetches the leaf nodes; `prefetchRows`, a leaf
-/// later, reads their buffers' addresses and prefetches the rows of z the block takes.
-struct LeavesAround {
+/// The leaves around one leaf column of a run (MagnitudePass): span x span of them in y and
+/// z (span = 2 reach + 1), the column's own in the middle. They are found a column ahead of
+/// the planes that read them, and their rows are prefetched, since the grid is far larger than
+/// the caches and gathering waited on memory for most of its time: `find` probes the tree and
+/// prefetches the leaf nodes; `prefetchRows`, a column later, reads the buffers' addresses and
+/// prefetches the rows of z the planes take.
+struct LeafColumn {
     int span = 0;
-    std::vector<const FloatLeaf*> leaves;  ///< null where there is no leaf
+    std::vector<const FloatLeaf*> leaves;  ///< [y][z]; null where there is no leaf
     std::vector<const float*> buffers;     ///< their values (prefetchRows)
     std::vector<float> constants;          ///< the tile or background value where no leaf
-    /// Per axis, for each of the span leaves, the first and last local coordinate read.
+    /// Per axis (y, z), for each of the span leaves, the first and last local coordinate read.
     std::vector<int> first, last;
 
     void resize(int r, int reach) {
         span = 2 * reach + 1;
-        const size_t count = static_cast<size_t>(span) * span * span;
+        const size_t count = static_cast<size_t>(span) * span;
         leaves.resize(count);
         buffers.resize(count);
         constants.resize(count);
@@ -65,58 +67,72 @@ struct LeavesAround {
     void find(openvdb::FloatGrid::ConstAccessor& acc, const Coord& origin) {
         const int reach = span / 2;
         size_t at = 0;
-        for (int i = 0; i < span; ++i)
-            for (int j = 0; j < span; ++j)
-                for (int k = 0; k < span; ++k, ++at) {
-                    const Coord o =
-                        origin + Coord((i - reach) * kDim, (j - reach) * kDim, (k - reach) * kDim);
-                    const FloatLeaf* leaf = acc.probeConstLeaf(o);
-                    leaves[at] = leaf;
-                    constants[at] = leaf ? 0.0f : acc.getValue(o);
-                    if (leaf) __builtin_prefetch(&leaf->buffer());
-                }
+        for (int j = 0; j < span; ++j)
+            for (int k = 0; k < span; ++k, ++at) {
+                const Coord o = origin + Coord(0, (j - reach) * kDim, (k - reach) * kDim);
+                const FloatLeaf* leaf = acc.probeConstLeaf(o);
+                leaves[at] = leaf;
+                constants[at] = leaf ? 0.0f : acc.getValue(o);
+                if (leaf) __builtin_prefetch(&leaf->buffer());
+            }
     }
 
     void prefetchRows() {
         size_t at = 0;
-        for (int i = 0; i < span; ++i)
-            for (int j = 0; j < span; ++j)
-                for (int k = 0; k < span; ++k, ++at) {
-                    buffers[at] = leaves[at] ? leaves[at]->buffer().data() : nullptr;
-                    const float* values = buffers[at];
-                    if (!values) continue;
-                    const size_t ui = static_cast<size_t>(i), uj = static_cast<size_t>(j),
-                                 uk = static_cast<size_t>(k);
-                    for (int x = first[ui]; x <= last[ui]; ++x)
-                        for (int y = first[uj]; y <= last[uj]; ++y) {
-                            const float* row = values + ((x << 6) | (y << 3));
-                            __builtin_prefetch(row + first[uk]);
-                            __builtin_prefetch(row + last[uk]);
-                        }
-                }
+        for (int j = 0; j < span; ++j)
+            for (int k = 0; k < span; ++k, ++at) {
+                buffers[at] = leaves[at] ? leaves[at]->buffer().data() : nullptr;
+                const float* values = buffers[at];
+                if (!values) continue;
+                const size_t uj = static_cast<size_t>(j), uk = static_cast<size_t>(k);
+                for (int x = 0; x < kDim; ++x)
+                    for (int y = first[uj]; y <= last[uj]; ++y) {
+                        const float* row = values + ((x << 6) | (y << 3));
+                        __builtin_prefetch(row + first[uk]);
+                        __builtin_prefetch(row + last[uk]);
+                    }
+            }
     }
 };
 
-/// Weights and scratch of the pass over one leaf. Blocks are z fastest, the leaf buffer's own
-/// order, so gathering copies runs of z and every sum takes 8 voxels of z at once. The block
-/// is swept one x plane at a time: z is contracted in the plane (3 kinds: d^0, d^1, d^2), then
+struct MagnitudePass;
+
+/// The passes of MagnitudePass for one kernel size, each compiled for the CPU
+/// (magnitudePassesFor).
+struct MagnitudeKernels {
+    /// z and y over the gathered plane, into ring plane @a slot.
+    void (*planePasses)(MagnitudePass& c, int slot);
+    /// x over the n ring planes from slot @a first, then world space, into local x plane
+    /// @a x of @a out.
+    void (*outputPlane)(MagnitudePass& c, int first, int x, LeafMagnitudes& out);
+};
+
+MagnitudeKernels magnitudePassesFor(int n);
+
+/// Weights and scratch of the passes over one run of leaves: leaves side by side along x,
+/// swept one x plane at a time, so that the planes of the kernel's reach on each side are
+/// shared by the leaves beside each other rather than gathered and summed again for each.
+/// Planes are z fastest, the leaf buffer's own order, so gathering copies runs of z and every
+/// sum takes 8 voxels of z at once. In a plane z is contracted (3 kinds: d^0, d^1, d^2), then
 /// y (6 kinds) into a ring of the last n planes, from which x gives the 9 first and second
-/// derivatives of an output plane (the value is not needed). The scratch is then about 30 KB
-/// for gauss:1, where passes over the whole block at once hold 100 KB.
+/// derivatives of an output plane (the value is not needed).
 struct MagnitudePass {
     int r, n, block;
     std::vector<double> w0, w1, w2;
-    std::vector<float> values;             ///< the block (gatherBlockZ)
-    std::vector<double> az;                ///< [3][block][8]: one plane after z
+    std::vector<float> plane;              ///< [block][block]: one gathered x plane (gatherPlane)
+    std::vector<double> az;                ///< [3][block][8]: the plane after z
     std::vector<double> ring;              ///< [n][6][8][8]: the last n planes after y
     std::vector<const double*> tapPlanes;  ///< the ring planes of an output plane's n taps
-    /// The leaves around the blocks of the next kSlots leaves (LeavesAround), one slot each.
+    /// The leaf columns of the next kSlots columns of a run (LeafColumn), one slot each.
     static constexpr int kSlots = 3;
-    LeavesAround around[kSlots];
+    LeafColumn columns[kSlots];
+    double offset = 0.0;   ///< subtracted from every value of the run (planePasses)
     double inverse[3][3];  ///< J^-1
+    bool diagonal;         ///< J^-1 is diagonal (a scale map)
     double minGradient;
+    MagnitudeKernels kernels;
 
-    /// Leaves on each side of the block's own that it reaches into.
+    /// Leaves on each side of a leaf that its block reaches into.
     int reach() const { return (r + kDim - 1) / kDim; }
 
     MagnitudePass(const KernelSpec& kernel, const LinearMap& map, double minGradient_)
@@ -127,52 +143,50 @@ struct MagnitudePass {
         voxelCentreWeights(kernel, w0, w1, w2);
         for (int i = 0; i < 3; ++i)
             for (int j = 0; j < 3; ++j) inverse[i][j] = map.inverse()(i, j);
-        values.resize(static_cast<size_t>(block) * block * block);
+        diagonal = inverse[0][1] == 0.0 && inverse[0][2] == 0.0 && inverse[1][0] == 0.0 &&
+                   inverse[1][2] == 0.0 && inverse[2][0] == 0.0 && inverse[2][1] == 0.0;
+        plane.resize(static_cast<size_t>(block) * block);
         az.resize(3 * static_cast<size_t>(block) * kDim);
         ring.resize(static_cast<size_t>(n) * 6 * kDim * kDim);
         tapPlanes.resize(static_cast<size_t>(n));
-        for (LeavesAround& a : around) a.resize(r, reach());
+        for (LeafColumn& column : columns) column.resize(r, reach());
+        kernels = magnitudePassesFor(n);
     }
 };
 
-/// The block^3 voxels from the leaf's origin - r, z fastest, from the leaves @a around found
-/// for it: each z run is copied from a leaf's buffer or filled with the tile or background
-/// value where there is no leaf.
-void gatherBlockZ(const LeavesAround& around, MagnitudePass& c) {
+/// Local x plane @a x of @a column's leaves, block x block voxels from the column's origin
+/// - r in y and z, z fastest: each z run is copied from a leaf's buffer or filled with the
+/// tile or background value where there is no leaf.
+void gatherPlane(const LeafColumn& column, int x, MagnitudePass& c) {
     const int r = c.r, block = c.block;
-    float* out = c.values.data();
-    const int reach = c.reach(), span = around.span;
+    float* out = c.plane.data();
+    const int reach = c.reach(), span = column.span;
     // Block offset b along an axis lies in leaf (b - r) >> 3 (+ reach) at local (b - r) & 7.
     auto leafOf = [&](int b) { return ((b - r) >> 3) + reach; };
     auto localOf = [&](int b) { return (b - r) & 7; };
-    for (int x = 0; x < block; ++x)
-        for (int y = 0; y < block; ++y) {
-            int z = 0;
-            while (z < block) {
-                const int lz = localOf(z), run = std::min(block - z, kDim - lz);
-                const size_t at =
-                    (static_cast<size_t>(leafOf(x)) * span + leafOf(y)) * span + leafOf(z);
-                if (const float* buf = around.buffers[at]) {
-                    const float* from = buf + ((localOf(x) << 6) | (localOf(y) << 3) | lz);
-                    std::memcpy(out, from, sizeof(float) * static_cast<size_t>(run));
-                } else {
-                    std::fill(out, out + run, around.constants[at]);
-                }
-                out += run;
-                z += run;
+    for (int y = 0; y < block; ++y) {
+        int z = 0;
+        while (z < block) {
+            const int lz = localOf(z), run = std::min(block - z, kDim - lz);
+            const size_t at = static_cast<size_t>(leafOf(y)) * span + leafOf(z);
+            if (const float* buf = column.buffers[at]) {
+                const float* from = buf + ((x << 6) | (localOf(y) << 3) | lz);
+                std::memcpy(out, from, sizeof(float) * static_cast<size_t>(run));
+            } else {
+                std::fill(out, out + run, column.constants[at]);
             }
+            out += run;
+            z += run;
         }
+    }
 }
 
-/// From the 9 index-space derivatives of 8 voxels (gx gy gz hxx hyy hzz hxy hxz hyz) to
-/// |gradient| and |mean curvature| in world space, from the closed form of the mean curvature
-/// rather than the principal curvatures (which the statistics do not need).
-inline __attribute__((always_inline)) void worldMagnitudes(const MagnitudePass& c,
-                                                           const double (&t)[9][kDim],
-                                                           float* gradient, float* meanCurvature) {
-    double g[3][kDim], h[3][3][kDim];
+/// worldMagnitudes' transform for any J^-1.
+inline __attribute__((always_inline)) void generalWorldDerivatives(const MagnitudePass& c,
+                                                                   const double (&t)[9][kDim],
+                                                                   double (&g)[3][kDim],
+                                                                   double (&h)[3][3][kDim]) {
     const int hi[3][3] = {{3, 6, 7}, {6, 4, 8}, {7, 8, 5}};
-    // g_w = J^-T g and H_w = J^-T H J^-1 (LinearMap::toWorld); J^-1 is diagonal for scale maps.
     for (int i = 0; i < 3; ++i) {
         for (int z = 0; z < kDim; ++z) g[i][z] = 0.0;
         for (int k = 0; k < 3; ++k) {
@@ -200,6 +214,14 @@ inline __attribute__((always_inline)) void worldMagnitudes(const MagnitudePass& 
                 for (int z = 0; z < kDim; ++z) h[i][j][z] += m * hj[a][j][z];
             }
         }
+}
+
+/// |g| and |mean curvature| of 8 voxels from their world-space derivatives.
+inline __attribute__((always_inline)) void meanCurvatureMagnitudes(const MagnitudePass& c,
+                                                                   const double (&g)[3][kDim],
+                                                                   const double (&h)[3][3][kDim],
+                                                                   float* gradient,
+                                                                   float* meanCurvature) {
     constexpr double kFloatMax = std::numeric_limits<float>::max();
     for (int z = 0; z < kDim; ++z) {
         const double g2 = g[0][z] * g[0][z] + g[1][z] * g[1][z] + g[2][z] * g[2][z];
@@ -216,6 +238,30 @@ inline __attribute__((always_inline)) void worldMagnitudes(const MagnitudePass& 
         gradient[z] = static_cast<float>(finiteGradient ? gl : 0.0);
         meanCurvature[z] = static_cast<float>(curved ? mean : 0.0);
     }
+}
+
+/// From the 9 index-space derivatives of 8 voxels (gx gy gz hxx hyy hzz hxy hxz hyz) to
+/// |gradient| and |mean curvature| in world space, from the closed form of the mean curvature
+/// rather than the principal curvatures (which the statistics do not need).
+inline __attribute__((always_inline)) void worldMagnitudes(const MagnitudePass& c,
+                                                           const double (&t)[9][kDim],
+                                                           float* gradient, float* meanCurvature) {
+    double g[3][kDim], h[3][3][kDim];
+    const int hi[3][3] = {{3, 6, 7}, {6, 4, 8}, {7, 8, 5}};
+    // g_w = J^-T g and H_w = J^-T H J^-1 (LinearMap::toWorld). J^-1 is diagonal for scale
+    // maps, the usual case: g_i = m_i g_i and H_ij = m_i (H_ij m_j), the products
+    // generalWorldDerivatives forms when it skips the zero terms, in the same order.
+    if (c.diagonal) {
+        const double m[3] = {c.inverse[0][0], c.inverse[1][1], c.inverse[2][2]};
+        for (int i = 0; i < 3; ++i) {
+            for (int z = 0; z < kDim; ++z) g[i][z] = m[i] * t[i][z];
+            for (int j = 0; j < 3; ++j)
+                for (int z = 0; z < kDim; ++z) h[i][j][z] = m[i] * (t[hi[i][j]][z] * m[j]);
+        }
+    } else {
+        generalWorldDerivatives(c, t, g, h);
+    }
+    meanCurvatureMagnitudes(c, g, h, gradient, meanCurvature);
 }
 
 /// Four voxels of z in double: one AVX register (two SSE ones in the baseline clone). A row of
@@ -269,159 +315,226 @@ inline __attribute__((always_inline)) void forTaps(int n, Body body) {
     }
 }
 
-/// The passes and the magnitudes for one gathered block, plane by plane (MagnitudePass), with
-/// N taps (0: c.n, known at run time).
+/// z and y over the gathered plane into ring plane @a slot, with N taps (0: c.n, known at run
+/// time).
 ///
-/// The block's values are taken less the value at its centre: the derivative weights sum to
-/// zero, so this changes no derivative, but the products summed are then of the size of the
-/// field's variation rather than of its level. Where the field is nearly flat at a large value
-/// (a plateau in the tail of the kernel from an edge), the gradient is a small difference of
-/// large products, and the mean curvature (|H| / |g|, ill-conditioned there) keeps its digits.
+/// The run's values are taken less c.offset, the value at the centre of its first leaf: the
+/// derivative weights sum to zero, so this changes no derivative, but the products summed are
+/// then of the size of the field's variation rather than of its level, which keeps the digits
+/// of the mean curvature (|H| / |g|) where the field is nearly flat at a large value.
 ///
 /// Each lane adds its taps in order j = 0 .. n-1, so the values do not depend on the thread,
-/// the order of leaves or N; the two clones may differ in the last bit (the AVX2 one fuses
+/// the order of runs or N; the two clones may differ in the last bit (the AVX2 one fuses
 /// multiply and add).
 template <int N>
-inline __attribute__((always_inline)) void magnitudePassesOf(MagnitudePass& c,
-                                                             LeafMagnitudes& out) {
-    const int n = N > 0 ? N : c.n, r = (n - 1) / 2, block = kDim + n - 1;
+inline __attribute__((always_inline)) void planePassesOf(MagnitudePass& c, int slot) {
+    const int n = N > 0 ? N : c.n, block = kDim + n - 1;
     const double* w0 = c.w0.data();
     const double* w1 = c.w1.data();
     const double* w2 = c.w2.data();
-    const size_t centre = (static_cast<size_t>(r + kDim / 2) * block + r + kDim / 2) * block +
-                          static_cast<size_t>(r + kDim / 2);
-    const double offset = std::isfinite(c.values[centre]) ? double(c.values[centre]) : 0.0;
+    const double offset = c.offset;
     const size_t azStride = static_cast<size_t>(block) * kDim;  // kinds in az
     constexpr size_t kPlane = kDim * kDim;                      // kinds in a ring plane
-    for (int x = 0; x < block; ++x) {
-        // z: az[k][y*8 + z] for this plane, both halves of a row at once (6 sums in flight).
-        for (int y = 0; y < block; ++y) {
-            const float* row = c.values.data() + (static_cast<size_t>(x) * block + y) * block;
-            Quad s0, s1, s2, t0, t1, t2;
+    // z: az[k][y*8 + z], both halves of a row at once (6 sums in flight).
+    for (int y = 0; y < block; ++y) {
+        const float* row = c.plane.data() + static_cast<size_t>(y) * block;
+        Quad s0, s1, s2, t0, t1, t2;
+        forTaps<N>(n, [&](auto first, int j) {
+            constexpr bool kFirst = decltype(first)::value;
+            Quad v, u;
+            loadQuad(v, row + j, offset);
+            loadQuad(u, row + 4 + j, offset);
+            addTap<kFirst>(s0, w0[j], v);
+            addTap<kFirst>(s1, w1[j], v);
+            addTap<kFirst>(s2, w2[j], v);
+            addTap<kFirst>(t0, w0[j], u);
+            addTap<kFirst>(t1, w1[j], u);
+            addTap<kFirst>(t2, w2[j], u);
+        });
+        double* a = c.az.data() + static_cast<size_t>(y) * kDim;
+        storeQuad(a, s0);
+        storeQuad(a + 4, t0);
+        storeQuad(a + azStride, s1);
+        storeQuad(a + azStride + 4, t1);
+        storeQuad(a + 2 * azStride, s2);
+        storeQuad(a + 2 * azStride + 4, t2);
+    }
+    // y: ring[slot][k][y*8 + z], k = 0:(z0,y0) 1:(z0,y1) 2:(z0,y2) 3:(z1,y0) 4:(z1,y1)
+    // 5:(z2,y0).
+    double* plane = c.ring.data() + static_cast<size_t>(slot) * 6 * kPlane;
+    for (int y = 0; y < kDim; ++y)
+        for (int h = 0; h < kDim; h += 4) {
+            // Named sums, not an array: an array of vectors indexed in a loop lives on the
+            // stack.
+            Quad s0, s1, s2, s3, s4, s5;
             forTaps<N>(n, [&](auto first, int j) {
                 constexpr bool kFirst = decltype(first)::value;
-                Quad v, u;
-                loadQuad(v, row + j, offset);
-                loadQuad(u, row + 4 + j, offset);
-                addTap<kFirst>(s0, w0[j], v);
-                addTap<kFirst>(s1, w1[j], v);
-                addTap<kFirst>(s2, w2[j], v);
-                addTap<kFirst>(t0, w0[j], u);
-                addTap<kFirst>(t1, w1[j], u);
-                addTap<kFirst>(t2, w2[j], u);
+                const double* a = c.az.data() + static_cast<size_t>(y + j) * kDim + h;
+                Quad a0, a1, a2;
+                loadQuad(a0, a);
+                loadQuad(a1, a + azStride);
+                loadQuad(a2, a + 2 * azStride);
+                addTap<kFirst>(s0, w0[j], a0);
+                addTap<kFirst>(s1, w1[j], a0);
+                addTap<kFirst>(s2, w2[j], a0);
+                addTap<kFirst>(s3, w0[j], a1);
+                addTap<kFirst>(s4, w1[j], a1);
+                addTap<kFirst>(s5, w0[j], a2);
             });
-            double* a = c.az.data() + static_cast<size_t>(y) * kDim;
-            storeQuad(a, s0);
-            storeQuad(a + 4, t0);
-            storeQuad(a + azStride, s1);
-            storeQuad(a + azStride + 4, t1);
-            storeQuad(a + 2 * azStride, s2);
-            storeQuad(a + 2 * azStride + 4, t2);
+            double* to = plane + y * kDim + h;
+            storeQuad(to, s0);
+            storeQuad(to + kPlane, s1);
+            storeQuad(to + 2 * kPlane, s2);
+            storeQuad(to + 3 * kPlane, s3);
+            storeQuad(to + 4 * kPlane, s4);
+            storeQuad(to + 5 * kPlane, s5);
         }
-        // y: ring[x % n][k][y*8 + z], k = 0:(z0,y0) 1:(z0,y1) 2:(z0,y2) 3:(z1,y0) 4:(z1,y1)
-        // 5:(z2,y0).
-        double* plane = c.ring.data() + static_cast<size_t>(x % n) * 6 * kPlane;
-        for (int y = 0; y < kDim; ++y)
-            for (int h = 0; h < kDim; h += 4) {
-                // Named sums, not an array: an array of vectors indexed in a loop lives on
-                // the stack.
-                Quad s0, s1, s2, s3, s4, s5;
-                forTaps<N>(n, [&](auto first, int j) {
-                    constexpr bool kFirst = decltype(first)::value;
-                    const double* a = c.az.data() + static_cast<size_t>(y + j) * kDim + h;
-                    Quad a0, a1, a2;
-                    loadQuad(a0, a);
-                    loadQuad(a1, a + azStride);
-                    loadQuad(a2, a + 2 * azStride);
-                    addTap<kFirst>(s0, w0[j], a0);
-                    addTap<kFirst>(s1, w1[j], a0);
-                    addTap<kFirst>(s2, w2[j], a0);
-                    addTap<kFirst>(s3, w0[j], a1);
-                    addTap<kFirst>(s4, w1[j], a1);
-                    addTap<kFirst>(s5, w0[j], a2);
-                });
-                double* to = plane + y * kDim + h;
-                storeQuad(to, s0);
-                storeQuad(to + kPlane, s1);
-                storeQuad(to + 2 * kPlane, s2);
-                storeQuad(to + 3 * kPlane, s3);
-                storeQuad(to + 4 * kPlane, s4);
-                storeQuad(to + 5 * kPlane, s5);
-            }
-        if (x < n - 1) continue;
-        // x: output plane xo from ring planes xo .. xo + n - 1, then world space. The planes'
-        // places in the ring are found once per output plane, not per tap.
-        const int xo = x - (n - 1);
-        const double** taps = c.tapPlanes.data();
-        for (int j = 0; j < n; ++j)
-            taps[j] = c.ring.data() + static_cast<size_t>((xo + j) % n) * 6 * kPlane;
-        for (int y = 0; y < kDim; ++y) {
-            double rows[9][kDim];  // gx gy gz hxx hyy hzz hxy hxz hyz (index space)
-            for (int h = 0; h < kDim; h += 4) {
-                Quad t0, t1, t2, t3, t4, t5, t6, t7, t8;
-                const size_t at = static_cast<size_t>(y) * kDim + h;
-                forTaps<N>(n, [&](auto first, int j) {
-                    constexpr bool kFirst = decltype(first)::value;
-                    const double* in = taps[j] + at;
-                    Quad b0, b1, b2, b3, b4, b5;
-                    loadQuad(b0, in);
-                    loadQuad(b1, in + kPlane);
-                    loadQuad(b2, in + 2 * kPlane);
-                    loadQuad(b3, in + 3 * kPlane);
-                    loadQuad(b4, in + 4 * kPlane);
-                    loadQuad(b5, in + 5 * kPlane);
-                    addTap<kFirst>(t0, w1[j], b0);
-                    addTap<kFirst>(t1, w0[j], b1);
-                    addTap<kFirst>(t2, w0[j], b3);
-                    addTap<kFirst>(t3, w2[j], b0);
-                    addTap<kFirst>(t4, w0[j], b2);
-                    addTap<kFirst>(t5, w0[j], b5);
-                    addTap<kFirst>(t6, w1[j], b1);
-                    addTap<kFirst>(t7, w1[j], b3);
-                    addTap<kFirst>(t8, w0[j], b4);
-                });
-                storeQuad(rows[0] + h, t0);
-                storeQuad(rows[1] + h, t1);
-                storeQuad(rows[2] + h, t2);
-                storeQuad(rows[3] + h, t3);
-                storeQuad(rows[4] + h, t4);
-                storeQuad(rows[5] + h, t5);
-                storeQuad(rows[6] + h, t6);
-                storeQuad(rows[7] + h, t7);
-                storeQuad(rows[8] + h, t8);
-            }
-            worldMagnitudes(c, rows, out.gradient + ((xo << 6) | (y << 3)),
-                            out.meanCurvature + ((xo << 6) | (y << 3)));
+}
+
+/// x over the ring planes first .. first + n - 1 (mod n), then world space, into local x
+/// plane @a x of @a out, with N taps as planePassesOf.
+template <int N>
+inline __attribute__((always_inline)) void outputPlaneOf(MagnitudePass& c, int first, int x,
+                                                         LeafMagnitudes& out) {
+    const int n = N > 0 ? N : c.n;
+    const double* w0 = c.w0.data();
+    const double* w1 = c.w1.data();
+    const double* w2 = c.w2.data();
+    constexpr size_t kPlane = kDim * kDim;
+    // The planes' places in the ring, found once per output plane, not per tap.
+    const double** taps = c.tapPlanes.data();
+    for (int j = 0; j < n; ++j)
+        taps[j] = c.ring.data() + static_cast<size_t>((first + j) % n) * 6 * kPlane;
+    for (int y = 0; y < kDim; ++y) {
+        double rows[9][kDim];  // gx gy gz hxx hyy hzz hxy hxz hyz (index space)
+        for (int h = 0; h < kDim; h += 4) {
+            Quad t0, t1, t2, t3, t4, t5, t6, t7, t8;
+            const size_t at = static_cast<size_t>(y) * kDim + h;
+            forTaps<N>(n, [&](auto tap, int j) {
+                constexpr bool kFirst = decltype(tap)::value;
+                const double* in = taps[j] + at;
+                Quad b0, b1, b2, b3, b4, b5;
+                loadQuad(b0, in);
+                loadQuad(b1, in + kPlane);
+                loadQuad(b2, in + 2 * kPlane);
+                loadQuad(b3, in + 3 * kPlane);
+                loadQuad(b4, in + 4 * kPlane);
+                loadQuad(b5, in + 5 * kPlane);
+                addTap<kFirst>(t0, w1[j], b0);
+                addTap<kFirst>(t1, w0[j], b1);
+                addTap<kFirst>(t2, w0[j], b3);
+                addTap<kFirst>(t3, w2[j], b0);
+                addTap<kFirst>(t4, w0[j], b2);
+                addTap<kFirst>(t5, w0[j], b5);
+                addTap<kFirst>(t6, w1[j], b1);
+                addTap<kFirst>(t7, w1[j], b3);
+                addTap<kFirst>(t8, w0[j], b4);
+            });
+            storeQuad(rows[0] + h, t0);
+            storeQuad(rows[1] + h, t1);
+            storeQuad(rows[2] + h, t2);
+            storeQuad(rows[3] + h, t3);
+            storeQuad(rows[4] + h, t4);
+            storeQuad(rows[5] + h, t5);
+            storeQuad(rows[6] + h, t6);
+            storeQuad(rows[7] + h, t7);
+            storeQuad(rows[8] + h, t8);
         }
+        worldMagnitudes(c, rows, out.gradient + ((x << 6) | (y << 3)),
+                        out.meanCurvature + ((x << 6) | (y << 3)));
     }
 }
 
-/// magnitudePassesOf for the kernels' own tap counts (central and the cubics 3, bspline-qi and
+/// The passes for the kernels' own tap counts (central and the cubics 3, bspline-qi and
 /// catmull-rom 5, gauss:1 7), each cloned for the CPU; other Gaussians take the count at run
 /// time.
-VDBHATCH_HOT_CLONES void magnitudePasses3(MagnitudePass& c, LeafMagnitudes& out) {
-    magnitudePassesOf<3>(c, out);
-}
-VDBHATCH_HOT_CLONES void magnitudePasses5(MagnitudePass& c, LeafMagnitudes& out) {
-    magnitudePassesOf<5>(c, out);
-}
-VDBHATCH_HOT_CLONES void magnitudePasses7(MagnitudePass& c, LeafMagnitudes& out) {
-    magnitudePassesOf<7>(c, out);
-}
-VDBHATCH_HOT_CLONES void magnitudePassesAny(MagnitudePass& c, LeafMagnitudes& out) {
-    magnitudePassesOf<0>(c, out);
+template <int N>
+struct MagnitudeKernelsOf {
+    VDBHATCH_HOT_CLONES static void planePasses(MagnitudePass& c, int slot) {
+        planePassesOf<N>(c, slot);
+    }
+    VDBHATCH_HOT_CLONES static void outputPlane(MagnitudePass& c, int first, int x,
+                                                LeafMagnitudes& out) {
+        outputPlaneOf<N>(c, first, x, out);
+    }
+    static MagnitudeKernels get() { return {&planePasses, &outputPlane}; }
+};
+
+MagnitudeKernels magnitudePassesFor(int n) {
+    switch (n) {
+        case 3:
+            return MagnitudeKernelsOf<3>::get();
+        case 5:
+            return MagnitudeKernelsOf<5>::get();
+        case 7:
+            return MagnitudeKernelsOf<7>::get();
+        default:
+            return MagnitudeKernelsOf<0>::get();
+    }
 }
 
-void magnitudePasses(MagnitudePass& c, LeafMagnitudes& out) {
-    switch (c.n) {
-        case 3:
-            return magnitudePasses3(c, out);
-        case 5:
-            return magnitudePasses5(c, out);
-        case 7:
-            return magnitudePasses7(c, out);
-        default:
-            return magnitudePassesAny(c, out);
+/// Leaves side by side along x (the same y and z, x 8 apart), in the order the sweep visits
+/// them: sorted by y, z, then x, so each run is consecutive.
+struct LeafRuns {
+    std::vector<const FloatLeaf*> leaves;
+    std::vector<std::pair<size_t, size_t>> runs;  ///< [first, last) in leaves
+
+    explicit LeafRuns(const openvdb::FloatGrid::TreeType& tree) {
+        openvdb::tree::LeafManager<const openvdb::FloatGrid::TreeType> manager(tree);
+        leaves.reserve(manager.leafCount());
+        for (size_t i = 0; i < manager.leafCount(); ++i) leaves.push_back(&manager.leaf(i));
+        std::sort(leaves.begin(), leaves.end(), [](const FloatLeaf* a, const FloatLeaf* b) {
+            const Coord &p = a->origin(), &q = b->origin();
+            return std::make_tuple(p[1], p[2], p[0]) < std::make_tuple(q[1], q[2], q[0]);
+        });
+        for (size_t i = 0; i < leaves.size(); ++i) {
+            const bool follows =
+                i > 0 && leaves[i]->origin() == leaves[i - 1]->origin() + Coord(kDim, 0, 0);
+            if (follows) {
+                runs.back().second = i + 1;
+            } else {
+                runs.emplace_back(i, i + 1);
+            }
+        }
+    }
+};
+
+/// The magnitudes of the leaves [first, last) of a run, plane by plane, each leaf visited
+/// once its 8 planes are out.
+void sweepRun(const LeafRuns& all, size_t first, size_t last,
+              openvdb::FloatGrid::ConstAccessor& acc, MagnitudePass& c, LeafMagnitudes& out,
+              const std::function<void(const FloatLeaf&, const LeafMagnitudes&)>& visit) {
+    const int r = c.r, n = c.n;
+    const Coord origin = all.leaves[first]->origin();
+    const float centre = all.leaves[first]->getValue(FloatLeaf::coordToOffset(Coord(4, 4, 4)));
+    c.offset = std::isfinite(centre) ? double(centre) : 0.0;
+    const int count = static_cast<int>(last - first);
+    const int planes = kDim * count + 2 * r;
+    // Plane p lies in the leaf column (p - r) >> 3 at local x (p - r) & 7; the columns run
+    // from -reach to count + reach - 1, each in slot (column + reach) % kSlots, found two
+    // columns ahead and prefetched one ahead (LeafColumn).
+    const int reach = c.reach(), columnEnd = count + reach;
+    auto slot = [&](int column) -> LeafColumn& {
+        return c.columns[(column + reach) % MagnitudePass::kSlots];
+    };
+    auto find = [&](int column) {
+        if (column < columnEnd) slot(column).find(acc, origin + Coord(kDim * column, 0, 0));
+    };
+    find(-reach);
+    find(-reach + 1);
+    slot(-reach).prefetchRows();
+    for (int p = 0; p < planes; ++p) {
+        const int column = (p - r) >> 3, x = (p - r) & 7;
+        if (p == 0 || x == 0) {
+            find(column + 2);
+            if (column + 1 < columnEnd) slot(column + 1).prefetchRows();
+        }
+        gatherPlane(slot(column), x, c);
+        c.kernels.planePasses(c, p % n);
+        if (p < n - 1) continue;
+        const int xo = p - (n - 1);  // the output plane, from ring planes xo .. xo + n - 1
+        c.kernels.outputPlane(c, xo % n, xo & 7, out);
+        if ((xo & 7) == kDim - 1) visit(*all.leaves[first + static_cast<size_t>(xo >> 3)], out);
     }
 }
 
@@ -433,27 +546,13 @@ void forEachLeafMagnitudes(
     const openvdb::FloatGrid& grid = *volume.grid;
     const LinearMap map(grid.transform());
     const double minGradient = CurvatureOptions::forVolume(volume).minGradient;
-    openvdb::tree::LeafManager<const openvdb::FloatGrid::TreeType> leaves(grid.tree());
-    tbb::parallel_for(tbb::blocked_range<size_t>(0, leaves.leafCount()), [&](const auto& range) {
+    const LeafRuns runs(grid.tree());
+    tbb::parallel_for(tbb::blocked_range<size_t>(0, runs.runs.size()), [&](const auto& range) {
         MagnitudePass pass(kernel, map, minGradient);
         auto acc = grid.getConstAccessor();
         LeafMagnitudes out;
-        // A pipeline of kSlots leaves: the leaves around leaf li + 2 are found, those around
-        // li + 1 have their rows prefetched, and leaf li is computed (LeavesAround).
-        constexpr size_t kSlots = MagnitudePass::kSlots;
-        auto slot = [&](size_t li) -> LeavesAround& { return pass.around[li % kSlots]; };
-        const size_t begin = range.begin(), end = range.end();
-        for (size_t li = begin; li < std::min(end, begin + 2); ++li)
-            slot(li).find(acc, leaves.leaf(li).origin());
-        slot(begin).prefetchRows();
-        for (size_t li = begin; li != end; ++li) {
-            if (li + 2 < end) slot(li + 2).find(acc, leaves.leaf(li + 2).origin());
-            if (li + 1 < end) slot(li + 1).prefetchRows();
-            const FloatLeaf& leaf = leaves.leaf(li);
-            gatherBlockZ(slot(li), pass);
-            magnitudePasses(pass, out);
-            visit(leaf, out);
-        }
+        for (size_t i = range.begin(); i != range.end(); ++i)
+            sweepRun(runs, runs.runs[i].first, runs.runs[i].second, acc, pass, out, visit);
     });
 }
 
