@@ -1,7 +1,7 @@
-#include <openvdb/tools/Statistics.h>
 #include <vdbhatch/geometry/KernelChoice.h>
 #include <vdbhatch/io/VolumeFile.h>
 #include <vdbhatch/util/Path.h>
+#include <vdbhatch/util/ValueRange.h>
 
 #include <cstdio>
 #include <iostream>
@@ -92,7 +92,7 @@ Runner addInfoCommand(CLI::App& cmd) {
         std::printf("  active voxels: %llu  masked NaN/Inf: %zu\n",
                     static_cast<unsigned long long>(grid.activeVoxelCount()), v.maskedVoxels);
         if (grid.activeVoxelCount() > 0) {
-            const auto ex = openvdb::tools::minMax(grid.tree());
+            const auto ex = activeValueRange(grid.tree());
             std::printf("  active value range: %g .. %g\n", ex.min(), ex.max());
         }
         printBBox(grid.evalActiveVoxelBoundingBox());

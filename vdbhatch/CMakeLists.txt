@@ -12,6 +12,7 @@ set(VDBHATCH_CORE_SOURCES
     util/Path.cc
     util/ReadRest.cc
     util/Text.cc
+    util/ValueRange.cc
     io/DenseVolume.cc
     io/Npy.cc
     io/Nrrd.cc

@@ -1,4 +1,3 @@
-#include <openvdb/tools/Statistics.h>
 #include <openvdb/tree/LeafManager.h>
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
@@ -18,20 +17,6 @@ Polarity parsePolarity(const std::string& name) {
     if (name == "levelset") return Polarity::LevelSet;
     if (name == "density") return Polarity::Density;
     throw usageError("unknown polarity '" + name + "' (use levelset or density)");
-}
-
-openvdb::math::MinMax<float> valueRange(const Volume& volume) {
-    return volume.knownRange ? *volume.knownRange : gridValueRange(*volume.grid);
-}
-
-openvdb::math::MinMax<float> gridValueRange(const openvdb::FloatGrid& grid) {
-    openvdb::math::MinMax<float> range(grid.background(), grid.background());
-    if (grid.activeVoxelCount() > 0) {
-        const auto active = openvdb::tools::minMax(grid.tree());
-        range.add(active.min());
-        range.add(active.max());
-    }
-    return range;
 }
 
 namespace {

@@ -41,10 +41,4 @@ struct Volume {
     std::optional<openvdb::math::MinMax<float>> knownRange{};
 };
 
-/// The smallest and largest of @a grid's active values and its background, by a pass over
-/// the grid (openvdb::tools::minMax).
-openvdb::math::MinMax<float> gridValueRange(const openvdb::FloatGrid& grid);
-/// The same for @a volume: knownRange, or gridValueRange when the loader did not record it.
-openvdb::math::MinMax<float> valueRange(const Volume& volume);
-
 }  // namespace vdbhatch

@@ -7,6 +7,7 @@
 #include <vdbhatch/io/Nrrd.h>
 #include <vdbhatch/io/Raw.h>
 #include <vdbhatch/io/VolumeFile.h>
+#include <vdbhatch/util/ValueRange.h>
 
 #include <algorithm>
 #include <cmath>

@@ -547,13 +547,24 @@ void forEachLeafMagnitudes(
     const LinearMap map(grid.transform());
     const double minGradient = CurvatureOptions::forVolume(volume).minGradient;
     const LeafRuns runs(grid.tree());
-    tbb::parallel_for(tbb::blocked_range<size_t>(0, runs.runs.size()), [&](const auto& range) {
-        MagnitudePass pass(kernel, map, minGradient);
-        auto acc = grid.getConstAccessor();
-        LeafMagnitudes out;
-        for (size_t i = range.begin(); i != range.end(); ++i)
-            sweepRun(runs, runs.runs[i].first, runs.runs[i].second, acc, pass, out, visit);
-    });
+    // Four phases by the parity of a run's leaf y and z (origin / 8), one after the other: the
+    // runs of a phase lie two or more leaves apart in y or z (the header's promise).
+    std::vector<size_t> phases[4];
+    for (size_t i = 0; i < runs.runs.size(); ++i) {
+        const Coord& o = runs.leaves[runs.runs[i].first]->origin();
+        phases[((o[1] >> 3) & 1) * 2 + ((o[2] >> 3) & 1)].push_back(i);
+    }
+    for (const std::vector<size_t>& phase : phases) {
+        tbb::parallel_for(tbb::blocked_range<size_t>(0, phase.size()), [&](const auto& range) {
+            MagnitudePass pass(kernel, map, minGradient);
+            auto acc = grid.getConstAccessor();
+            LeafMagnitudes out;
+            for (size_t i = range.begin(); i != range.end(); ++i) {
+                const std::pair<size_t, size_t>& run = runs.runs[phase[i]];
+                sweepRun(runs, run.first, run.second, acc, pass, out, visit);
+            }
+        });
+    }
 }
 
 }  // namespace vdbhatch

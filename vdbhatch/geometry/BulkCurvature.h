@@ -31,7 +31,9 @@ struct LeafMagnitudes {
 /// finite is 0. What forEachLeafDerivatives and principalCurvatureValues give, to rounding
 /// (tested), at about half the cost: the passes skip the value and keep their sums in vector
 /// registers, and the mean curvature comes from its closed form. Leaves run in parallel (TBB);
-/// @a visit must be safe to call concurrently for different leaves.
+/// @a visit must be safe to call concurrently for different leaves, but two leaves visited at
+/// once always lie two or more leaves apart along some axis, so a caller may merge, without
+/// atomics, into what only neighbouring leaves share.
 ///
 /// Double precision, as the other passes: in single precision the magnitudes in the tail of
 /// the kernel beside an edge (a gradient of 1e-6 of the values' range, summed from products

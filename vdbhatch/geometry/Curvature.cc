@@ -1,4 +1,5 @@
 #include <vdbhatch/geometry/Curvature.h>
+#include <vdbhatch/util/ValueRange.h>
 
 #include <cmath>
 

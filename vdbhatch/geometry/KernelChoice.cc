@@ -1,6 +1,6 @@
-#include <openvdb/tools/Statistics.h>
 #include <vdbhatch/geometry/Derivatives.h>
 #include <vdbhatch/geometry/KernelChoice.h>
+#include <vdbhatch/util/ValueRange.h>
 
 #include <algorithm>
 #include <cmath>
@@ -28,7 +28,7 @@ DataTraits analyzeData(const Volume& volume) {
     const openvdb::Index64 active = grid.tree().activeLeafVoxelCount();
     if (volume.polarity == Polarity::LevelSet) t.bandVoxels = std::abs(grid.background()) / voxel;
     if (active == 0) return t;
-    const auto range = openvdb::tools::minMax(grid.tree());
+    const auto range = activeValueRange(grid.tree());
     const double span = double(range.max()) - double(range.min());
     // Every stride-th active leaf voxel, in tree order: deterministic and spread out.
     const openvdb::Index64 stride = std::max<openvdb::Index64>(1, active / kSampleVoxels);

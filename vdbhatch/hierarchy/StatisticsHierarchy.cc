@@ -9,7 +9,6 @@
 
 #include <algorithm>
 #include <array>
-#include <atomic>
 #include <cmath>
 #include <cstring>
 #include <limits>
@@ -66,7 +65,7 @@ struct Partial {
 };
 
 /// A float as an unsigned key in the same order (-0 below +0, infinities at the ends), so
-/// that atomic integer minima and maxima merge floats.
+/// that integer minima and maxima merge floats.
 std::uint32_t orderKey(float f) {
     std::uint32_t b;
     std::memcpy(&b, &f, sizeof(b));
@@ -80,67 +79,32 @@ float fromOrderKey(std::uint32_t k) {
     return f;
 }
 
-/// Two order keys in one word, each merged by its maximum: one compare-and-swap updates both
-/// (a lock cmpxchg per statistic was a tenth of the build on foot at 512^3). A minimum is kept
-/// as the maximum of the key's complement.
-std::uint64_t keyPair(std::uint32_t high, std::uint32_t low) {
-    return std::uint64_t(high) << 32 | low;
-}
-std::uint32_t highKey(std::uint64_t pair) { return std::uint32_t(pair >> 32); }
-std::uint32_t lowKey(std::uint64_t pair) { return std::uint32_t(pair); }
-
-void atomicMaxPair(std::atomic<std::uint64_t>& a, std::uint64_t v) {
-    std::uint64_t cur = a.load(std::memory_order_relaxed);
-    for (;;) {
-        const std::uint64_t want =
-            keyPair(std::max(highKey(cur), highKey(v)), std::max(lowKey(cur), lowKey(v)));
-        if (want == cur || a.compare_exchange_weak(cur, want, std::memory_order_relaxed)) return;
-    }
-}
-
 /// The 4^3 level-1 regions of one hierarchy leaf (by its linear offset) while the input
 /// leaves are read: each input leaf merges its regions into the (up to 8) hierarchy leaves
-/// they fall in, with atomic minima and maxima, so the result is the same in any order and
-/// the build holds 1 KiB per hierarchy leaf rather than 2 KB per input leaf until the end.
-/// range: the largest value's key over the smallest's complemented; magnitudes: the largest
-/// |gradient|'s key over the largest |mean curvature|'s.
+/// they fall in, so the build holds 1 KiB per hierarchy leaf rather than 2 KB per input leaf
+/// until the end. No two leaves that share a hierarchy leaf are visited at once
+/// (forEachLeafMagnitudes' phases), so the merges need no atomics (a lock cmpxchg per
+/// statistic was a tenth of the build on foot at 512^3); minima and maxima are exact, so the
+/// result is the same in any order. Values are kept as order keys, as the atomic version
+/// kept them, so -0 and +0 merge as before.
 struct RegionAccumulator {
-    std::array<std::atomic<std::uint64_t>, 64> range, magnitudes;
-
-    static std::uint64_t rangeOf(float lo, float hi) {
-        return keyPair(orderKey(hi), ~orderKey(lo));
-    }
-    static std::uint64_t magnitudesOf(float g, float k) {
-        return keyPair(orderKey(g), orderKey(k));
-    }
+    std::array<std::uint32_t, 64> lo, hi, grad, curv;
 
     RegionAccumulator() {
-        constexpr float kInf = std::numeric_limits<float>::infinity();
-        for (int i = 0; i < 64; ++i) {
-            range[i].store(rangeOf(kInf, -kInf), std::memory_order_relaxed);
-            magnitudes[i].store(magnitudesOf(0.0f, 0.0f), std::memory_order_relaxed);
-        }
+        lo.fill(orderKey(std::numeric_limits<float>::infinity()));
+        hi.fill(orderKey(-std::numeric_limits<float>::infinity()));
+        grad.fill(orderKey(0.0f));
+        curv.fill(orderKey(0.0f));
     }
-    float lo(int i) const {
-        return fromOrderKey(~lowKey(range[i].load(std::memory_order_relaxed)));
-    }
-    float hi(int i) const {
-        return fromOrderKey(highKey(range[i].load(std::memory_order_relaxed)));
-    }
-    float gradient(int i) const {
-        return fromOrderKey(highKey(magnitudes[i].load(std::memory_order_relaxed)));
-    }
-    float curvature(int i) const {
-        return fromOrderKey(lowKey(magnitudes[i].load(std::memory_order_relaxed)));
+    void merge(openvdb::Index i, float low, float high, float gradient, float curvature) {
+        lo[i] = std::min(lo[i], orderKey(low));
+        hi[i] = std::max(hi[i], orderKey(high));
+        grad[i] = std::max(grad[i], orderKey(gradient));
+        curv[i] = std::max(curv[i], orderKey(curvature));
     }
 };
 
 int regionIndex(int x, int y, int z) { return (x * kSpan + y) * kSpan + z; }
-
-/// Whether the regions at index @a i (of the kSpan) along an axis are touched by this input
-/// leaf alone along it: the leaves beside it reach indices 0 and 4 (regions o / 2 - 1 and
-/// o / 2 + 3), never 1 .. 3.
-bool exclusive(int i) { return i >= 1 && i <= 3; }
 
 /// The first level-1 region an input leaf at @a origin touches (origin / 2 - 1 per axis).
 Coord firstRegion(const Coord& origin) {
@@ -327,17 +291,7 @@ StatisticsHierarchy StatisticsHierarchy::build(const Volume& volume, const Kerne
                     const openvdb::Index at = PackedLeaf::coordToOffset(
                         Coord(x == 0 ? 3 : x - 1, y == 0 ? 3 : y - 1, z == 0 ? 3 : z - 1));
                     const int r = regionIndex(x, y, z);
-                    const std::uint64_t extremes = RegionAccumulator::rangeOf(p.lo[r], p.hi[r]);
-                    const std::uint64_t magnitudes =
-                        RegionAccumulator::magnitudesOf(p.grad[r], p.curv[r]);
-                    if (exclusive(x) && exclusive(y) && exclusive(z)) {
-                        // No other input leaf touches this region: no merge.
-                        a.range[at].store(extremes, std::memory_order_relaxed);
-                        a.magnitudes[at].store(magnitudes, std::memory_order_relaxed);
-                    } else {
-                        atomicMaxPair(a.range[at], extremes);
-                        atomicMaxPair(a.magnitudes[at], magnitudes);
-                    }
+                    a.merge(at, p.lo[r], p.hi[r], p.grad[r], p.curv[r]);
                 }
     });
     // Ranges for the quantizers: every value a region can hold, that is every leaf voxel
@@ -346,10 +300,10 @@ StatisticsHierarchy StatisticsHierarchy::build(const Volume& volume, const Kerne
     for (std::size_t li = 0; li < out1.leafCount(); ++li) {
         const RegionAccumulator& a = regions[li];
         for (int i = 0; i < 64; ++i) {
-            vlo = std::min<double>(vlo, a.lo(i));
-            vhi = std::max<double>(vhi, a.hi(i));
-            gmax = std::max<double>(gmax, a.gradient(i));
-            kmax = std::max<double>(kmax, a.curvature(i));
+            vlo = std::min<double>(vlo, fromOrderKey(a.lo[i]));
+            vhi = std::max<double>(vhi, fromOrderKey(a.hi[i]));
+            gmax = std::max<double>(gmax, fromOrderKey(a.grad[i]));
+            kmax = std::max<double>(kmax, fromOrderKey(a.curv[i]));
         }
     }
     auto tiles = grid.tree().cbeginValueAll();
@@ -387,8 +341,8 @@ StatisticsHierarchy StatisticsHierarchy::build(const Volume& volume, const Kerne
                         }
                 for (openvdb::Index i = 0; i < PackedLeaf::SIZE; ++i) {
                     const Coord l = PackedLeaf::offsetToLocalCoord(i);
-                    float lo = a.lo(static_cast<int>(i));
-                    float hi = a.hi(static_cast<int>(i));
+                    float lo = fromOrderKey(a.lo[i]);
+                    float hi = fromOrderKey(a.hi[i]);
                     bool touched = false;
                     // Region R0 + l has voxels 2l .. 2l+2 (local): in the first input leaf, and in
                     // the second too when 2l + 2 reaches 8 (l = 3).
@@ -403,8 +357,8 @@ StatisticsHierarchy StatisticsHierarchy::build(const Volume& volume, const Kerne
                                 }
                             }
                     if (!touched) continue;
-                    const float g = a.gradient(static_cast<int>(i));
-                    const float k = a.curvature(static_cast<int>(i));
+                    const float g = fromOrderKey(a.grad[i]);
+                    const float k = fromOrderKey(a.curv[i]);
                     leaf.setValueOn(i, pack(h.mValue.down(lo), h.mValue.up(hi), h.mGradient.up(g),
                                             h.mCurvature.up(k)));
                 }
