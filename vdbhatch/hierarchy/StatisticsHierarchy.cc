@@ -5,6 +5,7 @@
 #include <vdbhatch/geometry/Curvature.h>
 #include <vdbhatch/geometry/Derivatives.h>
 #include <vdbhatch/hierarchy/StatisticsHierarchy.h>
+#include <vdbhatch/util/Clones.h>
 #include <vdbhatch/util/Memory.h>
 
 #include <algorithm>
@@ -21,6 +22,67 @@ using openvdb::Coord;
 Quantizer::Quantizer(double lo_, double hi_) : lo(lo_) {
     const double span = hi_ - lo_;
     step = span > 0.0 && std::isfinite(span) ? span / 255.0 : 1.0;
+}
+
+namespace {
+
+/// Quantizer::up (Up) or down of @a n values, 64 at a time (Quantizer's array overloads).
+template <bool Up>
+inline __attribute__((always_inline)) void quantize(const Quantizer& q, const double* v,
+                                                    std::uint8_t* out, std::size_t n) {
+    constexpr std::size_t kChunk = 64;
+    double at[kChunk];
+    for (std::size_t first = 0; first < n; first += kChunk) {
+        const std::size_t count = std::min(kChunk, n - first);
+        for (std::size_t i = 0; i < count; ++i) {
+            const double t = (v[first + i] - q.lo) / q.step;
+            at[i] = std::clamp(Up ? std::ceil(t) : std::floor(t), 0.0, 255.0);
+        }
+        for (std::size_t i = 0; i < count; ++i) {
+            const double value = v[first + i];
+            std::uint8_t r = static_cast<std::uint8_t>(at[i]);
+            if constexpr (Up) {
+                while (r < 255 && q.decode(r) < value) ++r;
+            } else {
+                while (r > 0 && q.decode(r) > value) --r;  // (value - lo) / step rounded
+            }
+            out[first + i] = r;
+        }
+    }
+}
+
+// Cloned: the baseline x86-64 has no instruction for floor and ceil (SSE4.1's round), so
+// there each is a call into libm.
+VDBHATCH_HOT_CLONES void quantizeDown(const Quantizer& q, const double* v, std::uint8_t* out,
+                                      std::size_t n) {
+    quantize<false>(q, v, out, n);
+}
+
+VDBHATCH_HOT_CLONES void quantizeUp(const Quantizer& q, const double* v, std::uint8_t* out,
+                                    std::size_t n) {
+    quantize<true>(q, v, out, n);
+}
+
+}  // namespace
+
+void Quantizer::down(const double* v, std::uint8_t* out, std::size_t n) const {
+    quantizeDown(*this, v, out, n);
+}
+
+void Quantizer::up(const double* v, std::uint8_t* out, std::size_t n) const {
+    quantizeUp(*this, v, out, n);
+}
+
+std::uint8_t Quantizer::down(double v) const {
+    std::uint8_t r;
+    down(&v, &r, 1);
+    return r;
+}
+
+std::uint8_t Quantizer::up(double v) const {
+    std::uint8_t r;
+    up(&v, &r, 1);
+    return r;
 }
 
 std::uint32_t StatisticsHierarchy::merge(std::uint32_t a, std::uint32_t b) {
@@ -182,26 +244,49 @@ StatisticsHierarchy::PackedGrid::Ptr coarserLevel(const StatisticsHierarchy::Pac
         }
     }
     openvdb::tree::LeafManager<PackedTree> leaves(parent->tree());
-    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, leaves.leafCount()),
-                      [&](const auto& range) {
-                          auto below = child.getConstAccessor();
-                          for (std::size_t li = range.begin(); li != range.end(); ++li) {
-                              PackedLeaf& leaf = leaves.leaf(li);
-                              for (openvdb::Index i = 0; i < PackedLeaf::SIZE; ++i) {
-                                  const Coord p = leaf.offsetToGlobalCoord(i);
-                                  std::uint32_t merged = 0, v = 0;
-                                  bool any = false;
-                                  for (int c = 0; c < 8; ++c) {
-                                      const Coord q(2 * p[0] + (c >> 2), 2 * p[1] + ((c >> 1) & 1),
-                                                    2 * p[2] + (c & 1));
-                                      if (!below.probeValue(q, v)) continue;
-                                      merged = any ? StatisticsHierarchy::merge(merged, v) : v;
-                                      any = true;
-                                  }
-                                  if (any) leaf.setValueOn(i, merged);
-                              }
-                          }
-                      });
+    tbb::parallel_for(
+        tbb::blocked_range<std::size_t>(0, leaves.leafCount()), [&](const auto& range) {
+            auto below = child.getConstAccessor();
+            for (std::size_t li = range.begin(); li != range.end(); ++li) {
+                PackedLeaf& leaf = leaves.leaf(li);
+                // The parent leaf's 4^3 regions have the 8^3 below: the 2x2x2 child leaves at twice
+                // its origin, each a leaf, or inside a tile (one value, on or off), looked up once.
+                const PackedLeaf* kids[2][2][2];
+                std::uint32_t tileValue[2][2][2];
+                bool tileOn[2][2][2];
+                for (int c = 0; c < 8; ++c) {
+                    const Coord o(2 * leaf.origin()[0] + PackedLeaf::DIM * (c >> 2),
+                                  2 * leaf.origin()[1] + PackedLeaf::DIM * ((c >> 1) & 1),
+                                  2 * leaf.origin()[2] + PackedLeaf::DIM * (c & 1));
+                    const int x = c >> 2, y = (c >> 1) & 1, z = c & 1;
+                    kids[x][y][z] = below.probeConstLeaf(o);
+                    tileOn[x][y][z] = !kids[x][y][z] && below.probeValue(o, tileValue[x][y][z]);
+                }
+                for (openvdb::Index i = 0; i < PackedLeaf::SIZE; ++i) {
+                    const Coord p = PackedLeaf::offsetToLocalCoord(i);
+                    // Children 2p .. 2p + 1 (local to the 8^3 below) lie in child leaf 2p >> 2.
+                    const int x = p[0] >> 1, y = p[1] >> 1, z = p[2] >> 1;
+                    std::uint32_t merged = 0;
+                    bool any = false;
+                    if (const PackedLeaf* kid = kids[x][y][z]) {
+                        for (int c = 0; c < 8; ++c) {
+                            const Coord q((2 * p[0] + (c >> 2)) & 3,
+                                          (2 * p[1] + ((c >> 1) & 1)) & 3,
+                                          (2 * p[2] + (c & 1)) & 3);
+                            const openvdb::Index at = PackedLeaf::coordToOffset(q);
+                            if (!kid->isValueOn(at)) continue;
+                            const std::uint32_t v = kid->getValue(at);
+                            merged = any ? StatisticsHierarchy::merge(merged, v) : v;
+                            any = true;
+                        }
+                    } else if (tileOn[x][y][z]) {
+                        merged = tileValue[x][y][z];  // a tile counts at every voxel
+                        any = true;
+                    }
+                    if (any) leaf.setValueOn(i, merged);
+                }
+            }
+        });
     parent->setTransform(child.transform().copy());
     parent->transform().preScale(2.0);
     return parent;
@@ -339,28 +424,39 @@ StatisticsHierarchy StatisticsHierarchy::build(const Volume& volume, const Kerne
                             present[bx][by][bz] = acc.probeConstLeaf(o) != nullptr;
                             tile[bx][by][bz] = acc.getValue(o);  // a tile or background if no leaf
                         }
+                // The bounds of the leaf's 64 regions first, then their bytes, 64 at a time.
+                double bounds[4][PackedLeaf::SIZE];  // lo, hi, gradient, curvature
+                bool touched[PackedLeaf::SIZE];
                 for (openvdb::Index i = 0; i < PackedLeaf::SIZE; ++i) {
                     const Coord l = PackedLeaf::offsetToLocalCoord(i);
                     float lo = fromOrderKey(a.lo[i]);
                     float hi = fromOrderKey(a.hi[i]);
-                    bool touched = false;
+                    touched[i] = false;
                     // Region R0 + l has voxels 2l .. 2l+2 (local): in the first input leaf, and in
                     // the second too when 2l + 2 reaches 8 (l = 3).
                     for (int bx = 0; bx <= (l[0] == 3); ++bx)
                         for (int by = 0; by <= (l[1] == 3); ++by)
                             for (int bz = 0; bz <= (l[2] == 3); ++bz) {
                                 if (present[bx][by][bz]) {
-                                    touched = true;
+                                    touched[i] = true;
                                 } else {
                                     lo = std::min(lo, tile[bx][by][bz]);
                                     hi = std::max(hi, tile[bx][by][bz]);
                                 }
                             }
-                    if (!touched) continue;
-                    const float g = fromOrderKey(a.grad[i]);
-                    const float k = fromOrderKey(a.curv[i]);
-                    leaf.setValueOn(i, pack(h.mValue.down(lo), h.mValue.up(hi), h.mGradient.up(g),
-                                            h.mCurvature.up(k)));
+                    bounds[0][i] = lo;
+                    bounds[1][i] = hi;
+                    bounds[2][i] = fromOrderKey(a.grad[i]);
+                    bounds[3][i] = fromOrderKey(a.curv[i]);
+                }
+                std::uint8_t bytes[4][PackedLeaf::SIZE];
+                h.mValue.down(bounds[0], bytes[0], PackedLeaf::SIZE);
+                h.mValue.up(bounds[1], bytes[1], PackedLeaf::SIZE);
+                h.mGradient.up(bounds[2], bytes[2], PackedLeaf::SIZE);
+                h.mCurvature.up(bounds[3], bytes[3], PackedLeaf::SIZE);
+                for (openvdb::Index i = 0; i < PackedLeaf::SIZE; ++i) {
+                    if (!touched[i]) continue;
+                    leaf.setValueOn(i, pack(bytes[0][i], bytes[1][i], bytes[2][i], bytes[3][i]));
                 }
             }
         });

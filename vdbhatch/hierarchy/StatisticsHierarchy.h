@@ -8,8 +8,7 @@
 #include <vdbhatch/Volume.h>
 #include <vdbhatch/geometry/Kernel.h>
 
-#include <algorithm>
-#include <cmath>
+#include <cstddef>
 #include <cstdint>
 #include <vector>
 
@@ -24,24 +23,12 @@ struct Quantizer {
     Quantizer(double lo, double hi);
     std::uint8_t down(double v) const;  ///< largest q with decode(q) <= v
     std::uint8_t up(double v) const;    ///< smallest q with decode(q) >= v
+    /// down and up of @a n values at once, the same bytes: the quotients in a loop the
+    /// compiler vectorizes, then the guards against their rounding one by one.
+    void down(const double* v, std::uint8_t* out, std::size_t n) const;
+    void up(const double* v, std::uint8_t* out, std::size_t n) const;
     double decode(std::uint8_t q) const { return lo + step * q; }
 };
-
-// Inline: the hierarchy's first level quantizes four bounds of every region (8.5M regions on
-// foot at 512^3), and the calls were a twentieth of its build.
-inline std::uint8_t Quantizer::down(double v) const {
-    const double q = std::floor((v - lo) / step);
-    std::uint8_t r = static_cast<std::uint8_t>(std::clamp(q, 0.0, 255.0));
-    while (r > 0 && decode(r) > v) --r;  // guard against rounding in (v - lo) / step
-    return r;
-}
-
-inline std::uint8_t Quantizer::up(double v) const {
-    const double q = std::ceil((v - lo) / step);
-    std::uint8_t r = static_cast<std::uint8_t>(std::clamp(q, 0.0, 255.0));
-    while (r < 255 && decode(r) < v) ++r;
-    return r;
-}
 
 /// One region's statistics, decoded (bounds are conservative, see Quantizer).
 struct RegionStats {
