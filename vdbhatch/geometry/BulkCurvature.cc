@@ -100,8 +100,9 @@ struct MagnitudePass;
 /// The passes of MagnitudePass for one kernel size, each compiled for the CPU
 /// (magnitudePassesFor).
 struct MagnitudeKernels {
-    /// z and y over the gathered plane, into ring plane @a slot.
-    void (*planePasses)(MagnitudePass& c, int slot);
+    /// Gathers local x plane @a x of @a column (gatherPlane), then z and y over it, into ring
+    /// plane @a slot.
+    void (*planePasses)(MagnitudePass& c, const LeafColumn& column, int x, int slot);
     /// x over the n ring planes from slot @a first, then world space, into local x plane
     /// @a x of @a out.
     void (*outputPlane)(MagnitudePass& c, int first, int x, LeafMagnitudes& out);
@@ -153,33 +154,6 @@ struct MagnitudePass {
         kernels = magnitudePassesFor(n);
     }
 };
-
-/// Local x plane @a x of @a column's leaves, block x block voxels from the column's origin
-/// - r in y and z, z fastest: each z run is copied from a leaf's buffer or filled with the
-/// tile or background value where there is no leaf.
-void gatherPlane(const LeafColumn& column, int x, MagnitudePass& c) {
-    const int r = c.r, block = c.block;
-    float* out = c.plane.data();
-    const int reach = c.reach(), span = column.span;
-    // Block offset b along an axis lies in leaf (b - r) >> 3 (+ reach) at local (b - r) & 7.
-    auto leafOf = [&](int b) { return ((b - r) >> 3) + reach; };
-    auto localOf = [&](int b) { return (b - r) & 7; };
-    for (int y = 0; y < block; ++y) {
-        int z = 0;
-        while (z < block) {
-            const int lz = localOf(z), run = std::min(block - z, kDim - lz);
-            const size_t at = static_cast<size_t>(leafOf(y)) * span + leafOf(z);
-            if (const float* buf = column.buffers[at]) {
-                const float* from = buf + ((x << 6) | (localOf(y) << 3) | lz);
-                std::memcpy(out, from, sizeof(float) * static_cast<size_t>(run));
-            } else {
-                std::fill(out, out + run, column.constants[at]);
-            }
-            out += run;
-            z += run;
-        }
-    }
-}
 
 /// worldMagnitudes' transform for any J^-1.
 inline __attribute__((always_inline)) void generalWorldDerivatives(const MagnitudePass& c,
@@ -312,6 +286,36 @@ inline __attribute__((always_inline)) void forTaps(int n, Body body) {
         forLaterTaps(body, std::make_integer_sequence<int, N - 1>{});
     } else {
         for (int j = 1; j < n; ++j) body(std::false_type{}, j);
+    }
+}
+
+/// Local x plane @a x of @a column's leaves, block x block voxels from the column's origin
+/// - r in y and z, z fastest: each z run is copied from a leaf's buffer or filled with the
+/// tile or background value where there is no leaf. With N taps known at compile time (N > 0)
+/// the runs' lengths are constants, so the copies are a few fixed moves.
+template <int N>
+inline __attribute__((always_inline)) void gatherPlane(const LeafColumn& column, int x,
+                                                       MagnitudePass& c) {
+    const int r = N > 0 ? (N - 1) / 2 : c.r, block = kDim + 2 * r;
+    float* out = c.plane.data();
+    const int reach = c.reach(), span = column.span;
+    // Block offset b along an axis lies in leaf (b - r) >> 3 (+ reach) at local (b - r) & 7.
+    auto leafOf = [&](int b) { return ((b - r) >> 3) + reach; };
+    auto localOf = [&](int b) { return (b - r) & 7; };
+    for (int y = 0; y < block; ++y) {
+        int z = 0;
+        while (z < block) {
+            const int lz = localOf(z), run = std::min(block - z, kDim - lz);
+            const size_t at = static_cast<size_t>(leafOf(y)) * span + leafOf(z);
+            if (const float* buf = column.buffers[at]) {
+                const float* from = buf + ((x << 6) | (localOf(y) << 3) | lz);
+                std::memcpy(out, from, sizeof(float) * static_cast<size_t>(run));
+            } else {
+                std::fill(out, out + run, column.constants[at]);
+            }
+            out += run;
+            z += run;
+        }
     }
 }
 
@@ -450,7 +454,9 @@ inline __attribute__((always_inline)) void outputPlaneOf(MagnitudePass& c, int f
 /// time.
 template <int N>
 struct MagnitudeKernelsOf {
-    VDBHATCH_HOT_CLONES static void planePasses(MagnitudePass& c, int slot) {
+    VDBHATCH_HOT_CLONES static void planePasses(MagnitudePass& c, const LeafColumn& column, int x,
+                                                int slot) {
+        gatherPlane<N>(column, x, c);
         planePassesOf<N>(c, slot);
     }
     VDBHATCH_HOT_CLONES static void outputPlane(MagnitudePass& c, int first, int x,
@@ -529,8 +535,7 @@ void sweepRun(const LeafRuns& all, size_t first, size_t last,
             find(column + 2);
             if (column + 1 < columnEnd) slot(column + 1).prefetchRows();
         }
-        gatherPlane(slot(column), x, c);
-        c.kernels.planePasses(c, p % n);
+        c.kernels.planePasses(c, slot(column), x, p % n);
         if (p < n - 1) continue;
         const int xo = p - (n - 1);  // the output plane, from ring planes xo .. xo + n - 1
         c.kernels.outputPlane(c, xo % n, xo & 7, out);
