@@ -133,9 +133,13 @@ def main():
     lines += ["", "### Throughput of dense 8-bit input", "",
               "Load plus hierarchy in voxels of the box per second, and `vdb_hatch stats` (load, "
               "hierarchy, summary) as a whole process against `teem-unu minmax` reading the same "
-              "file, median of %d runs each; the file is in the page cache." % args.repeat, "",
+              "file, median of %d runs each; the file is in the page cache. The physical limit is "
+              "one read of the file at memory speed: *one read* is `dd bs=4M` of it into "
+              "/dev/null (a copy out of the page cache), and *read-limited* the box's voxels "
+              "over that time." % args.repeat, "",
               "| volume | voxels | load + hierarchy M voxels/s | stats s | teem-unu minmax s | "
-              "stats / minmax |", "|---|---|---|---|---|---|"]
+              "stats / minmax | one read s | read-limited M voxels/s | stats / one read |",
+              "|---|---|---|---|---|---|---|---|---|"]
     for name, kind, r, _ in rows:
         if not name.startswith("foot_"):
             continue
@@ -145,8 +149,11 @@ def main():
         stats = sorted(timed([cli, "stats", path]) for _ in range(args.repeat))[args.repeat // 2]
         unu = sorted(timed(["teem-unu", "minmax", path]) for _ in range(args.repeat))[
             args.repeat // 2]
-        lines.append("| %s | %d^3 | %.0f | %.2f | %.2f | %.1fx |" % (
-            name, n, rate / 1e6, stats, unu, stats / unu))
+        read = sorted(timed(["dd", "if=" + path, "of=/dev/null", "bs=4M"])
+                      for _ in range(args.repeat))[args.repeat // 2]
+        lines.append("| %s | %d^3 | %.0f | %.2f | %.2f | %.1fx | %.3f | %.0f | %.0fx |" % (
+            name, n, rate / 1e6, stats, unu, stats / unu, read, n ** 3 / read / 1e6,
+            stats / read))
     lines += [
         "",
         "### The 18M-voxel torus under `--memory-limit`",

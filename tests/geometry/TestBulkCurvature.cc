@@ -4,11 +4,15 @@
 #include <vdbhatch/geometry/BulkCurvature.h>
 #include <vdbhatch/geometry/Shapes.h>
 
+#include <algorithm>
 #include <atomic>
 #include <cmath>
+#include <mutex>
+#include <thread>
 #include <vector>
 
 using namespace vdbhatch;
+using openvdb::Coord;
 
 TEST(TestBulkCurvature, MatchesPointSamplesAtActiveVoxels) {
     Shape torus = Shape::parse("torus");
@@ -49,7 +53,7 @@ TEST(TestBulkCurvature, MatchesPointSamplesAtActiveVoxels) {
 // The statistics' magnitudes equal |gradient| and |mean curvature| of the derivative passes at
 // every voxel of every leaf, active or not: on a level set and an 8-bit fog (whose plateaus
 // beside the edges, in the Gaussian's tail, have gradients of 1e-6 of the range: a single-
-// precision pass was off by half there), under a rotated anisotropic map, for three kernels.
+// precision pass was off by half there), under a rotated anisotropic map, for six kernels.
 TEST(TestBulkCurvature, MagnitudesMatchTheDerivativePasses) {
     Shape torus = Shape::parse("torus");
     torus.major = 10.0;
@@ -63,7 +67,10 @@ TEST(TestBulkCurvature, MagnitudesMatchTheDerivativePasses) {
     for (const Volume& v : {Volume{makeLevelSet(torus), "ls", Polarity::LevelSet},
                             Volume{makeDensity8(torus), "fog", Polarity::Density},
                             Volume{rotated, "rotated", Polarity::Density}}) {
-        for (const char* name : {"central", "bspline", "gauss:1"}) {
+        // Each tap count the passes are compiled for (3, 5, 7), one taken at run time (gauss:2,
+        // 15), and one whose block reaches two leaves on each side (gauss:3, 23).
+        for (const char* name :
+             {"central", "bspline", "bspline-qi", "gauss:1", "gauss:2", "gauss:3"}) {
             const KernelSpec k = KernelSpec::parse(name);
             const CurvatureOptions options = CurvatureOptions::forVolume(v);
             std::atomic<std::size_t> leaves{0}, bad{0}, curved{0};
@@ -89,4 +96,36 @@ TEST(TestBulkCurvature, MagnitudesMatchTheDerivativePasses) {
             EXPECT_EQ(bad.load(), 0u) << v.name << " " << name;
         }
     }
+}
+
+// forEachLeafMagnitudes' promise to its callers: two leaves visited at once lie two or more
+// leaves apart along some axis, so what only neighbours share can be merged without atomics
+// (the statistics hierarchy does).
+TEST(TestBulkCurvature, LeavesVisitedAtOnceLieTwoLeavesApart) {
+    Shape torus = Shape::parse("torus");
+    torus.major = 40.0;
+    torus.minor = 12.0;
+    const Volume v{makeDensity8(torus), "fog", Polarity::Density};
+    std::mutex lock;
+    std::vector<Coord> inFlight;
+    std::size_t visited = 0, tooClose = 0;
+    forEachLeafMagnitudes(
+        v, KernelSpec::parse("central"), [&](const FloatLeaf& leaf, const LeafMagnitudes&) {
+            const Coord o = leaf.origin();
+            {
+                std::lock_guard<std::mutex> hold(lock);
+                for (const Coord& other : inFlight) {
+                    const Coord d = o - other;
+                    const int apart = std::max({std::abs(d[0]), std::abs(d[1]), std::abs(d[2])});
+                    if (apart < 2 * int(FloatLeaf::DIM)) ++tooClose;
+                }
+                inFlight.push_back(o);
+                ++visited;
+            }
+            std::this_thread::yield();  // overlap the visits
+            std::lock_guard<std::mutex> hold(lock);
+            inFlight.erase(std::find(inFlight.begin(), inFlight.end(), o));
+        });
+    EXPECT_EQ(visited, v.grid->tree().leafCount());
+    EXPECT_EQ(tooClose, 0u);
 }
