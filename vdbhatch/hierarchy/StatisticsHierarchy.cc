@@ -14,6 +14,9 @@
 #include <cstring>
 #include <limits>
 #include <memory>
+#include <numeric>
+#include <tuple>
+#include <vector>
 
 namespace vdbhatch {
 
@@ -332,11 +335,21 @@ StatisticsHierarchy StatisticsHierarchy::build(const Volume& volume, const Kerne
                  buildBytes(out1.leafCount()));
     // Each hierarchy leaf's first value holds its accumulator's index until level 1 is
     // written: the input leaves find their accumulators by a probe, with no index beside.
+    // Indices go in the order forEachLeafMagnitudes sweeps (y, z, then x), so the leaves of a
+    // run merge into accumulators side by side in memory rather than a tree node's stride
+    // apart (the merges waited on memory).
+    std::vector<std::uint32_t> sweepOrder(out1.leafCount());
+    std::iota(sweepOrder.begin(), sweepOrder.end(), 0u);
+    std::sort(sweepOrder.begin(), sweepOrder.end(), [&](std::uint32_t a, std::uint32_t b) {
+        const Coord &p = out1.leaf(a).origin(), &q = out1.leaf(b).origin();
+        return std::make_tuple(p[1], p[2], p[0]) < std::make_tuple(q[1], q[2], q[0]);
+    });
     tbb::parallel_for(tbb::blocked_range<std::size_t>(0, out1.leafCount()), [&](const auto& range) {
         for (std::size_t i = range.begin(); i != range.end(); ++i) {
-            out1.leaf(i).setValueOnly(0, static_cast<std::uint32_t>(i));
+            out1.leaf(sweepOrder[i]).setValueOnly(0, static_cast<std::uint32_t>(i));
         }
     });
+    std::vector<std::uint32_t>().swap(sweepOrder);
     const std::unique_ptr<RegionAccumulator[]> regions(new RegionAccumulator[out1.leafCount()]);
     using Level1Accessor = openvdb::tree::ValueAccessor<const PackedTree>;
     tbb::enumerable_thread_specific<Level1Accessor> level1Accessors(
@@ -410,8 +423,8 @@ StatisticsHierarchy StatisticsHierarchy::build(const Volume& volume, const Kerne
             auto acc = grid.getConstAccessor();
             for (std::size_t li = range.begin(); li != range.end(); ++li) {
                 auto& leaf = out1.leaf(li);
+                const RegionAccumulator& a = regions[leaf.getValue(0)];
                 leaf.setValueOff(0, 0u);  // the accumulator's index, no longer needed
-                const RegionAccumulator& a = regions[li];
                 // The leaf's regions R0 .. R0+3 have corner voxels 2 R0 .. 2 R0 + 8: the input
                 // leaves at 2 R0 + (0 or 8) per axis, looked up once here.
                 const Coord v0(2 * leaf.origin()[0], 2 * leaf.origin()[1], 2 * leaf.origin()[2]);
