@@ -29,8 +29,10 @@ struct LeafMagnitudes {
 /// the statistics hierarchy keeps. As principalCurvatureValues has it, the curvature is 0
 /// where the gradient is at most CurvatureOptions' minGradient, and a magnitude that is not
 /// finite is 0. What forEachLeafDerivatives and principalCurvatureValues give, to rounding
-/// (tested), at about half the cost: the passes skip the value and keep their sums in vector
-/// registers, and the mean curvature comes from its closed form. Leaves run in parallel (TBB);
+/// (tested), and faster: leaves side by side along x are swept as one run,
+/// so the kernel's reach is summed once per run rather than per leaf; the passes skip the
+/// value and keep their sums in vector registers; and the mean curvature comes from its
+/// closed form (docs/SCALE.md, "The statistics hierarchy's cost"). Leaves run in parallel (TBB);
 /// @a visit must be safe to call concurrently for different leaves, but two leaves visited at
 /// once always lie two or more leaves apart along some axis, so a caller may merge, without
 /// atomics, into what only neighbouring leaves share.
