@@ -64,9 +64,15 @@ TEST(TestBulkCurvature, MagnitudesMatchTheDerivativePasses) {
     map->postRotate(0.7, openvdb::math::X_AXIS);
     map->postRotate(-0.4, openvdb::math::Z_AXIS);
     rotated->setTransform(map);
+    // A wide torus: runs of up to 13 leaves along x, past the ring of leaf columns a run
+    // sweeps through.
+    Shape wide = torus;
+    wide.major = 40.0;
+    wide.minor = 6.0;
     for (const Volume& v : {Volume{makeLevelSet(torus), "ls", Polarity::LevelSet},
                             Volume{makeDensity8(torus), "fog", Polarity::Density},
-                            Volume{rotated, "rotated", Polarity::Density}}) {
+                            Volume{rotated, "rotated", Polarity::Density},
+                            Volume{makeDensity8(wide), "wide", Polarity::Density}}) {
         // Each tap count the passes are compiled for (3, 5, 7), one taken at run time (gauss:2,
         // 15), and one whose block reaches two leaves on each side (gauss:3, 23).
         for (const char* name :
