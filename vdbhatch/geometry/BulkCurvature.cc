@@ -1,5 +1,6 @@
 #include <openvdb/tree/LeafManager.h>
 #include <tbb/parallel_for.h>
+#include <tbb/parallel_sort.h>
 #include <vdbhatch/geometry/BulkCurvature.h>
 #include <vdbhatch/util/Clones.h>
 
@@ -489,10 +490,12 @@ struct LeafRuns {
         openvdb::tree::LeafManager<const openvdb::FloatGrid::TreeType> manager(tree);
         leaves.reserve(manager.leafCount());
         for (size_t i = 0; i < manager.leafCount(); ++i) leaves.push_back(&manager.leaf(i));
-        std::sort(leaves.begin(), leaves.end(), [](const FloatLeaf* a, const FloatLeaf* b) {
-            const Coord &p = a->origin(), &q = b->origin();
-            return std::make_tuple(p[1], p[2], p[0]) < std::make_tuple(q[1], q[2], q[0]);
-        });
+        // Origins are distinct, so the order is one for any thread count.
+        tbb::parallel_sort(
+            leaves.begin(), leaves.end(), [](const FloatLeaf* a, const FloatLeaf* b) {
+                const Coord &p = a->origin(), &q = b->origin();
+                return std::make_tuple(p[1], p[2], p[0]) < std::make_tuple(q[1], q[2], q[0]);
+            });
         for (size_t i = 0; i < leaves.size(); ++i) {
             const bool follows =
                 i > 0 && leaves[i]->origin() == leaves[i - 1]->origin() + Coord(kDim, 0, 0);

@@ -1,6 +1,7 @@
 #include <openvdb/tree/LeafManager.h>
 #include <tbb/enumerable_thread_specific.h>
 #include <tbb/parallel_for.h>
+#include <tbb/parallel_sort.h>
 #include <vdbhatch/geometry/BulkCurvature.h>
 #include <vdbhatch/geometry/Curvature.h>
 #include <vdbhatch/geometry/Derivatives.h>
@@ -340,7 +341,7 @@ StatisticsHierarchy StatisticsHierarchy::build(const Volume& volume, const Kerne
     // apart (the merges waited on memory).
     std::vector<std::uint32_t> sweepOrder(out1.leafCount());
     std::iota(sweepOrder.begin(), sweepOrder.end(), 0u);
-    std::sort(sweepOrder.begin(), sweepOrder.end(), [&](std::uint32_t a, std::uint32_t b) {
+    tbb::parallel_sort(sweepOrder.begin(), sweepOrder.end(), [&](std::uint32_t a, std::uint32_t b) {
         const Coord &p = out1.leaf(a).origin(), &q = out1.leaf(b).origin();
         return std::make_tuple(p[1], p[2], p[0]) < std::make_tuple(q[1], q[2], q[0]);
     });
