@@ -9,7 +9,6 @@
 #include <cmath>
 #include <cstring>
 #include <limits>
-#include <tuple>
 #include <type_traits>
 #include <utility>
 #include <vector>
@@ -34,6 +33,9 @@ void forEachLeafCurvature(
 namespace {
 
 constexpr int kDim = FloatLeaf::DIM;
+
+/// Where H_ij lies among the 9 index-space derivatives (gx gy gz hxx hyy hzz hxy hxz hyz).
+constexpr int kHessianAt[3][3] = {{3, 6, 7}, {6, 4, 8}, {7, 8, 5}};
 
 /// The leaves around one leaf column of a run (MagnitudePass): span x span of them in y and
 /// z (span = 2 reach + 1), the column's own in the middle. They are found a column ahead of
@@ -161,7 +163,6 @@ inline __attribute__((always_inline)) void generalWorldDerivatives(const Magnitu
                                                                    const double (&t)[9][kDim],
                                                                    double (&g)[3][kDim],
                                                                    double (&h)[3][3][kDim]) {
-    const int hi[3][3] = {{3, 6, 7}, {6, 4, 8}, {7, 8, 5}};
     for (int i = 0; i < 3; ++i) {
         for (int z = 0; z < kDim; ++z) g[i][z] = 0.0;
         for (int k = 0; k < 3; ++k) {
@@ -177,7 +178,7 @@ inline __attribute__((always_inline)) void generalWorldDerivatives(const Magnitu
             for (int l = 0; l < 3; ++l) {
                 const double m = c.inverse[l][j];
                 if (m == 0.0) continue;
-                for (int z = 0; z < kDim; ++z) hj[a][j][z] += t[hi[a][l]][z] * m;
+                for (int z = 0; z < kDim; ++z) hj[a][j][z] += t[kHessianAt[a][l]][z] * m;
             }
         }
     for (int i = 0; i < 3; ++i)
@@ -222,7 +223,6 @@ inline __attribute__((always_inline)) void worldMagnitudes(const MagnitudePass& 
                                                            const double (&t)[9][kDim],
                                                            float* gradient, float* meanCurvature) {
     double g[3][kDim], h[3][3][kDim];
-    const int hi[3][3] = {{3, 6, 7}, {6, 4, 8}, {7, 8, 5}};
     // g_w = J^-T g and H_w = J^-T H J^-1 (LinearMap::toWorld). J^-1 is diagonal for scale
     // maps, the usual case: g_i = m_i g_i and H_ij = m_i (H_ij m_j), the products
     // generalWorldDerivatives forms when it skips the zero terms, in the same order.
@@ -231,7 +231,7 @@ inline __attribute__((always_inline)) void worldMagnitudes(const MagnitudePass& 
         for (int i = 0; i < 3; ++i) {
             for (int z = 0; z < kDim; ++z) g[i][z] = m[i] * t[i][z];
             for (int j = 0; j < 3; ++j)
-                for (int z = 0; z < kDim; ++z) h[i][j][z] = m[i] * (t[hi[i][j]][z] * m[j]);
+                for (int z = 0; z < kDim; ++z) h[i][j][z] = m[i] * (t[kHessianAt[i][j]][z] * m[j]);
         }
     } else {
         generalWorldDerivatives(c, t, g, h);
@@ -491,11 +491,10 @@ struct LeafRuns {
         leaves.reserve(manager.leafCount());
         for (size_t i = 0; i < manager.leafCount(); ++i) leaves.push_back(&manager.leaf(i));
         // Origins are distinct, so the order is one for any thread count.
-        tbb::parallel_sort(
-            leaves.begin(), leaves.end(), [](const FloatLeaf* a, const FloatLeaf* b) {
-                const Coord &p = a->origin(), &q = b->origin();
-                return std::make_tuple(p[1], p[2], p[0]) < std::make_tuple(q[1], q[2], q[0]);
-            });
+        tbb::parallel_sort(leaves.begin(), leaves.end(),
+                           [](const FloatLeaf* a, const FloatLeaf* b) {
+                               return sweepsBefore(a->origin(), b->origin());
+                           });
         for (size_t i = 0; i < leaves.size(); ++i) {
             const bool follows =
                 i > 0 && leaves[i]->origin() == leaves[i - 1]->origin() + Coord(kDim, 0, 0);

@@ -6,6 +6,7 @@
 #include <vdbhatch/geometry/Curvature.h>
 
 #include <functional>
+#include <tuple>
 
 namespace vdbhatch {
 
@@ -24,6 +25,13 @@ struct LeafMagnitudes {
     alignas(32) float gradient[FloatLeaf::SIZE];
     alignas(32) float meanCurvature[FloatLeaf::SIZE];
 };
+
+/// The order in which forEachLeafMagnitudes sweeps leaves side by side (by y, then z, then
+/// x): a caller that lays out what the leaves merge into in this order keeps a run's merges
+/// in neighbouring memory.
+inline bool sweepsBefore(const openvdb::Coord& a, const openvdb::Coord& b) {
+    return std::make_tuple(a[1], a[2], a[0]) < std::make_tuple(b[1], b[2], b[0]);
+}
 
 /// Calls @a visit for every leaf with the magnitudes at all its voxels, active or not: what
 /// the statistics hierarchy keeps. As principalCurvatureValues has it, the curvature is 0

@@ -16,7 +16,6 @@
 #include <limits>
 #include <memory>
 #include <numeric>
-#include <tuple>
 #include <vector>
 
 namespace vdbhatch {
@@ -336,14 +335,13 @@ StatisticsHierarchy StatisticsHierarchy::build(const Volume& volume, const Kerne
                  buildBytes(out1.leafCount()));
     // Each hierarchy leaf's first value holds its accumulator's index until level 1 is
     // written: the input leaves find their accumulators by a probe, with no index beside.
-    // Indices go in the order forEachLeafMagnitudes sweeps (y, z, then x), so the leaves of a
+    // Indices go in the order forEachLeafMagnitudes sweeps (sweepsBefore), so the leaves of a
     // run merge into accumulators side by side in memory rather than a tree node's stride
     // apart (the merges waited on memory).
     std::vector<std::uint32_t> sweepOrder(out1.leafCount());
     std::iota(sweepOrder.begin(), sweepOrder.end(), 0u);
     tbb::parallel_sort(sweepOrder.begin(), sweepOrder.end(), [&](std::uint32_t a, std::uint32_t b) {
-        const Coord &p = out1.leaf(a).origin(), &q = out1.leaf(b).origin();
-        return std::make_tuple(p[1], p[2], p[0]) < std::make_tuple(q[1], q[2], q[0]);
+        return sweepsBefore(out1.leaf(a).origin(), out1.leaf(b).origin());
     });
     tbb::parallel_for(tbb::blocked_range<std::size_t>(0, out1.leafCount()), [&](const auto& range) {
         for (std::size_t i = range.begin(); i != range.end(); ++i) {
