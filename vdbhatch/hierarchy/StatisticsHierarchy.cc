@@ -227,6 +227,24 @@ void reduceToRegions(const VoxelRange& range, const LeafMagnitudes& m, Partial& 
 /// The level above @a child: each region the merge of its (up to 8) children. In parallel over
 /// the parent's leaves, each reading its children through an accessor, so a child that a
 /// prune made part of a tile counts at every voxel of the tile.
+/// Calls @a visit with the box of each active tile of @a tree, at the root and the internal
+/// level. Not through a tree value iterator: it asks the root's table for its position at
+/// every step (std::distance over a std::map), which made the walk quadratic in the root's
+/// entries, and a level of this tree's small nodes has thousands (the 100M-voxel torus spent
+/// 30% of `stats` there).
+template <typename Visit>
+void forEachActiveTile(const StatisticsHierarchy::PackedTree& tree, Visit&& visit) {
+    using Root = StatisticsHierarchy::PackedTree::RootNodeType;
+    using Internal = Root::ChildNodeType;
+    using Leaf = Internal::ChildNodeType;
+    const Root& root = tree.root();
+    for (auto tile = root.cbeginValueOn(); tile; ++tile)
+        visit(openvdb::CoordBBox::createCube(tile.getCoord(), Internal::DIM));
+    for (auto node = root.cbeginChildOn(); node; ++node)
+        for (auto tile = node->cbeginValueOn(); tile; ++tile)
+            visit(openvdb::CoordBBox::createCube(tile.getCoord(), Leaf::DIM));
+}
+
 StatisticsHierarchy::PackedGrid::Ptr coarserLevel(const StatisticsHierarchy::PackedGrid& child) {
     using PackedTree = StatisticsHierarchy::PackedTree;
     using PackedLeaf = PackedTree::LeafNodeType;
@@ -235,16 +253,13 @@ StatisticsHierarchy::PackedGrid::Ptr coarserLevel(const StatisticsHierarchy::Pac
         auto acc = parent->getAccessor();
         auto half = [](const Coord& c) { return Coord(c[0] >> 1, c[1] >> 1, c[2] >> 1); };
         for (auto it = child.tree().cbeginLeaf(); it; ++it) acc.touchLeaf(half(it->origin()));
-        auto tiles = child.tree().cbeginValueOn();
-        tiles.setMaxDepth(PackedTree::ValueOnCIter::LEAF_DEPTH - 1);
-        for (; tiles; ++tiles) {
-            const openvdb::CoordBBox box = tiles.getBoundingBox();
+        forEachActiveTile(child.tree(), [&](const openvdb::CoordBBox& box) {
             const Coord lo = half(box.min()), hi = half(box.max());
             for (int x = lo[0]; x <= hi[0]; x += PackedLeaf::DIM)
                 for (int y = lo[1]; y <= hi[1]; y += PackedLeaf::DIM)
                     for (int z = lo[2]; z <= hi[2]; z += PackedLeaf::DIM)
                         acc.touchLeaf(Coord(x, y, z));
-        }
+        });
     }
     openvdb::tree::LeafManager<PackedTree> leaves(parent->tree());
     tbb::parallel_for(
