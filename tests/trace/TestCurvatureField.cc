@@ -10,6 +10,8 @@
 #include <vdbhatch/trace/CurvatureField.h>
 
 #include <cmath>
+#include <cstring>
+#include <limits>
 #include <vector>
 
 namespace vdbhatch {
@@ -82,6 +84,38 @@ TorusPoint torusPoint(const Shape& s, double theta, double phi, double offset = 
     t.kMeridian = 1.0 / s.minor;
     t.kParallel = std::cos(theta) / (s.major + s.minor * std::cos(theta));
     return t;
+}
+
+// matchCross and its helpers choose by bits, not branches (the coherence sweeps' speed):
+// the same values, sign bits included, as choosing and negating, on ties, signed zeros and
+// NaN as on ordinary vectors.
+TEST(TestCurvatureField, MatchCrossIsTheBranchingChoiceBitForBit) {
+    const auto branching = [](const Vec3d& d, const Vec3d& n, const Vec3d& r) {
+        const Vec3d q = n.cross(d);
+        const double a = d.dot(r), b = q.dot(r);
+        if (std::abs(a) >= std::abs(b)) return a < 0.0 ? -d : d;
+        return b < 0.0 ? -q : q;
+    };
+    const auto sameBits = [](const Vec3d& x, const Vec3d& y) {
+        return std::memcmp(&x, &y, sizeof x) == 0;
+    };
+    const double nan = std::numeric_limits<double>::quiet_NaN();
+    const Vec3d n(0, 0, 1);
+    const std::vector<Vec3d> directions = {{1, 0, 0},        {0.6, 0.8, 0}, {-0.6, 0.8, 0},
+                                           {0.0, -0.0, 0.0}, {-0.0, 1, 0},  {nan, 0, 0}};
+    const std::vector<Vec3d> references = {{1, 1, 0},    {-1, 1, 0},     {-1, -1, 0},
+                                           {0.3, -2, 0}, {-0.0, -5, -3}, {0.0, 0.0, 0.0},
+                                           {nan, 1, 0}};
+    for (const Vec3d& d : directions)
+        for (const Vec3d& r : references)
+            EXPECT_TRUE(sameBits(matchCross(d, n, r), branching(d, n, r)))
+                << "d " << d << " reference " << r;
+    for (const Vec3d& v : directions) {
+        EXPECT_TRUE(sameBits(negatedIf(true, v), -v)) << v;
+        EXPECT_TRUE(sameBits(negatedIf(false, v), v)) << v;
+        EXPECT_TRUE(sameBits(selectBits(true, v, -v), v)) << v;
+        EXPECT_TRUE(sameBits(selectBits(false, v, -v), -v)) << v;
+    }
 }
 
 TEST(TestCurvatureField, OnACylinderE1GoesRoundTheAxisAndE2AlongIt) {

@@ -13,6 +13,8 @@
 #include <atomic>
 #include <cmath>
 #include <condition_variable>
+#include <cstdint>
+#include <cstring>
 #include <deque>
 #include <functional>
 #include <memory>
@@ -43,6 +45,29 @@ struct FieldSample {
     bool hasDirection() const { return flags == 0; }
 };
 
+/// @a x where @a first, else @a y, chosen by bits rather than a branch: where the choice has
+/// no pattern from one call to the next (which branch of a cross, which sign), the coherence
+/// sweeps spent their time mispredicting it.
+inline double selectBits(bool first, double x, double y) {
+    const std::uint64_t keep = std::uint64_t(0) - std::uint64_t(first);
+    std::uint64_t u, v;
+    std::memcpy(&u, &x, sizeof u);
+    std::memcpy(&v, &y, sizeof v);
+    const std::uint64_t r = (u & keep) | (v & ~keep);
+    double out;
+    std::memcpy(&out, &r, sizeof out);
+    return out;
+}
+inline openvdb::Vec3d selectBits(bool first, const openvdb::Vec3d& x, const openvdb::Vec3d& y) {
+    return {selectBits(first, x[0], y[0]), selectBits(first, x[1], y[1]),
+            selectBits(first, x[2], y[2])};
+}
+/// -v where @a negate, else v, without a branch (a negation flips the sign bits: the same
+/// values as `negate ? -v : v`).
+inline openvdb::Vec3d negatedIf(bool negate, const openvdb::Vec3d& v) {
+    return selectBits(negate, -v, v);
+}
+
 /// Of the four directions of a cross (@a d and n x d, and their opposites; @a d tangent to
 /// the unit normal @a n), the one closest to @a reference.
 /// Inline: the coherence pass calls it for every pair of neighbouring cells in every sweep.
@@ -50,8 +75,8 @@ inline openvdb::Vec3d matchCross(const openvdb::Vec3d& d, const openvdb::Vec3d& 
                                  const openvdb::Vec3d& reference) {
     const openvdb::Vec3d q = n.cross(d);
     const double a = d.dot(reference), b = q.dot(reference);
-    if (std::abs(a) >= std::abs(b)) return a < 0.0 ? -d : d;
-    return b < 0.0 ? -q : q;
+    const bool first = std::abs(a) >= std::abs(b);
+    return negatedIf(selectBits(first, a, b) < 0.0, selectBits(first, d, q));
 }
 
 /// Derivatives by the kernel at every sample: the most accurate, the most expensive.

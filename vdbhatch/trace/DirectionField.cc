@@ -344,7 +344,7 @@ void CoherentField::rewrite(const Coord& origin, FieldCache::Block& block) const
                              ((k & 1) ? f[2] : 1 - f[2]);
             field += (w + 1e-6) * cells.field[k];
             const Vec3d& l = cells.label[k];
-            hatch += (w + 1e-6) * (l.dot(hatch) < 0.0 ? -l : l);
+            hatch += (w + 1e-6) * negatedIf(l.dot(hatch) < 0.0, l);
         }
         field = tangential(field, n);
         if (!(field.length() > 1e-9)) continue;  // nothing to say: keep the voxel as it is
@@ -557,9 +557,12 @@ void makeCoherent(FieldCache& cache, const std::vector<Coord>& blocks, double is
                 for (std::size_t i = r.begin(); i != r.end(); ++i) {
                     const Vec3d n = wide(normal[i]);
                     Vec3d ref = wide(dir[i]);
-                    grid.forNeighbours(i, [&](std::size_t m) {
-                        if (ref.lengthSqr() == 0.0) ref = wide(dir[m]);
-                    });
+                    // A cell without a direction yet takes its first neighbour's with one.
+                    if (ref.lengthSqr() == 0.0) {
+                        grid.forNeighbours(i, [&](std::size_t m) {
+                            if (ref.lengthSqr() == 0.0) ref = wide(dir[m]);
+                        });
+                    }
                     nextDir[i] = dir[i];
                     nextStrength[i] = strength[i];
                     if (ref.lengthSqr() == 0.0) continue;
