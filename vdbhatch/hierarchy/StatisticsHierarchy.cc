@@ -7,6 +7,7 @@
 #include <vdbhatch/geometry/Derivatives.h>
 #include <vdbhatch/hierarchy/StatisticsHierarchy.h>
 #include <vdbhatch/util/Clones.h>
+#include <vdbhatch/util/LargeArray.h>
 #include <vdbhatch/util/Memory.h>
 
 #include <algorithm>
@@ -155,7 +156,9 @@ float fromOrderKey(std::uint32_t k) {
 struct RegionAccumulator {
     std::array<std::uint32_t, 64> lo, hi, grad, curv;
 
-    RegionAccumulator() {
+    /// Nothing merged yet. (Trivial to construct: the accumulators are a large array, 1 KiB
+    /// per hierarchy leaf, reset in parallel.)
+    void reset() {
         lo.fill(orderKey(std::numeric_limits<float>::infinity()));
         hi.fill(orderKey(-std::numeric_limits<float>::infinity()));
         grad.fill(orderKey(0.0f));
@@ -364,7 +367,12 @@ StatisticsHierarchy StatisticsHierarchy::build(const Volume& volume, const Kerne
         }
     });
     std::vector<std::uint32_t>().swap(sweepOrder);
-    const std::unique_ptr<RegionAccumulator[]> regions(new RegionAccumulator[out1.leafCount()]);
+    // Mapped on huge pages where the kernel gives them, and first touched by both threads:
+    // page faults on 4 KiB pages, one thread at a time, were a third of the build's.
+    const LargeArray<RegionAccumulator> regions = largeArray<RegionAccumulator>(out1.leafCount());
+    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, out1.leafCount()), [&](const auto& range) {
+        for (std::size_t i = range.begin(); i != range.end(); ++i) regions[i].reset();
+    });
     using Level1Accessor = openvdb::tree::ValueAccessor<const PackedTree>;
     tbb::enumerable_thread_specific<Level1Accessor> level1Accessors(
         [&] { return Level1Accessor(level1->tree()); });
