@@ -203,10 +203,15 @@ std::vector<Seed> placeSeeds(const Volume& volume, const StatisticsHierarchy& hi
                       });
     // Gradients are weighed against the steepest part of this surface, not of the whole
     // volume: a faint iso-surface (an orbital's outer shell beside its peak) gets its share.
+    // Into one list of exactly their size, each thread's let go as it is copied: grown by
+    // doubling, the copy took page faults at every step, beside lists kept at full capacity.
+    std::size_t candidateCount = 0;
+    for (const Walker& w : walkers) candidateCount += w.candidates.size();
     std::vector<std::pair<Coord, RegionStats>> candidates;
+    candidates.reserve(candidateCount);
     for (Walker& w : walkers) {
         candidates.insert(candidates.end(), w.candidates.begin(), w.candidates.end());
-        w.candidates.clear();
+        std::vector<std::pair<Coord, RegionStats>>().swap(w.candidates);
     }
     double gradientScale = 0.0;
     for (const auto& c : candidates) gradientScale = std::max(gradientScale, c.second.maxGradient);
