@@ -2,6 +2,7 @@
 
 #include <vdbhatch/Error.h>
 #include <vdbhatch/io/VolumeFile.h>
+#include <vdbhatch/util/Allocator.h>
 #include <vdbhatch/util/AtomicFile.h>
 #include <vdbhatch/util/Memory.h>
 
@@ -72,6 +73,7 @@ Volume VolumeOptions::load() const {
                   << " NaN/Inf voxels replaced by the background value "
                   << volume.grid->background() << "\n";
     }
+    leaveToExit(volume.grid);  // the process's end frees it, not the command's
     return volume;
 }
 

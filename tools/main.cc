@@ -15,6 +15,7 @@
 int main(int argc, char** argv) {
     using namespace vdbhatch;
     keepFreedMemory();
+    skipFreeingAtExit();
     std::unique_ptr<cli::MpiSession> mpi;
     try {
         mpi = std::make_unique<cli::MpiSession>(argc, argv);

@@ -1,6 +1,9 @@
 #include <vdbhatch/util/Allocator.h>
 
+#include <atomic>
 #include <cstdlib>  // defines __GLIBC__ where it is glibc
+#include <mutex>
+#include <vector>
 
 #if defined(__GLIBC__)
 #include <malloc.h>
@@ -17,6 +20,21 @@ void keepFreedMemory() {
     mallopt(M_TOP_PAD, 256 << 20);
     mallopt(M_MMAP_THRESHOLD, 32 << 20);
 #endif
+}
+
+namespace {
+std::atomic<bool> gSkipFreeing{false};
+}  // namespace
+
+void skipFreeingAtExit() { gSkipFreeing = true; }
+
+void leaveToExit(std::shared_ptr<const void> object) {
+    if (!gSkipFreeing || !object) return;
+    // Never destroyed, so nothing in it is freed at exit.
+    static auto* const held = new std::vector<std::shared_ptr<const void>>;
+    static std::mutex guard;
+    const std::lock_guard<std::mutex> lock(guard);
+    held->push_back(std::move(object));
 }
 
 }  // namespace vdbhatch

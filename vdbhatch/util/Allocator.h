@@ -2,6 +2,8 @@
 /// @brief How the commands ask the C library to allocate.
 #pragma once
 
+#include <memory>
+
 namespace vdbhatch {
 
 /// Lets freed memory be reused instead of given back to the system at once. Each stage of a
@@ -10,5 +12,16 @@ namespace vdbhatch {
 /// page faults 44K to 25K, 1.5 s to 1.3 s, the same peak memory. Call once, first thing in
 /// main; a no-op outside glibc.
 void keepFreedMemory();
+
+/// Lets the process end without freeing what leaveToExit is given: the system takes a
+/// process's memory back at once, where destroying a grid leaf by leaf at the end of a command
+/// took a tenth of a second on one thread (foot at 512^3: 130k leaves, 5% of `stats`). Call
+/// once, in main; until it is called leaveToExit does nothing, so a library user or a test
+/// that loads volume after volume still frees each.
+void skipFreeingAtExit();
+
+/// Keeps @a object alive until the process ends, once skipFreeingAtExit was called. It stays
+/// reachable (leak checkers do not count it).
+void leaveToExit(std::shared_ptr<const void> object);
 
 }  // namespace vdbhatch
