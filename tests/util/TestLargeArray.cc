@@ -4,7 +4,12 @@
 #include <gtest/gtest.h>
 #include <vdbhatch/util/LargeArray.h>
 
+#include <cinttypes>
 #include <cstdint>
+#include <cstdio>
+#include <fstream>
+#include <memory>
+#include <string>
 
 namespace vdbhatch {
 namespace {
@@ -25,6 +30,42 @@ TEST(TestLargeArray, SmallAndLargeArraysHoldWhatIsWritten) {
             EXPECT_EQ(a.get_deleter().mapping, nullptr);
         }
     }
+}
+
+// adviseHugePages marks the whole 2 MiB pages inside a heap buffer for transparent huge
+// pages (VmFlags "hg" in /proc/self/smaps) and leaves the buffer as it was; a sliver smaller
+// than a huge page is left alone.
+TEST(TestLargeArray, HeapBuffersCanAskForHugePages) {
+    const std::size_t bytes = std::size_t(8) << 20;
+    std::unique_ptr<unsigned char[]> buffer(new unsigned char[bytes]);
+    adviseHugePages(buffer.get(), bytes);
+    adviseHugePages(buffer.get() + 1, 4096);  // no whole huge page: nothing to do
+    adviseHugePages(buffer.get(), 0);
+    for (std::size_t i = 0; i < bytes; i += 4096) buffer[i] = static_cast<unsigned char>(i >> 12);
+    for (std::size_t i = 0; i < bytes; i += 4096)
+        ASSERT_EQ(buffer[i], static_cast<unsigned char>(i >> 12));
+#if defined(__linux__)
+    std::ifstream thp("/sys/kernel/mm/transparent_hugepage/enabled");
+    std::string modes;
+    std::getline(thp, modes);
+    if (modes.empty() || modes.find("[never]") != std::string::npos) GTEST_SKIP();
+    // The mapping holding the buffer's middle, and its flags.
+    const auto middle = reinterpret_cast<std::uintptr_t>(buffer.get()) + bytes / 2;
+    std::ifstream smaps("/proc/self/smaps");
+    std::string line;
+    bool inside = false, advised = false;
+    while (std::getline(smaps, line)) {
+        std::uintptr_t lo = 0, hi = 0;
+        if (std::sscanf(line.c_str(), "%" SCNxPTR "-%" SCNxPTR, &lo, &hi) == 2 &&
+            line.find(' ') != std::string::npos && line.find('-') < line.find(' ')) {
+            inside = lo <= middle && middle < hi;
+        } else if (inside && line.rfind("VmFlags:", 0) == 0) {
+            advised = line.find(" hg") != std::string::npos;
+            break;
+        }
+    }
+    EXPECT_TRUE(advised);
+#endif
 }
 
 TEST(TestLargeArray, MovedArraysAreFreedOnce) {

@@ -44,6 +44,18 @@ void* allocateLarge(std::size_t bytes, LargeArrayDeleter& deleter) {
     return p;
 }
 
+void adviseHugePages(void* p, std::size_t bytes) {
+#if defined(__linux__) && defined(MADV_HUGEPAGE)
+    const auto begin = reinterpret_cast<std::uintptr_t>(p);
+    const std::uintptr_t first = (begin + kHugePage - 1) & ~std::uintptr_t(kHugePage - 1);
+    const std::uintptr_t last = (begin + bytes) & ~std::uintptr_t(kHugePage - 1);
+    if (last > first) madvise(reinterpret_cast<void*>(first), last - first, MADV_HUGEPAGE);
+#else
+    (void)p;
+    (void)bytes;
+#endif
+}
+
 void LargeArrayDeleter::operator()(const void* p) const {
     if (!p) return;
 #if defined(__linux__)

@@ -35,6 +35,12 @@ LargeArray<T> largeArray(std::size_t count) {
     return LargeArray<T>(static_cast<T*>(p), deleter);
 }
 
+/// Asks for transparent huge pages under the whole 2 MiB pages of @a bytes at @a p, memory
+/// the allocator gave and nothing has touched yet: a hint, ignored where the kernel has none.
+/// For a buffer that should go back to the heap when freed (where the stages after it reuse
+/// it) but fill as fast as a largeArray.
+void adviseHugePages(void* p, std::size_t bytes);
+
 /// The @a bytes of the file at @a path from byte @a offset, mapped read-only: the samples of
 /// a raw payload straight from the page cache, never copied, so a scan need not fit in
 /// memory beside the grid built from it (dropMappedPages lets the kernel take back what was
