@@ -227,9 +227,6 @@ void reduceToRegions(const VoxelRange& range, const LeafMagnitudes& m, Partial& 
     reduceStatistic(m.meanCurvature, out.curv, larger);
 }
 
-/// The level above @a child: each region the merge of its (up to 8) children. In parallel over
-/// the parent's leaves, each reading its children through an accessor, so a child that a
-/// prune made part of a tile counts at every voxel of the tile.
 /// Calls @a visit with the box of each active tile of @a tree, at the root and the internal
 /// level. Not through a tree value iterator: it asks the root's table for its position at
 /// every step (std::distance over a std::map), which made the walk quadratic in the root's
@@ -248,6 +245,9 @@ void forEachActiveTile(const StatisticsHierarchy::PackedTree& tree, Visit&& visi
             visit(openvdb::CoordBBox::createCube(tile.getCoord(), Leaf::DIM));
 }
 
+/// The level above @a child: each region the merge of its (up to 8) children. In parallel over
+/// the parent's leaves, each reading its children through an accessor, so a child that a
+/// prune made part of a tile counts at every voxel of the tile.
 StatisticsHierarchy::PackedGrid::Ptr coarserLevel(const StatisticsHierarchy::PackedGrid& child) {
     using PackedTree = StatisticsHierarchy::PackedTree;
     using PackedLeaf = PackedTree::LeafNodeType;
