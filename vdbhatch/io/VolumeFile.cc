@@ -1,5 +1,6 @@
 #include <openvdb/tools/Dense.h>
 #include <openvdb/tools/Prune.h>
+#include <openvdb/tree/LeafManager.h>
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
 #include <tbb/parallel_reduce.h>
@@ -75,22 +76,48 @@ openvdb::FloatGrid::Ptr asFloatGrid(const openvdb::GridBase::Ptr& base, const st
 /// NaN or Inf: masked, it would show the border between the background and its inactive
 /// inside values as a surface that is not in the data.
 std::size_t maskNonFinite(openvdb::FloatGrid& grid, const std::string& path) {
-    std::size_t count = 0, active = 0;
+    struct Count {
+        std::size_t all = 0, active = 0;
+    };
     const float bg = grid.background();
-    for (auto it = grid.beginValueAll(); it; ++it) {
-        if (!std::isfinite(*it)) {
-            it.setValue(bg);
-            const std::size_t n = it.isVoxelValue() ? 1 : it.getVoxelCount();
-            count += n;
-            if (it.isValueOn()) active += n;
-        }
+    // Leaf by leaf in parallel, their buffers read straight (a value iterator over every voxel,
+    // on one thread, was 2% of `stats` on the 18M torus), then the tiles; the counts are
+    // integers, so the result does not depend on the threads.
+    openvdb::tree::LeafManager<openvdb::FloatTree> leaves(grid.tree());
+    Count c = tbb::parallel_reduce(
+        tbb::blocked_range<std::size_t>(0, leaves.leafCount()), Count{},
+        [&](const tbb::blocked_range<std::size_t>& range, Count sum) {
+            for (std::size_t l = range.begin(); l != range.end(); ++l) {
+                openvdb::FloatTree::LeafNodeType& leaf = leaves.leaf(l);
+                float* values = leaf.buffer().data();
+                for (openvdb::Index i = 0; i < openvdb::FloatTree::LeafNodeType::SIZE; ++i) {
+                    if (std::isfinite(values[i])) continue;
+                    values[i] = bg;
+                    ++sum.all;
+                    sum.active += leaf.isValueOn(i);
+                }
+            }
+            return sum;
+        },
+        [](Count a, const Count& b) {
+            a.all += b.all;
+            a.active += b.active;
+            return a;
+        });
+    auto tiles = grid.tree().beginValueAll();
+    tiles.setMaxDepth(openvdb::FloatTree::ValueAllIter::LEAF_DEPTH - 1);
+    for (; tiles; ++tiles) {
+        if (std::isfinite(*tiles)) continue;
+        tiles.setValue(bg);
+        c.all += tiles.getVoxelCount();
+        if (tiles.isValueOn()) c.active += tiles.getVoxelCount();
     }
     const std::size_t all = grid.activeVoxelCount();
-    if (all > 0 && active == all) {
+    if (all > 0 && c.active == all) {
         throw inputError(path + ": all " + std::to_string(all) +
                          " active voxels are NaN or Inf: the grid holds no value to draw");
     }
-    return count;
+    return c.all;
 }
 
 std::string quotedNames(const VdbLayout& layout) {
