@@ -201,10 +201,9 @@ std::vector<Seed> placeSeeds(const Volume& volume, const StatisticsHierarchy& hi
                               w.walk(l, regions[i]);
                           }
                       });
-    // Gradients are weighed against the steepest part of this surface, not of the whole
-    // volume: a faint iso-surface (an orbital's outer shell beside its peak) gets its share.
-    // Into one list of exactly their size, each thread's let go as it is copied: grown by
-    // doubling, the copy took page faults at every step, beside lists kept at full capacity.
+    // The threads' candidates into one list of exactly their size, each thread's let go as it
+    // is copied: grown by doubling, the copy took page faults at every step, beside lists
+    // kept at full capacity.
     std::size_t candidateCount = 0;
     for (const Walker& w : walkers) candidateCount += w.candidates.size();
     std::vector<std::pair<Coord, RegionStats>> candidates;
@@ -213,6 +212,8 @@ std::vector<Seed> placeSeeds(const Volume& volume, const StatisticsHierarchy& hi
         candidates.insert(candidates.end(), w.candidates.begin(), w.candidates.end());
         std::vector<std::pair<Coord, RegionStats>>().swap(w.candidates);
     }
+    // Gradients are weighed against the steepest part of this surface, not of the whole
+    // volume: a faint iso-surface (an orbital's outer shell beside its peak) gets its share.
     double gradientScale = 0.0;
     for (const auto& c : candidates) gradientScale = std::max(gradientScale, c.second.maxGradient);
     // Density is the mean probability over the surface's cells; the weights shape it. The
