@@ -6,6 +6,8 @@
 
 #include <algorithm>
 #include <array>
+#include <cinttypes>
+#include <cstdint>
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
@@ -13,6 +15,30 @@
 #include <sstream>
 
 namespace vdbhatch::test {
+
+bool transparentHugePagesOffered() {
+    std::ifstream thp("/sys/kernel/mm/transparent_hugepage/enabled");
+    std::string modes;
+    std::getline(thp, modes);
+    return !modes.empty() && modes.find("[never]") == std::string::npos;
+}
+
+bool adviseHugePagesAt(const void* address) {
+    const auto at = reinterpret_cast<std::uintptr_t>(address);
+    std::ifstream smaps("/proc/self/smaps");
+    std::string line;
+    bool inside = false;
+    while (std::getline(smaps, line)) {
+        std::uintptr_t lo = 0, hi = 0;
+        if (std::sscanf(line.c_str(), "%" SCNxPTR "-%" SCNxPTR, &lo, &hi) == 2 &&
+            line.find(' ') != std::string::npos && line.find('-') < line.find(' ')) {
+            inside = lo <= at && at < hi;
+        } else if (inside && line.rfind("VmFlags:", 0) == 0) {
+            return line.find(" hg") != std::string::npos;
+        }
+    }
+    return false;
+}
 
 std::string sharedDataDir() {
     const std::string dir = std::string(VDBHATCH_SOURCE_DIR) + "/../shared/data";

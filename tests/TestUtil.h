@@ -14,6 +14,12 @@
 
 namespace vdbhatch::test {
 
+/// Whether the kernel offers transparent huge pages (not "never"), and whether the mapping
+/// that holds @a address is advised to take them (VmFlags "hg" in /proc/self/smaps). Both
+/// false where there is no such file.
+bool transparentHugePagesOffered();
+bool adviseHugePagesAt(const void* address);
+
 /// ../shared/data relative to the project root, or "" when it is absent (tests skip then).
 std::string sharedDataDir();
 

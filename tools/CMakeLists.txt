@@ -22,6 +22,11 @@ if(VDBHATCH_MPI)
     target_compile_definitions(vdb_hatch_cli PRIVATE VDBHATCH_MPI=1)
 endif()
 
+# The programs' array new (leaf buffers from huge pages): linked into each program, never into
+# the library or the fuzz targets.
+add_library(vdb_hatch_leaf_pool OBJECT LeafBufferPool.cc)
+target_link_libraries(vdb_hatch_leaf_pool PRIVATE vdbhatch)
+
 add_executable(vdb_hatch main.cc)
-target_link_libraries(vdb_hatch PRIVATE vdb_hatch_cli)
+target_link_libraries(vdb_hatch PRIVATE vdb_hatch_cli vdb_hatch_leaf_pool)
 install(TARGETS vdb_hatch RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})

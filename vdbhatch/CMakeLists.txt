@@ -7,6 +7,7 @@ set(VDBHATCH_CORE_SOURCES
     Volume.cc
     util/Allocator.cc
     util/AtomicFile.cc
+    util/BlockPool.cc
     util/LargeArray.cc
     util/Memory.cc
     util/Path.cc
@@ -50,6 +51,7 @@ set(VDBHATCH_DRAW_SOURCES
 # Headers only the library's own sources (and the in-tree programs) include: not installed.
 set(VDBHATCH_PRIVATE_HEADERS
     util/Allocator.h
+    util/BlockPool.h
     util/Clones.h
     util/Json.h
     util/LittleEndian.h)

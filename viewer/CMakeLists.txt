@@ -24,5 +24,5 @@ target_link_libraries(vdbhatch_render PUBLIC vdbhatch_draw glm::glm OpenGL::Open
 
 add_executable(vdb_hatch_view main.cc Window.cc)
 target_include_directories(vdb_hatch_view PRIVATE ${IMGUI_INCLUDE_DIR})
-target_link_libraries(vdb_hatch_view PRIVATE vdbhatch_render vdb_hatch_cli nlohmann_json::nlohmann_json ${IMGUI_LIBRARY} ${STB_LIBRARY} glfw ${CMAKE_DL_LIBS})
+target_link_libraries(vdb_hatch_view PRIVATE vdbhatch_render vdb_hatch_cli vdb_hatch_leaf_pool nlohmann_json::nlohmann_json ${IMGUI_LIBRARY} ${STB_LIBRARY} glfw ${CMAKE_DL_LIBS})
 install(TARGETS vdb_hatch_view RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})

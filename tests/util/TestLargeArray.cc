@@ -4,12 +4,10 @@
 #include <gtest/gtest.h>
 #include <vdbhatch/util/LargeArray.h>
 
-#include <cinttypes>
 #include <cstdint>
-#include <cstdio>
-#include <fstream>
 #include <memory>
-#include <string>
+
+#include "TestUtil.h"
 
 namespace vdbhatch {
 namespace {
@@ -45,26 +43,8 @@ TEST(TestLargeArray, HeapBuffersCanAskForHugePages) {
     for (std::size_t i = 0; i < bytes; i += 4096)
         ASSERT_EQ(buffer[i], static_cast<unsigned char>(i >> 12));
 #if defined(__linux__)
-    std::ifstream thp("/sys/kernel/mm/transparent_hugepage/enabled");
-    std::string modes;
-    std::getline(thp, modes);
-    if (modes.empty() || modes.find("[never]") != std::string::npos) GTEST_SKIP();
-    // The mapping holding the buffer's middle, and its flags.
-    const auto middle = reinterpret_cast<std::uintptr_t>(buffer.get()) + bytes / 2;
-    std::ifstream smaps("/proc/self/smaps");
-    std::string line;
-    bool inside = false, advised = false;
-    while (std::getline(smaps, line)) {
-        std::uintptr_t lo = 0, hi = 0;
-        if (std::sscanf(line.c_str(), "%" SCNxPTR "-%" SCNxPTR, &lo, &hi) == 2 &&
-            line.find(' ') != std::string::npos && line.find('-') < line.find(' ')) {
-            inside = lo <= middle && middle < hi;
-        } else if (inside && line.rfind("VmFlags:", 0) == 0) {
-            advised = line.find(" hg") != std::string::npos;
-            break;
-        }
-    }
-    EXPECT_TRUE(advised);
+    if (!test::transparentHugePagesOffered()) GTEST_SKIP();
+    EXPECT_TRUE(test::adviseHugePagesAt(buffer.get() + bytes / 2));  // the buffer's middle
 #endif
 }
 

@@ -17,26 +17,41 @@ namespace {
 
 /// Below this the heap serves better: its pages are often mapped already.
 constexpr std::size_t kMapFrom = std::size_t(4) << 20;
-constexpr std::size_t kHugePage = std::size_t(2) << 20;
+constexpr std::size_t kHugePage = kHugePageBytes;
 
 }  // namespace
+
+void* mapOnHugePageBoundary(std::size_t bytes, bool writable, void*& mapping,
+                            std::size_t& mappedBytes) {
+#if defined(__linux__)
+    // One huge page more than asked, so that the start can move up to a huge page boundary.
+    // Inaccessible memory is address space only, counted against no commit limit.
+    const std::size_t length = bytes + kHugePage;
+    const int flags = MAP_PRIVATE | MAP_ANONYMOUS | (writable ? 0 : MAP_NORESERVE);
+    void* base = mmap(nullptr, length, writable ? PROT_READ | PROT_WRITE : PROT_NONE, flags, -1, 0);
+    if (base == MAP_FAILED) return nullptr;
+    mapping = base;
+    mappedBytes = length;
+    return reinterpret_cast<void*>((reinterpret_cast<std::uintptr_t>(base) + kHugePage - 1) &
+                                   ~std::uintptr_t(kHugePage - 1));
+#else
+    (void)bytes;
+    (void)writable;
+    (void)mapping;
+    (void)mappedBytes;
+    return nullptr;
+#endif
+}
 
 void* allocateLarge(std::size_t bytes, LargeArrayDeleter& deleter) {
     deleter = LargeArrayDeleter();
 #if defined(__linux__)
     if (bytes >= kMapFrom) {
-        // One huge page more than asked, so that the array can start on a huge page boundary.
-        const std::size_t length = bytes + kHugePage;
-        void* base =
-            mmap(nullptr, length, PROT_READ | PROT_WRITE, MAP_PRIVATE | MAP_ANONYMOUS, -1, 0);
-        if (base == MAP_FAILED) throw std::bad_alloc();
-        const auto start = (reinterpret_cast<std::uintptr_t>(base) + kHugePage - 1) &
-                           ~std::uintptr_t(kHugePage - 1);
+        void* start = mapOnHugePageBoundary(bytes, true, deleter.mapping, deleter.mappedBytes);
+        if (!start) throw std::bad_alloc();
         // Advice only: without transparent huge pages the memory is ordinary pages.
-        madvise(reinterpret_cast<void*>(start), bytes, MADV_HUGEPAGE);
-        deleter.mapping = base;
-        deleter.mappedBytes = length;
-        return reinterpret_cast<void*>(start);
+        madvise(start, bytes, MADV_HUGEPAGE);
+        return start;
     }
 #endif
     void* p = std::malloc(bytes == 0 ? 1 : bytes);

@@ -11,6 +11,16 @@
 
 namespace vdbhatch {
 
+/// The transparent huge page's size on x86-64 and most of arm64 Linux.
+constexpr std::size_t kHugePageBytes = std::size_t(2) << 20;
+
+/// A private anonymous mapping of @a bytes that starts on a huge page boundary: readable and
+/// writable, or with @a writable false reserved address space only (PROT_NONE, committing
+/// nothing). @a mapping and @a mappedBytes get what munmap must be given. Null where mmap
+/// refuses or there is none (not Linux).
+void* mapOnHugePageBoundary(std::size_t bytes, bool writable, void*& mapping,
+                            std::size_t& mappedBytes);
+
 /// Frees what largeArray allocated, by the way it was allocated.
 struct LargeArrayDeleter {
     void* mapping = nullptr;  ///< the mapping's start, or null when from the heap

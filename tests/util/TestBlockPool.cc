@@ -1,0 +1,131 @@
+// BlockPool: the leaf buffers' pool behind the programs' array new (tools/LeafBufferPool.cc).
+// Blocks are distinct, aligned and writable; freed ones are taken again, also by another
+// thread; a spent reservation says so instead of handing out memory it does not have.
+#include <gtest/gtest.h>
+#include <tbb/parallel_for.h>
+#include <vdbhatch/util/BlockPool.h>
+
+#include "TestUtil.h"
+
+#include <algorithm>
+#include <cstdint>
+#include <cstring>
+#include <set>
+#include <thread>
+#include <vector>
+
+namespace vdbhatch {
+namespace {
+
+constexpr std::size_t kBlock = 2048;  // a FloatTree leaf's buffer
+constexpr std::size_t kCapacity = std::size_t(64) << 20;
+
+bool linux() {
+#if defined(__linux__)
+    return true;
+#else
+    return false;
+#endif
+}
+
+TEST(TestBlockPool, BlocksAreDistinctAlignedAndHoldWhatIsWritten) {
+    if (!linux()) GTEST_SKIP() << "the pool maps memory only on Linux";
+    BlockPool pool(kBlock, kCapacity);
+    BlockPool::Cache cache;
+    std::vector<unsigned char*> blocks;
+    for (int i = 0; i < 1000; ++i) {
+        auto* p = static_cast<unsigned char*>(pool.allocate(cache));
+        ASSERT_NE(p, nullptr);
+        EXPECT_TRUE(pool.owns(p));
+        EXPECT_EQ(reinterpret_cast<std::uintptr_t>(p) % 16, 0u);  // as operator new[] must
+        std::memset(p, i & 0xff, kBlock);
+        blocks.push_back(p);
+    }
+    for (std::size_t i = 0; i < blocks.size(); ++i) {
+        EXPECT_EQ(blocks[i][0], i & 0xff);
+        EXPECT_EQ(blocks[i][kBlock - 1], i & 0xff);
+    }
+    if (test::transparentHugePagesOffered()) {
+        EXPECT_TRUE(test::adviseHugePagesAt(blocks.back()));
+    }
+    std::sort(blocks.begin(), blocks.end());
+    for (std::size_t i = 1; i < blocks.size(); ++i) EXPECT_GE(blocks[i] - blocks[i - 1], kBlock);
+    int onTheStack = 0;
+    std::vector<char> onTheHeap(kBlock);
+    EXPECT_FALSE(pool.owns(&onTheStack));
+    EXPECT_FALSE(pool.owns(onTheHeap.data()));
+    for (auto* p : blocks) pool.deallocate(cache, p);
+}
+
+TEST(TestBlockPool, FreedBlocksAreTakenAgainByAnyThread) {
+    if (!linux()) GTEST_SKIP() << "the pool maps memory only on Linux";
+    BlockPool pool(kBlock, kCapacity);
+    constexpr std::size_t kCount = 20 * BlockPool::kBatch;
+    std::vector<void*> blocks(kCount);
+    {
+        BlockPool::Cache cache;
+        for (auto& p : blocks) p = pool.allocate(cache);
+        for (auto* p : blocks) pool.deallocate(cache, p);
+    }
+    const std::size_t taken = pool.blocksTaken();
+    // Another thread, with a cache of its own, gets the blocks the first gave back: all but
+    // what stayed in the first thread's cache (less than two batches).
+    std::thread other([&] {
+        BlockPool::Cache cache;
+        for (auto& p : blocks) p = pool.allocate(cache);
+    });
+    other.join();
+    EXPECT_LE(pool.blocksTaken(), taken + 2 * BlockPool::kBatch);
+    EXPECT_EQ(std::set<void*>(blocks.begin(), blocks.end()).size(), kCount);
+}
+
+TEST(TestBlockPool, ThreadsTakingAndFreeingAtOnceShareNoBlock) {
+    if (!linux()) GTEST_SKIP() << "the pool maps memory only on Linux";
+    BlockPool pool(kBlock, kCapacity);
+    constexpr std::size_t kRounds = 2000;
+    std::vector<void*> held(kRounds);
+    tbb::parallel_for(std::size_t(0), kRounds, [&](std::size_t i) {
+        thread_local BlockPool::Cache cache;
+        // Each round writes its number through its blocks and reads it back before freeing
+        // them: a block handed to two rounds at once would show the other's number.
+        void* mine[8];
+        for (auto& p : mine) {
+            p = pool.allocate(cache);
+            std::fill_n(static_cast<std::size_t*>(p), kBlock / sizeof(std::size_t), i);
+        }
+        for (auto* p : mine) {
+            const auto* words = static_cast<const std::size_t*>(p);
+            EXPECT_TRUE(std::all_of(words, words + kBlock / sizeof(std::size_t),
+                                    [&](std::size_t w) { return w == i; }));
+        }
+        held[i] = mine[0];
+        for (int k = 1; k < 8; ++k) pool.deallocate(cache, mine[k]);
+    });
+    EXPECT_EQ(std::set<void*>(held.begin(), held.end()).size(), kRounds);
+}
+
+TEST(TestBlockPool, ASpentReservationHandsOutNothing) {
+    if (!linux()) GTEST_SKIP() << "the pool maps memory only on Linux";
+    BlockPool pool(kBlock, std::size_t(32) << 20);  // one commit step
+    BlockPool::Cache cache;
+    std::size_t n = 0;
+    while (pool.allocate(cache)) ++n;
+    EXPECT_EQ(n, (std::size_t(32) << 20) / kBlock);
+    EXPECT_EQ(pool.blocksTaken(), n);
+    EXPECT_EQ(pool.allocate(cache), nullptr);
+}
+
+TEST(TestBlockPool, UnusableSizesGiveAnEmptyPool) {
+    BlockPool::Cache cache;
+    for (auto [block, capacity] : {std::pair<std::size_t, std::size_t>{kBlock, 0},
+                                   {kBlock, std::size_t(1) << 20},  // under one commit step
+                                   {8, kCapacity},
+                                   {2040, kCapacity}}) {
+        BlockPool pool(block, capacity);
+        EXPECT_EQ(pool.allocate(cache), nullptr);
+        EXPECT_EQ(pool.blocksTaken(), 0u);
+    }
+}
+
+}  // namespace
+}  // namespace vdbhatch
