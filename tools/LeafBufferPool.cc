@@ -32,7 +32,8 @@ constexpr std::size_t kLeafBufferBytes = 512 * sizeof(float);  // FloatTree's Le
 /// come from the heap), or half of what an address-space limit leaves, so as not to take it.
 std::size_t leafPoolCapacity() {
     const long pages = sysconf(_SC_PHYS_PAGES), pageBytes = sysconf(_SC_PAGESIZE);
-    std::size_t bytes = pages > 0 && pageBytes > 0 ? std::size_t(pages) * std::size_t(pageBytes) : 0;
+    std::size_t bytes =
+        pages > 0 && pageBytes > 0 ? std::size_t(pages) * std::size_t(pageBytes) : 0;
     rlimit limit{};
     if (getrlimit(RLIMIT_AS, &limit) == 0 && limit.rlim_cur != RLIM_INFINITY)
         bytes = std::min<std::size_t>(bytes, limit.rlim_cur / 2);

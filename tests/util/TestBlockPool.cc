@@ -5,14 +5,14 @@
 #include <tbb/parallel_for.h>
 #include <vdbhatch/util/BlockPool.h>
 
-#include "TestUtil.h"
-
 #include <algorithm>
 #include <cstdint>
 #include <cstring>
 #include <set>
 #include <thread>
 #include <vector>
+
+#include "TestUtil.h"
 
 namespace vdbhatch {
 namespace {

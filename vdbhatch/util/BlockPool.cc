@@ -22,8 +22,7 @@ constexpr std::size_t kCommitStep = 16 * kHugePageBytes;
 
 }  // namespace
 
-BlockPool::BlockPool(std::size_t blockBytes, std::size_t capacity)
-    : mBlockBytes(blockBytes) {
+BlockPool::BlockPool(std::size_t blockBytes, std::size_t capacity) : mBlockBytes(blockBytes) {
     if (blockBytes < 2 * sizeof(void*) || blockBytes % 16 != 0) return;
     const std::size_t length = capacity / kCommitStep * kCommitStep;
     if (length == 0) return;

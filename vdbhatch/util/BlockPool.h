@@ -62,7 +62,7 @@ private:
     std::size_t mBlockBytes;
     void* mMapping = nullptr;  ///< the reservation as mapped, huge page alignment included
     std::size_t mMappedBytes = 0;
-    char* mBegin = nullptr;    ///< the first block
+    char* mBegin = nullptr;  ///< the first block
     char* mEnd = nullptr;
     mutable std::mutex mMutex;
     char* mNext = nullptr;       ///< the first block never handed out
