@@ -339,14 +339,24 @@ StatisticsHierarchy StatisticsHierarchy::build(const Volume& volume, const Kerne
     openvdb::tree::LeafManager<const FloatTree> leaves(grid.tree());
     auto level1 = PackedGrid::create(0u);
     {
-        // Through an accessor: neighbouring input leaves share the hierarchy's nodes.
-        auto acc = level1->getAccessor();
-        for (std::size_t i = 0; i < leaves.leafCount(); ++i) {
-            const Coord base = firstRegion(leaves.leaf(i).origin());
-            for (int x = 0; x < kSpan; x += 2)
-                for (int y = 0; y < kSpan; y += 2)
-                    for (int z = 0; z < kSpan; z += 2) acc.touchLeaf(base + Coord(x, y, z));
-        }
+        // Each thread touches the leaves of its input leaves in a tree of its own, then the
+        // trees merge by moving their nodes: one thread allocating every leaf was a tenth of
+        // the build on foot at 512^3. Every leaf holds 0 until indexed below, so the level is
+        // the same for any thread count. Through an accessor: neighbouring input leaves share
+        // the hierarchy's nodes.
+        tbb::enumerable_thread_specific<PackedTree> parts([] { return PackedTree(0u); });
+        tbb::parallel_for(tbb::blocked_range<std::size_t>(0, leaves.leafCount(), 256),
+                          [&](const tbb::blocked_range<std::size_t>& range) {
+                              openvdb::tree::ValueAccessor<PackedTree> acc(parts.local());
+                              for (std::size_t i = range.begin(); i != range.end(); ++i) {
+                                  const Coord base = firstRegion(leaves.leaf(i).origin());
+                                  for (int x = 0; x < kSpan; x += 2)
+                                      for (int y = 0; y < kSpan; y += 2)
+                                          for (int z = 0; z < kSpan; z += 2)
+                                              acc.touchLeaf(base + Coord(x, y, z));
+                              }
+                          });
+        for (PackedTree& part : parts) level1->tree().merge(part, openvdb::MERGE_NODES);
     }
     openvdb::tree::LeafManager<PackedTree> out1(level1->tree());
     checkRoomFor(memoryLimit, "the statistics hierarchy", "the hierarchy",
