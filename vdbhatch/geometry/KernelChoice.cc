@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
 #include <vector>
 
 namespace vdbhatch {
@@ -17,6 +18,22 @@ double medianOf(std::vector<double>& v) {
     const auto mid = v.begin() + static_cast<std::ptrdiff_t>(v.size() / 2);
     std::nth_element(v.begin(), mid, v.end());
     return *mid;
+}
+
+/// The offset of active voxel @a k (from 0, in offset order) of a leaf's @a mask, which has
+/// more than @a k.
+openvdb::Index nthActiveOffset(const openvdb::FloatTree::LeafNodeType::NodeMaskType& mask,
+                               openvdb::Index64 k) {
+    for (openvdb::Index w = 0;; ++w) {
+        std::uint64_t word = mask.getWord<std::uint64_t>(w);
+        const auto on = static_cast<openvdb::Index64>(__builtin_popcountll(word));
+        if (k >= on) {
+            k -= on;
+            continue;
+        }
+        for (; k > 0; --k) word &= word - 1;  // clears the lowest set bit
+        return w * 64 + static_cast<openvdb::Index>(__builtin_ctzll(word));
+    }
 }
 
 }  // namespace
@@ -45,12 +62,15 @@ DataTraits analyzeData(const Volume& volume) {
             n += on;
             continue;
         }
-        for (auto it = leaf->cbeginValueOn(); it; ++it, ++n) {
-            if (n % stride != 0) continue;
-            const double f = *it;
+        // Straight to each sample's voxel by the mask's bit counts: walking every active
+        // voxel of a sampled leaf to reach it was a twentieth of load plus hierarchy on foot
+        // at 512^3, on one thread.
+        for (openvdb::Index64 k = next; k < n + on; k += stride) {
+            const openvdb::Index offset = nthActiveOffset(leaf->getValueMask(), k - n);
+            const double f = leaf->getValue(offset);
             ++seen;
             if (f == std::round(f)) ++integers;
-            const openvdb::Coord c = it.getCoord();
+            const openvdb::Coord c = leaf->offsetToGlobalCoord(offset);
             double nb[6];
             for (int a = 0; a < 3; ++a) {
                 openvdb::Coord lo = c, hi = c;
@@ -65,6 +85,7 @@ DataTraits analyzeData(const Volume& volume) {
             const double mean = (nb[0] + nb[1] + nb[2] + nb[3] + nb[4] + nb[5]) / 6.0;
             residuals.push_back(std::abs(f - mean));
         }
+        n += on;
     }
     // Integers say "8/16-bit origin" only where a float could hold a fraction: beyond 2^23
     // every float is an integer (a level set scaled by 1e30 is not quantized data).

@@ -42,11 +42,15 @@ BlockPool::~BlockPool() {
 }
 
 void* BlockPool::allocate(Cache& cache) {
-    if (!cache.head) refill(cache);
-    void* block = cache.head;
-    if (!block) return nullptr;
-    cache.head = nextBlock(block);
-    --cache.count;
+    if (!cache.head && cache.fresh == cache.freshEnd) refill(cache);
+    if (void* block = cache.head) {
+        cache.head = nextBlock(block);
+        --cache.count;
+        return block;
+    }
+    if (cache.fresh == cache.freshEnd) return nullptr;
+    void* block = cache.fresh;
+    cache.fresh += mBlockBytes;
     return block;
 }
 
@@ -93,16 +97,14 @@ void BlockPool::refill(Cache& cache) {
         return;
     }
     const std::size_t left = static_cast<std::size_t>(mEnd - mNext) / mBlockBytes;
-    std::size_t n = left < kBatch ? left : kBatch;
-    if (!commitThrough(mNext + n * mBlockBytes)) n = 0;  // the system refuses more: the heap then
-    // Threaded in address order, so that a thread fills its pages from the start.
-    for (std::size_t i = 0; i < n; ++i) {
-        void* block = mNext + i * mBlockBytes;
-        nextBlock(block) = i + 1 < n ? mNext + (i + 1) * mBlockBytes : nullptr;
-    }
-    cache.head = n ? mNext : nullptr;
-    cache.count = n;
-    mNext += n * mBlockBytes;
+    const std::size_t n = left < kBatch ? left : kBatch;
+    if (!commitThrough(mNext + n * mBlockBytes)) return;  // the system refuses more: the heap
+    // A run of untouched blocks: were they threaded into a list here, their first writes
+    // (page faults, a huge page cleared) would happen under the lock, and the other threads
+    // would wait for them (half the load's time on foot at 512^3).
+    cache.fresh = mNext;
+    cache.freshEnd = mNext + n * mBlockBytes;
+    mNext = cache.freshEnd;
 }
 
 std::size_t BlockPool::blocksTaken() const {

@@ -19,11 +19,13 @@ namespace vdbhatch {
 /// Blocks never go back to the system; freed ones are reused, by any thread.
 class BlockPool {
 public:
-    /// A thread's blocks at hand: a list threaded through the free blocks themselves. Trivial,
-    /// so that it can be thread_local inside operator new.
+    /// A thread's blocks at hand: blocks given back, in a list threaded through them, and a
+    /// run of blocks never used. Trivial, so that it can be thread_local inside operator new.
     struct Cache {
         void* head = nullptr;
         std::size_t count = 0;
+        char* fresh = nullptr;     ///< the run of unused blocks, untouched: written first by
+        char* freshEnd = nullptr;  ///< their user, not while the pool's lock is held
     };
 
     /// Reserves address space for about @a capacity bytes of blocks of @a blockBytes (a
