@@ -286,6 +286,35 @@ TEST_F(TestVdbLayout, VerifyFindsNonFiniteValuesAndBrokenZipBlocks) {
     EXPECT_TRUE(contains(ok.output, "verify: OK")) << ok.output;
 }
 
+// A damaged zip payload that the structure check cannot see (its sizes fit) is read when a
+// leaf's values are: in parallel, from OpenVDB's delayed loading. Such a leaf is refused as
+// input, and the grid it belonged to is destroyed cleanly: without the fresh buffer that
+// loadDelayedLeaves gives such a leaf, this test crashes (the sanitized suite checks the
+// frees).
+TEST_F(TestVdbLayout, DamagedLeafPayloadsAreRefusedWhenTheValuesAreRead) {
+    auto z = sphere();
+    for (int i = 0; i < 512; ++i)  // a last leaf that zip shrinks, so the file ends in its stream
+        z->tree().setValue(openvdb::Coord(40960 + (i >> 6), (i >> 3) & 7, i & 7), float(i % 7));
+    const std::string zip = mDir.file("zip.vdb");
+    writeGrids(zip, {z}, kZip | kMask);
+    ASSERT_NO_THROW(loadVolume(zip));
+    const std::string bytes = readBytes(zip);
+    int refused = 0;
+    for (std::size_t back = 6; back < 40; ++back) {
+        std::string b = bytes;
+        b[b.size() - back] = static_cast<char>(b[b.size() - back] ^ 0x5a);
+        test::writeFile(zip, b);
+        try {
+            loadVolume(zip);
+        } catch (const Error& e) {
+            EXPECT_EQ(e.kind(), ErrorKind::Input);
+            EXPECT_TRUE(contains(e.what(), "cannot read OpenVDB file")) << e.what();
+            ++refused;
+        }
+    }
+    EXPECT_GT(refused, 0);
+}
+
 // Issue 18, row 14: an all-NaN level set drew a surface between its masked band and its
 // inside; doubles beyond float's range turned into Inf and were masked as missing.
 TEST_F(TestVdbLayout, AllNanGridsAndDoublesBeyondFloatAreRefused) {

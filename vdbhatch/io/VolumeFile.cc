@@ -19,9 +19,12 @@
 #include <cstdio>
 #include <fstream>
 #include <limits>
+#include <memory>
 #include <mutex>
 #include <numeric>
+#include <stdexcept>
 #include <type_traits>
+#include <vector>
 
 namespace vdbhatch {
 
@@ -129,14 +132,61 @@ std::string quotedNames(const VdbLayout& layout) {
     return names.empty() ? "none" : names;
 }
 
+/// Buffers whose delayed load threw, kept until the process ends: OpenVDB leaves such a buffer
+/// marked as still in the file while it holds values, and its destructor would free the values
+/// as the file's record. Reachable, so leak checkers do not count them.
+void keepBrokenBuffer(std::shared_ptr<void> buffer) {
+    static auto* const kept = new std::vector<std::shared_ptr<void>>;
+    static std::mutex guard;
+    const std::lock_guard<std::mutex> lock(guard);
+    kept->push_back(std::move(buffer));
+}
+
+/// Reads the values of every leaf of @a grid that delayed loading left in the file, leaf by
+/// leaf in parallel: OpenVDB's own read decodes them on one thread (most of loading a large
+/// level set). A leaf that cannot be read (a damaged payload) gets a fresh buffer, so the grid
+/// can be destroyed, and the first error is thrown once every leaf was tried.
+template <typename GridT>
+void loadDelayedLeaves(openvdb::GridBase& base) {
+    auto* grid = dynamic_cast<GridT*>(&base);
+    if (!grid) return;
+    using Buffer = typename GridT::TreeType::LeafNodeType::Buffer;
+    openvdb::tree::LeafManager<typename GridT::TreeType> leaves(grid->tree());
+    std::mutex guard;
+    std::string firstError;
+    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, leaves.leafCount()), [&](const auto& r) {
+        for (std::size_t i = r.begin(); i != r.end(); ++i) {
+            Buffer& buffer = leaves.leaf(i).buffer();
+            try {
+                buffer.data();  // loads it
+            } catch (const std::exception& e) {
+                auto broken = std::make_shared<Buffer>();
+                buffer.swap(*broken);
+                keepBrokenBuffer(broken);
+                const std::lock_guard<std::mutex> lock(guard);
+                if (firstError.empty()) firstError = e.what();
+            }
+        }
+    });
+    if (!firstError.empty()) throw std::runtime_error(firstError);
+}
+
 /// Reads one grid of a file whose layout was checked (VdbLayout.h), and only that one: the
-/// other grids' trees, which vdbhatch neither checks nor needs, stay unread.
+/// other grids' trees, which vdbhatch neither checks nor needs, stay unread. The tree comes
+/// with delayed loading, straight from a mapping of the file (never a private copy of it),
+/// and its leaves' values are then read in parallel.
 openvdb::GridBase::Ptr readCheckedGrid(const std::string& path, const VdbGridLayout& grid) {
     try {
         openvdb::io::File file(path);
-        file.open(false);
+        file.setCopyMaxBytes(0);
+        file.open(true);
         auto g = file.readGrid(readableGridName(grid));
         file.close();
+        loadDelayedLeaves<openvdb::FloatGrid>(*g);
+        loadDelayedLeaves<openvdb::DoubleGrid>(*g);
+        loadDelayedLeaves<openvdb::Int32Grid>(*g);
+        loadDelayedLeaves<openvdb::Int64Grid>(*g);
+        g->removeMeta(openvdb::GridBase::META_FILE_DELAYED_LOAD);
         return g;
     } catch (const std::exception& e) {
         throw inputError(path + ": cannot read OpenVDB file (" + std::string(e.what()) + ")");
