@@ -681,3 +681,35 @@ TEST_F(TestVolume, AGridNameThatIsNotValidUtf8IsShownAsValidText) {
 
 }  // namespace
 }  // namespace vdbhatch
+
+namespace vdbhatch {
+namespace {
+
+// volumeFromGrid (the library's and Python's way in) masks NaN and Inf, in a leaf or in a
+// tile, in a copy: the caller's grid keeps its values, and a grid without any is not copied.
+TEST(TestVolumeFromGrid, NonFiniteValuesAreMaskedInACopy) {
+    initialize();
+    auto clean = openvdb::tools::createLevelSetSphere<openvdb::FloatGrid>(10.0f, openvdb::Vec3f(0),
+                                                                          1.0f, 3.0f);
+    const Volume same = volumeFromGrid(clean, "clean");
+    EXPECT_EQ(same.grid, clean);
+    EXPECT_EQ(same.maskedVoxels, 0u);
+
+    auto inLeaf = clean->deepCopy();
+    inLeaf->tree().setValue(openvdb::Coord(10, 0, 0), std::numeric_limits<float>::quiet_NaN());
+    const Volume leafMasked = volumeFromGrid(inLeaf, "leaf");
+    EXPECT_NE(leafMasked.grid, inLeaf);
+    EXPECT_EQ(leafMasked.maskedVoxels, 1u);
+    EXPECT_TRUE(std::isnan(inLeaf->tree().getValue(openvdb::Coord(10, 0, 0))));
+    EXPECT_EQ(leafMasked.grid->tree().getValue(openvdb::Coord(10, 0, 0)), inLeaf->background());
+
+    auto inTile = clean->deepCopy();
+    inTile->tree().addTile(1, openvdb::Coord(800, 0, 0), std::numeric_limits<float>::infinity(),
+                           false);
+    const Volume tileMasked = volumeFromGrid(inTile, "tile");
+    EXPECT_NE(tileMasked.grid, inTile);
+    EXPECT_EQ(tileMasked.maskedVoxels, 512u);
+}
+
+}  // namespace
+}  // namespace vdbhatch

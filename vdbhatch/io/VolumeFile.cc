@@ -75,6 +75,30 @@ openvdb::FloatGrid::Ptr asFloatGrid(const openvdb::GridBase::Ptr& base, const st
                      base->valueType() + " values, not scalars; vdbhatch needs a scalar grid");
 }
 
+/// Whether any value of @a grid, in a leaf or a tile, is NaN or Inf: the leaves in parallel, as
+/// maskNonFinite reads them.
+bool holdsNonFinite(const openvdb::FloatGrid& grid) {
+    openvdb::tree::LeafManager<const openvdb::FloatTree> leaves(grid.tree());
+    const bool inLeaves = tbb::parallel_reduce(
+        tbb::blocked_range<std::size_t>(0, leaves.leafCount()), false,
+        [&](const tbb::blocked_range<std::size_t>& range, bool found) {
+            for (std::size_t l = range.begin(); l != range.end() && !found; ++l) {
+                const float* values = leaves.leaf(l).buffer().data();
+                found = !std::all_of(values, values + openvdb::FloatTree::LeafNodeType::SIZE,
+                                     [](float v) { return std::isfinite(v); });
+            }
+            return found;
+        },
+        [](bool a, bool b) { return a || b; });
+    if (inLeaves) return true;
+    auto tiles = grid.tree().cbeginValueAll();
+    tiles.setMaxDepth(openvdb::FloatTree::ValueAllCIter::LEAF_DEPTH - 1);
+    for (; tiles; ++tiles) {
+        if (!std::isfinite(*tiles)) return true;
+    }
+    return false;
+}
+
 /// Replaces NaN/Inf by the background, in place. Refuses a grid whose active values are all
 /// NaN or Inf: masked, it would show the border between the background and its inactive
 /// inside values as a surface that is not in the data.
@@ -589,12 +613,9 @@ Volume volumeFromGrid(const openvdb::FloatGrid::Ptr& grid, const std::string& wh
     checkPlacement(t.voxelSize(), t.indexToWorld(openvdb::Vec3d(0.0)), grid->background(), what);
     Volume volume;
     volume.grid = grid;
-    for (auto it = grid->cbeginValueAll(); it; ++it) {
-        if (!std::isfinite(*it)) {
-            volume.grid = grid->deepCopy();  // the caller's grid stays as it is
-            volume.maskedVoxels = maskNonFinite(*volume.grid, what);
-            break;
-        }
+    if (holdsNonFinite(*grid)) {
+        volume.grid = grid->deepCopy();  // the caller's grid stays as it is
+        volume.maskedVoxels = maskNonFinite(*volume.grid, what);
     }
     volume.name = printable(grid->getName());
     volume.polarity =
