@@ -1,11 +1,14 @@
 #include <tbb/enumerable_thread_specific.h>
 #include <tbb/parallel_for.h>
+#include <tbb/parallel_reduce.h>
+#include <tbb/parallel_sort.h>
 #include <vdbhatch/Error.h>
 #include <vdbhatch/geometry/Derivatives.h>
 #include <vdbhatch/hierarchy/SeedPlacer.h>
 
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
 #include <cstdio>
 #include <ostream>
 
@@ -214,8 +217,15 @@ std::vector<Seed> placeSeeds(const Volume& volume, const StatisticsHierarchy& hi
     }
     // Gradients are weighed against the steepest part of this surface, not of the whole
     // volume: a faint iso-surface (an orbital's outer shell beside its peak) gets its share.
-    double gradientScale = 0.0;
-    for (const auto& c : candidates) gradientScale = std::max(gradientScale, c.second.maxGradient);
+    using Range = tbb::blocked_range<std::size_t>;
+    const double gradientScale = tbb::parallel_reduce(
+        Range(0, candidates.size(), 4096), 0.0,
+        [&](const Range& range, double largest) {
+            for (std::size_t i = range.begin(); i != range.end(); ++i)
+                largest = std::max(largest, candidates[i].second.maxGradient);
+            return largest;
+        },
+        [](double a, double b) { return std::max(a, b); });
     // Density is the mean probability over the surface's cells; the weights shape it. The
     // cells each candidate's surface crosses, in parallel, kept for the seeding pass.
     std::vector<unsigned char> masks(candidates.size());
@@ -228,15 +238,29 @@ std::vector<Seed> placeSeeds(const Volume& volume, const StatisticsHierarchy& hi
                           }
                       });
     // In fixed point (weights are in [0, 1]): integer sums do not depend on the order the
-    // threads collected the candidates in.
-    std::uint64_t weightSum = 0;
-    std::size_t surfaceCells = 0;
-    for (std::size_t i = 0; i < candidates.size(); ++i) {
-        const unsigned n = static_cast<unsigned>(__builtin_popcount(masks[i]));
-        surfaceCells += n;
-        const double w = seedWeight(candidates[i].second, gradientScale, top.voxel);
-        weightSum += n * static_cast<std::uint64_t>(std::llround(w * 4294967296.0));
-    }
+    // threads collected the candidates in, nor on how the threads share the sum out.
+    struct Sums {
+        std::uint64_t weight = 0;
+        std::size_t cells = 0;
+    };
+    const Sums sums = tbb::parallel_reduce(
+        Range(0, candidates.size(), 4096), Sums{},
+        [&](const Range& range, Sums sum) {
+            for (std::size_t i = range.begin(); i != range.end(); ++i) {
+                const unsigned n = static_cast<unsigned>(__builtin_popcount(masks[i]));
+                sum.cells += n;
+                const double w = seedWeight(candidates[i].second, gradientScale, top.voxel);
+                sum.weight += n * static_cast<std::uint64_t>(std::llround(w * 4294967296.0));
+            }
+            return sum;
+        },
+        [](Sums a, const Sums& b) {
+            a.weight += b.weight;
+            a.cells += b.cells;
+            return a;
+        });
+    const std::uint64_t weightSum = sums.weight;
+    const std::size_t surfaceCells = sums.cells;
     const double meanWeight =
         surfaceCells ? double(weightSum) / 4294967296.0 / double(surfaceCells) : 0.0;
     tbb::parallel_for(tbb::blocked_range<std::size_t>(0, candidates.size(), 64),
@@ -257,7 +281,8 @@ std::vector<Seed> placeSeeds(const Volume& volume, const StatisticsHierarchy& hi
         total.cellsDrawn += w.stats.cellsDrawn;
         total.dropped += w.stats.dropped;
     }
-    std::sort(seeds.begin(), seeds.end(), lessCell);
+    // One seed per cell, so the order is total and any sort gives the same list.
+    tbb::parallel_sort(seeds.begin(), seeds.end(), lessCell);
     if (stats) *stats = total;
     return seeds;
 }
