@@ -169,7 +169,8 @@ void keepBrokenBuffer(std::shared_ptr<void> buffer) {
 /// Reads the values of every leaf of @a grid that delayed loading left in the file, leaf by
 /// leaf in parallel: OpenVDB's own read decodes them on one thread (most of loading a large
 /// level set). A leaf that cannot be read (a damaged payload) gets a fresh buffer, so the grid
-/// can be destroyed, and the first error is thrown once every leaf was tried.
+/// can be destroyed, and the error of the first such leaf in tree order is thrown once every
+/// leaf was tried (the same message for any thread count).
 template <typename GridT>
 void loadDelayedLeaves(openvdb::GridBase& base) {
     auto* grid = dynamic_cast<GridT*>(&base);
@@ -177,6 +178,7 @@ void loadDelayedLeaves(openvdb::GridBase& base) {
     using Buffer = typename GridT::TreeType::LeafNodeType::Buffer;
     openvdb::tree::LeafManager<typename GridT::TreeType> leaves(grid->tree());
     std::mutex guard;
+    std::size_t firstBad = leaves.leafCount();
     std::string firstError;
     tbb::parallel_for(tbb::blocked_range<std::size_t>(0, leaves.leafCount()), [&](const auto& r) {
         for (std::size_t i = r.begin(); i != r.end(); ++i) {
@@ -188,11 +190,14 @@ void loadDelayedLeaves(openvdb::GridBase& base) {
                 buffer.swap(*broken);
                 keepBrokenBuffer(broken);
                 const std::lock_guard<std::mutex> lock(guard);
-                if (firstError.empty()) firstError = e.what();
+                if (i < firstBad) {
+                    firstBad = i;
+                    firstError = e.what();
+                }
             }
         }
     });
-    if (!firstError.empty()) throw std::runtime_error(firstError);
+    if (firstBad < leaves.leafCount()) throw std::runtime_error(firstError);
 }
 
 /// Reads one grid of a file whose layout was checked (VdbLayout.h), and only that one: the

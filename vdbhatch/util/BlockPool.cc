@@ -101,7 +101,8 @@ void BlockPool::refill(Cache& cache) {
     if (!commitThrough(mNext + n * mBlockBytes)) return;  // the system refuses more: the heap
     // A run of untouched blocks: were they threaded into a list here, their first writes
     // (page faults, a huge page cleared) would happen under the lock, and the other threads
-    // would wait for them (half the load's time on foot at 512^3).
+    // would wait for them (a perf timeline of loading foot at 512^3 had one of its two
+    // threads idle half the time).
     cache.fresh = mNext;
     cache.freshEnd = mNext + n * mBlockBytes;
     mNext = cache.freshEnd;
