@@ -259,10 +259,8 @@ std::vector<Seed> placeSeeds(const Volume& volume, const StatisticsHierarchy& hi
             a.cells += b.cells;
             return a;
         });
-    const std::uint64_t weightSum = sums.weight;
-    const std::size_t surfaceCells = sums.cells;
     const double meanWeight =
-        surfaceCells ? double(weightSum) / 4294967296.0 / double(surfaceCells) : 0.0;
+        sums.cells ? double(sums.weight) / 4294967296.0 / double(sums.cells) : 0.0;
     tbb::parallel_for(tbb::blocked_range<std::size_t>(0, candidates.size(), 64),
                       [&](const tbb::blocked_range<std::size_t>& range) {
                           Walker& w = walkers.local();
@@ -274,7 +272,7 @@ std::vector<Seed> placeSeeds(const Volume& volume, const StatisticsHierarchy& hi
                       });
     std::vector<Seed> seeds;
     SeedStats total;
-    total.cellsWithSurface = surfaceCells;
+    total.cellsWithSurface = sums.cells;
     for (Walker& w : walkers) {
         seeds.insert(seeds.end(), w.seeds.begin(), w.seeds.end());
         total.regionsVisited += w.stats.regionsVisited;

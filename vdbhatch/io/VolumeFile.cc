@@ -9,6 +9,7 @@
 #include <vdbhatch/io/Raw.h>
 #include <vdbhatch/io/VdbLayout.h>
 #include <vdbhatch/io/VolumeFile.h>
+#include <vdbhatch/util/Allocator.h>
 #include <vdbhatch/util/AtomicFile.h>
 #include <vdbhatch/util/LittleEndian.h>
 #include <vdbhatch/util/Path.h>
@@ -156,16 +157,6 @@ std::string quotedNames(const VdbLayout& layout) {
     return names.empty() ? "none" : names;
 }
 
-/// Buffers whose delayed load threw, kept until the process ends: OpenVDB leaves such a buffer
-/// marked as still in the file while it holds values, and its destructor would free the values
-/// as the file's record. Reachable, so leak checkers do not count them.
-void keepBrokenBuffer(std::shared_ptr<void> buffer) {
-    static auto* const kept = new std::vector<std::shared_ptr<void>>;
-    static std::mutex guard;
-    const std::lock_guard<std::mutex> lock(guard);
-    kept->push_back(std::move(buffer));
-}
-
 /// Reads the values of every leaf of @a grid that delayed loading left in the file, leaf by
 /// leaf in parallel: OpenVDB's own read decodes them on one thread (most of loading a large
 /// level set). A leaf that cannot be read (a damaged payload) gets a fresh buffer, so the grid
@@ -186,9 +177,12 @@ void loadDelayedLeaves(openvdb::GridBase& base) {
             try {
                 buffer.data();  // loads it
             } catch (const std::exception& e) {
+                // OpenVDB leaves a buffer whose load threw marked as still in the file while
+                // it holds values, and its destructor would free the values as the file's
+                // record: the leaf takes a fresh buffer, and the broken one is never destroyed.
                 auto broken = std::make_shared<Buffer>();
                 buffer.swap(*broken);
-                keepBrokenBuffer(broken);
+                keepUntilExit(broken);
                 const std::lock_guard<std::mutex> lock(guard);
                 if (i < firstBad) {
                     firstBad = i;

@@ -28,13 +28,17 @@ std::atomic<bool> gSkipFreeing{false};
 
 void skipFreeingAtExit() { gSkipFreeing = true; }
 
-void leaveToExit(std::shared_ptr<const void> object) {
-    if (!gSkipFreeing || !object) return;
+void keepUntilExit(std::shared_ptr<const void> object) {
+    if (!object) return;
     // Never destroyed, so nothing in it is freed at exit.
     static auto* const held = new std::vector<std::shared_ptr<const void>>;
     static std::mutex guard;
     const std::lock_guard<std::mutex> lock(guard);
     held->push_back(std::move(object));
+}
+
+void leaveToExit(std::shared_ptr<const void> object) {
+    if (gSkipFreeing) keepUntilExit(std::move(object));
 }
 
 }  // namespace vdbhatch

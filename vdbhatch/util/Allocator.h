@@ -24,4 +24,8 @@ void skipFreeingAtExit();
 /// reachable (leak checkers do not count it).
 void leaveToExit(std::shared_ptr<const void> object);
 
+/// Keeps @a object alive until the process ends, always: for what must never be destroyed
+/// (an OpenVDB buffer left in a state its destructor cannot free). Reachable, as above.
+void keepUntilExit(std::shared_ptr<const void> object);
+
 }  // namespace vdbhatch

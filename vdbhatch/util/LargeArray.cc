@@ -17,7 +17,6 @@ namespace {
 
 /// Below this the heap serves better: its pages are often mapped already.
 constexpr std::size_t kMapFrom = std::size_t(4) << 20;
-constexpr std::size_t kHugePage = kHugePageBytes;
 
 }  // namespace
 
@@ -26,14 +25,14 @@ void* mapOnHugePageBoundary(std::size_t bytes, bool writable, void*& mapping,
 #if defined(__linux__)
     // One huge page more than asked, so that the start can move up to a huge page boundary.
     // Inaccessible memory is address space only, counted against no commit limit.
-    const std::size_t length = bytes + kHugePage;
+    const std::size_t length = bytes + kHugePageBytes;
     const int flags = MAP_PRIVATE | MAP_ANONYMOUS | (writable ? 0 : MAP_NORESERVE);
     void* base = mmap(nullptr, length, writable ? PROT_READ | PROT_WRITE : PROT_NONE, flags, -1, 0);
     if (base == MAP_FAILED) return nullptr;
     mapping = base;
     mappedBytes = length;
-    return reinterpret_cast<void*>((reinterpret_cast<std::uintptr_t>(base) + kHugePage - 1) &
-                                   ~std::uintptr_t(kHugePage - 1));
+    return reinterpret_cast<void*>((reinterpret_cast<std::uintptr_t>(base) + kHugePageBytes - 1) &
+                                   ~std::uintptr_t(kHugePageBytes - 1));
 #else
     (void)bytes;
     (void)writable;
@@ -62,8 +61,8 @@ void* allocateLarge(std::size_t bytes, LargeArrayDeleter& deleter) {
 void adviseHugePages(void* p, std::size_t bytes) {
 #if defined(__linux__) && defined(MADV_HUGEPAGE)
     const auto begin = reinterpret_cast<std::uintptr_t>(p);
-    const std::uintptr_t first = (begin + kHugePage - 1) & ~std::uintptr_t(kHugePage - 1);
-    const std::uintptr_t last = (begin + bytes) & ~std::uintptr_t(kHugePage - 1);
+    const std::uintptr_t first = (begin + kHugePageBytes - 1) & ~std::uintptr_t(kHugePageBytes - 1);
+    const std::uintptr_t last = (begin + bytes) & ~std::uintptr_t(kHugePageBytes - 1);
     if (last > first) madvise(reinterpret_cast<void*>(first), last - first, MADV_HUGEPAGE);
 #else
     (void)p;
