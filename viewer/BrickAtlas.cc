@@ -172,7 +172,7 @@ std::optional<BrickAtlas> buildBrickAtlas(const openvdb::FloatGrid& grid,
     const openvdb::Coord size = atlas.atlasSize();
     const std::size_t texels = std::size_t(size.x()) * size.y() * size.z();
     const std::size_t slotCount = std::size_t(atlas.slots.x()) * atlas.slots.y() * atlas.slots.z();
-    if ((texels + 6 * count + 4 * slotCount) * sizeof(std::uint16_t) > limits.maxBytes) {
+    if ((texels + 4 * count + 4 * slotCount) * sizeof(std::uint16_t) + count > limits.maxBytes) {
         return std::nullopt;
     }
 

@@ -32,8 +32,9 @@ struct BrickAtlas {
     std::size_t usedSlots = 0;  ///< blocks stored; the rest of the table is constant
     /// RGBA16UI per block, x fastest: the slot's x, y, z and 1, or the constant sample and 0.
     std::vector<std::uint16_t> table;
-    /// RG16 per block: the smallest and largest sample its slot (or constant) holds, which
-    /// bound every trilinear sample taken inside the block.
+    /// Per block, x fastest: the smallest and largest sample its slot (or constant) holds,
+    /// which bound every trilinear sample taken inside the block. Kept on the CPU: the GPU
+    /// gets one code per block from them (EmptySpace.h).
     std::vector<std::uint16_t> ranges;
     /// The atlas texture, R16, (9 slots.x) x (9 slots.y) x (9 slots.z), x fastest.
     std::vector<std::uint16_t> texels;
@@ -45,10 +46,11 @@ struct BrickAtlas {
         return openvdb::Coord(slots.x() * kAtlasSlot, slots.y() * kAtlasSlot,
                               slots.z() * kAtlasSlot);
     }
-    /// Bytes the four textures take.
+    /// Bytes the four textures take: the table, the atlas, the slots' blocks, and the
+    /// blocks' codes (one byte each).
     std::size_t bytes() const {
-        return (table.size() + ranges.size() + texels.size() + slotBlocks.size()) *
-               sizeof(std::uint16_t);
+        return (table.size() + texels.size() + slotBlocks.size()) * sizeof(std::uint16_t) +
+               ranges.size() / 2;
     }
 };
 

@@ -17,7 +17,7 @@ add_custom_command(
     DEPENDS ${SHADER_SOURCES} ${PROJECT_SOURCE_DIR}/cmake/EmbedShaders.cmake
     COMMENT "Embedding viewer shaders" VERBATIM)
 
-add_library(vdbhatch_render STATIC BrickAtlas.cc HeadlessContext.cc Renderer.cc ${SHADER_HEADER})
+add_library(vdbhatch_render STATIC BrickAtlas.cc EmptySpace.cc HeadlessContext.cc Renderer.cc ${SHADER_HEADER})
 target_include_directories(vdbhatch_render PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}
                            PRIVATE ${CMAKE_CURRENT_BINARY_DIR}/generated)
 target_link_libraries(vdbhatch_render PUBLIC vdbhatch_draw glm::glm OpenGL::OpenGL OpenGL::EGL)

@@ -10,8 +10,10 @@
 #include <cstring>
 #include <glm/gtc/type_ptr.hpp>
 #include <map>
+#include <optional>
 
 #include "BrickAtlas.h"
+#include "EmptySpace.h"
 #include "Gl.h"
 #include "Shaders.h"
 
@@ -24,6 +26,11 @@ namespace vdbhatch::view {
 namespace {
 
 constexpr int kRangeBlock = 8;  // texels per empty-space-skipping block, per axis
+
+/// DVR's opacity is a peak exp(-((v - iso) / w)^2) of this width w in texture units
+/// (volume.frag); past three widths (exp(-9)) a block is empty to its rays.
+constexpr float kDvrPeakWidth = 0.04f;
+constexpr float kDvrWindow = 3.f * kDvrPeakWidth;
 
 /// Voxels along one axis of @a box: 64-bit, as a box can span more than 2^31 of them.
 std::int64_t extent(const openvdb::CoordBBox& box, int a) {
@@ -227,7 +234,11 @@ struct Renderer::Impl {
     bool levelSet = true, haveVolume = false;
     std::vector<GLsizei> counts;
     std::vector<const void*> offsets;
-    GLuint rangeTexture = 0;
+    // Empty-space leaping: every block's value range, and the codes made from it for what
+    // the rays last looked for (EmptySpace.h), on the GPU as R8UI.
+    std::vector<std::uint16_t> ranges;
+    GLuint codeTexture = 0;
+    std::optional<RayTarget> codesFor;
     glm::ivec3 blocks{1};
     double blockTexels = kRangeBlock;
     // Brick atlas (BrickAtlas.h) in place of the dense brick: `texture` holds the slots.
@@ -245,6 +256,26 @@ struct Renderer::Impl {
     /// Builds the gradient texture where it fits the budget beside the volume's textures;
     /// true when built.
     bool ensureGradients();
+
+    /// Sets J^-T, which takes index-space gradients to world space, for program @a p.
+    void setGradientToWorld(GLuint p) const {
+        const glm::mat3 g2w = glm::mat3(glm::transpose(glm::dmat3(worldToIndex)));
+        glUniformMatrix3fv(glGetUniformLocation(p, "gradientToWorld"), 1, GL_FALSE,
+                           glm::value_ptr(g2w));
+    }
+
+    /// What the volume pass in @a mode looks for at the current iso-value.
+    RayTarget rayTarget(Mode mode) const {
+        RayTarget t;
+        t.dvr = mode == Mode::Dvr;
+        t.iso = float((iso - lo) / (hi - lo));
+        t.window = kDvrWindow;
+        t.outside = levelSet ? 1.f : -1.f;
+        return t;
+    }
+
+    /// Uploads the block codes for @a target unless they are already there.
+    void ensureCodes(const RayTarget& target);
 
     /// Binds the value texture (unit 0; the table on unit 4 for the atlas) and sets what
     /// sample.glsl reads, for program @a p.
@@ -327,7 +358,7 @@ Renderer::Renderer() : mImpl(new Impl) {
     glGenBuffers(1, &m.vbo);
     glGenBuffers(1, &m.ibo);
     glGenTextures(1, &m.texture);
-    glGenTextures(1, &m.rangeTexture);
+    glGenTextures(1, &m.codeTexture);
     glGenTextures(1, &m.tableTexture);
     glGenTextures(1, &m.gradientTexture);
     glGenTextures(1, &m.slotBlockTexture);
@@ -342,7 +373,7 @@ Renderer::~Renderer() {
     glDeleteBuffers(1, &m.vbo);
     glDeleteBuffers(1, &m.ibo);
     glDeleteTextures(1, &m.texture);
-    glDeleteTextures(1, &m.rangeTexture);
+    glDeleteTextures(1, &m.codeTexture);
     glDeleteTextures(1, &m.tableTexture);
     glDeleteTextures(1, &m.gradientTexture);
     for (GLuint g : m.gradientPrograms) glDeleteProgram(g);
@@ -461,9 +492,7 @@ std::string Renderer::Impl::uploadAtlas(const openvdb::FloatGrid& grid,
     if (!upload3D(m.texture, GL_R16, packed->atlasSize(), GL_RED, GL_UNSIGNED_SHORT,
                   packed->texels.data(), GL_LINEAR) ||
         !upload3D(m.tableTexture, GL_RGBA16UI, packed->tableSize, GL_RGBA_INTEGER,
-                  GL_UNSIGNED_SHORT, packed->table.data(), GL_NEAREST) ||
-        !upload3D(m.rangeTexture, GL_RG16, packed->tableSize, GL_RG, GL_UNSIGNED_SHORT,
-                  packed->ranges.data(), GL_NEAREST)) {
+                  GL_UNSIGNED_SHORT, packed->table.data(), GL_NEAREST)) {
         return {};
     }
     if (!upload3D(m.slotBlockTexture, GL_RGBA16UI, packed->slots, GL_RGBA_INTEGER,
@@ -471,6 +500,8 @@ std::string Renderer::Impl::uploadAtlas(const openvdb::FloatGrid& grid,
         return {};
     }
     m.atlas = true;
+    m.ranges = packed->ranges;
+    m.codesFor.reset();
     m.brickSize = packed->atlasSize();
     m.volumeBytes = packed->bytes();
     m.factor = 1.0;
@@ -498,17 +529,17 @@ std::string Renderer::Impl::uploadDense(const openvdb::FloatGrid& grid,
     const openvdb::Coord blockCount((n.x() + kRangeBlock - 1) / kRangeBlock,
                                     (n.y() + kRangeBlock - 1) / kRangeBlock,
                                     (n.z() + kRangeBlock - 1) / kRangeBlock);
-    const std::vector<std::uint16_t> ranges = denseRanges(texels16, n, blockCount);
-    if (!upload3D(m.texture, GL_R16, n, GL_RED, GL_UNSIGNED_SHORT, texels16.data(), GL_LINEAR) ||
-        !upload3D(m.rangeTexture, GL_RG16, blockCount, GL_RG, GL_UNSIGNED_SHORT, ranges.data(),
-                  GL_NEAREST)) {
+    if (!upload3D(m.texture, GL_R16, n, GL_RED, GL_UNSIGNED_SHORT, texels16.data(), GL_LINEAR)) {
         throw Error(ErrorKind::Internal, "OpenGL refuses a 3D texture of " + std::to_string(n.x()) +
                                              "x" + std::to_string(n.y()) + "x" +
                                              std::to_string(n.z()) + " texels");
     }
     m.atlas = false;
+    m.ranges = denseRanges(texels16, n, blockCount);
+    m.codesFor.reset();
     m.brickSize = n;
-    m.volumeBytes = (texels16.size() + ranges.size()) * sizeof(std::uint16_t);
+    // The brick, and the blocks' codes at a byte each.
+    m.volumeBytes = texels16.size() * sizeof(std::uint16_t) + m.ranges.size() / 2;
     m.factor = f;
     m.blockTexels = kRangeBlock;
     m.blocks = glm::ivec3(blockCount.x(), blockCount.y(), blockCount.z());
@@ -584,6 +615,8 @@ bool Renderer::Impl::ensureGradients() {
     glUseProgram(program);
     setSamplingUniforms(program);
     glUniform1f(glGetUniformLocation(program, "gradStep"), float(factor));
+    setGradientToWorld(program);
+    glUniform1f(glGetUniformLocation(program, "outside"), levelSet ? 1.0f : -1.0f);
     if (atlas) bindTexture3D(program, "slotBlocks", 6, slotBlockTexture);
     glBindVertexArray(emptyVao);
     bool complete = true;
@@ -602,6 +635,21 @@ bool Renderer::Impl::ensureGradients() {
 }
 
 void Renderer::setIso(double iso) { mImpl->iso = iso; }
+
+void Renderer::Impl::ensureCodes(const RayTarget& target) {
+    if (codesFor && codesFor->dvr == target.dvr && codesFor->iso == target.iso &&
+        codesFor->window == target.window && codesFor->outside == target.outside) {
+        return;
+    }
+    const openvdb::Coord n(blocks.x, blocks.y, blocks.z);
+    const std::vector<std::uint8_t> codes = blockCodes(ranges, n, target);
+    if (!upload3D(codeTexture, GL_R8UI, n, GL_RED_INTEGER, GL_UNSIGNED_BYTE, codes.data(),
+                  GL_NEAREST)) {
+        throw Error(ErrorKind::Internal, "OpenGL refuses the volume's block codes, " +
+                                             std::to_string(codes.size()) + " bytes");
+    }
+    codesFor = target;
+}
 
 void Renderer::setStrokes(const StrokeSet& set) {
     Impl& m = *mImpl;
@@ -750,13 +798,15 @@ void Renderer::render(const Camera& camera, const RenderSettings& s, int width, 
     glClear(GL_DEPTH_BUFFER_BIT);
     const Mode mode = m.haveVolume ? s.mode : Mode::None;
     const GLuint p = m.volumeProgram(mode, m.atlas, gradients);
+    if (mode != Mode::None) m.ensureCodes(m.rayTarget(mode));
     glUseProgram(p);
     m.setSamplingUniforms(p);
     glActiveTexture(GL_TEXTURE1);
     glBindTexture(GL_TEXTURE_2D, m.layerColor);
     glActiveTexture(GL_TEXTURE2);
     glBindTexture(GL_TEXTURE_2D, m.layerDepth);
-    bindTexture3D(p, "ranges", 3, m.rangeTexture);
+    bindTexture3D(p, "codes", 3, m.codeTexture);
+    glUniform1f(glGetUniformLocation(p, "peakWidth"), kDvrPeakWidth);
     glUniform1f(glGetUniformLocation(p, "blockTexels"), float(m.blockTexels));
     if (gradients) bindTexture3D(p, "gradients", 5, m.gradientTexture);
     glUniform3i(glGetUniformLocation(p, "blocks"), m.blocks.x, m.blocks.y, m.blocks.z);
@@ -768,9 +818,7 @@ void Renderer::render(const Camera& camera, const RenderSettings& s, int width, 
     glUniformMatrix4fv(glGetUniformLocation(p, "invViewProj"), 1, GL_FALSE, glm::value_ptr(ivp));
     const glm::mat4 w2i = toFloat(m.worldToIndex);
     glUniformMatrix4fv(glGetUniformLocation(p, "worldToIndex"), 1, GL_FALSE, glm::value_ptr(w2i));
-    const glm::mat3 g2w = glm::mat3(glm::transpose(glm::dmat3(m.worldToIndex)));
-    glUniformMatrix3fv(glGetUniformLocation(p, "gradientToWorld"), 1, GL_FALSE,
-                       glm::value_ptr(g2w));
+    m.setGradientToWorld(p);
     setVec3(p, "boxMin", m.boxMin - glm::dvec3(0.5));
     setVec3(p, "boxMax", m.boxMax + glm::dvec3(0.5));
     setVec3(p, "eye", eye);

@@ -1,11 +1,13 @@
 #version 330 core
 // One layer of DVR's gradient texture, RGBA16, in the layout of the value texture (compiled
-// after sample.glsl, with ATLAS over an atlas): each texel's unit central-difference gradient
-// mapped to [0, 1], and its value in alpha. Trilinear filtering of per-texel central
-// differences is the central difference of the trilinear volume, which normalAt takes with six
-// fetches; DVR takes value and normal with one.
+// after sample.glsl, with ATLAS over an atlas): each texel's world normal (its central-difference
+// gradient through the map, towards the outside, unit) mapped to [0, 1], and its value in
+// alpha. Trilinear filtering of per-texel central differences is the central difference of the
+// trilinear volume, which normalAt takes with six fetches; DVR takes value and normal with one.
 uniform int layer;
 uniform float gradStep;        // index units between texels
+uniform mat3 gradientToWorld;  // J^-T: index-space gradients to world space
+uniform float outside;         // +1: object where value < iso (level set), -1: where value > iso
 #ifdef ATLAS
 uniform usampler3D slotBlocks; // per slot: the table coordinates of its block
 #endif
@@ -29,6 +31,7 @@ void main() {
         e[a] = gradStep;
         g[a] = value(x + e) - value(x - e);
     }
-    float l = length(g);
-    color = vec4(l > 0.0 ? 0.5 + 0.5 * g / l : vec3(0.5), value(x));
+    vec3 n = gradientToWorld * (outside * g);
+    float l = length(n);
+    color = vec4(l > 0.0 ? 0.5 + 0.5 * n / l : vec3(0.5), value(x));
 }

@@ -6,7 +6,7 @@
 // Compiled per variant (Renderer.cc, volumeProgram) after sample.glsl: MODE, the render
 // mode; ATLAS, over a brick atlas, else over one dense brick; GRADIENTS, DVR's value and
 // normal from the gradient texture (gradient.frag) in one fetch instead of seven.
-uniform sampler3D ranges;      // per block: min, max of what samples inside it can read
+uniform usampler3D codes;      // per block: what the rays do there (EmptySpace.h)
 uniform ivec3 blocks;
 uniform float blockTexels;
 uniform float factor;          // index units per texel (blocks are blockTexels texels)
@@ -31,6 +31,7 @@ uniform float silhouetteThreshold;
 uniform float contourWidth;    // px; > 0: contours of that width from the view's curvature
 uniform int silhouetteOverWhite;
 uniform float dvrOpacity;
+uniform float peakWidth;       // DVR's opacity peak, texture units (Renderer.cc)
 uniform float strokeBias;      // world units a stroke may lie behind the surface and show
 uniform vec3 background;
 uniform vec3 surfaceColor;
@@ -49,12 +50,13 @@ vec3 normalAt(vec3 x) {
 }
 
 #ifdef GRADIENTS
-// The world normal from a unit gradient as the gradient texture stores it.
+// The world normal as the gradient texture stores it, filtered: the texels' unit normals
+// mapped to [0, 1], blended, so made unit again. (Taking the map from index space here
+// instead, per sample, cost llvmpipe a fifth of DVR's frame.)
 vec3 gradientNormal(vec3 stored) {
-    vec3 g = stored * 2.0 - 1.0;
-    vec3 n = gradientToWorld * (outside * g);
-    float l = length(n);
-    return l > 1e-3 ? n / l : vec3(0.0, 0.0, 1.0);
+    vec3 n = stored * 2.0 - 1.0;
+    float l2 = dot(n, n);
+    return l2 > 1e-6 ? n * inversesqrt(l2) : vec3(0.0, 0.0, 1.0);
 }
 #endif
 
@@ -91,9 +93,8 @@ float windowDepth(vec3 world) {
 
 // The error function, within 1.5e-7 (Abramowitz and Stegun 7.1.26), of (v - iso) / w, and the
 // peak exp(-((v - iso) / w)^2) it needs anyway: one exp for both.
-const float kPeakWidth = 0.04;
 vec2 peakErf(float v) {
-    float x = (v - iso) / kPeakWidth;
+    float x = (v - iso) * (1.0 / peakWidth);
     float t = 1.0 / (1.0 + 0.3275911 * abs(x));
     float peak = exp(-x * x);
     float y = 1.0 - (((((1.061405429 * t - 1.453152027) * t) + 1.421413741) * t - 0.284496736) *
@@ -106,7 +107,28 @@ vec2 peakErf(float v) {
 // a segment too flat to divide by takes the peak at its end.
 float peakMean(float v0, float v1, vec2 e0, vec2 e1) {
     float dv = v1 - v0;
-    return abs(dv) < 1e-5 ? e1.y : 0.886226925 * kPeakWidth * (e1.x - e0.x) / dv;  // sqrt(pi) / 2
+    return abs(dv) < 1e-5 ? e1.y : 0.886226925 * peakWidth * (e1.x - e0.x) / dv;  // sqrt(pi) / 2
+}
+
+// The ray through the blocks, in texel space: u = uo + t ud, blocks of blockTexels texels.
+struct BlockRay {
+    vec3 uo, ud, invUd;
+    vec3 upward;  // 1 on axes along which u grows (or stays), 0 where it falls
+};
+
+// The block the ray is in at t (clamped to the grid) and its code, and where the ray leaves
+// the cube of blocks the code vouches for: the block alone unless it is empty, then every
+// block within code - 2 of it, which a run of empty space crosses in one step. False where
+// the ray has left the grid for good.
+bool blockAt(BlockRay r, float t, out uint code, out float tExit) {
+    ivec3 raw = ivec3(floor((r.uo + t * r.ud) / blockTexels));
+    ivec3 cell = clamp(raw, ivec3(0), blocks - 1);
+    code = texelFetch(codes, cell, 0).r;
+    float radius = code >= 2u ? float(code - 2u) : 0.0;
+    vec3 far = (vec3(cell) + r.upward * (radius + 1.0) - (1.0 - r.upward) * radius) * blockTexels;
+    vec3 tf = (far - r.uo) * r.invUd;
+    tExit = min(min(tf.x, tf.y), tf.z);
+    return raw == cell || tExit > t;
 }
 
 void main() {
@@ -145,20 +167,17 @@ void main() {
     }
     float dt = stepIndex / length(d);
 
-    // Blocks along the ray (3D DDA in texel space, u = (x - texOrigin) / factor), so that
-    // empty or uniform blocks are crossed in one step.
-    vec3 uo = (o - texOrigin) / factor, ud = d / factor;
-    vec3 stepDir = sign(ud);
-    vec3 invUd = vec3(ud.x != 0.0 ? 1.0 / ud.x : 1e30, ud.y != 0.0 ? 1.0 / ud.y : 1e30,
-                      ud.z != 0.0 ? 1.0 / ud.z : 1e30);
-    vec3 u0 = uo + t0 * ud;
-    ivec3 cell = clamp(ivec3(floor(u0 / blockTexels)), ivec3(0), blocks - 1);
-    vec3 tMax, tDelta = abs(blockTexels * invUd);
-    for (int a = 0; a < 3; ++a) {
-        float boundary = (float(cell[a]) + (stepDir[a] > 0.0 ? 1.0 : 0.0)) * blockTexels;
-        tMax[a] = ud[a] != 0.0 ? (boundary - uo[a]) * invUd[a] : 1e30;
-    }
-    float lowWant = mode == 4 ? iso - 0.12 : iso, highWant = mode == 4 ? iso + 0.12 : iso;
+    // Blocks along the ray in texel space (u = (x - texOrigin) / factor), so that empty space
+    // is crossed in few steps and blocks that cannot hold what the rays look for are skipped.
+    BlockRay ray;
+    ray.uo = (o - texOrigin) / factor;
+    ray.ud = d / factor;
+    ray.invUd = vec3(ray.ud.x != 0.0 ? 1.0 / ray.ud.x : 1e30, ray.ud.y != 0.0 ? 1.0 / ray.ud.y : 1e30,
+                     ray.ud.z != 0.0 ? 1.0 / ray.ud.z : 1e30);
+    ray.upward = step(0.0, ray.ud);
+    // Blocks are looked up a hundredth of a texel past where the ray is, so that rounding at
+    // a face cannot find the block just left again.
+    float nudge = 0.02 * dt;
 
     if (mode == 4) {
         // Front to back; opacity peaks at the iso-value and grows where the surface is seen
@@ -179,36 +198,43 @@ void main() {
         // block takes up the segments from the one it starts in (without repeating any), so
         // the dense brick and the atlas, whose blocks lie differently, sample alike.
         float ds = 2.0 * dt;
-        int next = 0;  // the first segment not yet taken
-        float v0 = value(o + t0 * d);
-        vec2 e0 = peakErf(v0);
+        int next = -1;  // the first segment not yet taken, none at first
+        float v0 = 0.0;
+        vec2 e0 = vec2(0.0);
         while (t < tEnd && alpha < 0.99) {
-            float tExit = min(min(min(tMax.x, tMax.y), tMax.z), tEnd);
-            vec2 r = texelFetch(ranges, cell, 0).rg;
-            if (r.y >= lowWant && r.x <= highWant) {
+            uint code;
+            float tExit;
+            if (!blockAt(ray, t + nudge, code, tExit)) break;
+            tExit = min(tExit, tEnd);
+            if (code == 0u) {
+                // Past a gap, the first pass of the loop fetches the start of the segment the
+                // block begins in; after a marched block, its end is at hand. A fetch outside
+                // the loop would cost every lane at every block.
                 int k = max(next, int(floor((t - t0) / ds)));
-                if (k != next) {
-                    v0 = value(o + (t0 + float(k) * ds) * d);
-                    e0 = peakErf(v0);
-                }
-                for (; t0 + float(k) * ds < tExit && alpha < 0.99; ++k) {
-                    float s = t0 + float(k) * ds;
+                bool fresh = k != next;
+                while (t0 + float(k) * ds < tExit && alpha < 0.99) {
+                    float s = t0 + float(k) * ds + (fresh ? 0.0 : ds);
 #ifdef GRADIENTS
-                    vec4 q = valueAndGradient(o + (s + ds) * d);
+                    vec4 q = valueAndGradient(o + s * d);
                     float v1 = q.a;
 #else
-                    float v1 = value(o + (s + ds) * d);
+                    float v1 = value(o + s * d);
 #endif
                     vec2 e1 = peakErf(v1);
                     float mean = peakMean(v0, v1, e0, e1);
                     v0 = v1;
                     e0 = e1;
+                    if (fresh) {
+                        fresh = false;
+                        continue;
+                    }
+                    ++k;
                     float a = dvrOpacity * mean;
                     if (a < 1e-4) continue;
 #ifdef GRADIENTS
                     vec3 n = gradientNormal(q.rgb);
 #else
-                    vec3 n = normalAt(o + (s + 0.5 * ds) * d);
+                    vec3 n = normalAt(o + (s - 0.5 * ds) * d);
 #endif
                     float nv = abs(dot(n, -dir));
                     a = clamp(a * (0.25 + 1.5 * (1.0 - nv) * (1.0 - nv)), 0.0, 1.0);
@@ -219,30 +245,28 @@ void main() {
                 }
                 next = k;
             }
-            t = tExit;
-            if (tMax.x <= tMax.y && tMax.x <= tMax.z) { cell.x += int(stepDir.x); tMax.x += tDelta.x; }
-            else if (tMax.y <= tMax.z) { cell.y += int(stepDir.y); tMax.y += tDelta.y; }
-            else { cell.z += int(stepDir.z); tMax.z += tDelta.z; }
-            if (any(lessThan(cell, ivec3(0))) || any(greaterThanEqual(cell, blocks))) break;
+            t = max(tExit, t + nudge);
         }
         color = vec4(acc + (1.0 - alpha) * behind, 1.0);
         return;
     }
 
     // First hit: block by block; a block that holds the iso-value is marched and the crossing
-    // bisected, one wholly inside is hit at its entry, one wholly outside is skipped.
+    // bisected, one wholly inside is hit at its entry, empty space is crossed.
     float prev = t0;
     bool hit = false;
     float t = t0;
     while (t <= t1 && !hit) {
-        float tExit = min(min(min(tMax.x, tMax.y), tMax.z), t1);
-        vec2 r = texelFetch(ranges, cell, 0).rg;
-        if (inside(r.x) && inside(r.y)) {
+        uint code;
+        float tExit;
+        if (!blockAt(ray, t + nudge, code, tExit)) break;
+        tExit = min(tExit, t1);
+        if (code == 1u) {
             hit = true;
             prev = t;
             break;
         }
-        if (r.x <= iso && iso <= r.y) {
+        if (code == 0u) {
             // One texel per step for the first hit (bisection recovers the position), on one
             // lattice along the ray, t0 + k step, from the point at or before the block's
             // entry to the first at or past its exit: the same samples however the volume
@@ -267,12 +291,8 @@ void main() {
                 if (s >= tExit) break;
             }
         }
-        t = tExit;
-        if (hit || t >= t1) break;
-        if (tMax.x <= tMax.y && tMax.x <= tMax.z) { cell.x += int(stepDir.x); tMax.x += tDelta.x; }
-        else if (tMax.y <= tMax.z) { cell.y += int(stepDir.y); tMax.y += tDelta.y; }
-        else { cell.z += int(stepDir.z); tMax.z += tDelta.z; }
-        if (any(lessThan(cell, ivec3(0))) || any(greaterThanEqual(cell, blocks))) break;
+        if (hit || tExit >= t1) break;
+        t = max(tExit, t + nudge);
     }
     if (!hit) {
         color = vec4(behind, 1.0);
