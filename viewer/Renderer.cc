@@ -210,8 +210,8 @@ RenderSettings settingsFor(Mode mode) {
 }
 
 struct StrokeRange {
-    GLsizei indexCount;
-    std::size_t indexOffset;  // bytes
+    GLint first;  ///< the strip's first vertex as drawn
+    GLsizei count;
     NormalCone cone;
     glm::dvec3 anchor;
     LineKind kind;
@@ -221,7 +221,7 @@ struct Renderer::Impl {
     GLuint strokeProgram = 0;
     /// The volume pass's programs, compiled at first use, one per mode and texture (below).
     std::map<int, GLuint> volumePrograms;
-    GLuint vao = 0, emptyVao = 0, vbo = 0, ibo = 0;
+    GLuint vao = 0, emptyVao = 0, vbo = 0;
     GLuint texture = 0;
     GLuint layerFbo = 0, layerColor = 0, layerDepth = 0;
     int layerW = 0, layerH = 0;
@@ -232,8 +232,8 @@ struct Renderer::Impl {
     glm::dvec3 texOrigin{0.0}, texScale{1.0};
     double factor = 1.0, lo = 0.0, hi = 1.0, iso = 0.0, minVoxel = 1.0;
     bool levelSet = true, haveVolume = false;
+    std::vector<GLint> firsts;  ///< the strips drawn this frame
     std::vector<GLsizei> counts;
-    std::vector<const void*> offsets;
     // Empty-space leaping: every block's value range, and the codes made from it for what
     // the rays last looked for (EmptySpace.h), on the GPU as R8UI.
     std::vector<std::uint16_t> ranges;
@@ -350,13 +350,11 @@ struct Renderer::Impl {
 Renderer::Renderer() : mImpl(new Impl) {
     Impl& m = *mImpl;
     m.strokeProgram = link({compile(GL_VERTEX_SHADER, shaders::strokes_vert, "strokes.vert"),
-                            compile(GL_GEOMETRY_SHADER, shaders::strokes_geom, "strokes.geom"),
                             compile(GL_FRAGMENT_SHADER, shaders::strokes_frag, "strokes.frag")},
                            "strokes");
     glGenVertexArrays(1, &m.vao);
     glGenVertexArrays(1, &m.emptyVao);
     glGenBuffers(1, &m.vbo);
-    glGenBuffers(1, &m.ibo);
     glGenTextures(1, &m.texture);
     glGenTextures(1, &m.codeTexture);
     glGenTextures(1, &m.tableTexture);
@@ -371,7 +369,6 @@ Renderer::~Renderer() {
     glDeleteVertexArrays(1, &m.vao);
     glDeleteVertexArrays(1, &m.emptyVao);
     glDeleteBuffers(1, &m.vbo);
-    glDeleteBuffers(1, &m.ibo);
     glDeleteTextures(1, &m.texture);
     glDeleteTextures(1, &m.codeTexture);
     glDeleteTextures(1, &m.tableTexture);
@@ -651,69 +648,97 @@ void Renderer::Impl::ensureCodes(const RayTarget& target) {
     codesFor = target;
 }
 
+namespace {
+
+/// A unit vector and a sign as GL_INT_2_10_10_10_REV packs them, normalized: x, y, z in 10
+/// bits each, w in 2 (w is -1, 0 or +1).
+std::uint32_t packUnit(float x, float y, float z, int w) {
+    const auto ten = [](float v) {
+        const long q = std::lround(std::clamp(v, -1.f, 1.f) * 511.f);
+        return std::uint32_t(q) & 0x3ffu;
+    };
+    return ten(x) | ten(y) << 10 | ten(z) << 20 | (std::uint32_t(w) & 0x3u) << 30;
+}
+
+/// One vertex of a stroke's strip: 24 bytes, two per point (one either side).
+struct StrokeVertex {
+    float position[3];
+    float along;            ///< 0 at one end of the stroke, 1 at the other
+    std::uint32_t normal;   ///< packUnit
+    std::uint32_t tangent;  ///< packUnit, w the side
+};
+
+}  // namespace
+
 void Renderer::setStrokes(const StrokeSet& set) {
     Impl& m = *mImpl;
-    // Per point: position, normal, tangent (from the neighbours), along (0..1).
-    std::vector<float> vertices;
-    vertices.reserve(set.positions.size() * 10);
-    std::vector<std::uint32_t> indices;
+    // Per stroke, a triangle strip: two vertices per point, a closed stroke's first point
+    // again at its end, and a pair of padding vertices before and after that the strip does
+    // not draw: they are the point before the first and after the last as strokes.vert reads
+    // them, through the same buffer one pair back and one pair on (itself at an open end).
+    std::vector<StrokeVertex> vertices;
+    vertices.reserve(2 * (set.positions.size() + 3 * set.strokes.size()));
     m.strokes.clear();
     for (const Stroke& s : set.strokes) {
+        if (s.count < 2) continue;
         float tmin = 1.f, tmax = -1.f;
         for (std::uint32_t i = 0; i < s.count; ++i) {
             tmin = std::min(tmin, set.texcoords[s.first + i]);
             tmax = std::max(tmax, set.texcoords[s.first + i]);
         }
         const float span = tmax > tmin ? tmax - tmin : 1.f;
+        const bool loop = s.closed && s.count > 2;
+        const auto point = [&](std::uint32_t i) {  // i along the stroke, wrapping when closed
+            const std::uint32_t at = s.first + i % s.count;
+            const std::uint32_t a = s.first + (i % s.count > 0 ? i % s.count - 1 : 0);
+            const std::uint32_t b = s.first + std::min(i % s.count + 1, s.count - 1);
+            openvdb::Vec3d t = set.positions[b] - set.positions[a];
+            if (t.length() > 0) t.normalize();
+            const openvdb::Vec3d& p = set.positions[at];
+            const openvdb::Vec3f& n = set.normals[at];
+            for (int side : {-1, 1}) {
+                StrokeVertex v;
+                v.position[0] = float(p[0]);
+                v.position[1] = float(p[1]);
+                v.position[2] = float(p[2]);
+                v.along = (set.texcoords[at] - tmin) / span;
+                v.normal = packUnit(n[0], n[1], n[2], 0);
+                v.tangent = packUnit(float(t[0]), float(t[1]), float(t[2]), side);
+                vertices.push_back(v);
+            }
+        };
+        const std::uint32_t drawn = s.count + (loop ? 1 : 0);
+        point(loop ? s.count - 1 : 0);
         StrokeRange r;
-        r.indexOffset = indices.size() * sizeof(std::uint32_t);
+        // Drawn vertex i reads its point from pair i / 2 + 1 (the attribute offsets, below).
+        r.first = GLint(vertices.size()) - 2;
+        r.count = GLsizei(2 * drawn);
+        for (std::uint32_t i = 0; i < drawn; ++i) point(i);
+        point(loop ? 1 : s.count - 1);
         r.cone = s.cone;
         r.anchor = glm::dvec3(set.positions[s.first][0], set.positions[s.first][1],
                               set.positions[s.first][2]);
         r.kind = s.kind;
-        for (std::uint32_t i = 0; i < s.count; ++i) {
-            const std::uint32_t a = s.first + (i > 0 ? i - 1 : 0);
-            const std::uint32_t b = s.first + (i + 1 < s.count ? i + 1 : s.count - 1);
-            openvdb::Vec3d t = set.positions[b] - set.positions[a];
-            if (t.length() > 0) t.normalize();
-            const openvdb::Vec3d& p = set.positions[s.first + i];
-            const openvdb::Vec3f& n = set.normals[s.first + i];
-            const float v[10] = {float(p[0]), float(p[1]),
-                                 float(p[2]), n[0],
-                                 n[1],        n[2],
-                                 float(t[0]), float(t[1]),
-                                 float(t[2]), (set.texcoords[s.first + i] - tmin) / span};
-            vertices.insert(vertices.end(), v, v + 10);
-            if (i + 1 < s.count) {
-                indices.push_back(s.first + i);
-                indices.push_back(s.first + i + 1);
-            }
-        }
-        if (s.closed && s.count > 2) {
-            indices.push_back(s.first + s.count - 1);
-            indices.push_back(s.first);
-        }
-        r.indexCount = static_cast<GLsizei>(indices.size() - r.indexOffset / sizeof(std::uint32_t));
-        if (r.indexCount > 0) m.strokes.push_back(r);
+        m.strokes.push_back(r);
     }
     glBindVertexArray(m.vao);
     glBindBuffer(GL_ARRAY_BUFFER, m.vbo);
-    glBufferData(GL_ARRAY_BUFFER, vertices.size() * sizeof(float), vertices.data(), GL_STATIC_DRAW);
-    glBindBuffer(GL_ELEMENT_ARRAY_BUFFER, m.ibo);
-    glBufferData(GL_ELEMENT_ARRAY_BUFFER, indices.size() * sizeof(std::uint32_t), indices.data(),
-                 GL_STATIC_DRAW);
-    const GLsizei stride = 10 * sizeof(float);
-    glEnableVertexAttribArray(0);
-    glVertexAttribPointer(0, 3, GL_FLOAT, GL_FALSE, stride, reinterpret_cast<void*>(0));
-    glEnableVertexAttribArray(1);
-    glVertexAttribPointer(1, 3, GL_FLOAT, GL_FALSE, stride,
-                          reinterpret_cast<void*>(3 * sizeof(float)));
-    glEnableVertexAttribArray(2);
-    glVertexAttribPointer(2, 3, GL_FLOAT, GL_FALSE, stride,
-                          reinterpret_cast<void*>(6 * sizeof(float)));
+    glBufferData(GL_ARRAY_BUFFER, GLsizeiptr(vertices.size() * sizeof(StrokeVertex)),
+                 vertices.data(), GL_STATIC_DRAW);
+    constexpr GLsizei stride = sizeof(StrokeVertex);
+    const auto at = [](std::size_t bytes) { return reinterpret_cast<void*>(bytes); };
+    // The point, the one before and the one after: the same positions a pair apart.
+    for (GLuint loc = 0; loc < 3; ++loc) {
+        const std::size_t pair = loc == 0 ? 1 : loc == 1 ? 0 : 2;
+        glEnableVertexAttribArray(loc);
+        glVertexAttribPointer(loc, 4, GL_FLOAT, GL_FALSE, stride, at(pair * 2 * stride));
+    }
     glEnableVertexAttribArray(3);
-    glVertexAttribPointer(3, 1, GL_FLOAT, GL_FALSE, stride,
-                          reinterpret_cast<void*>(9 * sizeof(float)));
+    glVertexAttribPointer(3, 4, GL_INT_2_10_10_10_REV, GL_TRUE, stride,
+                          at(2 * stride + offsetof(StrokeVertex, normal)));
+    glEnableVertexAttribArray(4);
+    glVertexAttribPointer(4, 4, GL_INT_2_10_10_10_REV, GL_TRUE, stride,
+                          at(2 * stride + offsetof(StrokeVertex, tangent)));
     glBindVertexArray(0);
 }
 
@@ -743,8 +768,8 @@ void Renderer::render(const Camera& camera, const RenderSettings& s, int width, 
     glClear(GL_COLOR_BUFFER_BIT | GL_DEPTH_BUFFER_BIT);
     mDrawn = 0;
     if (s.strokes && !m.strokes.empty()) {
+        m.firsts.clear();
         m.counts.clear();
-        m.offsets.clear();
         for (const StrokeRange& r : m.strokes) {
             if (r.kind == LineKind::Cross && !s.crossHatches) continue;
             if ((r.kind == LineKind::Ridge || r.kind == LineKind::Valley) && !s.featureLines)
@@ -757,8 +782,8 @@ void Renderer::render(const Camera& camera, const RenderSettings& s, int width, 
                     r.cone.axis[0] * v.x + r.cone.axis[1] * v.y + r.cone.axis[2] * v.z;
                 if (axisDotV < -std::sqrt(std::max(0.0, 1.0 - c * c))) continue;
             }
-            m.counts.push_back(r.indexCount);
-            m.offsets.push_back(reinterpret_cast<const void*>(r.indexOffset));
+            m.firsts.push_back(r.first);
+            m.counts.push_back(r.count);
         }
         mDrawn = m.counts.size();
         glEnable(GL_DEPTH_TEST);
@@ -784,8 +809,8 @@ void Renderer::render(const Camera& camera, const RenderSettings& s, int width, 
         glUniform1f(glGetUniformLocation(m.strokeProgram, "shininess"), 20.0f);
         glBindVertexArray(m.vao);
         if (!m.counts.empty()) {
-            glMultiDrawElements(GL_LINES, m.counts.data(), GL_UNSIGNED_INT, m.offsets.data(),
-                                static_cast<GLsizei>(m.counts.size()));
+            glMultiDrawArrays(GL_TRIANGLE_STRIP, m.firsts.data(), m.counts.data(),
+                              static_cast<GLsizei>(m.counts.size()));
         }
         glBindVertexArray(0);
     }
