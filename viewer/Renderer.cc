@@ -672,12 +672,10 @@ struct StrokeVertex {
 
 void Renderer::setStrokes(const StrokeSet& set) {
     Impl& m = *mImpl;
-    // Per stroke, a triangle strip: two vertices per point, a closed stroke's first point
-    // again at its end, and a pair of padding vertices before and after that the strip does
-    // not draw: they are the point before the first and after the last as strokes.vert reads
-    // them, through the same buffer one pair back and one pair on (itself at an open end).
+    // Per stroke, a triangle strip: two vertices per point (strokes.vert steps them apart),
+    // and a closed stroke's first point again at its end.
     std::vector<StrokeVertex> vertices;
-    vertices.reserve(2 * (set.positions.size() + 3 * set.strokes.size()));
+    vertices.reserve(2 * (set.positions.size() + set.strokes.size()));
     m.strokes.clear();
     for (const Stroke& s : set.strokes) {
         if (s.count < 2) continue;
@@ -708,13 +706,10 @@ void Renderer::setStrokes(const StrokeSet& set) {
             }
         };
         const std::uint32_t drawn = s.count + (loop ? 1 : 0);
-        point(loop ? s.count - 1 : 0);
         StrokeRange r;
-        // Drawn vertex i reads its point from pair i / 2 + 1 (the attribute offsets, below).
-        r.first = GLint(vertices.size()) - 2;
+        r.first = GLint(vertices.size());
         r.count = GLsizei(2 * drawn);
         for (std::uint32_t i = 0; i < drawn; ++i) point(i);
-        point(loop ? 1 : s.count - 1);
         r.cone = s.cone;
         r.anchor = glm::dvec3(set.positions[s.first][0], set.positions[s.first][1],
                               set.positions[s.first][2]);
@@ -727,18 +722,14 @@ void Renderer::setStrokes(const StrokeSet& set) {
                  vertices.data(), GL_STATIC_DRAW);
     constexpr GLsizei stride = sizeof(StrokeVertex);
     const auto at = [](std::size_t bytes) { return reinterpret_cast<void*>(bytes); };
-    // The point, the one before and the one after: the same positions a pair apart.
-    for (GLuint loc = 0; loc < 3; ++loc) {
-        const std::size_t pair = loc == 0 ? 1 : loc == 1 ? 0 : 2;
-        glEnableVertexAttribArray(loc);
-        glVertexAttribPointer(loc, 4, GL_FLOAT, GL_FALSE, stride, at(pair * 2 * stride));
-    }
-    glEnableVertexAttribArray(3);
-    glVertexAttribPointer(3, 4, GL_INT_2_10_10_10_REV, GL_TRUE, stride,
-                          at(2 * stride + offsetof(StrokeVertex, normal)));
-    glEnableVertexAttribArray(4);
-    glVertexAttribPointer(4, 4, GL_INT_2_10_10_10_REV, GL_TRUE, stride,
-                          at(2 * stride + offsetof(StrokeVertex, tangent)));
+    glEnableVertexAttribArray(0);  // the position and, as w, along
+    glVertexAttribPointer(0, 4, GL_FLOAT, GL_FALSE, stride, at(0));
+    glEnableVertexAttribArray(1);
+    glVertexAttribPointer(1, 4, GL_INT_2_10_10_10_REV, GL_TRUE, stride,
+                          at(offsetof(StrokeVertex, normal)));
+    glEnableVertexAttribArray(2);
+    glVertexAttribPointer(2, 4, GL_INT_2_10_10_10_REV, GL_TRUE, stride,
+                          at(offsetof(StrokeVertex, tangent)));
     glBindVertexArray(0);
 }
 

@@ -26,7 +26,7 @@ std::vector<std::uint16_t> rangesOf(std::initializer_list<std::pair<float, float
 }
 
 TEST(TestEmptySpace, FirstHitMarchesCrossingsHitsSolidsAndLeapsTheRest) {
-    RayTarget density;  // the object where value > iso
+    RayTarget density;                             // the object where value > iso
     density.iso = float(texture(0.5f)) / 65535.f;  // exactly what block 3 holds
     const auto ranges = rangesOf({{0.1f, 0.2f}, {0.4f, 0.6f}, {0.7f, 0.9f}, {0.5f, 0.5f}});
     const std::vector<std::uint8_t> codes = blockCodes(ranges, openvdb::Coord(4, 1, 1), density);

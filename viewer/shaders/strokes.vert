@@ -1,14 +1,12 @@
 #version 330 core
 // Stroke points in world space, two vertices each, drawn as one triangle strip per stroke:
-// each vertex steps to its side of the stroke, across the stroke's direction on screen at
-// its point (from the point before to the point after), by half the width in pixels,
-// tapered towards the stroke's ends by its arc-length coordinate. A geometry shader that
-// widened each segment into a quad cost llvmpipe most of the stroke pass.
-layout(location = 0) in vec4 point;      // xyz: world position; w: 0 at one end, 1 at the other
-layout(location = 1) in vec4 previous;   // the point before (itself at an open stroke's start)
-layout(location = 2) in vec4 following;  // the point after (itself at an open stroke's end)
-layout(location = 3) in vec4 normal;
-layout(location = 4) in vec4 tangent;    // xyz: unit tangent; w: the side, -1 or +1
+// each vertex steps to its side of the stroke, across the stroke's tangent as the screen
+// shows it at its point, by half the width in pixels, tapered towards the stroke's ends by
+// its arc-length coordinate. A geometry shader that widened each segment into a quad cost
+// llvmpipe most of the stroke pass.
+layout(location = 0) in vec4 point;    // xyz: world position; w: 0 at one end, 1 at the other
+layout(location = 1) in vec4 normal;
+layout(location = 2) in vec4 tangent;  // xyz: unit tangent; w: the side, -1 or +1
 
 uniform mat4 viewProj;
 uniform vec2 viewport;
@@ -29,15 +27,14 @@ float widthAt(float along) {
 
 void main() {
     vec4 p = viewProj * vec4(point.xyz, 1.0);
-    vec4 a = viewProj * vec4(previous.xyz, 1.0), b = viewProj * vec4(following.xyz, 1.0);
-    // Behind the eye the screen direction means nothing: no width there, and clipping cuts
-    // the strip at the near plane.
-    bool seen = p.w > 0.0 && a.w > 0.0 && b.w > 0.0;
-    vec2 d = seen ? (b.xy / b.w - a.xy / a.w) * viewport : vec2(0.0);
+    // The tangent on screen: the derivative of p.xy / p.w along it. Behind the eye it means
+    // nothing: no width there, and clipping cuts the strip at the near plane.
+    vec4 dp = viewProj * vec4(tangent.xyz, 0.0);
+    vec2 d = p.w > 0.0 ? (dp.xy * p.w - p.xy * dp.w) * viewport : vec2(0.0);
     float len = length(d);
-    d = len > 1e-6 ? d / len : vec2(1.0, 0.0);
+    d = len > 1e-12 ? d / len : vec2(1.0, 0.0);
     vec2 across = vec2(-d.y, d.x) * (0.5 * widthAt(point.w)) / viewport * p.w;
-    gl_Position = vec4(p.xy + (seen ? tangent.w : 0.0) * across, p.z, p.w);
+    gl_Position = vec4(p.xy + (p.w > 0.0 ? tangent.w : 0.0) * across, p.z, p.w);
     fs.world = point.xyz;
     fs.normal = normal.xyz;
     fs.tangent = tangent.xyz;

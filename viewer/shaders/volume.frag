@@ -99,7 +99,7 @@ vec2 peakErf(float v) {
     float peak = exp(-x * x);
     float y = 1.0 - (((((1.061405429 * t - 1.453152027) * t) + 1.421413741) * t - 0.284496736) *
                          t + 0.254829592) * t * peak;
-    return vec2(sign(x) * y, peak);
+    return vec2(x < 0.0 ? -y : y, peak);
 }
 
 // DVR's opacity peak exp(-((v - iso) / w)^2), averaged over a segment whose value runs
@@ -182,7 +182,7 @@ void main() {
     if (mode == 4) {
         // Front to back; opacity peaks at the iso-value and grows where the surface is seen
         // edge-on (view-dependent enhancement), shading by the local normal.
-        vec3 acc = vec3(0.0);
+        float lightSum = 0.0;  // of surfaceColor, which every sample has
         float alpha = 0.0;
         float tEnd = min(t1, tStroke);
         float t = t0;
@@ -240,14 +240,14 @@ void main() {
                     a = clamp(a * (0.25 + 1.5 * (1.0 - nv) * (1.0 - nv)), 0.0, 1.0);
                     a = 1.0 - (1.0 - a) * (1.0 - a);
                     float lit = 0.35 + 0.65 * max(dot(n, light), 0.0);
-                    acc += (1.0 - alpha) * a * lit * surfaceColor;
+                    lightSum += (1.0 - alpha) * a * lit;
                     alpha += (1.0 - alpha) * a;
                 }
                 next = k;
             }
             t = max(tExit, t + nudge);
         }
-        color = vec4(acc + (1.0 - alpha) * behind, 1.0);
+        color = vec4(lightSum * surfaceColor + (1.0 - alpha) * behind, 1.0);
         return;
     }
 
