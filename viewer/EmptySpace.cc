@@ -31,38 +31,43 @@ std::vector<std::uint8_t> blockCodes(const std::vector<std::uint16_t>& ranges,
     assert(ranges.size() == 2 * count);
     // Chebyshev distance from every empty block to the nearest one that is not, by the two
     // raster scans of the 26-neighbourhood with unit steps, which are exact for this metric
-    // (Rosenfeld and Pfaltz 1966): each scan takes the neighbours it has already passed.
+    // (Rosenfeld and Pfaltz 1966): each scan takes the neighbours it has already passed. Over
+    // a grid padded by one far block on every side, so the scans need no bounds.
     constexpr std::int32_t kFar = std::numeric_limits<std::int32_t>::max() / 2;
-    std::vector<std::int32_t> dist(count);
-    std::vector<std::uint8_t> codes(count);
-    for (std::size_t i = 0; i < count; ++i) {
-        codes[i] = classify(ranges[2 * i], ranges[2 * i + 1], target);
-        dist[i] = codes[i] == kFirstLeap ? kFar : 0;
-    }
-    const auto at = [&](int x, int y, int z) {
-        return (std::size_t(z) * ny + y) * std::size_t(nx) + std::size_t(x);
+    const std::ptrdiff_t px = nx + 2, py = ny + 2, pz = nz + 2;
+    std::vector<std::int32_t> dist(std::size_t(px * py * pz), kFar);
+    const auto padded = [&](int x, int y, int z) {
+        return ((z + 1) * py + (y + 1)) * px + (x + 1);
     };
+    std::vector<std::uint8_t> codes(count);
+    for (int z = 0; z < nz; ++z)
+        for (int y = 0; y < ny; ++y)
+            for (int x = 0; x < nx; ++x) {
+                const std::size_t i = (std::size_t(z) * ny + y) * std::size_t(nx) + std::size_t(x);
+                codes[i] = classify(ranges[2 * i], ranges[2 * i + 1], target);
+                if (codes[i] != kFirstLeap) dist[std::size_t(padded(x, y, z))] = 0;
+            }
+    // The 13 neighbours a rising scan (z, then y, then x) has passed, as offsets.
+    std::ptrdiff_t before[13];
+    int k = 0;
+    for (int dz = -1; dz <= 0; ++dz)
+        for (int dy = -1; dy <= (dz < 0 ? 1 : 0); ++dy)
+            for (int dx = -1; dx <= (dz < 0 || dy < 0 ? 1 : -1); ++dx)
+                before[k++] = (dz * py + dy) * px + dx;
+    assert(k == 13);
     const auto scan = [&](int sign) {
-        // sign +1: z, y, x rising, taking the 13 neighbours before in that order; -1: falling.
         for (int zi = 0; zi < nz; ++zi) {
             const int z = sign > 0 ? zi : nz - 1 - zi;
             for (int yi = 0; yi < ny; ++yi) {
                 const int y = sign > 0 ? yi : ny - 1 - yi;
                 for (int xi = 0; xi < nx; ++xi) {
                     const int x = sign > 0 ? xi : nx - 1 - xi;
-                    std::int32_t& d = dist[at(x, y, z)];
-                    if (d == 0) continue;
-                    for (int dz = -1; dz <= 0; ++dz)
-                        for (int dy = -1; dy <= (dz < 0 ? 1 : 0); ++dy)
-                            for (int dx = -1; dx <= (dz < 0 || dy < 0 ? 1 : -1); ++dx) {
-                                const int qx = x + sign * dx, qy = y + sign * dy,
-                                          qz = z + sign * dz;
-                                if (qx < 0 || qy < 0 || qz < 0 || qx >= nx || qy >= ny ||
-                                    qz >= nz) {
-                                    continue;
-                                }
-                                d = std::min(d, dist[at(qx, qy, qz)] + 1);
-                            }
+                    std::int32_t* d = dist.data() + padded(x, y, z);
+                    if (*d == 0) continue;
+                    std::int32_t best = *d;
+                    for (std::ptrdiff_t offset : before)
+                        best = std::min(best, d[sign * offset] + 1);
+                    *d = best;
                 }
             }
         }
@@ -71,11 +76,14 @@ std::vector<std::uint8_t> blockCodes(const std::vector<std::uint16_t>& ranges,
     scan(-1);
     // An empty block at distance d has only empty blocks within d - 1 of it.
     constexpr std::int32_t kLargest = std::numeric_limits<std::uint8_t>::max();
-    for (std::size_t i = 0; i < count; ++i) {
-        if (codes[i] == kFirstLeap) {
-            codes[i] = std::uint8_t(std::min(kLargest, dist[i] - 1 + kFirstLeap));
-        }
-    }
+    for (int z = 0; z < nz; ++z)
+        for (int y = 0; y < ny; ++y)
+            for (int x = 0; x < nx; ++x) {
+                const std::size_t i = (std::size_t(z) * ny + y) * std::size_t(nx) + std::size_t(x);
+                if (codes[i] != kFirstLeap) continue;
+                const std::int32_t d = dist[std::size_t(padded(x, y, z))];
+                codes[i] = std::uint8_t(std::min(kLargest, d - 1 + kFirstLeap));
+            }
     return codes;
 }
 
