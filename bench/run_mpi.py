@@ -1,6 +1,6 @@
 #!/usr/bin/env python3
-"""MPI benchmark (issue 15): `mpirun -np N vdb_hatch hatch` for N = 1, 2, 3 on this machine,
-the stroke file against one process's, wall times per stage; and a model of 64 ranks on a
+"""MPI benchmark (issue 15): `mpirun -np N vdb_hatch hatch` and `draw` for N = 1, 2, 3 on this
+machine, the stroke file and the drawing against one process's, wall times per stage; and a model of 64 ranks on a
 4096^3 volume: work per rank and halo bytes. Writes the `mpi` section of docs/RESULTS.md.
 
 Usage: python3 bench/run_mpi.py [--build build] [--repeat 3]
@@ -27,8 +27,17 @@ ENV = dict(os.environ, OMPI_ALLOW_RUN_AS_ROOT="1", OMPI_ALLOW_RUN_AS_ROOT_CONFIR
 
 
 def hatch(cli, ranks, threads, volume, iso, out, report):
-    cmd = [cli, "hatch", volume, "--iso", str(iso), "-o", out, "--report", report, "--quiet",
-           "--threads", str(threads)]
+    return launch([cli, "hatch", volume, "--iso", str(iso), "-o", out, "--report", report,
+                   "--quiet", "--threads", str(threads)], ranks, report)
+
+
+def draw(cli, ranks, threads, strokes, volume, out, report):
+    return launch([cli, "draw", strokes, "--volume", volume, "-o", out, "--report", report,
+                   "--quiet", "--threads", str(threads)], ranks, report)
+
+
+def launch(cmd, ranks, report):
+    """Runs @a cmd alone (ranks 0) or under mpirun, and returns its report."""
     if ranks > 0:
         # Open MPI binds each of up to 2 ranks to a core by default, which would hold a rank's
         # TBB threads to one core: unbound, ranks x threads is what the row says.
@@ -38,8 +47,8 @@ def hatch(cli, ranks, threads, volume, iso, out, report):
         return json.load(f)
 
 
-def median_run(repeat, *args):
-    runs = sorted((hatch(*args) for _ in range(repeat)), key=lambda r: r["seconds"]["total"])
+def median_run(repeat, *args, run=hatch):
+    runs = sorted((run(*args) for _ in range(repeat)), key=lambda r: r["seconds"]["total"])
     return runs[len(runs) // 2]
 
 
@@ -89,6 +98,37 @@ def main():
             lines.append("| %s | %d | %d | %s | %.2f | %.2f | %.2f | %.2f | %.2fx |" % (
                 name, r["ranks"], threads, "yes" if filecmp.cmp(one, out, shallow=False) else "NO",
                 s["hierarchy"], s["field"], s["tracing"], s["total"], base_work / work))
+    # draw: the strokes one process traced, drawn as SVG.
+    lines += [
+        "",
+        "### draw",
+        "",
+        "`mpirun -np N vdb_hatch draw` of the strokes above (one process's) as SVG, with the same "
+        "options: each rank reconstructs a contiguous share of the surface's leaves, takes the "
+        "contour mesh's normals at a share of its vertices and tests a share of the lines for "
+        "visibility, and all gather the rest; every rank meshes the surface and chains the "
+        "contours itself (replicated). *surface* holds the gather of the reconstructed leaves.",
+        "",
+        "| volume | ranks | threads | same bytes as 1 process | surface s | strokes s | "
+        "contours s | silhouettes s | total s | speed-up of surface + strokes + contours + "
+        "silhouettes |",
+        "|---|---|---|---|---|---|---|---|---|---|",
+    ]
+    stages = ("surface", "strokes", "contours", "silhouettes")
+    for name, path, iso in volumes:
+        strokes = os.path.join(w, "mpi_%s_one.strokes" % name)
+        one = os.path.join(w, "mpi_%s_one.svg" % name)
+        report = os.path.join(w, "mpi_draw.json")
+        base = median_run(args.repeat, cli, 0, 1, strokes, path, one, report, run=draw)
+        base_work = sum(base["seconds"][k] for k in stages)
+        for ranks, threads in ((1, 1), (2, 1), (3, 1), (1, 2), (2, 2)):
+            out = os.path.join(w, "mpi_%s_%d_%d.svg" % (name, ranks, threads))
+            r = median_run(args.repeat, cli, ranks, threads, strokes, path, out, report, run=draw)
+            s = r["seconds"]
+            lines.append("| %s | %d | %d | %s | %.2f | %.2f | %.2f | %.2f | %.2f | %.2fx |" % (
+                name, r["ranks"], threads, "yes" if filecmp.cmp(one, out, shallow=False) else "NO",
+                s["surface"], s["strokes"], s["contours"], s["silhouettes"], s["total"],
+                base_work / sum(s[k] for k in stages)))
     # The model: a dense 8-bit 4096^3 volume over 64 ranks as 4 x 4 x 4 bricks of 1024^3,
     # each with the kernel's apron (gauss:1 reaches 3 voxels, the B-splines 2), against
     # slabs of 64 x 4096 x 4096.

@@ -1,5 +1,6 @@
 // `vdb_hatch draw`: a stroke file as a vector line drawing (SVG, PDF) or PNG, from the
 // viewer's camera, with hidden lines removed against the volume's iso-surface.
+#include <tbb/global_control.h>
 #include <vdbhatch/Error.h>
 #include <vdbhatch/draw/DrawingWriter.h>
 #include <vdbhatch/draw/LineDrawing.h>
@@ -19,6 +20,7 @@
 
 #include "CameraOptions.h"
 #include "Commands.h"
+#include "Mpi.h"
 #include "Progress.h"
 #include "VolumeOptions.h"
 
@@ -35,6 +37,7 @@ struct DrawCommandOptions {
     std::vector<double> light;
     bool noSilhouettes = false, suggestive = false, noCross = false, noLines = false;
     bool quiet = false;
+    int threads = 0;
     DrawOptions draw;
 };
 
@@ -66,6 +69,7 @@ void writeReport(std::ostream& out, const DrawCommandOptions& o, const CameraReq
     j["bytes"] = bytes;
     j["memory_limit"] = o.draw.memoryLimit;
     j["peak_bytes"] = peakResidentBytes();
+    j["ranks"] = worldSize();
     j["seconds"] = {{"load", loadSeconds},
                     {"surface", s.surfaceSeconds},
                     {"strokes", s.strokeSeconds},
@@ -136,6 +140,8 @@ Runner addDrawCommand(CLI::App& cmd) {
                    "also write every drawn line, its visible parts only, in world space as OBJ: "
                    "`# eye X Y Z` first, then a group per kind (g hatch, g cross, g silhouette, "
                    "g suggestive, g ridge, g valley)");
+    cmd.add_option("--threads", o->threads, "worker threads (default 0: all cores)")
+        ->capture_default_str();
     cmd.add_flag("--quiet", o->quiet, "no progress display and no summary");
     return [o] {
         int w = 0, h = 0;
@@ -160,6 +166,7 @@ Runner addDrawCommand(CLI::App& cmd) {
         if (!(d.minContour >= 0.0) || !std::isfinite(d.minContour)) {
             throw usageError("--min-contour must be >= 0");
         }
+        if (o->threads < 0) throw usageError("--threads must be >= 0");
         if (!o->kinds.empty()) d.kinds = lineKindSet(o->kinds, "--kinds");
         if (o->noSilhouettes) d.kinds[lineKindIndex(LineKind::Silhouette)] = false;
         if (o->suggestive) d.kinds[lineKindIndex(LineKind::Suggestive)] = true;
@@ -184,8 +191,16 @@ Runner addDrawCommand(CLI::App& cmd) {
                 checkDistinctOutputs(o->linesObj, o->report, "--lines-obj and --report");
         }
 
+        std::unique_ptr<tbb::global_control> threads;
+        if (o->threads > 0) {
+            threads = std::make_unique<tbb::global_control>(
+                tbb::global_control::max_allowed_parallelism, static_cast<std::size_t>(o->threads));
+        }
         const auto start = std::chrono::steady_clock::now();
-        ProgressLine line(o->quiet);
+        // Under mpirun every rank draws its share and the first writes the outputs.
+        Ranks* const ranks = worldRanks();
+        const bool writes = firstRank(ranks);
+        ProgressLine line(o->quiet || !writes);
         line.update("loading", 0.0);
         const StrokeSet set = readStrokeFile(o->strokes);
         const Volume volume = o->volume.load();
@@ -195,8 +210,10 @@ Runner addDrawCommand(CLI::App& cmd) {
         const double loadSeconds = secondsSince(start);
         const Camera camera = aimCamera(*volume.grid, set.source.iso, aim);
         d.volumeName = std::filesystem::path(o->volume.path).filename().string();
+        d.ranks = ranks;
         const Drawing drawing = drawStrokes(
             set, volume, camera, d, [&](const char* stage, double f) { line.update(stage, f); });
+        if (!writes) return;
         line.update("writing", 0.0);
         const auto t0 = std::chrono::steady_clock::now();
         // Both outputs are finished before either is committed: a report that cannot be

@@ -32,9 +32,12 @@ int main(int argc, char** argv) {
         const int rc = mpi->speaks() ? app->app.exit(e) : app->app.exit(e, quiet, quiet);
         return rc == 0 ? 0 : static_cast<int>(ErrorKind::Usage);
     }
-    // Only hatch splits its work over ranks; under mpirun the other commands run once.
+    // Only hatch and draw split their work over ranks; under mpirun the other commands run
+    // once.
     const auto chosen = app->app.get_subcommands();
-    if (!mpi->speaks() && !(chosen.size() == 1 && chosen[0]->get_name() == "hatch")) return 0;
+    const bool split =
+        chosen.size() == 1 && (chosen[0]->get_name() == "hatch" || chosen[0]->get_name() == "draw");
+    if (!mpi->speaks() && !split) return 0;
     installInterruptCleanup();
     // An error on one rank ends them all: the others may wait for it in a collective.
     const auto fail = [&](int code) {

@@ -1,21 +1,27 @@
 #include <tbb/parallel_for.h>
 #include <vdbhatch/draw/Contours.h>
 
+#include <algorithm>
 #include <cmath>
+#include <stdexcept>
 
 namespace vdbhatch {
 
 std::vector<ContourLine> traceContours(const openvdb::FloatGrid& surface, double iso,
                                        Polarity polarity, const DerivativeSampler& prototype,
-                                       const openvdb::Vec3d& eye, ContourStats* stats) {
+                                       const openvdb::Vec3d& eye, ContourStats* stats,
+                                       Ranks* ranks) {
     const SurfaceMesh mesh = meshIsoSurface(surface, iso);
     const std::vector<openvdb::Vec3s>& x = mesh.points;
 
-    // n.v at every vertex, with the outward normal of the kernel's gradient.
+    // n.v at every vertex, with the outward normal of the kernel's gradient; under ranks,
+    // at this rank's share of the vertices, then gathered.
     std::vector<openvdb::Vec3f> n(x.size());
     std::vector<float> g(x.size());
     const float outward = polarity == Polarity::Density ? -1.f : 1.f;
-    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, x.size(), 256), [&](const auto& range) {
+    const int rank = ranks ? ranks->rank() : 0, size = ranks ? ranks->size() : 1;
+    const auto [first, last] = rankShare(x.size(), rank, size);
+    tbb::parallel_for(tbb::blocked_range<std::size_t>(first, last, 256), [&](const auto& range) {
         DerivativeSampler sampler(prototype);
         for (std::size_t i = range.begin(); i != range.end(); ++i) {
             const openvdb::Vec3d p(x[i]);
@@ -31,6 +37,24 @@ std::vector<ContourLine> traceContours(const openvdb::FloatGrid& surface, double
             g[i] = float(openvdb::Vec3d(n[i]).dot(v) / lv);
         }
     });
+    if (size > 1) {
+        std::vector<unsigned char> mine;
+        ByteWriter out(mine);
+        out.putVector(std::vector<openvdb::Vec3f>(n.begin() + first, n.begin() + last));
+        out.putVector(std::vector<float>(g.begin() + first, g.begin() + last));
+        gatherFromOthers(*ranks, mine, [&](int r, ByteReader& in) {
+            const auto [from, to] = rankShare(x.size(), r, size);
+            std::vector<openvdb::Vec3f> theirN;
+            std::vector<float> theirG;
+            in.getVector(theirN);
+            in.getVector(theirG);
+            if (theirN.size() != to - from || theirG.size() != to - from) {
+                throw std::logic_error("traceContours: a rank sent another share of vertices");
+            }
+            std::copy(theirN.begin(), theirN.end(), n.begin() + from);
+            std::copy(theirG.begin(), theirG.end(), g.begin() + from);
+        });
+    }
 
     MeshZeroSet z(mesh, n);
     for (const openvdb::Vec3I& t : mesh.triangles)

@@ -25,10 +25,13 @@ struct ContourStats {
 /// the triangles of @a surface's iso-surface mesh (meshIsoSurface), linear on each triangle
 /// and chained across shared edges into curves (MeshZeroSet). @a surface is what the strokes'
 /// kernel reconstructs (reconstructedGrid); @a normals samples the original grid with that
-/// kernel and is copied per thread. Deterministic for any thread count. Includes the
-/// contours behind the surface; hiding them is the caller's job.
+/// kernel and is copied per thread. Deterministic for any thread count, and for any number
+/// of @a ranks, which each take the normals of a contiguous share of the mesh's vertices and
+/// gather the rest (collective when given; every rank meshes the whole surface). Includes
+/// the contours behind the surface; hiding them is the caller's job.
 std::vector<ContourLine> traceContours(const openvdb::FloatGrid& surface, double iso,
                                        Polarity polarity, const DerivativeSampler& normals,
-                                       const openvdb::Vec3d& eye, ContourStats* stats = nullptr);
+                                       const openvdb::Vec3d& eye, ContourStats* stats = nullptr,
+                                       Ranks* ranks = nullptr);
 
 }  // namespace vdbhatch

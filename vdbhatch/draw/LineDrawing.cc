@@ -17,6 +17,7 @@
 #include <cmath>
 #include <cstdio>
 #include <mutex>
+#include <stdexcept>
 
 namespace vdbhatch {
 
@@ -179,6 +180,33 @@ struct LinePaths {
     std::size_t tested = 0, before = 0;
 };
 
+/// A line's paths as bytes for the other ranks, and back.
+void writeLinePaths(ByteWriter& w, const LinePaths& l) {
+    w.put(l.tested);
+    w.put(l.before);
+    w.put(l.paths.size());
+    for (const DrawnPath& p : l.paths) {
+        w.putVector(p.page);
+        w.putVector(p.widths);
+        w.putVector(p.world);
+        w.put(p.closed);
+        w.put(p.grey);
+    }
+}
+
+void readLinePaths(ByteReader& in, LinePaths& l) {
+    l.tested = in.get<std::size_t>();
+    l.before = in.get<std::size_t>();
+    l.paths.resize(in.get<std::size_t>());
+    for (DrawnPath& p : l.paths) {
+        in.getVector(p.page);
+        in.getVector(p.widths);
+        in.getVector(p.world);
+        p.closed = in.get<bool>();
+        p.grey = in.get<float>();
+    }
+}
+
 /// The visible runs of @a line as simplified page paths; @a widthAt gives a vertex's width and
 /// @a greyOf a run's grey. Runs shorter than @a minLength px are dropped.
 template <typename Visible, typename WidthAt, typename GreyOf>
@@ -211,16 +239,28 @@ void addVisiblePaths(const std::vector<Vertex>& line, bool closed, const View& v
 }
 
 /// Calls @a draw(i, occluder, paths) for lines 0 .. count-1 in parallel, with one occluder per
-/// task, and returns the paths by line so that joining them in order is deterministic.
+/// task, and returns the paths by line so that joining them in order is deterministic. Under
+/// @a ranks each draws a contiguous share of the lines and all gather the rest (collective).
 template <typename Draw, typename Report>
 std::vector<LinePaths> drawEach(std::size_t count, const Occluder& prototype, Draw&& draw,
-                                Report&& report) {
+                                Report&& report, Ranks* ranks) {
     std::vector<LinePaths> out(count);
+    const int rank = ranks ? ranks->rank() : 0, size = ranks ? ranks->size() : 1;
+    const auto [first, last] = rankShare(count, rank, size);
     std::atomic<std::size_t> done{0};
-    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, count, 16), [&](const auto& range) {
+    tbb::parallel_for(tbb::blocked_range<std::size_t>(first, last, 16), [&](const auto& range) {
         Occluder occluder(prototype);
         for (std::size_t i = range.begin(); i != range.end(); ++i) draw(i, occluder, out[i]);
-        report(double(done += range.size()) / double(count));
+        report(double(done += range.size()) / double(last - first));
+    });
+    if (size == 1) return out;
+    std::vector<unsigned char> mine;
+    ByteWriter w(mine);
+    for (std::size_t i = first; i < last; ++i) writeLinePaths(w, out[i]);
+    gatherFromOthers(*ranks, mine, [&](int r, ByteReader& in) {
+        const auto [from, to] = rankShare(count, r, size);
+        for (std::size_t i = from; i < to; ++i) readLinePaths(in, out[i]);
+        if (!in.done()) throw std::logic_error("drawEach: a rank sent more lines than its share");
     });
     return out;
 }
@@ -329,7 +369,7 @@ Drawing drawStrokes(const StrokeSet& strokes, const Volume& volume, const Camera
     // The reconstructed surface is a copy of the grid's tree.
     checkRoomFor(o.memoryLimit, "the drawing", "the reconstructed surface",
                  volume.grid->tree().memUsage());
-    const openvdb::FloatGrid::Ptr surface = reconstructedGrid(*volume.grid, kernel);
+    const openvdb::FloatGrid::Ptr surface = reconstructedGrid(*volume.grid, kernel, o.ranks);
     const RegionRanges ranges(*surface);
     const Occluder prototype(*surface, ranges, iso, polarity);
     drawing.stats.surfaceSeconds = secondsSince(t0);
@@ -386,7 +426,7 @@ Drawing drawStrokes(const StrokeSet& strokes, const Volume& volume, const Camera
             };
             addVisiblePaths(line, s.closed, view, o, 0.5, visible, widthAt, greyOf, out);
         },
-        [&](double f) { report("strokes", f); });
+        [&](double f) { report("strokes", f); }, o.ranks);
     for (std::size_t si = 0; si < perStroke.size(); ++si) {
         append(perStroke[si], drawing.paths(strokes.strokes[si].kind), drawing.stats);
     }
@@ -416,7 +456,7 @@ Drawing drawStrokes(const StrokeSet& strokes, const Volume& volume, const Camera
                     line, c.closed, view, o, 1.0, visible, [&](const Vertex&) { return width; },
                     [](const std::vector<Vertex>&) { return 0.f; }, out);
             },
-            [&](double f) { report(stage, f); });
+            [&](double f) { report(stage, f); }, o.ranks);
         for (LinePaths& l : perLine) append(l, drawing.paths(kind), drawing.stats);
         return secondsSince(t0);
     };
@@ -432,7 +472,7 @@ Drawing drawStrokes(const StrokeSet& strokes, const Volume& volume, const Camera
         report("contours", 0.0);
         ContourStats cs;
         const std::vector<ContourLine> lines =
-            traceContours(*surface, iso, polarity, curvature, view.eye, &cs);
+            traceContours(*surface, iso, polarity, curvature, view.eye, &cs, o.ranks);
         drawing.stats.contourMeshFaces = cs.meshFaces;
         drawing.stats.contoursIn = lines.size();
         drawing.stats.contourSeconds = secondsSince(t0);

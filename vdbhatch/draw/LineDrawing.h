@@ -13,6 +13,7 @@
 #include <vdbhatch/geometry/Kernel.h>
 #include <vdbhatch/trace/StrokeSet.h>
 #include <vdbhatch/trace/StrokeTracer.h>
+#include <vdbhatch/util/Ranks.h>
 
 #include <array>
 #include <functional>
@@ -57,6 +58,10 @@ struct DrawOptions {
     /// the contours' mesh, a stage that would take the process past it is refused (an input
     /// Error, exit 3), so a drawing is either the same as without a limit or not made.
     std::size_t memoryLimit = 0;
+    /// Under mpirun (issue 15): every rank reconstructs a share of the surface's leaves,
+    /// tests a share of the lines and takes a share of the contours' normals, and all gather
+    /// the rest, so every rank ends with the drawing one process makes. Collective.
+    Ranks* ranks = nullptr;
 };
 
 /// One drawn line: a centreline in page coordinates with a width at each point.
