@@ -104,10 +104,9 @@ def main():
         "### draw",
         "",
         "`mpirun -np N vdb_hatch draw` of the strokes above (one process's) as SVG, with the same "
-        "options: each rank reconstructs a contiguous share of the surface's leaves, takes the "
-        "contour mesh's normals at a share of its vertices and tests a share of the lines for "
-        "visibility, and all gather the rest; every rank meshes the surface and chains the "
-        "contours itself (replicated). *surface* holds the gather of the reconstructed leaves.",
+        "options: each rank takes the contour mesh's normals at a share of its vertices and "
+        "tests a share of the lines for visibility, and all gather the rest; every rank "
+        "reconstructs the surface, meshes it and chains the contours itself (replicated).",
         "",
         "| volume | ranks | threads | same bytes as 1 process | surface s | strokes s | "
         "contours s | silhouettes s | total s | speed-up of surface + strokes + contours + "

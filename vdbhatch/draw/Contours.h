@@ -9,6 +9,7 @@
 #include <vdbhatch/Volume.h>
 #include <vdbhatch/geometry/Derivatives.h>
 #include <vdbhatch/geometry/SurfaceMesh.h>
+#include <vdbhatch/util/Ranks.h>
 
 #include <vector>
 

@@ -369,7 +369,7 @@ Drawing drawStrokes(const StrokeSet& strokes, const Volume& volume, const Camera
     // The reconstructed surface is a copy of the grid's tree.
     checkRoomFor(o.memoryLimit, "the drawing", "the reconstructed surface",
                  volume.grid->tree().memUsage());
-    const openvdb::FloatGrid::Ptr surface = reconstructedGrid(*volume.grid, kernel, o.ranks);
+    const openvdb::FloatGrid::Ptr surface = reconstructedGrid(*volume.grid, kernel);
     const RegionRanges ranges(*surface);
     const Occluder prototype(*surface, ranges, iso, polarity);
     drawing.stats.surfaceSeconds = secondsSince(t0);

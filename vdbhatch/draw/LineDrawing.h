@@ -58,9 +58,9 @@ struct DrawOptions {
     /// the contours' mesh, a stage that would take the process past it is refused (an input
     /// Error, exit 3), so a drawing is either the same as without a limit or not made.
     std::size_t memoryLimit = 0;
-    /// Under mpirun (issue 15): every rank reconstructs a share of the surface's leaves,
-    /// tests a share of the lines and takes a share of the contours' normals, and all gather
-    /// the rest, so every rank ends with the drawing one process makes. Collective.
+    /// Under mpirun (issue 15): every rank tests a share of the lines for visibility and
+    /// takes the contours' normals at a share of the mesh's vertices, and all gather the
+    /// rest, so every rank ends with the drawing one process makes. Collective.
     Ranks* ranks = nullptr;
 };
 

@@ -6,9 +6,7 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
-#include <cstring>
 #include <initializer_list>
-#include <stdexcept>
 #include <type_traits>
 #include <vector>
 
@@ -618,15 +616,12 @@ void forEachLeafDerivatives(const openvdb::FloatGrid& grid, const KernelSpec& ke
     }
 }
 
-openvdb::FloatGrid::Ptr reconstructedGrid(const openvdb::FloatGrid& grid, const KernelSpec& kernel,
-                                          Ranks* ranks) {
+openvdb::FloatGrid::Ptr reconstructedGrid(const openvdb::FloatGrid& grid,
+                                          const KernelSpec& kernel) {
     openvdb::FloatGrid::Ptr out = grid.deepCopy();
-    // The copy's leaves, each written by one task from the original's voxels; under ranks,
-    // this rank's share of them.
+    // The copy's leaves, each written by one task from the original's voxels.
     openvdb::tree::LeafManager<openvdb::FloatGrid::TreeType> leaves(out->tree());
-    const int rank = ranks ? ranks->rank() : 0, size = ranks ? ranks->size() : 1;
-    const auto [first, last] = rankShare(leaves.leafCount(), rank, size);
-    tbb::parallel_for(tbb::blocked_range<size_t>(first, last), [&](const auto& range) {
+    tbb::parallel_for(tbb::blocked_range<size_t>(0, leaves.leafCount()), [&](const auto& range) {
         BlockDerivatives block(grid, kernel);
         std::array<float, FloatLeaf::SIZE> values;
         for (size_t li = range.begin(); li != range.end(); ++li) {
@@ -635,26 +630,6 @@ openvdb::FloatGrid::Ptr reconstructedGrid(const openvdb::FloatGrid& grid, const 
             for (openvdb::Index i = 0; i < FloatLeaf::SIZE; ++i) leaf.setValueOnly(i, values[i]);
         }
     });
-    if (size == 1) return out;
-    // Every rank's leaves as their values, in leaf order: the ranks hold the same tree.
-    constexpr std::size_t kLeafBytes = FloatLeaf::SIZE * sizeof(float);
-    std::vector<unsigned char> mine((last - first) * kLeafBytes);
-    tbb::parallel_for(first, last, [&](std::size_t li) {
-        std::memcpy(mine.data() + (li - first) * kLeafBytes, leaves.leaf(li).buffer().data(),
-                    kLeafBytes);
-    });
-    const std::vector<std::vector<unsigned char>> all = ranks->allGather(mine);
-    for (int r = 0; r < size; ++r) {
-        if (r == rank) continue;
-        const auto [from, to] = rankShare(leaves.leafCount(), r, size);
-        if (all[std::size_t(r)].size() != (to - from) * kLeafBytes) {
-            throw std::logic_error("reconstructedGrid: a rank sent another share of leaves");
-        }
-        tbb::parallel_for(from, to, [&](std::size_t li) {
-            std::memcpy(leaves.leaf(li).buffer().data(),
-                        all[std::size_t(r)].data() + (li - from) * kLeafBytes, kLeafBytes);
-        });
-    }
     return out;
 }
 

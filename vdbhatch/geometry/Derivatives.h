@@ -5,7 +5,6 @@
 
 #include <openvdb/openvdb.h>
 #include <vdbhatch/geometry/Kernel.h>
-#include <vdbhatch/util/Ranks.h>
 
 #include <functional>
 #include <memory>
@@ -119,10 +118,7 @@ void forEachLeafDerivatives(const openvdb::FloatGrid& grid, const KernelSpec& ke
 /// The kernel's reconstructed value at every voxel of @a grid's leaves (tiles kept as they
 /// are): a grid whose trilinear iso-surface is, to a small fraction of a voxel, the one the
 /// kernel sees, so ray marching and meshing follow the surface strokes were traced on (a
-/// Gaussian moves a noisy CT surface by up to a voxel from the raw one). Under @a ranks each
-/// computes a contiguous share of the leaves (tree order, so a region) and all gather the
-/// rest: every rank ends with the same grid as one process. Collective when ranks are given.
-openvdb::FloatGrid::Ptr reconstructedGrid(const openvdb::FloatGrid& grid, const KernelSpec& kernel,
-                                          Ranks* ranks = nullptr);
+/// Gaussian moves a noisy CT surface by up to a voxel from the raw one).
+openvdb::FloatGrid::Ptr reconstructedGrid(const openvdb::FloatGrid& grid, const KernelSpec& kernel);
 
 }  // namespace vdbhatch
