@@ -28,6 +28,9 @@ def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--build", default=os.path.join(ROOT, "build"))
     ap.add_argument("--frames", type=int, default=9)
+    ap.add_argument("--repeat", type=int, default=3,
+                    help="runs per mode, the modes taken in turn, so a drifting machine "
+                         "slows them alike")
     ap.add_argument("--density", default="0.2", help="seed density giving 50K+ strokes on engine")
     ap.add_argument("--results", default=os.path.join(ROOT, "docs", "RESULTS.md"))
     args = ap.parse_args()
@@ -35,17 +38,23 @@ def main():
     if not os.path.exists(ENGINE):
         print("bench: %s missing" % ENGINE, file=sys.stderr)
         return 1
+    runs_by_mode = {mode: [] for mode in MODES}
+    for r in range(args.repeat):
+        for mode in MODES:
+            print("bench: %s (run %d of %d) ..." % (mode, r + 1, args.repeat), file=sys.stderr)
+            # Curvature hatching at this density: 50K+ strokes, the load the frame rate is for.
+            cmd = [view, ENGINE, "--iso", "90", "--hatching", "curvature", "--density",
+                   args.density, "--max-strokes", "70000", "--mode", mode,
+                   "--size", "600x600", "--zoom", "1.4", "--bench", str(args.frames), "--quiet"]
+            if mode == "phong":
+                cmd += ["--bench-iso", "100"]  # the re-trace of these strokes, reported below
+            out = subprocess.run(cmd, check=True, stdout=subprocess.PIPE, text=True).stdout
+            runs_by_mode[mode].append(json.loads(out.strip().splitlines()[-1]))
+    # Per mode, the run of median frame time.
     rows = []
     for mode in MODES:
-        print("bench: %s ..." % mode, file=sys.stderr)
-        # Curvature hatching at this density: 50K+ strokes, the load the frame rate is for.
-        cmd = [view, ENGINE, "--iso", "90", "--hatching", "curvature", "--density",
-               args.density, "--max-strokes", "70000", "--mode", mode,
-               "--size", "600x600", "--zoom", "1.4", "--bench", str(args.frames), "--quiet"]
-        if mode == "phong":
-            cmd += ["--bench-iso", "100"]
-        out = subprocess.run(cmd, check=True, stdout=subprocess.PIPE, text=True).stdout
-        rows.append(json.loads(out.strip().splitlines()[-1]))
+        runs_of_mode = sorted(runs_by_mode[mode], key=lambda r: r["median_seconds"])
+        rows.append(runs_of_mode[len(runs_of_mode) // 2])
     # The re-trace with the defaults (tone hatching), as a user starts: the median of 5 runs.
     runs = []
     for _ in range(5):
@@ -61,11 +70,11 @@ def main():
              "Written by `python3 bench/run_viewer.py` on %s (%s, %d cores): `vdb_hatch_view "
              "engine.nrrd --iso 90 --hatching curvature --density %s --max-strokes 70000 --size "
              "600x600 --zoom 1.4 --bench %d`, headless through %s. "
-             "Each frame is timed to `glFinish` while the camera orbits a full turn; the median "
-             "is shown. Strokes are traced at start-up (cross-hatches included); `drawn` counts "
+             "Each frame is timed to `glFinish` while the camera orbits a full turn; shown is "
+             "the median frame of the median of %d runs per mode, the modes taken in turn. Strokes are traced at start-up (cross-hatches included); `drawn` counts "
              "those left after cone-of-normals culling in the last frame.\n" % (
                  datetime.date.today().isoformat(), platform.machine(), os.cpu_count(),
-                 args.density, args.frames, r0["renderer"]),
+                 args.density, args.frames, r0["renderer"], args.repeat),
              "| mode | strokes | drawn | ms per frame (median) | fps |",
              "|---|---|---|---|---|"]
     for r in rows:
