@@ -19,8 +19,7 @@ std::vector<ContourLine> traceContours(const openvdb::FloatGrid& surface, double
     std::vector<openvdb::Vec3f> n(x.size());
     std::vector<float> g(x.size());
     const float outward = polarity == Polarity::Density ? -1.f : 1.f;
-    const int rank = ranks ? ranks->rank() : 0, size = ranks ? ranks->size() : 1;
-    const auto [first, last] = rankShare(x.size(), rank, size);
+    const auto [first, last] = ownShare(ranks, x.size());
     tbb::parallel_for(tbb::blocked_range<std::size_t>(first, last, 256), [&](const auto& range) {
         DerivativeSampler sampler(prototype);
         for (std::size_t i = range.begin(); i != range.end(); ++i) {
@@ -37,13 +36,13 @@ std::vector<ContourLine> traceContours(const openvdb::FloatGrid& surface, double
             g[i] = float(openvdb::Vec3d(n[i]).dot(v) / lv);
         }
     });
-    if (size > 1) {
+    if (ranks && ranks->size() > 1) {
         std::vector<unsigned char> mine;
         ByteWriter out(mine);
         out.putVector(std::vector<openvdb::Vec3f>(n.begin() + first, n.begin() + last));
         out.putVector(std::vector<float>(g.begin() + first, g.begin() + last));
         gatherFromOthers(*ranks, mine, [&](int r, ByteReader& in) {
-            const auto [from, to] = rankShare(x.size(), r, size);
+            const auto [from, to] = rankShare(x.size(), r, ranks->size());
             std::vector<openvdb::Vec3f> theirN;
             std::vector<float> theirG;
             in.getVector(theirN);

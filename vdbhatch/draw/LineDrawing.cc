@@ -245,20 +245,19 @@ template <typename Draw, typename Report>
 std::vector<LinePaths> drawEach(std::size_t count, const Occluder& prototype, Draw&& draw,
                                 Report&& report, Ranks* ranks) {
     std::vector<LinePaths> out(count);
-    const int rank = ranks ? ranks->rank() : 0, size = ranks ? ranks->size() : 1;
-    const auto [first, last] = rankShare(count, rank, size);
+    const auto [first, last] = ownShare(ranks, count);
     std::atomic<std::size_t> done{0};
     tbb::parallel_for(tbb::blocked_range<std::size_t>(first, last, 16), [&](const auto& range) {
         Occluder occluder(prototype);
         for (std::size_t i = range.begin(); i != range.end(); ++i) draw(i, occluder, out[i]);
         report(double(done += range.size()) / double(last - first));
     });
-    if (size == 1) return out;
+    if (!ranks || ranks->size() == 1) return out;
     std::vector<unsigned char> mine;
     ByteWriter w(mine);
     for (std::size_t i = first; i < last; ++i) writeLinePaths(w, out[i]);
     gatherFromOthers(*ranks, mine, [&](int r, ByteReader& in) {
-        const auto [from, to] = rankShare(count, r, size);
+        const auto [from, to] = rankShare(count, r, ranks->size());
         for (std::size_t i = from; i < to; ++i) readLinePaths(in, out[i]);
         if (!in.done()) throw std::logic_error("drawEach: a rank sent more lines than its share");
     });

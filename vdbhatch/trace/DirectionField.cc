@@ -415,8 +415,7 @@ void makeCoherent(FieldCache& cache, const std::vector<Coord>& blocks, double is
     tbb::enumerable_thread_specific<std::unique_ptr<Scratch>> scratch;
     tbb::enumerable_thread_specific<std::pair<std::size_t, std::size_t>> counts;
     std::vector<std::vector<CellData>> found(blocks.size());
-    const auto share = ranks ? rankShare(blocks.size(), ranks->rank(), ranks->size())
-                             : std::pair<std::size_t, std::size_t>(0, blocks.size());
+    const auto share = ownShare(ranks, blocks.size());
     tbb::parallel_for(share.first, share.second, [&](std::size_t b) {
         auto& s = scratch.local();
         if (!s) s.reset(new Scratch{FieldCache::Workspace(volume, cache.kernel()), {}});

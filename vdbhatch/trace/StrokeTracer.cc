@@ -600,8 +600,7 @@ void traceAll(F prototypeField, const Volume& volume, const std::vector<Seed>& s
     PointBudget budget(seeds.size());
     // With ranks, each traces a contiguous share of the chunks and all gather them.
     Ranks* const ranks = options.ranks;
-    const auto share = ranks ? rankShare(chunks, ranks->rank(), ranks->size())
-                             : std::pair<std::size_t, std::size_t>(0, chunks);
+    const auto share = ownShare(ranks, chunks);
     tbb::parallel_for(tbb::blocked_range<std::size_t>(share.first, share.second),
                       [&](const tbb::blocked_range<std::size_t>& range) {
                           Tracer<F>& t = tracers.local();
@@ -719,8 +718,7 @@ void traceTone(FieldCache& cache, const Volume& volume, const std::vector<Seed>&
         }
         // With ranks, each traces a contiguous share of the phase's tiles (they are in
         // coordinate order: a region of space), and all gather the strokes before the next.
-        const auto share = ranks ? rankShare(mine.size(), ranks->rank(), ranks->size())
-                                 : std::pair<std::size_t, std::size_t>(0, mine.size());
+        const auto share = ownShare(ranks, mine.size());
         tbb::parallel_for(tbb::blocked_range<std::size_t>(share.first, share.second, 1),
                           [&](const tbb::blocked_range<std::size_t>& range) {
                               Worker& w = workers.local();

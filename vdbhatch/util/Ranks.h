@@ -36,6 +36,13 @@ inline std::pair<std::size_t, std::size_t> rankShare(std::size_t count, int rank
     return {count * r / n, count * (r + 1) / n};
 }
 
+/// The part of @a count items this process takes: its rankShare under @a ranks, all of them
+/// without.
+inline std::pair<std::size_t, std::size_t> ownShare(const Ranks* ranks, std::size_t count) {
+    return ranks ? rankShare(count, ranks->rank(), ranks->size())
+                 : std::pair<std::size_t, std::size_t>(0, count);
+}
+
 /// Appends trivially copyable values to a byte buffer.
 class ByteWriter {
 public:
