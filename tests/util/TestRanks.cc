@@ -22,6 +22,28 @@ TEST(TestRanks, SharesCoverEveryItemOnceInOrder) {
     }
 }
 
+/// Ranks without MPI, as a test sees them: who it is and how many.
+class FixedRanks : public Ranks {
+public:
+    FixedRanks(int rank, int size) : mRank(rank), mSize(size) {}
+    int rank() const override { return mRank; }
+    int size() const override { return mSize; }
+    std::vector<std::vector<unsigned char>> allGather(const std::vector<unsigned char>&) override {
+        return {};
+    }
+
+private:
+    int mRank, mSize;
+};
+
+TEST(TestRanks, OwnShareIsTheRanksShareOrEverything) {
+    EXPECT_EQ(ownShare(nullptr, 10), (std::pair<std::size_t, std::size_t>(0, 10)));
+    for (int r = 0; r < 3; ++r) {
+        const FixedRanks ranks(r, 3);
+        EXPECT_EQ(ownShare(&ranks, 10), rankShare(10, r, 3));
+    }
+}
+
 TEST(TestRanks, BytesReadBackAsWritten) {
     std::vector<unsigned char> bytes;
     ByteWriter out(bytes);
