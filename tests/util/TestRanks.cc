@@ -44,6 +44,50 @@ TEST(TestRanks, OwnShareIsTheRanksShareOrEverything) {
     }
 }
 
+/// Rank 1 of 3 whose allGather hands back what ranks 0 and 2 would send of two vectors, values
+/// i and 10 i at item i.
+class MiddleOfThree : public Ranks {
+public:
+    int rank() const override { return 1; }
+    int size() const override { return 3; }
+    std::vector<std::vector<unsigned char>> allGather(
+        const std::vector<unsigned char>& mine) override {
+        std::vector<std::vector<unsigned char>> all(3);
+        all[1] = mine;
+        for (int r : {0, 2}) {
+            const auto [first, last] = rankShare(kCount, r, 3);
+            std::vector<int> a, b;
+            for (std::size_t i = first; i < last; ++i) {
+                a.push_back(int(i));
+                b.push_back(10 * int(i));
+            }
+            ByteWriter out(all[std::size_t(r)]);
+            out.putVector(a);
+            out.putVector(b);
+        }
+        return all;
+    }
+    static constexpr std::size_t kCount = 8;
+};
+
+TEST(TestRanks, GatheredSharesFillEveryOtherRanksItems) {
+    MiddleOfThree ranks;
+    std::vector<int> a(MiddleOfThree::kCount, -1), b(MiddleOfThree::kCount, -1);
+    const auto [first, last] = ownShare(&ranks, a.size());
+    for (std::size_t i = first; i < last; ++i) {
+        a[i] = int(i);
+        b[i] = 10 * int(i);
+    }
+    gatherShares(ranks, a, b);
+    for (std::size_t i = 0; i < a.size(); ++i) {
+        EXPECT_EQ(a[i], int(i));
+        EXPECT_EQ(b[i], 10 * int(i));
+    }
+    // Shares of another count than the other ranks sent: refused, not read past.
+    std::vector<int> shorter(MiddleOfThree::kCount - 3, 0), other(MiddleOfThree::kCount - 3, 0);
+    EXPECT_THROW(gatherShares(ranks, shorter, other), std::logic_error);
+}
+
 TEST(TestRanks, BytesReadBackAsWritten) {
     std::vector<unsigned char> bytes;
     ByteWriter out(bytes);

@@ -1,9 +1,7 @@
 #include <tbb/parallel_for.h>
 #include <vdbhatch/draw/Contours.h>
 
-#include <algorithm>
 #include <cmath>
-#include <stdexcept>
 
 namespace vdbhatch {
 
@@ -36,24 +34,7 @@ std::vector<ContourLine> traceContours(const openvdb::FloatGrid& surface, double
             g[i] = float(openvdb::Vec3d(n[i]).dot(v) / lv);
         }
     });
-    if (ranks && ranks->size() > 1) {
-        std::vector<unsigned char> mine;
-        ByteWriter out(mine);
-        out.putVector(std::vector<openvdb::Vec3f>(n.begin() + first, n.begin() + last));
-        out.putVector(std::vector<float>(g.begin() + first, g.begin() + last));
-        gatherFromOthers(*ranks, mine, [&](int r, ByteReader& in) {
-            const auto [from, to] = rankShare(x.size(), r, ranks->size());
-            std::vector<openvdb::Vec3f> theirN;
-            std::vector<float> theirG;
-            in.getVector(theirN);
-            in.getVector(theirG);
-            if (theirN.size() != to - from || theirG.size() != to - from) {
-                throw std::logic_error("traceContours: a rank sent another share of vertices");
-            }
-            std::copy(theirN.begin(), theirN.end(), n.begin() + from);
-            std::copy(theirG.begin(), theirG.end(), g.begin() + from);
-        });
-    }
+    if (ranks && ranks->size() > 1) gatherShares(*ranks, n, g);
 
     MeshZeroSet z(mesh, n);
     for (const openvdb::Vec3I& t : mesh.triangles)

@@ -481,8 +481,8 @@ Drawing drawStrokes(const StrokeSet& strokes, const Volume& volume, const Camera
     if (o.kinds[lineKindIndex(LineKind::Suggestive)]) {
         t0 = std::chrono::steady_clock::now();
         report("suggestive contours", 0.0);
-        const std::vector<MeshCurve> lines =
-            traceSuggestiveContours(*surface, iso, polarity, curvature, view.eye, o.suggestive);
+        const std::vector<MeshCurve> lines = traceSuggestiveContours(
+            *surface, iso, polarity, curvature, view.eye, o.suggestive, nullptr, o.ranks);
         drawing.stats.suggestiveIn = lines.size();
         drawing.stats.suggestiveSeconds = secondsSince(t0);
         drawing.stats.suggestiveSeconds +=

@@ -34,26 +34,29 @@ std::vector<MeshCurve> traceSuggestiveContours(const openvdb::FloatGrid& surface
                                                Polarity polarity,
                                                const DerivativeSampler& prototype, const Vec3d& eye,
                                                const SuggestiveOptions& options,
-                                               SuggestiveStats* stats) {
+                                               SuggestiveStats* stats, Ranks* ranks) {
     const SurfaceMesh mesh = meshIsoSurface(surface, iso);
     std::vector<VertexView> at(mesh.points.size());
     std::vector<Vec3f> normals(mesh.points.size(), Vec3f(0, 0, 1));
     const CurvatureOptions curvature = CurvatureOptions::forGrid(prototype.grid());
-    forEachPointCurvature(mesh, prototype, polarity, curvature, false,
-                          [&](std::size_t i, const CurvatureSample& c, const Derivatives3&) {
-                              const Vec3d p(mesh.points[i]);
-                              Vec3d view = eye - p;
-                              const double l = view.length();
-                              if ((c.flags & (kNoGradient | kNonFinite)) || !(l > 0.0)) return;
-                              view /= l;
-                              normals[i] = Vec3f(c.normal);
-                              const Vec3d w = view - view.dot(c.normal) * c.normal;
-                              const double wl = w.length();
-                              const double kr =
-                                  radialCurvature(c.k1, c.k2, c.e1, c.e2, c.normal, view);
-                              if (!std::isfinite(kr) || !(wl > 0.0)) return;
-                              at[i] = {float(kr), float(view.dot(c.normal)), Vec3f(w / wl)};
-                          });
+    const auto share = ownShare(ranks, mesh.points.size());
+    forEachPointCurvature(
+        mesh, prototype, polarity, curvature, false,
+        [&](std::size_t i, const CurvatureSample& c, const Derivatives3&) {
+            const Vec3d p(mesh.points[i]);
+            Vec3d view = eye - p;
+            const double l = view.length();
+            if ((c.flags & (kNoGradient | kNonFinite)) || !(l > 0.0)) return;
+            view /= l;
+            normals[i] = Vec3f(c.normal);
+            const Vec3d w = view - view.dot(c.normal) * c.normal;
+            const double wl = w.length();
+            const double kr = radialCurvature(c.k1, c.k2, c.e1, c.e2, c.normal, view);
+            if (!std::isfinite(kr) || !(wl > 0.0)) return;
+            at[i] = {float(kr), float(view.dot(c.normal)), Vec3f(w / wl)};
+        },
+        share);
+    if (ranks && ranks->size() > 1) gatherShares(*ranks, at, normals);
     const double voxel = prototype.map().minVoxelSize();
     const double minDerivative = options.minDerivative / (voxel * voxel);
     MeshZeroSet zeros(mesh, normals);

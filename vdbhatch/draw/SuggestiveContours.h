@@ -10,6 +10,7 @@
 #include <vdbhatch/Volume.h>
 #include <vdbhatch/geometry/Derivatives.h>
 #include <vdbhatch/geometry/SurfaceMesh.h>
+#include <vdbhatch/util/Ranks.h>
 
 #include <vector>
 
@@ -35,13 +36,16 @@ struct SuggestiveStats {
 /// curvature from @a curvature (the original grid with the drawing's kernel, copied per
 /// thread): zeros of kr on front-facing triangles (n.v > minFacing) where D_w kr exceeds
 /// minDerivative, chained into curves with the outward normals. Includes the curves behind
-/// the surface; hiding them is the caller's job. Deterministic for any thread count.
+/// the surface; hiding them is the caller's job. Deterministic for any thread count, and for
+/// any number of @a ranks, which each take the curvature at a contiguous share of the mesh's
+/// vertices and gather the rest (collective when given; every rank meshes the surface).
 std::vector<MeshCurve> traceSuggestiveContours(const openvdb::FloatGrid& surface, double iso,
                                                Polarity polarity,
                                                const DerivativeSampler& curvature,
                                                const openvdb::Vec3d& eye,
                                                const SuggestiveOptions& options = {},
-                                               SuggestiveStats* stats = nullptr);
+                                               SuggestiveStats* stats = nullptr,
+                                               Ranks* ranks = nullptr);
 
 /// The radial curvature at a surface point with principal curvatures @a k1, @a k2 along
 /// @a e1, @a e2, seen along unit @a view (towards the eye): II(w, w) / |w|^2 with w the view

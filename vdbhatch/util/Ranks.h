@@ -5,9 +5,11 @@
 /// (tools/Mpi.h). Bytes travel as the machine lays them out: every rank runs the same build.
 #pragma once
 
+#include <algorithm>
 #include <cstddef>
 #include <cstring>
 #include <stdexcept>
+#include <tuple>
 #include <type_traits>
 #include <utility>
 #include <vector>
@@ -103,6 +105,31 @@ void gatherFromOthers(Ranks& ranks, const std::vector<unsigned char>& mine, F&& 
         ByteReader in(all[std::size_t(r)]);
         visit(r, in);
     }
+}
+
+/// Each rank has filled its share (rankShare) of every one of @a values, vectors of one length;
+/// all gather the other ranks' shares into place, so every rank holds every value. Collective.
+template <typename... T>
+void gatherShares(Ranks& ranks, std::vector<T>&... values) {
+    const std::size_t count = std::get<0>(std::tie(values...)).size();
+    const auto [first, last] = rankShare(count, ranks.rank(), ranks.size());
+    std::vector<unsigned char> mine;
+    ByteWriter out(mine);
+    (out.putVector(std::vector<T>(values.begin() + std::ptrdiff_t(first),
+                                  values.begin() + std::ptrdiff_t(last))),
+     ...);
+    gatherFromOthers(ranks, mine, [&](int r, ByteReader& in) {
+        const auto [from, to] = rankShare(count, r, ranks.size());
+        const auto take = [&](auto& into) {
+            std::remove_reference_t<decltype(into)> theirs;
+            in.getVector(theirs);
+            if (theirs.size() != to - from || into.size() != count) {
+                throw std::logic_error("gatherShares: a rank sent another share");
+            }
+            std::copy(theirs.begin(), theirs.end(), into.begin() + std::ptrdiff_t(from));
+        };
+        (take(values), ...);
+    });
 }
 
 }  // namespace vdbhatch
