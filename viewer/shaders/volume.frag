@@ -6,7 +6,8 @@
 // Compiled per variant (Renderer.cc, volumeProgram) after sample.glsl: MODE, the render
 // mode; ATLAS, over a brick atlas, else over one dense brick; GRADIENTS, DVR's value and
 // normal from the gradient texture (gradient.frag) in one fetch instead of seven.
-uniform usampler3D codes;      // per block: what the rays do there (EmptySpace.h)
+uniform usampler3D codes;      // per block: what the rays do there (EmptySpace.h, BlockCode)
+const uint kMarchBlock = 0u, kSolidBlock = 1u, kFirstLeap = 2u;
 uniform ivec3 blocks;
 uniform float blockTexels;
 uniform float factor;          // index units per texel (blocks are blockTexels texels)
@@ -118,13 +119,13 @@ struct BlockRay {
 
 // The block the ray is in at t (clamped to the grid) and its code, and where the ray leaves
 // the cube of blocks the code vouches for: the block alone unless it is empty, then every
-// block within code - 2 of it, which a run of empty space crosses in one step. False where
-// the ray has left the grid for good.
+// block within code - kFirstLeap of it, which a run of empty space crosses in one step.
+// False where the ray has left the grid for good.
 bool blockAt(BlockRay r, float t, out uint code, out float tExit) {
     ivec3 raw = ivec3(floor((r.uo + t * r.ud) / blockTexels));
     ivec3 cell = clamp(raw, ivec3(0), blocks - 1);
     code = texelFetch(codes, cell, 0).r;
-    float radius = code >= 2u ? float(code - 2u) : 0.0;
+    float radius = code >= kFirstLeap ? float(code - kFirstLeap) : 0.0;
     vec3 far = (vec3(cell) + r.upward * (radius + 1.0) - (1.0 - r.upward) * radius) * blockTexels;
     vec3 tf = (far - r.uo) * r.invUd;
     tExit = min(min(tf.x, tf.y), tf.z);
@@ -206,7 +207,7 @@ void main() {
             float tExit;
             if (!blockAt(ray, t + nudge, code, tExit)) break;
             tExit = min(tExit, tEnd);
-            if (code == 0u) {
+            if (code == kMarchBlock) {
                 // Past a gap, the first pass of the loop fetches the start of the segment the
                 // block begins in; after a marched block, its end is at hand. A fetch outside
                 // the loop would cost every lane at every block.
@@ -261,12 +262,12 @@ void main() {
         float tExit;
         if (!blockAt(ray, t + nudge, code, tExit)) break;
         tExit = min(tExit, t1);
-        if (code == 1u) {
+        if (code == kSolidBlock) {
             hit = true;
             prev = t;
             break;
         }
-        if (code == 0u) {
+        if (code == kMarchBlock) {
             // One texel per step for the first hit (bisection recovers the position), on one
             // lattice along the ray, t0 + k step, from the point at or before the block's
             // entry to the first at or past its exit: the same samples however the volume
