@@ -39,11 +39,15 @@ std::vector<std::uint8_t> blockCodes(const std::vector<std::uint16_t>& ranges,
     const auto padded = [&](int x, int y, int z) {
         return ((z + 1) * py + (y + 1)) * px + (x + 1);
     };
+    const auto at = [&](int x, int y, int z) {
+        return (std::size_t(z) * std::size_t(ny) + std::size_t(y)) * std::size_t(nx) +
+               std::size_t(x);
+    };
     std::vector<std::uint8_t> codes(count);
     for (int z = 0; z < nz; ++z)
         for (int y = 0; y < ny; ++y)
             for (int x = 0; x < nx; ++x) {
-                const std::size_t i = (std::size_t(z) * ny + y) * std::size_t(nx) + std::size_t(x);
+                const std::size_t i = at(x, y, z);
                 codes[i] = classify(ranges[2 * i], ranges[2 * i + 1], target);
                 if (codes[i] != kFirstLeap) dist[std::size_t(padded(x, y, z))] = 0;
             }
@@ -79,7 +83,7 @@ std::vector<std::uint8_t> blockCodes(const std::vector<std::uint16_t>& ranges,
     for (int z = 0; z < nz; ++z)
         for (int y = 0; y < ny; ++y)
             for (int x = 0; x < nx; ++x) {
-                const std::size_t i = (std::size_t(z) * ny + y) * std::size_t(nx) + std::size_t(x);
+                const std::size_t i = at(x, y, z);
                 if (codes[i] != kFirstLeap) continue;
                 const std::int32_t d = dist[std::size_t(padded(x, y, z))];
                 codes[i] = std::uint8_t(std::min(kLargest, d - 1 + kFirstLeap));
