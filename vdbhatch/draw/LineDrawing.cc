@@ -245,7 +245,9 @@ template <typename Draw, typename Report>
 std::vector<LinePaths> drawEach(std::size_t count, const Occluder& prototype, Draw&& draw,
                                 Report&& report, Ranks* ranks) {
     std::vector<LinePaths> out(count);
-    const auto [first, last] = ownShare(ranks, count);
+    // Named, not bound: the tasks below capture them, which C++17 allows only for variables.
+    const std::pair<std::size_t, std::size_t> share = ownShare(ranks, count);
+    const std::size_t first = share.first, last = share.second;
     std::atomic<std::size_t> done{0};
     tbb::parallel_for(tbb::blocked_range<std::size_t>(first, last, 16), [&](const auto& range) {
         Occluder occluder(prototype);

@@ -119,14 +119,16 @@ void gatherShares(Ranks& ranks, std::vector<T>&... values) {
                                   values.begin() + std::ptrdiff_t(last))),
      ...);
     gatherFromOthers(ranks, mine, [&](int r, ByteReader& in) {
-        const auto [from, to] = rankShare(count, r, ranks.size());
+        // Named, not bound: a lambda cannot capture a structured binding in C++17.
+        const std::pair<std::size_t, std::size_t> theirs = rankShare(count, r, ranks.size());
+        const std::size_t from = theirs.first, to = theirs.second;
         const auto take = [&](auto& into) {
-            std::remove_reference_t<decltype(into)> theirs;
-            in.getVector(theirs);
-            if (theirs.size() != to - from || into.size() != count) {
+            std::remove_reference_t<decltype(into)> sent;
+            in.getVector(sent);
+            if (sent.size() != to - from || into.size() != count) {
                 throw std::logic_error("gatherShares: a rank sent another share");
             }
-            std::copy(theirs.begin(), theirs.end(), into.begin() + std::ptrdiff_t(from));
+            std::copy(sent.begin(), sent.end(), into.begin() + std::ptrdiff_t(from));
         };
         (take(values), ...);
     });
