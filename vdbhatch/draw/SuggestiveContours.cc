@@ -39,7 +39,6 @@ std::vector<MeshCurve> traceSuggestiveContours(const openvdb::FloatGrid& surface
     std::vector<VertexView> at(mesh.points.size());
     std::vector<Vec3f> normals(mesh.points.size(), Vec3f(0, 0, 1));
     const CurvatureOptions curvature = CurvatureOptions::forGrid(prototype.grid());
-    const auto share = ownShare(ranks, mesh.points.size());
     forEachPointCurvature(
         mesh, prototype, polarity, curvature, false,
         [&](std::size_t i, const CurvatureSample& c, const Derivatives3&) {
@@ -55,7 +54,7 @@ std::vector<MeshCurve> traceSuggestiveContours(const openvdb::FloatGrid& surface
             if (!std::isfinite(kr) || !(wl > 0.0)) return;
             at[i] = {float(kr), float(view.dot(c.normal)), Vec3f(w / wl)};
         },
-        share);
+        ranks);
     if (ranks && ranks->size() > 1) gatherShares(*ranks, at, normals);
     const double voxel = prototype.map().minVoxelSize();
     const double minDerivative = options.minDerivative / (voxel * voxel);

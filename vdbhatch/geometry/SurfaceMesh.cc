@@ -80,9 +80,8 @@ void forEachPointCurvature(
     const SurfaceMesh& mesh, const DerivativeSampler& prototype, Polarity polarity,
     const CurvatureOptions& options, bool third,
     const std::function<void(std::size_t, const CurvatureSample&, const Derivatives3&)>& visit,
-    std::optional<std::pair<std::size_t, std::size_t>> points) {
-    const auto [first, last] =
-        points.value_or(std::pair<std::size_t, std::size_t>(0, mesh.points.size()));
+    const Ranks* ranks) {
+    const auto [first, last] = ownShare(ranks, mesh.points.size());
     tbb::parallel_for(tbb::blocked_range<std::size_t>(first, last, 256), [&](const auto& range) {
         DerivativeSampler sampler(prototype);
         Derivatives3 d;

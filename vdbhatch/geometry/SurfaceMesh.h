@@ -8,13 +8,12 @@
 
 #include <openvdb/openvdb.h>
 #include <vdbhatch/geometry/Curvature.h>
+#include <vdbhatch/util/Ranks.h>
 
 #include <array>
 #include <cstdint>
 #include <functional>
-#include <optional>
 #include <unordered_map>
-#include <utility>
 #include <vector>
 
 namespace vdbhatch {
@@ -45,13 +44,12 @@ constexpr std::size_t kContourBytesPerTriangle = 64;
 /// curvatures there (under @a options, which callers take once from the grid) and the
 /// derivatives they came from, third ones included when @a third (one sample either way:
 /// thirdAtWorld costs 1.6 plain samples with gauss:1, two cost 2.6), in parallel: @a visit writes
-/// only what belongs to i. Only the points [first, last) of @a points when given (a rank's
-/// share), else all.
+/// only what belongs to i. Under @a ranks, only this rank's share of the points (ownShare).
 void forEachPointCurvature(
     const SurfaceMesh& mesh, const DerivativeSampler& prototype, Polarity polarity,
     const CurvatureOptions& options, bool third,
     const std::function<void(std::size_t, const CurvatureSample&, const Derivatives3&)>& visit,
-    std::optional<std::pair<std::size_t, std::size_t>> points = std::nullopt);
+    const Ranks* ranks = nullptr);
 
 /// The derivative along unit @a t (projected into the triangle's plane) of the function that
 /// is linear on the triangle (@a xa, @a xb, @a xc) with values @a fa, @a fb, @a fc there; 0
