@@ -28,6 +28,10 @@ struct RayTarget {
     float window = 0.f;
     /// +1: the object is where value < iso (level sets), -1: where value > iso.
     float outside = -1.f;
+
+    bool operator==(const RayTarget& o) const {
+        return dvr == o.dvr && iso == o.iso && window == o.window && outside == o.outside;
+    }
 };
 
 /// The code of every block from its value range (RG16, x fastest, as the range grid stores

@@ -264,13 +264,17 @@ struct Renderer::Impl {
                            glm::value_ptr(g2w));
     }
 
+    /// +1 where the object is where value < iso (level sets), -1 where value > iso: the
+    /// shaders' `outside`.
+    float outside() const { return levelSet ? 1.f : -1.f; }
+
     /// What the volume pass in @a mode looks for at the current iso-value.
     RayTarget rayTarget(Mode mode) const {
         RayTarget t;
         t.dvr = mode == Mode::Dvr;
         t.iso = float((iso - lo) / (hi - lo));
         t.window = kDvrWindow;
-        t.outside = levelSet ? 1.f : -1.f;
+        t.outside = outside();
         return t;
     }
 
@@ -613,7 +617,7 @@ bool Renderer::Impl::ensureGradients() {
     setSamplingUniforms(program);
     glUniform1f(glGetUniformLocation(program, "gradStep"), float(factor));
     setGradientToWorld(program);
-    glUniform1f(glGetUniformLocation(program, "outside"), levelSet ? 1.0f : -1.0f);
+    glUniform1f(glGetUniformLocation(program, "outside"), outside());
     if (atlas) bindTexture3D(program, "slotBlocks", 6, slotBlockTexture);
     glBindVertexArray(emptyVao);
     bool complete = true;
@@ -634,10 +638,7 @@ bool Renderer::Impl::ensureGradients() {
 void Renderer::setIso(double iso) { mImpl->iso = iso; }
 
 void Renderer::Impl::ensureCodes(const RayTarget& target) {
-    if (codesFor && codesFor->dvr == target.dvr && codesFor->iso == target.iso &&
-        codesFor->window == target.window && codesFor->outside == target.outside) {
-        return;
-    }
+    if (codesFor == target) return;
     const openvdb::Coord n(blocks.x, blocks.y, blocks.z);
     const std::vector<std::uint8_t> codes = blockCodes(ranges, n, target);
     if (!upload3D(codeTexture, GL_R8UI, n, GL_RED_INTEGER, GL_UNSIGNED_BYTE, codes.data(),
@@ -841,7 +842,7 @@ void Renderer::render(const Camera& camera, const RenderSettings& s, int width, 
     glUniform1f(glGetUniformLocation(p, "stepIndex"), float(0.5 * m.factor));
     glUniform1f(glGetUniformLocation(p, "gradStep"), float(m.factor));
     glUniform1f(glGetUniformLocation(p, "iso"), float((m.iso - m.lo) / (m.hi - m.lo)));
-    glUniform1f(glGetUniformLocation(p, "outside"), m.levelSet ? 1.0f : -1.0f);
+    glUniform1f(glGetUniformLocation(p, "outside"), m.outside());
     glUniform3fv(glGetUniformLocation(p, "light"), 1, glm::value_ptr(light));
     glUniform1f(glGetUniformLocation(p, "toonThreshold"), s.toonThreshold);
     glUniform1f(glGetUniformLocation(p, "toonOffset"), s.toonOffset);
