@@ -379,8 +379,7 @@ StatisticsHierarchy StatisticsHierarchy::build(const Volume& volume, const Kerne
     std::vector<std::uint32_t>().swap(sweepOrder);
     // On huge pages where the kernel gives them, and first touched by both threads: page
     // faults on 4 KiB pages, one thread at a time, were a third of the build's. From the heap
-    // all the same, which the stages after the build reuse (a mapping of its own went back to
-    // the system, and the tracer's memory limit credits only the heap's free chunks).
+    // all the same, which the stages after the build reuse.
     const std::unique_ptr<RegionAccumulator[]> regions(new RegionAccumulator[out1.leafCount()]);
     adviseHugePages(regions.get(), out1.leafCount() * sizeof(RegionAccumulator));
     tbb::parallel_for(tbb::blocked_range<std::size_t>(0, out1.leafCount()), [&](const auto& range) {

@@ -232,12 +232,15 @@ struct CellData {
     float agreement;
 };
 
-/// Bytes per cell of a band block that makeCoherent holds at most: a cell's first-pass data
-/// and its place in the live arrays, then the field's arrays (persistent, and the double
-/// buffers of the sweeps).
-constexpr std::size_t kBytesPerCell = sizeof(CellData) + 2 * sizeof(std::int32_t) +
-                                      3 * sizeof(Vec3f) + 2 * sizeof(float) + 2 * sizeof(Vec3f) +
-                                      2 * sizeof(float);
+/// Bytes per cell of a band block that makeCoherent holds at most: its place in the live
+/// arrays, and the flat arrays of the cells' data (normal, data, isophote; agreement,
+/// strength) beside the larger of what comes and goes around them. That is the first pass's
+/// CellData, which the flat arrays take in, or the field's direction and strength with the
+/// labels' double buffers (the directions' double buffers are gone by then).
+constexpr std::size_t kFlatBytes = 3 * sizeof(Vec3f) + 2 * sizeof(float);
+constexpr std::size_t kBytesPerCell =
+    2 * sizeof(std::int32_t) + kFlatBytes +
+    std::max(sizeof(CellData), sizeof(Vec3f) + sizeof(float) + 2 * (sizeof(Vec3f) + sizeof(float)));
 
 /// What the coherence pass leaves for the cache to rewrite blocks with, as they are computed
 /// (FieldCache::setRewrite): the live cells' normals, agreement, field and labels.

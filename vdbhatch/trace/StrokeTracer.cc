@@ -4,6 +4,7 @@
 #include <vdbhatch/geometry/KernelChoice.h>
 #include <vdbhatch/trace/SpacingGrid.h>
 #include <vdbhatch/trace/StrokeTracer.h>
+#include <vdbhatch/util/Allocator.h>
 #include <vdbhatch/util/Memory.h>
 #include <vdbhatch/util/Ranks.h>
 #include <vdbhatch/util/Stopwatch.h>
@@ -770,26 +771,26 @@ constexpr std::size_t kReserve = std::size_t(64) << 20;
 /// What @a memoryLimit leaves the field cache (0: no limit) beside what the process holds
 /// now (resident memory less @a cacheHeld, the cache's own), the strokes of @a seeds and a
 /// reserve, and @a ahead more bytes the run allocates while the cache is in use (the
-/// direction field's, bounded from above). Those allocations may reuse the allocator's free
-/// chunks, credited at half (they lie scattered); the cache's 4 MiB chunks take new memory.
-/// Where @a needed of @a ahead (the direction field's expected size) leave less than the
-/// cache's minimum, the limit is refused (exit 3, as running out of memory is).
+/// direction field's, bounded from above). Where @a needed of @a ahead (the direction field's
+/// expected size) leave less than the cache's minimum, the limit is refused (exit 3, as
+/// running out of memory is).
 std::size_t cacheLimit(std::size_t memoryLimit, std::size_t seeds, std::size_t cacheHeld,
                        std::size_t ahead, std::size_t needed) {
     if (memoryLimit == 0) return 0;
-    const std::size_t resident = residentBytes(), freeChunks = heapFreeBytes() / 2;
+    // What the stage before freed (the hierarchy, the direction field's first pass) stays
+    // resident in the allocator's free chunks, scattered where the cache's 4 MiB chunks do not
+    // fit, and would count as held. Given back, it counts as nothing, and whatever reuses it
+    // takes new pages as any allocation does: the sum below holds either way. (Crediting the
+    // free chunks at half instead, the 18M-voxel torus peaked at 837 MiB under 800M.)
+    releaseFreedMemory();
+    const std::size_t resident = residentBytes();
     const std::size_t held = resident > cacheHeld ? resident - cacheHeld : 0;
     const std::size_t small = seeds * kBytesPerSeed + kReserve;
-    // Held, plus what allocations of @a more bytes add beyond the free chunks they reuse.
-    const auto after = [&](std::size_t more) {
-        const std::size_t fresh = small + more;
-        return held + fresh - std::min(fresh, freeChunks);
-    };
-    if (after(needed) + FieldCache::kMinimumBytes > memoryLimit) {
+    if (held + small + needed + FieldCache::kMinimumBytes > memoryLimit) {
         throw memoryLimitError(memoryLimit, "this run", held, "tracing",
-                               after(needed) - held + FieldCache::kMinimumBytes);
+                               small + needed + FieldCache::kMinimumBytes);
     }
-    const std::size_t base = after(ahead);
+    const std::size_t base = held + small + ahead;
     if (base + FieldCache::kMinimumBytes > memoryLimit) return FieldCache::kMinimumBytes;
     return memoryLimit - base;
 }

@@ -22,6 +22,12 @@ void keepFreedMemory() {
 #endif
 }
 
+void releaseFreedMemory() {
+#if defined(__GLIBC__)
+    malloc_trim(0);
+#endif
+}
+
 namespace {
 std::atomic<bool> gSkipFreeing{false};
 }  // namespace

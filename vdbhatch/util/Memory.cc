@@ -1,4 +1,3 @@
-#include <malloc.h>
 #include <sys/resource.h>
 #include <unistd.h>
 #include <vdbhatch/Error.h>
@@ -79,17 +78,6 @@ std::size_t residentBytes() {
     std::fclose(f);
     const long page = sysconf(_SC_PAGESIZE);
     return got == 2 && page > 0 ? std::size_t(resident) * std::size_t(page) : 0;
-}
-
-std::size_t heapFreeBytes() {
-#if defined(__GLIBC__) && (__GLIBC__ > 2 || (__GLIBC__ == 2 && __GLIBC_MINOR__ >= 33))
-    // Less the top chunk: its pad (util/Allocator.cc asks for 256 MiB) need never have been
-    // touched. The main arena's alone: other threads' arenas count as held.
-    const struct mallinfo2 info = mallinfo2();
-    return info.fordblks > info.keepcost ? info.fordblks - info.keepcost : 0;
-#else
-    return 0;
-#endif
 }
 
 std::size_t peakResidentBytes() {

@@ -37,11 +37,6 @@ std::size_t defaultMemoryLimit();
 /// The process's resident memory now, from /proc/self/statm (0 where that is unreadable).
 std::size_t residentBytes();
 
-/// Resident memory that the allocator holds free for the next allocations (glibc's
-/// mallinfo2, the main arena's free chunks below its top; 0 elsewhere): what is resident
-/// but not held.
-std::size_t heapFreeBytes();
-
 /// The most resident memory the process has held so far (getrusage's maximum RSS).
 std::size_t peakResidentBytes();
 
