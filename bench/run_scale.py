@@ -29,7 +29,7 @@ MIB = 1048576.0
 # name, major, minor: active voxels grow with major x minor (18.2M at 480 x 160)
 TORI = (("torus_10m", 360, 120), ("torus_18m", 480, 160))
 LARGE = (("torus_100m", 1120, 380),)
-LIMITS = ("1G", "900M")
+LIMITS = ("1G", "900M", "800M", "700M")
 
 
 def timed(cmd):

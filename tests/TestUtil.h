@@ -12,7 +12,21 @@
 #include <string>
 #include <vector>
 
+#if defined(__has_feature)
+#if __has_feature(address_sanitizer)
+#define VDBHATCH_TEST_ASAN 1
+#endif
+#endif
+
 namespace vdbhatch::test {
+
+/// Whether AddressSanitizer is in: its allocator, quarantine and shadow memory are not the
+/// program's, and no memory figure of the program holds under it.
+#if defined(__SANITIZE_ADDRESS__) || defined(VDBHATCH_TEST_ASAN)
+constexpr bool kSanitized = true;
+#else
+constexpr bool kSanitized = false;
+#endif
 
 /// Whether the kernel offers transparent huge pages (not "never"), and whether the mapping
 /// that holds @a address is advised to take them (VmFlags "hg" in /proc/self/smaps). Both

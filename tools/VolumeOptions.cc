@@ -101,7 +101,7 @@ std::size_t MemoryOption::bytes() const {
 }
 
 void MemoryOption::checkHeld(std::size_t limit, const std::string& what) {
-    const std::size_t held = residentBytes();
+    const std::size_t held = heldBytes();
     if (held > limit) {
         throw inputError("--memory-limit " + byteSizeName(limit) +
                          " is too small: the process holds " +

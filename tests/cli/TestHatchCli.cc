@@ -18,17 +18,6 @@ using test::listDir;
 using test::readBytes;
 using test::runCli;
 
-#if defined(__has_feature)
-#if __has_feature(address_sanitizer)
-#define VDBHATCH_TEST_ASAN 1
-#endif
-#endif
-#if defined(__SANITIZE_ADDRESS__) || defined(VDBHATCH_TEST_ASAN)
-constexpr bool kSanitized = true;
-#else
-constexpr bool kSanitized = false;
-#endif
-
 class HatchCli : public ::testing::Test {
 protected:
     const std::string torus = test::torusScene().volume;
@@ -92,7 +81,7 @@ TEST_F(HatchCli, SameFileForAnyMemoryLimitAndThePeakStaysUnderIt) {
         const Json report = Json::parse(readBytes(json));
         EXPECT_EQ(report.at("memory_limit").get<std::size_t>(), std::size_t(mib) << 20);
         // AddressSanitizer's quarantine and shadow memory are not the program's to budget.
-        if (!kSanitized) {
+        if (!test::kSanitized) {
             EXPECT_LE(report.at("peak_bytes").get<std::size_t>(), std::size_t(mib) << 20) << name;
         }
     }

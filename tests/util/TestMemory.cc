@@ -2,7 +2,12 @@
 #include <vdbhatch/Error.h>
 #include <vdbhatch/util/Memory.h>
 
+#include <algorithm>
+#include <cstdlib>
+#include <memory>
 #include <vector>
+
+#include "TestUtil.h"
 
 namespace vdbhatch {
 namespace {
@@ -46,6 +51,25 @@ TEST(TestMemory, TheMachineAndTheProcessHaveMemory) {
     EXPECT_GT(now, 0u);
     EXPECT_GE(peakResidentBytes() + (std::size_t(1) << 20), now);
 }
+
+#if defined(__GLIBC__)
+TEST(TestMemory, FreedPagesAreNotHeld) {
+    if (test::kSanitized) GTEST_SKIP() << "AddressSanitizer's allocator keeps what is freed";
+    // Every other 64 KiB block of 128 MiB freed: the free chunks lie between live ones, where
+    // only giving their pages back makes them not held (what a stage leaves for a limit).
+    constexpr std::size_t kBlock = 64 << 10;
+    std::vector<std::unique_ptr<char[]>> blocks(2048);
+    for (auto& b : blocks) {
+        b.reset(new char[kBlock]);
+        std::fill(b.get(), b.get() + kBlock, char(1));
+    }
+    for (std::size_t i = 0; i < blocks.size(); i += 2) blocks[i].reset();
+    const std::size_t before = residentBytes();
+    const std::size_t held = heldBytes();
+    EXPECT_LT(held + (std::size_t(32) << 20), before) << before << " resident, " << held << " held";
+    EXPECT_LE(held, residentBytes() + (std::size_t(1) << 20));
+}
+#endif
 
 }  // namespace
 }  // namespace vdbhatch

@@ -4,7 +4,6 @@
 #include <vdbhatch/geometry/KernelChoice.h>
 #include <vdbhatch/trace/SpacingGrid.h>
 #include <vdbhatch/trace/StrokeTracer.h>
-#include <vdbhatch/util/Allocator.h>
 #include <vdbhatch/util/Memory.h>
 #include <vdbhatch/util/Ranks.h>
 #include <vdbhatch/util/Stopwatch.h>
@@ -777,13 +776,11 @@ constexpr std::size_t kReserve = std::size_t(64) << 20;
 std::size_t cacheLimit(std::size_t memoryLimit, std::size_t seeds, std::size_t cacheHeld,
                        std::size_t ahead, std::size_t needed) {
     if (memoryLimit == 0) return 0;
-    // What the stage before freed (the hierarchy, the direction field's first pass) stays
-    // resident in the allocator's free chunks, scattered where the cache's 4 MiB chunks do not
-    // fit, and would count as held. Given back, it counts as nothing, and whatever reuses it
-    // takes new pages as any allocation does: the sum below holds either way. (Crediting the
-    // free chunks at half instead, the 18M-voxel torus peaked at 837 MiB under 800M.)
-    releaseFreedMemory();
-    const std::size_t resident = residentBytes();
+    // Held, not resident: what the stage before freed (the hierarchy, the direction field's
+    // first pass) is given back, and whatever reuses it takes new pages as any allocation
+    // does, so the sum below holds. (Crediting its free chunks at half instead, the 18M-voxel
+    // torus peaked at 837 MiB under 800M.)
+    const std::size_t resident = heldBytes();
     const std::size_t held = resident > cacheHeld ? resident - cacheHeld : 0;
     const std::size_t small = seeds * kBytesPerSeed + kReserve;
     if (held + small + needed + FieldCache::kMinimumBytes > memoryLimit) {

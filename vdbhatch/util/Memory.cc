@@ -1,6 +1,7 @@
 #include <sys/resource.h>
 #include <unistd.h>
 #include <vdbhatch/Error.h>
+#include <vdbhatch/util/Allocator.h>
 #include <vdbhatch/util/Memory.h>
 
 #include <cctype>
@@ -80,6 +81,11 @@ std::size_t residentBytes() {
     return got == 2 && page > 0 ? std::size_t(resident) * std::size_t(page) : 0;
 }
 
+std::size_t heldBytes() {
+    releaseFreedMemory();
+    return residentBytes();
+}
+
 std::size_t peakResidentBytes() {
     rusage usage{};
     if (getrusage(RUSAGE_SELF, &usage) != 0 || usage.ru_maxrss < 0) return 0;
@@ -89,7 +95,7 @@ std::size_t peakResidentBytes() {
 void checkRoomFor(std::size_t limit, const std::string& what, const std::string& who,
                   std::size_t needed) {
     if (limit == 0) return;
-    const std::size_t held = residentBytes();
+    const std::size_t held = heldBytes();
     if (held + needed > limit) throw memoryLimitError(limit, what, held, who, needed);
 }
 

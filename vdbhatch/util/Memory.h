@@ -25,7 +25,7 @@ Error memoryLimitError(std::size_t limit, const std::string& what, std::size_t h
                        const std::string& who, std::size_t needed);
 
 /// Refuses (memoryLimitError) a stage @a who that needs about @a needed more bytes when that
-/// and what the process holds now are past @a limit; nothing when @a limit is 0 (none).
+/// and what the process holds now (heldBytes) are past @a limit; nothing when @a limit is 0 (none).
 void checkRoomFor(std::size_t limit, const std::string& what, const std::string& who,
                   std::size_t needed);
 /// The machine's physical memory (or the cgroup's limit, where one is set and smaller).
@@ -36,6 +36,13 @@ std::size_t defaultMemoryLimit();
 
 /// The process's resident memory now, from /proc/self/statm (0 where that is unreadable).
 std::size_t residentBytes();
+
+/// What the process holds now: its resident memory once the allocator has given back its
+/// free pages (releaseFreedMemory). What a stage frees stays resident in scattered free
+/// chunks until then, and would count as held by the stage after it, which a memory limit
+/// then leaves less than it could have (the 18M-voxel torus: 511 MiB resident after its
+/// statistics hierarchy, 294 held).
+std::size_t heldBytes();
 
 /// The most resident memory the process has held so far (getrusage's maximum RSS).
 std::size_t peakResidentBytes();
