@@ -1,7 +1,8 @@
 #!/usr/bin/env python3
 """Scale benchmark (issue 15): peak memory and seconds per stage against volume size, for
 dense 8-bit scans (foot at 256^3, upsampled to 512^3 and with --large 1024^3) and sparse level-set tori of 10M and
-18M active voxels (100M with --large); the 18M torus under --memory-limit; what `make` costs.
+18M active voxels (100M with --large); the 18M torus and foot at 512^3 under --memory-limit; what
+`make` costs.
 Peak memory is the whole process's (getrusage), against the grid's own (OpenVDB memUsage).
 Writes the `scale` section of docs/RESULTS.md.
 
@@ -29,7 +30,8 @@ MIB = 1048576.0
 # name, major, minor: active voxels grow with major x minor (18.2M at 480 x 160)
 TORI = (("torus_10m", 360, 120), ("torus_18m", 480, 160))
 LARGE = (("torus_100m", 1120, 380),)
-LIMITS = ("1G", "900M", "800M", "700M")
+# (scene, limits): "2x" is twice the scene's grid, the peak issue 15 asks for
+LIMITS = (("torus_18m", ("1G", "900M", "800M", "700M")), ("foot_512", ("700M", "600M", "2x")))
 
 
 def timed(cmd):
@@ -77,20 +79,27 @@ def main():
 
     print("scale: hatching ...", file=sys.stderr)
     rows = []
+    unlimited = {}  # name: (report, strokes, volume, iso)
     for name, kind, path, iso in scenes:
         repeat = 1 if name in ("torus_100m", "foot_1024") else args.repeat
         r, strokes = hatch_row(cli, name, path, iso, w, repeat)
         rows.append((name, kind, r, repeat))
-        if name == "torus_18m":
-            free, free_strokes = r, strokes
+        unlimited[name] = (r, strokes, path, iso)
 
     print("scale: memory limits ...", file=sys.stderr)
-    torus = os.path.join(w, "torus_18m.vdb")
-    limited = []
-    for limit in LIMITS:
-        r, strokes = hatch_row(cli, "torus_18m_" + limit, torus, 0, w, args.repeat,
-                               ["--memory-limit", limit])
-        limited.append((limit, r, filecmp.cmp(strokes, free_strokes, shallow=False)))
+    limited = []  # (scene, limit, report, same bytes)
+    for name, limits in LIMITS:
+        free, free_strokes, path, iso = unlimited[name]
+        limited.append((name, "none (default %.0f GiB)" % (free["memory_limit"] / MIB / 1024),
+                        free, True))
+        for limit in limits:
+            label = limit
+            if limit == "2x":
+                limit = "%dM" % int(2 * free["volume_bytes"] / MIB)
+                label = limit + " (2x grid)"
+            r, strokes = hatch_row(cli, "%s_%s" % (name, limit), path, iso, w, args.repeat,
+                                   ["--memory-limit", limit])
+            limited.append((name, label, r, filecmp.cmp(strokes, free_strokes, shallow=False)))
 
     lines = [
         "## Scale",
@@ -156,23 +165,28 @@ def main():
             stats / read))
     lines += [
         "",
-        "### The 18M-voxel torus under `--memory-limit`",
+        "### Under `--memory-limit`",
         "",
         "The field cache keeps to what the limit leaves it and evicts (CLOCK); blocks evicted "
-        "are computed again, so *cache blocks* counts computations. *same bytes* compares the "
-        "stroke file with the one written without a limit.",
+        "are computed again, so *cache blocks* counts computations. Where the limit leaves the "
+        "statistics hierarchy no room for its accumulators, it is built in two passes (the same "
+        "levels). *same bytes* compares the stroke file with the one written without a limit; "
+        "*peak / limit* is against the limit in MiB.",
         "",
-        "| limit | peak MiB | peak / limit | peak / grid | cache MiB | cache blocks | evictions | "
-        "field s | tracing s | total s | same bytes |",
-        "|---|---|---|---|---|---|---|---|---|---|---|",
+        "| volume | limit | peak MiB | peak / limit | peak / grid | hierarchy passes | "
+        "hierarchy s | cache MiB | cache blocks | evictions | field s | tracing s | total s | "
+        "same bytes |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
-    for limit, r, same in [("none (default %.0f GiB)" % (free["memory_limit"] / MIB / 1024),
-                            free, True)] + limited:
+    for name, limit, r, same in limited:
         s = r["seconds"]
-        lines.append("| %s | %.0f | %.2f | %.1fx | %.0f | %d | %d | %.2f | %.2f | %.2f | %s |" % (
-            limit, r["peak_bytes"] / MIB, r["peak_bytes"] / r["memory_limit"],
-            r["peak_bytes"] / r["volume_bytes"], r["cache_bytes"] / MIB, r["cache_blocks"],
-            r["cache_evictions"], s["field"], s["tracing"], s["total"], "yes" if same else "NO"))
+        lines.append("| %s | %s | %.0f | %.2f | %.2fx | %d | %.2f | %.0f | %d | %d | %.2f | %.2f | "
+                     "%.2f | %s |" % (
+                         name, limit, r["peak_bytes"] / MIB, r["peak_bytes"] / r["memory_limit"],
+                         r["peak_bytes"] / r["volume_bytes"], r["hierarchy_passes"],
+                         s["hierarchy"], r["cache_bytes"] / MIB, r["cache_blocks"],
+                         r["cache_evictions"], s["field"], s["tracing"], s["total"],
+                         "yes" if same else "NO"))
     lines += [
         "",
         "### `vdb_hatch make torus`: cost follows the band",

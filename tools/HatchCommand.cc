@@ -256,6 +256,7 @@ void writeReport(std::ostream& out, const HatchCommandOptions& o, const Volume& 
     j["cache_evictions"] = t.cacheEvictions;
     j["cache_completions"] = t.cacheCompletions;
     j["memory_limit"] = o.memory.bytes();
+    j["hierarchy_passes"] = r.hierarchyPasses;
     j["ranks"] = worldSize();
     j["volume_bytes"] = volume.grid->memUsage();
     j["active_voxels"] = volume.grid->activeVoxelCount();

@@ -58,6 +58,7 @@ Runner addStatsCommand(CLI::App& cmd) {
             j["memory_bytes"] = h.memoryBytes();
             j["volume_memory_bytes"] = volume.grid->tree().memUsage();
             j["memory_limit"] = memoryLimit;
+            j["hierarchy_passes"] = h.passCount();
             j["peak_bytes"] = peakResidentBytes();
             j["value_range"] = {jsonNumber(v.decode(0)), jsonNumber(v.decode(255))};
             j["value_step"] = jsonNumber(v.step);

@@ -6,9 +6,12 @@
 #include <vdbhatch/geometry/Shapes.h>
 #include <vdbhatch/hierarchy/StatisticsHierarchy.h>
 #include <vdbhatch/io/VolumeFile.h>
+#include <vdbhatch/util/Memory.h>
 
 #include <cmath>
+#include <limits>
 #include <random>
+#include <vector>
 
 #include "TestUtil.h"
 
@@ -91,6 +94,22 @@ Volume denseRandom(std::size_t nx, std::size_t ny, std::size_t nz, unsigned seed
     v.grid = gridFromDense(d, 0.0f);
     v.polarity = Polarity::Density;
     return v;
+}
+
+/// The same levels, value for value, and the same quantizers.
+void expectSameLevels(const StatisticsHierarchy& a, const StatisticsHierarchy& b) {
+    EXPECT_EQ(a.valueQuantizer().lo, b.valueQuantizer().lo);
+    EXPECT_EQ(a.valueQuantizer().step, b.valueQuantizer().step);
+    EXPECT_EQ(a.gradientQuantizer().step, b.gradientQuantizer().step);
+    EXPECT_EQ(a.curvatureQuantizer().step, b.curvatureQuantizer().step);
+    ASSERT_EQ(a.levelCount(), b.levelCount());
+    for (int l = 1; l <= a.levelCount(); ++l) {
+        ASSERT_EQ(a.level(l).activeVoxelCount(), b.level(l).activeVoxelCount()) << "level " << l;
+        auto bacc = b.level(l).getConstAccessor();
+        for (auto it = a.level(l).cbeginValueOn(); it; ++it) {
+            ASSERT_EQ(*it, bacc.getValue(it.getCoord())) << "level " << l << " " << it.getCoord();
+        }
+    }
 }
 
 }  // namespace
@@ -232,14 +251,7 @@ TEST(TestStatistics, AMemoryLimitIsKeptOrRefusedAndChangesNothing) {
     EXPECT_TRUE(test::contains(message, "needs about")) << message;
     const auto free = StatisticsHierarchy::build(v, kernel);
     const auto kept = StatisticsHierarchy::build(v, kernel, std::size_t(64) << 30);
-    ASSERT_EQ(free.levelCount(), kept.levelCount());
-    for (int l = 1; l <= free.levelCount(); ++l) {
-        ASSERT_EQ(free.level(l).activeVoxelCount(), kept.level(l).activeVoxelCount());
-        auto acc = kept.level(l).getConstAccessor();
-        for (auto it = free.level(l).cbeginValueOn(); it; ++it) {
-            ASSERT_EQ(*it, acc.getValue(it.getCoord())) << "level " << l << " " << it.getCoord();
-        }
-    }
+    expectSameLevels(free, kept);
     // The estimate grows with the layout and keeps a reserve.
     EXPECT_GT(StatisticsHierarchy::buildBytes(1000), StatisticsHierarchy::buildBytes(0) + 1000000);
     EXPECT_GE(StatisticsHierarchy::buildBytes(0), std::size_t(32) << 20);
@@ -250,12 +262,58 @@ TEST(TestStatistics, Deterministic) {
     const Volume v = denseRandom(40, 33, 19, 3);
     const auto a = StatisticsHierarchy::build(v, KernelSpec::parse("bspline"));
     const auto b = StatisticsHierarchy::build(v, KernelSpec::parse("bspline"));
-    ASSERT_EQ(a.levelCount(), b.levelCount());
-    for (int l = 1; l <= a.levelCount(); ++l) {
-        ASSERT_EQ(a.level(l).activeVoxelCount(), b.level(l).activeVoxelCount());
-        auto bacc = b.level(l).getConstAccessor();
-        for (auto it = a.level(l).cbeginValueOn(); it; ++it) {
-            EXPECT_EQ(*it, bacc.getValue(it.getCoord()));
-        }
+    expectSameLevels(a, b);
+}
+
+// Issue 15: two passes (the quantizers' ranges first, then quantized bytes merged straight
+// into the level, without accumulators) give the same levels, byte for byte, as one: dense
+// data, a level set, tiles beside leaves, a NaN, a lone voxel far out, and nothing at all.
+TEST(TestStatistics, TwoPassesGiveTheSameLevels) {
+    const KernelSpec bspline = KernelSpec::parse("bspline");
+    std::vector<Volume> volumes;
+    volumes.push_back(denseRandom(40, 33, 19, 3));
+    Shape sphere;
+    sphere.radius = 9.0;
+    sphere.center = openvdb::Vec3d(-30.0, 4.0, 1e4);
+    volumes.push_back(Volume{makeLevelSet(sphere), "sphere", Polarity::LevelSet});
+    auto tiled = openvdb::FloatGrid::create(0.0f);
+    tiled->tree().addTile(1, Coord(0), 100.0f, true);
+    tiled->tree().setValue(Coord(8, 3, 3), 200.0f);
+    tiled->tree().setValue(Coord(-40, 40, 40), -50.0f);
+    tiled->tree().setValue(Coord(9, 4, 4), std::numeric_limits<float>::quiet_NaN());
+    volumes.push_back(Volume{tiled, "tiled", Polarity::Density});
+    auto lone = openvdb::FloatGrid::create(0.0f);
+    lone->tree().setValue(Coord(-5, 2, 9), 1.0f);
+    volumes.push_back(Volume{lone, "lone", Polarity::Density});
+    volumes.push_back(Volume{openvdb::FloatGrid::create(0.0f), "empty", Polarity::Density});
+    for (const Volume& v : volumes) {
+        SCOPED_TRACE(v.name);
+        using Passes = StatisticsHierarchy::Passes;
+        const auto one = StatisticsHierarchy::build(v, bspline, 0, Passes::One);
+        const auto two = StatisticsHierarchy::build(v, bspline, 0, Passes::Two);
+        EXPECT_EQ(one.passes(), Passes::One);
+        EXPECT_EQ(two.passes(), Passes::Two);
+        expectSameLevels(one, two);
+        EXPECT_EQ(StatisticsHierarchy::build(v, bspline).passes(), Passes::One);  // no limit
     }
+}
+
+// A limit takes one pass where its accumulators fit, two where only the rest does, and is
+// refused below that, saying what the build needs at the least.
+TEST(TestStatistics, AMemoryLimitPicksThePasses) {
+    using Passes = StatisticsHierarchy::Passes;
+    const std::size_t leaves = 5000, held = std::size_t(300) << 20;
+    const std::size_t one = StatisticsHierarchy::buildBytes(leaves, Passes::One);
+    const std::size_t two = StatisticsHierarchy::buildBytes(leaves, Passes::Two);
+    EXPECT_GE(one, two + leaves * 1024);  // the accumulators, 1 KiB a hierarchy leaf
+    EXPECT_EQ(StatisticsHierarchy::passesFor(0, held, leaves), Passes::One);
+    EXPECT_EQ(StatisticsHierarchy::passesFor(held + one, held, leaves), Passes::One);
+    EXPECT_EQ(StatisticsHierarchy::passesFor(held + one - 1, held, leaves), Passes::Two);
+    EXPECT_EQ(StatisticsHierarchy::passesFor(held + two, held, leaves), Passes::Two);
+    const std::string message =
+        test::errorMessage([&] { StatisticsHierarchy::passesFor(held + two - 1, held, leaves); });
+    EXPECT_TRUE(test::contains(message, "too small for the statistics hierarchy")) << message;
+    EXPECT_TRUE(
+        test::contains(message, "needs about " + byteSizeName((two + (1u << 20) - 1) >> 20 << 20)))
+        << message;
 }

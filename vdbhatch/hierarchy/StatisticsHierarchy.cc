@@ -313,54 +313,117 @@ StatisticsHierarchy::PackedGrid::Ptr coarserLevel(const StatisticsHierarchy::Pac
     return parent;
 }
 
-}  // namespace
+using HierarchyLeaf = StatisticsHierarchy::PackedTree::LeafNodeType;
 
-std::size_t StatisticsHierarchy::buildBytes(std::size_t leaves) {
-    // Per leaf: its accumulator and the coarser levels, about a seventh of the first (each level an
-    // eighth of the one below), leaf for leaf. The reserve covers the threads' derivative blocks
-    // and the allocator's slack; measured on foot at 512^3 (docs/SCALE.md) with room to spare.
-    constexpr std::size_t kReserve = std::size_t(48) << 20;
-    const std::size_t perLeaf =
-        sizeof(RegionAccumulator) + sizeof(PackedTree::LeafNodeType) / 7 + 1;
-    return leaves * perLeaf + kReserve;
+/// An input leaf's values as extremes per voxel, for reduceToRegions.
+VoxelRange voxelRange(const FloatLeaf& leaf) {
+    VoxelRange range;
+    const float* values = leaf.buffer().data();
+    for (openvdb::Index i = 0; i < FloatLeaf::SIZE; ++i) {
+        const float value = values[i];
+        const bool number = value == value;  // NaN is no one's minimum or maximum
+        range.lo[i] = number ? value : std::numeric_limits<float>::infinity();
+        range.hi[i] = number ? value : -std::numeric_limits<float>::infinity();
+    }
+    return range;
 }
 
-StatisticsHierarchy StatisticsHierarchy::build(const Volume& volume, const KernelSpec& kernel,
-                                               std::size_t memoryLimit) {
-    const openvdb::FloatGrid& grid = *volume.grid;
-    using FloatTree = openvdb::FloatGrid::TreeType;
-    StatisticsHierarchy h;
+/// The hierarchy leaves an input leaf at @a origin merges into: its own at origin / 2 (0 along
+/// an axis), and the one 4 regions below (1), which its first region along that axis is in.
+Coord hierarchyLeafOf(const Coord& origin, int bx, int by, int bz) {
+    return Coord(origin[0] / 2 - 4 * bx, origin[1] / 2 - 4 * by, origin[2] / 2 - 4 * bz);
+}
 
-    using PackedLeaf = PackedTree::LeafNodeType;
-    static_assert(PackedLeaf::DIM == 4, "a hierarchy leaf spans 8 cells: one input leaf per axis");
+/// Calls @a merge(bx, by, bz, at, r) for each of an input leaf's 5^3 regions r (its Partial's
+/// index): the region is at offset @a at of the hierarchy leaf hierarchyLeafOf(bx, by, bz).
+template <typename Merge>
+void forEachRegionOfLeaf(Merge&& merge) {
+    for (int x = 0; x < kSpan; ++x)
+        for (int y = 0; y < kSpan; ++y)
+            for (int z = 0; z < kSpan; ++z) {
+                // Region index 0 along an axis is local region 3 of the hierarchy leaf below;
+                // 1 .. 4 are local 0 .. 3 of the leaf at origin / 2.
+                const openvdb::Index at = HierarchyLeaf::coordToOffset(
+                    Coord(x == 0 ? 3 : x - 1, y == 0 ? 3 : y - 1, z == 0 ? 3 : z - 1));
+                merge(int(x == 0), int(y == 0), int(z == 0), at, regionIndex(x, y, z));
+            }
+}
 
-    // The level-1 leaves: every region an input leaf touches (a leaf at origin o touches the
-    // hierarchy leaves at o / 2 and, through its first region, the ones 4 regions below).
-    openvdb::tree::LeafManager<const FloatTree> leaves(grid.tree());
-    auto level1 = PackedGrid::create(0u);
-    {
-        // Each thread touches the leaves of its input leaves in a tree of its own, then the
-        // trees merge by moving their nodes: one thread allocating every leaf was a tenth of
-        // the build on foot at 512^3. Every leaf holds 0 until indexed below, so the level is
-        // the same for any thread count. Through an accessor: neighbouring input leaves share
-        // the hierarchy's nodes.
-        tbb::enumerable_thread_specific<PackedTree> parts([] { return PackedTree(0u); });
-        tbb::parallel_for(tbb::blocked_range<std::size_t>(0, leaves.leafCount(), 256),
-                          [&](const tbb::blocked_range<std::size_t>& range) {
-                              openvdb::tree::ValueAccessor<PackedTree> acc(parts.local());
-                              for (std::size_t i = range.begin(); i != range.end(); ++i) {
-                                  const Coord base = firstRegion(leaves.leaf(i).origin());
-                                  for (int x = 0; x < kSpan; x += 2)
-                                      for (int y = 0; y < kSpan; y += 2)
-                                          for (int z = 0; z < kSpan; z += 2)
-                                              acc.touchLeaf(base + Coord(x, y, z));
-                              }
-                          });
-        for (PackedTree& part : parts) level1->tree().merge(part, openvdb::MERGE_NODES);
+/// Around one level-1 leaf's 64 regions, what lies outside the input leaves: whether a leaf
+/// holds any of a region's corner voxels (touched), and the extremes of the corners that lie
+/// in tiles or the background (+inf and -inf where none), which count with their constant
+/// value, so that a surface between a leaf and a tile is not lost.
+struct OutsideLeaves {
+    bool touched[HierarchyLeaf::SIZE];
+    float lo[HierarchyLeaf::SIZE], hi[HierarchyLeaf::SIZE];
+};
+
+void findOutsideLeaves(const HierarchyLeaf& leaf, const openvdb::FloatGrid::ConstAccessor& acc,
+                       OutsideLeaves& out) {
+    // The leaf's regions R0 .. R0+3 have corner voxels 2 R0 .. 2 R0 + 8: the input leaves at
+    // 2 R0 + (0 or 8) per axis, looked up once here.
+    const Coord v0(2 * leaf.origin()[0], 2 * leaf.origin()[1], 2 * leaf.origin()[2]);
+    bool present[2][2][2];
+    float tile[2][2][2];
+    for (int bx = 0; bx < 2; ++bx)
+        for (int by = 0; by < 2; ++by)
+            for (int bz = 0; bz < 2; ++bz) {
+                const Coord o = v0 + Coord(8 * bx, 8 * by, 8 * bz);
+                present[bx][by][bz] = acc.probeConstLeaf(o) != nullptr;
+                tile[bx][by][bz] = acc.getValue(o);  // a tile or background if no leaf
+            }
+    for (openvdb::Index i = 0; i < HierarchyLeaf::SIZE; ++i) {
+        const Coord l = HierarchyLeaf::offsetToLocalCoord(i);
+        float lo = std::numeric_limits<float>::infinity(), hi = -lo;
+        bool touched = false;
+        // Region R0 + l has voxels 2l .. 2l+2 (local): in the first input leaf, and in the
+        // second too when 2l + 2 reaches 8 (l = 3).
+        for (int bx = 0; bx <= (l[0] == 3); ++bx)
+            for (int by = 0; by <= (l[1] == 3); ++by)
+                for (int bz = 0; bz <= (l[2] == 3); ++bz) {
+                    if (present[bx][by][bz]) {
+                        touched = true;
+                    } else {
+                        lo = std::min(lo, tile[bx][by][bz]);
+                        hi = std::max(hi, tile[bx][by][bz]);
+                    }
+                }
+        out.touched[i] = touched;
+        out.lo[i] = lo;
+        out.hi[i] = hi;
     }
-    openvdb::tree::LeafManager<PackedTree> out1(level1->tree());
-    checkRoomFor(memoryLimit, "the statistics hierarchy", "the hierarchy",
-                 buildBytes(out1.leafCount()));
+}
+
+/// The quantizers' ranges: every value a region can hold, and the largest magnitudes.
+struct Ranges {
+    double vlo = std::numeric_limits<double>::infinity(), vhi = -vlo, gmax = 0.0, kmax = 0.0;
+
+    void add(const Ranges& o) {
+        vlo = std::min(vlo, o.vlo);
+        vhi = std::max(vhi, o.vhi);
+        gmax = std::max(gmax, o.gmax);
+        kmax = std::max(kmax, o.kmax);
+    }
+};
+
+/// @a r with every value outside the leaves: the background and every tile.
+void addTiles(const openvdb::FloatGrid& grid, Ranges& r) {
+    using FloatTree = openvdb::FloatGrid::TreeType;
+    r.vlo = std::min<double>(r.vlo, grid.background());
+    r.vhi = std::max<double>(r.vhi, grid.background());
+    auto tiles = grid.tree().cbeginValueAll();
+    tiles.setMaxDepth(FloatTree::ValueAllCIter::LEAF_DEPTH - 1);
+    for (; tiles; ++tiles) {
+        r.vlo = std::min<double>(r.vlo, *tiles);
+        r.vhi = std::max<double>(r.vhi, *tiles);
+    }
+}
+
+/// The one-pass merge: each region's bounds exact in an accumulator, quantized at the end.
+Ranges mergeInOnePass(const Volume& volume, const KernelSpec& kernel,
+                      openvdb::tree::LeafManager<StatisticsHierarchy::PackedTree>& out1,
+                      std::unique_ptr<RegionAccumulator[]>& regions) {
+    const StatisticsHierarchy::PackedTree& level1 = out1.tree();
     // Each hierarchy leaf's first value holds its accumulator's index until level 1 is
     // written: the input leaves find their accumulators by a probe, with no index beside.
     // Indices go in the order forEachLeafMagnitudes sweeps (sweepsBefore), so the leaves of a
@@ -380,133 +443,256 @@ StatisticsHierarchy StatisticsHierarchy::build(const Volume& volume, const Kerne
     // On huge pages where the kernel gives them, and first touched by both threads: page
     // faults on 4 KiB pages, one thread at a time, were a third of the build's. From the heap
     // all the same, which the stages after the build reuse.
-    const std::unique_ptr<RegionAccumulator[]> regions(new RegionAccumulator[out1.leafCount()]);
+    regions.reset(new RegionAccumulator[out1.leafCount()]);
     adviseHugePages(regions.get(), out1.leafCount() * sizeof(RegionAccumulator));
     tbb::parallel_for(tbb::blocked_range<std::size_t>(0, out1.leafCount()), [&](const auto& range) {
         for (std::size_t i = range.begin(); i != range.end(); ++i) regions[i].reset();
     });
-    using Level1Accessor = openvdb::tree::ValueAccessor<const PackedTree>;
+    using Level1Accessor = openvdb::tree::ValueAccessor<const StatisticsHierarchy::PackedTree>;
     tbb::enumerable_thread_specific<Level1Accessor> level1Accessors(
-        [&] { return Level1Accessor(level1->tree()); });
+        [&] { return Level1Accessor(level1); });
 
-    // Pass 1, TBB over input leaves: value range, largest |gradient| and |mean curvature| of
-    // every level-1 region each leaf touches, merged into the hierarchy leaves.
+    // TBB over input leaves: value range, largest |gradient| and |mean curvature| of every
+    // level-1 region each leaf touches, merged into the hierarchy leaves.
     forEachLeafMagnitudes(volume, kernel, [&](const FloatLeaf& leaf, const LeafMagnitudes& m) {
         // Per voxel first (a non-finite gradient or curvature counts as 0, below any other:
         // forEachLeafMagnitudes gives it so; a NaN value as neither extreme), then each
         // region's extremes, one axis at a time.
-        VoxelRange range;
-        const float* values = leaf.buffer().data();
-        for (openvdb::Index i = 0; i < FloatLeaf::SIZE; ++i) {
-            const float value = values[i];
-            const bool number = value == value;  // NaN is no one's minimum or maximum
-            range.lo[i] = number ? value : std::numeric_limits<float>::infinity();
-            range.hi[i] = number ? value : -std::numeric_limits<float>::infinity();
-        }
         Partial p;
-        reduceToRegions(range, m, p);
-        // Region index 0 along an axis is local region 3 of the hierarchy leaf below; 1 .. 4
-        // are local 0 .. 3 of the leaf at origin / 2.
-        const Coord own(leaf.origin()[0] / 2, leaf.origin()[1] / 2, leaf.origin()[2] / 2);
+        reduceToRegions(voxelRange(leaf), m, p);
         Level1Accessor& level1Leaves = level1Accessors.local();
         RegionAccumulator* into[2][2][2];
-        for (int bx = 0; bx < 2; ++bx)
-            for (int by = 0; by < 2; ++by)
-                for (int bz = 0; bz < 2; ++bz) {
-                    const Coord o = own - Coord(4 * bx, 4 * by, 4 * bz);
-                    into[bx][by][bz] = &regions[level1Leaves.probeConstLeaf(o)->getValue(0)];
-                }
-        for (int x = 0; x < kSpan; ++x)
-            for (int y = 0; y < kSpan; ++y)
-                for (int z = 0; z < kSpan; ++z) {
-                    RegionAccumulator& a = *into[x == 0][y == 0][z == 0];
-                    const openvdb::Index at = PackedLeaf::coordToOffset(
-                        Coord(x == 0 ? 3 : x - 1, y == 0 ? 3 : y - 1, z == 0 ? 3 : z - 1));
-                    const int r = regionIndex(x, y, z);
-                    a.merge(at, p.lo[r], p.hi[r], p.grad[r], p.curv[r]);
-                }
+        for (int b = 0; b < 8; ++b) {
+            const Coord o = hierarchyLeafOf(leaf.origin(), b >> 2, (b >> 1) & 1, b & 1);
+            into[b >> 2][(b >> 1) & 1][b & 1] =
+                &regions[level1Leaves.probeConstLeaf(o)->getValue(0)];
+        }
+        forEachRegionOfLeaf([&](int bx, int by, int bz, openvdb::Index at, int r) {
+            into[bx][by][bz]->merge(at, p.lo[r], p.hi[r], p.grad[r], p.curv[r]);
+        });
     });
-    // Ranges for the quantizers: every value a region can hold, that is every leaf voxel
-    // (active or not: a level set's inside reads -background), every tile, the background.
-    double vlo = grid.background(), vhi = grid.background(), gmax = 0.0, kmax = 0.0;
+    // Every leaf voxel (active or not: a level set's inside reads -background) is in a region.
+    Ranges ranges;
     for (std::size_t li = 0; li < out1.leafCount(); ++li) {
         const RegionAccumulator& a = regions[li];
         for (int i = 0; i < 64; ++i) {
-            vlo = std::min<double>(vlo, fromOrderKey(a.lo[i]));
-            vhi = std::max<double>(vhi, fromOrderKey(a.hi[i]));
-            gmax = std::max<double>(gmax, fromOrderKey(a.grad[i]));
-            kmax = std::max<double>(kmax, fromOrderKey(a.curv[i]));
+            ranges.vlo = std::min<double>(ranges.vlo, fromOrderKey(a.lo[i]));
+            ranges.vhi = std::max<double>(ranges.vhi, fromOrderKey(a.hi[i]));
+            ranges.gmax = std::max<double>(ranges.gmax, fromOrderKey(a.grad[i]));
+            ranges.kmax = std::max<double>(ranges.kmax, fromOrderKey(a.curv[i]));
         }
     }
-    auto tiles = grid.tree().cbeginValueAll();
-    tiles.setMaxDepth(FloatTree::ValueAllCIter::LEAF_DEPTH - 1);
-    for (; tiles; ++tiles) {
-        vlo = std::min<double>(vlo, *tiles);
-        vhi = std::max<double>(vhi, *tiles);
+    return ranges;
+}
+
+/// The first of two passes: the ranges alone, from every leaf voxel.
+Ranges findRanges(const Volume& volume, const KernelSpec& kernel) {
+    tbb::enumerable_thread_specific<Ranges> found;
+    forEachLeafMagnitudes(volume, kernel, [&](const FloatLeaf& leaf, const LeafMagnitudes& m) {
+        Ranges& r = found.local();
+        const float* values = leaf.buffer().data();
+        for (openvdb::Index i = 0; i < FloatLeaf::SIZE; ++i) {
+            if (values[i] == values[i]) {  // NaN is no one's minimum or maximum
+                r.vlo = std::min<double>(r.vlo, values[i]);
+                r.vhi = std::max<double>(r.vhi, values[i]);
+            }
+            r.gmax = std::max<double>(r.gmax, m.gradient[i]);
+            r.kmax = std::max<double>(r.kmax, m.meanCurvature[i]);
+        }
+    });
+    Ranges ranges;
+    for (const Ranges& r : found) ranges.add(r);  // extremes: the same in any order
+    return ranges;
+}
+
+/// The second of two passes: each input leaf's regions quantized, merged into level 1's
+/// values, which start as the merge's identity.
+void mergeQuantized(const Volume& volume, const KernelSpec& kernel, const StatisticsHierarchy& h,
+                    openvdb::tree::LeafManager<StatisticsHierarchy::PackedTree>& out1) {
+    const std::uint32_t identity = StatisticsHierarchy::pack(255, 0, 0, 0);
+    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, out1.leafCount()), [&](const auto& range) {
+        for (std::size_t i = range.begin(); i != range.end(); ++i)
+            out1.leaf(i).fill(identity, false);
+    });
+    using Level1Accessor = openvdb::tree::ValueAccessor<StatisticsHierarchy::PackedTree>;
+    tbb::enumerable_thread_specific<Level1Accessor> level1Accessors(
+        [&] { return Level1Accessor(out1.tree()); });
+    forEachLeafMagnitudes(volume, kernel, [&](const FloatLeaf& leaf, const LeafMagnitudes& m) {
+        Partial p;
+        reduceToRegions(voxelRange(leaf), m, p);
+        double bounds[4][kRegions];
+        for (int r = 0; r < kRegions; ++r) {
+            bounds[0][r] = p.lo[r];
+            bounds[1][r] = p.hi[r];
+            bounds[2][r] = p.grad[r];
+            bounds[3][r] = p.curv[r];
+        }
+        std::uint8_t bytes[4][kRegions];
+        h.valueQuantizer().down(bounds[0], bytes[0], kRegions);
+        h.valueQuantizer().up(bounds[1], bytes[1], kRegions);
+        h.gradientQuantizer().up(bounds[2], bytes[2], kRegions);
+        h.curvatureQuantizer().up(bounds[3], bytes[3], kRegions);
+        Level1Accessor& level1Leaves = level1Accessors.local();
+        HierarchyLeaf* into[2][2][2];
+        for (int b = 0; b < 8; ++b) {
+            const Coord o = hierarchyLeafOf(leaf.origin(), b >> 2, (b >> 1) & 1, b & 1);
+            into[b >> 2][(b >> 1) & 1][b & 1] = level1Leaves.probeLeaf(o);
+        }
+        // No two leaves that share a hierarchy leaf are visited at once: plain writes.
+        forEachRegionOfLeaf([&](int bx, int by, int bz, openvdb::Index at, int r) {
+            HierarchyLeaf& into1 = *into[bx][by][bz];
+            into1.setValueOnly(
+                at, StatisticsHierarchy::merge(
+                        into1.getValue(at), StatisticsHierarchy::pack(bytes[0][r], bytes[1][r],
+                                                                      bytes[2][r], bytes[3][r])));
+        });
+    });
+}
+
+}  // namespace
+
+std::size_t StatisticsHierarchy::buildBytes(std::size_t leaves, Passes passes) {
+    // Per leaf: its accumulator (one pass) and the coarser levels, about a seventh of the
+    // first (each level an eighth of the one below), leaf for leaf. The reserve covers the
+    // threads' derivative blocks and the allocator's slack; measured on foot at 512^3
+    // (docs/SCALE.md) with room to spare.
+    constexpr std::size_t kReserve = std::size_t(48) << 20;
+    const std::size_t perLeaf = (passes == Passes::Two ? 0 : sizeof(RegionAccumulator)) +
+                                sizeof(PackedTree::LeafNodeType) / 7 + 1;
+    return leaves * perLeaf + kReserve;
+}
+
+StatisticsHierarchy::Passes StatisticsHierarchy::passesFor(std::size_t memoryLimit,
+                                                           std::size_t held, std::size_t leaves) {
+    if (memoryLimit == 0 || held + buildBytes(leaves, Passes::One) <= memoryLimit)
+        return Passes::One;
+    const std::size_t needed = buildBytes(leaves, Passes::Two);
+    if (held + needed <= memoryLimit) return Passes::Two;
+    throw memoryLimitError(memoryLimit, "the statistics hierarchy", held, "the hierarchy", needed);
+}
+
+namespace {
+
+/// A one-pass build's level-1 leaf: its accumulator @a a and what lies outside the input
+/// leaves, quantized.
+void quantizeAccumulated(const StatisticsHierarchy& h, const RegionAccumulator& a,
+                         const OutsideLeaves& outside, HierarchyLeaf& leaf) {
+    using PackedLeaf = HierarchyLeaf;
+    leaf.setValueOff(0, 0u);  // the accumulator's index, no longer needed
+    // The bounds of the leaf's 64 regions first, then their bytes, 64 at a time.
+    double bounds[4][PackedLeaf::SIZE];  // lo, hi, gradient, curvature
+    for (openvdb::Index i = 0; i < PackedLeaf::SIZE; ++i) {
+        bounds[0][i] = std::min(fromOrderKey(a.lo[i]), outside.lo[i]);
+        bounds[1][i] = std::max(fromOrderKey(a.hi[i]), outside.hi[i]);
+        bounds[2][i] = fromOrderKey(a.grad[i]);
+        bounds[3][i] = fromOrderKey(a.curv[i]);
     }
-    h.mValue = Quantizer(vlo, vhi);
-    h.mGradient = Quantizer(0.0, gmax);
-    h.mCurvature = Quantizer(0.0, kmax);
+    std::uint8_t bytes[4][PackedLeaf::SIZE];
+    h.valueQuantizer().down(bounds[0], bytes[0], PackedLeaf::SIZE);
+    h.valueQuantizer().up(bounds[1], bytes[1], PackedLeaf::SIZE);
+    h.gradientQuantizer().up(bounds[2], bytes[2], PackedLeaf::SIZE);
+    h.curvatureQuantizer().up(bounds[3], bytes[3], PackedLeaf::SIZE);
+    for (openvdb::Index i = 0; i < PackedLeaf::SIZE; ++i) {
+        if (outside.touched[i])
+            leaf.setValueOn(
+                i, StatisticsHierarchy::pack(bytes[0][i], bytes[1][i], bytes[2][i], bytes[3][i]));
+    }
+}
+
+/// A two-pass build's level-1 leaf, merged as bytes: what lies outside the input leaves joins
+/// them.
+void addOutsideBytes(const StatisticsHierarchy& h, const OutsideLeaves& outside,
+                     HierarchyLeaf& leaf) {
+    using PackedLeaf = HierarchyLeaf;
+    double tiles[2][PackedLeaf::SIZE];  // lo, hi
+    for (openvdb::Index i = 0; i < PackedLeaf::SIZE; ++i) {
+        tiles[0][i] = outside.lo[i];
+        tiles[1][i] = outside.hi[i];
+    }
+    std::uint8_t bytes[2][PackedLeaf::SIZE];
+    h.valueQuantizer().down(tiles[0], bytes[0], PackedLeaf::SIZE);
+    h.valueQuantizer().up(tiles[1], bytes[1], PackedLeaf::SIZE);
+    for (openvdb::Index i = 0; i < PackedLeaf::SIZE; ++i) {
+        if (outside.touched[i])
+            leaf.setValueOn(i, StatisticsHierarchy::merge(
+                                   leaf.getValue(i),
+                                   StatisticsHierarchy::pack(bytes[0][i], bytes[1][i], 0, 0)));
+        else
+            leaf.setValueOff(i, 0u);  // as a one-pass build leaves it
+    }
+}
+
+}  // namespace
+
+StatisticsHierarchy StatisticsHierarchy::build(const Volume& volume, const KernelSpec& kernel,
+                                               std::size_t memoryLimit, Passes passes) {
+    const openvdb::FloatGrid& grid = *volume.grid;
+    using FloatTree = openvdb::FloatGrid::TreeType;
+    StatisticsHierarchy h;
+
+    using PackedLeaf = PackedTree::LeafNodeType;
+    static_assert(PackedLeaf::DIM == 4, "a hierarchy leaf spans 8 cells: one input leaf per axis");
+
+    // The level-1 leaves: every region an input leaf touches (a leaf at origin o touches the
+    // hierarchy leaves at o / 2 and, through its first region, the ones 4 regions below).
+    openvdb::tree::LeafManager<const FloatTree> leaves(grid.tree());
+    auto level1 = PackedGrid::create(0u);
+    {
+        // Each thread touches the leaves of its input leaves in a tree of its own, then the
+        // trees merge by moving their nodes: one thread allocating every leaf was a tenth of
+        // the build on foot at 512^3. Every leaf holds 0 until merged into below, so the level
+        // is the same for any thread count. Through an accessor: neighbouring input leaves
+        // share the hierarchy's nodes.
+        tbb::enumerable_thread_specific<PackedTree> parts([] { return PackedTree(0u); });
+        tbb::parallel_for(tbb::blocked_range<std::size_t>(0, leaves.leafCount(), 256),
+                          [&](const tbb::blocked_range<std::size_t>& range) {
+                              openvdb::tree::ValueAccessor<PackedTree> acc(parts.local());
+                              for (std::size_t i = range.begin(); i != range.end(); ++i) {
+                                  const Coord base = firstRegion(leaves.leaf(i).origin());
+                                  for (int x = 0; x < kSpan; x += 2)
+                                      for (int y = 0; y < kSpan; y += 2)
+                                          for (int z = 0; z < kSpan; z += 2)
+                                              acc.touchLeaf(base + Coord(x, y, z));
+                              }
+                          });
+        for (PackedTree& part : parts) level1->tree().merge(part, openvdb::MERGE_NODES);
+    }
+    openvdb::tree::LeafManager<PackedTree> out1(level1->tree());
+    // The memory limit picks the passes, once the layout says how many leaves there are.
+    if (passes == Passes::ByLimit) {
+        passes = passesFor(memoryLimit, memoryLimit > 0 ? heldBytes() : 0, out1.leafCount());
+    } else {
+        checkRoomFor(memoryLimit, "the statistics hierarchy", "the hierarchy",
+                     buildBytes(out1.leafCount(), passes));
+    }
+    h.mPasses = passes;
+
+    std::unique_ptr<RegionAccumulator[]> regions;  // one pass only
+    Ranges ranges = passes == Passes::Two ? findRanges(volume, kernel)
+                                          : mergeInOnePass(volume, kernel, out1, regions);
+    // Every value a region can hold also counts outside the leaves.
+    addTiles(grid, ranges);
+    h.mValue = Quantizer(ranges.vlo, ranges.vhi);
+    h.mGradient = Quantizer(0.0, ranges.gmax);
+    h.mCurvature = Quantizer(0.0, ranges.kmax);
+    if (passes == Passes::Two) mergeQuantized(volume, kernel, h, out1);
 
     // Level 1: every region touched by an input leaf, as merged above; voxels outside leaves
-    // (tiles, background) count with their constant value, so a surface between a leaf and a
-    // tile is not lost.
-    tbb::parallel_for(
-        tbb::blocked_range<std::size_t>(0, out1.leafCount()),
-        [&](const tbb::blocked_range<std::size_t>& range) {
-            auto acc = grid.getConstAccessor();
-            for (std::size_t li = range.begin(); li != range.end(); ++li) {
-                auto& leaf = out1.leaf(li);
-                const RegionAccumulator& a = regions[leaf.getValue(0)];
-                leaf.setValueOff(0, 0u);  // the accumulator's index, no longer needed
-                // The leaf's regions R0 .. R0+3 have corner voxels 2 R0 .. 2 R0 + 8: the input
-                // leaves at 2 R0 + (0 or 8) per axis, looked up once here.
-                const Coord v0(2 * leaf.origin()[0], 2 * leaf.origin()[1], 2 * leaf.origin()[2]);
-                bool present[2][2][2];
-                float tile[2][2][2];
-                for (int bx = 0; bx < 2; ++bx)
-                    for (int by = 0; by < 2; ++by)
-                        for (int bz = 0; bz < 2; ++bz) {
-                            const Coord o = v0 + Coord(8 * bx, 8 * by, 8 * bz);
-                            present[bx][by][bz] = acc.probeConstLeaf(o) != nullptr;
-                            tile[bx][by][bz] = acc.getValue(o);  // a tile or background if no leaf
-                        }
-                // The bounds of the leaf's 64 regions first, then their bytes, 64 at a time.
-                double bounds[4][PackedLeaf::SIZE];  // lo, hi, gradient, curvature
-                bool touched[PackedLeaf::SIZE];
-                for (openvdb::Index i = 0; i < PackedLeaf::SIZE; ++i) {
-                    const Coord l = PackedLeaf::offsetToLocalCoord(i);
-                    float lo = fromOrderKey(a.lo[i]);
-                    float hi = fromOrderKey(a.hi[i]);
-                    touched[i] = false;
-                    // Region R0 + l has voxels 2l .. 2l+2 (local): in the first input leaf, and in
-                    // the second too when 2l + 2 reaches 8 (l = 3).
-                    for (int bx = 0; bx <= (l[0] == 3); ++bx)
-                        for (int by = 0; by <= (l[1] == 3); ++by)
-                            for (int bz = 0; bz <= (l[2] == 3); ++bz) {
-                                if (present[bx][by][bz]) {
-                                    touched[i] = true;
-                                } else {
-                                    lo = std::min(lo, tile[bx][by][bz]);
-                                    hi = std::max(hi, tile[bx][by][bz]);
-                                }
-                            }
-                    bounds[0][i] = lo;
-                    bounds[1][i] = hi;
-                    bounds[2][i] = fromOrderKey(a.grad[i]);
-                    bounds[3][i] = fromOrderKey(a.curv[i]);
-                }
-                std::uint8_t bytes[4][PackedLeaf::SIZE];
-                h.mValue.down(bounds[0], bytes[0], PackedLeaf::SIZE);
-                h.mValue.up(bounds[1], bytes[1], PackedLeaf::SIZE);
-                h.mGradient.up(bounds[2], bytes[2], PackedLeaf::SIZE);
-                h.mCurvature.up(bounds[3], bytes[3], PackedLeaf::SIZE);
-                for (openvdb::Index i = 0; i < PackedLeaf::SIZE; ++i) {
-                    if (!touched[i]) continue;
-                    leaf.setValueOn(i, pack(bytes[0][i], bytes[1][i], bytes[2][i], bytes[3][i]));
-                }
-            }
-        });
+    // (tiles, background) count with their constant value.
+    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, out1.leafCount()),
+                      [&](const tbb::blocked_range<std::size_t>& range) {
+                          auto acc = grid.getConstAccessor();
+                          OutsideLeaves outside;
+                          for (std::size_t li = range.begin(); li != range.end(); ++li) {
+                              PackedLeaf& leaf = out1.leaf(li);
+                              findOutsideLeaves(leaf, acc, outside);
+                              if (passes == Passes::One)
+                                  quantizeAccumulated(h, regions[leaf.getValue(0)], outside, leaf);
+                              else
+                                  addOutsideBytes(h, outside, leaf);
+                          }
+                      });
+    regions.reset();
     level1->tree().prune();
     level1->setTransform(grid.transform().copy());
     level1->transform().preScale(2.0);

@@ -51,18 +51,39 @@ public:
     using PackedTree = openvdb::tree::Tree3<std::uint32_t, 3, 2>::Type;
     using PackedGrid = openvdb::Grid<PackedTree>;
 
+    /// How the first level is merged from the input leaves. In one pass, through
+    /// accumulators that keep each region's bounds exact until the quantizers' ranges are
+    /// known (1 KiB per hierarchy leaf, as much as the grid's own 2 KiB leaves at times); or in
+    /// two, the first finding those ranges so that the second merges quantized bytes straight
+    /// into the level (twice the derivatives' time, no accumulators). Quantizing is monotone,
+    /// so the smallest of the rounded-down minima is the rounded-down smallest minimum (and
+    /// alike for the maxima): the levels are the same, byte for byte.
+    enum class Passes {
+        ByLimit,  ///< one, unless a memory limit leaves room for two passes only
+        One,
+        Two
+    };
+
     /// Builds every level in parallel over the active leaves (magnitudes with @a kernel:
     /// forEachLeafMagnitudes).
-    /// With @a memoryLimit (bytes, 0: none), once the first level's layout is known, refuses
-    /// (an input Error, exit 3, as running out of memory is) when what the process holds and
-    /// what the build still takes (buildBytes) exceed it; the levels are the same either way.
+    /// With @a memoryLimit (bytes, 0: none), once the first level's layout is known, takes the
+    /// passes it leaves room for (passesFor), or refuses (an input Error, exit 3, as running
+    /// out of memory is); the levels are the same either way.
     static StatisticsHierarchy build(const Volume& volume, const KernelSpec& kernel,
-                                     std::size_t memoryLimit = 0);
+                                     std::size_t memoryLimit = 0, Passes passes = Passes::ByLimit);
 
     /// Bytes a build takes beyond the first level's layout, at most, for @a leaves hierarchy
-    /// leaves in it: the merge accumulators, the coarser levels, and a reserve for each
-    /// thread's scratch and the allocator.
-    static std::size_t buildBytes(std::size_t leaves);
+    /// leaves in it: the merge accumulators (one pass only), the coarser levels, and a
+    /// reserve for each thread's scratch and the allocator.
+    static std::size_t buildBytes(std::size_t leaves, Passes passes = Passes::One);
+
+    /// The passes a build of @a leaves hierarchy leaves takes under @a memoryLimit (0: none)
+    /// while the process holds @a held bytes: one where its buildBytes fit, else two where
+    /// theirs do; refused (memoryLimitError) where neither fits.
+    static Passes passesFor(std::size_t memoryLimit, std::size_t held, std::size_t leaves);
+    /// The passes this hierarchy was built in (One or Two), and how many that is.
+    Passes passes() const { return mPasses; }
+    int passCount() const { return mPasses == Passes::Two ? 2 : 1; }
 
     int levelCount() const { return static_cast<int>(mLevels.size()); }
     /// Level @a l, 1 <= l <= levelCount().
@@ -87,6 +108,7 @@ public:
 private:
     std::vector<PackedGrid::Ptr> mLevels;
     Quantizer mValue, mGradient, mCurvature;
+    Passes mPasses = Passes::One;
 };
 
 }  // namespace vdbhatch

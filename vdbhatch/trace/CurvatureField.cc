@@ -37,6 +37,8 @@ constexpr std::size_t kChunkBytes = std::size_t(4) << 20;
 constexpr std::size_t kHugePage = std::size_t(2) << 20;
 constexpr std::size_t kPageBytes = FieldCache::kPageEntries * sizeof(FieldCache::Entry);
 constexpr std::size_t kPagesPerChunk = kChunkBytes / kPageBytes;
+/// A slot and its index entry (an unordered_map node and its bucket), about.
+constexpr std::size_t kSlotBytes = 256;
 /// What a voxel left out of a block reads as, where a whole block is needed: no gradient,
 /// so no pass counts it.
 constexpr FieldCache::Entry kLeftOut{0.f, {0.f, 0.f, 0.f}, {1.f, 0.f, 0.f}, 0.f, 0.f, kNoGradient};
@@ -135,11 +137,19 @@ void FieldCache::freeReplaced() {
 }
 
 void FieldCache::allocatePages(Slot& slot) {
+    static_assert(sizeof(Slot) + 64 <= kSlotBytes, "the limit counts every slot's bytes");
     const int needed = pagesFor(slot.block.count);
     freeReplaced();
     // Past the limit, evict; where every block is held (more threads than the limit has
     // room for), exceed it rather than wait for a block that may be held by this very thread.
-    while (mMaxPages > 0 && mPagesInUse + std::size_t(needed) > mMaxPages && evictOne()) {
+    // The limit counts the slots too, each with its index entry: a slot is a tenth of a
+    // one-page block, and uncounted they took foot at 1024^3 21 MiB past a 3630M limit.
+    const auto over = [&] {
+        return mMaxPages > 0 &&
+               (mPagesInUse + std::size_t(needed)) * kPageBytes + mSlots.size() * kSlotBytes >
+                   mByteLimit;
+    };
+    while (over() && evictOne()) {
     }
     for (int p = 0; p < needed; ++p) {
         if (mFreePages.empty()) {

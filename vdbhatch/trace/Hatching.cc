@@ -171,6 +171,7 @@ StrokeSet hatchVolume(const Volume& volume, double iso, const HatchOptions& opti
         const StatisticsHierarchy h =
             StatisticsHierarchy::build(volume, statisticsKernel(volume), options.trace.memoryLimit);
         r.hierarchySeconds = secondsSince(t0);
+        r.hierarchyPasses = h.passCount();
         if (progress) progress(HatchStage::Hierarchy, 1.0);
         seeds = seedSurface(volume, h, iso, options, r, progress);
     }  // the hierarchy is done with: its memory goes back before tracing takes its own
@@ -184,6 +185,7 @@ StrokeSet hatchVolume(const Volume& volume, const StatisticsHierarchy& h, double
                       const HatchProgress& progress, FieldCache* cache) {
     HatchReport r;
     r.kernel = options.kernel;
+    r.hierarchyPasses = h.passCount();
     const std::vector<Seed> seeds = seedSurface(volume, h, iso, options, r, progress);
     StrokeSet set = traceSurface(volume, seeds, iso, options, r, progress, cache);
     if (report) *report = r;

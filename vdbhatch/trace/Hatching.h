@@ -31,6 +31,9 @@ struct HatchReport {
     double hierarchySeconds = 0.0, seedingSeconds = 0.0, fieldSeconds = 0.0, tracingSeconds = 0.0;
     double lineSeconds =
         0.0;  ///< ridges and valleys, the reconstruction they are meshed on included
+    /// The statistics hierarchy's build: 1 pass, or 2 where the memory limit left no room
+    /// for one's accumulators (StatisticsHierarchy::Passes).
+    int hierarchyPasses = 1;
 };
 
 /// The stages a progress callback hears about.
