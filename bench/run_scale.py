@@ -32,6 +32,8 @@ TORI = (("torus_10m", 360, 120), ("torus_18m", 480, 160))
 LARGE = (("torus_100m", 1120, 380),)
 # (scene, limits): "2x" is twice the scene's grid, the peak issue 15 asks for
 LIMITS = (("torus_18m", ("1G", "900M", "800M", "700M")), ("foot_512", ("700M", "600M", "2x")))
+LARGE_LIMITS = (("foot_1024", ("2x",)),)
+SINGLE_RUN = ("torus_100m", "foot_1024")  # a minute each: one run
 
 
 def timed(cmd):
@@ -81,14 +83,14 @@ def main():
     rows = []
     unlimited = {}  # name: (report, strokes, volume, iso)
     for name, kind, path, iso in scenes:
-        repeat = 1 if name in ("torus_100m", "foot_1024") else args.repeat
+        repeat = 1 if name in SINGLE_RUN else args.repeat
         r, strokes = hatch_row(cli, name, path, iso, w, repeat)
         rows.append((name, kind, r, repeat))
         unlimited[name] = (r, strokes, path, iso)
 
     print("scale: memory limits ...", file=sys.stderr)
     limited = []  # (scene, limit, report, same bytes)
-    for name, limits in LIMITS:
+    for name, limits in LIMITS + (LARGE_LIMITS if args.large else ()):
         free, free_strokes, path, iso = unlimited[name]
         limited.append((name, "none (default %.0f GiB)" % (free["memory_limit"] / MIB / 1024),
                         free, True))
@@ -97,7 +99,8 @@ def main():
             if limit == "2x":
                 limit = "%dM" % int(2 * free["volume_bytes"] / MIB)
                 label = limit + " (2x grid)"
-            r, strokes = hatch_row(cli, "%s_%s" % (name, limit), path, iso, w, args.repeat,
+            repeat = 1 if name in SINGLE_RUN else args.repeat
+            r, strokes = hatch_row(cli, "%s_%s" % (name, limit), path, iso, w, repeat,
                                    ["--memory-limit", limit])
             limited.append((name, label, r, filecmp.cmp(strokes, free_strokes, shallow=False)))
 

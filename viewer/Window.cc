@@ -41,8 +41,15 @@ public:
     Retracer(const Volume& volume, const ViewOptions& options)
         : mVolume(volume), mOptions(options) {
         mThread = std::thread([this] {
-            // The hierarchy does not depend on the iso-value: built once, in the background.
-            mHierarchy = StatisticsHierarchy::build(mVolume, statisticsKernel(mVolume));
+            // The hierarchy does not depend on the iso-value: built once, in the background,
+            // under the memory limit as tracing is. Refused, the volume is shown without strokes.
+            try {
+                mHierarchy = StatisticsHierarchy::build(mVolume, statisticsKernel(mVolume),
+                                                        mOptions.memory.bytes());
+            } catch (const std::exception& e) {
+                std::cerr << "vdb_hatch_view: no strokes: " << e.what() << "\n";
+                return;
+            }
             loop();
         });
     }

@@ -168,7 +168,7 @@ int renderHeadless(const ViewOptions& o) {
             // As the window re-traces: the hierarchy and the field cache kept from the trace at
             // the first iso-value (untimed), then the trace at the new one (timed).
             const StatisticsHierarchy hierarchy =
-                StatisticsHierarchy::build(volume, statisticsKernel(volume));
+                StatisticsHierarchy::build(volume, statisticsKernel(volume), o.memory.bytes());
             const HatchOptions options = hatchOptionsFor(volume, o);
             FieldCache cache(volume, options.kernel, CurvatureOptions::forVolume(volume));
             cache.setReusable(true);
