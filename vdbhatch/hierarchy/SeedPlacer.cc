@@ -25,6 +25,13 @@ bool lessCell(const Seed& a, const Seed& b) {
     return a.cell[2] < b.cell[2];
 }
 
+/// A level-1 region to seed, its statistics packed: on foot at 512^3 the list with them
+/// decoded (48 bytes a region) was the seeding's peak, past a limit the rest kept to.
+struct Candidate {
+    Coord region;
+    std::uint32_t packed;
+};
+
 /// Everything one thread needs while it walks regions and places seeds.
 struct Walker {
     const Volume& volume;
@@ -34,9 +41,9 @@ struct Walker {
     DerivativeSampler sampler;
     openvdb::FloatGrid::ConstAccessor values;
     std::vector<Seed> seeds;
-    std::vector<std::pair<Coord, RegionStats>> candidates;  ///< level-1 regions to seed
-    double gradientScale = 0.0;  ///< the largest |gradient| among all candidates
-    double meanWeight = 0.0;     ///< seedWeight's mean over every surface cell
+    std::vector<Candidate> candidates;  ///< level-1 regions to seed
+    double gradientScale = 0.0;         ///< the largest |gradient| among all candidates
+    double meanWeight = 0.0;            ///< seedWeight's mean over every surface cell
     SeedStats stats;
 
     Walker(const Volume& v, const StatisticsHierarchy& hh, const SeedOptions& o, double isoValue,
@@ -59,17 +66,19 @@ struct Walker {
 
     /// Whether the walk goes into region @a r of level @a l (paper 4.1: not empty, holds
     /// the iso-value, curved enough), with its statistics.
-    bool enter(int l, const Coord& r, RegionStats& s) {
+    bool enter(int l, const Coord& r, std::uint32_t& packed) {
         ++stats.regionsVisited;
-        if (!h.region(l, r, s) || !s.mayContain(iso)) return false;
+        if (!h.packedRegion(l, r, packed)) return false;
+        const RegionStats s = h.decode(packed);
+        if (!s.mayContain(iso)) return false;
         return options.dense || s.maxMeanCurvature * voxel >= options.minMeanCurvature;
     }
 
     void walk(int l, const Coord& r) {
-        RegionStats s;
-        if (!enter(l, r, s)) return;
+        std::uint32_t packed;
+        if (!enter(l, r, packed)) return;
         if (l == 1) {
-            candidates.emplace_back(r, s);
+            candidates.push_back({r, packed});
             return;
         }
         const Coord c(2 * r[0], 2 * r[1], 2 * r[2]);
@@ -189,8 +198,8 @@ std::vector<Seed> placeSeeds(const Volume& volume, const StatisticsHierarchy& hi
     while (l > parallelLevel) {
         std::vector<Coord> next;
         for (const Coord& r : regions) {
-            RegionStats s;
-            if (!top.enter(l, r, s)) continue;
+            std::uint32_t packed;
+            if (!top.enter(l, r, packed)) continue;
             const Coord c(2 * r[0], 2 * r[1], 2 * r[2]);
             for (int i = 0; i < 8; ++i) next.push_back(c.offsetBy(i >> 2, (i >> 1) & 1, i & 1));
         }
@@ -209,11 +218,11 @@ std::vector<Seed> placeSeeds(const Volume& volume, const StatisticsHierarchy& hi
     // kept at full capacity.
     std::size_t candidateCount = 0;
     for (const Walker& w : walkers) candidateCount += w.candidates.size();
-    std::vector<std::pair<Coord, RegionStats>> candidates;
+    std::vector<Candidate> candidates;
     candidates.reserve(candidateCount);
     for (Walker& w : walkers) {
         candidates.insert(candidates.end(), w.candidates.begin(), w.candidates.end());
-        std::vector<std::pair<Coord, RegionStats>>().swap(w.candidates);
+        std::vector<Candidate>().swap(w.candidates);
     }
     // Gradients are weighed against the steepest part of this surface, not of the whole
     // volume: a faint iso-surface (an orbital's outer shell beside its peak) gets its share.
@@ -222,7 +231,7 @@ std::vector<Seed> placeSeeds(const Volume& volume, const StatisticsHierarchy& hi
         Range(0, candidates.size(), 4096), 0.0,
         [&](const Range& range, double largest) {
             for (std::size_t i = range.begin(); i != range.end(); ++i)
-                largest = std::max(largest, candidates[i].second.maxGradient);
+                largest = std::max(largest, hierarchy.decode(candidates[i].packed).maxGradient);
             return largest;
         },
         [](double a, double b) { return std::max(a, b); });
@@ -234,7 +243,7 @@ std::vector<Seed> placeSeeds(const Volume& volume, const StatisticsHierarchy& hi
                           Walker& w = walkers.local();
                           for (std::size_t i = range.begin(); i != range.end(); ++i) {
                               masks[i] =
-                                  static_cast<unsigned char>(w.surfaceCells(candidates[i].first));
+                                  static_cast<unsigned char>(w.surfaceCells(candidates[i].region));
                           }
                       });
     // In fixed point (weights are in [0, 1]): integer sums do not depend on the order the
@@ -249,7 +258,8 @@ std::vector<Seed> placeSeeds(const Volume& volume, const StatisticsHierarchy& hi
             for (std::size_t i = range.begin(); i != range.end(); ++i) {
                 const unsigned n = static_cast<unsigned>(__builtin_popcount(masks[i]));
                 sum.cells += n;
-                const double w = seedWeight(candidates[i].second, gradientScale, top.voxel);
+                const double w =
+                    seedWeight(hierarchy.decode(candidates[i].packed), gradientScale, top.voxel);
                 sum.weight += n * static_cast<std::uint64_t>(std::llround(w * 4294967296.0));
             }
             return sum;
@@ -267,7 +277,8 @@ std::vector<Seed> placeSeeds(const Volume& volume, const StatisticsHierarchy& hi
                           w.gradientScale = gradientScale;
                           w.meanWeight = meanWeight;
                           for (std::size_t i = range.begin(); i != range.end(); ++i) {
-                              w.seedRegion(candidates[i].first, candidates[i].second, masks[i]);
+                              w.seedRegion(candidates[i].region,
+                                           hierarchy.decode(candidates[i].packed), masks[i]);
                           }
                       });
     std::vector<Seed> seeds;

@@ -104,9 +104,13 @@ RegionStats StatisticsHierarchy::decode(std::uint32_t p) const {
     return s;
 }
 
+bool StatisticsHierarchy::packedRegion(int l, const Coord& r, std::uint32_t& out) const {
+    return l >= 1 && l <= levelCount() && level(l).tree().probeValue(r, out);
+}
+
 bool StatisticsHierarchy::region(int l, const Coord& r, RegionStats& out) const {
     std::uint32_t v = 0;
-    if (l < 1 || l > levelCount() || !level(l).tree().probeValue(r, v)) return false;
+    if (!packedRegion(l, r, v)) return false;
     out = decode(v);
     return true;
 }

@@ -53,7 +53,7 @@ public:
 
     /// How the first level is merged from the input leaves. In one pass, through
     /// accumulators that keep each region's bounds exact until the quantizers' ranges are
-    /// known (1 KiB per hierarchy leaf, as much as the grid's own 2 KiB leaves at times); or in
+    /// known (1 KiB per hierarchy leaf: on foot at 512^3, three fifths of the grid's memory); or in
     /// two, the first finding those ranges so that the second merges quantized bytes straight
     /// into the level (twice the derivatives' time, no accumulators). Quantizing is monotone,
     /// so the smallest of the rounded-down minima is the rounded-down smallest minimum (and
@@ -91,6 +91,8 @@ public:
     RegionStats decode(std::uint32_t packed) const;
     /// The statistics of region @a r at level @a l; false when the region is empty.
     bool region(int l, const openvdb::Coord& r, RegionStats& out) const;
+    /// The same, packed (decode gives the statistics): a twelfth of their size, for lists.
+    bool packedRegion(int l, const openvdb::Coord& r, std::uint32_t& out) const;
 
     const Quantizer& valueQuantizer() const { return mValue; }
     const Quantizer& gradientQuantizer() const { return mGradient; }

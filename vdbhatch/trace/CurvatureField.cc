@@ -36,7 +36,6 @@ namespace {
 constexpr std::size_t kChunkBytes = std::size_t(4) << 20;
 constexpr std::size_t kHugePage = std::size_t(2) << 20;
 constexpr std::size_t kPageBytes = FieldCache::kPageEntries * sizeof(FieldCache::Entry);
-constexpr std::size_t kPagesPerChunk = kChunkBytes / kPageBytes;
 /// A slot and its index entry (an unordered_map node and its bucket), about.
 constexpr std::size_t kSlotBytes = 256;
 /// What a voxel left out of a block reads as, where a whole block is needed: no gradient,
@@ -66,7 +65,6 @@ FieldCache::FieldCache(const Volume& volume, const KernelSpec& kernel,
 void FieldCache::setByteLimit(std::size_t byteLimit) {
     // Whole chunks, and at least one.
     const std::size_t chunks = std::max<std::size_t>(byteLimit / kChunkBytes, 1);
-    mMaxPages = byteLimit > 0 ? chunks * kPagesPerChunk : 0;
     mByteLimit = byteLimit > 0 ? chunks * kChunkBytes : 0;
 }
 
@@ -145,7 +143,7 @@ void FieldCache::allocatePages(Slot& slot) {
     // The limit counts the slots too, each with its index entry: a slot is a tenth of a
     // one-page block, and uncounted they took foot at 1024^3 21 MiB past a 3630M limit.
     const auto over = [&] {
-        return mMaxPages > 0 &&
+        return mByteLimit > 0 &&
                (mPagesInUse + std::size_t(needed)) * kPageBytes + mSlots.size() * kSlotBytes >
                    mByteLimit;
     };

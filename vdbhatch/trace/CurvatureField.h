@@ -262,7 +262,7 @@ private:
     const Volume& mVolume;
     KernelSpec mKernel;
     CurvatureOptions mOptions;
-    std::size_t mByteLimit = 0, mMaxPages = 0;
+    std::size_t mByteLimit = 0;
     bool mBand = false;
     double mBandIso = 0.0, mBandHalfWidth = 0.0;
     // Shared for hits, so that threads finding their blocks do not wait on each other.

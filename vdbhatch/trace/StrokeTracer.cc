@@ -780,8 +780,8 @@ std::size_t cacheLimit(std::size_t memoryLimit, std::size_t seeds, std::size_t c
     // first pass) is given back, and whatever reuses it takes new pages as any allocation
     // does, so the sum below holds. (Crediting its free chunks at half instead, the 18M-voxel
     // torus peaked at 837 MiB under 800M.)
-    const std::size_t resident = heldBytes();
-    const std::size_t held = resident > cacheHeld ? resident - cacheHeld : 0;
+    const std::size_t all = heldBytes();  // the cache's own included
+    const std::size_t held = all > cacheHeld ? all - cacheHeld : 0;
     const std::size_t small = seeds * kBytesPerSeed + kReserve;
     if (held + small + needed + FieldCache::kMinimumBytes > memoryLimit) {
         throw memoryLimitError(memoryLimit, "this run", held, "tracing",

@@ -15,9 +15,8 @@ void keepFreedMemory();
 
 /// Gives the allocator's free pages back to the system (glibc's malloc_trim), for a stage
 /// that a memory limit binds after one that freed much: the freed pages lie scattered between
-/// live ones, where the field cache's 4 MiB chunks cannot reuse them, yet they count as held.
-/// After the statistics hierarchy on the 18M-voxel torus: 511 MiB resident to 294. A no-op
-/// outside glibc.
+/// live ones, where the field cache's 4 MiB chunks cannot reuse them, yet they count as held
+/// (heldBytes). A no-op outside glibc.
 void releaseFreedMemory();
 
 /// Lets the process end without freeing what leaveToExit is given: the system takes a
