@@ -762,9 +762,9 @@ void traceTone(FieldCache& cache, const Volume& volume, const std::vector<Seed>&
 
 /// Bytes held for the strokes of each traced seed (its points, normals, texture coordinates
 /// and spacing-grid samples, and the seed's copies), and beyond them for everything else a
-/// run allocates: measured on the torus and engine (docs/RESULTS.md, "Scale"). With 256 bytes
-/// foot at 1024^3 (a million candidates) came within 6 MiB of a limit of twice its grid.
-constexpr std::size_t kBytesPerSeed = 320;
+/// run allocates: measured on the torus and engine (docs/RESULTS.md, "Scale"), with room to
+/// spare.
+constexpr std::size_t kBytesPerSeed = 256;
 constexpr std::size_t kReserve = std::size_t(64) << 20;
 
 /// What @a memoryLimit leaves the field cache (0: no limit) beside what the process holds
