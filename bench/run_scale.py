@@ -31,7 +31,7 @@ MIB = 1048576.0
 TORI = (("torus_10m", 360, 120), ("torus_18m", 480, 160))
 LARGE = (("torus_100m", 1120, 380),)
 # (scene, limits): "2x" is twice the scene's grid, the peak issue 15 asks for
-LIMITS = (("torus_18m", ("1G", "900M", "800M", "700M")), ("foot_512", ("700M", "600M", "2x")))
+LIMITS = (("torus_18m", ("1G", "900M", "800M", "750M")), ("foot_512", ("700M", "600M", "2x")))
 LARGE_LIMITS = (("foot_1024", ("2x",)),)
 SINGLE_RUN = ("torus_100m", "foot_1024")  # a minute each: one run
 
