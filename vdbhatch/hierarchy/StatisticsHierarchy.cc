@@ -332,14 +332,16 @@ VoxelRange voxelRange(const FloatLeaf& leaf) {
     return range;
 }
 
-/// The hierarchy leaves an input leaf at @a origin merges into: its own at origin / 2 (0 along
-/// an axis), and the one 4 regions below (1), which its first region along that axis is in.
-Coord hierarchyLeafOf(const Coord& origin, int bx, int by, int bz) {
-    return Coord(origin[0] / 2 - 4 * bx, origin[1] / 2 - 4 * by, origin[2] / 2 - 4 * bz);
+/// The hierarchy leaves an input leaf at @a origin merges into, b = 0 .. 7: along each axis
+/// (bits 4, 2, 1 of b) its own at origin / 2 (bit clear) or the one 4 regions below (set),
+/// which its first region along that axis is in.
+Coord hierarchyLeafOf(const Coord& origin, int b) {
+    return Coord(origin[0] / 2 - 4 * (b >> 2), origin[1] / 2 - 4 * ((b >> 1) & 1),
+                 origin[2] / 2 - 4 * (b & 1));
 }
 
-/// Calls @a merge(bx, by, bz, at, r) for each of an input leaf's 5^3 regions r (its Partial's
-/// index): the region is at offset @a at of the hierarchy leaf hierarchyLeafOf(bx, by, bz).
+/// Calls @a merge(b, at, r) for each of an input leaf's 5^3 regions r (its Partial's index):
+/// the region is at offset @a at of the hierarchy leaf hierarchyLeafOf(origin, b).
 template <typename Merge>
 void forEachRegionOfLeaf(Merge&& merge) {
     for (int x = 0; x < kSpan; ++x)
@@ -349,8 +351,19 @@ void forEachRegionOfLeaf(Merge&& merge) {
                 // 1 .. 4 are local 0 .. 3 of the leaf at origin / 2.
                 const openvdb::Index at = HierarchyLeaf::coordToOffset(
                     Coord(x == 0 ? 3 : x - 1, y == 0 ? 3 : y - 1, z == 0 ? 3 : z - 1));
-                merge(int(x == 0), int(y == 0), int(z == 0), at, regionIndex(x, y, z));
+                merge(int(x == 0) << 2 | int(y == 0) << 1 | int(z == 0), at, regionIndex(x, y, z));
             }
+}
+
+/// @a N regions' bounds (lo, hi, gradient, curvature) as bytes: the least value rounded down,
+/// the maxima up, so a decoded region is never tighter than its data.
+template <std::size_t N>
+void quantizeBounds(const StatisticsHierarchy& h, const double (&bounds)[4][N],
+                    std::uint8_t (&bytes)[4][N]) {
+    h.valueQuantizer().down(bounds[0], bytes[0], N);
+    h.valueQuantizer().up(bounds[1], bytes[1], N);
+    h.gradientQuantizer().up(bounds[2], bytes[2], N);
+    h.curvatureQuantizer().up(bounds[3], bytes[3], N);
 }
 
 /// Around one level-1 leaf's 64 regions, what lies outside the input leaves: whether a leaf
@@ -465,14 +478,12 @@ Ranges mergeInOnePass(const Volume& volume, const KernelSpec& kernel,
         Partial p;
         reduceToRegions(voxelRange(leaf), m, p);
         Level1Accessor& level1Leaves = level1Accessors.local();
-        RegionAccumulator* into[2][2][2];
-        for (int b = 0; b < 8; ++b) {
-            const Coord o = hierarchyLeafOf(leaf.origin(), b >> 2, (b >> 1) & 1, b & 1);
-            into[b >> 2][(b >> 1) & 1][b & 1] =
-                &regions[level1Leaves.probeConstLeaf(o)->getValue(0)];
-        }
-        forEachRegionOfLeaf([&](int bx, int by, int bz, openvdb::Index at, int r) {
-            into[bx][by][bz]->merge(at, p.lo[r], p.hi[r], p.grad[r], p.curv[r]);
+        RegionAccumulator* into[8];
+        for (int b = 0; b < 8; ++b)
+            into[b] = &regions[level1Leaves.probeConstLeaf(hierarchyLeafOf(leaf.origin(), b))
+                                   ->getValue(0)];
+        forEachRegionOfLeaf([&](int b, openvdb::Index at, int r) {
+            into[b]->merge(at, p.lo[r], p.hi[r], p.grad[r], p.curv[r]);
         });
     });
     // Every leaf voxel (active or not: a level set's inside reads -background) is in a region.
@@ -532,23 +543,17 @@ void mergeQuantized(const Volume& volume, const KernelSpec& kernel, const Statis
             bounds[3][r] = p.curv[r];
         }
         std::uint8_t bytes[4][kRegions];
-        h.valueQuantizer().down(bounds[0], bytes[0], kRegions);
-        h.valueQuantizer().up(bounds[1], bytes[1], kRegions);
-        h.gradientQuantizer().up(bounds[2], bytes[2], kRegions);
-        h.curvatureQuantizer().up(bounds[3], bytes[3], kRegions);
+        quantizeBounds(h, bounds, bytes);
         Level1Accessor& level1Leaves = level1Accessors.local();
-        HierarchyLeaf* into[2][2][2];
-        for (int b = 0; b < 8; ++b) {
-            const Coord o = hierarchyLeafOf(leaf.origin(), b >> 2, (b >> 1) & 1, b & 1);
-            into[b >> 2][(b >> 1) & 1][b & 1] = level1Leaves.probeLeaf(o);
-        }
+        HierarchyLeaf* into[8];
+        for (int b = 0; b < 8; ++b)
+            into[b] = level1Leaves.probeLeaf(hierarchyLeafOf(leaf.origin(), b));
         // No two leaves that share a hierarchy leaf are visited at once: plain writes.
-        forEachRegionOfLeaf([&](int bx, int by, int bz, openvdb::Index at, int r) {
-            HierarchyLeaf& into1 = *into[bx][by][bz];
-            into1.setValueOnly(
-                at, StatisticsHierarchy::merge(
-                        into1.getValue(at), StatisticsHierarchy::pack(bytes[0][r], bytes[1][r],
-                                                                      bytes[2][r], bytes[3][r])));
+        forEachRegionOfLeaf([&](int b, openvdb::Index at, int r) {
+            into[b]->setValueOnly(at, StatisticsHierarchy::merge(
+                                          into[b]->getValue(at),
+                                          StatisticsHierarchy::pack(bytes[0][r], bytes[1][r],
+                                                                    bytes[2][r], bytes[3][r])));
         });
     });
 }
@@ -592,10 +597,7 @@ void quantizeAccumulated(const StatisticsHierarchy& h, const RegionAccumulator& 
         bounds[3][i] = fromOrderKey(a.curv[i]);
     }
     std::uint8_t bytes[4][PackedLeaf::SIZE];
-    h.valueQuantizer().down(bounds[0], bytes[0], PackedLeaf::SIZE);
-    h.valueQuantizer().up(bounds[1], bytes[1], PackedLeaf::SIZE);
-    h.gradientQuantizer().up(bounds[2], bytes[2], PackedLeaf::SIZE);
-    h.curvatureQuantizer().up(bounds[3], bytes[3], PackedLeaf::SIZE);
+    quantizeBounds(h, bounds, bytes);
     for (openvdb::Index i = 0; i < PackedLeaf::SIZE; ++i) {
         if (outside.touched[i])
             leaf.setValueOn(
