@@ -203,7 +203,7 @@ Runner addDrawCommand(CLI::App& cmd) {
         ProgressLine line(o->quiet || !writes);
         line.update("loading", 0.0);
         const StrokeSet set = readStrokeFile(o->strokes);
-        const Volume volume = o->volume.load();
+        const Volume volume = o->volume.load(d.memoryLimit);
         MemoryOption::checkHeld(d.memoryLimit, "the strokes and the volume");
         checkTracedOn(set, *volume.grid, o->strokes, o->volume.path);
         d.kernel = chosen;

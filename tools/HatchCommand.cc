@@ -419,7 +419,7 @@ Runner addHatchCommand(CLI::App& cmd) {
         line.update("load", 0.0);
         Summary summary;
         const std::size_t memoryLimit = o->memory.bytes();
-        const Volume volume = o->volume.load();
+        const Volume volume = o->volume.load(memoryLimit);
         MemoryOption::checkHeld(memoryLimit, "the volume");
         summary.loadSeconds = secondsSince(start);
 

@@ -39,7 +39,7 @@ Runner addStatsCommand(CLI::App& cmd) {
     return [o] {
         o->kernel.parse();  // a bad name or size fails before any work
         const std::size_t memoryLimit = o->memory.bytes();
-        const Volume volume = o->volume.load();
+        const Volume volume = o->volume.load(memoryLimit);
         MemoryOption::checkHeld(memoryLimit, "the volume");
         const KernelSpec kernel = o->kernel.resolve(volume, statisticsKernel);
         const auto t0 = std::chrono::steady_clock::now();

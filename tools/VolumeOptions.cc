@@ -66,8 +66,10 @@ LoadOptions VolumeOptions::loadOptions() const {
     return options;
 }
 
-Volume VolumeOptions::load() const {
-    Volume volume = loadVolume(path, loadOptions());
+Volume VolumeOptions::load(std::size_t memoryLimit) const {
+    LoadOptions options = loadOptions();
+    options.memoryLimit = memoryLimit;
+    Volume volume = loadVolume(path, options);
     if (volume.maskedVoxels > 0) {
         std::cerr << "warning: " << path << ": " << volume.maskedVoxels
                   << " NaN/Inf voxels replaced by the background value "

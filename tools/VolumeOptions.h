@@ -28,8 +28,9 @@ struct VolumeOptions {
     void addTo(CLI::App& cmd);
     /// Adds --crop alone, for commands that take the volume as an option (draw).
     void addCropTo(CLI::App& cmd);
-    /// Checks the options and loads the volume, printing a warning for masked NaN/Inf voxels.
-    Volume load() const;
+    /// Checks the options and loads the volume, printing a warning for masked NaN/Inf voxels;
+    /// one whose grid would pass @a memoryLimit (0: none) is refused as it is read.
+    Volume load(std::size_t memoryLimit = 0) const;
     LoadOptions loadOptions() const;
 };
 

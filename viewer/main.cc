@@ -108,6 +108,7 @@ void writeDrawingOfView(const std::string& path, const StrokeSet& strokes, const
 LoadOptions loadOptionsFor(const ViewOptions& o) {
     LoadOptions options;
     options.gridName = o.grid;
+    options.memoryLimit = o.memory.bytes();
     if (o.crop.size() == 6) {
         options.crop = openvdb::BBoxd(openvdb::Vec3d(o.crop[0], o.crop[1], o.crop[2]),
                                       openvdb::Vec3d(o.crop[3], o.crop[4], o.crop[5]));

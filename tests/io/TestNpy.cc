@@ -121,7 +121,9 @@ TEST_F(TestNpy, MalformedFilesAreRefused) {
     expectRefused(npy(1, dict("<f8", "False", "6"), six), "not a tuple");
     expectRefused(npy(1, dict("<f8", "False", "(a, 6)"), six), "bad .npy 'shape'");
     expectRefused(npy(1, dict("<f8", "False", "(99999999999999, 6)"), six), "too large");
-    expectRefused(npy(1, dict("<f8", "False", "(65536, 65536, 2)"), six), "2^32");
+    expectRefused(npy(1, dict("<f8", "False", "(65536, 65536, 32)"), six), "2^36");
+    // Past 2^32 (2048^3 is 2^33) but within the limit: refused for the payload it lacks.
+    expectRefused(npy(1, dict("<u1", "False", "(2048, 2048, 2048)"), six), "shape needs");
     expectRefused(npy(1, "{'descr': '<f8', 'shape': (6,), }", six), "'fortran_order'");
 }
 

@@ -535,7 +535,8 @@ TEST_F(TestNrrd, ArraysWithBadShapesAreRefused) {
              {"dimension: 17\nsizes: 12", "dimension 17"},
              {"dimension: 2\nsizes: 12", "needs 2 entries"},
              {"dimension: 2\nsizes: 12 0", "zero"},
-             {"dimension: 2\nsizes: 65536 65537", "more than"},
+             {"dimension: 2\nsizes: 65536 1048577", "more than"},  // past 2^36
+             {"dimension: 2\nsizes: 65536 65537", "truncated"},    // within it
              {"dimension: 2\nsizes: 6 3", "truncated"}}) {
         const auto path = write("bad.nrrd", header({"type: uchar", sizes, "encoding: raw"}) + data);
         const std::string msg = errorMessage([&] { readNrrdArray(path); });

@@ -7,6 +7,7 @@
 #include <vdbhatch/io/Nrrd.h>
 #include <vdbhatch/io/Raw.h>
 #include <vdbhatch/io/VolumeFile.h>
+#include <vdbhatch/util/Memory.h>
 #include <vdbhatch/util/ValueRange.h>
 
 #include <algorithm>
@@ -446,6 +447,34 @@ TEST_F(TestVolume, MappedFilesAndEverySlabSizeGiveTheSameGrid) {
     const DenseSamples rawSamples = readRawSamples(raw, spec);
     EXPECT_TRUE(rawSamples.owner.get_deleter().fileMapping);
     expectSameTree(*gridFromSamples(rawSamples, 0.0f), *reference, "raw");
+}
+
+// A volume whose grid would pass --memory-limit is refused while it is read, as an input error
+// (exit 3), before the machine runs out: dense input before a slab, a .vdb file before its
+// leaves' values. Under a limit it keeps, the grid is the same as without one.
+TEST_F(TestVolume, AGridPastTheMemoryLimitIsRefusedAsItIsRead) {
+    const DenseVolume d = layeredDense();  // 43 slices: slabs of 16 start at 0, 16 and 32
+    const std::string nrrd = mDir.file("layers.nrrd");
+    writeNrrd(nrrd, d, /*asUInt8=*/true);
+    LoadOptions roomy;
+    roomy.memoryLimit = heldBytes() + (std::size_t(1) << 40);
+    expectSameTree(*loadVolume(nrrd, roomy).grid, *copyFromDenseAsBefore(d, 0.0f), "roomy");
+
+    LoadOptions tight;
+    tight.memoryLimit = std::size_t(1) << 20;  // less than the process holds already
+    const std::string dense = errorMessage([&] { loadVolume(nrrd, tight); }, ErrorKind::Input);
+    EXPECT_TRUE(contains(dense, "--memory-limit 1M is too small for " + nrrd));
+    EXPECT_TRUE(contains(dense, "reading slices 16 to 42 of its grid"));
+
+    auto sphere =
+        openvdb::tools::createLevelSetSphere<openvdb::FloatGrid>(10.0f, openvdb::Vec3f(0), 1.0f);
+    const std::string vdb = mDir.file("sphere.vdb");
+    writeGrids(vdb, {sphere});
+    expectSameTree(*loadVolume(vdb, roomy).grid, *sphere, "roomy .vdb");
+    const std::string file = errorMessage([&] { loadVolume(vdb, tight); }, ErrorKind::Input);
+    EXPECT_TRUE(contains(file, "reading the values of its " +
+                                   std::to_string(sphere->tree().leafCount()) + " leaves"))
+        << file;
 }
 
 TEST_F(TestVolume, SharedScansLoadAsCopyFromDenseLoadsThem) {

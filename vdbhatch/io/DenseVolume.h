@@ -89,9 +89,11 @@ void withSampleType(SampleType type, F&& f) {
 /// True when samples stored in @a endian order must be byte-swapped on this host.
 bool swapsBytes(Endian endian);
 
-/// The most voxels a reader accepts (2^32, 16 GiB of floats): larger headers are refused
-/// before anything is allocated.
-constexpr std::size_t kMaxVoxels = std::size_t(1) << 32;
+/// The most voxels a reader accepts (2^36, 4096^3): larger headers are refused before anything
+/// is allocated. Micro-CT comes at 2048^3 (2^33) and more; whether a volume's grid fits is
+/// the memory limit's to say, as the grid is read (docs/INPUT.md).
+constexpr int kMaxVoxelsLog2 = 36;
+constexpr std::size_t kMaxVoxels = std::size_t(1) << kMaxVoxelsLog2;
 
 /// Checks dims for zero, overflow and the size limit; throws inputError naming @a what.
 void checkDims(const std::array<std::size_t, 3>& dims, const std::string& what);

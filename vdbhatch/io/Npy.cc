@@ -144,7 +144,8 @@ NpyArray readNpy(const std::string& path) {
     std::size_t count = 1;
     for (std::size_t n : array.shape) {
         if (n != 0 && count > kMaxVoxels / n)
-            throw inputError(path + ": .npy array holds more than 2^32 values");
+            throw inputError(path + ": .npy array holds more than 2^" +
+                             std::to_string(kMaxVoxelsLog2) + " values");
         count *= n;
     }
     const std::size_t bytes = count * sampleSize(descr.type);

@@ -12,6 +12,7 @@
 #include <vdbhatch/util/Allocator.h>
 #include <vdbhatch/util/AtomicFile.h>
 #include <vdbhatch/util/LittleEndian.h>
+#include <vdbhatch/util/Memory.h>
 #include <vdbhatch/util/Path.h>
 #include <vdbhatch/util/Text.h>
 
@@ -161,13 +162,18 @@ std::string quotedNames(const VdbLayout& layout) {
 /// leaf in parallel: OpenVDB's own read decodes them on one thread (most of loading a large
 /// level set). A leaf that cannot be read (a damaged payload) gets a fresh buffer, so the grid
 /// can be destroyed, and the error of the first such leaf in tree order is thrown once every
-/// leaf was tried (the same message for any thread count).
+/// leaf was tried (the same message for any thread count). With @a memoryLimit, refused
+/// first where the leaves' values would pass it.
 template <typename GridT>
-void loadDelayedLeaves(openvdb::GridBase& base) {
+void loadDelayedLeaves(openvdb::GridBase& base, std::size_t memoryLimit, const std::string& path) {
     auto* grid = dynamic_cast<GridT*>(&base);
     if (!grid) return;
-    using Buffer = typename GridT::TreeType::LeafNodeType::Buffer;
+    using Leaf = typename GridT::TreeType::LeafNodeType;
+    using Buffer = typename Leaf::Buffer;
     openvdb::tree::LeafManager<typename GridT::TreeType> leaves(grid->tree());
+    checkRoomFor(memoryLimit, path,
+                 "reading the values of its " + std::to_string(leaves.leafCount()) + " leaves",
+                 leaves.leafCount() * Leaf::SIZE * sizeof(typename Leaf::ValueType));
     std::mutex guard;
     std::size_t firstBad = leaves.leafCount();
     std::string firstError;
@@ -197,20 +203,23 @@ void loadDelayedLeaves(openvdb::GridBase& base) {
 /// Reads one grid of a file whose layout was checked (VdbLayout.h), and only that one: the
 /// other grids' trees, which vdbhatch neither checks nor needs, stay unread. The tree comes
 /// with delayed loading, straight from a mapping of the file (never a private copy of it),
-/// and its leaves' values are then read in parallel.
-openvdb::GridBase::Ptr readCheckedGrid(const std::string& path, const VdbGridLayout& grid) {
+/// and its leaves' values are then read in parallel (within @a memoryLimit, 0 for none).
+openvdb::GridBase::Ptr readCheckedGrid(const std::string& path, const VdbGridLayout& grid,
+                                       std::size_t memoryLimit = 0) {
     try {
         openvdb::io::File file(path);
         file.setCopyMaxBytes(0);
         file.open(true);
         auto g = file.readGrid(readableGridName(grid));
         file.close();
-        loadDelayedLeaves<openvdb::FloatGrid>(*g);
-        loadDelayedLeaves<openvdb::DoubleGrid>(*g);
-        loadDelayedLeaves<openvdb::Int32Grid>(*g);
-        loadDelayedLeaves<openvdb::Int64Grid>(*g);
+        loadDelayedLeaves<openvdb::FloatGrid>(*g, memoryLimit, path);
+        loadDelayedLeaves<openvdb::DoubleGrid>(*g, memoryLimit, path);
+        loadDelayedLeaves<openvdb::Int32Grid>(*g, memoryLimit, path);
+        loadDelayedLeaves<openvdb::Int64Grid>(*g, memoryLimit, path);
         g->removeMeta(openvdb::GridBase::META_FILE_DELAYED_LOAD);
         return g;
+    } catch (const Error&) {
+        throw;  // the memory limit's refusal, as it is
     } catch (const std::exception& e) {
         throw inputError(path + ": cannot read OpenVDB file (" + std::string(e.what()) + ")");
     }
@@ -240,7 +249,8 @@ Volume loadVdb(const std::string& path, const LoadOptions& options) {
         throw inputError(path + ": grid '" + printable(layoutOfChosen.name) +
                          "' has a non-linear (frustum) transform, which is not supported");
     }
-    const openvdb::GridBase::Ptr chosen = readCheckedGrid(path, layoutOfChosen);
+    const openvdb::GridBase::Ptr chosen =
+        readCheckedGrid(path, layoutOfChosen, options.memoryLimit);
     Volume volume;
     volume.grid = asFloatGrid(chosen, path);
     volume.name = printable(chosen->getName());
@@ -281,12 +291,14 @@ void checkPlacement(const openvdb::Vec3d& size, const openvdb::Vec3d& origin, do
 
 /// A dense density volume as the pipeline takes it: the background is its smallest finite
 /// value (air in CT), NaN and Inf become that background, and a grid is built from it.
-Volume denseVolume(const DenseSamples& dense, const std::string& path) {
+Volume denseVolume(const DenseSamples& dense, const std::string& path,
+                   std::size_t memoryLimit = 0) {
     checkPlacement(openvdb::Vec3d(dense.spacing[0], dense.spacing[1], dense.spacing[2]),
                    openvdb::Vec3d(dense.origin[0], dense.origin[1], dense.origin[2]), 0.0, path);
     Volume volume;
     const auto range = finiteSampleRange(dense);
-    volume.grid = gridFromSamples(dense, range.min(), &volume.maskedVoxels);
+    volume.grid =
+        gridFromSamples(dense, range.min(), &volume.maskedVoxels, kSlabLayers, memoryLimit, path);
     // Inactive voxels hold the background, the smallest sample: the grid's range is the
     // samples' (NaN and Inf became the background).
     volume.knownRange = range;
@@ -294,11 +306,11 @@ Volume denseVolume(const DenseSamples& dense, const std::string& path) {
     return volume;
 }
 
-Volume readNrrdVolume(const std::string& path, const LoadOptions&) {
-    return denseVolume(readNrrdSamples(path), path);
+Volume readNrrdVolume(const std::string& path, const LoadOptions& options) {
+    return denseVolume(readNrrdSamples(path), path, options.memoryLimit);
 }
 Volume readRawVolume(const std::string& path, const LoadOptions& options) {
-    return denseVolume(readRawSamples(path, *options.raw), path);
+    return denseVolume(readRawSamples(path, *options.raw), path, options.memoryLimit);
 }
 
 }  // namespace
@@ -363,16 +375,22 @@ struct DenseBlock {
 };
 
 /// Calls @a f(z0, z1) for the box's slabs of @a slabLayers layers of blocks, z0 to z1 - 1 in
-/// slices, in order; after each, gives back the mapped pages of the slices done.
-template <typename F>
-void forEachSlab(const DenseSamples& dense, std::size_t slabLayers, F&& f) {
+/// slices, in order; after each, gives back the mapped pages of the slices done and, before
+/// the next, calls @a ahead(z1) (which may refuse to go on).
+template <typename F, typename Ahead>
+void forEachSlab(const DenseSamples& dense, std::size_t slabLayers, F&& f, Ahead&& ahead) {
     const std::size_t slices = std::max<std::size_t>(slabLayers, 1) * FloatLeaf::DIM;
     const std::size_t sliceBytes = dense.dims[0] * dense.dims[1] * sampleSize(dense.type);
     for (std::size_t z0 = 0; z0 < dense.dims[2]; z0 += slices) {
+        if (z0 > 0) ahead(z0);
         const std::size_t z1 = std::min(dense.dims[2], z0 + slices);
         f(z0, z1);
         dropMappedPages(dense.owner, dense.data + z1 * sliceBytes);
     }
+}
+template <typename F>
+void forEachSlab(const DenseSamples& dense, std::size_t slabLayers, F&& f) {
+    forEachSlab(dense, slabLayers, std::forward<F>(f), [](std::size_t) {});
 }
 
 /// Decodes the blocks of one row (fixed block y and z, every block x) of @a dense, and
@@ -498,7 +516,8 @@ openvdb::math::MinMax<float> finiteSampleRange(const DenseSamples& dense, std::s
 }
 
 openvdb::FloatGrid::Ptr gridFromSamples(const DenseSamples& dense, float background,
-                                        std::size_t* maskedVoxels, std::size_t slabLayers) {
+                                        std::size_t* maskedVoxels, std::size_t slabLayers,
+                                        std::size_t memoryLimit, const std::string& what) {
     initialize();
     constexpr std::size_t kDim = FloatLeaf::DIM;
     std::array<std::size_t, 3> blocks{};
@@ -507,18 +526,34 @@ openvdb::FloatGrid::Ptr gridFromSamples(const DenseSamples& dense, float backgro
     // the tree is the same for any thread count.
     std::vector<DenseBlock> converted(blocks[0] * blocks[1] * blocks[2]);
     std::vector<std::size_t> masked(blocks[1] * blocks[2], 0);
+    // The leaves a slab adds differ along a scan (air, then the body), so the next slab is
+    // taken to add as much as the largest so far.
+    std::size_t held = memoryLimit > 0 ? heldBytes() : 0, mostAdded = 0;
+    const auto ahead = [&](std::size_t z0) {
+        if (memoryLimit == 0) return;
+        const std::size_t now = heldBytes();
+        mostAdded = std::max(mostAdded, now > held ? now - held : 0);
+        held = now;
+        checkRoomFor(memoryLimit, what,
+                     "reading slices " + std::to_string(z0) + " to " +
+                         std::to_string(dense.dims[2] - 1) + " of its grid",
+                     mostAdded);
+    };
     withSampleType(dense.type, [&](auto sample) {
         using T = decltype(sample);
-        forEachSlab(dense, slabLayers, [&](std::size_t z0, std::size_t z1) {
-            // The slab's rows of blocks: z0 and z1 are multiples of 8, or z1 the box's end.
-            const std::size_t first = z0 / kDim * blocks[1];
-            const std::size_t last = (z1 + kDim - 1) / kDim * blocks[1];
-            tbb::parallel_for(first, last, [&](std::size_t r) {
-                const std::size_t by = r % blocks[1], bz = r / blocks[1];
-                masked[r] =
-                    convertBlockRow<T>(dense, background, by, bz, converted.data() + r * blocks[0]);
-            });
-        });
+        forEachSlab(
+            dense, slabLayers,
+            [&](std::size_t z0, std::size_t z1) {
+                // The slab's rows of blocks: z0 and z1 are multiples of 8, or z1 the box's end.
+                const std::size_t first = z0 / kDim * blocks[1];
+                const std::size_t last = (z1 + kDim - 1) / kDim * blocks[1];
+                tbb::parallel_for(first, last, [&](std::size_t r) {
+                    const std::size_t by = r % blocks[1], bz = r / blocks[1];
+                    masked[r] = convertBlockRow<T>(dense, background, by, bz,
+                                                   converted.data() + r * blocks[0]);
+                });
+            },
+            ahead);
     });
     auto grid = openvdb::FloatGrid::create(background);
     openvdb::tree::ValueAccessor<openvdb::FloatTree> acc(grid->tree());

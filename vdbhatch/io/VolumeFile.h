@@ -20,6 +20,10 @@ struct LoadOptions {
     std::optional<RawSpec> raw;            ///< set to read a headerless raw file
     std::optional<Polarity> polarity;      ///< overrides the polarity detected from the grid
     std::optional<openvdb::BBoxd> crop{};  ///< world box to crop to (cropVolume)
+    /// Bytes the process may hold (--memory-limit; 0: no limit). A volume whose grid would pass
+    /// it is refused as it is read (exit 3), before the memory runs out: a .vdb file once its
+    /// tree's structure shows how many leaf values are to come, dense input before each slab.
+    std::size_t memoryLimit = 0;
 };
 
 /// Crops @a volume to the world box @a box: every voxel whose centre lies outside becomes the
@@ -110,10 +114,13 @@ constexpr std::size_t kSlabLayers = 2;
 /// The box is read in slabs of @a slabLayers layers of blocks (8 z-slices each), in order:
 /// when the samples are mapped from their file, each slab's pages are given back once it is
 /// converted, so the input never needs to be resident beside the grid. The same tree for any
-/// slab size.
+/// slab size. With @a memoryLimit, refused (memoryLimitError, naming @a what) before a slab
+/// when what the process holds and the most a slab so far added would pass it.
 openvdb::FloatGrid::Ptr gridFromSamples(const DenseSamples& dense, float background,
                                         std::size_t* maskedVoxels = nullptr,
-                                        std::size_t slabLayers = kSlabLayers);
+                                        std::size_t slabLayers = kSlabLayers,
+                                        std::size_t memoryLimit = 0,
+                                        const std::string& what = "this volume");
 /// The same from floats.
 openvdb::FloatGrid::Ptr gridFromDense(const DenseVolume& dense, float background);
 
