@@ -124,8 +124,9 @@ std::vector<Seed> seedSurface(const Volume& volume, const StatisticsHierarchy& h
     return seeds;
 }
 
-/// The strokes from @a seeds, and the feature lines, into @a r.
-StrokeSet traceSurface(const Volume& volume, const std::vector<Seed>& seeds, double iso,
+/// The strokes from @a seeds, and the feature lines, into @a r. The seeds are the tracer's
+/// to thin and free.
+StrokeSet traceSurface(const Volume& volume, std::vector<Seed> seeds, double iso,
                        const HatchOptions& options, HatchReport& r, const HatchProgress& progress,
                        FieldCache* cache) {
     auto tell = [&](HatchStage s, double f) {
@@ -134,7 +135,7 @@ StrokeSet traceSurface(const Volume& volume, const std::vector<Seed>& seeds, dou
     tell(HatchStage::Tracing, 0.0);
     auto t0 = std::chrono::steady_clock::now();
     StrokeSet set = traceStrokes(
-        volume, seeds, iso, options.kernel, options.trace, &r.traceStats,
+        volume, std::move(seeds), iso, options.kernel, options.trace, &r.traceStats,
         [&](double f) { tell(HatchStage::Tracing, f); }, cache);
     r.fieldSeconds = r.traceStats.fieldSeconds;
     r.tracingSeconds = secondsSince(t0) - r.fieldSeconds;
@@ -175,7 +176,7 @@ StrokeSet hatchVolume(const Volume& volume, double iso, const HatchOptions& opti
         if (progress) progress(HatchStage::Hierarchy, 1.0);
         seeds = seedSurface(volume, h, iso, options, r, progress);
     }  // the hierarchy is done with: its memory goes back before tracing takes its own
-    StrokeSet set = traceSurface(volume, seeds, iso, options, r, progress, nullptr);
+    StrokeSet set = traceSurface(volume, std::move(seeds), iso, options, r, progress, nullptr);
     if (report) *report = r;
     return set;
 }
@@ -186,8 +187,8 @@ StrokeSet hatchVolume(const Volume& volume, const StatisticsHierarchy& h, double
     HatchReport r;
     r.kernel = options.kernel;
     r.hierarchyPasses = h.passCount();
-    const std::vector<Seed> seeds = seedSurface(volume, h, iso, options, r, progress);
-    StrokeSet set = traceSurface(volume, seeds, iso, options, r, progress, cache);
+    StrokeSet set = traceSurface(volume, seedSurface(volume, h, iso, options, r, progress), iso,
+                                 options, r, progress, cache);
     if (report) *report = r;
     return set;
 }

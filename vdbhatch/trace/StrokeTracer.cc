@@ -4,6 +4,7 @@
 #include <vdbhatch/geometry/KernelChoice.h>
 #include <vdbhatch/trace/SpacingGrid.h>
 #include <vdbhatch/trace/StrokeTracer.h>
+#include <vdbhatch/util/Allocator.h>
 #include <vdbhatch/util/Memory.h>
 #include <vdbhatch/util/Ranks.h>
 #include <vdbhatch/util/Stopwatch.h>
@@ -85,7 +86,7 @@ const char* stopReasonName(StopReason r) {
     return "?";
 }
 
-std::vector<Seed> thinSeeds(const std::vector<Seed>& seeds, std::size_t maxSeeds) {
+std::vector<Seed> thinSeeds(std::vector<Seed> seeds, std::size_t maxSeeds) {
     if (maxSeeds == 0 || seeds.size() <= maxSeeds) return seeds;
     // A hash salted apart from the placement's, which already favoured low values per cell.
     std::vector<std::pair<double, std::size_t>> order(seeds.size());
@@ -552,6 +553,48 @@ void append(StrokeSet& set, const StrokeSet& part) {
     }
 }
 
+/// A finished part's arrays at their size: grown by doubling, they held up to twice their
+/// points until the join.
+void shrink(StrokeSet& part) {
+    part.strokes.shrink_to_fit();
+    part.positions.shrink_to_fit();
+    part.normals.shrink_to_fit();
+    part.texcoords.shrink_to_fit();
+}
+
+/// Bytes a part's points and strokes take.
+std::size_t partBytes(const StrokeSet& p) {
+    return p.strokes.size() * sizeof(Stroke) +
+           p.positions.size() * (sizeof(Vec3d) + sizeof(openvdb::Vec3f) + sizeof(float));
+}
+
+/// Appends every part to @a set, in order, each released once appended. The set takes its
+/// final size first, and what the parts held goes back to the system every 16 MiB: grown as
+/// it went beside the parts, the set held up to three times the strokes, a transient that on
+/// foot at 1024^3 and 2048^3 passed what a memory limit left the strokes.
+void join(std::vector<StrokeSet>& parts, StrokeSet& set) {
+    std::size_t points = set.positions.size(), strokes = set.strokes.size();
+    for (const StrokeSet& p : parts) {
+        points += p.positions.size();
+        strokes += p.strokes.size();
+    }
+    set.positions.reserve(points);
+    set.normals.reserve(points);
+    set.texcoords.reserve(points);
+    set.strokes.reserve(strokes);
+    constexpr std::size_t kReleaseEvery = std::size_t(16) << 20;
+    std::size_t freed = 0;
+    for (StrokeSet& p : parts) {
+        append(set, p);
+        freed += partBytes(p);
+        p = StrokeSet();
+        if (freed >= kReleaseEvery) {
+            releaseFreedMemory();
+            freed = 0;
+        }
+    }
+}
+
 /// With ranks: each traced parts[indices[i]] for i in its rankShare of @a indices; afterwards
 /// every rank holds every part, and the budget counts them all.
 void gatherParts(Ranks& ranks, const std::vector<std::size_t>& indices,
@@ -612,6 +655,7 @@ void traceAll(F prototypeField, const Volume& volume, const std::vector<Seed>& s
                               parts[c].texcoords.reserve(16 * kChunk);
                               for (std::size_t i = c * kChunk; i < end; ++i)
                                   t.traceSeed(seeds[i], parts[c]);
+                              shrink(parts[c]);
                               budget.add(parts[c].positions.size());
                               const std::size_t now = done += end - c * kChunk;
                               if (progress) {
@@ -627,19 +671,7 @@ void traceAll(F prototypeField, const Volume& volume, const std::vector<Seed>& s
         gatherParts(*ranks, all, parts, budget);
     }
     budget.check();
-    std::size_t points = 0, strokes = 0;
-    for (const StrokeSet& p : parts) {
-        points += p.positions.size();
-        strokes += p.strokes.size();
-    }
-    set.positions.reserve(points);
-    set.normals.reserve(points);
-    set.texcoords.reserve(points);
-    set.strokes.reserve(strokes);
-    for (StrokeSet& p : parts) {
-        append(set, p);
-        p = StrokeSet();  // release as we go
-    }
+    join(parts, set);
     TraceStats traced;
     for (const Tracer<F>& t : tracers) addStats(traced, t.stats);
     if (ranks) sumStats(*ranks, traced);
@@ -732,6 +764,7 @@ void traceTone(FieldCache& cache, const Volume& volume, const std::vector<Seed>&
                                       w.tracer.traceCandidate(seeds[keyed[i].index], global,
                                                               w.local, parts[mine[m]]);
                                   }
+                                  shrink(parts[mine[m]]);
                                   budget.add(parts[mine[m]].positions.size());
                                   const std::size_t now = done += tile.end - tile.begin;
                                   if (progress) {
@@ -750,10 +783,7 @@ void traceTone(FieldCache& cache, const Volume& volume, const std::vector<Seed>&
             }
         }
     }
-    for (StrokeSet& p : parts) {
-        append(set, p);
-        p = StrokeSet();
-    }
+    join(parts, set);
     TraceStats traced;
     for (const Worker& w : workers) addStats(traced, w.tracer.stats);
     if (ranks) sumStats(*ranks, traced);
@@ -798,7 +828,7 @@ constexpr double kLiveShare = 0.65;
 
 }  // namespace
 
-StrokeSet traceStrokes(const Volume& volume, const std::vector<Seed>& allSeeds, double iso,
+StrokeSet traceStrokes(const Volume& volume, std::vector<Seed> allSeeds, double iso,
                        const KernelSpec& kernel, const TraceOptions& options, TraceStats* stats,
                        const std::function<void(double)>& progress, FieldCache* reuse) {
     const bool tone = options.hatching == HatchingMode::Tone;
@@ -806,7 +836,7 @@ StrokeSet traceStrokes(const Volume& volume, const std::vector<Seed>& allSeeds, 
     const std::size_t cap = tone && options.maxSeeds <= std::numeric_limits<std::size_t>::max() / 4
                                 ? 4 * options.maxSeeds
                                 : options.maxSeeds;
-    const std::vector<Seed> seeds = thinSeeds(allSeeds, cap);
+    const std::vector<Seed> seeds = thinSeeds(std::move(allSeeds), cap);
     const CurvatureOptions curvature = CurvatureOptions::forVolume(volume);
     TraceStats total;
     total.seeds = seeds.size();

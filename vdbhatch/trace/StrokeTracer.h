@@ -152,8 +152,10 @@ struct TraceStats {
 /// thread (one call at a time). @a reuse, if set, is a cache of this volume and kernel kept
 /// from an earlier call (made reusable, see FieldCache::setReusable): its blocks are used
 /// again, and the coherence pass of the earlier call is undone first. The strokes are the
-/// same as without it.
-StrokeSet traceStrokes(const Volume& volume, const std::vector<Seed>& seeds, double iso,
+/// same as without it. @a seeds are taken by value: a caller done with them moves them in, and
+/// the ones thinning drops are freed before tracing takes its memory (at 2048^3, 4.7 million
+/// candidates of 64 bytes beside the 200,000 kept).
+StrokeSet traceStrokes(const Volume& volume, std::vector<Seed> seeds, double iso,
                        const KernelSpec& kernel, const TraceOptions& options,
                        TraceStats* stats = nullptr,
                        const std::function<void(double)>& progress = {},
@@ -161,6 +163,6 @@ StrokeSet traceStrokes(const Volume& volume, const std::vector<Seed>& seeds, dou
 
 /// The deterministic subset traceStrokes keeps under maxSeeds: the seeds whose cell hashes
 /// lowest, back in their original order.
-std::vector<Seed> thinSeeds(const std::vector<Seed>& seeds, std::size_t maxSeeds);
+std::vector<Seed> thinSeeds(std::vector<Seed> seeds, std::size_t maxSeeds);
 
 }  // namespace vdbhatch
