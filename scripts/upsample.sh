@@ -2,7 +2,8 @@
 # Upsamples 8-bit volumes of ../shared/data/volumes (foot unless --volumes names others)
 # to N^3 (default 512 and 1024) with teem-unu's tent kernel, keeping their world size (the
 # spacing shrinks), for the "Scale" benchmarks (issue 15): bench/run_scale.py calls it; so
-# can a user.   scripts/upsample.sh OUTDIR [N ...] [--volumes "foot bonsai"]
+# can a user. Past 1024^3, scripts/upsample_stream.py does the same one slice at a time.
+#   scripts/upsample.sh OUTDIR [N ...] [--volumes "foot bonsai"]
 set -euo pipefail
 here="$(cd "$(dirname "$0")" && pwd)"
 data="$here/../../shared/data/volumes"
@@ -27,7 +28,13 @@ for v in $volumes; do
         dest="$out/${v}_$n.nrrd"
         if [ -f "$dest" ] && [ "$dest" -nt "$in" ]; then continue; fi
         echo "upsample: $v to $n^3 -> $dest" >&2
-        teem-unu resample -i "$in" -s "$n" "$n" "$n" -k tent -o "$dest.part"
-        mv "$dest.part" "$dest"
+        if [ "$n" -le 1024 ]; then
+            teem-unu resample -i "$in" -s "$n" "$n" "$n" -k tent -o "$dest.part"
+            mv "$dest.part" "$dest"
+        else
+            # unu holds a float copy of the whole output (32 GiB at 2048^3); this streams the
+            # same samples one slice at a time (the same bytes as unu at 512^3).
+            /usr/bin/python3 "$here/upsample_stream.py" "$in" "$n" "$dest"
+        fi
     done
 done
