@@ -527,7 +527,13 @@ openvdb::FloatGrid::Ptr gridFromSamples(const DenseSamples& dense, float backgro
     std::vector<DenseBlock> converted(blocks[0] * blocks[1] * blocks[2]);
     std::vector<std::size_t> masked(blocks[1] * blocks[2], 0);
     // The leaves a slab adds differ along a scan (air, then the body), so the next slab is
-    // taken to add as much as the largest so far.
+    // taken to add as much as the largest so far; a mapped file's pages of the slab are
+    // resident too while it is converted (16 slices of 2048^2 bytes: 64 MiB).
+    const std::size_t mappedSlab =
+        dense.owner.get_deleter().fileMapping
+            ? std::max<std::size_t>(slabLayers, 1) * kDim * dense.dims[0] * dense.dims[1] *
+                  sampleSize(dense.type)
+            : 0;
     std::size_t held = memoryLimit > 0 ? heldBytes() : 0, mostAdded = 0;
     const auto ahead = [&](std::size_t z0) {
         if (memoryLimit == 0) return;
@@ -537,7 +543,7 @@ openvdb::FloatGrid::Ptr gridFromSamples(const DenseSamples& dense, float backgro
         checkRoomFor(memoryLimit, what,
                      "reading slices " + std::to_string(z0) + " to " +
                          std::to_string(dense.dims[2] - 1) + " of its grid",
-                     mostAdded);
+                     mostAdded + mappedSlab);
     };
     withSampleType(dense.type, [&](auto sample) {
         using T = decltype(sample);
