@@ -6,8 +6,10 @@ dense 8-bit scans (foot at 256^3, upsampled to 512^3 and with --large 1024^3) an
 Peak memory is the whole process's (getrusage), against the grid's own (OpenVDB memUsage).
 Writes the `scale` section of docs/RESULTS.md.
 
-Usage: python3 bench/run_scale.py [--build build] [--repeat 3] [--large]
-(--large adds foot at 1024^3 and the 100M-voxel torus)
+Usage: python3 bench/run_scale.py [--build build] [--repeat 3] [--large] [--largest]
+(--large adds foot at 1024^3 and the 100M-voxel torus; --largest foot at 2048^3, 8 GiB of
+8-bit samples whose grid takes more than half this machine's memory, and a limit it cannot
+keep)
 """
 
 import argparse
@@ -33,7 +35,10 @@ LARGE = (("torus_100m", 1120, 380),)
 # (scene, limits): "2x" is twice the scene's grid, the peak issue 15 asks for
 LIMITS = (("torus_18m", ("1G", "900M", "800M", "750M")), ("foot_512", ("700M", "600M", "2x")))
 LARGE_LIMITS = (("foot_1024", ("2x",)),)
-SINGLE_RUN = ("torus_100m", "foot_1024")  # a minute each: one run
+LARGEST_LIMITS = (("foot_2048", ()),)  # its default limit binds: the row shows it kept
+SINGLE_RUN = ("torus_100m", "foot_1024", "foot_2048")  # a minute or more each: one run
+# --largest: a limit under foot at 2048^3's grid, refused while the grid is read
+REFUSED = ("foot_2048", "10G")
 
 
 def timed(cmd):
@@ -55,6 +60,8 @@ def main():
     ap.add_argument("--repeat", type=int, default=3)
     ap.add_argument("--large", action="store_true",
                     help="also the 100M-voxel torus and foot at 1024^3 (minutes, about 12 GB)")
+    ap.add_argument("--largest", action="store_true",
+                    help="also foot at 2048^3 (an 8 GiB file; about 8 minutes, 18 GB)")
     ap.add_argument("--workdir", default=os.path.join(ROOT, "out", "bench", "scale"))
     ap.add_argument("--results", default=os.path.join(ROOT, "docs", "RESULTS.md"))
     args = ap.parse_args()
@@ -72,6 +79,8 @@ def main():
         make.append((name, major, minor, seconds))
         scenes.append((name, "level set, torus R %d r %d" % (major, minor), path, 0))
     sizes = ["512", "1024"] if args.large else ["512"]
+    if args.largest:
+        sizes.append("2048")
     subprocess.run([os.path.join(ROOT, "scripts", "upsample.sh"), w] + sizes, check=True)
     dense = [("foot_256", "8-bit CT, 256^3", os.path.join(DATA, "foot.nrrd"), 60)]
     for n in sizes:
@@ -90,7 +99,8 @@ def main():
 
     print("scale: memory limits ...", file=sys.stderr)
     limited = []  # (scene, limit, report, same bytes)
-    for name, limits in LIMITS + (LARGE_LIMITS if args.large else ()):
+    for name, limits in (LIMITS + (LARGE_LIMITS if args.large else ()) +
+                         (LARGEST_LIMITS if args.largest else ())):
         free, free_strokes, path, iso = unlimited[name]
         limited.append((name, "none (default %.0f GiB)" % (free["memory_limit"] / MIB / 1024),
                         free, True))
@@ -103,15 +113,31 @@ def main():
             r, strokes = hatch_row(cli, "%s_%s" % (name, limit), path, iso, w, repeat,
                                    ["--memory-limit", limit])
             limited.append((name, label, r, filecmp.cmp(strokes, free_strokes, shallow=False)))
+    refused = None  # (scene, limit, exit code, seconds, peak MiB, message, wrote a file)
+    if args.largest:
+        name, limit = REFUSED
+        path = unlimited[name][2]
+        out = os.path.join(w, "refused.strokes")
+        t0 = time.monotonic()
+        p = subprocess.run(["/usr/bin/time", "-f", "peak %M", cli, "hatch", path, "--iso", "60",
+                            "-o", out, "--memory-limit", limit],
+                           stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        seconds = time.monotonic() - t0
+        said = [l for l in p.stderr.splitlines() if l.startswith("vdb_hatch:")]
+        peak = [int(l.split()[1]) / 1024 for l in p.stderr.splitlines() if l.startswith("peak ")]
+        refused = (name, limit, p.returncode, seconds, peak[0] if peak else 0,
+                   said[0][len("vdb_hatch: "):] if said else "", os.path.exists(out))
 
     lines = [
         "## Scale",
         "",
         "Written by `python3 bench/run_scale.py%s` on %s (%s, %d cores); median of %d runs "
-        "(1 for the 100M torus and foot at 1024^3). `vdb_hatch hatch` with default options at the iso-value shown; "
+        "(1 for the 100M torus and foot at 1024^3 and 2048^3). `vdb_hatch hatch` with default "
+        "options at the iso-value shown; "
         "peak is the whole process's resident maximum, *grid* the loaded OpenVDB grid's own "
         "memory (`volume_bytes` in the report)." % (
-            " --large" if args.large else "", datetime.date.today().isoformat(),
+            (" --large" if args.large else "") + (" --largest" if args.largest else ""),
+            datetime.date.today().isoformat(),
             platform.machine(), os.cpu_count(), args.repeat),
         "",
         "### Memory and seconds per stage against size",
@@ -145,7 +171,8 @@ def main():
     lines += ["", "### Throughput of dense 8-bit input", "",
               "Load plus hierarchy in voxels of the box per second, and `vdb_hatch stats` (load, "
               "hierarchy, summary) as a whole process against `teem-unu minmax` reading the same "
-              "file, median of %d runs each; the file is in the page cache. The physical limit is "
+              "file, median of %d runs each (one at 1024^3 and 2048^3); the file is in the page "
+              "cache where it fits beside the run. The physical limit is "
               "one read of the file at memory speed: *one read* is `dd bs=4M` of it into "
               "/dev/null (a copy out of the page cache), and *read-limited* the box's voxels "
               "over that time." % args.repeat, "",
@@ -158,11 +185,14 @@ def main():
         n = int(name.split("_")[1])
         path = os.path.join(DATA, "foot.nrrd") if n == 256 else os.path.join(w, name + ".nrrd")
         rate = n ** 3 / (r["seconds"]["load"] + r["seconds"]["hierarchy"])
-        stats = sorted(timed([cli, "stats", path]) for _ in range(args.repeat))[args.repeat // 2]
-        unu = sorted(timed(["teem-unu", "minmax", path]) for _ in range(args.repeat))[
-            args.repeat // 2]
-        read = sorted(timed(["dd", "if=" + path, "of=/dev/null", "bs=4M"])
-                      for _ in range(args.repeat))[args.repeat // 2]
+        repeat = 1 if name in SINGLE_RUN else args.repeat
+
+        def median(cmd):
+            return sorted(timed(cmd) for _ in range(repeat))[repeat // 2]
+
+        stats = median([cli, "stats", path])
+        unu = median(["teem-unu", "minmax", path])
+        read = median(["dd", "if=" + path, "of=/dev/null", "bs=4M"])
         lines.append("| %s | %d^3 | %.0f | %.2f | %.2f | %.1fx | %.3f | %.0f | %.0fx |" % (
             name, n, rate / 1e6, stats, unu, stats / unu, read, n ** 3 / read / 1e6,
             stats / read))
@@ -190,6 +220,13 @@ def main():
                          s["hierarchy"], r["cache_bytes"] / MIB, r["cache_blocks"],
                          r["cache_evictions"], s["field"], s["tracing"], s["total"],
                          "yes" if same else "NO"))
+    if refused:
+        name, limit, code, seconds, peak, said, wrote = refused
+        lines += ["", "A limit under the grid itself: `vdb_hatch hatch %s --iso 60 --memory-limit "
+                  "%s` exited %d after %.0f s at a peak of %.0f MiB, %s, with: \"%s\"" % (
+                      name + ".nrrd", limit, code, seconds, peak,
+                      "and left a stroke file" if wrote else "writing nothing",
+                      said.replace(w + "/", ""))]
     lines += [
         "",
         "### `vdb_hatch make torus`: cost follows the band",
