@@ -529,11 +529,10 @@ openvdb::FloatGrid::Ptr gridFromSamples(const DenseSamples& dense, float backgro
     // The leaves a slab adds differ along a scan (air, then the body), so the next slab is
     // taken to add as much as the largest so far; a mapped file's pages of the slab are
     // resident too while it is converted (16 slices of 2048^2 bytes: 64 MiB).
-    const std::size_t mappedSlab =
-        dense.owner.get_deleter().fileMapping
-            ? std::max<std::size_t>(slabLayers, 1) * kDim * dense.dims[0] * dense.dims[1] *
-                  sampleSize(dense.type)
-            : 0;
+    const std::size_t mappedSlab = dense.owner.get_deleter().fileMapping
+                                       ? std::max<std::size_t>(slabLayers, 1) * kDim *
+                                             dense.dims[0] * dense.dims[1] * sampleSize(dense.type)
+                                       : 0;
     std::size_t held = memoryLimit > 0 ? heldBytes() : 0, mostAdded = 0;
     const auto ahead = [&](std::size_t z0) {
         if (memoryLimit == 0) return;
