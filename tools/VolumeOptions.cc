@@ -96,7 +96,7 @@ void MemoryOption::addTo(CLI::App& cmd, const std::string& effect) {
         "memory the run may hold, for example 1G or 512M (K, M, G, T: powers of 1024); a volume "
         "whose grid would pass it is refused (exit 3) while it is read; " +
             effect + " (default: 3/4 of this machine's memory, " +
-            byteSizeName(defaultMemoryLimit() >> 20 << 20) + ")");
+            byteSizeName(defaultMemoryLimit()) + ")");
 }
 
 std::size_t MemoryOption::bytes() const {

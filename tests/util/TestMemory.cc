@@ -47,6 +47,9 @@ TEST(TestMemory, NamesReadBackExactly) {
 TEST(TestMemory, TheMachineAndTheProcessHaveMemory) {
     EXPECT_GT(physicalMemory(), std::size_t(64) << 20);
     EXPECT_LT(defaultMemoryLimit(), physicalMemory());
+    EXPECT_EQ(defaultMemoryLimit() % (std::size_t(1) << 20), 0u);
+    const char unit = byteSizeName(defaultMemoryLimit()).back();
+    EXPECT_TRUE(unit == 'M' || unit == 'G' || unit == 'T') << byteSizeName(defaultMemoryLimit());
     const std::size_t now = residentBytes();
     EXPECT_GT(now, 0u);
     EXPECT_GE(peakResidentBytes() + (std::size_t(1) << 20), now);

@@ -69,7 +69,10 @@ std::size_t physicalMemory() {
     return bytes ? bytes : std::size_t(4) << 30;
 }
 
-std::size_t defaultMemoryLimit() { return physicalMemory() / 4 * 3; }
+std::size_t defaultMemoryLimit() {
+    // Whole MiB, so that a refusal names it as --help does ("18078M", not "18512760K").
+    return physicalMemory() / 4 * 3 >> 20 << 20;
+}
 
 std::size_t residentBytes() {
     std::FILE* f = std::fopen("/proc/self/statm", "r");

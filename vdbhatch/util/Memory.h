@@ -31,7 +31,8 @@ void checkRoomFor(std::size_t limit, const std::string& what, const std::string&
 /// The machine's physical memory (or the cgroup's limit, where one is set and smaller).
 std::size_t physicalMemory();
 
-/// The budget when none is given: 3/4 of physicalMemory(), leaving room for the system.
+/// The budget when none is given: 3/4 of physicalMemory(), leaving room for the system, in
+/// whole MiB (as --help and the refusals name it).
 std::size_t defaultMemoryLimit();
 
 /// The process's resident memory now, from /proc/self/statm (0 where that is unreadable).
