@@ -61,7 +61,9 @@ HatchOptions hatchOptionsFor(const Volume& volume, const ViewOptions& o);
 /// What the renderer shows: the volume as the hatching kernel reconstructs it, the surface
 /// the strokes are traced on and drawings are drawn from (the kernel @a strokes were traced
 /// with when they name one, else the default), so that noise and thin parts appear in all of
-/// them or in none; with --raw-voxels, the voxels as they are.
+/// them or in none; with --raw-voxels, the voxels as they are. The reconstruction is a copy of
+/// the grid's tree: one that would pass --memory-limit is refused (exit 3), naming
+/// --raw-voxels, before it is made.
 Volume renderedVolume(const Volume& volume, const ViewOptions& o, const StrokeSet& strokes);
 
 /// @a strokes with the suggestive contours (docs/FEATURES.md) of @a surface, the rendered

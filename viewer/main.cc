@@ -36,6 +36,9 @@ double defaultIso(const Volume& volume, double given) {
 Volume renderedVolume(const Volume& volume, const ViewOptions& o, const StrokeSet& strokes) {
     if (o.rawVoxels) return volume;
     const std::optional<KernelSpec> traced = tracedKernel(strokes.source);
+    checkRoomFor(o.memory.bytes(), "the viewer",
+                 "the reconstructed surface (--raw-voxels shows the voxels without it)",
+                 volume.grid->tree().memUsage());
     Volume shown = volume;
     shown.grid = reconstructedGrid(*volume.grid, traced ? *traced : defaultKernel(volume));
     shown.knownRange.reset();  // the loader's range is the raw voxels', not the kernel's

@@ -12,6 +12,7 @@
 
 #include <cmath>
 #include <cstdlib>
+#include <filesystem>
 #include <map>
 #include <numeric>
 #include <set>
@@ -567,6 +568,48 @@ TEST_F(Viewer, AVolumeBeyondOneBrickRendersAtFullResolutionThroughTheAtlas) {
     // Bad choices are usage errors.
     EXPECT_EQ(runView(apart + " --volume-texture sparse --render " + png).exitCode, 2);
     EXPECT_EQ(runView(apart + " --gpu-memory lots --render " + png).exitCode, 2);
+}
+
+// The surface the viewer shows is the kernel's reconstruction, a copy of the grid: one that
+// would pass --memory-limit is refused with exit 3, naming --raw-voxels, before it is made
+// (foot at 2048^3 was killed by the system, holding 24 GB, before this check). Limits rise
+// from under the loaded volume to past both, so one of them falls between.
+TEST_F(Viewer, AReconstructionPastTheMemoryLimitIsRefused) {
+    // 128^3 random bytes: a grid of about 16 MiB, every leaf full.
+    std::string bytes(std::size_t(128) * 128 * 128, '\0');
+    std::uint32_t state = 12345;
+    for (char& c : bytes) {
+        state = state * 1664525u + 1013904223u;
+        c = char(1 + (state >> 24) % 250);
+    }
+    const std::string noise = mDir.file("noise.nrrd");
+    test::writeFile(
+        noise,
+        "NRRD0004\ntype: uchar\ndimension: 3\nsizes: 128 128 128\nencoding: raw\n\n" + bytes);
+    bool refused = false, rendered = false;
+    for (int mib = 16; mib <= 1024 && !rendered; mib += 8) {
+        const std::string png = mDir.file("noise.png");
+        const auto r = runView(noise + " --iso 128 --no-strokes --size 64x64 --quiet --render " +
+                               png + " --memory-limit " + std::to_string(mib) + "M");
+        if (r.exitCode == 0) {
+            rendered = true;
+            continue;
+        }
+        EXPECT_EQ(r.exitCode, 3) << mib << "M: " << r.output;
+        EXPECT_FALSE(test::fileExists(png)) << mib << "M";
+        if (contains(r.output, "reconstructed surface")) {
+            refused = true;
+            EXPECT_TRUE(contains(r.output, "--raw-voxels")) << r.output;
+            // The voxels as they are need no copy.
+            const auto raw = runView(noise + " --iso 128 --no-strokes --size 64x64 --quiet " +
+                                     "--raw-voxels --render " + png + " --memory-limit " +
+                                     std::to_string(mib) + "M");
+            EXPECT_EQ(raw.exitCode, 0) << raw.output;
+            std::filesystem::remove(png);
+        }
+    }
+    EXPECT_TRUE(refused);
+    EXPECT_TRUE(rendered);
 }
 
 TEST_F(Viewer, MissingEglIsAClearErrorNotACrash) {
