@@ -22,6 +22,7 @@ struct SeedCommandOptions {
     double iso = NAN;
     std::string output;
     SeedOptions seeds;
+    MemoryOption memory;
 };
 
 }  // namespace
@@ -49,6 +50,9 @@ Runner addSeedCommand(CLI::App& cmd) {
     cmd.add_option("--seed", o->seeds.userSeed, "user seed of the per-cell hash")
         ->check(CLI::NonNegativeNumber)  // unsigned: -1 would wrap around
         ->capture_default_str();
+    o->memory.addTo(cmd,
+                    "the statistics hierarchy is built in two passes where one would pass it, "
+                    "and refused (exit 3) where both would; the seeds are the same for any limit");
     return [o] {
         if (!std::isfinite(o->iso)) throw usageError("--iso must be a finite number");
         if (!(o->seeds.density >= 0.0) || !std::isfinite(o->seeds.density)) {
@@ -59,12 +63,15 @@ Runner addSeedCommand(CLI::App& cmd) {
         }
         o->kernel.parse();  // a bad name fails before any work
         if (!o->output.empty()) checkOutputPath(o->output, o->volume.path);
-        const Volume volume = o->volume.load();
+        const std::size_t memoryLimit = o->memory.bytes();
+        const Volume volume = o->volume.load(memoryLimit);
+        MemoryOption::checkHeld(memoryLimit, "the volume");
         const KernelSpec kernel = o->kernel.resolve(volume, [](const Volume&) {
             return KernelSpec{KernelType::BSpline, 1.0};
         });
         auto t0 = std::chrono::steady_clock::now();
-        const StatisticsHierarchy h = StatisticsHierarchy::build(volume, statisticsKernel(volume));
+        const StatisticsHierarchy h =
+            StatisticsHierarchy::build(volume, statisticsKernel(volume), memoryLimit);
         const double hierarchySeconds = secondsSince(t0);
         t0 = std::chrono::steady_clock::now();
         SeedStats stats;

@@ -552,6 +552,19 @@ TEST_F(TestCli, StatsKeepsAMemoryLimitOrRefusesIt) {
     EXPECT_LT(j["peak_bytes"].get<std::size_t>(), std::size_t(8) << 30);
 }
 
+TEST_F(TestCli, SeedKeepsAMemoryLimitOrRefusesIt) {
+    // seed builds the statistics hierarchy as stats and hatch do, under the same limit.
+    const std::string in = sphereVdb();
+    const auto small = runCli("seed " + q(in) + " --iso 0 --memory-limit 1M");
+    EXPECT_EQ(small.exitCode, 3) << small.output;
+    EXPECT_TRUE(test::contains(small.output, "--memory-limit 1M is too small")) << small.output;
+    const std::string limited = mDir.file("limited.csv"), free = mDir.file("free.csv");
+    ASSERT_EQ(runCli("seed " + q(in) + " --iso 0 --memory-limit 8G -o " + q(limited)).exitCode, 0);
+    ASSERT_EQ(runCli("seed " + q(in) + " --iso 0 -o " + q(free)).exitCode, 0);
+    EXPECT_EQ(test::readBytes(limited), test::readBytes(free));
+    EXPECT_FALSE(test::readBytes(free).empty());
+}
+
 TEST_F(TestCli, StatsWithBadInputOrKernelFails) {
     EXPECT_EQ(runCli("stats " + q(mDir.file("missing.vdb"))).exitCode, 3);
     EXPECT_EQ(runCli("stats " + q(sphereVdb()) + " --kernel nope").exitCode, 2);
