@@ -375,8 +375,8 @@ struct DenseBlock {
 };
 
 /// Calls @a f(z0, z1) for the box's slabs of @a slabLayers layers of blocks, z0 to z1 - 1 in
-/// slices, in order; after each, gives back the mapped pages of the slices done and, before
-/// the next, calls @a ahead(z1) (which may refuse to go on).
+/// slices, in order; after each, gives back the mapped pages of the slices done. Before every
+/// slab but the first, @a ahead(z0) is called with its first slice (it may refuse to go on).
 template <typename F, typename Ahead>
 void forEachSlab(const DenseSamples& dense, std::size_t slabLayers, F&& f, Ahead&& ahead) {
     const std::size_t slices = std::max<std::size_t>(slabLayers, 1) * FloatLeaf::DIM;

@@ -115,7 +115,8 @@ constexpr std::size_t kSlabLayers = 2;
 /// when the samples are mapped from their file, each slab's pages are given back once it is
 /// converted, so the input never needs to be resident beside the grid. The same tree for any
 /// slab size. With @a memoryLimit, refused (memoryLimitError, naming @a what) before a slab
-/// when what the process holds and the most a slab so far added would pass it.
+/// when what the process holds, the most a slab so far added and the slab's mapped pages would
+/// pass it.
 openvdb::FloatGrid::Ptr gridFromSamples(const DenseSamples& dense, float background,
                                         std::size_t* maskedVoxels = nullptr,
                                         std::size_t slabLayers = kSlabLayers,
