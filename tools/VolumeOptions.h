@@ -5,6 +5,7 @@
 
 #include <vdbhatch/geometry/Kernel.h>
 #include <vdbhatch/io/VolumeFile.h>
+#include <vdbhatch/util/Memory.h>
 
 #include <CLI/CLI.hpp>
 #include <functional>
@@ -29,8 +30,10 @@ struct VolumeOptions {
     /// Adds --crop alone, for commands that take the volume as an option (draw).
     void addCropTo(CLI::App& cmd);
     /// Checks the options and loads the volume, printing a warning for masked NaN/Inf voxels;
-    /// one whose grid would pass @a memoryLimit (0: none) is refused as it is read.
-    Volume load(std::size_t memoryLimit = 0) const;
+    /// one whose grid would pass @a memoryLimit (0: none) is refused as it is read. Commands
+    /// without --memory-limit (info, import, probe) keep its default, so that a volume too
+    /// large for the machine ends with exit 3, not with the system killing the process.
+    Volume load(std::size_t memoryLimit = defaultMemoryLimit()) const;
     LoadOptions loadOptions() const;
 };
 
