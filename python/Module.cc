@@ -17,6 +17,7 @@
 #include <vdbhatch/trace/Tone.h>
 #include <vdbhatch/util/Allocator.h>
 #include <vdbhatch/util/AtomicFile.h>
+#include <vdbhatch/util/Memory.h>
 #include <vdbhatch/util/Path.h>
 
 #include <cmath>
@@ -397,12 +398,15 @@ PYBIND11_MODULE(vdbhatch, m) {
             LoadOptions options;
             options.gridName = grid.value_or("");
             if (polarity) options.polarity = parsePolarity(*polarity);
+            options.memoryLimit = defaultMemoryLimit();
             py::gil_scoped_release free;
             return loadVolume(path, options);
         },
         "path"_a, "grid"_a = py::none(), "polarity"_a = py::none(),
         "Loads a .vdb (the first scalar grid, or `grid`), .nrrd or .nhdr file, as `vdb_hatch` "
-        "does. `polarity` ('levelset' or 'density') overrides the one the file implies.");
+        "does. `polarity` ('levelset' or 'density') overrides the one the file implies. A "
+        "volume whose grid would take the process past 3/4 of the machine's memory is refused "
+        "(vdbhatch.InputError) while it is read.");
     m.def("from_numpy", &fromNumpy, "array"_a, "spacing"_a = std::array<double, 3>{1, 1, 1},
           "origin"_a = std::array<double, 3>{0, 0, 0}, "polarity"_a = "density",
           "A volume from a 3-D array indexed [x, y, z] (pyopenvdb's order), voxel (i, j, k) at "
