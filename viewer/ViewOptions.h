@@ -65,6 +65,8 @@ HatchOptions hatchOptionsFor(const Volume& volume, const ViewOptions& o);
 /// the grid's tree: one that would pass --memory-limit is refused (exit 3), naming
 /// --raw-voxels, before it is made.
 Volume renderedVolume(const Volume& volume, const ViewOptions& o, const StrokeSet& strokes);
+/// renderedVolume's refusal alone: whether the process has room for the reconstruction.
+void checkRoomToRender(const Volume& volume, const ViewOptions& o);
 
 /// @a strokes with the suggestive contours (docs/FEATURES.md) of @a surface, the rendered
 /// reconstruction of @a volume at @a iso, seen through @a camera, added as strokes of kind

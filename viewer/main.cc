@@ -33,12 +33,17 @@ double defaultIso(const Volume& volume, double given) {
     return 0.5 * (double(ex.min()) + double(ex.max()));
 }
 
-Volume renderedVolume(const Volume& volume, const ViewOptions& o, const StrokeSet& strokes) {
-    if (o.rawVoxels) return volume;
-    const std::optional<KernelSpec> traced = tracedKernel(strokes.source);
+void checkRoomToRender(const Volume& volume, const ViewOptions& o) {
+    if (o.rawVoxels) return;
     checkRoomFor(o.memory.bytes(), "the viewer",
                  "the reconstructed surface (--raw-voxels shows the voxels without it)",
                  volume.grid->tree().memUsage());
+}
+
+Volume renderedVolume(const Volume& volume, const ViewOptions& o, const StrokeSet& strokes) {
+    if (o.rawVoxels) return volume;
+    const std::optional<KernelSpec> traced = tracedKernel(strokes.source);
+    checkRoomToRender(volume, o);
     Volume shown = volume;
     shown.grid = reconstructedGrid(*volume.grid, traced ? *traced : defaultKernel(volume));
     shown.knownRange.reset();  // the loader's range is the raw voxels', not the kernel's
@@ -132,6 +137,7 @@ int renderHeadless(const ViewOptions& o) {
     }
     const Volume volume = loadVolume(o.volume, loadOptionsFor(o));
     cli::MemoryOption::checkHeld(o.memory.bytes(), "the volume");
+    checkRoomToRender(volume, o);  // before the strokes are traced, not minutes after
     const double iso = defaultIso(volume, o.iso);
     StrokeSet strokes;
     if (!o.noStrokes) {
