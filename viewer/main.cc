@@ -37,7 +37,7 @@ void checkRoomToRender(const Volume& volume, const ViewOptions& o) {
     if (o.rawVoxels) return;
     checkRoomFor(o.memory.bytes(), "the viewer",
                  "the reconstructed surface (--raw-voxels shows the voxels without it)",
-                 volume.grid->tree().memUsage());
+                 reconstructedGridBytes(*volume.grid));
 }
 
 Volume renderedVolume(const Volume& volume, const ViewOptions& o, const StrokeSet& strokes) {

@@ -367,9 +367,8 @@ Drawing drawStrokes(const StrokeSet& strokes, const Volume& volume, const Camera
     // and contours are found on it, not on the raw samples'.
     const std::optional<KernelSpec> traced = tracedKernel(strokes.source);
     const KernelSpec kernel = o.kernel ? *o.kernel : traced ? *traced : defaultKernel(volume);
-    // The reconstructed surface is a copy of the grid's tree.
     checkRoomFor(o.memoryLimit, "the drawing", "the reconstructed surface",
-                 volume.grid->tree().memUsage());
+                 reconstructedGridBytes(*volume.grid));
     const openvdb::FloatGrid::Ptr surface = reconstructedGrid(*volume.grid, kernel);
     const RegionRanges ranges(*surface);
     const Occluder prototype(*surface, ranges, iso, polarity);

@@ -616,6 +616,10 @@ void forEachLeafDerivatives(const openvdb::FloatGrid& grid, const KernelSpec& ke
     }
 }
 
+std::size_t reconstructedGridBytes(const openvdb::FloatGrid& grid) {
+    return grid.tree().memUsage();
+}
+
 openvdb::FloatGrid::Ptr reconstructedGrid(const openvdb::FloatGrid& grid,
                                           const KernelSpec& kernel) {
     openvdb::FloatGrid::Ptr out = grid.deepCopy();

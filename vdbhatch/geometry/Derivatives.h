@@ -120,5 +120,9 @@ void forEachLeafDerivatives(const openvdb::FloatGrid& grid, const KernelSpec& ke
 /// kernel sees, so ray marching and meshing follow the surface strokes were traced on (a
 /// Gaussian moves a noisy CT surface by up to a voxel from the raw one).
 openvdb::FloatGrid::Ptr reconstructedGrid(const openvdb::FloatGrid& grid, const KernelSpec& kernel);
+/// The memory reconstructedGrid takes beside @a grid, a copy of its tree: what a caller under
+/// a memory limit checks first (checkRoomFor), as the copy of a large scan's grid alone can
+/// pass it.
+std::size_t reconstructedGridBytes(const openvdb::FloatGrid& grid);
 
 }  // namespace vdbhatch
