@@ -3,6 +3,7 @@
 #include <vdbhatch/geometry/KernelChoice.h>
 #include <vdbhatch/trace/Hatching.h>
 #include <vdbhatch/util/Json.h>
+#include <vdbhatch/util/Memory.h>
 #include <vdbhatch/util/Stopwatch.h>
 
 #include <algorithm>
@@ -144,6 +145,8 @@ StrokeSet traceSurface(const Volume& volume, std::vector<Seed> seeds, double iso
     if (firstRank(options.trace.ranks) && (options.lines.ridges || options.lines.valleys)) {
         tell(HatchStage::Lines, 0.0);
         t0 = std::chrono::steady_clock::now();
+        checkRoomFor(options.trace.memoryLimit, "the feature lines", "the reconstructed surface",
+                     reconstructedGridBytes(*volume.grid));
         const openvdb::FloatGrid::Ptr surface = reconstructedGrid(*volume.grid, options.kernel);
         appendStrokes(set, traceFeatureLines(volume, *surface, iso, options.kernel, options.lines,
                                              &r.lineStats));
