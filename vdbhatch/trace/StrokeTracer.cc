@@ -563,9 +563,12 @@ void shrink(StrokeSet& part) {
 }
 
 /// Bytes a part's points and strokes take.
+template <typename T>
+std::size_t bytesOf(const std::vector<T>& v) {
+    return v.size() * sizeof(T);
+}
 std::size_t partBytes(const StrokeSet& p) {
-    return p.strokes.size() * sizeof(Stroke) +
-           p.positions.size() * (sizeof(Vec3d) + sizeof(openvdb::Vec3f) + sizeof(float));
+    return bytesOf(p.strokes) + bytesOf(p.positions) + bytesOf(p.normals) + bytesOf(p.texcoords);
 }
 
 /// Appends every part to @a set, in order, each released once appended. The set takes its
