@@ -315,6 +315,51 @@ TEST_F(TestVdbLayout, DamagedLeafPayloadsAreRefusedWhenTheValuesAreRead) {
     EXPECT_GT(refused, 0);
 }
 
+// OpenVDB reads a tree with delayed loading by skipping each leaf's values by the sizes and
+// codings of the grid's delayed-load record, not by the file's: a record that disagrees puts
+// later leaves at wrong bytes, and their values were then decoded with whatever size was
+// found there (fuzz_vdb: a 128 TB allocation). Every byte of the record flipped: the file is
+// refused by the layout check, or it reads the same grid.
+TEST_F(TestVdbLayout, ADelayedLoadRecordThatDisagreesWithTheLeavesIsRefused) {
+    for (const std::uint32_t compression : {kBlosc | kMask, kZip | kMask}) {
+        SCOPED_TRACE(compression);
+        const std::string whole = mDir.file("whole.vdb");
+        writeGrids(whole, {sphere(3.0f)}, compression);
+        const Volume original = loadVolume(whole);
+        const std::string bytes = readBytes(whole);
+        const std::string type = "__delayedload";
+        const std::size_t at = bytes.find(type);
+        ASSERT_NE(at, std::string::npos);
+        std::uint32_t size = 0;
+        std::memcpy(&size, &bytes[at + type.size()], 4);
+        const std::size_t begin = at + type.size() + 4, end = begin + size;
+        ASSERT_LE(end, bytes.size());
+        const std::string path = mDir.file("record.vdb");
+        int refused = 0;
+        for (std::size_t p = begin; p < end; ++p) {
+            std::string b = bytes;
+            b[p] = static_cast<char>(b[p] ^ 0x24);
+            test::writeFile(path, b);
+            try {
+                const Volume v = loadVolume(path);
+                EXPECT_TRUE(v.grid->tree().hasSameTopology(original.grid->tree())) << p;
+                EXPECT_EQ(v.grid->tree().leafCount(), original.grid->tree().leafCount()) << p;
+                for (auto leaf = original.grid->tree().cbeginLeaf(); leaf; ++leaf) {
+                    const auto* other = v.grid->tree().probeConstLeaf(leaf->origin());
+                    ASSERT_NE(other, nullptr) << p;
+                    ASSERT_TRUE(std::equal(leaf->buffer().data(), leaf->buffer().data() + 512,
+                                           other->buffer().data()))
+                        << p;
+                }
+            } catch (const Error& e) {
+                EXPECT_TRUE(contains(e.what(), "damaged OpenVDB file")) << p << ": " << e.what();
+                ++refused;
+            }
+        }
+        EXPECT_GT(refused, 0);
+    }
+}
+
 // Issue 18, row 14: an all-NaN level set drew a surface between its masked band and its
 // inside; doubles beyond float's range turned into Inf and were masked as missing.
 TEST_F(TestVdbLayout, AllNanGridsAndDoublesBeyondFloatAreRefused) {

@@ -1,6 +1,7 @@
 #include <fcntl.h>
 #include <openvdb/io/DelayedLoadMetadata.h>
 #include <openvdb/io/io.h>
+#include <openvdb/points/StreamCompression.h>
 #include <sys/stat.h>
 #include <unistd.h>
 #include <vdbhatch/Error.h>
@@ -177,6 +178,15 @@ void checkBloscHeader(Cursor& c, std::uint64_t compressed, std::uint64_t expecte
     if (least > compressed) throw c.damaged("blosc block shorter than its contents");
 }
 
+/// The delayed-load record of a grid, decoded: OpenVDB reads a tree with delayed loading by
+/// skipping each leaf's values, and it skips them by the record's coding and size, not the
+/// file's. A record that disagrees with the leaves places every later leaf at a wrong byte,
+/// whose values OpenVDB then decodes with a size it finds there (found by fuzz_vdb).
+struct DelayedLoadRecord {
+    std::vector<std::uint8_t> codings;  ///< one per leaf
+    std::vector<std::uint64_t> sizes;   ///< one per leaf, or none recorded
+};
+
 /// The walk over one grid's tree: topology (node masks, values) up to the block position,
 /// then every leaf's buffer up to the end position. It mirrors OpenVDB's reading exactly, so
 /// that every count OpenVDB will act on has been bounded first.
@@ -241,8 +251,9 @@ public:
         }
     }
 
-    void buffers(std::uint64_t endPos) {
-        for (const Leaf& leaf : mLeaves) {
+    void buffers(std::uint64_t endPos, const DelayedLoadRecord* record) {
+        for (std::size_t i = 0; i < mLeaves.size(); ++i) {
+            const Leaf& leaf = mLeaves[i];
             if (mBool) {
                 mC.take(maskBytes(3), "leaf mask");
                 openvdb::Coord origin;
@@ -251,7 +262,8 @@ public:
                 mC.take(maskBytes(3), "leaf values");
             } else {
                 mC.take(maskBytes(3), "leaf mask");
-                values(512, leaf.active, maskBytes(3), "leaf values");
+                const Stored stored = values(512, leaf.active, maskBytes(3), "leaf values");
+                if (record) matchRecord(*record, i, stored);
             }
         }
         if (mC.pos() != endPos) {
@@ -316,10 +328,16 @@ private:
         }
     }
 
+    /// What one block of values holds, as a delayed-load record describes it.
+    struct Stored {
+        std::uint8_t coding;
+        std::uint64_t bytes;  ///< from the compressed size's field to the end; 0 if none
+    };
+
     /// One block of values as readCompressedValues reads it: @a count values, of which
     /// @a active are on in the node's value mask; @a maskSize is the node's mask in bytes.
-    void values(std::uint64_t count, std::uint64_t active, std::uint64_t maskSize,
-                const char* what) {
+    Stored values(std::uint64_t count, std::uint64_t active, std::uint64_t maskSize,
+                  const char* what) {
         const auto coding = mC.get<std::uint8_t>("value coding");
         if (coding > AllValues) throw mC.damaged(std::string(what) + " in an unknown coding");
         if (coding == NoMaskOneInactive || coding == MaskOneInactive || coding == MaskTwoInactive) {
@@ -331,12 +349,15 @@ private:
         }
         const bool maskCompressed = (mCompression & kCompressActiveMask) != 0;
         const std::uint64_t stored = maskCompressed && coding != AllValues ? active : count;
-        if (mStoredSize != mValueSize && stored == 0) return;  // half values: nothing written
+        if (mStoredSize != mValueSize && stored == 0) {
+            return {coding, 0};  // half values: nothing written
+        }
         const std::uint64_t bytes = stored * mStoredSize;
         if (!(mCompression & (kCompressBlosc | kCompressZip))) {
             mC.take(bytes, what);
-            return;
+            return {coding, bytes};
         }
+        const std::uint64_t start = mC.pos();
         const auto n = mC.get<std::int64_t>("compressed size");
         if (n <= 0) {
             // Stored as it is: OpenVDB reads -n bytes into a buffer of `bytes`.
@@ -347,7 +368,7 @@ private:
                                  " bytes where the node holds " + std::to_string(bytes));
             }
             mC.take(bytes, what);
-            return;
+            return {coding, mC.pos() - start};
         }
         mC.need(std::uint64_t(n), what);
         if (mCompression & kCompressBlosc) {
@@ -356,6 +377,26 @@ private:
             inflate(std::uint64_t(n), bytes, what);
         }
         mC.take(std::uint64_t(n), what);
+        return {coding, mC.pos() - start};
+    }
+
+    /// Checks leaf @a i's entry in the delayed-load record against what the leaf stores: the
+    /// coding where OpenVDB takes it from the record (mask-compressed files), and the size
+    /// where it seeks by it (compressed files).
+    void matchRecord(const DelayedLoadRecord& record, std::size_t i, const Stored& stored) const {
+        if ((mCompression & kCompressActiveMask) && record.codings[i] != stored.coding) {
+            throw mC.damaged("delayed-load record gives leaf " + std::to_string(i) +
+                             " another value coding than the leaf's own");
+        }
+        if (!(mCompression & (kCompressBlosc | kCompressZip)) || stored.bytes == 0) return;
+        if (record.sizes.empty()) {
+            throw mC.damaged("delayed-load record of a compressed grid without leaf sizes");
+        }
+        if (record.sizes[i] != stored.bytes) {
+            throw mC.damaged("delayed-load record gives leaf " + std::to_string(i) + " " +
+                             std::to_string(record.sizes[i]) + " bytes of values where it has " +
+                             std::to_string(stored.bytes));
+        }
     }
 
     /// Inflates a zip block to check its Adler-32 checksum, which OpenVDB does not look at
@@ -431,30 +472,54 @@ MetadataFacts readMetadata(Cursor& c, const char* what) {
     return facts;
 }
 
-/// The delayed-load record OpenVDB writes for each grid: a leaf count, then per-leaf masks
-/// and compressed sizes, each raw or as a blosc block whose header it trusts for allocating.
-void checkDelayedLoad(Cursor& c, std::uint64_t at, std::uint32_t bytes, std::uint64_t leaves) {
-    if (bytes == 0) return;
+/// One array of the delayed-load record: raw, or as a blosc block whose header OpenVDB
+/// trusts for allocating. OpenVDB pads arrays under 128 bytes to 128 before compressing them.
+template <typename T>
+std::vector<T> readRecordArray(Cursor& c, std::uint32_t n, std::uint64_t count) {
+    const std::uint64_t bytes = count * sizeof(T);
+    std::vector<T> values(count);
+    if (n == 0) {
+        const unsigned char* p = c.take(bytes, "delayed-load values");
+        for (std::uint64_t i = 0; i < count; ++i)
+            values[i] = fromLittleEndian<T>(p + i * sizeof(T));
+        return values;
+    }
+    c.need(n, "delayed-load block");
+    const std::uint64_t padded = std::max<std::uint64_t>(bytes, 128);
+    checkBloscHeader(c, n, padded);
+    // Decoded as OpenVDB decodes it (its buffer has blosc's 16 bytes of overhead beyond).
+    std::vector<char> decoded(padded + 16);
+    try {
+        openvdb::compression::bloscDecompress(decoded.data(), bytes, decoded.size(),
+                                              reinterpret_cast<const char*>(c.here()));
+    } catch (const std::exception& e) {
+        throw c.damaged(std::string("delayed-load block does not decompress (") + e.what() + ")");
+    }
+    for (std::uint64_t i = 0; i < count; ++i) {
+        values[i] = fromLittleEndian<T>(reinterpret_cast<const unsigned char*>(decoded.data()) +
+                                        i * sizeof(T));
+    }
+    c.take(n, "delayed-load block");
+    return values;
+}
+
+/// The delayed-load record OpenVDB writes for each grid: a leaf count, then per-leaf value
+/// codings and compressed sizes (the sizes may be left out).
+DelayedLoadRecord readDelayedLoad(Cursor& c, std::uint64_t at, std::uint32_t bytes,
+                                  std::uint64_t leaves) {
     const std::uint64_t back = c.pos();
     c.seek(at);
     const std::uint64_t end = at + bytes;
     const auto count = c.get<std::uint32_t>("delayed-load leaf count");
     if (count != leaves) throw c.damaged("delayed-load record for another number of leaves");
-    for (const std::uint64_t itemSize : {std::uint64_t(1), std::uint64_t(8)}) {
-        const auto n = c.get<std::uint32_t>("delayed-load block size");
-        if (itemSize == 8 && n == 0xffffffffu) break;  // no compressed sizes recorded
-        if (n > 0) {
-            c.need(n, "delayed-load block");
-            // OpenVDB pads arrays under 128 bytes to 128 before compressing them.
-            const std::uint64_t expected = count * itemSize;
-            checkBloscHeader(c, n, expected < 128 ? 128 : expected);
-            c.take(n, "delayed-load block");
-        } else {
-            c.take(count * itemSize, "delayed-load values");
-        }
-    }
+    DelayedLoadRecord record;
+    record.codings =
+        readRecordArray<std::uint8_t>(c, c.get<std::uint32_t>("delayed-load block size"), count);
+    const auto n = c.get<std::uint32_t>("delayed-load block size");
+    if (n != 0xffffffffu) record.sizes = readRecordArray<std::uint64_t>(c, n, count);  // else none
     if (c.pos() > end) throw c.damaged("delayed-load record longer than its metadata entry");
     c.seek(back);
+    return record;
 }
 
 /// The transform: a map type name, then the map. The name is checked here; a linear map's
@@ -574,10 +639,12 @@ VdbLayout readVdbLayout(const std::string& path, VdbCheck check) {
         if (grid.scalar && grid.linear && grid.instanceOf.empty()) {
             TreeWalk walk(c, grid, valueSize, compression, check);
             walk.topology(std::uint64_t(blockPos));
-            walk.buffers(std::uint64_t(endPos));
-            if (facts.delayedLoadAt) {
-                checkDelayedLoad(c, *facts.delayedLoadAt, facts.delayedLoadBytes, grid.leaves);
+            std::optional<DelayedLoadRecord> record;
+            if (facts.delayedLoadAt && facts.delayedLoadBytes > 0) {
+                record =
+                    readDelayedLoad(c, *facts.delayedLoadAt, facts.delayedLoadBytes, grid.leaves);
             }
+            walk.buffers(std::uint64_t(endPos), record ? &*record : nullptr);
             grid.treeChecked = true;
         }
         c.seek(std::uint64_t(endPos));
