@@ -1,8 +1,8 @@
 #!/usr/bin/env python3
 """Scale benchmark (issue 15): peak memory and seconds per stage against volume size, for
 dense 8-bit scans (foot at 256^3, upsampled to 512^3 and with --large 1024^3) and sparse level-set tori of 10M and
-18M active voxels (100M with --large); the 18M torus and foot at 512^3 under --memory-limit; what
-`make` costs.
+18M active voxels (100M with --large); the 18M torus and foot at 512^3 under --memory-limit;
+drawing the foot scans; what `make` costs.
 Peak memory is the whole process's (getrusage), against the grid's own (OpenVDB memUsage).
 Writes the `scale` section of docs/RESULTS.md.
 
@@ -113,6 +113,21 @@ def main():
             r, strokes = hatch_row(cli, "%s_%s" % (name, limit), path, iso, w, repeat,
                                    ["--memory-limit", limit])
             limited.append((name, label, r, filecmp.cmp(strokes, free_strokes, shallow=False)))
+    print("scale: drawing ...", file=sys.stderr)
+    drawn = []  # (scene, options, report or None, refusal message)
+    for name, _, _, _ in dense:
+        _, strokes, path, _ = unlimited[name]
+        repeat = 1 if name in SINGLE_RUN else args.repeat
+        report = os.path.join(w, name + "_draw.json")
+        cmd = [cli, "draw", strokes, "--volume", path, "-o", os.path.join(w, name + ".svg")]
+        try:
+            drawn.append((name, "", median_report(cmd, report, repeat), ""))
+        except subprocess.CalledProcessError as e:
+            # The default limit can refuse the contours' mesh of the largest scan.
+            said = [l for l in e.stderr.decode().splitlines() if l.startswith("vdb_hatch:")]
+            drawn.append((name, "", None, said[0][len("vdb_hatch: "):] if said else str(e)))
+            drawn.append((name, "--no-silhouettes",
+                          median_report(cmd + ["--no-silhouettes"], report, repeat), ""))
     refused = None  # (scene, limit, exit code, seconds, peak MiB, message, wrote a file)
     if args.largest:
         name, limit = REFUSED
@@ -227,6 +242,34 @@ def main():
                       name + ".nrrd", limit, code, seconds, peak,
                       "and left a stroke file" if wrote else "writing nothing",
                       said.replace(w + "/", ""))]
+    lines += [
+        "",
+        "### Drawing at scale",
+        "",
+        "`vdb_hatch draw NAME.strokes --volume NAME.nrrd -o NAME.svg` with the default camera "
+        "and limit, on the strokes of the first table. The reconstructed surface that hides the "
+        "lines is computed only in the leaves the iso-surface can reach (docs/DRAWING.md): "
+        "*surface leaves* is their share of the grid's. The contours' mesh is the rest of the "
+        "peak.",
+        "",
+        "| volume | options | grid MiB | surface leaves | contour mesh faces | peak MiB | "
+        "peak / grid | load s | surface s | strokes s | contours s | total s |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|",
+    ]
+    grids = {name: r["volume_bytes"] for name, _, r, _ in rows}
+    for name, options, r, said in drawn:
+        if r is None:
+            lines.append("| %s | %s | %.0f | refused: \"%s\" |  |  |  |  |  |  |  |  |" % (
+                name, options or "(defaults)", grids[name] / MIB, said.replace(w + "/", "")))
+            continue
+        s = r["seconds"]
+        lines.append("| %s | %s | %.0f | %.0f%% | %.1fM | %.0f | %.2fx | %.2f | %.2f | %.2f | "
+                     "%.2f | %.2f |" % (
+                         name, options or "(defaults)", grids[name] / MIB,
+                         100.0 * r["surface_leaves"] / max(r["leaves"], 1),
+                         r["contour_mesh_faces"] / 1e6, r["peak_bytes"] / MIB,
+                         r["peak_bytes"] / grids[name], s["load"], s["surface"], s["strokes"],
+                         s["contours"], s["total"]))
     lines += [
         "",
         "### `vdb_hatch make torus`: cost follows the band",

@@ -5,6 +5,7 @@
 #include <gtest/gtest.h>
 #include <openvdb/tools/Interpolation.h>
 #include <vdbhatch/draw/Occlusion.h>
+#include <vdbhatch/geometry/Derivatives.h>
 #include <vdbhatch/geometry/Shapes.h>
 
 #include <cmath>
@@ -270,6 +271,45 @@ TEST(TestOcclusion, AnEmptyGridHidesNothing) {
     EXPECT_FALSE(occ.hidden(Vec3d(0, 40, 0), kEye));
     Occluder density(*grid, ranges, 0.0, Polarity::Density);  // background 3 > iso: inside
     EXPECT_FALSE(density.hidden(Vec3d(0, 40, 0), kEye));
+}
+
+// Hidden-line removal on the band reconstruction (reconstructedSurface, with the march box of
+// the grid it came from) answers every query as on the full reconstruction: a noisy CT-like
+// ball at its iso-value, each kernel, segments at random through it, towards eyes all round.
+TEST(TestOcclusion, TheBandReconstructionHidesWhatTheFullOneHides) {
+    openvdb::initialize();
+    auto grid = openvdb::FloatGrid::create(0.0f);
+    auto acc = grid->getAccessor();
+    std::mt19937 rng(5);
+    std::uniform_real_distribution<float> noise(-6.f, 6.f);
+    const openvdb::CoordBBox box(openvdb::Coord(-40), openvdb::Coord(40));
+    for (auto it = box.begin(); it; ++it) {
+        const double r = (*it).asVec3d().length();
+        acc.setValue(*it, float(r < 25.0 ? 80.0 : 10.0) + noise(rng));
+    }
+    std::uniform_real_distribution<double> u(-1.0, 1.0);
+    for (const char* name : {"bspline", "bspline-qi", "gauss:1.5"}) {
+        SCOPED_TRACE(name);
+        const KernelSpec k = KernelSpec::parse(name);
+        const double iso = 45.0;
+        const openvdb::FloatGrid::Ptr full = reconstructedGrid(*grid, k);
+        const SurfaceBand band = surfaceBand(*grid, k, iso);
+        ASSERT_LT(band.kept, band.tiles.size());
+        const openvdb::FloatGrid::Ptr surface = reconstructedSurface(*grid, k, band);
+        const RegionRanges fullRanges(*full), bandRanges(*surface, grid.get());
+        Occluder a(*full, fullRanges, iso, Polarity::Density);
+        Occluder b(*surface, bandRanges, iso, Polarity::Density);
+        int hidden = 0;
+        for (int i = 0; i < 4000; ++i) {
+            const Vec3d p(30.0 * u(rng), 30.0 * u(rng), 30.0 * u(rng));
+            const Vec3d eye = 150.0 * Vec3d(u(rng), u(rng), u(rng)).unitSafe();
+            const bool h = a.hidden(p, eye);
+            ASSERT_EQ(b.hidden(p, eye), h) << p << " from " << eye;
+            hidden += h ? 1 : 0;
+        }
+        EXPECT_GT(hidden, 400);
+        EXPECT_LT(hidden, 3600);
+    }
 }
 
 }  // namespace

@@ -346,6 +346,102 @@ TEST(Derivatives, ReconstructedGridHoldsTheKernelsValues) {
     }
 }
 
+/// A sphere's distance in voxels from (24, 20, 16) with noise of +-@a noise, over a box of
+/// 80 x 64 x 56 voxels (7 x 8 x 7 leaves and parts), background 30: many leaves far from the
+/// surface at 10, some near it, and noise that can reach it from a leaf away.
+openvdb::FloatGrid::Ptr noisySphere(float noise) {
+    initialize();
+    auto grid = openvdb::FloatGrid::create(30.0f);
+    auto acc = grid->getAccessor();
+    std::mt19937 rng(7);
+    std::uniform_real_distribution<float> u(-noise, noise);
+    const openvdb::CoordBBox box(Coord(-20, -12, -20), Coord(59, 51, 35));
+    for (auto it = box.begin(); it; ++it) {
+        const Vec3d p = (*it).asVec3d() - Vec3d(24, 20, 16);
+        acc.setValue(*it, static_cast<float>(p.length()) + u(rng));
+    }
+    return grid;
+}
+
+/// Zero over the same box, with 60 voxels of 30 at random: where the surface lies depends on
+/// samples up to the kernel's reach and a voxel more from a leaf, and (with iso below zero)
+/// on bspline-qi's negative weights, which ring below zero around a spike.
+openvdb::FloatGrid::Ptr spikes() {
+    initialize();
+    auto grid = openvdb::FloatGrid::create(0.0f);
+    auto acc = grid->getAccessor();
+    const openvdb::CoordBBox box(Coord(-20, -12, -20), Coord(59, 51, 35));
+    for (auto it = box.begin(); it; ++it) acc.setValue(*it, 0.0f);
+    std::mt19937 rng(11);
+    for (int n = 0; n < 60; ++n) {
+        const Coord c(std::uniform_int_distribution<int>(-20, 59)(rng),
+                      std::uniform_int_distribution<int>(-12, 51)(rng),
+                      std::uniform_int_distribution<int>(-20, 35)(rng));
+        acc.setValue(c, 30.0f);
+    }
+    return grid;
+}
+
+// The band reconstruction (surfaceBand, reconstructedSurface) keeps, bit for bit, the full
+// reconstruction's values in every leaf it keeps; a leaf it leaves out becomes a tile on the
+// side of the iso-value where the full reconstruction lies in that leaf and a voxel around it,
+// strictly: no cell that meets the surface loses a corner. Every kernel, negative weights and
+// a reach past the next leaf (gauss:3) included; around a sphere the band leaves most leaves
+// out.
+TEST(Derivatives, TheSurfaceBandKeepsEveryLeafTheSurfaceCanReach) {
+    std::vector<KernelSpec> kernels = allKernels();
+    kernels.push_back(KernelSpec::parse("gauss:3"));
+    struct Scene {
+        openvdb::FloatGrid::Ptr grid;
+        std::vector<double> isos;
+        bool sparse;  ///< the surface is far from most leaves
+    };
+    const Scene scenes[] = {{noisySphere(0.0f), {10.0, 3.5}, true},
+                            {noisySphere(1.5f), {10.0}, true},
+                            {spikes(), {0.5, -0.3, 1e-4}, false}};
+    for (const Scene& scene : scenes) {
+        const openvdb::FloatGrid::Ptr& grid = scene.grid;
+        for (const KernelSpec& k : kernels) {
+            for (const double iso : scene.isos) {
+                SCOPED_TRACE(k.name() + " iso " + std::to_string(iso));
+                const openvdb::FloatGrid::Ptr full = reconstructedGrid(*grid, k);
+                const SurfaceBand band = surfaceBand(*grid, k, iso);
+                const openvdb::FloatGrid::Ptr surface = reconstructedSurface(*grid, k, band);
+                ASSERT_EQ(band.tiles.size(), grid->tree().leafCount());
+                EXPECT_EQ(surface->tree().leafCount(), band.kept);
+                if (scene.sparse) {
+                    EXPECT_LT(band.kept, band.tiles.size() / 2);
+                }
+                auto fullAcc = full->getConstAccessor();
+                auto surfaceAcc = surface->getConstAccessor();
+                std::size_t i = 0;
+                for (auto leaf = grid->tree().cbeginLeaf(); leaf; ++leaf, ++i) {
+                    const Coord o = leaf->origin();
+                    if (std::isnan(band.tiles[i])) {
+                        const FloatLeaf* kept = surfaceAcc.probeConstLeaf(o);
+                        const FloatLeaf* want = fullAcc.probeConstLeaf(o);
+                        ASSERT_NE(kept, nullptr) << o;
+                        ASSERT_TRUE(std::equal(kept->buffer().data(),
+                                               kept->buffer().data() + FloatLeaf::SIZE,
+                                               want->buffer().data()))
+                            << o;
+                        continue;
+                    }
+                    ASSERT_EQ(surfaceAcc.probeConstLeaf(o), nullptr) << o;
+                    const float tile = band.tiles[i];
+                    ASSERT_EQ(surfaceAcc.getValue(o), tile) << o;
+                    const bool above = tile > iso;
+                    const openvdb::CoordBBox around(o.offsetBy(-1), o.offsetBy(FloatLeaf::DIM));
+                    for (auto v = around.begin(); v; ++v) {
+                        const float r = fullAcc.getValue(*v);
+                        ASSERT_TRUE(above ? r > iso : r < iso) << o << " at " << *v << ": " << r;
+                    }
+                }
+            }
+        }
+    }
+}
+
 // Bulk derivatives at the voxels of every leaf equal point sampling at those integer
 // positions (converted to world), threaded or not; threading does not change one bit.
 TEST(Derivatives, BulkEqualsPointSampling) {

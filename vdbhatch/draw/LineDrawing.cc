@@ -364,13 +364,18 @@ Drawing drawStrokes(const StrokeSet& strokes, const Volume& volume, const Camera
     auto t0 = std::chrono::steady_clock::now();
     report("surface", 0.0);
     // Strokes lie on the surface the kernel reconstructs; lines are hidden by that surface,
-    // and contours are found on it, not on the raw samples'.
+    // and contours are found on it, not on the raw samples'. Only the leaves it can reach are
+    // reconstructed (SurfaceBand): the same answers as a copy of the whole grid, at a share of
+    // its memory and time.
     const std::optional<KernelSpec> traced = tracedKernel(strokes.source);
     const KernelSpec kernel = o.kernel ? *o.kernel : traced ? *traced : defaultKernel(volume);
+    const SurfaceBand band = surfaceBand(*volume.grid, kernel, iso);
     checkRoomFor(o.memoryLimit, "the drawing", "the reconstructed surface",
-                 reconstructedGridBytes(*volume.grid));
-    const openvdb::FloatGrid::Ptr surface = reconstructedGrid(*volume.grid, kernel);
-    const RegionRanges ranges(*surface);
+                 reconstructedSurfaceBytes(band));
+    const openvdb::FloatGrid::Ptr surface = reconstructedSurface(*volume.grid, kernel, band);
+    drawing.stats.leaves = band.tiles.size();
+    drawing.stats.surfaceLeaves = band.kept;
+    const RegionRanges ranges(*surface, volume.grid.get());
     const Occluder prototype(*surface, ranges, iso, polarity);
     drawing.stats.surfaceSeconds = secondsSince(t0);
     // Contour points lie on the surface, their rays graze it: they are tested 0.4 voxel out

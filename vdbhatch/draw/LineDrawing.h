@@ -76,6 +76,8 @@ struct DrawnPath {
 struct DrawStats {
     std::size_t strokesIn = 0, contoursIn = 0, suggestiveIn = 0, pointsTested = 0;
     std::size_t contourMeshFaces = 0;
+    /// The volume's leaves, and those the reconstructed surface kept (SurfaceBand).
+    std::size_t leaves = 0, surfaceLeaves = 0;
     std::size_t pointsBeforeSimplify = 0, pointsAfterSimplify = 0;
     double surfaceSeconds = 0.0, contourSeconds = 0.0, strokeSeconds = 0.0, silhouetteSeconds = 0.0;
     double suggestiveSeconds = 0.0;  ///< finding and drawing them

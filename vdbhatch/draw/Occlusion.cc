@@ -38,7 +38,7 @@ openvdb::Vec2f cornerRange(const openvdb::Coord& r, openvdb::FloatGrid::ConstAcc
 
 }  // namespace
 
-RegionRanges::RegionRanges(const openvdb::FloatGrid& grid) {
+RegionRanges::RegionRanges(const openvdb::FloatGrid& grid, const openvdb::FloatGrid* extent) {
     std::vector<openvdb::Coord> regions;
     for (auto leaf = grid.tree().cbeginLeaf(); leaf; ++leaf) {
         const openvdb::Coord r = regionOf(leaf->origin());
@@ -73,9 +73,10 @@ RegionRanges::RegionRanges(const openvdb::FloatGrid& grid) {
     mTree = tree;
     mStored = regions.size();
 
-    openvdb::CoordBBox box = grid.evalActiveVoxelBoundingBox();
+    const openvdb::FloatGrid& boxed = extent ? *extent : grid;
+    openvdb::CoordBBox box = boxed.evalActiveVoxelBoundingBox();
     openvdb::CoordBBox leaves;
-    grid.tree().evalLeafBoundingBox(leaves);
+    boxed.tree().evalLeafBoundingBox(leaves);
     if (!leaves.empty()) box.expand(leaves);
     if (box.empty()) {
         mBox = openvdb::BBoxd();  // nothing can hide anything

@@ -17,7 +17,10 @@ namespace vdbhatch {
 /// eight corners, exactly. Built once, shared read-only by every thread's Occluder.
 class RegionRanges {
 public:
-    RegionRanges(const openvdb::FloatGrid& grid);
+    /// The march box is @a extent's (by default @a grid's): the grid a reconstructed surface
+    /// was made from, whose leaves the surface replaced by tiles where it cannot be.
+    explicit RegionRanges(const openvdb::FloatGrid& grid,
+                          const openvdb::FloatGrid* extent = nullptr);
 
     /// Range of region @a r (region coordinates: index >> 3), using @a acc for tile regions.
     openvdb::Vec2f range(const openvdb::Coord& r, openvdb::FloatGrid::ConstAccessor& acc) const;

@@ -7,6 +7,8 @@
 #include <array>
 #include <cmath>
 #include <initializer_list>
+#include <limits>
+#include <memory>
 #include <type_traits>
 #include <vector>
 
@@ -634,6 +636,153 @@ openvdb::FloatGrid::Ptr reconstructedGrid(const openvdb::FloatGrid& grid,
             for (openvdb::Index i = 0; i < FloatLeaf::SIZE; ++i) leaf.setValueOnly(i, values[i]);
         }
     });
+    return out;
+}
+
+namespace {
+
+/// Where a reconstruction at voxel centres can lie, as offsets from @a iso: samples within
+/// [lo, hi] (as offsets a = lo - iso, b = hi - iso) give values within
+/// [P a - N b, P b - N a] + iso (S - 1), P and N the sums of the positive and negative 3D
+/// weights and S = P - N their total (1 up to rounding; a windowed Gaussian's too).
+struct ReconstructionBound {
+    double positive = 1.0, negative = 0.0;
+
+    explicit ReconstructionBound(const KernelSpec& kernel) {
+        std::vector<double> w0, w1, w2;
+        voxelCentreWeights(kernel, w0, w1, w2);
+        double p = 0.0, n = 0.0;
+        for (const double w : w0) (w >= 0.0 ? p : n) += std::abs(w);
+        // The 3D weights are products of three axes' weights, negative where an odd number is.
+        positive = p * p * p + 3.0 * p * n * n;
+        negative = 3.0 * p * p * n + n * n * n;
+    }
+    /// A value on the side of @a iso where every reconstructed value from samples within
+    /// [lo, hi] lies, strictly and with room for the reconstruction's rounding to single
+    /// precision; NaN where they may reach it.
+    float side(float lo, float hi, double iso) const {
+        const double a = double(lo) - iso, b = double(hi) - iso;
+        const double shift = iso * (positive - negative - 1.0);
+        const double low = positive * a - negative * b + shift;
+        const double high = positive * b - negative * a + shift;
+        const double room =
+            1e-5 * (std::max(std::abs(double(lo)), std::abs(double(hi))) + std::abs(iso) + 1e-30);
+        if (low > room) return float(iso + low);
+        if (high < -room) return float(iso + high);
+        return std::numeric_limits<float>::quiet_NaN();
+    }
+};
+
+constexpr int kLeafDim = FloatLeaf::DIM;
+
+/// The samples of @a leaf within @a grow voxels of the leaf @a d leaves away from it (per
+/// axis), merged into [lo, hi]: along an axis where d is 0 the whole leaf, else its layers
+/// facing that leaf.
+void mergeFacing(const FloatLeaf& leaf, const Coord& d, int grow, float& lo, float& hi) {
+    int from[3], to[3];
+    for (int a = 0; a < 3; ++a) {
+        if (d[a] == 0) {
+            from[a] = 0;
+            to[a] = kLeafDim;
+        } else if (d[a] > 0) {  // this leaf lies above the other: its lowest layers face it
+            from[a] = 0;
+            to[a] = std::min(kLeafDim, grow + kLeafDim - kLeafDim * d[a]);
+        } else {
+            from[a] = std::max(0, -kLeafDim * d[a] - grow);
+            to[a] = kLeafDim;
+        }
+        if (from[a] >= to[a]) return;
+    }
+    const float* v = leaf.buffer().data();
+    for (int x = from[0]; x < to[0]; ++x)
+        for (int y = from[1]; y < to[1]; ++y)
+            for (int z = from[2]; z < to[2]; ++z) {
+                const float s = v[x * 64 + y * 8 + z];
+                lo = std::min(lo, s);
+                hi = std::max(hi, s);
+            }
+}
+
+}  // namespace
+
+SurfaceBand surfaceBand(const openvdb::FloatGrid& grid, const KernelSpec& kernel, double iso) {
+    using Tree = openvdb::FloatGrid::TreeType;
+    openvdb::tree::LeafManager<const Tree> leaves(grid.tree());
+    // A leaf may be left out where no cell of voxels with a corner in it meets the surface:
+    // where the reconstruction within a voxel of it lies on one side, so where the samples
+    // within the kernel's reach of those voxels do.
+    const int grow = kernel.voxelRadius() + 1;
+    const int reach = (grow + kLeafDim - 1) / kLeafDim;  // in leaves
+    const ReconstructionBound bound(kernel);
+    SurfaceBand band;
+    band.tiles.resize(leaves.leafCount());
+    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, leaves.leafCount()), [&](const auto& r) {
+        auto acc = grid.getConstAccessor();
+        for (std::size_t i = r.begin(); i != r.end(); ++i) {
+            const Coord o = leaves.leaf(i).origin();
+            float lo = std::numeric_limits<float>::max(), hi = -lo;
+            for (int dx = -reach; dx <= reach; ++dx)
+                for (int dy = -reach; dy <= reach; ++dy)
+                    for (int dz = -reach; dz <= reach; ++dz) {
+                        const Coord at = o.offsetBy(dx * kLeafDim, dy * kLeafDim, dz * kLeafDim);
+                        if (const FloatLeaf* n = acc.probeConstLeaf(at)) {
+                            mergeFacing(*n, Coord(dx, dy, dz), grow, lo, hi);
+                        } else {  // a tile, or the background: one value for the block
+                            const float v = acc.getValue(at);
+                            lo = std::min(lo, v);
+                            hi = std::max(hi, v);
+                        }
+                    }
+            band.tiles[i] = bound.side(lo, hi, iso);
+        }
+    });
+    band.kept = std::size_t(
+        std::count_if(band.tiles.begin(), band.tiles.end(), [](float v) { return std::isnan(v); }));
+    return band;
+}
+
+std::size_t reconstructedSurfaceBytes(const SurfaceBand& band) {
+    // A leaf's values and masks, and the internal nodes over the leaves and tiles, about a
+    // share of 64 bytes per leaf at most.
+    return band.kept * sizeof(FloatLeaf) + band.tiles.size() * 64;
+}
+
+openvdb::FloatGrid::Ptr reconstructedSurface(const openvdb::FloatGrid& grid,
+                                             const KernelSpec& kernel, const SurfaceBand& band) {
+    using Tree = openvdb::FloatGrid::TreeType;
+    openvdb::tree::LeafManager<const Tree> leaves(grid.tree());
+    openvdb::FloatGrid::Ptr out = openvdb::FloatGrid::create(grid.background());
+    out->setTransform(grid.transform().copy());
+    out->setGridClass(grid.getGridClass());
+    out->setName(grid.getName());
+    auto acc = out->getAccessor();
+    // The tiles above the leaves, as they are.
+    auto tiles = grid.tree().cbeginValueAll();
+    tiles.setMaxDepth(Tree::ValueAllCIter::LEAF_DEPTH - 1);
+    for (; tiles; ++tiles) {
+        if (!tiles.isValueOn() && *tiles == grid.background()) continue;
+        acc.addTile(tiles.getLevel(), tiles.getCoord(), *tiles, tiles.isValueOn());
+    }
+    // The leaves kept, computed in parallel, then placed in tree order; a tile for each other.
+    std::vector<std::unique_ptr<FloatLeaf>> computed(leaves.leafCount());
+    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, leaves.leafCount()), [&](const auto& r) {
+        BlockDerivatives block(grid, kernel);
+        std::array<float, FloatLeaf::SIZE> values;
+        for (std::size_t i = r.begin(); i != r.end(); ++i) {
+            if (!std::isnan(band.tiles[i])) continue;
+            auto leaf = std::make_unique<FloatLeaf>(leaves.leaf(i));
+            block.computeValues(leaf->origin(), values.data());
+            for (openvdb::Index k = 0; k < FloatLeaf::SIZE; ++k) leaf->setValueOnly(k, values[k]);
+            computed[i] = std::move(leaf);
+        }
+    });
+    for (std::size_t i = 0; i < leaves.leafCount(); ++i) {
+        if (computed[i]) {
+            acc.addLeaf(computed[i].release());
+        } else {
+            acc.addTile(1, leaves.leaf(i).origin(), band.tiles[i], false);
+        }
+    }
     return out;
 }
 

@@ -125,4 +125,26 @@ openvdb::FloatGrid::Ptr reconstructedGrid(const openvdb::FloatGrid& grid, const 
 /// pass it.
 std::size_t reconstructedGridBytes(const openvdb::FloatGrid& grid);
 
+/// Which of a grid's leaves the reconstructed surface at an iso-value keeps: a leaf is left
+/// out only where its reconstructed values all lie on one side of the iso-value (bounded from
+/// the samples within the kernel's reach and its weights, negative ones included) and so do
+/// its neighbours'. About a tenth of a dense scan's leaves; all of a level set's narrow band.
+struct SurfaceBand {
+    /// Per leaf, in tree order: NaN where it is kept, else the value of the inactive tile that
+    /// takes its place, on the side of the iso-value its reconstructed values lie.
+    std::vector<float> tiles;
+    std::size_t kept = 0;
+};
+SurfaceBand surfaceBand(const openvdb::FloatGrid& grid, const KernelSpec& kernel, double iso);
+/// The memory reconstructedSurface takes for @a band, about.
+std::size_t reconstructedSurfaceBytes(const SurfaceBand& band);
+/// The kernel's reconstructed surface where it can be: the leaves @a band keeps, as
+/// reconstructedGrid computes them, and a tile for every other. A cell of voxels that meets the
+/// surface has its eight corners in leaves kept, and every other cell's corners lie on one
+/// side: what ray marching (with the march box taken from @a grid) and meshing at the band's
+/// iso-value find on it is what they find on reconstructedGrid's copy, at the band's memory
+/// (issue 15: drawing a 2048^3 scan).
+openvdb::FloatGrid::Ptr reconstructedSurface(const openvdb::FloatGrid& grid,
+                                             const KernelSpec& kernel, const SurfaceBand& band);
+
 }  // namespace vdbhatch

@@ -145,9 +145,11 @@ StrokeSet traceSurface(const Volume& volume, std::vector<Seed> seeds, double iso
     if (firstRank(options.trace.ranks) && (options.lines.ridges || options.lines.valleys)) {
         tell(HatchStage::Lines, 0.0);
         t0 = std::chrono::steady_clock::now();
+        const SurfaceBand band = surfaceBand(*volume.grid, options.kernel, iso);
         checkRoomFor(options.trace.memoryLimit, "the feature lines", "the reconstructed surface",
-                     reconstructedGridBytes(*volume.grid));
-        const openvdb::FloatGrid::Ptr surface = reconstructedGrid(*volume.grid, options.kernel);
+                     reconstructedSurfaceBytes(band));
+        const openvdb::FloatGrid::Ptr surface =
+            reconstructedSurface(*volume.grid, options.kernel, band);
         appendStrokes(set, traceFeatureLines(volume, *surface, iso, options.kernel, options.lines,
                                              &r.lineStats));
         r.lineSeconds = secondsSince(t0);
