@@ -115,19 +115,27 @@ def main():
             limited.append((name, label, r, filecmp.cmp(strokes, free_strokes, shallow=False)))
     print("scale: drawing ...", file=sys.stderr)
     drawn = []  # (scene, options, report or None, refusal message)
+
+    def draw(name, options, cmd, report, repeat):
+        """Appends the drawing's row; True when it was drawn, False when refused."""
+        try:
+            drawn.append((name, " ".join(options), median_report(cmd + options, report, repeat),
+                          ""))
+            return True
+        except subprocess.CalledProcessError as e:
+            said = [l for l in e.stderr.decode().splitlines() if l.startswith("vdb_hatch:")]
+            drawn.append((name, " ".join(options), None,
+                          said[0][len("vdb_hatch: "):] if said else str(e)))
+            return False
+
     for name, _, _, _ in dense:
         _, strokes, path, _ = unlimited[name]
         repeat = 1 if name in SINGLE_RUN else args.repeat
         report = os.path.join(w, name + "_draw.json")
         cmd = [cli, "draw", strokes, "--volume", path, "-o", os.path.join(w, name + ".svg")]
-        try:
-            drawn.append((name, "", median_report(cmd, report, repeat), ""))
-        except subprocess.CalledProcessError as e:
-            # The default limit can refuse the contours' mesh of the largest scan.
-            said = [l for l in e.stderr.decode().splitlines() if l.startswith("vdb_hatch:")]
-            drawn.append((name, "", None, said[0][len("vdb_hatch: "):] if said else str(e)))
-            drawn.append((name, "--no-silhouettes",
-                          median_report(cmd + ["--no-silhouettes"], report, repeat), ""))
+        # The default limit can refuse the contours' mesh of the largest scan.
+        if not draw(name, [], cmd, report, repeat):
+            draw(name, ["--no-silhouettes"], cmd, report, repeat)
     refused = None  # (scene, limit, exit code, seconds, peak MiB, message, wrote a file)
     if args.largest:
         name, limit = REFUSED
