@@ -1,4 +1,5 @@
 #include <openvdb/tools/Interpolation.h>
+#include <openvdb/tools/Morphology.h>
 #include <tbb/parallel_for.h>
 #include <vdbhatch/draw/Occlusion.h>
 
@@ -39,16 +40,22 @@ openvdb::Vec2f cornerRange(const openvdb::Coord& r, openvdb::FloatGrid::ConstAcc
 }  // namespace
 
 RegionRanges::RegionRanges(const openvdb::FloatGrid& grid, const openvdb::FloatGrid* extent) {
-    std::vector<openvdb::Coord> regions;
-    for (auto leaf = grid.tree().cbeginLeaf(); leaf; ++leaf) {
-        const openvdb::Coord r = regionOf(leaf->origin());
-        // The region's own cells and those of its neighbours read this leaf's voxels.
-        for (int dz = -1; dz <= 1; ++dz)
-            for (int dy = -1; dy <= 1; ++dy)
-                for (int dx = -1; dx <= 1; ++dx) regions.push_back(r.offsetBy(dx, dy, dz));
+    // The regions at the leaves, and their neighbours, whose cells read the leaves' voxels
+    // too: a mask at one voxel per region, dilated (a list of 27 per leaf, sorted, took 600
+    // MiB at the peak of a drawing at 2048^3).
+    openvdb::MaskTree stored;
+    {
+        openvdb::tree::ValueAccessor<openvdb::MaskTree> mark(stored);
+        for (auto leaf = grid.tree().cbeginLeaf(); leaf; ++leaf) {
+            mark.setValueOn(regionOf(leaf->origin()));
+        }
     }
-    std::sort(regions.begin(), regions.end());
-    regions.erase(std::unique(regions.begin(), regions.end()), regions.end());
+    openvdb::tools::dilateActiveValues(stored, 1, openvdb::tools::NN_FACE_EDGE_VERTEX,
+                                       openvdb::tools::IGNORE_TILES);
+    stored.voxelizeActiveTiles();  // the loop below takes voxels, one region each
+    std::vector<openvdb::Coord> regions;
+    regions.reserve(stored.activeVoxelCount());
+    for (auto r = stored.cbeginValueOn(); r; ++r) regions.push_back(r.getCoord());
     std::vector<openvdb::Vec2f> ranges(regions.size());
     tbb::parallel_for(tbb::blocked_range<std::size_t>(0, regions.size(), 64),
                       [&](const auto& range) {
