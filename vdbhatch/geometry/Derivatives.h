@@ -126,9 +126,10 @@ openvdb::FloatGrid::Ptr reconstructedGrid(const openvdb::FloatGrid& grid, const 
 std::size_t reconstructedGridBytes(const openvdb::FloatGrid& grid);
 
 /// Which of a grid's leaves the reconstructed surface at an iso-value keeps: a leaf is left
-/// out only where its reconstructed values all lie on one side of the iso-value (bounded from
-/// the samples within the kernel's reach and its weights, negative ones included) and so do
-/// its neighbours'. About a tenth of a dense scan's leaves; all of a level set's narrow band.
+/// out only where its reconstructed values, and those of the voxels around it, all lie on one
+/// side of the iso-value (bounded from the samples within the kernel's reach of them and the
+/// kernel's weights, negative ones included). A third to a half of the upsampled foot scans'
+/// leaves (RESULTS "Scale"); nearly all of a level set's narrow band.
 struct SurfaceBand {
     /// Per leaf, in tree order: NaN where it is kept, else the value of the inactive tile that
     /// takes its place, on the side of the iso-value its reconstructed values lie.
@@ -143,7 +144,7 @@ std::size_t reconstructedSurfaceBytes(const SurfaceBand& band);
 /// surface has its eight corners in leaves kept, and every other cell's corners lie on one
 /// side: what ray marching (with the march box taken from @a grid) and meshing at the band's
 /// iso-value find on it is what they find on reconstructedGrid's copy, at the band's memory
-/// (issue 15: drawing a 2048^3 scan).
+/// (issue 15: foot at 2048^3 is drawn, without its contours, under the default limit).
 openvdb::FloatGrid::Ptr reconstructedSurface(const openvdb::FloatGrid& grid,
                                              const KernelSpec& kernel, const SurfaceBand& band);
 
