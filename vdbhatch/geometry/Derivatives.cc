@@ -629,11 +629,9 @@ openvdb::FloatGrid::Ptr reconstructedGrid(const openvdb::FloatGrid& grid,
     openvdb::tree::LeafManager<openvdb::FloatGrid::TreeType> leaves(out->tree());
     tbb::parallel_for(tbb::blocked_range<size_t>(0, leaves.leafCount()), [&](const auto& range) {
         BlockDerivatives block(grid, kernel);
-        std::array<float, FloatLeaf::SIZE> values;
         for (size_t li = range.begin(); li != range.end(); ++li) {
             FloatLeaf& leaf = leaves.leaf(li);
-            block.computeValues(leaf.origin(), values.data());
-            for (openvdb::Index i = 0; i < FloatLeaf::SIZE; ++i) leaf.setValueOnly(i, values[i]);
+            block.computeValues(leaf.origin(), leaf.buffer().data());  // in the leaf's order
         }
     });
     return out;
@@ -767,12 +765,10 @@ openvdb::FloatGrid::Ptr reconstructedSurface(const openvdb::FloatGrid& grid,
     std::vector<std::unique_ptr<FloatLeaf>> computed(leaves.leafCount());
     tbb::parallel_for(tbb::blocked_range<std::size_t>(0, leaves.leafCount()), [&](const auto& r) {
         BlockDerivatives block(grid, kernel);
-        std::array<float, FloatLeaf::SIZE> values;
         for (std::size_t i = r.begin(); i != r.end(); ++i) {
             if (!std::isnan(band.tiles[i])) continue;
             auto leaf = std::make_unique<FloatLeaf>(leaves.leaf(i));
-            block.computeValues(leaf->origin(), values.data());
-            for (openvdb::Index k = 0; k < FloatLeaf::SIZE; ++k) leaf->setValueOnly(k, values[k]);
+            block.computeValues(leaf->origin(), leaf->buffer().data());
             computed[i] = std::move(leaf);
         }
     });

@@ -477,29 +477,29 @@ MetadataFacts readMetadata(Cursor& c, const char* what) {
 template <typename T>
 std::vector<T> readRecordArray(Cursor& c, std::uint32_t n, std::uint64_t count) {
     const std::uint64_t bytes = count * sizeof(T);
-    std::vector<T> values(count);
+    const unsigned char* raw = nullptr;
+    std::vector<unsigned char> decoded;
     if (n == 0) {
-        const unsigned char* p = c.take(bytes, "delayed-load values");
-        for (std::uint64_t i = 0; i < count; ++i)
-            values[i] = fromLittleEndian<T>(p + i * sizeof(T));
-        return values;
+        raw = c.take(bytes, "delayed-load values");
+    } else {
+        c.need(n, "delayed-load block");
+        const std::uint64_t padded = std::max<std::uint64_t>(bytes, 128);
+        checkBloscHeader(c, n, padded);
+        // Decoded as OpenVDB decodes it (its buffer has blosc's 16 bytes of overhead beyond).
+        decoded.resize(padded + 16);
+        try {
+            openvdb::compression::bloscDecompress(reinterpret_cast<char*>(decoded.data()), bytes,
+                                                  decoded.size(),
+                                                  reinterpret_cast<const char*>(c.here()));
+        } catch (const std::exception& e) {
+            throw c.damaged(std::string("delayed-load block does not decompress (") + e.what() +
+                            ")");
+        }
+        c.take(n, "delayed-load block");
+        raw = decoded.data();
     }
-    c.need(n, "delayed-load block");
-    const std::uint64_t padded = std::max<std::uint64_t>(bytes, 128);
-    checkBloscHeader(c, n, padded);
-    // Decoded as OpenVDB decodes it (its buffer has blosc's 16 bytes of overhead beyond).
-    std::vector<char> decoded(padded + 16);
-    try {
-        openvdb::compression::bloscDecompress(decoded.data(), bytes, decoded.size(),
-                                              reinterpret_cast<const char*>(c.here()));
-    } catch (const std::exception& e) {
-        throw c.damaged(std::string("delayed-load block does not decompress (") + e.what() + ")");
-    }
-    for (std::uint64_t i = 0; i < count; ++i) {
-        values[i] = fromLittleEndian<T>(reinterpret_cast<const unsigned char*>(decoded.data()) +
-                                        i * sizeof(T));
-    }
-    c.take(n, "delayed-load block");
+    std::vector<T> values(count);
+    for (std::uint64_t i = 0; i < count; ++i) values[i] = fromLittleEndian<T>(raw + i * sizeof(T));
     return values;
 }
 
