@@ -198,10 +198,13 @@ def main():
               "cache where it fits beside the run. The physical limit is "
               "one read of the file at memory speed: *one read* is `dd bs=4M` of it into "
               "/dev/null (a copy out of the page cache), and *read-limited* the box's voxels "
-              "over that time." % args.repeat, "",
-              "| volume | voxels | load + hierarchy M voxels/s | stats s | teem-unu minmax s | "
-              "stats / minmax | one read s | read-limited M voxels/s | stats / one read |",
-              "|---|---|---|---|---|---|---|---|---|"]
+              "over that time. *stats peak / grid* is `stats`' resident peak against the "
+              "loaded grid's memory, with the hierarchy's passes under the default limit." %
+              args.repeat, "",
+              "| volume | voxels | load + hierarchy M voxels/s | stats s | stats peak / grid "
+              "(passes) | teem-unu minmax s | stats / minmax | one read s | "
+              "read-limited M voxels/s | stats / one read |",
+              "|---|---|---|---|---|---|---|---|---|---|"]
     for name, kind, r, _ in rows:
         if not name.startswith("foot_"):
             continue
@@ -214,11 +217,15 @@ def main():
             return sorted(timed(cmd) for _ in range(repeat))[repeat // 2]
 
         stats = median([cli, "stats", path])
+        stats_report = json.loads(subprocess.run([cli, "stats", path, "--json"], check=True,
+                                                 stdout=subprocess.PIPE).stdout)
+        stats_peak = stats_report["peak_bytes"] / stats_report["volume_memory_bytes"]
         unu = median(["teem-unu", "minmax", path])
         read = median(["dd", "if=" + path, "of=/dev/null", "bs=4M"])
-        lines.append("| %s | %d^3 | %.0f | %.2f | %.2f | %.1fx | %.3f | %.0f | %.0fx |" % (
-            name, n, rate / 1e6, stats, unu, stats / unu, read, n ** 3 / read / 1e6,
-            stats / read))
+        lines.append("| %s | %d^3 | %.0f | %.2f | %.1fx (%d) | %.2f | %.1fx | %.3f | %.0f | "
+                     "%.0fx |" % (
+                         name, n, rate / 1e6, stats, stats_peak, stats_report["hierarchy_passes"],
+                         unu, stats / unu, read, n ** 3 / read / 1e6, stats / read))
     lines += [
         "",
         "### Under `--memory-limit`",

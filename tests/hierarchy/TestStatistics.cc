@@ -253,7 +253,7 @@ TEST(TestStatistics, AMemoryLimitIsKeptOrRefusedAndChangesNothing) {
     const auto kept = StatisticsHierarchy::build(v, kernel, std::size_t(64) << 30);
     expectSameLevels(free, kept);
     // The estimate grows with the layout and keeps a reserve.
-    EXPECT_GT(StatisticsHierarchy::buildBytes(1000), StatisticsHierarchy::buildBytes(0) + 1000000);
+    EXPECT_GT(StatisticsHierarchy::buildBytes(10000), StatisticsHierarchy::buildBytes(0) + 5000000);
     EXPECT_GE(StatisticsHierarchy::buildBytes(0), std::size_t(32) << 20);
 }
 
@@ -305,7 +305,7 @@ TEST(TestStatistics, AMemoryLimitPicksThePasses) {
     const std::size_t leaves = 5000, held = std::size_t(300) << 20;
     const std::size_t one = StatisticsHierarchy::buildBytes(leaves, Passes::One);
     const std::size_t two = StatisticsHierarchy::buildBytes(leaves, Passes::Two);
-    EXPECT_GE(one, two + leaves * 1024);  // the accumulators, 1 KiB a hierarchy leaf
+    EXPECT_GE(one, two + leaves * 512);  // the accumulators, 512 bytes a hierarchy leaf
     EXPECT_EQ(StatisticsHierarchy::passesFor(0, held, leaves), Passes::One);
     EXPECT_EQ(StatisticsHierarchy::passesFor(held + one, held, leaves), Passes::One);
     EXPECT_EQ(StatisticsHierarchy::passesFor(held + one - 1, held, leaves), Passes::Two);

@@ -149,28 +149,26 @@ float fromOrderKey(std::uint32_t k) {
     return f;
 }
 
-/// The 4^3 level-1 regions of one hierarchy leaf (by its linear offset) while the input
-/// leaves are read: each input leaf merges its regions into the (up to 8) hierarchy leaves
-/// they fall in, so the build holds 1 KiB per hierarchy leaf rather than 2 KB per input leaf
-/// until the end. No two leaves that share a hierarchy leaf are visited at once
-/// (forEachLeafMagnitudes' phases), so the merges need no atomics (a lock cmpxchg per
-/// statistic was a tenth of the build on foot at 512^3); minima and maxima are exact, so the
-/// result is the same in any order. Values are kept as order keys, as the atomic version
-/// kept them, so -0 and +0 merge as before.
-struct RegionAccumulator {
-    std::array<std::uint32_t, 64> lo, hi, grad, curv;
+/// The largest magnitudes of the 4^3 level-1 regions of one hierarchy leaf (by its linear
+/// offset) while a one-pass build reads the input leaves: each input leaf merges its regions
+/// into the (up to 8) hierarchy leaves they fall in, so the build holds 512 bytes per
+/// hierarchy leaf rather than 2 KB per input leaf until the end. The value bounds need no
+/// accumulator: their quantizer is known before the pass (the leaves' values and the tiles),
+/// so they merge as bytes straight into the level, as in two passes. No two leaves that share
+/// a hierarchy leaf are visited at once (forEachLeafMagnitudes' phases), so the merges need
+/// no atomics (a lock cmpxchg per statistic was a tenth of the build on foot at 512^3);
+/// maxima are exact, so the result is the same in any order. Values are kept as order keys,
+/// as the atomic version kept them, so -0 and +0 merge as before.
+struct MagnitudeAccumulator {
+    std::array<std::uint32_t, 64> grad, curv;
 
-    /// Nothing merged yet. (Trivial to construct: the accumulators are a large array, 1 KiB
-    /// per hierarchy leaf, reset in parallel.)
+    /// Nothing merged yet. (Trivial to construct: the accumulators are a large array, reset
+    /// in parallel.)
     void reset() {
-        lo.fill(orderKey(std::numeric_limits<float>::infinity()));
-        hi.fill(orderKey(-std::numeric_limits<float>::infinity()));
         grad.fill(orderKey(0.0f));
         curv.fill(orderKey(0.0f));
     }
-    void merge(openvdb::Index i, float low, float high, float gradient, float curvature) {
-        lo[i] = std::min(lo[i], orderKey(low));
-        hi[i] = std::max(hi[i], orderKey(high));
+    void merge(openvdb::Index i, float gradient, float curvature) {
         grad[i] = std::max(grad[i], orderKey(gradient));
         curv[i] = std::max(curv[i], orderKey(curvature));
     }
@@ -355,17 +353,6 @@ void forEachRegionOfLeaf(Merge&& merge) {
             }
 }
 
-/// @a N regions' bounds (lo, hi, gradient, curvature) as bytes: the least value rounded down,
-/// the maxima up, so a decoded region is never tighter than its data.
-template <std::size_t N>
-void quantizeBounds(const StatisticsHierarchy& h, const double (&bounds)[4][N],
-                    std::uint8_t (&bytes)[4][N]) {
-    h.valueQuantizer().down(bounds[0], bytes[0], N);
-    h.valueQuantizer().up(bounds[1], bytes[1], N);
-    h.gradientQuantizer().up(bounds[2], bytes[2], N);
-    h.curvatureQuantizer().up(bounds[3], bytes[3], N);
-}
-
 /// Around one level-1 leaf's 64 regions, what lies outside the input leaves: whether a leaf
 /// holds any of a region's corner voxels (touched), and the extremes of the corners that lie
 /// in tiles or the background (+inf and -inf where none), which count with their constant
@@ -436,13 +423,44 @@ void addTiles(const openvdb::FloatGrid& grid, Ranges& r) {
     }
 }
 
-/// The one-pass merge: each region's bounds exact in an accumulator, quantized at the end.
-Ranges mergeInOnePass(const Volume& volume, const KernelSpec& kernel,
-                      openvdb::tree::LeafManager<StatisticsHierarchy::PackedTree>& out1,
-                      std::unique_ptr<RegionAccumulator[]>& regions) {
-    const StatisticsHierarchy::PackedTree& level1 = out1.tree();
-    // Each hierarchy leaf's first value holds its accumulator's index until level 1 is
-    // written: the input leaves find their accumulators by a probe, with no index beside.
+/// @a r with the values of @a leaf, active or not (a level set's inside reads -background):
+/// every leaf voxel lies in a region. NaN is no one's minimum or maximum.
+void addLeafValues(const FloatLeaf& leaf, Ranges& r) {
+    float lo = std::numeric_limits<float>::infinity(), hi = -lo;
+    const float* values = leaf.buffer().data();
+    for (openvdb::Index i = 0; i < FloatLeaf::SIZE; ++i) {
+        const float value = values[i];
+        const bool number = value == value;
+        lo = std::min(lo, number ? value : lo);
+        hi = std::max(hi, number ? value : hi);
+    }
+    r.vlo = std::min<double>(r.vlo, lo);
+    r.vhi = std::max<double>(r.vhi, hi);
+}
+
+/// A one-pass build's level-1 leaf's accumulator: its index, held in the leaf's value mask
+/// while the input leaves merge into its values (the mask is written only with the level,
+/// by addOutsideBytes), so the leaves find their accumulators by a probe, with no index
+/// beside. Bit by bit: OpenVDB 10's NodeMask<2>::getWord, the mutable one, takes the word's
+/// value for its address.
+void setAccumulatorIndex(HierarchyLeaf& leaf, std::uint32_t index) {
+    for (openvdb::Index b = 0; b < 32; ++b) leaf.getValueMask().set(b, (index >> b) & 1u);
+}
+
+std::uint32_t accumulatorIndex(const HierarchyLeaf& leaf) {
+    return static_cast<std::uint32_t>(leaf.getValueMask().template getWord<openvdb::Index64>(0));
+}
+
+/// Level 1's leaves set to the merge's identity, and for a one-pass build (@a accumulate)
+/// their accumulators, reset.
+std::unique_ptr<MagnitudeAccumulator[]> startLevel1(
+    openvdb::tree::LeafManager<StatisticsHierarchy::PackedTree>& out1, bool accumulate) {
+    const std::uint32_t identity = StatisticsHierarchy::pack(255, 0, 0, 0);
+    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, out1.leafCount()), [&](const auto& range) {
+        for (std::size_t i = range.begin(); i != range.end(); ++i)
+            out1.leaf(i).fill(identity, false);
+    });
+    if (!accumulate) return nullptr;
     // Indices go in the order forEachLeafMagnitudes sweeps (sweepsBefore), so the leaves of a
     // run merge into accumulators side by side in memory rather than a tree node's stride
     // apart (the merges waited on memory).
@@ -452,87 +470,35 @@ Ranges mergeInOnePass(const Volume& volume, const KernelSpec& kernel,
         return sweepsBefore(out1.leaf(a).origin(), out1.leaf(b).origin());
     });
     tbb::parallel_for(tbb::blocked_range<std::size_t>(0, out1.leafCount()), [&](const auto& range) {
-        for (std::size_t i = range.begin(); i != range.end(); ++i) {
-            out1.leaf(sweepOrder[i]).setValueOnly(0, static_cast<std::uint32_t>(i));
-        }
+        for (std::size_t i = range.begin(); i != range.end(); ++i)
+            setAccumulatorIndex(out1.leaf(sweepOrder[i]), static_cast<std::uint32_t>(i));
     });
     std::vector<std::uint32_t>().swap(sweepOrder);
     // On huge pages where the kernel gives them, and first touched by both threads: page
     // faults on 4 KiB pages, one thread at a time, were a third of the build's. From the heap
     // all the same, which the stages after the build reuse.
-    regions.reset(new RegionAccumulator[out1.leafCount()]);
-    adviseHugePages(regions.get(), out1.leafCount() * sizeof(RegionAccumulator));
+    std::unique_ptr<MagnitudeAccumulator[]> magnitudes(new MagnitudeAccumulator[out1.leafCount()]);
+    adviseHugePages(magnitudes.get(), out1.leafCount() * sizeof(MagnitudeAccumulator));
     tbb::parallel_for(tbb::blocked_range<std::size_t>(0, out1.leafCount()), [&](const auto& range) {
-        for (std::size_t i = range.begin(); i != range.end(); ++i) regions[i].reset();
+        for (std::size_t i = range.begin(); i != range.end(); ++i) magnitudes[i].reset();
     });
-    using Level1Accessor = openvdb::tree::ValueAccessor<const StatisticsHierarchy::PackedTree>;
-    tbb::enumerable_thread_specific<Level1Accessor> level1Accessors(
-        [&] { return Level1Accessor(level1); });
-
-    // TBB over input leaves: value range, largest |gradient| and |mean curvature| of every
-    // level-1 region each leaf touches, merged into the hierarchy leaves.
-    forEachLeafMagnitudes(volume, kernel, [&](const FloatLeaf& leaf, const LeafMagnitudes& m) {
-        // Per voxel first (a non-finite gradient or curvature counts as 0, below any other:
-        // forEachLeafMagnitudes gives it so; a NaN value as neither extreme), then each
-        // region's extremes, one axis at a time.
-        Partial p;
-        reduceToRegions(voxelRange(leaf), m, p);
-        Level1Accessor& level1Leaves = level1Accessors.local();
-        RegionAccumulator* into[8];
-        for (int b = 0; b < 8; ++b)
-            into[b] = &regions[level1Leaves.probeConstLeaf(hierarchyLeafOf(leaf.origin(), b))
-                                   ->getValue(0)];
-        forEachRegionOfLeaf([&](int b, openvdb::Index at, int r) {
-            into[b]->merge(at, p.lo[r], p.hi[r], p.grad[r], p.curv[r]);
-        });
-    });
-    // Every leaf voxel (active or not: a level set's inside reads -background) is in a region.
-    Ranges ranges;
-    for (std::size_t li = 0; li < out1.leafCount(); ++li) {
-        const RegionAccumulator& a = regions[li];
-        for (int i = 0; i < 64; ++i) {
-            ranges.vlo = std::min<double>(ranges.vlo, fromOrderKey(a.lo[i]));
-            ranges.vhi = std::max<double>(ranges.vhi, fromOrderKey(a.hi[i]));
-            ranges.gmax = std::max<double>(ranges.gmax, fromOrderKey(a.grad[i]));
-            ranges.kmax = std::max<double>(ranges.kmax, fromOrderKey(a.curv[i]));
-        }
-    }
-    return ranges;
+    return magnitudes;
 }
 
-/// The first of two passes: the ranges alone, from every leaf voxel.
-Ranges findRanges(const Volume& volume, const KernelSpec& kernel) {
-    tbb::enumerable_thread_specific<Ranges> found;
-    forEachLeafMagnitudes(volume, kernel, [&](const FloatLeaf& leaf, const LeafMagnitudes& m) {
-        Ranges& r = found.local();
-        const float* values = leaf.buffer().data();
-        for (openvdb::Index i = 0; i < FloatLeaf::SIZE; ++i) {
-            if (values[i] == values[i]) {  // NaN is no one's minimum or maximum
-                r.vlo = std::min<double>(r.vlo, values[i]);
-                r.vhi = std::max<double>(r.vhi, values[i]);
-            }
-            r.gmax = std::max<double>(r.gmax, m.gradient[i]);
-            r.kmax = std::max<double>(r.kmax, m.meanCurvature[i]);
-        }
-    });
-    Ranges ranges;
-    for (const Ranges& r : found) ranges.add(r);  // extremes: the same in any order
-    return ranges;
-}
-
-/// The second of two passes: each input leaf's regions quantized, merged into level 1's
-/// values, which start as the merge's identity.
-void mergeQuantized(const Volume& volume, const KernelSpec& kernel, const StatisticsHierarchy& h,
-                    openvdb::tree::LeafManager<StatisticsHierarchy::PackedTree>& out1) {
-    const std::uint32_t identity = StatisticsHierarchy::pack(255, 0, 0, 0);
-    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, out1.leafCount()), [&](const auto& range) {
-        for (std::size_t i = range.begin(); i != range.end(); ++i)
-            out1.leaf(i).fill(identity, false);
-    });
+/// Every input leaf's regions merged into level 1's values, which start as the merge's
+/// identity (startLevel1): the value bounds quantized by @a h (its value quantizer is set),
+/// and the magnitudes either quantized too (the second of two passes: @a h's magnitude
+/// quantizers are set) or, given @a magnitudes (one pass), kept exact there.
+void mergeLeaves(const Volume& volume, const KernelSpec& kernel, const StatisticsHierarchy& h,
+                 openvdb::tree::LeafManager<StatisticsHierarchy::PackedTree>& out1,
+                 MagnitudeAccumulator* magnitudes) {
     using Level1Accessor = openvdb::tree::ValueAccessor<StatisticsHierarchy::PackedTree>;
     tbb::enumerable_thread_specific<Level1Accessor> level1Accessors(
         [&] { return Level1Accessor(out1.tree()); });
     forEachLeafMagnitudes(volume, kernel, [&](const FloatLeaf& leaf, const LeafMagnitudes& m) {
+        // Per voxel first (a non-finite gradient or curvature counts as 0, below any other:
+        // forEachLeafMagnitudes gives it so; a NaN value as neither extreme), then each
+        // region's extremes, one axis at a time.
         Partial p;
         reduceToRegions(voxelRange(leaf), m, p);
         double bounds[4][kRegions];
@@ -543,19 +509,64 @@ void mergeQuantized(const Volume& volume, const KernelSpec& kernel, const Statis
             bounds[3][r] = p.curv[r];
         }
         std::uint8_t bytes[4][kRegions];
-        quantizeBounds(h, bounds, bytes);
+        h.valueQuantizer().down(bounds[0], bytes[0], kRegions);
+        h.valueQuantizer().up(bounds[1], bytes[1], kRegions);
+        if (magnitudes) {
+            std::memset(bytes[2], 0, 2 * kRegions);  // merged at the end, from the accumulators
+        } else {
+            h.gradientQuantizer().up(bounds[2], bytes[2], kRegions);
+            h.curvatureQuantizer().up(bounds[3], bytes[3], kRegions);
+        }
         Level1Accessor& level1Leaves = level1Accessors.local();
         HierarchyLeaf* into[8];
-        for (int b = 0; b < 8; ++b)
+        MagnitudeAccumulator* exact[8] = {};
+        for (int b = 0; b < 8; ++b) {
             into[b] = level1Leaves.probeLeaf(hierarchyLeafOf(leaf.origin(), b));
+            if (magnitudes) exact[b] = &magnitudes[accumulatorIndex(*into[b])];
+        }
         // No two leaves that share a hierarchy leaf are visited at once: plain writes.
         forEachRegionOfLeaf([&](int b, openvdb::Index at, int r) {
             into[b]->setValueOnly(at, StatisticsHierarchy::merge(
                                           into[b]->getValue(at),
                                           StatisticsHierarchy::pack(bytes[0][r], bytes[1][r],
                                                                     bytes[2][r], bytes[3][r])));
+            if (magnitudes) exact[b]->merge(at, p.grad[r], p.curv[r]);
         });
     });
+}
+
+/// The largest magnitudes at every leaf voxel: the first of two passes.
+Ranges largestMagnitudes(const Volume& volume, const KernelSpec& kernel) {
+    tbb::enumerable_thread_specific<Ranges> found;
+    forEachLeafMagnitudes(volume, kernel, [&](const FloatLeaf&, const LeafMagnitudes& m) {
+        Ranges& r = found.local();
+        for (openvdb::Index i = 0; i < FloatLeaf::SIZE; ++i) {
+            r.gmax = std::max<double>(r.gmax, m.gradient[i]);
+            r.kmax = std::max<double>(r.kmax, m.meanCurvature[i]);
+        }
+    });
+    Ranges ranges;
+    for (const Ranges& r : found) ranges.add(r);  // extremes: the same in any order
+    return ranges;
+}
+
+/// The largest magnitudes a one pass accumulated in @a magnitudes (@a count leaves).
+Ranges largestMagnitudes(const MagnitudeAccumulator* magnitudes, std::size_t count) {
+    return tbb::parallel_reduce(
+        tbb::blocked_range<std::size_t>(0, count), Ranges(),
+        [&](const tbb::blocked_range<std::size_t>& range, Ranges r) {
+            for (std::size_t li = range.begin(); li != range.end(); ++li) {
+                for (int i = 0; i < 64; ++i) {
+                    r.gmax = std::max<double>(r.gmax, fromOrderKey(magnitudes[li].grad[i]));
+                    r.kmax = std::max<double>(r.kmax, fromOrderKey(magnitudes[li].curv[i]));
+                }
+            }
+            return r;
+        },
+        [](Ranges a, const Ranges& b) {
+            a.add(b);
+            return a;
+        });
 }
 
 }  // namespace
@@ -566,7 +577,7 @@ std::size_t StatisticsHierarchy::buildBytes(std::size_t leaves, Passes passes) {
     // threads' derivative blocks and the allocator's slack; measured on foot at 512^3
     // (docs/SCALE.md) with room to spare.
     constexpr std::size_t kReserve = std::size_t(48) << 20;
-    const std::size_t perLeaf = (passes == Passes::Two ? 0 : sizeof(RegionAccumulator)) +
+    const std::size_t perLeaf = (passes == Passes::Two ? 0 : sizeof(MagnitudeAccumulator)) +
                                 sizeof(PackedTree::LeafNodeType) / 7 + 1;
     return leaves * perLeaf + kReserve;
 }
@@ -582,31 +593,28 @@ StatisticsHierarchy::Passes StatisticsHierarchy::passesFor(std::size_t memoryLim
 
 namespace {
 
-/// A one-pass build's level-1 leaf: its accumulator @a a and what lies outside the input
-/// leaves, quantized.
-void quantizeAccumulated(const StatisticsHierarchy& h, const RegionAccumulator& a,
-                         const OutsideLeaves& outside, HierarchyLeaf& leaf) {
+/// A one-pass build's level-1 leaf: its magnitudes, exact in @a a until now, quantized and
+/// merged into its values.
+void addMagnitudeBytes(const StatisticsHierarchy& h, const MagnitudeAccumulator& a,
+                       HierarchyLeaf& leaf) {
     using PackedLeaf = HierarchyLeaf;
-    leaf.setValueOff(0, 0u);  // the accumulator's index, no longer needed
-    // The bounds of the leaf's 64 regions first, then their bytes, 64 at a time.
-    double bounds[4][PackedLeaf::SIZE];  // lo, hi, gradient, curvature
+    double bounds[2][PackedLeaf::SIZE];  // gradient, curvature
     for (openvdb::Index i = 0; i < PackedLeaf::SIZE; ++i) {
-        bounds[0][i] = std::min(fromOrderKey(a.lo[i]), outside.lo[i]);
-        bounds[1][i] = std::max(fromOrderKey(a.hi[i]), outside.hi[i]);
-        bounds[2][i] = fromOrderKey(a.grad[i]);
-        bounds[3][i] = fromOrderKey(a.curv[i]);
+        bounds[0][i] = fromOrderKey(a.grad[i]);
+        bounds[1][i] = fromOrderKey(a.curv[i]);
     }
-    std::uint8_t bytes[4][PackedLeaf::SIZE];
-    quantizeBounds(h, bounds, bytes);
-    for (openvdb::Index i = 0; i < PackedLeaf::SIZE; ++i) {
-        if (outside.touched[i])
-            leaf.setValueOn(
-                i, StatisticsHierarchy::pack(bytes[0][i], bytes[1][i], bytes[2][i], bytes[3][i]));
-    }
+    std::uint8_t bytes[2][PackedLeaf::SIZE];
+    h.gradientQuantizer().up(bounds[0], bytes[0], PackedLeaf::SIZE);
+    h.curvatureQuantizer().up(bounds[1], bytes[1], PackedLeaf::SIZE);
+    for (openvdb::Index i = 0; i < PackedLeaf::SIZE; ++i)
+        leaf.setValueOnly(
+            i, StatisticsHierarchy::merge(
+                   leaf.getValue(i), StatisticsHierarchy::pack(255, 0, bytes[0][i], bytes[1][i])));
 }
 
-/// A two-pass build's level-1 leaf, merged as bytes: what lies outside the input leaves joins
-/// them.
+/// A level-1 leaf, merged as bytes: what lies outside the input leaves joins them, and only
+/// the regions an input leaf touches are active (which overwrites a one-pass build's
+/// accumulator index).
 void addOutsideBytes(const StatisticsHierarchy& h, const OutsideLeaves& outside,
                      HierarchyLeaf& leaf) {
     using PackedLeaf = HierarchyLeaf;
@@ -624,7 +632,7 @@ void addOutsideBytes(const StatisticsHierarchy& h, const OutsideLeaves& outside,
                                    leaf.getValue(i),
                                    StatisticsHierarchy::pack(bytes[0][i], bytes[1][i], 0, 0)));
         else
-            leaf.setValueOff(i, 0u);  // as a one-pass build leaves it
+            leaf.setValueOff(i, 0u);
     }
 }
 
@@ -643,25 +651,31 @@ StatisticsHierarchy StatisticsHierarchy::build(const Volume& volume, const Kerne
     // hierarchy leaves at o / 2 and, through its first region, the ones 4 regions below).
     openvdb::tree::LeafManager<const FloatTree> leaves(grid.tree());
     auto level1 = PackedGrid::create(0u);
+    Ranges values;  // every value a region can hold
     {
         // Each thread touches the leaves of its input leaves in a tree of its own, then the
         // trees merge by moving their nodes: one thread allocating every leaf was a tenth of
         // the build on foot at 512^3. Every leaf holds 0 until merged into below, so the level
         // is the same for any thread count. Through an accessor: neighbouring input leaves
-        // share the hierarchy's nodes.
+        // share the hierarchy's nodes. The same sweep reads the leaves' values, which with the
+        // tiles' give the value quantizer before any derivative is taken.
         tbb::enumerable_thread_specific<PackedTree> parts([] { return PackedTree(0u); });
+        tbb::enumerable_thread_specific<Ranges> found;
         tbb::parallel_for(tbb::blocked_range<std::size_t>(0, leaves.leafCount(), 256),
                           [&](const tbb::blocked_range<std::size_t>& range) {
                               openvdb::tree::ValueAccessor<PackedTree> acc(parts.local());
+                              Ranges& r = found.local();
                               for (std::size_t i = range.begin(); i != range.end(); ++i) {
                                   const Coord base = firstRegion(leaves.leaf(i).origin());
                                   for (int x = 0; x < kSpan; x += 2)
                                       for (int y = 0; y < kSpan; y += 2)
                                           for (int z = 0; z < kSpan; z += 2)
                                               acc.touchLeaf(base + Coord(x, y, z));
+                                  addLeafValues(leaves.leaf(i), r);
                               }
                           });
         for (PackedTree& part : parts) level1->tree().merge(part, openvdb::MERGE_NODES);
+        for (const Ranges& r : found) values.add(r);  // extremes: the same in any order
     }
     openvdb::tree::LeafManager<PackedTree> out1(level1->tree());
     // The memory limit picks the passes, once the layout says how many leaves there are.
@@ -673,15 +687,18 @@ StatisticsHierarchy StatisticsHierarchy::build(const Volume& volume, const Kerne
     }
     h.mPasses = passes;
 
-    std::unique_ptr<RegionAccumulator[]> regions;  // one pass only
-    Ranges ranges = passes == Passes::Two ? findRanges(volume, kernel)
-                                          : mergeInOnePass(volume, kernel, out1, regions);
     // Every value a region can hold also counts outside the leaves.
-    addTiles(grid, ranges);
-    h.mValue = Quantizer(ranges.vlo, ranges.vhi);
-    h.mGradient = Quantizer(0.0, ranges.gmax);
-    h.mCurvature = Quantizer(0.0, ranges.kmax);
-    if (passes == Passes::Two) mergeQuantized(volume, kernel, h, out1);
+    addTiles(grid, values);
+    h.mValue = Quantizer(values.vlo, values.vhi);
+    const auto setMagnitudeQuantizers = [&h](const Ranges& largest) {
+        h.mGradient = Quantizer(0.0, largest.gmax);
+        h.mCurvature = Quantizer(0.0, largest.kmax);
+    };
+    std::unique_ptr<MagnitudeAccumulator[]> magnitudes = startLevel1(out1, passes == Passes::One);
+    if (passes == Passes::Two) setMagnitudeQuantizers(largestMagnitudes(volume, kernel));
+    mergeLeaves(volume, kernel, h, out1, magnitudes.get());
+    if (passes == Passes::One)
+        setMagnitudeQuantizers(largestMagnitudes(magnitudes.get(), out1.leafCount()));
 
     // Level 1: every region touched by an input leaf, as merged above; voxels outside leaves
     // (tiles, background) count with their constant value.
@@ -692,13 +709,12 @@ StatisticsHierarchy StatisticsHierarchy::build(const Volume& volume, const Kerne
                           for (std::size_t li = range.begin(); li != range.end(); ++li) {
                               PackedLeaf& leaf = out1.leaf(li);
                               findOutsideLeaves(leaf, acc, outside);
-                              if (passes == Passes::One)
-                                  quantizeAccumulated(h, regions[leaf.getValue(0)], outside, leaf);
-                              else
-                                  addOutsideBytes(h, outside, leaf);
+                              if (magnitudes)
+                                  addMagnitudeBytes(h, magnitudes[accumulatorIndex(leaf)], leaf);
+                              addOutsideBytes(h, outside, leaf);
                           }
                       });
-    regions.reset();
+    magnitudes.reset();
     level1->tree().prune();
     level1->setTransform(grid.transform().copy());
     level1->transform().preScale(2.0);

@@ -51,12 +51,14 @@ public:
     using PackedTree = openvdb::tree::Tree3<std::uint32_t, 3, 2>::Type;
     using PackedGrid = openvdb::Grid<PackedTree>;
 
-    /// How the first level is merged from the input leaves. In one pass, through
-    /// accumulators that keep each region's bounds exact until the quantizers' ranges are
-    /// known (1 KiB per hierarchy leaf: on foot at 512^3, three fifths of the grid's memory); or in
-    /// two, the first finding those ranges so that the second merges quantized bytes straight
-    /// into the level (twice the derivatives' time, no accumulators). Quantizing is monotone,
-    /// so the smallest of the rounded-down minima is the rounded-down smallest minimum (and
+    /// How the first level is merged from the input leaves. The value bounds' quantizer is
+    /// known before the derivatives (the values are read as the level is laid out), so they
+    /// always merge as bytes straight into the level. The magnitudes' are known only after:
+    /// in one pass, accumulators keep each region's largest gradient and curvature exact
+    /// until then (512 bytes per hierarchy leaf: on foot at 512^3, about a third of the
+    /// grid's memory); in two, the first finds those ranges so that the second merges their
+    /// bytes too (twice the derivatives' time, no accumulators). Quantizing is monotone, so
+    /// the smallest of the rounded-down minima is the rounded-down smallest minimum (and
     /// alike for the maxima): the levels are the same, byte for byte.
     enum class Passes {
         ByLimit,  ///< one, unless a memory limit leaves room for two passes only
