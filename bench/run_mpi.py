@@ -104,9 +104,9 @@ def main():
         "### draw",
         "",
         "`mpirun -np N vdb_hatch draw` of the strokes above (one process's) as SVG, with the same "
-        "options: each rank takes the contour mesh's normals at a share of its vertices and "
-        "tests a share of the lines for visibility, and all gather the rest; every rank "
-        "reconstructs the surface, meshes it and chains the contours itself (replicated).",
+        "options: each rank meshes a share of the contours' regions and finds their segments, "
+        "and tests a share of the lines for visibility, and all gather the rest; every rank "
+        "reconstructs the surface and chains the contours itself (replicated).",
         "",
         "| volume | ranks | threads | same bytes as 1 process | surface s | strokes s | "
         "contours s | silhouettes s | total s | speed-up of surface + strokes + contours + "

@@ -59,6 +59,7 @@ void writeReport(std::ostream& out, const DrawCommandOptions& o, const CameraReq
     j["contours_in"] = s.contoursIn;
     j["suggestive_in"] = s.suggestiveIn;
     j["contour_mesh_faces"] = s.contourMeshFaces;
+    j["contour_segments"] = s.contourSegments;
     j["leaves"] = s.leaves;
     j["surface_leaves"] = s.surfaceLeaves;
     for (const LineKindInfo& kind : lineKinds()) {

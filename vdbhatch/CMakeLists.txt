@@ -27,6 +27,7 @@ set(VDBHATCH_CORE_SOURCES
     geometry/KernelChoice.cc
     geometry/Probe.cc
     geometry/Shapes.cc
+    geometry/MeshRegions.cc
     geometry/SurfaceMesh.cc
     geometry/SurfaceBounds.cc
     hierarchy/SeedPlacer.cc

@@ -127,8 +127,6 @@ TEST(TestContours, StatisticsCountTheMeshAndTheSegments) {
     // The sphere's mesh: area 4 pi r^2 = 5027 voxel faces, give or take, two triangles each.
     EXPECT_GT(stats.meshFaces, 6000u);
     EXPECT_LT(stats.meshFaces, 20000u);
-    EXPECT_GT(stats.meshVertices, 2000u);
-    EXPECT_LT(stats.meshVertices, 20000u);
     // A closed loop of n points has n segments.
     EXPECT_EQ(stats.segments, pointCount(lines));
     // Without stats the same lines come out.
@@ -175,7 +173,6 @@ TEST(TestContours, AnEmptyGridGivesNothing) {
     EXPECT_TRUE(
         traceContours(*grid, 0.0, Polarity::LevelSet, normals, Vec3d(0, -100, 0), &stats).empty());
     EXPECT_EQ(stats.meshFaces, 0u);
-    EXPECT_EQ(stats.meshVertices, 0u);
 }
 
 TEST(TestContours, ATorusFromAboveHasTwoLoopsWhereTheNormalIsPerpendicularToTheView) {

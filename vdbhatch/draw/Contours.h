@@ -8,6 +8,7 @@
 #include <openvdb/openvdb.h>
 #include <vdbhatch/Volume.h>
 #include <vdbhatch/geometry/Derivatives.h>
+#include <vdbhatch/geometry/MeshRegions.h>
 #include <vdbhatch/geometry/SurfaceMesh.h>
 #include <vdbhatch/util/Ranks.h>
 
@@ -19,20 +20,25 @@ namespace vdbhatch {
 using ContourLine = MeshCurve;
 
 struct ContourStats {
-    std::size_t meshVertices = 0, meshFaces = 0, segments = 0;  ///< faces: triangles
+    std::size_t meshFaces = 0, segments = 0;  ///< faces: triangles
 };
 
 /// The zero set of n.v (n the outward normal from @a normals' gradient, v towards @a eye) on
-/// the triangles of @a surface's iso-surface mesh (meshIsoSurface), linear on each triangle
-/// and chained across shared edges into curves (MeshZeroSet). @a surface is what the strokes'
-/// kernel reconstructs (reconstructedGrid); @a normals samples the original grid with that
-/// kernel and is copied per thread. Deterministic for any thread count, and for any number
-/// of @a ranks, which each take the normals of a contiguous share of the mesh's vertices and
-/// gather the rest (collective when given; every rank meshes the whole surface). Includes
-/// the contours behind the surface; hiding them is the caller's job.
+/// the triangles of @a surface's iso-surface mesh (meshIsoSurface's), linear on each triangle
+/// and chained across shared edges into curves. @a surface is what the strokes' kernel
+/// reconstructs (reconstructedSurface); @a normals samples the original grid with that kernel
+/// and is copied per thread. The mesh is made one region of 2^@a regionLog2 voxels at a time
+/// (MeshRegions), so what it holds is one region's mesh and the zero set, not the whole mesh;
+/// the curves are the same for any regions (RegionZeroSet), thread count and number of
+/// @a ranks, which each take a contiguous share of the regions and gather the segments
+/// (collective when given). Only the curves @a keep accepts come out (all without it), and
+/// those it refuses are let go as soon as they are closed. Includes the contours behind the
+/// surface; hiding them is the caller's job.
 std::vector<ContourLine> traceContours(const openvdb::FloatGrid& surface, double iso,
                                        Polarity polarity, const DerivativeSampler& normals,
                                        const openvdb::Vec3d& eye, ContourStats* stats = nullptr,
-                                       Ranks* ranks = nullptr);
+                                       Ranks* ranks = nullptr,
+                                       int regionLog2 = MeshRegions::kDefaultLog2,
+                                       const RegionZeroSet::Keep& keep = {});
 
 }  // namespace vdbhatch

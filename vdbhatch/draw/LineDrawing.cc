@@ -6,6 +6,7 @@
 #include <vdbhatch/draw/SuggestiveContours.h>
 #include <vdbhatch/geometry/Derivatives.h>
 #include <vdbhatch/geometry/KernelChoice.h>
+#include <vdbhatch/geometry/MeshRegions.h>
 #include <vdbhatch/geometry/SurfaceMesh.h>
 #include <vdbhatch/trace/Hatching.h>
 #include <vdbhatch/util/Memory.h>
@@ -168,9 +169,19 @@ struct View {
         return page(p, q) && q[0] >= -kMargin && q[1] >= -kMargin && q[0] <= width + kMargin &&
                q[1] <= height + kMargin;
     }
-    double pageLength(const Vertex& a, const Vertex& b) const {
+    double pageLength(const Vertex& a, const Vertex& b) const { return pageLength(a.p, b.p); }
+    double pageLength(const openvdb::Vec3d& a, const openvdb::Vec3d& b) const {
         openvdb::Vec2d pa, pb;
-        return page(a.p, pa) && page(b.p, pb) ? (pb - pa).length() : 0.0;
+        return page(a, pa) && page(b, pb) ? (pb - pa).length() : 0.0;
+    }
+    /// @a c's length on the page, a loop's closing segment included (so whichever point it
+    /// starts at).
+    double pageLength(const MeshCurve& c) const {
+        double length = 0.0;
+        for (std::size_t i = 1; i < c.points.size(); ++i)
+            length += pageLength(c.points[i - 1], c.points[i]);
+        if (c.closed && c.points.size() > 2) length += pageLength(c.points.back(), c.points[0]);
+        return length;
     }
 };
 
@@ -446,13 +457,10 @@ Drawing drawStrokes(const StrokeSet& strokes, const Volume& volume, const Camera
             lines.size(), prototype,
             [&](std::size_t li, Occluder& occluder, LinePaths& out) {
                 const MeshCurve& c = lines[li];
+                if (view.pageLength(c) < o.minContour) return;  // noise loops and specks
                 std::vector<Vertex> line(c.points.size());
-                double length = 0.0;
-                for (std::size_t i = 0; i < line.size(); ++i) {
+                for (std::size_t i = 0; i < line.size(); ++i)
                     line[i] = {c.points[i], c.normals[i], 0.f};
-                    if (i > 0) length += view.pageLength(line[i - 1], line[i]);
-                }
-                if (length < o.minContour) return;  // noise loops and specks
                 auto visible = [&](const Vertex& v) {
                     return view.onPage(v.p) &&
                            !occluder.hidden(v.p + lift * openvdb::Vec3d(v.n), view.eye);
@@ -466,19 +474,26 @@ Drawing drawStrokes(const StrokeSet& strokes, const Volume& volume, const Camera
         return secondsSince(t0);
     };
     const DerivativeSampler curvature(*volume.grid, kernel);
-    const bool meshed = o.kinds[lineKindIndex(LineKind::Silhouette)] ||
-                        o.kinds[lineKindIndex(LineKind::Suggestive)];
-    if (meshed && o.memoryLimit > 0) {
-        checkRoomFor(o.memoryLimit, "the drawing's contours", "the surface mesh",
+    // Contours mesh one region at a time (MeshRegions); suggestive contours, the whole
+    // surface.
+    if (o.memoryLimit > 0 && o.kinds[lineKindIndex(LineKind::Suggestive)]) {
+        checkRoomFor(o.memoryLimit, "the drawing's suggestive contours", "the surface mesh",
                      estimateMeshTriangles(*surface, iso) * kContourBytesPerTriangle);
+    } else if (o.memoryLimit > 0 && o.kinds[lineKindIndex(LineKind::Silhouette)]) {
+        checkRoomFor(o.memoryLimit, "the drawing's contours", "one region's surface mesh",
+                     MeshRegions(*surface, iso).largestTriangles() * kContourBytesPerTriangle);
     }
     if (o.kinds[lineKindIndex(LineKind::Silhouette)]) {
         t0 = std::chrono::steady_clock::now();
         report("contours", 0.0);
         ContourStats cs;
         const std::vector<ContourLine> lines =
-            traceContours(*surface, iso, polarity, curvature, view.eye, &cs, o.ranks);
+            traceContours(*surface, iso, polarity, curvature, view.eye, &cs, o.ranks,
+                          MeshRegions::kDefaultLog2, [&](const MeshCurve& c) {
+                              return view.pageLength(c) >= o.minContour;  // as drawCurves
+                          });
         drawing.stats.contourMeshFaces = cs.meshFaces;
+        drawing.stats.contourSegments = cs.segments;
         drawing.stats.contoursIn = lines.size();
         drawing.stats.contourSeconds = secondsSince(t0);
         drawing.stats.silhouetteSeconds =

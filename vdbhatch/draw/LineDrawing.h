@@ -76,6 +76,7 @@ struct DrawnPath {
 struct DrawStats {
     std::size_t strokesIn = 0, contoursIn = 0, suggestiveIn = 0, pointsTested = 0;
     std::size_t contourMeshFaces = 0;
+    std::size_t contourSegments = 0;  ///< of the contours' zero set, before chaining
     /// The volume's leaves, and those the reconstructed surface kept (SurfaceBand).
     std::size_t leaves = 0, surfaceLeaves = 0;
     std::size_t pointsBeforeSimplify = 0, pointsAfterSimplify = 0;

@@ -28,48 +28,53 @@ SurfaceMesh meshIsoSurface(const openvdb::FloatGrid& surface, double iso) {
     return mesh;
 }
 
-std::size_t estimateMeshTriangles(const openvdb::FloatGrid& surface, double iso) {
-    using Tree = openvdb::FloatGrid::TreeType;
-    using Leaf = Tree::LeafNodeType;
-    openvdb::tree::LeafManager<const Tree> leaves(surface.tree());
+std::size_t crossedEdges(const openvdb::FloatTree::LeafNodeType& leaf,
+                         const openvdb::FloatGrid::ConstAccessor& acc, double iso) {
+    using Leaf = openvdb::FloatTree::LeafNodeType;
     const float level = static_cast<float>(iso);
     constexpr openvdb::Index kStride[3] = {64, 8, 1};  // a step along x, y, z in a leaf
+    std::size_t count = 0;
+    const float* v = leaf.buffer().data();
+    bool below = false, above = false;
+    for (openvdb::Index i = 0; i < Leaf::SIZE; ++i) {
+        below |= v[i] < level;
+        above |= !(v[i] < level);
+    }
+    // Edges inside the leaf: only where its values reach across the level.
+    if (below && above) {
+        for (openvdb::Index i = 0; i < Leaf::SIZE; ++i) {
+            const openvdb::Coord l = Leaf::offsetToLocalCoord(i);
+            for (int a = 0; a < 3; ++a) {
+                if (l[a] == 7) continue;
+                count += (v[i] < level) != (v[i + kStride[a]] < level);
+            }
+        }
+    }
+    // Edges into the next leaf (or tile) along each axis, from the upper face.
+    for (int a = 0; a < 3; ++a) {
+        openvdb::Coord next = leaf.origin();
+        next[a] += int(Leaf::DIM);
+        const Leaf* beyond = acc.probeConstLeaf(next);
+        const float tile = beyond ? 0.0f : acc.getValue(next);
+        for (openvdb::Index i = 0; i < Leaf::SIZE; ++i) {
+            const openvdb::Coord l = Leaf::offsetToLocalCoord(i);
+            if (l[a] != 7) continue;
+            const float w = beyond ? beyond->buffer().data()[i - 7 * kStride[a]] : tile;
+            count += (v[i] < level) != (w < level);
+        }
+    }
+    return count;
+}
+
+std::size_t estimateMeshTriangles(const openvdb::FloatGrid& surface, double iso) {
+    using Tree = openvdb::FloatGrid::TreeType;
+    openvdb::tree::LeafManager<const Tree> leaves(surface.tree());
     const std::size_t crossed = tbb::parallel_reduce(
         tbb::blocked_range<std::size_t>(0, leaves.leafCount()), std::size_t(0),
         [&](const tbb::blocked_range<std::size_t>& range, std::size_t count) {
             auto acc = surface.getConstAccessor();
-            for (std::size_t li = range.begin(); li != range.end(); ++li) {
-                const Leaf& leaf = leaves.leaf(li);
-                const float* v = leaf.buffer().data();
-                bool below = false, above = false;
-                for (openvdb::Index i = 0; i < Leaf::SIZE; ++i) {
-                    below |= v[i] < level;
-                    above |= !(v[i] < level);
-                }
-                // Edges inside the leaf: only where its values reach across the level.
-                if (below && above) {
-                    for (openvdb::Index i = 0; i < Leaf::SIZE; ++i) {
-                        const openvdb::Coord l = Leaf::offsetToLocalCoord(i);
-                        for (int a = 0; a < 3; ++a) {
-                            if (l[a] == 7) continue;
-                            count += (v[i] < level) != (v[i + kStride[a]] < level);
-                        }
-                    }
-                }
-                // Edges into the next leaf (or tile) along each axis, from the upper face.
-                for (int a = 0; a < 3; ++a) {
-                    openvdb::Coord next = leaf.origin();
-                    next[a] += int(Leaf::DIM);
-                    const Leaf* beyond = acc.probeConstLeaf(next);
-                    const float tile = beyond ? 0.0f : acc.getValue(next);
-                    for (openvdb::Index i = 0; i < Leaf::SIZE; ++i) {
-                        const openvdb::Coord l = Leaf::offsetToLocalCoord(i);
-                        if (l[a] != 7) continue;
-                        const float w = beyond ? beyond->buffer().data()[i - 7 * kStride[a]] : tile;
-                        count += (v[i] < level) != (w < level);
-                    }
-                }
-            }
+            for (std::size_t li = range.begin(); li != range.end(); ++li)
+                count += crossedEdges(leaves.leaf(li), acc, iso);
             return count;
         },
         std::plus<std::size_t>());
@@ -159,11 +164,11 @@ void MeshZeroSet::addTriangle(std::uint32_t a, std::uint32_t b, std::uint32_t c,
     mSegments.push_back({crossing(odd, u, go, gu), crossing(odd, v, go, gv)});
 }
 
-std::vector<MeshCurve> MeshZeroSet::curves() const {
-    const std::size_t np = mPoints.size();
-    std::vector<std::array<std::int64_t, 2>> link(np, {-1, -1});  // segments at each point
-    for (std::size_t s = 0; s < mSegments.size(); ++s) {
-        for (std::uint32_t p : mSegments[s]) {
+std::vector<SegmentChain> chainSegmentIndices(
+    std::size_t pointCount, const std::vector<std::array<std::uint32_t, 2>>& segments) {
+    std::vector<std::array<std::int64_t, 2>> link(pointCount, {-1, -1});  // segments at each point
+    for (std::size_t s = 0; s < segments.size(); ++s) {
+        for (std::uint32_t p : segments[s]) {
             auto& l = link[p];
             if (l[0] < 0)
                 l[0] = std::int64_t(s);
@@ -172,39 +177,58 @@ std::vector<MeshCurve> MeshZeroSet::curves() const {
             // A third segment at a point (a non-manifold edge) starts a chain of its own.
         }
     }
-    std::vector<char> used(mSegments.size(), 0);
-    std::vector<MeshCurve> curves;
+    std::vector<char> used(segments.size(), 0);
+    std::vector<SegmentChain> chains;
     auto walk = [&](std::size_t s0, std::uint32_t from) {
-        MeshCurve curve;
+        SegmentChain chain;
         std::uint32_t p = from;
-        curve.points.push_back(mPoints[p]);
-        curve.normals.push_back(mPointNormals[p]);
+        chain.points.push_back(p);
         std::int64_t s = std::int64_t(s0);
         while (s >= 0 && !used[std::size_t(s)]) {
             used[std::size_t(s)] = 1;
-            const auto& seg = mSegments[std::size_t(s)];
+            const auto& seg = segments[std::size_t(s)];
             p = seg[0] == p ? seg[1] : seg[0];
-            curve.points.push_back(mPoints[p]);
-            curve.normals.push_back(mPointNormals[p]);
+            chain.points.push_back(p);
             const auto& l = link[p];
             s = l[0] == s ? l[1] : (l[1] == s ? l[0] : -1);
         }
-        if (p == from && curve.points.size() > 2) {
-            curve.closed = true;
-            curve.points.pop_back();
-            curve.normals.pop_back();
+        if (p == from && chain.points.size() > 2) {
+            chain.closed = true;
+            chain.points.pop_back();
         }
-        curves.push_back(std::move(curve));
+        chains.push_back(std::move(chain));
     };
-    for (std::size_t s = 0; s < mSegments.size(); ++s) {
+    for (std::size_t s = 0; s < segments.size(); ++s) {
         if (used[s]) continue;
-        for (std::uint32_t p : mSegments[s]) {
+        for (std::uint32_t p : segments[s]) {
             if (link[p][1] < 0 && !used[s]) walk(s, p);
         }
     }
-    for (std::size_t s = 0; s < mSegments.size(); ++s) {
-        if (!used[s]) walk(s, mSegments[s][0]);
+    for (std::size_t s = 0; s < segments.size(); ++s) {
+        if (!used[s]) walk(s, segments[s][0]);
     }
+    return chains;
+}
+
+MeshCurve curveOf(const SegmentChain& chain, const std::vector<openvdb::Vec3d>& points,
+                  const std::vector<openvdb::Vec3f>& normals) {
+    MeshCurve curve;
+    curve.closed = chain.closed;
+    curve.points.reserve(chain.points.size());
+    curve.normals.reserve(chain.points.size());
+    for (std::uint32_t p : chain.points) {
+        curve.points.push_back(points[p]);
+        curve.normals.push_back(normals[p]);
+    }
+    return curve;
+}
+
+std::vector<MeshCurve> chainSegments(const std::vector<openvdb::Vec3d>& points,
+                                     const std::vector<openvdb::Vec3f>& normals,
+                                     const std::vector<std::array<std::uint32_t, 2>>& segments) {
+    std::vector<MeshCurve> curves;
+    for (const SegmentChain& chain : chainSegmentIndices(points.size(), segments))
+        curves.push_back(curveOf(chain, points, normals));
     return curves;
 }
 

@@ -35,6 +35,12 @@ SurfaceMesh meshIsoSurface(const openvdb::FloatGrid& surface, double iso);
 /// What a memory budget is checked against before a mesh is built.
 std::size_t estimateMeshTriangles(const openvdb::FloatGrid& surface, double iso);
 
+/// The grid edges from a voxel of @a leaf to its +x, +y or +z neighbour (read through @a acc
+/// past the leaf) that the iso-surface at @a iso crosses: estimateMeshTriangles' count, per
+/// leaf.
+std::size_t crossedEdges(const openvdb::FloatTree::LeafNodeType& leaf,
+                         const openvdb::FloatGrid::ConstAccessor& acc, double iso);
+
 /// Bytes a contour pass holds per mesh triangle at its peak, about: the mesh, volumeToMesh's
 /// scratch, the per-point curvature and the zero set's edges (measured with foot at 512^3:
 /// 270 MiB for 5.8M triangles; docs/SCALE.md), with room to spare.
@@ -68,6 +74,27 @@ struct MeshCurve {
 /// The length of @a curve, its closing segment included when it is closed.
 double curveLength(const MeshCurve& curve);
 
+/// One curve of chained segments, as the indices of its points.
+struct SegmentChain {
+    std::vector<std::uint32_t> points;
+    bool closed = false;  ///< the last point joins the first
+};
+
+/// Segments (pairs of indices of @a pointCount points) chained at shared points: open chains
+/// from their free ends first, then the loops, each in the order its first segment comes. A
+/// point where three or more segments meet (a non-manifold edge) ends a chain there.
+std::vector<SegmentChain> chainSegmentIndices(
+    std::size_t pointCount, const std::vector<std::array<std::uint32_t, 2>>& segments);
+
+/// @a chain's points and their unit normals, from @a points and @a normals.
+MeshCurve curveOf(const SegmentChain& chain, const std::vector<openvdb::Vec3d>& points,
+                  const std::vector<openvdb::Vec3f>& normals);
+
+/// The segments chained into curves (chainSegmentIndices, curveOf).
+std::vector<MeshCurve> chainSegments(const std::vector<openvdb::Vec3d>& points,
+                                     const std::vector<openvdb::Vec3f>& normals,
+                                     const std::vector<std::array<std::uint32_t, 2>>& segments);
+
 /// The zero set of a function that is linear on each triangle, built triangle by triangle
 /// and chained across shared edges. Values are given per triangle corner, so a function
 /// whose sign depends on a per-vertex orientation (ridges: the sign of e1) can be given
@@ -88,10 +115,10 @@ public:
 
     std::size_t segmentCount() const { return mSegments.size(); }
 
-    /// The segments chained at shared points into curves: open chains from their free ends
-    /// first, then the loops, each in the order its first segment was added. A point where
-    /// three or more segments meet (a non-manifold edge) ends a chain there.
-    std::vector<MeshCurve> curves() const;
+    /// The segments chained into curves (chainSegments), in the order they were added.
+    std::vector<MeshCurve> curves() const {
+        return chainSegments(mPoints, mPointNormals, mSegments);
+    }
 
 private:
     std::uint32_t crossing(std::uint32_t a, std::uint32_t b, float ga, float gb);

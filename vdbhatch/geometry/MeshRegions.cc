@@ -1,0 +1,308 @@
+#include <openvdb/tools/VolumeToMesh.h>
+#include <openvdb/tree/LeafManager.h>
+#include <tbb/parallel_for.h>
+#include <tbb/parallel_reduce.h>
+#include <tbb/parallel_sort.h>
+#include <vdbhatch/geometry/MeshRegions.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstring>
+#include <unordered_map>
+
+namespace vdbhatch {
+
+using openvdb::Coord;
+using FloatLeaf = openvdb::FloatTree::LeafNodeType;
+
+namespace {
+
+Coord regionOf(const Coord& voxel, int log2) {
+    return Coord(voxel[0] >> log2, voxel[1] >> log2, voxel[2] >> log2);
+}
+
+/// Calls @a visit(origin) for the leaf origins of region @a r (2^@a log2 voxels a side) and
+/// one leaf around it.
+template <typename Visit>
+void forEachLeafAround(const Coord& r, int log2, Visit&& visit) {
+    const int edge = 1 << log2, leaf = int(FloatLeaf::DIM);
+    const Coord lo(r[0] * edge - leaf, r[1] * edge - leaf, r[2] * edge - leaf);
+    for (int x = 0; x < edge + 2 * leaf; x += leaf)
+        for (int y = 0; y < edge + 2 * leaf; y += leaf)
+            for (int z = 0; z < edge + 2 * leaf; z += leaf) visit(lo + Coord(x, y, z));
+}
+
+PointKey keyOf(const openvdb::Vec3s& p) {
+    PointKey k;
+    std::memcpy(k.data(), p.asPointer(), sizeof(k));
+    return k;
+}
+
+}  // namespace
+
+MeshRegions::MeshRegions(const openvdb::FloatGrid& surface, double iso, int log2Edge)
+    : mSurface(surface), mIso(iso), mLog2(std::max(log2Edge, 3)) {
+    std::vector<Coord> withLeaves;
+    for (auto leaf = surface.tree().cbeginLeaf(); leaf; ++leaf)
+        withLeaves.push_back(regionOf(leaf->origin(), mLog2));
+    std::sort(withLeaves.begin(), withLeaves.end());
+    withLeaves.erase(std::unique(withLeaves.begin(), withLeaves.end()), withLeaves.end());
+    // A face centres within a voxel of its grid edge, one of whose ends is a leaf's voxel.
+    for (const Coord& r : withLeaves)
+        for (int x = -1; x <= 1; ++x)
+            for (int y = -1; y <= 1; ++y)
+                for (int z = -1; z <= 1; ++z) mRegions.push_back(r + Coord(x, y, z));
+    std::sort(mRegions.begin(), mRegions.end());
+    mRegions.erase(std::unique(mRegions.begin(), mRegions.end()), mRegions.end());
+}
+
+SurfaceMesh MeshRegions::mesh(std::size_t i) const {
+    const Coord r = mRegions[i];
+    // The region's leaves and tiles and one leaf around, as meshIsoSurface sees them (active
+    // tiles meshed as inactive): every cell within a leaf of the region has its corners.
+    openvdb::FloatGrid::Ptr part = openvdb::FloatGrid::create(mSurface.background());
+    part->setTransform(mSurface.transform().copy());
+    part->setGridClass(mSurface.getGridClass());  // volumeToMesh winds level sets the other way
+    {
+        const auto from = mSurface.getConstAccessor();
+        auto into = part->getAccessor();
+        forEachLeafAround(r, mLog2, [&](const Coord& origin) {
+            if (const FloatLeaf* leaf = from.probeConstLeaf(origin)) {
+                into.addLeaf(new FloatLeaf(*leaf));
+                return;
+            }
+            const float value = from.getValue(origin);
+            if (value != mSurface.background()) into.addTile(1, origin, value, false);
+        });
+    }
+    std::vector<openvdb::Vec3s> points;
+    std::vector<openvdb::Vec3I> triangles;
+    std::vector<openvdb::Vec4I> quads;
+    openvdb::tools::volumeToMesh(*part, points, triangles, quads, mIso, 0.0);
+    part.reset();
+
+    // Keep the faces centred in the region, and the points they use.
+    const openvdb::math::Transform& xform = mSurface.transform();
+    auto ours = [&](std::initializer_list<openvdb::Index32> corners) {
+        openvdb::Vec3d centroid(0.0);
+        for (openvdb::Index32 c : corners) centroid += openvdb::Vec3d(points[c]);
+        centroid /= double(corners.size());
+        return regionOf(Coord::floor(xform.worldToIndex(centroid)), mLog2) == r;
+    };
+    SurfaceMesh mesh;
+    std::vector<std::uint32_t> renumbered(points.size(), ~0u);
+    auto point = [&](openvdb::Index32 p) {
+        if (renumbered[p] == ~0u) {
+            renumbered[p] = std::uint32_t(mesh.points.size());
+            mesh.points.push_back(points[p]);
+        }
+        return renumbered[p];
+    };
+    // As meshIsoSurface orders them: the triangles volumeToMesh gives, then each quad split
+    // along the diagonal from corner 0.
+    for (const openvdb::Vec3I& t : triangles) {
+        if (ours({t[0], t[1], t[2]})) mesh.triangles.emplace_back(point(t[0]), point(t[1]), point(t[2]));
+    }
+    for (const openvdb::Vec4I& q : quads) {
+        if (!ours({q[0], q[1], q[2], q[3]})) continue;
+        const std::uint32_t a = point(q[0]), b = point(q[1]), c = point(q[2]), d = point(q[3]);
+        mesh.triangles.emplace_back(a, b, c);
+        mesh.triangles.emplace_back(a, c, d);
+    }
+    return mesh;
+}
+
+std::size_t MeshRegions::largestTriangles() const {
+    using Tree = openvdb::FloatGrid::TreeType;
+    // Each leaf's crossings once, then each region's sum over its leaves and the leaf around.
+    openvdb::tree::LeafManager<const Tree> leaves(mSurface.tree());
+    std::vector<std::uint32_t> crossed(leaves.leafCount());
+    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, leaves.leafCount()), [&](const auto& range) {
+        auto acc = mSurface.getConstAccessor();
+        for (std::size_t li = range.begin(); li != range.end(); ++li)
+            crossed[li] = std::uint32_t(crossedEdges(leaves.leaf(li), acc, mIso));
+    });
+    std::unordered_map<Coord, std::uint32_t, std::hash<Coord>> byOrigin(leaves.leafCount());
+    for (std::size_t li = 0; li < leaves.leafCount(); ++li)
+        byOrigin.emplace(leaves.leaf(li).origin(), crossed[li]);
+    return tbb::parallel_reduce(
+        tbb::blocked_range<std::size_t>(0, mRegions.size()), std::size_t(0),
+        [&](const tbb::blocked_range<std::size_t>& range, std::size_t most) {
+            for (std::size_t i = range.begin(); i != range.end(); ++i) {
+                std::size_t sum = 0;
+                forEachLeafAround(mRegions[i], mLog2, [&](const Coord& origin) {
+                    const auto found = byOrigin.find(origin);
+                    if (found != byOrigin.end()) sum += found->second;
+                });
+                most = std::max(most, 2 * sum);
+            }
+            return most;
+        },
+        [](std::size_t a, std::size_t b) { return std::max(a, b); });
+}
+
+RegionZeroSet::Crossing RegionZeroSet::crossing(const SurfaceMesh& mesh,
+                                                const std::vector<openvdb::Vec3f>& normals,
+                                                std::uint32_t a, std::uint32_t b, float ga,
+                                                float gb) {
+    Crossing out;
+    PointKey ka = keyOf(mesh.points[a]), kb = keyOf(mesh.points[b]);
+    if (kb < ka) {  // the same point whichever region and triangle ask
+        std::swap(a, b);
+        std::swap(ga, gb);
+        std::swap(ka, kb);
+    }
+    out.edge = {ka, kb};
+    const double s = ga / (double(ga) - double(gb));
+    const openvdb::Vec3d xa(mesh.points[a]), xb(mesh.points[b]);
+    out.point = xa + s * (xb - xa);
+    const openvdb::Vec3f m = normals[a] + float(s) * (normals[b] - normals[a]);
+    const float l = m.length();
+    out.normal = l > 0.f ? m / l : normals[a];
+    return out;
+}
+
+void RegionZeroSet::addTriangle(const SurfaceMesh& mesh, const std::vector<openvdb::Vec3f>& normals,
+                                std::uint32_t a, std::uint32_t b, std::uint32_t c, float ga,
+                                float gb, float gc) {
+    if (!std::isfinite(ga) || !std::isfinite(gb) || !std::isfinite(gc)) return;
+    const bool pa = ga >= 0.f, pb = gb >= 0.f, pc = gc >= 0.f;
+    if (pa == pb && pb == pc) return;
+    // The odd corner out is shared by both crossing edges (as MeshZeroSet::addTriangle).
+    const std::uint32_t odd = pa == pb ? c : (pa == pc ? b : a);
+    const float go = odd == a ? ga : (odd == b ? gb : gc);
+    const std::uint32_t u = odd == a ? b : a, v = odd == c ? b : c;
+    const float gu = odd == a ? gb : ga, gv = odd == c ? gb : gc;
+    mRegion.push_back(
+        {{crossing(mesh, normals, odd, u, go, gu), crossing(mesh, normals, odd, v, go, gv)}});
+    ++mSegmentCount;
+}
+
+namespace {
+
+struct EdgeHash {
+    std::size_t operator()(const std::array<PointKey, 2>& e) const {
+        std::size_t h = 1469598103934665603ull;
+        for (const PointKey& k : e)
+            for (std::uint32_t w : k) h = (h ^ w) * 1099511628211ull;
+        return h;
+    }
+};
+
+/// @a points (indices into @a keys) of a loop from its least key, towards the lesser of
+/// that point's neighbours; of an open chain, from its lesser end.
+template <typename Key>
+void startAtLeast(std::vector<std::uint32_t>& points, bool closed, const std::vector<Key>& keys) {
+    const auto less = [&](std::uint32_t x, std::uint32_t y) { return keys[x] < keys[y]; };
+    if (!closed) {
+        if (less(points.back(), points.front())) std::reverse(points.begin(), points.end());
+        return;
+    }
+    const std::size_t n = points.size();
+    const std::size_t m = std::size_t(std::min_element(points.begin(), points.end(), less) -
+                                      points.begin());
+    std::rotate(points.begin(), points.begin() + std::ptrdiff_t(m), points.end());
+    if (n > 2 && less(points[n - 1], points[1])) std::reverse(points.begin() + 1, points.end());
+}
+
+}  // namespace
+
+std::vector<RegionZeroSet::KeyedCurve> RegionZeroSet::chain(const std::vector<Segment>& segments,
+                                                            std::vector<Segment>* waiting) const {
+    std::vector<const Crossing*> crossings;  // by point index
+    std::vector<EdgeKey> keys;
+    std::vector<std::array<std::uint32_t, 2>> indexed;
+    indexed.reserve(segments.size());
+    std::unordered_map<EdgeKey, std::uint32_t, EdgeHash> pointOfEdge(2 * segments.size());
+    for (const Segment& segment : segments) {
+        std::array<std::uint32_t, 2> seg;
+        for (std::size_t e = 0; e < 2; ++e) {
+            const Crossing& x = segment.ends[e];
+            const auto [it, fresh] =
+                pointOfEdge.try_emplace(x.edge, std::uint32_t(crossings.size()));
+            if (fresh) {
+                crossings.push_back(&x);
+                keys.push_back(x.edge);
+            }
+            seg[e] = it->second;
+        }
+        indexed.push_back(seg);
+    }
+    std::vector<KeyedCurve> out;
+    for (SegmentChain& c : chainSegmentIndices(crossings.size(), indexed)) {
+        if (waiting && !c.closed) {
+            for (std::size_t i = 1; i < c.points.size(); ++i)
+                waiting->push_back({{*crossings[c.points[i - 1]], *crossings[c.points[i]]}});
+            continue;
+        }
+        startAtLeast(c.points, c.closed, keys);
+        KeyedCurve k;
+        k.first = keys[c.points[0]];
+        k.second = keys[c.points[c.points.size() > 1 ? 1 : 0]];
+        k.curve.closed = c.closed;
+        for (std::uint32_t p : c.points) {
+            k.curve.points.push_back(crossings[p]->point);
+            k.curve.normals.push_back(crossings[p]->normal);
+        }
+        if (!mKeep || mKeep(k.curve)) out.push_back(std::move(k));
+    }
+    return out;
+}
+
+void RegionZeroSet::finishRegion() {
+    std::vector<KeyedCurve> loops = chain(mRegion, &mWaiting);
+    std::move(loops.begin(), loops.end(), std::back_inserter(mDone));
+    mRegion.clear();
+}
+
+void RegionZeroSet::gather(Ranks& ranks) {
+    if (ranks.size() < 2) return;
+    std::vector<unsigned char> mine;
+    ByteWriter out(mine);
+    out.put(mSegmentCount);
+    out.putVector(mWaiting);
+    out.put(mDone.size());
+    for (const KeyedCurve& k : mDone) {
+        out.put(k.first);
+        out.put(k.second);
+        out.put(k.curve.closed);
+        out.putVector(k.curve.points);
+        out.putVector(k.curve.normals);
+    }
+    gatherFromOthers(ranks, mine, [&](int, ByteReader& in) {
+        mSegmentCount += in.get<std::size_t>();
+        std::vector<Segment> waiting;
+        in.getVector(waiting);
+        mWaiting.insert(mWaiting.end(), waiting.begin(), waiting.end());
+        const std::size_t done = in.get<std::size_t>();
+        for (std::size_t i = 0; i < done; ++i) {
+            KeyedCurve k;
+            k.first = in.get<EdgeKey>();
+            k.second = in.get<EdgeKey>();
+            k.curve.closed = in.get<bool>();
+            in.getVector(k.curve.points);
+            in.getVector(k.curve.normals);
+            mDone.push_back(std::move(k));
+        }
+    });
+}
+
+std::vector<MeshCurve> RegionZeroSet::curves() const {
+    std::vector<const KeyedCurve*> all;
+    std::vector<KeyedCurve> rest = chain(mWaiting, nullptr);
+    for (const KeyedCurve& k : mDone) all.push_back(&k);
+    for (const KeyedCurve& k : rest) all.push_back(&k);
+    // In the order of their keys, so that which region, thread or rank found a curve first
+    // does not matter.
+    std::sort(all.begin(), all.end(), [](const KeyedCurve* x, const KeyedCurve* y) {
+        const std::size_t nx = x->curve.points.size(), ny = y->curve.points.size();
+        return std::tie(x->first, x->second, x->curve.closed, nx) <
+               std::tie(y->first, y->second, y->curve.closed, ny);
+    });
+    std::vector<MeshCurve> out;
+    out.reserve(all.size());
+    for (const KeyedCurve* k : all) out.push_back(k->curve);
+    return out;
+}
+
+}  // namespace vdbhatch

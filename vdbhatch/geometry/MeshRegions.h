@@ -1,0 +1,118 @@
+/// @file MeshRegions.h
+/// @brief The iso-surface's mesh one region at a time, and the zero set of a function on it
+/// chained across regions: what a drawing's contours are found on without holding the whole
+/// mesh (issue 15: at 2048^3 that mesh alone is about 8.8 GB).
+#pragma once
+
+#include <openvdb/openvdb.h>
+#include <vdbhatch/geometry/SurfaceMesh.h>
+#include <vdbhatch/util/Ranks.h>
+
+#include <array>
+#include <cstdint>
+#include <functional>
+#include <vector>
+
+namespace vdbhatch {
+
+/// The mesh meshIsoSurface gives, cut into cubic regions of 2^log2 voxels a side (index
+/// space). Region i is meshed on its own (OpenVDB's volumeToMesh over a copy of the leaves and
+/// tiles in and one leaf around it), and keeps the faces whose centroid lies in it. A face's
+/// points lie in the cells around its grid edge and depend only on those cells' corners, so
+/// every region that meshes a face gives it the same points, bit for bit, and every face of
+/// the whole mesh is kept by exactly one region.
+class MeshRegions {
+public:
+    /// 256 voxels: 32^3 leaves. Smaller regions hold less at once and repeat more of their
+    /// neighbours (a leaf around each); foot at 1024^3 drew its contours in 17 s with these, 24
+    /// s with 128-voxel regions and 19 s with the whole mesh at once.
+    static constexpr int kDefaultLog2 = 8;
+
+    /// The regions of @a surface (held by reference) that can hold a face at @a iso: those
+    /// with a leaf, and their neighbours (a face between two regions may centre on either).
+    MeshRegions(const openvdb::FloatGrid& surface, double iso, int log2Edge = kDefaultLog2);
+
+    std::size_t size() const { return mRegions.size(); }
+
+    /// Region @a i's faces, as triangles, with only the points they use.
+    SurfaceMesh mesh(std::size_t i) const;
+
+    /// About the most triangles one region's meshing holds at once: estimateMeshTriangles'
+    /// count over the largest region with its leaf around. What a memory budget checks.
+    std::size_t largestTriangles() const;
+
+private:
+    const openvdb::FloatGrid& mSurface;
+    double mIso;
+    int mLog2;
+    std::vector<openvdb::Coord> mRegions;  ///< region coordinates, sorted
+};
+
+/// A mesh point known by its position's bits: the same point in every region that meshes it.
+using PointKey = std::array<std::uint32_t, 3>;
+
+/// The zero set of a function linear on each triangle, over meshes given one region at a time
+/// (MeshRegions), as MeshZeroSet finds it on one mesh. A crossing is known by its edge's two
+/// point keys, so segments from different regions meet where they share an edge. A loop that
+/// closes inside its region is done when the region is; the rest of a region's segments wait
+/// for the regions they continue into. curves() depends only on the set of segments: not on
+/// the regions, their order, the threads or the ranks that found them.
+class RegionZeroSet {
+public:
+    /// Which curves to keep: a drawing drops those too short to see, and most loops of a
+    /// noisy scan's contours close within a region, so they go as soon as it is done. All
+    /// are kept without.
+    using Keep = std::function<bool(const MeshCurve&)>;
+
+    explicit RegionZeroSet(Keep keep = {}) : mKeep(std::move(keep)) {}
+
+    /// Adds, to the region being added, the segment where the linear interpolant of @a ga,
+    /// @a gb, @a gc (the values at corners @a a, @a b, @a c of @a mesh, whose unit normals are
+    /// @a normals) vanishes; nothing where no edge changes sign or a value is not finite.
+    void addTriangle(const SurfaceMesh& mesh, const std::vector<openvdb::Vec3f>& normals,
+                     std::uint32_t a, std::uint32_t b, std::uint32_t c, float ga, float gb,
+                     float gc);
+
+    /// Ends the region being added: its loops are done, its other segments wait.
+    void finishRegion();
+
+    /// Segments added, in every region.
+    std::size_t segmentCount() const { return mSegmentCount; }
+
+    /// Every rank's curves and waiting segments on every rank. Collective.
+    void gather(Ranks& ranks);
+
+    /// The loops kept and the waiting segments chained (chainSegmentIndices), each curve from
+    /// its least point key (a loop towards the lesser of that point's neighbours, an open
+    /// chain from its lesser end), in the order of those keys.
+    std::vector<MeshCurve> curves() const;
+
+private:
+    using EdgeKey = std::array<PointKey, 2>;
+    struct Crossing {
+        EdgeKey edge;  ///< its edge's point keys, the lesser first
+        openvdb::Vec3d point;
+        openvdb::Vec3f normal;
+    };
+    struct Segment {
+        std::array<Crossing, 2> ends;
+    };
+    /// A curve from its least key, with its first two points' keys to sort it by.
+    struct KeyedCurve {
+        EdgeKey first, second;
+        MeshCurve curve;
+    };
+    static Crossing crossing(const SurfaceMesh& mesh, const std::vector<openvdb::Vec3f>& normals,
+                             std::uint32_t a, std::uint32_t b, float ga, float gb);
+    /// @a segments chained. With @a waiting, only the loops come out and the open chains'
+    /// segments go there; without, every chain comes out.
+    std::vector<KeyedCurve> chain(const std::vector<Segment>& segments,
+                                  std::vector<Segment>* waiting) const;
+
+    Keep mKeep;
+    std::vector<Segment> mRegion, mWaiting;
+    std::vector<KeyedCurve> mDone;
+    std::size_t mSegmentCount = 0;
+};
+
+}  // namespace vdbhatch
