@@ -6,11 +6,14 @@
 #include <vdbhatch/geometry/MeshRegions.h>
 #include <vdbhatch/geometry/Shapes.h>
 #include <vdbhatch/geometry/SurfaceMesh.h>
+#include <vdbhatch/util/Memory.h>
 
 #include <algorithm>
 #include <cstring>
 #include <random>
 #include <string>
+
+#include "TestUtil.h"
 
 using namespace vdbhatch;
 using openvdb::Coord;
@@ -139,8 +142,8 @@ TEST(MeshRegions, ContoursDoNotDependOnTheRegions) {
         }
         // Curves dropped as they close are the ones a filter afterwards drops.
         const RegionZeroSet::Keep longish = [](const MeshCurve& c) { return curveLength(c) > 6.0; };
-        const std::vector<ContourLine> kept = traceContours(
-            *s.surface, s.iso, s.polarity, normals, eye, nullptr, nullptr, 4, longish);
+        const std::vector<ContourLine> kept = traceContours(*s.surface, s.iso, s.polarity, normals,
+                                                            eye, nullptr, nullptr, 4, longish);
         std::vector<ContourLine> filtered;
         for (const ContourLine& c : a)
             if (longish(c)) filtered.push_back(c);
@@ -171,4 +174,24 @@ TEST(MeshRegions, ContoursDoNotDependOnTheRegions) {
         for (const MeshCurve& c : a) regionLength += curveLength(c);
         EXPECT_NEAR(regionLength, wholeLength, 1e-6 * wholeLength);
     }
+}
+
+// Under a memory limit the contours are refused before a region's mesh would take the process
+// past it, and a limit with room gives the same curves as none.
+TEST(MeshRegions, ContoursKeepToAMemoryLimitOrAreRefused) {
+    const Scene s = noisyBand();
+    const DerivativeSampler normals(*s.grid, KernelSpec::parse("bspline"));
+    const Vec3d eye(150.0, -220.0, 90.0);
+    const std::string message = test::errorMessage([&] {
+        traceContours(*s.surface, s.iso, s.polarity, normals, eye, nullptr, nullptr, 4, {},
+                      heldBytes() + 1024);
+    });
+    EXPECT_TRUE(test::contains(message, "is too small for the drawing's contours")) << message;
+    const std::vector<ContourLine> free =
+        traceContours(*s.surface, s.iso, s.polarity, normals, eye, nullptr, nullptr, 4);
+    const std::vector<ContourLine> kept =
+        traceContours(*s.surface, s.iso, s.polarity, normals, eye, nullptr, nullptr, 4, {},
+                      std::size_t(64) << 30);
+    ASSERT_EQ(kept.size(), free.size());
+    for (std::size_t i = 0; i < kept.size(); ++i) EXPECT_EQ(kept[i].points, free[i].points);
 }

@@ -1,6 +1,7 @@
 #include <tbb/parallel_for.h>
 #include <vdbhatch/draw/Contours.h>
 #include <vdbhatch/geometry/MeshRegions.h>
+#include <vdbhatch/util/Memory.h>
 
 #include <cmath>
 
@@ -9,8 +10,16 @@ namespace vdbhatch {
 std::vector<ContourLine> traceContours(const openvdb::FloatGrid& surface, double iso,
                                        Polarity polarity, const DerivativeSampler& prototype,
                                        const openvdb::Vec3d& eye, ContourStats* stats, Ranks* ranks,
-                                       int regionLog2, const RegionZeroSet::Keep& keep) {
+                                       int regionLog2, const RegionZeroSet::Keep& keep,
+                                       std::size_t memoryLimit) {
     const MeshRegions regions(surface, iso, regionLog2);
+    // Before any region, for the largest; then for each as it comes, beside what the zero set
+    // holds by then.
+    const auto checkRegion = [&](std::size_t triangles) {
+        checkRoomFor(memoryLimit, "the drawing's contours", "one region's surface mesh",
+                     triangles * kContourBytesPerTriangle);
+    };
+    checkRegion(regions.largestTriangles());
     const float outward = polarity == Polarity::Density ? -1.f : 1.f;
     RegionZeroSet zeros(keep);
     ContourStats counted;
@@ -18,6 +27,7 @@ std::vector<ContourLine> traceContours(const openvdb::FloatGrid& surface, double
     // points with the outward normal of the kernel's gradient, and the zero set's segments.
     const auto [first, last] = ownShare(ranks, regions.size());
     for (std::size_t ri = first; ri != last; ++ri) {
+        checkRegion(regions.estimatedTriangles(ri));
         const SurfaceMesh mesh = regions.mesh(ri);
         const std::vector<openvdb::Vec3s>& x = mesh.points;
         std::vector<openvdb::Vec3f> n(x.size());
@@ -54,6 +64,8 @@ std::vector<ContourLine> traceContours(const openvdb::FloatGrid& surface, double
     }
     counted.segments = zeros.segmentCount();
     if (stats) *stats = counted;
+    checkRoomFor(memoryLimit, "the drawing's contours", "chaining the contours",
+                 zeros.curvesBytes());
     return zeros.curves();
 }
 

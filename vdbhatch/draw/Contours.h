@@ -32,13 +32,16 @@ struct ContourStats {
 /// the curves are the same for any regions (RegionZeroSet), thread count and number of
 /// @a ranks, which each take a contiguous share of the regions and gather the segments
 /// (collective when given). Only the curves @a keep accepts come out (all without it), and
-/// those it refuses are let go as soon as they are closed. Includes the contours behind the
-/// surface; hiding them is the caller's job.
+/// those it refuses are let go as soon as they are closed. Under @a memoryLimit (bytes, 0:
+/// none), refused (exit 3) before the largest region's mesh, before each region's, and before
+/// the curves are chained, where what the process holds and what that takes are past it.
+/// Includes the contours behind the surface; hiding them is the caller's job.
 std::vector<ContourLine> traceContours(const openvdb::FloatGrid& surface, double iso,
                                        Polarity polarity, const DerivativeSampler& normals,
                                        const openvdb::Vec3d& eye, ContourStats* stats = nullptr,
                                        Ranks* ranks = nullptr,
                                        int regionLog2 = MeshRegions::kDefaultLog2,
-                                       const RegionZeroSet::Keep& keep = {});
+                                       const RegionZeroSet::Keep& keep = {},
+                                       std::size_t memoryLimit = 0);
 
 }  // namespace vdbhatch

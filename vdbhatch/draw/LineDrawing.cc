@@ -474,24 +474,22 @@ Drawing drawStrokes(const StrokeSet& strokes, const Volume& volume, const Camera
         return secondsSince(t0);
     };
     const DerivativeSampler curvature(*volume.grid, kernel);
-    // Contours mesh one region at a time (MeshRegions); suggestive contours, the whole
-    // surface.
+    // Suggestive contours mesh the whole surface; contours one region at a time, and
+    // traceContours checks each.
     if (o.memoryLimit > 0 && o.kinds[lineKindIndex(LineKind::Suggestive)]) {
         checkRoomFor(o.memoryLimit, "the drawing's suggestive contours", "the surface mesh",
                      estimateMeshTriangles(*surface, iso) * kContourBytesPerTriangle);
-    } else if (o.memoryLimit > 0 && o.kinds[lineKindIndex(LineKind::Silhouette)]) {
-        checkRoomFor(o.memoryLimit, "the drawing's contours", "one region's surface mesh",
-                     MeshRegions(*surface, iso).largestTriangles() * kContourBytesPerTriangle);
     }
     if (o.kinds[lineKindIndex(LineKind::Silhouette)]) {
         t0 = std::chrono::steady_clock::now();
         report("contours", 0.0);
         ContourStats cs;
-        const std::vector<ContourLine> lines =
-            traceContours(*surface, iso, polarity, curvature, view.eye, &cs, o.ranks,
-                          MeshRegions::kDefaultLog2, [&](const MeshCurve& c) {
-                              return view.pageLength(c) >= o.minContour;  // as drawCurves
-                          });
+        const std::vector<ContourLine> lines = traceContours(
+            *surface, iso, polarity, curvature, view.eye, &cs, o.ranks, MeshRegions::kDefaultLog2,
+            [&](const MeshCurve& c) {
+                return view.pageLength(c) >= o.minContour;  // as drawCurves
+            },
+            o.memoryLimit);
         drawing.stats.contourMeshFaces = cs.meshFaces;
         drawing.stats.contourSegments = cs.segments;
         drawing.stats.contoursIn = lines.size();

@@ -54,6 +54,11 @@ MeshRegions::MeshRegions(const openvdb::FloatGrid& surface, double iso, int log2
                 for (int z = -1; z <= 1; ++z) mRegions.push_back(r + Coord(x, y, z));
     std::sort(mRegions.begin(), mRegions.end());
     mRegions.erase(std::unique(mRegions.begin(), mRegions.end()), mRegions.end());
+    mTriangles = estimateTriangles();
+}
+
+std::size_t MeshRegions::largestTriangles() const {
+    return mTriangles.empty() ? 0 : *std::max_element(mTriangles.begin(), mTriangles.end());
 }
 
 SurfaceMesh MeshRegions::mesh(std::size_t i) const {
@@ -101,7 +106,8 @@ SurfaceMesh MeshRegions::mesh(std::size_t i) const {
     // As meshIsoSurface orders them: the triangles volumeToMesh gives, then each quad split
     // along the diagonal from corner 0.
     for (const openvdb::Vec3I& t : triangles) {
-        if (ours({t[0], t[1], t[2]})) mesh.triangles.emplace_back(point(t[0]), point(t[1]), point(t[2]));
+        if (ours({t[0], t[1], t[2]}))
+            mesh.triangles.emplace_back(point(t[0]), point(t[1]), point(t[2]));
     }
     for (const openvdb::Vec4I& q : quads) {
         if (!ours({q[0], q[1], q[2], q[3]})) continue;
@@ -112,33 +118,30 @@ SurfaceMesh MeshRegions::mesh(std::size_t i) const {
     return mesh;
 }
 
-std::size_t MeshRegions::largestTriangles() const {
+std::vector<std::size_t> MeshRegions::estimateTriangles() const {
     using Tree = openvdb::FloatGrid::TreeType;
     // Each leaf's crossings once, then each region's sum over its leaves and the leaf around.
     openvdb::tree::LeafManager<const Tree> leaves(mSurface.tree());
     std::vector<std::uint32_t> crossed(leaves.leafCount());
-    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, leaves.leafCount()), [&](const auto& range) {
-        auto acc = mSurface.getConstAccessor();
-        for (std::size_t li = range.begin(); li != range.end(); ++li)
-            crossed[li] = std::uint32_t(crossedEdges(leaves.leaf(li), acc, mIso));
-    });
-    std::unordered_map<Coord, std::uint32_t, std::hash<Coord>> byOrigin(leaves.leafCount());
+    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, leaves.leafCount()),
+                      [&](const auto& range) {
+                          auto acc = mSurface.getConstAccessor();
+                          for (std::size_t li = range.begin(); li != range.end(); ++li)
+                              crossed[li] = std::uint32_t(crossedEdges(leaves.leaf(li), acc, mIso));
+                      });
+    std::unordered_map<Coord, std::uint32_t> byOrigin(leaves.leafCount());
     for (std::size_t li = 0; li < leaves.leafCount(); ++li)
         byOrigin.emplace(leaves.leaf(li).origin(), crossed[li]);
-    return tbb::parallel_reduce(
-        tbb::blocked_range<std::size_t>(0, mRegions.size()), std::size_t(0),
-        [&](const tbb::blocked_range<std::size_t>& range, std::size_t most) {
-            for (std::size_t i = range.begin(); i != range.end(); ++i) {
-                std::size_t sum = 0;
-                forEachLeafAround(mRegions[i], mLog2, [&](const Coord& origin) {
-                    const auto found = byOrigin.find(origin);
-                    if (found != byOrigin.end()) sum += found->second;
-                });
-                most = std::max(most, 2 * sum);
-            }
-            return most;
-        },
-        [](std::size_t a, std::size_t b) { return std::max(a, b); });
+    std::vector<std::size_t> triangles(mRegions.size(), 0);
+    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, mRegions.size()), [&](const auto& range) {
+        for (std::size_t i = range.begin(); i != range.end(); ++i) {
+            forEachLeafAround(mRegions[i], mLog2, [&](const Coord& origin) {
+                const auto found = byOrigin.find(origin);
+                if (found != byOrigin.end()) triangles[i] += 2 * std::size_t(found->second);
+            });
+        }
+    });
+    return triangles;
 }
 
 RegionZeroSet::Crossing RegionZeroSet::crossing(const SurfaceMesh& mesh,
@@ -199,8 +202,8 @@ void startAtLeast(std::vector<std::uint32_t>& points, bool closed, const std::ve
         return;
     }
     const std::size_t n = points.size();
-    const std::size_t m = std::size_t(std::min_element(points.begin(), points.end(), less) -
-                                      points.begin());
+    const std::size_t m =
+        std::size_t(std::min_element(points.begin(), points.end(), less) - points.begin());
     std::rotate(points.begin(), points.begin() + std::ptrdiff_t(m), points.end());
     if (n > 2 && less(points[n - 1], points[1])) std::reverse(points.begin() + 1, points.end());
 }
@@ -285,6 +288,17 @@ void RegionZeroSet::gather(Ranks& ranks) {
             mDone.push_back(std::move(k));
         }
     });
+}
+
+std::size_t RegionZeroSet::curvesBytes() const {
+    // Per waiting segment: its crossings' keys and places, the index pair, about two hash
+    // entries and the chain's index; per point out, a curve's point and normal, twice (the
+    // chained curves, then the copies out). A reserve for the allocator besides.
+    constexpr std::size_t kPerWaiting = 2 * (sizeof(EdgeKey) + sizeof(void*)) + 8 + 2 * 64 + 4;
+    constexpr std::size_t kPerPoint = 2 * (sizeof(openvdb::Vec3d) + sizeof(openvdb::Vec3f));
+    std::size_t points = mWaiting.size();
+    for (const KeyedCurve& k : mDone) points += k.curve.points.size();
+    return mWaiting.size() * kPerWaiting + points * kPerPoint + (std::size_t(16) << 20);
 }
 
 std::vector<MeshCurve> RegionZeroSet::curves() const {

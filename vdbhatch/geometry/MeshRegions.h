@@ -37,15 +37,20 @@ public:
     /// Region @a i's faces, as triangles, with only the points they use.
     SurfaceMesh mesh(std::size_t i) const;
 
-    /// About the most triangles one region's meshing holds at once: estimateMeshTriangles'
-    /// count over the largest region with its leaf around. What a memory budget checks.
+    /// About how many triangles region @a i's meshing holds at once: estimateMeshTriangles'
+    /// count over the region with its leaf around. What a memory budget checks.
+    std::size_t estimatedTriangles(std::size_t i) const { return mTriangles[i]; }
+    /// The most of those.
     std::size_t largestTriangles() const;
 
 private:
+    std::vector<std::size_t> estimateTriangles() const;
+
     const openvdb::FloatGrid& mSurface;
     double mIso;
     int mLog2;
     std::vector<openvdb::Coord> mRegions;  ///< region coordinates, sorted
+    std::vector<std::size_t> mTriangles;   ///< estimatedTriangles, per region
 };
 
 /// A mesh point known by its position's bits: the same point in every region that meshes it.
@@ -78,6 +83,10 @@ public:
 
     /// Segments added, in every region.
     std::size_t segmentCount() const { return mSegmentCount; }
+
+    /// About the most bytes curves() takes beside what the zero set holds: the waiting
+    /// segments chained, and every curve copied out.
+    std::size_t curvesBytes() const;
 
     /// Every rank's curves and waiting segments on every rank. Collective.
     void gather(Ranks& ranks);
