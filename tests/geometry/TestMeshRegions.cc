@@ -48,12 +48,16 @@ Scene noisyBand() {
     return {"noisy band", surface, grid, 17.0, Polarity::LevelSet};
 }
 
+Shape torus(double major, double minor) {
+    Shape t = Shape::parse("torus");
+    t.major = major;
+    t.minor = minor;
+    return t;
+}
+
 /// A level-set torus beside active tiles of inside and outside values.
 Scene tiledTorus() {
-    Shape torus = Shape::parse("torus");
-    torus.major = 20.0;
-    torus.minor = 7.0;
-    auto grid = makeLevelSet(torus);
+    auto grid = makeLevelSet(torus(20.0, 7.0));
     const float outside = grid->background();
     grid->tree().addTile(2, Coord(128, 0, 0), -outside, true);
     grid->tree().addTile(1, Coord(0, 0, 32), outside, true);
@@ -61,10 +65,7 @@ Scene tiledTorus() {
 }
 
 Scene fogTorus() {
-    Shape torus = Shape::parse("torus");
-    torus.major = 18.0;
-    torus.minor = 6.0;
-    auto grid = makeDensity8(torus);
+    auto grid = makeDensity8(torus(18.0, 6.0));
     return {"fog torus", grid, grid, 127.5, Polarity::Density};
 }
 

@@ -156,28 +156,18 @@ RegionZeroSet::Crossing RegionZeroSet::crossing(const SurfaceMesh& mesh,
         std::swap(ka, kb);
     }
     out.edge = {ka, kb};
-    const double s = ga / (double(ga) - double(gb));
-    const openvdb::Vec3d xa(mesh.points[a]), xb(mesh.points[b]);
-    out.point = xa + s * (xb - xa);
-    const openvdb::Vec3f m = normals[a] + float(s) * (normals[b] - normals[a]);
-    const float l = m.length();
-    out.normal = l > 0.f ? m / l : normals[a];
+    zeroOnEdge(mesh.points[a], mesh.points[b], normals[a], normals[b], ga, gb, out.point,
+               out.normal);
     return out;
 }
 
 void RegionZeroSet::addTriangle(const SurfaceMesh& mesh, const std::vector<openvdb::Vec3f>& normals,
                                 std::uint32_t a, std::uint32_t b, std::uint32_t c, float ga,
                                 float gb, float gc) {
-    if (!std::isfinite(ga) || !std::isfinite(gb) || !std::isfinite(gc)) return;
-    const bool pa = ga >= 0.f, pb = gb >= 0.f, pc = gc >= 0.f;
-    if (pa == pb && pb == pc) return;
-    // The odd corner out is shared by both crossing edges (as MeshZeroSet::addTriangle).
-    const std::uint32_t odd = pa == pb ? c : (pa == pc ? b : a);
-    const float go = odd == a ? ga : (odd == b ? gb : gc);
-    const std::uint32_t u = odd == a ? b : a, v = odd == c ? b : c;
-    const float gu = odd == a ? gb : ga, gv = odd == c ? gb : gc;
-    mRegion.push_back(
-        {{crossing(mesh, normals, odd, u, go, gu), crossing(mesh, normals, odd, v, go, gv)}});
+    TriangleCrossing x;
+    if (!crossTriangle(a, b, c, ga, gb, gc, x)) return;
+    mRegion.push_back({{crossing(mesh, normals, x.odd, x.u, x.go, x.gu),
+                        crossing(mesh, normals, x.odd, x.v, x.go, x.gv)}});
     ++mSegmentCount;
 }
 

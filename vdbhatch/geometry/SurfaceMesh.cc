@@ -141,27 +141,45 @@ std::uint32_t MeshZeroSet::crossing(std::uint32_t a, std::uint32_t b, float ga, 
             std::swap(a, b);
             std::swap(ga, gb);
         }
-        const double s = ga / (double(ga) - double(gb));
-        const openvdb::Vec3d xa(mMesh.points[a]), xb(mMesh.points[b]);
-        mPoints.push_back(xa + s * (xb - xa));
-        const openvdb::Vec3f m = mNormals[a] + float(s) * (mNormals[b] - mNormals[a]);
-        const float l = m.length();
-        mPointNormals.push_back(l > 0.f ? m / l : mNormals[a]);
+        mPoints.emplace_back();
+        mPointNormals.emplace_back();
+        zeroOnEdge(mMesh.points[a], mMesh.points[b], mNormals[a], mNormals[b], ga, gb,
+                   mPoints.back(), mPointNormals.back());
     }
     return it->second;
 }
 
+bool crossTriangle(std::uint32_t a, std::uint32_t b, std::uint32_t c, float ga, float gb, float gc,
+                   TriangleCrossing& out) {
+    if (!std::isfinite(ga) || !std::isfinite(gb) || !std::isfinite(gc)) return false;
+    const bool pa = ga >= 0.f, pb = gb >= 0.f, pc = gc >= 0.f;
+    if (pa == pb && pb == pc) return false;
+    // The odd corner out is shared by both crossing edges.
+    out.odd = pa == pb ? c : (pa == pc ? b : a);
+    out.go = out.odd == a ? ga : (out.odd == b ? gb : gc);
+    out.u = out.odd == a ? b : a;
+    out.v = out.odd == c ? b : c;
+    out.gu = out.odd == a ? gb : ga;
+    out.gv = out.odd == c ? gb : gc;
+    return true;
+}
+
+void zeroOnEdge(const openvdb::Vec3s& xa, const openvdb::Vec3s& xb, const openvdb::Vec3f& na,
+                const openvdb::Vec3f& nb, float ga, float gb, openvdb::Vec3d& point,
+                openvdb::Vec3f& normal) {
+    const double s = ga / (double(ga) - double(gb));
+    const openvdb::Vec3d pa(xa), pb(xb);
+    point = pa + s * (pb - pa);
+    const openvdb::Vec3f m = na + float(s) * (nb - na);
+    const float l = m.length();
+    normal = l > 0.f ? m / l : na;
+}
+
 void MeshZeroSet::addTriangle(std::uint32_t a, std::uint32_t b, std::uint32_t c, float ga, float gb,
                               float gc) {
-    if (!std::isfinite(ga) || !std::isfinite(gb) || !std::isfinite(gc)) return;
-    const bool pa = ga >= 0.f, pb = gb >= 0.f, pc = gc >= 0.f;
-    if (pa == pb && pb == pc) return;
-    // The odd corner out is shared by both crossing edges.
-    const std::uint32_t odd = pa == pb ? c : (pa == pc ? b : a);
-    const float go = odd == a ? ga : (odd == b ? gb : gc);
-    const std::uint32_t u = odd == a ? b : a, v = odd == c ? b : c;
-    const float gu = odd == a ? gb : ga, gv = odd == c ? gb : gc;
-    mSegments.push_back({crossing(odd, u, go, gu), crossing(odd, v, go, gv)});
+    TriangleCrossing x;
+    if (!crossTriangle(a, b, c, ga, gb, gc, x)) return;
+    mSegments.push_back({crossing(x.odd, x.u, x.go, x.gu), crossing(x.odd, x.v, x.go, x.gv)});
 }
 
 std::vector<SegmentChain> chainSegmentIndices(

@@ -95,6 +95,26 @@ std::vector<MeshCurve> chainSegments(const std::vector<openvdb::Vec3d>& points,
                                      const std::vector<openvdb::Vec3f>& normals,
                                      const std::vector<std::array<std::uint32_t, 2>>& segments);
 
+/// Where the linear interpolant of values on a triangle's corners changes sign: on the two
+/// edges from the corner odd out (@a odd) to @a u and @a v, with the values there.
+struct TriangleCrossing {
+    std::uint32_t odd, u, v;
+    float go, gu, gv;
+};
+
+/// The crossing of triangle (@a a, @a b, @a c) with values @a ga, @a gb, @a gc at its
+/// corners; false where no edge changes sign or a value is not finite.
+bool crossTriangle(std::uint32_t a, std::uint32_t b, std::uint32_t c, float ga, float gb, float gc,
+                   TriangleCrossing& out);
+
+/// Where the linear interpolant of @a ga at @a xa and @a gb at @a xb vanishes on that edge
+/// (@a ga and @a gb of opposite signs), with the unit normals @a na and @a nb interpolated
+/// there (@a na where they cancel). The caller orders the ends, so that every triangle that
+/// asks gets the same point.
+void zeroOnEdge(const openvdb::Vec3s& xa, const openvdb::Vec3s& xb, const openvdb::Vec3f& na,
+                const openvdb::Vec3f& nb, float ga, float gb, openvdb::Vec3d& point,
+                openvdb::Vec3f& normal);
+
 /// The zero set of a function that is linear on each triangle, built triangle by triangle
 /// and chained across shared edges. Values are given per triangle corner, so a function
 /// whose sign depends on a per-vertex orientation (ridges: the sign of e1) can be given
