@@ -3,6 +3,7 @@
 // BlockPool of huge pages; every other array from the heap, as the standard library's would.
 // Linked into vdb_hatch and vdb_hatch_view only: the library leaves its users' allocator
 // alone. Left out under the sanitizers, whose own operator new checks every allocation.
+#include <vdbhatch/util/Allocator.h>
 #include <vdbhatch/util/BlockPool.h>
 
 #include <cstdlib>
@@ -48,6 +49,17 @@ vdbhatch::BlockPool& leafPool() {
 }
 
 thread_local vdbhatch::BlockPool::Cache tCache;
+
+// The pool's free pages go back to the system with the heap's (releaseFreedMemory, which
+// heldBytes calls), once they are many: a drawing lets go of most of a scan's leaves at once
+// (docs/DRAWING.md), while the contours copy and free a region's few thousand leaves at a
+// time, which the next region takes again; giving those back would fault them in anew.
+constexpr std::size_t kReleaseAtLeast = std::size_t(256) << 20;
+
+void releaseLeafPool() { leafPool().release(kReleaseAtLeast); }
+
+[[maybe_unused]] const bool gReleaseRegistered =
+    (vdbhatch::alsoReleaseFreedMemory(releaseLeafPool), true);
 
 void* heapArray(std::size_t bytes) {
     for (;;) {

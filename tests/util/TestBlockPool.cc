@@ -8,11 +8,17 @@
 #include <algorithm>
 #include <cstdint>
 #include <cstring>
+#include <random>
 #include <set>
 #include <thread>
 #include <vector>
 
 #include "TestUtil.h"
+
+#if defined(__linux__)
+#include <sys/mman.h>
+#include <unistd.h>
+#endif
 
 namespace vdbhatch {
 namespace {
@@ -115,11 +121,80 @@ TEST(TestBlockPool, ASpentReservationHandsOutNothing) {
     EXPECT_EQ(pool.allocate(cache), nullptr);
 }
 
+// Whether the page holding @a p is in memory (mincore).
+bool resident(const void* p) {
+#if defined(__linux__)
+    const auto page = std::uintptr_t(sysconf(_SC_PAGESIZE));
+    unsigned char in = 0;
+    void* start = reinterpret_cast<void*>(reinterpret_cast<std::uintptr_t>(p) / page * page);
+    return mincore(start, 1, &in) == 0 && (in & 1) != 0;
+#else
+    (void)p;
+    return true;
+#endif
+}
+
+// A pool that let go of many blocks gives their pages back, and hands the blocks out again:
+// each once, writable, without taking more of its reservation. Sizes that do not divide a
+// page keep the free lists' links of the blocks around the pages given back.
+TEST(TestBlockPool, ReleaseGivesBackWhollyFreePagesAndKeepsTheBlocks) {
+    if (!linux()) GTEST_SKIP() << "the pool maps memory only on Linux";
+    for (const std::size_t size : {kBlock, std::size_t(48), std::size_t(4096 + 80)}) {
+        SCOPED_TRACE(size);
+        BlockPool pool(size, kCapacity);
+        const std::size_t count = (std::size_t(16) << 20) / size;
+        std::vector<char*> blocks(count);
+        BlockPool::Cache cache;
+        for (auto& p : blocks) {
+            p = static_cast<char*>(pool.allocate(cache));
+            ASSERT_NE(p, nullptr);
+            std::memset(p, 0x5a, size);
+        }
+        // Every other run of about 64 KiB stays in use: the pages of the runs freed around
+        // them are given back, but for the pages they share with the runs in use.
+        const std::size_t run = (std::size_t(64) << 10) / size + 1;
+        std::vector<char*> inUse, freed;
+        for (std::size_t i = 0; i < count; ++i) (i / run % 2 ? freed : inUse).push_back(blocks[i]);
+        std::mt19937 order(7);
+        std::shuffle(freed.begin(), freed.end(), order);
+        for (char* p : freed) pool.deallocate(cache, p);
+        EXPECT_EQ(pool.release(std::size_t(64) << 20), 0u);  // less than that is free
+        const std::size_t back = pool.release(0);
+        const std::size_t freedBytes = freed.size() * size;
+        EXPECT_GT(back, freedBytes / 2);
+        EXPECT_LE(back, freedBytes);
+        std::size_t gone = 0;
+        for (char* p : freed) gone += resident(p + size / 2) ? 0 : 1;
+        EXPECT_GT(gone, freed.size() / 2);
+        for (char* p : inUse) {
+            ASSERT_TRUE(resident(p));
+            ASSERT_EQ(p[0], 0x5a);
+            ASSERT_EQ(p[size - 1], 0x5a);
+        }
+        EXPECT_EQ(pool.release(0), 0u);  // nothing new is free
+        // Taken again: the freed blocks (but those left in the cache), none in use.
+        const std::size_t taken = pool.blocksTaken();
+        std::vector<char*> again(freed.size());
+        for (auto& p : again) {
+            p = static_cast<char*>(pool.allocate(cache));
+            ASSERT_NE(p, nullptr);
+            std::memset(p, 0x33, size);
+        }
+        EXPECT_EQ(pool.blocksTaken(), taken);
+        std::set<char*> distinct(again.begin(), again.end());
+        EXPECT_EQ(distinct.size(), again.size());
+        for (char* p : inUse) ASSERT_EQ(distinct.count(p), 0u);
+        for (char* p : inUse) ASSERT_EQ(p[size - 1], 0x5a);
+        for (char* p : again) ASSERT_EQ(p[0], 0x33);
+    }
+}
+
 TEST(TestBlockPool, UnusableSizesGiveAnEmptyPool) {
     BlockPool::Cache cache;
     for (auto [block, capacity] : {std::pair<std::size_t, std::size_t>{kBlock, 0},
                                    {kBlock, std::size_t(1) << 20},  // under one commit step
                                    {8, kCapacity},
+                                   {16, kCapacity},
                                    {2040, kCapacity}}) {
         BlockPool pool(block, capacity);
         EXPECT_EQ(pool.allocate(cache), nullptr);

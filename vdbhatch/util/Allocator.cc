@@ -22,15 +22,19 @@ void keepFreedMemory() {
 #endif
 }
 
+namespace {
+std::atomic<bool> gSkipFreeing{false};
+std::atomic<void (*)()> gAlsoRelease{nullptr};
+}  // namespace
+
 void releaseFreedMemory() {
 #if defined(__GLIBC__)
     malloc_trim(0);
 #endif
+    if (void (*const release)() = gAlsoRelease.load()) release();
 }
 
-namespace {
-std::atomic<bool> gSkipFreeing{false};
-}  // namespace
+void alsoReleaseFreedMemory(void (*release)()) { gAlsoRelease = release; }
 
 void skipFreeingAtExit() { gSkipFreeing = true; }
 

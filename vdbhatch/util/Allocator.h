@@ -19,6 +19,10 @@ void keepFreedMemory();
 /// (heldBytes). A no-op outside glibc.
 void releaseFreedMemory();
 
+/// Has releaseFreedMemory call @a release too (null: no longer): for an allocator the C
+/// library cannot see, the programs' pool of grid leaf buffers (tools/LeafBufferPool.cc).
+void alsoReleaseFreedMemory(void (*release)());
+
 /// Lets the process end without freeing what leaveToExit is given: the system takes a
 /// process's memory back at once, where destroying a grid leaf by leaf at the end of a command
 /// took a tenth of a second on one thread (foot at 512^3: 130k leaves, 5% of `stats`). Call

@@ -11,12 +11,16 @@
 #include <cstddef>
 #include <cstdint>
 #include <mutex>
+#include <utility>
+#include <vector>
 
 namespace vdbhatch {
 
 /// Hands out blocks of one size from an address range reserved once. Threads take and give
 /// back blocks through a Cache of their own and meet at the pool's lock only once a batch.
-/// Blocks never go back to the system; freed ones are reused, by any thread.
+/// Freed blocks are reused, by any thread; release gives the system back the pages that lie
+/// wholly in freed blocks, for a run that lets go of much of a grid (a drawing keeps only the
+/// leaves its surface can reach).
 class BlockPool {
 public:
     /// A thread's blocks at hand: blocks given back, in a list threaded through them, and a
@@ -29,7 +33,7 @@ public:
     };
 
     /// Reserves address space for about @a capacity bytes of blocks of @a blockBytes (a
-    /// multiple of 16, at least 16), on a huge page boundary: no memory until blocks are
+    /// multiple of 16, at least 32), on a huge page boundary: no memory until blocks are
     /// written, then huge pages (MADV_HUGEPAGE) where the kernel has them. Where reserving
     /// fails (not Linux, or an address-space limit) the pool is empty and allocate says so.
     BlockPool(std::size_t blockBytes, std::size_t capacity);
@@ -53,6 +57,12 @@ public:
     /// How many blocks the reservation has given so far, in use or free: reuse keeps it low.
     std::size_t blocksTaken() const;
 
+    /// Gives back to the system (MADV_DONTNEED) every page that lies wholly in blocks given
+    /// back to the pool, once they add up to at least @a atLeast bytes; the blocks stay the
+    /// pool's, handed out again as fresh ones (the system clears their pages when they are
+    /// written). Blocks still in a thread's Cache are not counted. Returns the bytes given back.
+    std::size_t release(std::size_t atLeast);
+
     /// Blocks a cache takes from the pool or gives back to it at once.
     static constexpr std::size_t kBatch = 64;
 
@@ -67,9 +77,12 @@ private:
     char* mBegin = nullptr;  ///< the first block
     char* mEnd = nullptr;
     mutable std::mutex mMutex;
-    char* mNext = nullptr;       ///< the first block never handed out
-    char* mCommitted = nullptr;  ///< the end of what is writable
-    void* mBatches = nullptr;    ///< batches given back: lists of kBatch blocks, chained
+    char* mNext = nullptr;           ///< the first block never handed out
+    char* mCommitted = nullptr;      ///< the end of what is writable
+    void* mBatches = nullptr;        ///< batches given back: lists of blocks, chained
+    std::size_t mBatchedBlocks = 0;  ///< how many blocks mBatches holds
+    /// Runs of blocks whose pages went back to the system: refill hands them out as fresh.
+    std::vector<std::pair<char*, char*>> mReleased;
 };
 
 }  // namespace vdbhatch
