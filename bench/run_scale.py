@@ -264,27 +264,30 @@ def main():
         "`vdb_hatch draw NAME.strokes --volume NAME.nrrd -o NAME.svg` with the default camera "
         "and limit, on the strokes of the first table. The reconstructed surface that hides the "
         "lines is computed only in the leaves the iso-surface can reach (docs/DRAWING.md): "
-        "*surface leaves* is their share of the grid's. The contours are found one region of "
+        "*surface leaves* is their share of the grid's, and *grid leaves kept* the share of the "
+        "grid's leaves the drawing keeps once it knows them, those within the kernel's reach "
+        "(the rest go back to the system before the surface is made). The contours are found one region of "
         "the mesh at a time, whose faces the whole mesh would have (*contour mesh faces*); "
         "*segments* is their zero set's, and *curves kept* those long enough to draw "
         "(`--min-contour`), the rest let go as each region is done.",
         "",
-        "| volume | options | grid MiB | surface leaves | contour mesh faces | segments | "
-        "curves kept | peak MiB | peak / grid | load s | surface s | strokes s | contours s | "
-        "total s |",
-        "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|",
+        "| volume | options | grid MiB | surface leaves | grid leaves kept | contour mesh faces | "
+        "segments | curves kept | peak MiB | peak / grid | load s | surface s | strokes s | "
+        "contours s | total s |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     grids = {name: r["volume_bytes"] for name, _, r, _ in rows}
     for name, options, r, said in drawn:
         if r is None:
-            lines.append("| %s | %s | %.0f | refused: \"%s\" |  |  |  |  |  |  |  |  |  |  |" % (
+            lines.append("| %s | %s | %.0f | refused: \"%s\" |  |  |  |  |  |  |  |  |  |  |  |" % (
                 name, options or "(defaults)", grids[name] / MIB, said.replace(w + "/", "")))
             continue
         s = r["seconds"]
-        lines.append("| %s | %s | %.0f | %.0f%% | %.1fM | %.2fM | %d | %.0f | %.2fx | %.2f | "
-                     "%.2f | %.2f | %.2f | %.2f |" % (
+        lines.append("| %s | %s | %.0f | %.0f%% | %.0f%% | %.1fM | %.2fM | %d | %.0f | %.2fx | "
+                     "%.2f | %.2f | %.2f | %.2f | %.2f |" % (
                          name, options or "(defaults)", grids[name] / MIB,
                          100.0 * r["surface_leaves"] / max(r["leaves"], 1),
+                         100.0 * (r["leaves"] - r["trimmed_leaves"]) / max(r["leaves"], 1),
                          r["contour_mesh_faces"] / 1e6, r["contour_segments"] / 1e6,
                          r["contours_in"], r["peak_bytes"] / MIB,
                          r["peak_bytes"] / grids[name], s["load"], s["surface"], s["strokes"],

@@ -62,6 +62,7 @@ void writeReport(std::ostream& out, const DrawCommandOptions& o, const CameraReq
     j["contour_segments"] = s.contourSegments;
     j["leaves"] = s.leaves;
     j["surface_leaves"] = s.surfaceLeaves;
+    j["trimmed_leaves"] = s.trimmedLeaves;
     for (const LineKindInfo& kind : lineKinds()) {
         j[std::string(kind.name) + "_paths"] = d.paths(kind.kind).size();
     }
@@ -206,7 +207,7 @@ Runner addDrawCommand(CLI::App& cmd) {
         ProgressLine line(o->quiet || !writes);
         line.update("loading", 0.0);
         const StrokeSet set = readStrokeFile(o->strokes);
-        const Volume volume = o->volume.load(d.memoryLimit);
+        Volume volume = o->volume.load(d.memoryLimit);
         MemoryOption::checkHeld(d.memoryLimit, "the strokes and the volume");
         checkTracedOn(set, *volume.grid, o->strokes, o->volume.path);
         d.kernel = chosen;
@@ -214,8 +215,10 @@ Runner addDrawCommand(CLI::App& cmd) {
         const Camera camera = aimCamera(*volume.grid, set.source.iso, aim);
         d.volumeName = std::filesystem::path(o->volume.path).filename().string();
         d.ranks = ranks;
-        const Drawing drawing = drawStrokes(
-            set, volume, camera, d, [&](const char* stage, double f) { line.update(stage, f); });
+        // Given up to the drawing, which lets go of what its surface cannot reach.
+        const Drawing drawing =
+            drawStrokes(set, std::move(volume), camera, d,
+                        [&](const char* stage, double f) { line.update(stage, f); });
         if (!writes) return;
         line.update("writing", 0.0);
         const auto t0 = std::chrono::steady_clock::now();

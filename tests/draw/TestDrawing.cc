@@ -227,6 +227,48 @@ TEST(Drawing, SameBytesForAnyThreadCount) {
     EXPECT_EQ(one, svg(3));
 }
 
+// A volume given up to the drawing is trimmed to what its surface reaches (a dense scan's
+// leaves far from its surface go), and the drawing is the same bytes, suggestive contours and
+// the contours' normals included: a noisy ball in a box of noise, dense as a scan is.
+TEST(Drawing, AVolumeGivenUpIsTrimmedAndDrawsTheSameBytes) {
+    auto grid = openvdb::FloatGrid::create(0.0f);
+    {
+        auto acc = grid->getAccessor();
+        std::mt19937 rng(5);
+        std::uniform_real_distribution<float> noise(-4.f, 4.f);
+        const openvdb::CoordBBox box(openvdb::Coord(0), openvdb::Coord(95));
+        for (auto it = box.begin(); it; ++it) {
+            const double r = ((*it).asVec3d() - openvdb::Vec3d(48.0)).length();
+            acc.setValue(*it, float(std::clamp(120.0 - 5.0 * r, 10.0, 110.0)) + noise(rng));
+        }
+    }
+    Volume volume;
+    volume.grid = grid;
+    volume.name = "ball";
+    HatchOptions h;
+    h.kernel = defaultKernel(volume);
+    h.trace = TraceOptions::forVolume(volume);
+    const StrokeSet strokes = hatchVolume(volume, 60.0, h);
+    ASSERT_GT(strokes.strokes.size(), 10u);
+    const Camera camera = aimCamera(*grid, 60.0, CameraRequest::orbit(30.0, 20.0));
+    DrawOptions o;
+    o.width = o.height = 300;
+    o.kinds[lineKindIndex(LineKind::Suggestive)] = true;
+    auto svg = [](const Drawing& d) {
+        std::ostringstream out;
+        writeDrawing(out, d, DrawingFormat::Svg);
+        return out.str();
+    };
+    const Drawing whole = drawStrokes(strokes, volume, camera, o);
+    EXPECT_EQ(whole.stats.trimmedLeaves, 0u);
+    EXPECT_GT(whole.paths(LineKind::Silhouette).size(), 0u);
+    const std::size_t leaves = grid->tree().leafCount();
+    const Drawing trimmed = drawStrokes(strokes, std::move(volume), camera, o);
+    EXPECT_GT(trimmed.stats.trimmedLeaves, leaves / 4);
+    EXPECT_EQ(grid->tree().leafCount(), leaves - trimmed.stats.trimmedLeaves);
+    EXPECT_EQ(svg(trimmed), svg(whole));
+}
+
 TEST(Drawing, SimplificationStaysWithinTolerance) {
     std::mt19937 rng(7);
     std::normal_distribution<double> noise(0.0, 0.3);

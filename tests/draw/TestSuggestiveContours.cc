@@ -3,10 +3,12 @@
 // never vanishes, has none; the result does not depend on the thread count.
 #include <gtest/gtest.h>
 #include <tbb/global_control.h>
+#include <vdbhatch/Error.h>
 #include <vdbhatch/draw/SuggestiveContours.h>
 #include <vdbhatch/geometry/KernelChoice.h>
 
 #include <cmath>
+#include <string>
 
 #include "../trace/FeatureFigures.h"
 
@@ -22,15 +24,18 @@ struct Seen {
     std::vector<MeshCurve> curves;
 };
 
-Seen suggestive(const char* name, double elevationDegrees) {
+Seen suggestive(const char* name, double elevationDegrees,
+                int regionLog2 = MeshRegions::kDefaultLog2, SuggestiveStats* stats = nullptr,
+                std::size_t memoryLimit = 0) {
     Seen s{Shape::parse(name), {}, {}, {}};
     s.volume = figures::sceneVolume(s.shape, false);
     const KernelSpec kernel = defaultKernel(s.volume);
     const double e = elevationDegrees * M_PI / 180.0;
     s.eye = s.shape.center + 200.0 * Vec3d(0.0, -std::cos(e), std::sin(e));
     const DerivativeSampler sampler(*s.volume.grid, kernel);
-    s.curves = traceSuggestiveContours(*reconstructedGrid(*s.volume.grid, kernel), 0.0,
-                                       Polarity::LevelSet, sampler, s.eye);
+    s.curves =
+        traceSuggestiveContours(*reconstructedGrid(*s.volume.grid, kernel), 0.0, Polarity::LevelSet,
+                                sampler, s.eye, {}, stats, nullptr, regionLog2, memoryLimit);
     return s;
 }
 
@@ -65,4 +70,31 @@ TEST(SuggestiveContours, RadialCurvatureIsTheNormalCurvatureAlongTheProjectedVie
     // At 45 degrees between e1 and e2: the mean, 0.5.
     EXPECT_NEAR(radialCurvature(2.0, -1.0, e1, e2, n, Vec3d(1, 1, 1).unit()), 0.5, 1e-12);
     EXPECT_TRUE(std::isnan(radialCurvature(2.0, -1.0, e1, e2, n, n)));
+}
+
+// Found one region of the mesh at a time, the curves are the same, point for point, for
+// regions from 8 to 256 voxels; a limit too small for a region's mesh is refused with its
+// message.
+TEST(SuggestiveContours, TheSameForAnyRegions) {
+    SuggestiveStats wholeStats;
+    const Seen whole = suggestive("torus", 30.0, MeshRegions::kDefaultLog2, &wholeStats);
+    ASSERT_FALSE(whole.curves.empty());
+    for (const int log2 : {3, 4, 5}) {
+        SCOPED_TRACE(log2);
+        SuggestiveStats stats;
+        const Seen regions = suggestive("torus", 30.0, log2, &stats);
+        EXPECT_EQ(stats.segments, wholeStats.segments);
+        EXPECT_EQ(stats.meshFaces, wholeStats.meshFaces);
+        ASSERT_EQ(regions.curves.size(), whole.curves.size());
+        for (std::size_t i = 0; i < whole.curves.size(); ++i) {
+            EXPECT_EQ(regions.curves[i].points, whole.curves[i].points);
+            EXPECT_EQ(regions.curves[i].normals, whole.curves[i].normals);
+        }
+    }
+    try {
+        suggestive("torus", 30.0, MeshRegions::kDefaultLog2, nullptr, std::size_t(1) << 20);
+        ADD_FAILURE() << "a 1 MiB limit was kept";
+    } catch (const Error& e) {
+        EXPECT_NE(std::string(e.what()).find("suggestive contours"), std::string::npos) << e.what();
+    }
 }

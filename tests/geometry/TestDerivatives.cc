@@ -4,6 +4,7 @@
 #include <gtest/gtest.h>
 #include <openvdb/openvdb.h>
 #include <vdbhatch/Error.h>
+#include <vdbhatch/Volume.h>
 #include <vdbhatch/geometry/Derivatives.h>
 #include <vdbhatch/geometry/Kernel.h>
 #include <vdbhatch/io/VolumeFile.h>
@@ -436,6 +437,63 @@ TEST(Derivatives, TheSurfaceBandKeepsEveryLeafTheSurfaceCanReach) {
                         const float r = fullAcc.getValue(*v);
                         ASSERT_TRUE(above ? r > iso : r < iso) << o << " at " << *v << ": " << r;
                     }
+                }
+            }
+        }
+    }
+}
+
+// A grid trimmed to the band's reach (trimToSurfaceReach) gives the surface of the whole grid,
+// node for node, and every derivative within a voxel of a leaf the band keeps, third ones
+// included, bit for bit; around a sphere it lets go of leaves. Every kernel, gauss:3 (a reach
+// past the next leaf) included.
+TEST(Derivatives, TrimmingToTheSurfacesReachChangesNothingOnTheSurface) {
+    std::vector<KernelSpec> kernels = allKernels();
+    kernels.push_back(KernelSpec::parse("gauss:3"));
+    struct Scene {
+        openvdb::FloatGrid::Ptr grid;
+        double iso;
+        bool sparse;
+    };
+    const Scene scenes[] = {
+        {noisySphere(0.0f), 10.0, true}, {noisySphere(1.5f), 3.5, true}, {spikes(), 0.5, false}};
+    std::mt19937 rng(3);
+    for (const Scene& scene : scenes) {
+        for (const KernelSpec& k : kernels) {
+            SCOPED_TRACE(k.name() + " iso " + std::to_string(scene.iso));
+            const openvdb::FloatGrid& grid = *scene.grid;
+            const SurfaceBand band = surfaceBand(grid, k, scene.iso);
+            const openvdb::FloatGrid::Ptr whole = reconstructedSurface(grid, k, band);
+            const openvdb::FloatGrid::Ptr trimmed = grid.deepCopy();
+            const SurfaceBand left = trimToSurfaceReach(*trimmed, k, band);
+            EXPECT_EQ(left.tiles.size() + left.trimmed.size(), band.tiles.size());
+            EXPECT_EQ(left.kept, band.kept);
+            EXPECT_EQ(trimmed->tree().leafCount(), left.tiles.size());
+            if (scene.sparse) {
+                EXPECT_GT(left.trimmed.size(), band.tiles.size() / 16);
+            }
+            EXPECT_EQ(volumeFingerprint(*reconstructedSurface(*trimmed, k, left)),
+                      volumeFingerprint(*whole));
+            if (!left.trimmed.empty()) {  // the whole grid's band is another grid's
+                EXPECT_THROW(reconstructedSurface(*trimmed, k, band), Error);
+            }
+            DerivativeSampler before(grid, k), after(*trimmed, k);
+            std::uniform_real_distribution<double> u(-1.0, FloatLeaf::DIM);
+            for (auto leaf = whole->tree().cbeginLeaf(); leaf; ++leaf) {
+                for (int n = 0; n < 8; ++n) {
+                    const Vec3d p = leaf->origin().asVec3d() + Vec3d(u(rng), u(rng), u(rng));
+                    const Derivatives3 a = before.thirdAtWorld(grid.indexToWorld(p));
+                    const Derivatives3 b = after.thirdAtWorld(grid.indexToWorld(p));
+                    ASSERT_EQ(a.value, b.value) << p;
+                    ASSERT_EQ(a.gradient, b.gradient) << p;
+                    ASSERT_EQ(a.hessian, b.hessian) << p;
+                    ASSERT_TRUE(
+                        std::equal(&a.third[0][0][0], &a.third[0][0][0] + 27, &b.third[0][0][0]))
+                        << p;
+                    const Derivatives c = before.atIndex(p), d = after.atIndex(p);
+                    ASSERT_EQ(c.value, d.value) << p;
+                    ASSERT_EQ(c.gradient, d.gradient) << p;
+                    ASSERT_EQ(c.hessian, d.hessian) << p;
                 }
             }
         }

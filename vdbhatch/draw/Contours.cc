@@ -1,7 +1,6 @@
 #include <tbb/parallel_for.h>
 #include <vdbhatch/draw/Contours.h>
 #include <vdbhatch/geometry/MeshRegions.h>
-#include <vdbhatch/util/Memory.h>
 
 #include <cmath>
 
@@ -12,23 +11,9 @@ std::vector<ContourLine> traceContours(const openvdb::FloatGrid& surface, double
                                        const openvdb::Vec3d& eye, ContourStats* stats, Ranks* ranks,
                                        int regionLog2, const RegionZeroSet::Keep& keep,
                                        std::size_t memoryLimit) {
-    const MeshRegions regions(surface, iso, regionLog2);
-    // Before any region, for the largest; then for each as it comes, beside what the zero set
-    // holds by then.
-    const auto checkRegion = [&](std::size_t triangles) {
-        checkRoomFor(memoryLimit, "the drawing's contours", "one region's surface mesh",
-                     triangles * kContourBytesPerTriangle);
-    };
-    checkRegion(regions.largestTriangles());
     const float outward = polarity == Polarity::Density ? -1.f : 1.f;
-    RegionZeroSet zeros(keep);
-    ContourStats counted;
-    // Region by region, each rank its share: the mesh of one region at a time, n.v at its
-    // points with the outward normal of the kernel's gradient, and the zero set's segments.
-    const auto [first, last] = ownShare(ranks, regions.size());
-    for (std::size_t ri = first; ri != last; ++ri) {
-        checkRegion(regions.estimatedTriangles(ri));
-        const SurfaceMesh mesh = regions.mesh(ri);
+    // n.v at each point of a region's mesh, with the outward normal of the kernel's gradient.
+    const AddRegion addRegion = [&](const SurfaceMesh& mesh, RegionZeroSet& zeros) {
         const std::vector<openvdb::Vec3s>& x = mesh.points;
         std::vector<openvdb::Vec3f> n(x.size());
         std::vector<float> g(x.size());
@@ -51,22 +36,11 @@ std::vector<ContourLine> traceContours(const openvdb::FloatGrid& surface, double
                           });
         for (const openvdb::Vec3I& t : mesh.triangles)
             zeros.addTriangle(mesh, n, t[0], t[1], t[2], g[t[0]], g[t[1]], g[t[2]]);
-        zeros.finishRegion();
-        counted.meshFaces += mesh.triangles.size();
-    }
-    if (ranks && ranks->size() > 1) {
-        zeros.gather(*ranks);
-        std::vector<std::size_t> faces(std::size_t(ranks->size()));  // one share per rank
-        faces[std::size_t(ranks->rank())] = counted.meshFaces;
-        gatherShares(*ranks, faces);
-        counted.meshFaces = 0;
-        for (std::size_t f : faces) counted.meshFaces += f;
-    }
-    counted.segments = zeros.segmentCount();
-    if (stats) *stats = counted;
-    checkRoomFor(memoryLimit, "the drawing's contours", "chaining the contours",
-                 zeros.curvesBytes());
-    return zeros.curves();
+    };
+    RegionCurves found = zeroSetByRegion(MeshRegions(surface, iso, regionLog2), keep, addRegion,
+                                         ranks, memoryLimit, "the drawing's contours");
+    if (stats) *stats = {found.meshFaces, found.segments};
+    return std::move(found.curves);
 }
 
 }  // namespace vdbhatch

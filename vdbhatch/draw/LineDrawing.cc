@@ -9,6 +9,7 @@
 #include <vdbhatch/geometry/MeshRegions.h>
 #include <vdbhatch/geometry/SurfaceMesh.h>
 #include <vdbhatch/trace/Hatching.h>
+#include <vdbhatch/util/Allocator.h>
 #include <vdbhatch/util/Memory.h>
 #include <vdbhatch/util/Stopwatch.h>
 
@@ -346,8 +347,11 @@ std::vector<std::size_t> simplifyPath(const std::vector<openvdb::Vec2d>& page,
     return out;
 }
 
-Drawing drawStrokes(const StrokeSet& strokes, const Volume& volume, const Camera& camera,
-                    const DrawOptions& o, const DrawProgress& progress) {
+namespace {
+
+/// drawStrokes, trimming @a volume's grid to what the surface reads when @a trim is set.
+Drawing drawWith(const StrokeSet& strokes, const Volume& volume, bool trim, const Camera& camera,
+                 const DrawOptions& o, const DrawProgress& progress) {
     std::mutex progressMutex;  // worker threads report; the callback need not be thread-safe
     auto report = [&](const char* stage, double f) {
         if (!progress) return;
@@ -380,13 +384,23 @@ Drawing drawStrokes(const StrokeSet& strokes, const Volume& volume, const Camera
     // its memory and time.
     const std::optional<KernelSpec> traced = tracedKernel(strokes.source);
     const KernelSpec kernel = o.kernel ? *o.kernel : traced ? *traced : defaultKernel(volume);
-    const SurfaceBand band = surfaceBand(*volume.grid, kernel, iso);
+    SurfaceBand band = surfaceBand(*volume.grid, kernel, iso);
+    drawing.stats.leaves = band.tiles.size();
+    drawing.stats.surfaceLeaves = band.kept;
+    // The march box is the whole grid's, as before it was trimmed.
+    const openvdb::CoordBBox extent = marchExtent(*volume.grid);
+    if (trim) {
+        // Nothing after this reads the grid beyond the surface's reach: what lies past it
+        // goes back to the system before the surface takes its memory.
+        band = trimToSurfaceReach(*volume.grid, kernel, std::move(band));
+        drawing.stats.trimmedLeaves = band.trimmed.size();
+        releaseFreedMemory();
+    }
     checkRoomFor(o.memoryLimit, "the drawing", "the reconstructed surface",
                  reconstructedSurfaceBytes(band));
     const openvdb::FloatGrid::Ptr surface = reconstructedSurface(*volume.grid, kernel, band);
-    drawing.stats.leaves = band.tiles.size();
-    drawing.stats.surfaceLeaves = band.kept;
-    const RegionRanges ranges(*surface, volume.grid.get());
+    band = {};
+    const RegionRanges ranges(*surface, extent);
     const Occluder prototype(*surface, ranges, iso, polarity);
     drawing.stats.surfaceSeconds = secondsSince(t0);
     // Contour points lie on the surface, their rays graze it: they are tested 0.4 voxel out
@@ -474,12 +488,8 @@ Drawing drawStrokes(const StrokeSet& strokes, const Volume& volume, const Camera
         return secondsSince(t0);
     };
     const DerivativeSampler curvature(*volume.grid, kernel);
-    // Suggestive contours mesh the whole surface; contours one region at a time, and
-    // traceContours checks each.
-    if (o.memoryLimit > 0 && o.kinds[lineKindIndex(LineKind::Suggestive)]) {
-        checkRoomFor(o.memoryLimit, "the drawing's suggestive contours", "the surface mesh",
-                     estimateMeshTriangles(*surface, iso) * kContourBytesPerTriangle);
-    }
+    // Contours and suggestive contours mesh the surface one region at a time, and check the
+    // memory limit before each.
     if (o.kinds[lineKindIndex(LineKind::Silhouette)]) {
         t0 = std::chrono::steady_clock::now();
         report("contours", 0.0);
@@ -500,8 +510,9 @@ Drawing drawStrokes(const StrokeSet& strokes, const Volume& volume, const Camera
     if (o.kinds[lineKindIndex(LineKind::Suggestive)]) {
         t0 = std::chrono::steady_clock::now();
         report("suggestive contours", 0.0);
-        const std::vector<MeshCurve> lines = traceSuggestiveContours(
-            *surface, iso, polarity, curvature, view.eye, o.suggestive, nullptr, o.ranks);
+        const std::vector<MeshCurve> lines =
+            traceSuggestiveContours(*surface, iso, polarity, curvature, view.eye, o.suggestive,
+                                    nullptr, o.ranks, MeshRegions::kDefaultLog2, o.memoryLimit);
         drawing.stats.suggestiveIn = lines.size();
         drawing.stats.suggestiveSeconds = secondsSince(t0);
         drawing.stats.suggestiveSeconds +=
@@ -509,6 +520,18 @@ Drawing drawStrokes(const StrokeSet& strokes, const Volume& volume, const Camera
     }
     drawing.stats.pointsAfterSimplify = drawing.pointCount();
     return drawing;
+}
+
+}  // namespace
+
+Drawing drawStrokes(const StrokeSet& strokes, const Volume& volume, const Camera& camera,
+                    const DrawOptions& options, const DrawProgress& progress) {
+    return drawWith(strokes, volume, false, camera, options, progress);
+}
+
+Drawing drawStrokes(const StrokeSet& strokes, Volume&& volume, const Camera& camera,
+                    const DrawOptions& options, const DrawProgress& progress) {
+    return drawWith(strokes, volume, true, camera, options, progress);
 }
 
 }  // namespace vdbhatch

@@ -79,6 +79,8 @@ struct DrawStats {
     std::size_t contourSegments = 0;  ///< of the contours' zero set, before chaining
     /// The volume's leaves, and those the reconstructed surface kept (SurfaceBand).
     std::size_t leaves = 0, surfaceLeaves = 0;
+    /// The volume's leaves let go of, beyond the surface's reach (drawStrokes of a Volume&&).
+    std::size_t trimmedLeaves = 0;
     std::size_t pointsBeforeSimplify = 0, pointsAfterSimplify = 0;
     double surfaceSeconds = 0.0, contourSeconds = 0.0, strokeSeconds = 0.0, silhouetteSeconds = 0.0;
     double suggestiveSeconds = 0.0;  ///< finding and drawing them
@@ -108,6 +110,13 @@ using DrawProgress = std::function<void(const char*, double)>;
 /// The visible parts of @a strokes (traced on @a volume at the iso-value their source names)
 /// and of the surface's contours, seen through @a camera. Deterministic for any thread count.
 Drawing drawStrokes(const StrokeSet& strokes, const Volume& volume, const Camera& camera,
+                    const DrawOptions& options, const DrawProgress& progress = {});
+/// The same drawing, byte for byte, from a @a volume given up to it: once it knows which of
+/// the grid's leaves its surface can reach, it lets go of those beyond the kernel's reach of
+/// them (trimToSurfaceReach), so that the drawing's peak follows the surface rather than the
+/// scan (issue 15: a scan's surface reaches a third to a half of its leaves). The grid is
+/// trimmed in place: whatever else holds it holds the trimmed grid.
+Drawing drawStrokes(const StrokeSet& strokes, Volume&& volume, const Camera& camera,
                     const DrawOptions& options, const DrawProgress& progress = {});
 
 /// Douglas-Peucker on page position and width together: the indices of the points kept, so

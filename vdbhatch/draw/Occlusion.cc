@@ -39,7 +39,18 @@ openvdb::Vec2f cornerRange(const openvdb::Coord& r, openvdb::FloatGrid::ConstAcc
 
 }  // namespace
 
-RegionRanges::RegionRanges(const openvdb::FloatGrid& grid, const openvdb::FloatGrid* extent) {
+openvdb::CoordBBox marchExtent(const openvdb::FloatGrid& grid) {
+    openvdb::CoordBBox box = grid.evalActiveVoxelBoundingBox();
+    openvdb::CoordBBox leaves;
+    grid.tree().evalLeafBoundingBox(leaves);
+    if (!leaves.empty()) box.expand(leaves);
+    return box;
+}
+
+RegionRanges::RegionRanges(const openvdb::FloatGrid& grid, const openvdb::FloatGrid* extent)
+    : RegionRanges(grid, marchExtent(extent ? *extent : grid)) {}
+
+RegionRanges::RegionRanges(const openvdb::FloatGrid& grid, const openvdb::CoordBBox& box) {
     // The regions at the leaves, and their neighbours, whose cells read the leaves' voxels
     // too: a mask at one voxel per region, dilated (a list of 27 per leaf, sorted, took 600
     // MiB at the peak of a drawing at 2048^3).
@@ -80,11 +91,6 @@ RegionRanges::RegionRanges(const openvdb::FloatGrid& grid, const openvdb::FloatG
     mTree = tree;
     mStored = regions.size();
 
-    const openvdb::FloatGrid& boxed = extent ? *extent : grid;
-    openvdb::CoordBBox box = boxed.evalActiveVoxelBoundingBox();
-    openvdb::CoordBBox leaves;
-    boxed.tree().evalLeafBoundingBox(leaves);
-    if (!leaves.empty()) box.expand(leaves);
     if (box.empty()) {
         mBox = openvdb::BBoxd();  // nothing can hide anything
     } else {

@@ -21,6 +21,9 @@ public:
     /// was made from, whose leaves the surface replaced by tiles where it cannot be.
     explicit RegionRanges(const openvdb::FloatGrid& grid,
                           const openvdb::FloatGrid* extent = nullptr);
+    /// With the march box from @a extent, marchExtent's of the grid the surface was made
+    /// from, taken before that grid was trimmed (trimToSurfaceReach).
+    RegionRanges(const openvdb::FloatGrid& grid, const openvdb::CoordBBox& extent);
 
     /// Range of region @a r (region coordinates: index >> 3), using @a acc for tile regions.
     openvdb::Vec2f range(const openvdb::Coord& r, openvdb::FloatGrid::ConstAccessor& acc) const;
@@ -34,6 +37,9 @@ private:
     openvdb::BBoxd mBox;
     std::size_t mStored = 0;
 };
+
+/// The index box of @a grid's active voxels and leaves, which a march box is grown from.
+openvdb::CoordBBox marchExtent(const openvdb::FloatGrid& grid);
 
 struct OcclusionOptions {
     /// Index units along the ray from the point that are not searched: the surface the

@@ -9,6 +9,7 @@
 
 #include <vdbhatch/Volume.h>
 #include <vdbhatch/geometry/Derivatives.h>
+#include <vdbhatch/geometry/MeshRegions.h>
 #include <vdbhatch/geometry/SurfaceMesh.h>
 #include <vdbhatch/util/Ranks.h>
 
@@ -29,23 +30,23 @@ struct SuggestiveOptions {
 };
 
 struct SuggestiveStats {
-    std::size_t meshVertices = 0, segments = 0;
+    std::size_t meshFaces = 0, segments = 0;  ///< faces: triangles
 };
 
 /// The suggestive contours of @a surface's iso-surface at @a iso seen from @a eye, with
 /// curvature from @a curvature (the original grid with the drawing's kernel, copied per
 /// thread): zeros of kr on front-facing triangles (n.v > minFacing) where D_w kr exceeds
-/// minDerivative, chained into curves with the outward normals. Includes the curves behind
-/// the surface; hiding them is the caller's job. Deterministic for any thread count, and for
-/// any number of @a ranks, which each take the curvature at a contiguous share of the mesh's
-/// vertices and gather the rest (collective when given; every rank meshes the surface).
-std::vector<MeshCurve> traceSuggestiveContours(const openvdb::FloatGrid& surface, double iso,
-                                               Polarity polarity,
-                                               const DerivativeSampler& curvature,
-                                               const openvdb::Vec3d& eye,
-                                               const SuggestiveOptions& options = {},
-                                               SuggestiveStats* stats = nullptr,
-                                               Ranks* ranks = nullptr);
+/// minDerivative, chained into curves with the outward normals, those shorter than
+/// minLengthVoxels let go. Includes the curves behind the surface; hiding them is the
+/// caller's job. Found as the contours are (traceContours): one region of 2^@a regionLog2
+/// voxels of the mesh at a time, each rank a contiguous share of the regions (collective
+/// when given), refused under @a memoryLimit before a region's mesh or the chaining that
+/// would pass it; the same curves for any regions, thread count and number of @a ranks.
+std::vector<MeshCurve> traceSuggestiveContours(
+    const openvdb::FloatGrid& surface, double iso, Polarity polarity,
+    const DerivativeSampler& curvature, const openvdb::Vec3d& eye,
+    const SuggestiveOptions& options = {}, SuggestiveStats* stats = nullptr, Ranks* ranks = nullptr,
+    int regionLog2 = MeshRegions::kDefaultLog2, std::size_t memoryLimit = 0);
 
 /// The radial curvature at a surface point with principal curvatures @a k1, @a k2 along
 /// @a e1, @a e2, seen along unit @a view (towards the eye): II(w, w) / |w|^2 with w the view

@@ -1,5 +1,7 @@
+#include <openvdb/tools/Morphology.h>
 #include <openvdb/tree/LeafManager.h>
 #include <tbb/parallel_for.h>
+#include <vdbhatch/Error.h>
 #include <vdbhatch/geometry/Derivatives.h>
 #include <vdbhatch/util/Clones.h>
 
@@ -749,6 +751,9 @@ openvdb::FloatGrid::Ptr reconstructedSurface(const openvdb::FloatGrid& grid,
                                              const KernelSpec& kernel, const SurfaceBand& band) {
     using Tree = openvdb::FloatGrid::TreeType;
     openvdb::tree::LeafManager<const Tree> leaves(grid.tree());
+    if (leaves.leafCount() != band.tiles.size()) {
+        throw usageError("reconstructedSurface: the band is another grid's");
+    }
     openvdb::FloatGrid::Ptr out = openvdb::FloatGrid::create(grid.background());
     out->setTransform(grid.transform().copy());
     out->setGridClass(grid.getGridClass());
@@ -779,7 +784,51 @@ openvdb::FloatGrid::Ptr reconstructedSurface(const openvdb::FloatGrid& grid,
             acc.addTile(1, leaves.leaf(i).origin(), band.tiles[i], false);
         }
     }
+    for (const auto& [origin, value] : band.trimmed) acc.addTile(1, origin, value, false);
     return out;
+}
+
+SurfaceBand trimToSurfaceReach(openvdb::FloatGrid& grid, const KernelSpec& kernel,
+                               SurfaceBand band) {
+    using Tree = openvdb::FloatGrid::TreeType;
+    // What reads the grid for the surface: a reconstructed voxel reads voxelRadius around it,
+    // a sample between voxels taps()/2 around the voxel below it, and the surface's points lie
+    // in cells whose corners are in leaves kept.
+    const int reachVoxels = std::max(kernel.voxelRadius(), kernel.taps() / 2) + 1;
+    const int reach = (reachVoxels + kLeafDim - 1) / kLeafDim;  // in leaves
+    std::vector<std::pair<Coord, float>> trimmed;
+    {
+        const openvdb::tree::LeafManager<const Tree> leaves(grid.constTree());
+        if (leaves.leafCount() != band.tiles.size()) {
+            throw usageError("trimToSurfaceReach: the band is another grid's");
+        }
+        // The leaves kept, a voxel each, grown by the reach.
+        openvdb::MaskTree near;
+        {
+            openvdb::tree::ValueAccessor<openvdb::MaskTree> mark(near);
+            for (std::size_t i = 0; i < leaves.leafCount(); ++i) {
+                if (std::isnan(band.tiles[i])) mark.setValueOn(leaves.leaf(i).origin() >> 3);
+            }
+        }
+        openvdb::tools::dilateActiveValues(near, reach, openvdb::tools::NN_FACE_EDGE_VERTEX,
+                                           openvdb::tools::IGNORE_TILES);
+        const openvdb::tree::ValueAccessor<const openvdb::MaskTree> isNear(near);
+        std::vector<float> tiles;
+        tiles.reserve(band.kept);
+        for (std::size_t i = 0; i < leaves.leafCount(); ++i) {
+            const Coord origin = leaves.leaf(i).origin();
+            if (isNear.isValueOn(origin >> 3)) {
+                tiles.push_back(band.tiles[i]);
+            } else {
+                trimmed.emplace_back(origin, band.tiles[i]);
+            }
+        }
+        band.tiles = std::move(tiles);
+    }
+    auto acc = grid.getAccessor();
+    for (const auto& [origin, value] : trimmed) acc.addTile(1, origin, value, false);
+    band.trimmed.insert(band.trimmed.end(), trimmed.begin(), trimmed.end());
+    return band;
 }
 
 }  // namespace vdbhatch

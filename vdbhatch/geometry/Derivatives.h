@@ -135,6 +135,9 @@ struct SurfaceBand {
     /// takes its place, on the side of the iso-value its reconstructed values lie.
     std::vector<float> tiles;
     std::size_t kept = 0;
+    /// The leaves trimToSurfaceReach took from the grid, by origin, and their tiles' values:
+    /// tiles of the reconstructed surface as the others not kept.
+    std::vector<std::pair<openvdb::Coord, float>> trimmed;
 };
 SurfaceBand surfaceBand(const openvdb::FloatGrid& grid, const KernelSpec& kernel, double iso);
 /// The memory reconstructedSurface takes for @a band, about.
@@ -147,5 +150,15 @@ std::size_t reconstructedSurfaceBytes(const SurfaceBand& band);
 /// (issue 15: foot at 2048^3 is drawn, without its contours, under the default limit).
 openvdb::FloatGrid::Ptr reconstructedSurface(const openvdb::FloatGrid& grid,
                                              const KernelSpec& kernel, const SurfaceBand& band);
+
+/// Lets go of the leaves of @a grid that nothing on the reconstructed surface of @a band
+/// reads: those beyond the kernel's reach (between voxels, so derivatives at the surface's
+/// points too) of every leaf the band keeps, each replaced by an inactive tile of its band
+/// value. reconstructedSurface of the trimmed grid and the band returned is the surface of the
+/// whole grid, node for node, and derivatives anywhere on it read the values they did: the
+/// grid is then good for that surface only (a drawing's). @a band is surfaceBand's of @a grid
+/// for @a kernel; a usage error otherwise.
+SurfaceBand trimToSurfaceReach(openvdb::FloatGrid& grid, const KernelSpec& kernel,
+                               SurfaceBand band);
 
 }  // namespace vdbhatch

@@ -4,6 +4,7 @@
 #include <tbb/parallel_reduce.h>
 #include <tbb/parallel_sort.h>
 #include <vdbhatch/geometry/MeshRegions.h>
+#include <vdbhatch/util/Memory.h>
 
 #include <algorithm>
 #include <cmath>
@@ -41,7 +42,7 @@ PointKey keyOf(const openvdb::Vec3s& p) {
 }  // namespace
 
 MeshRegions::MeshRegions(const openvdb::FloatGrid& surface, double iso, int log2Edge)
-    : mSurface(surface), mIso(iso), mLog2(std::max(log2Edge, 3)) {
+    : mSurface(surface), mIso(iso), mLog2(std::clamp(log2Edge, 3, kLargestLog2)) {
     std::vector<Coord> withLeaves;
     for (auto leaf = surface.tree().cbeginLeaf(); leaf; ++leaf)
         withLeaves.push_back(regionOf(leaf->origin(), mLog2));
@@ -307,6 +308,40 @@ std::vector<MeshCurve> RegionZeroSet::curves() const {
     out.reserve(all.size());
     for (const KeyedCurve* k : all) out.push_back(k->curve);
     return out;
+}
+
+RegionCurves zeroSetByRegion(const MeshRegions& regions, RegionZeroSet::Keep keep,
+                             const AddRegion& addRegion, Ranks* ranks, std::size_t memoryLimit,
+                             const std::string& what) {
+    // Before any region, for the largest; then for each as it comes, beside what the zero set
+    // holds by then.
+    const auto checkRegion = [&](std::size_t triangles) {
+        checkRoomFor(memoryLimit, what, "one region's surface mesh",
+                     triangles * kContourBytesPerTriangle);
+    };
+    checkRegion(regions.largestTriangles());
+    RegionZeroSet zeros(std::move(keep));
+    RegionCurves found;
+    const auto [first, last] = ownShare(ranks, regions.size());
+    for (std::size_t ri = first; ri != last; ++ri) {
+        checkRegion(regions.estimatedTriangles(ri));
+        const SurfaceMesh mesh = regions.mesh(ri);
+        addRegion(mesh, zeros);
+        zeros.finishRegion();
+        found.meshFaces += mesh.triangles.size();
+    }
+    if (ranks && ranks->size() > 1) {
+        zeros.gather(*ranks);
+        std::vector<std::size_t> faces(std::size_t(ranks->size()));  // one share per rank
+        faces[std::size_t(ranks->rank())] = found.meshFaces;
+        gatherShares(*ranks, faces);
+        found.meshFaces = 0;
+        for (const std::size_t f : faces) found.meshFaces += f;
+    }
+    found.segments = zeros.segmentCount();
+    checkRoomFor(memoryLimit, what, "chaining the curves", zeros.curvesBytes());
+    found.curves = zeros.curves();
+    return found;
 }
 
 }  // namespace vdbhatch

@@ -11,6 +11,7 @@
 #include <array>
 #include <cstdint>
 #include <functional>
+#include <string>
 #include <vector>
 
 namespace vdbhatch {
@@ -27,6 +28,9 @@ public:
     /// neighbours (a leaf around each); foot at 1024^3 drew its contours in 17 s with these, 24
     /// s with 128-voxel regions and 19 s with the whole mesh at once.
     static constexpr int kDefaultLog2 = 8;
+    /// Regions are a leaf (3) to 4096 voxels (12) a side; other sizes are taken to the nearer.
+    /// A region's estimate visits every leaf position in it and around it.
+    static constexpr int kLargestLog2 = 12;
 
     /// The regions of @a surface (held by reference) that can hold a face at @a iso: those
     /// with a leaf, and their neighbours (a face between two regions may centre on either).
@@ -123,5 +127,24 @@ private:
     std::vector<KeyedCurve> mDone;
     std::size_t mSegmentCount = 0;
 };
+
+/// What zeroSetByRegion found: the curves kept, and what it counted on every rank.
+struct RegionCurves {
+    std::vector<MeshCurve> curves;
+    std::size_t meshFaces = 0, segments = 0;
+};
+
+/// Adds a region's triangles to the zero set: the function's values at its mesh's points.
+using AddRegion = std::function<void(const SurfaceMesh& mesh, RegionZeroSet& zeros)>;
+
+/// The zero set @a addRegion finds on @a regions' meshes, one region at a time, chained into
+/// the curves @a keep accepts (RegionZeroSet). Each rank takes a contiguous share of the
+/// regions and all gather the rest (collective when @a ranks is given). Under @a memoryLimit
+/// (bytes, 0: none) it is refused for @a what (checkRoomFor, exit 3) before the largest
+/// region's mesh, before each region's beside what the zero set holds by then, and before the
+/// curves are chained.
+RegionCurves zeroSetByRegion(const MeshRegions& regions, RegionZeroSet::Keep keep,
+                             const AddRegion& addRegion, Ranks* ranks, std::size_t memoryLimit,
+                             const std::string& what);
 
 }  // namespace vdbhatch
