@@ -143,11 +143,11 @@ SurfaceBand surfaceBand(const openvdb::FloatGrid& grid, const KernelSpec& kernel
 /// The memory reconstructedSurface takes for @a band, about.
 std::size_t reconstructedSurfaceBytes(const SurfaceBand& band);
 /// The kernel's reconstructed surface where it can be: the leaves @a band keeps, as
-/// reconstructedGrid computes them, and a tile for every other. A cell of voxels that meets the
-/// surface has its eight corners in leaves kept, and every other cell's corners lie on one
-/// side: what ray marching (with the march box taken from @a grid) and meshing at the band's
-/// iso-value find on it is what they find on reconstructedGrid's copy, at the band's memory
-/// (issue 15: foot at 2048^3 is drawn, without its contours, under the default limit).
+/// reconstructedGrid computes them, and a tile for every other (those trimToSurfaceReach
+/// took included). A cell of voxels that meets the surface has its eight corners in leaves
+/// kept, and every other cell's corners lie on one side: what ray marching (with the march box
+/// taken from @a grid before any trim, marchExtent) and meshing at the band's iso-value find
+/// on it is what they find on reconstructedGrid's copy, at the band's memory (issue 15).
 openvdb::FloatGrid::Ptr reconstructedSurface(const openvdb::FloatGrid& grid,
                                              const KernelSpec& kernel, const SurfaceBand& band);
 
