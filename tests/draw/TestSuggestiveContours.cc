@@ -3,7 +3,6 @@
 // never vanishes, has none; the result does not depend on the thread count.
 #include <gtest/gtest.h>
 #include <tbb/global_control.h>
-#include <vdbhatch/Error.h>
 #include <vdbhatch/draw/SuggestiveContours.h>
 #include <vdbhatch/geometry/KernelChoice.h>
 
@@ -11,6 +10,7 @@
 #include <string>
 
 #include "../trace/FeatureFigures.h"
+#include "TestUtil.h"
 
 using namespace vdbhatch;
 using openvdb::Vec3d;
@@ -91,10 +91,8 @@ TEST(SuggestiveContours, TheSameForAnyRegions) {
             EXPECT_EQ(regions.curves[i].normals, whole.curves[i].normals);
         }
     }
-    try {
+    const std::string refused = test::errorMessage([] {
         suggestive("torus", 30.0, MeshRegions::kDefaultLog2, nullptr, std::size_t(1) << 20);
-        ADD_FAILURE() << "a 1 MiB limit was kept";
-    } catch (const Error& e) {
-        EXPECT_NE(std::string(e.what()).find("suggestive contours"), std::string::npos) << e.what();
-    }
+    });
+    EXPECT_TRUE(test::contains(refused, "suggestive contours"));
 }

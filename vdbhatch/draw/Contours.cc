@@ -39,7 +39,7 @@ std::vector<ContourLine> traceContours(const openvdb::FloatGrid& surface, double
     };
     RegionCurves found = zeroSetByRegion(MeshRegions(surface, iso, regionLog2), keep, addRegion,
                                          ranks, memoryLimit, "the drawing's contours");
-    if (stats) *stats = {found.meshFaces, found.segments};
+    if (stats) *stats = found.counts;
     return std::move(found.curves);
 }
 

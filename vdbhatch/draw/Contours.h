@@ -19,9 +19,7 @@ namespace vdbhatch {
 /// One contour curve: world points on the surface with the outward normals there.
 using ContourLine = MeshCurve;
 
-struct ContourStats {
-    std::size_t meshFaces = 0, segments = 0;  ///< faces: triangles
-};
+using ContourStats = ZeroSetCounts;
 
 /// The zero set of n.v (n the outward normal from @a normals' gradient, v towards @a eye) on
 /// the triangles of @a surface's iso-surface mesh (meshIsoSurface's), linear on each triangle

@@ -82,7 +82,7 @@ std::vector<MeshCurve> traceSuggestiveContours(const openvdb::FloatGrid& surface
         MeshRegions(surface, iso, regionLog2),
         [&](const MeshCurve& c) { return curveLength(c) >= shortest; }, addRegion, ranks,
         memoryLimit, "the drawing's suggestive contours");
-    if (stats) *stats = {found.meshFaces, found.segments};
+    if (stats) *stats = found.counts;
     return std::move(found.curves);
 }
 

@@ -29,9 +29,7 @@ struct SuggestiveOptions {
     double minLengthVoxels = 4.0;
 };
 
-struct SuggestiveStats {
-    std::size_t meshFaces = 0, segments = 0;  ///< faces: triangles
-};
+using SuggestiveStats = ZeroSetCounts;
 
 /// The suggestive contours of @a surface's iso-surface at @a iso seen from @a eye, with
 /// curvature from @a curvature (the original grid with the drawing's kernel, copied per

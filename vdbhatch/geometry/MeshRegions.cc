@@ -328,17 +328,17 @@ RegionCurves zeroSetByRegion(const MeshRegions& regions, RegionZeroSet::Keep kee
         const SurfaceMesh mesh = regions.mesh(ri);
         addRegion(mesh, zeros);
         zeros.finishRegion();
-        found.meshFaces += mesh.triangles.size();
+        found.counts.meshFaces += mesh.triangles.size();
     }
     if (ranks && ranks->size() > 1) {
         zeros.gather(*ranks);
         std::vector<std::size_t> faces(std::size_t(ranks->size()));  // one share per rank
-        faces[std::size_t(ranks->rank())] = found.meshFaces;
+        faces[std::size_t(ranks->rank())] = found.counts.meshFaces;
         gatherShares(*ranks, faces);
-        found.meshFaces = 0;
-        for (const std::size_t f : faces) found.meshFaces += f;
+        found.counts.meshFaces = 0;
+        for (const std::size_t f : faces) found.counts.meshFaces += f;
     }
-    found.segments = zeros.segmentCount();
+    found.counts.segments = zeros.segmentCount();
     checkRoomFor(memoryLimit, what, "chaining the curves", zeros.curvesBytes());
     found.curves = zeros.curves();
     return found;

@@ -128,10 +128,15 @@ private:
     std::size_t mSegmentCount = 0;
 };
 
-/// What zeroSetByRegion found: the curves kept, and what it counted on every rank.
+/// What zeroSetByRegion counted on every rank.
+struct ZeroSetCounts {
+    std::size_t meshFaces = 0, segments = 0;  ///< faces: triangles
+};
+
+/// What zeroSetByRegion found: the curves kept, and the counts.
 struct RegionCurves {
     std::vector<MeshCurve> curves;
-    std::size_t meshFaces = 0, segments = 0;
+    ZeroSetCounts counts;
 };
 
 /// Adds a region's triangles to the zero set: the function's values at its mesh's points.

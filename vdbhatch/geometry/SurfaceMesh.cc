@@ -84,21 +84,20 @@ std::size_t estimateMeshTriangles(const openvdb::FloatGrid& surface, double iso)
 void forEachPointCurvature(
     const SurfaceMesh& mesh, const DerivativeSampler& prototype, Polarity polarity,
     const CurvatureOptions& options, bool third,
-    const std::function<void(std::size_t, const CurvatureSample&, const Derivatives3&)>& visit,
-    const Ranks* ranks) {
-    const auto [first, last] = ownShare(ranks, mesh.points.size());
-    tbb::parallel_for(tbb::blocked_range<std::size_t>(first, last, 256), [&](const auto& range) {
-        DerivativeSampler sampler(prototype);
-        Derivatives3 d;
-        for (std::size_t i = range.begin(); i != range.end(); ++i) {
-            const openvdb::Vec3d p(mesh.points[i]);
-            if (third)
-                d = sampler.thirdAtWorld(p);
-            else
-                static_cast<Derivatives&>(d) = sampler.atWorld(p);
-            visit(i, principalCurvatures(d, polarity, options), d);
-        }
-    });
+    const std::function<void(std::size_t, const CurvatureSample&, const Derivatives3&)>& visit) {
+    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, mesh.points.size(), 256),
+                      [&](const auto& range) {
+                          DerivativeSampler sampler(prototype);
+                          Derivatives3 d;
+                          for (std::size_t i = range.begin(); i != range.end(); ++i) {
+                              const openvdb::Vec3d p(mesh.points[i]);
+                              if (third)
+                                  d = sampler.thirdAtWorld(p);
+                              else
+                                  static_cast<Derivatives&>(d) = sampler.atWorld(p);
+                              visit(i, principalCurvatures(d, polarity, options), d);
+                          }
+                      });
 }
 
 double derivativeOnTriangle(const openvdb::Vec3d& xa, const openvdb::Vec3d& xb,

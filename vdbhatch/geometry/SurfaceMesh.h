@@ -8,7 +8,6 @@
 
 #include <openvdb/openvdb.h>
 #include <vdbhatch/geometry/Curvature.h>
-#include <vdbhatch/util/Ranks.h>
 
 #include <array>
 #include <cstdint>
@@ -32,7 +31,7 @@ SurfaceMesh meshIsoSurface(const openvdb::FloatGrid& surface, double iso);
 /// About how many triangles meshIsoSurface(@a surface, @a iso) gives, without meshing: two
 /// (one quad) per grid edge from a leaf voxel to its +x, +y or +z neighbour that the
 /// iso-surface crosses, counted in parallel over the leaves whose values reach across @a iso.
-/// What a memory budget is checked against before a mesh is built.
+/// The whole surface's count of what MeshRegions checks a memory budget against per region.
 std::size_t estimateMeshTriangles(const openvdb::FloatGrid& surface, double iso);
 
 /// The grid edges from a voxel of @a leaf to its +x, +y or +z neighbour (read through @a acc
@@ -50,12 +49,11 @@ constexpr std::size_t kContourBytesPerTriangle = 64;
 /// curvatures there (under @a options, which callers take once from the grid) and the
 /// derivatives they came from, third ones included when @a third (one sample either way:
 /// thirdAtWorld costs 1.6 plain samples with gauss:1, two cost 2.6), in parallel: @a visit writes
-/// only what belongs to i. Under @a ranks, only this rank's share of the points (ownShare).
+/// only what belongs to i.
 void forEachPointCurvature(
     const SurfaceMesh& mesh, const DerivativeSampler& prototype, Polarity polarity,
     const CurvatureOptions& options, bool third,
-    const std::function<void(std::size_t, const CurvatureSample&, const Derivatives3&)>& visit,
-    const Ranks* ranks = nullptr);
+    const std::function<void(std::size_t, const CurvatureSample&, const Derivatives3&)>& visit);
 
 /// The derivative along unit @a t (projected into the triangle's plane) of the function that
 /// is linear on the triangle (@a xa, @a xb, @a xc) with values @a fa, @a fb, @a fc there; 0
