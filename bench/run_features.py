@@ -3,7 +3,9 @@
 they should lie (bench_features), and what `vdb_hatch hatch --lines ridges,valleys` and
 drawing them cost on engine and foot. Writes the `features` section of docs/RESULTS.md.
 
-Usage: python3 bench/run_features.py [--build build] [--repeat 5]
+Usage: python3 bench/run_features.py [--build build] [--repeat 5] [--large]
+(--large adds foot upsampled to 512^3, by scripts/upsample.sh, whose mesh the lines find a
+region at a time)
 """
 
 import argparse
@@ -21,8 +23,10 @@ sys.path.insert(0, HERE)
 from run_curvature import median_report, replace_section  # noqa: E402
 
 DATA = os.path.join(ROOT, "..", "shared", "data", "volumes")
-# name, iso (the gallery's)
-VOLUMES = (("engine", 90), ("foot", 38))
+MIB = 1048576.0
+# name, iso (the gallery's), and the file where not in DATA
+VOLUMES = (("engine", 90, None), ("foot", 38, None))
+LARGE = (("foot_512", 60, os.path.join(ROOT, "out", "bench", "scale", "foot_512.nrrd")),)
 
 
 def run(cmd):
@@ -93,9 +97,16 @@ def main():
     ap.add_argument("--repeat", type=int, default=5)
     ap.add_argument("--workdir", default=os.path.join(ROOT, "out", "bench"))
     ap.add_argument("--results", default=os.path.join(ROOT, "docs", "RESULTS.md"))
+    ap.add_argument("--large", action="store_true", help="also foot upsampled to 512^3")
     args = ap.parse_args()
     os.makedirs(args.workdir, exist_ok=True)
     cli = os.path.join(args.build, "tools", "vdb_hatch")
+    volumes = VOLUMES
+    if args.large:
+        volumes += LARGE
+        for _, _, path in LARGE:
+            subprocess.run([os.path.join(ROOT, "scripts", "upsample.sh"), os.path.dirname(path),
+                            "512"], check=True)
 
     print("features: analytic shapes ...", file=sys.stderr)
     shapes = json.loads(run([os.path.join(args.build, "bench", "bench_features"),
@@ -174,17 +185,19 @@ def main():
         "",
         "### Cost on scans (`vdb_hatch hatch` and `draw`)",
         "",
-        "Seconds from the `--report` JSON, median of %d runs each; *lines* is the stage that "
-        "finds ridges and valleys (the kernel's reconstruction it meshes included)." % args.repeat,
+        "Seconds and the whole process's peak from the `--report` JSON (`peak_bytes`), median "
+        "of %d runs each; *lines* is the stage that finds ridges and valleys (the kernel's "
+        "reconstruction it meshes included, then its mesh a region of 256 voxels at a time). "
+        "foot_512 is foot upsampled to 512^3 (`--large`)." % args.repeat,
         "",
         "| volume | iso | ridges | valleys | lines s | hatch total s, without | with | "
-        "draw s, without | with |",
-        "|---|---|---|---|---|---|---|---|---|",
+        "hatch peak MiB, without | with | draw s, without | with |",
+        "|---|---|---|---|---|---|---|---|---|---|---|",
     ]
-    for name, iso in VOLUMES:
-        volume = os.path.join(DATA, name + ".nrrd")
+    for name, iso, path in volumes:
+        volume = path or os.path.join(DATA, name + ".nrrd")
         if not os.path.exists(volume):
-            lines.append("| %s | %g | (volume absent) | | | | | | |" % (name, iso))
+            lines.append("| %s | %g | (volume absent) | | | | | | | | |" % (name, iso))
             continue
         print("features: %s ..." % name, file=sys.stderr)
         plain = os.path.join(args.workdir, name + "-plain.strokes")
@@ -199,9 +212,10 @@ def main():
                            args.repeat, "total")
         dw = median_report([cli, "draw", withl, "--volume", volume, "-o", svg], rep,
                            args.repeat, "total")
-        lines.append("| %s | %g | %d | %d | %.3f | %.3f | %.3f | %.3f | %.3f |" % (
+        lines.append("| %s | %g | %d | %d | %.3f | %.3f | %.3f | %.0f | %.0f | %.3f | %.3f |" % (
             name, iso, w["ridges"], w["valleys"], w["seconds"]["lines"], a["seconds"]["total"],
-            w["seconds"]["total"], da["seconds"]["total"], dw["seconds"]["total"]))
+            w["seconds"]["total"], a["peak_bytes"] / MIB, w["peak_bytes"] / MIB,
+            da["seconds"]["total"], dw["seconds"]["total"]))
     lines += silhouette_mode(args, cli)
     replace_section(args.results, "features", "\n".join(lines) + "\n")
     print("features: wrote the 'features' section of %s" % args.results, file=sys.stderr)

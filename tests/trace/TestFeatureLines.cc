@@ -14,12 +14,14 @@ using namespace vdbhatch;
 
 namespace {
 
-StrokeSet featureLines(const Volume& v, FeatureLineStats* stats = nullptr) {
+StrokeSet featureLines(const Volume& v, FeatureLineStats* stats = nullptr,
+                       int regionLog2 = MeshRegions::kDefaultLog2, std::size_t memoryLimit = 0) {
     const KernelSpec kernel = defaultKernel(v);
     const double iso = v.polarity == Polarity::LevelSet ? 0.0 : 127.5;
     FeatureLineOptions o;
     o.ridges = o.valleys = true;
-    return traceFeatureLines(v, *reconstructedGrid(*v.grid, kernel), iso, kernel, o, stats);
+    return traceFeatureLines(v, *reconstructedGrid(*v.grid, kernel), iso, kernel, o, stats,
+                             regionLog2, memoryLimit);
 }
 
 double ellipsoidLength() {
@@ -94,6 +96,37 @@ TEST(TestFeatureLines, TheSameLinesForAnyThreadCount) {
     ASSERT_EQ(one.strokes.size(), many.strokes.size());
     for (std::size_t i = 0; i < one.positions.size(); ++i)
         EXPECT_EQ(one.positions[i], many.positions[i]) << i;
+}
+
+// The mesh is taken a region at a time; lines that cross regions chain across them, so the
+// lines are the same, point for point, for regions of one leaf to the whole scene. The noisy
+// sphere has ridges and valleys, most of them short.
+TEST(TestFeatureLines, TheSameLinesForAnyRegions) {
+    for (const Volume& v : {figures::sceneVolume(Shape::parse("rounded-box"), true),
+                            figures::sceneVolume(Shape::parse("sphere"), true, 6.0)}) {
+        FeatureLineStats wholeStats;
+        const StrokeSet whole = featureLines(v, &wholeStats);
+        ASSERT_GT(wholeStats.segments, 0u);
+        for (const int log2 : {3, 4, 5}) {
+            SCOPED_TRACE(log2);
+            FeatureLineStats stats;
+            const StrokeSet regions = featureLines(v, &stats, log2);
+            EXPECT_EQ(stats.meshTriangles, wholeStats.meshTriangles);
+            EXPECT_EQ(stats.segments, wholeStats.segments);
+            EXPECT_EQ(stats.kept, wholeStats.kept);
+            ASSERT_EQ(regions.strokes.size(), whole.strokes.size());
+            for (std::size_t i = 0; i < whole.strokes.size(); ++i) {
+                EXPECT_EQ(regions.strokes[i].kind, whole.strokes[i].kind);
+                EXPECT_EQ(regions.strokes[i].closed, whole.strokes[i].closed);
+            }
+            EXPECT_EQ(regions.positions, whole.positions);
+            EXPECT_EQ(regions.normals, whole.normals);
+        }
+    }
+    const Volume box = figures::sceneVolume(Shape::parse("rounded-box"), true);
+    const std::string refused = test::errorMessage(
+        [&] { featureLines(box, nullptr, MeshRegions::kDefaultLog2, std::size_t(1) << 20); });
+    EXPECT_TRUE(test::contains(refused, "feature lines"));
 }
 
 TEST(TestFeatureLines, LinesAreStrokesOnTheSurface) {

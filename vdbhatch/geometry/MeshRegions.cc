@@ -44,8 +44,11 @@ PointKey keyOf(const openvdb::Vec3s& p) {
 MeshRegions::MeshRegions(const openvdb::FloatGrid& surface, double iso, int log2Edge)
     : mSurface(surface), mIso(iso), mLog2(std::clamp(log2Edge, 3, kLargestLog2)) {
     std::vector<Coord> withLeaves;
-    for (auto leaf = surface.tree().cbeginLeaf(); leaf; ++leaf)
+    openvdb::CoordBBox leafBox;
+    for (auto leaf = surface.tree().cbeginLeaf(); leaf; ++leaf) {
         withLeaves.push_back(regionOf(leaf->origin(), mLog2));
+        leafBox.expand(leaf->getNodeBoundingBox());
+    }
     std::sort(withLeaves.begin(), withLeaves.end());
     withLeaves.erase(std::unique(withLeaves.begin(), withLeaves.end()), withLeaves.end());
     // A face centres within a voxel of its grid edge, one of whose ends is a leaf's voxel.
@@ -56,6 +59,9 @@ MeshRegions::MeshRegions(const openvdb::FloatGrid& surface, double iso, int log2
     std::sort(mRegions.begin(), mRegions.end());
     mRegions.erase(std::unique(mRegions.begin(), mRegions.end()), mRegions.end());
     mTriangles = estimateTriangles();
+    // Without active tiles, which meshIsoSurface meshes as inactive, a region whose copy
+    // would hold every leaf is meshed from the surface itself, as the whole mesh is.
+    if (surface.tree().activeTileCount() == 0) mLeafBox = leafBox;
 }
 
 std::size_t MeshRegions::largestTriangles() const {
@@ -64,12 +70,20 @@ std::size_t MeshRegions::largestTriangles() const {
 
 SurfaceMesh MeshRegions::mesh(std::size_t i) const {
     const Coord r = mRegions[i];
+    std::vector<openvdb::Vec3s> points;
+    std::vector<openvdb::Vec3I> triangles;
+    std::vector<openvdb::Vec4I> quads;
     // The region's leaves and tiles and one leaf around, as meshIsoSurface sees them (active
     // tiles meshed as inactive): every cell within a leaf of the region has its corners.
-    openvdb::FloatGrid::Ptr part = openvdb::FloatGrid::create(mSurface.background());
-    part->setTransform(mSurface.transform().copy());
-    part->setGridClass(mSurface.getGridClass());  // volumeToMesh winds level sets the other way
-    {
+    const int edge = 1 << mLog2, apron = int(FloatLeaf::DIM);
+    const Coord lo(r[0] * edge - apron, r[1] * edge - apron, r[2] * edge - apron);
+    const openvdb::CoordBBox around(lo, lo.offsetBy(edge + 2 * apron - 1));
+    if (!mLeafBox.empty() && around.isInside(mLeafBox)) {
+        openvdb::tools::volumeToMesh(mSurface, points, triangles, quads, mIso, 0.0);
+    } else {
+        openvdb::FloatGrid::Ptr part = openvdb::FloatGrid::create(mSurface.background());
+        part->setTransform(mSurface.transform().copy());
+        part->setGridClass(mSurface.getGridClass());  // volumeToMesh winds level sets the other way
         const auto from = mSurface.getConstAccessor();
         auto into = part->getAccessor();
         forEachLeafAround(r, mLog2, [&](const Coord& origin) {
@@ -80,12 +94,8 @@ SurfaceMesh MeshRegions::mesh(std::size_t i) const {
             const float value = from.getValue(origin);
             if (value != mSurface.background()) into.addTile(1, origin, value, false);
         });
+        openvdb::tools::volumeToMesh(*part, points, triangles, quads, mIso, 0.0);
     }
-    std::vector<openvdb::Vec3s> points;
-    std::vector<openvdb::Vec3I> triangles;
-    std::vector<openvdb::Vec4I> quads;
-    openvdb::tools::volumeToMesh(*part, points, triangles, quads, mIso, 0.0);
-    part.reset();
 
     // Keep the faces centred in the region, and the points they use.
     const openvdb::math::Transform& xform = mSurface.transform();
@@ -283,20 +293,19 @@ void RegionZeroSet::gather(Ranks& ranks) {
 
 std::size_t RegionZeroSet::curvesBytes() const {
     // Per waiting segment: its crossings' keys and places, the index pair, about two hash
-    // entries and the chain's index; per point out, a curve's point and normal, twice (the
-    // chained curves, then the copies out). A reserve for the allocator besides.
-    constexpr std::size_t kPerWaiting = 2 * (sizeof(EdgeKey) + sizeof(void*)) + 8 + 2 * 64 + 4;
-    constexpr std::size_t kPerPoint = 2 * (sizeof(openvdb::Vec3d) + sizeof(openvdb::Vec3f));
-    std::size_t points = mWaiting.size();
-    for (const KeyedCurve& k : mDone) points += k.curve.points.size();
-    return mWaiting.size() * kPerWaiting + points * kPerPoint + (std::size_t(16) << 20);
+    // entries and the chain's index, and the point it becomes, with its normal. The loops
+    // done are moved out, not copied. A reserve for the allocator besides.
+    constexpr std::size_t kPerWaiting = 2 * (sizeof(EdgeKey) + sizeof(void*)) + 8 + 2 * 64 + 4 +
+                                        sizeof(openvdb::Vec3d) + sizeof(openvdb::Vec3f);
+    return mWaiting.size() * kPerWaiting + (std::size_t(16) << 20);
 }
 
-std::vector<MeshCurve> RegionZeroSet::curves() const {
-    std::vector<const KeyedCurve*> all;
+std::vector<MeshCurve> RegionZeroSet::takeCurves() {
+    std::vector<KeyedCurve*> all;
     std::vector<KeyedCurve> rest = chain(mWaiting, nullptr);
-    for (const KeyedCurve& k : mDone) all.push_back(&k);
-    for (const KeyedCurve& k : rest) all.push_back(&k);
+    mWaiting = {};
+    for (KeyedCurve& k : mDone) all.push_back(&k);
+    for (KeyedCurve& k : rest) all.push_back(&k);
     // In the order of their keys, so that which region, thread or rank found a curve first
     // does not matter.
     std::sort(all.begin(), all.end(), [](const KeyedCurve* x, const KeyedCurve* y) {
@@ -306,42 +315,64 @@ std::vector<MeshCurve> RegionZeroSet::curves() const {
     });
     std::vector<MeshCurve> out;
     out.reserve(all.size());
-    for (const KeyedCurve* k : all) out.push_back(k->curve);
+    for (KeyedCurve* k : all) out.push_back(std::move(k->curve));
+    mDone = {};
     return out;
 }
 
-RegionCurves zeroSetByRegion(const MeshRegions& regions, RegionZeroSet::Keep keep,
-                             const AddRegion& addRegion, Ranks* ranks, std::size_t memoryLimit,
-                             const std::string& what) {
-    // Before any region, for the largest; then for each as it comes, beside what the zero set
-    // holds by then.
+std::vector<RegionCurves> zeroSetsByRegion(const MeshRegions& regions,
+                                           std::vector<RegionZeroSet::Keep> keeps,
+                                           const AddRegionToSets& addRegion, Ranks* ranks,
+                                           std::size_t memoryLimit, const std::string& what) {
+    // Before any region, for the largest; then for each as it comes, beside what the zero
+    // sets hold by then.
     const auto checkRegion = [&](std::size_t triangles) {
         checkRoomFor(memoryLimit, what, "one region's surface mesh",
                      triangles * kContourBytesPerTriangle);
     };
     checkRegion(regions.largestTriangles());
-    RegionZeroSet zeros(std::move(keep));
-    RegionCurves found;
+    std::vector<RegionZeroSet> zeros;
+    zeros.reserve(keeps.size());
+    for (RegionZeroSet::Keep& keep : keeps) zeros.emplace_back(std::move(keep));
+    std::size_t meshFaces = 0;
     const auto [first, last] = ownShare(ranks, regions.size());
     for (std::size_t ri = first; ri != last; ++ri) {
         checkRegion(regions.estimatedTriangles(ri));
         const SurfaceMesh mesh = regions.mesh(ri);
         addRegion(mesh, zeros);
-        zeros.finishRegion();
-        found.counts.meshFaces += mesh.triangles.size();
+        for (RegionZeroSet& z : zeros) z.finishRegion();
+        meshFaces += mesh.triangles.size();
     }
     if (ranks && ranks->size() > 1) {
-        zeros.gather(*ranks);
+        for (RegionZeroSet& z : zeros) z.gather(*ranks);
         std::vector<std::size_t> faces(std::size_t(ranks->size()));  // one share per rank
-        faces[std::size_t(ranks->rank())] = found.counts.meshFaces;
+        faces[std::size_t(ranks->rank())] = meshFaces;
         gatherShares(*ranks, faces);
-        found.counts.meshFaces = 0;
-        for (const std::size_t f : faces) found.counts.meshFaces += f;
+        meshFaces = 0;
+        for (const std::size_t f : faces) meshFaces += f;
     }
-    found.counts.segments = zeros.segmentCount();
-    checkRoomFor(memoryLimit, what, "chaining the curves", zeros.curvesBytes());
-    found.curves = zeros.curves();
+    std::vector<RegionCurves> found(zeros.size());
+    for (std::size_t k = 0; k < zeros.size(); ++k) {
+        found[k].counts.meshFaces = meshFaces;
+        found[k].counts.segments = zeros[k].segmentCount();
+        checkRoomFor(memoryLimit, what, "chaining the curves", zeros[k].curvesBytes());
+        found[k].curves = zeros[k].takeCurves();
+    }
     return found;
+}
+
+RegionCurves zeroSetByRegion(const MeshRegions& regions, RegionZeroSet::Keep keep,
+                             const AddRegion& addRegion, Ranks* ranks, std::size_t memoryLimit,
+                             const std::string& what) {
+    std::vector<RegionZeroSet::Keep> keeps;
+    keeps.push_back(std::move(keep));
+    std::vector<RegionCurves> found = zeroSetsByRegion(
+        regions, std::move(keeps),
+        [&](const SurfaceMesh& mesh, std::vector<RegionZeroSet>& zeros) {
+            addRegion(mesh, zeros.front());
+        },
+        ranks, memoryLimit, what);
+    return std::move(found.front());
 }
 
 }  // namespace vdbhatch

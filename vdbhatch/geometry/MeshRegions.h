@@ -55,6 +55,9 @@ private:
     int mLog2;
     std::vector<openvdb::Coord> mRegions;  ///< region coordinates, sorted
     std::vector<std::size_t> mTriangles;   ///< estimatedTriangles, per region
+    /// The surface's leaves' bounding box, empty where it has active tiles: a region whose
+    /// copy would hold it all is meshed without the copy.
+    openvdb::CoordBBox mLeafBox;
 };
 
 /// A mesh point known by its position's bits: the same point in every region that meshes it.
@@ -64,7 +67,7 @@ using PointKey = std::array<std::uint32_t, 3>;
 /// (MeshRegions), as MeshZeroSet finds it on one mesh. A crossing is known by its edge's two
 /// point keys, so segments from different regions meet where they share an edge. A loop that
 /// closes inside its region is done when the region is; the rest of a region's segments wait
-/// for the regions they continue into. curves() depends only on the set of segments: not on
+/// for the regions they continue into. takeCurves() depends only on the set of segments: not on
 /// the regions, their order, the threads or the ranks that found them.
 class RegionZeroSet {
 public:
@@ -88,8 +91,8 @@ public:
     /// Segments added, in every region.
     std::size_t segmentCount() const { return mSegmentCount; }
 
-    /// About the most bytes curves() takes beside what the zero set holds: the waiting
-    /// segments chained, and every curve copied out.
+    /// About the most bytes takeCurves() takes beside what the zero set holds: the waiting
+    /// segments chained.
     std::size_t curvesBytes() const;
 
     /// Every rank's curves and waiting segments on every rank. Collective.
@@ -97,8 +100,9 @@ public:
 
     /// The loops kept and the waiting segments chained (chainSegmentIndices), each curve from
     /// its least point key (a loop towards the lesser of that point's neighbours, an open
-    /// chain from its lesser end), in the order of those keys.
-    std::vector<MeshCurve> curves() const;
+    /// chain from its lesser end), in the order of those keys. Moved out: the set is left
+    /// empty.
+    std::vector<MeshCurve> takeCurves();
 
 private:
     using EdgeKey = std::array<PointKey, 2>;
@@ -141,6 +145,10 @@ struct RegionCurves {
 
 /// Adds a region's triangles to the zero set: the function's values at its mesh's points.
 using AddRegion = std::function<void(const SurfaceMesh& mesh, RegionZeroSet& zeros)>;
+/// The same for several zero sets found on each region's mesh together (ridges and valleys):
+/// adds to zeros[k] for set k.
+using AddRegionToSets =
+    std::function<void(const SurfaceMesh& mesh, std::vector<RegionZeroSet>& zeros)>;
 
 /// The zero set @a addRegion finds on @a regions' meshes, one region at a time, chained into
 /// the curves @a keep accepts (RegionZeroSet). Each rank takes a contiguous share of the
@@ -151,5 +159,13 @@ using AddRegion = std::function<void(const SurfaceMesh& mesh, RegionZeroSet& zer
 RegionCurves zeroSetByRegion(const MeshRegions& regions, RegionZeroSet::Keep keep,
                              const AddRegion& addRegion, Ranks* ranks, std::size_t memoryLimit,
                              const std::string& what);
+
+/// zeroSetByRegion for one zero set per entry of @a keeps, each region meshed once for all:
+/// set k's curves, those keeps[k] accepts, are entry k. Each set is refused on its own before
+/// it is chained, beside the sets chained before it.
+std::vector<RegionCurves> zeroSetsByRegion(const MeshRegions& regions,
+                                           std::vector<RegionZeroSet::Keep> keeps,
+                                           const AddRegionToSets& addRegion, Ranks* ranks,
+                                           std::size_t memoryLimit, const std::string& what);
 
 }  // namespace vdbhatch

@@ -42,7 +42,9 @@ std::size_t crossedEdges(const openvdb::FloatTree::LeafNodeType& leaf,
 
 /// Bytes a contour pass holds per mesh triangle at its peak, about: the mesh, volumeToMesh's
 /// scratch, the per-point curvature and the zero set's edges (measured with foot at 512^3:
-/// 270 MiB for 5.8M triangles; docs/SCALE.md), with room to spare.
+/// 270 MiB for 5.8M triangles; docs/SCALE.md), with room to spare. The feature lines' region
+/// pass holds about 8 more (k1, its change and e1 at a point, 20 bytes where the contours
+/// keep 4, and about two triangles a point), within the spare.
 constexpr std::size_t kContourBytesPerTriangle = 64;
 
 /// Calls @a visit(i, curvature, derivatives) for every point i of @a mesh with the principal

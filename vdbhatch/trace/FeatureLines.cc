@@ -1,6 +1,7 @@
 #include <tbb/parallel_for.h>
 #include <vdbhatch/Error.h>
 #include <vdbhatch/geometry/Curvature.h>
+#include <vdbhatch/geometry/MeshRegions.h>
 #include <vdbhatch/geometry/SurfaceMesh.h>
 #include <vdbhatch/trace/FeatureLines.h>
 #include <vdbhatch/util/Stopwatch.h>
@@ -162,65 +163,71 @@ KernelSpec featureLineKernel(const KernelSpec& tracing) {
 
 StrokeSet traceFeatureLines(const Volume& volume, const openvdb::FloatGrid& surface, double iso,
                             const KernelSpec& tracing, const FeatureLineOptions& options,
-                            FeatureLineStats* stats) {
+                            FeatureLineStats* stats, int regionLog2, std::size_t memoryLimit) {
     const KernelSpec kernel = featureLineKernel(tracing);
     const auto t0 = std::chrono::steady_clock::now();
     StrokeSet set;
     set.source = strokeSourceFor(volume, iso);
     FeatureLineStats st;
-    const SurfaceMesh mesh = meshIsoSurface(surface, iso);
-    st.meshVertices = mesh.points.size();
-    st.meshTriangles = mesh.triangles.size();
-    st.meshSeconds = secondsSince(t0);
     const DerivativeSampler prototype(*volume.grid, kernel);
     const CurvatureOptions curvature = CurvatureOptions::forVolume(volume);
     const double voxel = prototype.map().minVoxelSize();
+    const double shortest = options.minLengthVoxels * voxel;
 
-    std::vector<VertexCurvature> vc;
-    std::vector<Vec3f> normals;
-    vertexCurvatures(mesh, prototype, volume.polarity, curvature, options, vc, normals);
-    for (const VertexCurvature& v : vc) st.candidates += std::isnan(v.k1) ? 0 : 1;
-    st.vertexSeconds = secondsSince(t0) - st.meshSeconds;
-
-    // Ridges (k1 > 0) and valleys (k1 < 0) are zero sets of their own, so they never chain
-    // into each other.
-    MeshZeroSet zeros[2] = {MeshZeroSet(mesh, normals), MeshZeroSet(mesh, normals)};
+    // Each region's mesh: k1, e1 and the change of |k1| at its points, then the triangles
+    // where that change falls through zero along e1. Ridges (k1 > 0) and valleys (k1 < 0) are
+    // zero sets of their own, so they never chain into each other.
     const bool wanted[2] = {options.ridges, options.valleys};
-    for (const openvdb::Vec3I& t : mesh.triangles) {
-        const VertexCurvature &a = vc[t[0]], &b = vc[t[1]], &c = vc[t[2]];
-        if (std::isnan(a.k1) || std::isnan(b.k1) || std::isnan(c.k1)) continue;
-        const bool convex = a.k1 > 0.f;
-        if ((b.k1 > 0.f) != convex || (c.k1 > 0.f) != convex || !wanted[convex ? 0 : 1]) continue;
-        // e1 has no sign of its own: align the corners to a, and skip triangles around which
-        // the alignment does not close (e1 turns by 180 degrees: an umbilic inside).
-        const float sb = a.e1.dot(b.e1) >= 0.f ? 1.f : -1.f;
-        const float sc = a.e1.dot(c.e1) >= 0.f ? 1.f : -1.f;
-        if ((b.e1.dot(c.e1) >= 0.f ? 1.f : -1.f) != sb * sc) continue;
-        const float fa = a.change, fb = sb * b.change, fc = sc * c.change;
-        if ((fa >= 0.f) == (fb >= 0.f) && (fb >= 0.f) == (fc >= 0.f)) continue;
-        // A maximum of |k1| along e1: its change falls from + to - in the direction of e1.
-        Vec3d e = Vec3d(a.e1) + double(sb) * Vec3d(b.e1) + double(sc) * Vec3d(c.e1);
-        if (!(e.length() > 0.0)) continue;
-        e.normalize();
-        const double slope =
-            derivativeOnTriangle(Vec3d(mesh.points[t[0]]), Vec3d(mesh.points[t[1]]),
-                                 Vec3d(mesh.points[t[2]]), fa, fb, fc, e);
-        if (!(slope < 0.0)) continue;
-        zeros[convex ? 0 : 1].addTriangle(t[0], t[1], t[2], fa, fb, fc);
-    }
+    const AddRegionToSets addRegion = [&](const SurfaceMesh& mesh,
+                                          std::vector<RegionZeroSet>& zeros) {
+        const auto started = std::chrono::steady_clock::now();
+        std::vector<VertexCurvature> vc;
+        std::vector<Vec3f> normals;
+        vertexCurvatures(mesh, prototype, volume.polarity, curvature, options, vc, normals);
+        st.meshVertices += mesh.points.size();
+        for (const VertexCurvature& v : vc) st.candidates += std::isnan(v.k1) ? 0 : 1;
+        st.vertexSeconds += secondsSince(started);
+        for (const openvdb::Vec3I& t : mesh.triangles) {
+            const VertexCurvature &a = vc[t[0]], &b = vc[t[1]], &c = vc[t[2]];
+            if (std::isnan(a.k1) || std::isnan(b.k1) || std::isnan(c.k1)) continue;
+            const bool convex = a.k1 > 0.f;
+            if ((b.k1 > 0.f) != convex || (c.k1 > 0.f) != convex || !wanted[convex ? 0 : 1])
+                continue;
+            // e1 has no sign of its own: align the corners to a, and skip triangles around
+            // which the alignment does not close (e1 turns by 180 degrees: an umbilic inside).
+            const float sb = a.e1.dot(b.e1) >= 0.f ? 1.f : -1.f;
+            const float sc = a.e1.dot(c.e1) >= 0.f ? 1.f : -1.f;
+            if ((b.e1.dot(c.e1) >= 0.f ? 1.f : -1.f) != sb * sc) continue;
+            const float fa = a.change, fb = sb * b.change, fc = sc * c.change;
+            if ((fa >= 0.f) == (fb >= 0.f) && (fb >= 0.f) == (fc >= 0.f)) continue;
+            // A maximum of |k1| along e1: its change falls from + to - in the direction of e1.
+            Vec3d e = Vec3d(a.e1) + double(sb) * Vec3d(b.e1) + double(sc) * Vec3d(c.e1);
+            if (!(e.length() > 0.0)) continue;
+            e.normalize();
+            const double slope =
+                derivativeOnTriangle(Vec3d(mesh.points[t[0]]), Vec3d(mesh.points[t[1]]),
+                                     Vec3d(mesh.points[t[2]]), fa, fb, fc, e);
+            if (!(slope < 0.0)) continue;
+            zeros[convex ? 0 : 1].addTriangle(mesh, normals, t[0], t[1], t[2], fa, fb, fc);
+        }
+    };
+    // A curve shorter than the shortest line cannot hold one: most noise crossings are
+    // specks, let go as their region is done (measuring costs about five samples a point).
+    const RegionZeroSet::Keep longEnough = [shortest](const MeshCurve& c) {
+        return curveLength(c) >= shortest;
+    };
+    std::vector<RegionCurves> found =
+        zeroSetsByRegion(MeshRegions(surface, iso, regionLog2), {longEnough, longEnough}, addRegion,
+                         nullptr, memoryLimit, "the feature lines");
+    st.meshTriangles = found[0].counts.meshFaces;
+    st.meshSeconds = secondsSince(t0) - st.vertexSeconds;
 
     const auto measuring = std::chrono::steady_clock::now();
-    const double shortest = options.minLengthVoxels * voxel;
     const LineKind kinds[2] = {LineKind::Ridge, LineKind::Valley};
     for (int k = 0; k < 2; ++k) {
-        st.segments += zeros[k].segmentCount();
-        std::vector<MeshCurve> curves = zeros[k].curves();
+        st.segments += found[std::size_t(k)].counts.segments;
+        std::vector<MeshCurve> curves = std::move(found[std::size_t(k)].curves);
         st.curves += curves.size();
-        // A curve shorter than the shortest line cannot hold one: most noise crossings are
-        // specks, and measuring costs about five samples a point.
-        curves.erase(std::remove_if(curves.begin(), curves.end(),
-                                    [&](const MeshCurve& c) { return curveLength(c) < shortest; }),
-                     curves.end());
         std::vector<std::vector<MeasuredLine>> lines(curves.size());
         tbb::parallel_for(tbb::blocked_range<std::size_t>(0, curves.size(), 16),
                           [&](const auto& range) {

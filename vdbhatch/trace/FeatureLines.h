@@ -8,6 +8,7 @@
 
 #include <vdbhatch/Volume.h>
 #include <vdbhatch/geometry/Kernel.h>
+#include <vdbhatch/geometry/MeshRegions.h>
 #include <vdbhatch/geometry/SurfaceMesh.h>
 #include <vdbhatch/trace/StrokeSet.h>
 
@@ -37,10 +38,15 @@ struct FeatureLineOptions {
     double minLengthVoxels = 3.0;
 };
 
+/// What traceFeatureLines found. The mesh is taken one region at a time: its triangles are
+/// the whole mesh's, each once, while a vertex on a region's border counts in every region
+/// that meshes it.
 struct FeatureLineStats {
     std::size_t meshVertices = 0, meshTriangles = 0;
     std::size_t candidates = 0;  ///< vertices with a defined, peaked |k1| (third derivatives taken)
-    std::size_t segments = 0, curves = 0;  ///< zero-set segments, and the curves they chain into
+    /// Zero-set segments, and the curves they chain into that are long enough to hold a line
+    /// (minLengthVoxels).
+    std::size_t segments = 0, curves = 0;
     std::size_t runs =
         0;  ///< prominent runs of the curves: the lines the length and strength judge
     std::array<std::size_t, 2> kept{};  ///< ridges, valleys
@@ -65,10 +71,15 @@ KernelSpec featureLineKernel(const KernelSpec& tracing);
 /// featureLineKernel(@a kernel), as strokes of kinds Ridge and Valley: points on that
 /// kernel's surface with their outward normals, texture coordinates 0 to 1 along each line.
 /// @a surface is @a kernel's reconstruction (reconstructedGrid), meshed at @a iso: the
-/// surface the strokes and drawings use. Deterministic for any thread count.
+/// surface the strokes and drawings use. Found as the contours are (MeshRegions): one region
+/// of 2^@a regionLog2 voxels of the mesh at a time, curves too short to hold a line let go as
+/// each region is done, refused under @a memoryLimit (bytes, 0: none) before a region's mesh
+/// or the chaining that would pass it. The same lines for any regions and thread count.
 StrokeSet traceFeatureLines(const Volume& volume, const openvdb::FloatGrid& surface, double iso,
                             const KernelSpec& kernel, const FeatureLineOptions& options,
-                            FeatureLineStats* stats = nullptr);
+                            FeatureLineStats* stats = nullptr,
+                            int regionLog2 = MeshRegions::kDefaultLog2,
+                            std::size_t memoryLimit = 0);
 
 /// Appends @a curve to @a set as strokes of @a kind: 65535 points at most per stroke (the
 /// stroke file's limit), texture coordinates 0 to 1 along each, cones from the normals.

@@ -151,7 +151,8 @@ StrokeSet traceSurface(const Volume& volume, std::vector<Seed> seeds, double iso
         const openvdb::FloatGrid::Ptr surface =
             reconstructedSurface(*volume.grid, options.kernel, band);
         appendStrokes(set, traceFeatureLines(volume, *surface, iso, options.kernel, options.lines,
-                                             &r.lineStats));
+                                             &r.lineStats, MeshRegions::kDefaultLog2,
+                                             options.trace.memoryLimit));
         r.lineSeconds = secondsSince(t0);
         tell(HatchStage::Lines, 1.0);
     }
