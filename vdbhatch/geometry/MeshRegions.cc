@@ -22,15 +22,24 @@ Coord regionOf(const Coord& voxel, int log2) {
     return Coord(voxel[0] >> log2, voxel[1] >> log2, voxel[2] >> log2);
 }
 
-/// Calls @a visit(origin) for the leaf origins of region @a r (2^@a log2 voxels a side) and
-/// one leaf around it.
-template <typename Visit>
-void forEachLeafAround(const Coord& r, int log2, Visit&& visit) {
+/// Region @a r (2^@a log2 voxels a side) and one leaf around it.
+openvdb::CoordBBox regionAround(const Coord& r, int log2) {
     const int edge = 1 << log2, leaf = int(FloatLeaf::DIM);
     const Coord lo(r[0] * edge - leaf, r[1] * edge - leaf, r[2] * edge - leaf);
-    for (int x = 0; x < edge + 2 * leaf; x += leaf)
-        for (int y = 0; y < edge + 2 * leaf; y += leaf)
-            for (int z = 0; z < edge + 2 * leaf; z += leaf) visit(lo + Coord(x, y, z));
+    return openvdb::CoordBBox(lo, lo.offsetBy(edge + 2 * leaf - 1));
+}
+
+/// Calls @a visit(origin) for the leaf origins of region @a r and one leaf around it that lie
+/// in @a nodes (leaf-aligned; everywhere else holds the background and no leaf).
+template <typename Visit>
+void forEachLeafAround(const Coord& r, int log2, const openvdb::CoordBBox& nodes, Visit&& visit) {
+    openvdb::CoordBBox box = regionAround(r, log2);
+    box.intersect(nodes);
+    if (box.empty()) return;
+    const int leaf = int(FloatLeaf::DIM);
+    for (int x = box.min()[0]; x <= box.max()[0]; x += leaf)
+        for (int y = box.min()[1]; y <= box.max()[1]; y += leaf)
+            for (int z = box.min()[2]; z <= box.max()[2]; z += leaf) visit(Coord(x, y, z));
 }
 
 PointKey keyOf(const openvdb::Vec3s& p) {
@@ -48,6 +57,15 @@ MeshRegions::MeshRegions(const openvdb::FloatGrid& surface, double iso, int log2
     for (auto leaf = surface.tree().cbeginLeaf(); leaf; ++leaf) {
         withLeaves.push_back(regionOf(leaf->origin(), mLog2));
         leafBox.expand(leaf->getNodeBoundingBox());
+    }
+    // Where a region's copy and estimate look: the leaves, and the tiles of other values than
+    // the background (a trimmed grid's; the copy keeps them). A small volume in a large
+    // region would otherwise have every leaf position of 27 regions visited twice.
+    mNodes = leafBox;
+    auto tile = surface.tree().cbeginValueAll();
+    tile.setMaxDepth(tile.getLeafDepth() - 1);
+    for (; tile; ++tile) {
+        if (*tile != surface.background()) mNodes.expand(tile.getBoundingBox());
     }
     std::sort(withLeaves.begin(), withLeaves.end());
     withLeaves.erase(std::unique(withLeaves.begin(), withLeaves.end()), withLeaves.end());
@@ -75,10 +93,7 @@ SurfaceMesh MeshRegions::mesh(std::size_t i) const {
     std::vector<openvdb::Vec4I> quads;
     // The region's leaves and tiles and one leaf around, as meshIsoSurface sees them (active
     // tiles meshed as inactive): every cell within a leaf of the region has its corners.
-    const int edge = 1 << mLog2, apron = int(FloatLeaf::DIM);
-    const Coord lo(r[0] * edge - apron, r[1] * edge - apron, r[2] * edge - apron);
-    const openvdb::CoordBBox around(lo, lo.offsetBy(edge + 2 * apron - 1));
-    if (!mLeafBox.empty() && around.isInside(mLeafBox)) {
+    if (!mLeafBox.empty() && regionAround(r, mLog2).isInside(mLeafBox)) {
         openvdb::tools::volumeToMesh(mSurface, points, triangles, quads, mIso, 0.0);
     } else {
         openvdb::FloatGrid::Ptr part = openvdb::FloatGrid::create(mSurface.background());
@@ -86,7 +101,7 @@ SurfaceMesh MeshRegions::mesh(std::size_t i) const {
         part->setGridClass(mSurface.getGridClass());  // volumeToMesh winds level sets the other way
         const auto from = mSurface.getConstAccessor();
         auto into = part->getAccessor();
-        forEachLeafAround(r, mLog2, [&](const Coord& origin) {
+        forEachLeafAround(r, mLog2, mNodes, [&](const Coord& origin) {
             if (const FloatLeaf* leaf = from.probeConstLeaf(origin)) {
                 into.addLeaf(new FloatLeaf(*leaf));
                 return;
@@ -146,7 +161,7 @@ std::vector<std::size_t> MeshRegions::estimateTriangles() const {
     std::vector<std::size_t> triangles(mRegions.size(), 0);
     tbb::parallel_for(tbb::blocked_range<std::size_t>(0, mRegions.size()), [&](const auto& range) {
         for (std::size_t i = range.begin(); i != range.end(); ++i) {
-            forEachLeafAround(mRegions[i], mLog2, [&](const Coord& origin) {
+            forEachLeafAround(mRegions[i], mLog2, mNodes, [&](const Coord& origin) {
                 const auto found = byOrigin.find(origin);
                 if (found != byOrigin.end()) triangles[i] += 2 * std::size_t(found->second);
             });

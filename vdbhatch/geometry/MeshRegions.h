@@ -29,7 +29,7 @@ public:
     /// s with 128-voxel regions and 19 s with the whole mesh at once.
     static constexpr int kDefaultLog2 = 8;
     /// Regions are a leaf (3) to 4096 voxels (12) a side; other sizes are taken to the nearer.
-    /// A region's estimate visits every leaf position in it and around it.
+    /// A region's estimate visits every leaf position in it and around it, within the surface.
     static constexpr int kLargestLog2 = 12;
 
     /// The regions of @a surface (held by reference) that can hold a face at @a iso: those
@@ -58,6 +58,8 @@ private:
     /// The surface's leaves' bounding box, empty where it has active tiles: a region whose
     /// copy would hold it all is meshed without the copy.
     openvdb::CoordBBox mLeafBox;
+    /// The leaves' and the non-background tiles' bounding box: no region looks past it.
+    openvdb::CoordBBox mNodes;
 };
 
 /// A mesh point known by its position's bits: the same point in every region that meshes it.
