@@ -165,20 +165,26 @@ def main():
         "",
         "### Memory and seconds per stage against size",
         "",
-        "| volume | kind | active voxels | grid MiB | peak MiB | peak / grid | load s | "
-        "hierarchy s | seeding s | field s | tracing s | total s | cache MiB | cache blocks | "
-        "completions |",
-        "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|",
+        "| volume | kind | active voxels | grid MiB | peak MiB | peak / grid | grid leaves kept | "
+        "load s | hierarchy s | seeding s | trim s | field s | tracing s | total s | cache MiB | "
+        "cache blocks | completions |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for name, kind, r, _ in rows:
         s = r["seconds"]
-        lines.append("| %s | %s | %.1fM | %.0f | %.0f | %.1fx | %.2f | %.2f | %.2f | %.2f | %.2f | "
-                     "%.2f | %.0f | %d | %d |" % (
+        leaves = r.get("leaves", 0)
+        kept = "%.0f%%" % (100.0 * (leaves - r["trimmed_leaves"]) / leaves) if leaves else "-"
+        lines.append("| %s | %s | %.1fM | %.0f | %.0f | %.1fx | %s | %.2f | %.2f | %.2f | %.2f | "
+                     "%.2f | %.2f | %.2f | %.0f | %d | %d |" % (
                          name, kind, r.get("active_voxels", 0) / 1e6, r["volume_bytes"] / MIB,
-                         r["peak_bytes"] / MIB, r["peak_bytes"] / r["volume_bytes"], s["load"],
-                         s["hierarchy"], s["seeding"], s["field"], s["tracing"], s["total"],
-                         r["cache_bytes"] / MIB, r["cache_blocks"], r.get("cache_completions", 0)))
-    lines += ["", "*cache MiB* is the field cache's arena at its largest; a block keeps only its "
+                         r["peak_bytes"] / MIB, r["peak_bytes"] / r["volume_bytes"], kept,
+                         s["load"], s["hierarchy"], s["seeding"], s.get("trim", 0.0), s["field"],
+                         s["tracing"], s["total"], r["cache_bytes"] / MIB, r["cache_blocks"],
+                         r.get("cache_completions", 0)))
+    lines += ["", "*grid leaves kept* is the share of the grid's leaves hatch keeps once the seeds "
+              "are placed, those within tracing's reach of the surface and on the active box's "
+              "faces (`trimmed_leaves` in the report, docs/TRACING.md), *trim s* what finding them "
+              "took. *cache MiB* is the field cache's arena at its largest; a block keeps only its "
               "voxels within 3 voxels of the surface, and *completions* counts the blocks "
               "computed again in full because a stroke's cell reached past them "
               "(docs/TRACING.md). Issue 15 asks a peak of at most 2x the grid; without a limit "

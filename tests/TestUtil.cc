@@ -12,6 +12,7 @@
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <random>
 #include <sstream>
 
 namespace vdbhatch::test {
@@ -127,6 +128,19 @@ std::vector<KernelSpec> allKernels() {
         k.push_back(KernelSpec::parse(name));
     }
     return k;
+}
+
+openvdb::FloatGrid::Ptr noisyBallScan(int size, const openvdb::Vec3d& centre) {
+    auto grid = openvdb::FloatGrid::create(0.0f);
+    auto acc = grid->getAccessor();
+    std::mt19937 rng(5);
+    std::uniform_real_distribution<float> noise(-4.f, 4.f);
+    const openvdb::CoordBBox box(openvdb::Coord(0), openvdb::Coord(size - 1));
+    for (auto it = box.begin(); it; ++it) {
+        const double r = ((*it).asVec3d() - centre).length();
+        acc.setValue(*it, float(std::clamp(120.0 - 5.0 * r, 10.0, 110.0)) + noise(rng));
+    }
+    return grid;
 }
 
 std::string readBytes(const std::string& path) {

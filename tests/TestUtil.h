@@ -4,6 +4,7 @@
 #pragma once
 
 #include <gtest/gtest.h>
+#include <openvdb/openvdb.h>
 #include <vdbhatch/Error.h>
 #include <vdbhatch/geometry/Kernel.h>
 #include <vdbhatch/io/DenseVolume.h>
@@ -117,5 +118,10 @@ inline ::testing::AssertionResult contains(const std::string& text, const std::s
 
 /// Every kernel of `--kernel`, Gaussians at two widths.
 std::vector<KernelSpec> allKernels();
+
+/// A noisy ball in a box of noise, dense as a scan is: values 120 - 5 r clamped to 10..110
+/// (r voxels from @a centre), plus noise of +-4, at every voxel of 0..@a size - 1; the
+/// iso-value 60 gives a sphere of radius 12.
+openvdb::FloatGrid::Ptr noisyBallScan(int size, const openvdb::Vec3d& centre);
 
 }  // namespace vdbhatch::test

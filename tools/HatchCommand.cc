@@ -28,28 +28,6 @@ namespace vdbhatch::cli {
 
 namespace {
 
-/// Why hatching found no seed: the iso-value outside the values (the grid's, background
-/// included), or a surface that no cell of the hierarchy resolves (smaller than a voxel, or
-/// on a plateau). It used to ask whether the iso was in range when it was (issue 18, row 16).
-std::string whyNoSeeds(const Volume& volume, double iso) {
-    float lo = volume.grid->background(), hi = lo;
-    for (auto it = volume.grid->cbeginValueOn(); it; ++it) {
-        lo = std::min(lo, *it);
-        hi = std::max(hi, *it);
-    }
-    char text[160];
-    if (iso < lo || iso > hi) {
-        std::snprintf(text, sizeof text, "no seeds: iso %g is outside the values, %g .. %g", iso,
-                      double(lo), double(hi));
-    } else {
-        std::snprintf(text, sizeof text,
-                      "no seeds on the surface at iso %g, though the values span %g .. %g: the "
-                      "surface is smaller than a voxel or lies on a plateau",
-                      iso, double(lo), double(hi));
-    }
-    return text;
-}
-
 /// What `--lines` is when not given (docs/FEATURES.md says why).
 constexpr const char* kDefaultLines = "none";
 
@@ -210,17 +188,21 @@ TraceOptions resolveTrace(const HatchCommandOptions& o, const Volume& volume) {
 struct Summary {
     std::size_t strokes = 0, crosses = 0, points = 0, bytes = 0;
     double loadSeconds = 0, writeSeconds = 0, totalSeconds = 0;
+    // The volume as loaded, before hatching let go of what it does not reach.
+    std::string grid;
+    Polarity polarity = Polarity::Density;
+    std::size_t volumeBytes = 0, activeVoxels = 0;
 };
 
-void writeReport(std::ostream& out, const HatchCommandOptions& o, const Volume& volume,
-                 const HatchReport& r, const Summary& s, const std::string& options) {
+void writeReport(std::ostream& out, const HatchCommandOptions& o, const HatchReport& r,
+                 const Summary& s, const std::string& options) {
     const TraceStats& t = r.traceStats;
     const double segments = s.strokes ? double(s.points - s.strokes) / double(s.strokes) : 0.0;
     Json j;
     j["input"] = o.volume.path;
-    j["grid"] = volume.name;
+    j["grid"] = s.grid;
     j["iso"] = o.iso;
-    j["polarity"] = polarityName(volume.polarity);
+    j["polarity"] = polarityName(s.polarity);
     j["output"] = o.output;
     j["options"] = Json::parse(options);
     j["seeds"] = r.seeds;
@@ -258,8 +240,10 @@ void writeReport(std::ostream& out, const HatchCommandOptions& o, const Volume& 
     j["memory_limit"] = o.memory.bytes();
     j["hierarchy_passes"] = r.hierarchyPasses;
     j["ranks"] = worldSize();
-    j["volume_bytes"] = volume.grid->memUsage();
-    j["active_voxels"] = volume.grid->activeVoxelCount();
+    j["volume_bytes"] = s.volumeBytes;
+    j["active_voxels"] = s.activeVoxels;
+    j["leaves"] = r.leaves;
+    j["trimmed_leaves"] = r.trimmedLeaves;
     j["peak_bytes"] = peakResidentBytes();
     if (parseHatchingMode(o.hatching) == HatchingMode::Tone) {
         const CoherenceStats& c = t.coherence;
@@ -275,10 +259,10 @@ void writeReport(std::ostream& out, const HatchCommandOptions& o, const Volume& 
     Json& stops = j["stops"] = Json::object();
     for (std::size_t i = 0; i < t.stops.size(); ++i)
         stops[stopReasonName(StopReason(i))] = t.stops[i];
-    j["seconds"] = {{"load", s.loadSeconds},       {"hierarchy", r.hierarchySeconds},
-                    {"seeding", r.seedingSeconds}, {"field", r.fieldSeconds},
-                    {"tracing", r.tracingSeconds}, {"lines", r.lineSeconds},
-                    {"write", s.writeSeconds},     {"total", s.totalSeconds}};
+    j["seconds"] = {
+        {"load", s.loadSeconds},   {"hierarchy", r.hierarchySeconds}, {"seeding", r.seedingSeconds},
+        {"field", r.fieldSeconds}, {"trim", r.trimSeconds},           {"tracing", r.tracingSeconds},
+        {"lines", r.lineSeconds},  {"write", s.writeSeconds},         {"total", s.totalSeconds}};
     out << j.dump(2) << "\n";
 }
 
@@ -419,7 +403,7 @@ Runner addHatchCommand(CLI::App& cmd) {
         line.update("load", 0.0);
         Summary summary;
         const std::size_t memoryLimit = o->memory.bytes();
-        const Volume volume = o->volume.load(memoryLimit);
+        Volume volume = o->volume.load(memoryLimit);
         MemoryOption::checkHeld(memoryLimit, "the volume");
         summary.loadSeconds = secondsSince(start);
 
@@ -431,10 +415,15 @@ Runner addHatchCommand(CLI::App& cmd) {
         options.trace.ranks = ranks;
         parseFeatureLines(o->lines, options.lines);
         options.lines.minStrength = o->lineStrength;
+        summary.grid = volume.name;
+        summary.polarity = volume.polarity;
+        summary.volumeBytes = volume.grid->memUsage();
+        summary.activeVoxels = volume.grid->activeVoxelCount();
         HatchReport report;
-        StrokeSet set = hatchVolume(volume, o->iso, options, &report, [&](HatchStage s, double f) {
-            line.update(hatchStageName(s), f);
-        });
+        // Given up to hatching, which lets go of what tracing cannot reach.
+        StrokeSet set =
+            hatchVolume(std::move(volume), o->iso, options, &report,
+                        [&](HatchStage s, double f) { line.update(hatchStageName(s), f); });
         if (!writes) return;
         line.update("write", 0.0);
         auto t0 = std::chrono::steady_clock::now();
@@ -455,12 +444,12 @@ Runner addHatchCommand(CLI::App& cmd) {
         std::optional<AtomicFile> json;
         if (!o->report.empty()) {
             json.emplace(o->report, o->volume.path);
-            writeReport(json->stream(), *o, volume, report, summary, set.source.options);
+            writeReport(json->stream(), *o, report, summary, set.source.options);
             json->finish();
         }
         strokes.commit();
         if (json) json->commit();
-        if (report.seeds == 0) std::cerr << "warning: " << whyNoSeeds(volume, o->iso) << "\n";
+        if (report.seeds == 0) std::cerr << "warning: " << report.noSeeds << "\n";
         if (quiet) return;
         const double segments =
             summary.strokes ? double(summary.points - summary.strokes) / double(summary.strokes)
@@ -469,14 +458,14 @@ Runner addHatchCommand(CLI::App& cmd) {
         std::snprintf(buf, sizeof(buf),
                       "%zu strokes (%zu cross-hatches, %zu ridges, %zu valleys) from %zu seeds, "
                       "%zu points, %.1f segments per stroke, %zu bytes -> %s\n"
-                      "kernel %s; seconds: load %.3f, hierarchy %.3f, seeding %.3f, field %.3f, "
-                      "tracing %.3f, lines %.3f, write %.3f, total %.3f\n",
+                      "kernel %s; seconds: load %.3f, hierarchy %.3f, seeding %.3f, trim %.3f, "
+                      "field %.3f, tracing %.3f, lines %.3f, write %.3f, total %.3f\n",
                       summary.strokes, summary.crosses, report.lineStats.kept[0],
                       report.lineStats.kept[1], report.seeds, summary.points, segments,
                       summary.bytes, o->output.c_str(), options.kernel.name().c_str(),
                       summary.loadSeconds, report.hierarchySeconds, report.seedingSeconds,
-                      report.fieldSeconds, report.tracingSeconds, report.lineSeconds,
-                      summary.writeSeconds, summary.totalSeconds);
+                      report.trimSeconds, report.fieldSeconds, report.tracingSeconds,
+                      report.lineSeconds, summary.writeSeconds, summary.totalSeconds);
         std::cerr << buf;
     };
 }

@@ -231,17 +231,7 @@ TEST(Drawing, SameBytesForAnyThreadCount) {
 // leaves far from its surface go), and the drawing is the same bytes, suggestive contours and
 // the contours' normals included: a noisy ball in a box of noise, dense as a scan is.
 TEST(Drawing, AVolumeGivenUpIsTrimmedAndDrawsTheSameBytes) {
-    auto grid = openvdb::FloatGrid::create(0.0f);
-    {
-        auto acc = grid->getAccessor();
-        std::mt19937 rng(5);
-        std::uniform_real_distribution<float> noise(-4.f, 4.f);
-        const openvdb::CoordBBox box(openvdb::Coord(0), openvdb::Coord(95));
-        for (auto it = box.begin(); it; ++it) {
-            const double r = ((*it).asVec3d() - openvdb::Vec3d(48.0)).length();
-            acc.setValue(*it, float(std::clamp(120.0 - 5.0 * r, 10.0, 110.0)) + noise(rng));
-        }
-    }
+    const openvdb::FloatGrid::Ptr grid = test::noisyBallScan(96, openvdb::Vec3d(48.0));
     Volume volume;
     volume.grid = grid;
     volume.name = "ball";

@@ -11,6 +11,8 @@
 #include <cmath>
 #include <functional>
 
+#include "TestUtil.h"
+
 using namespace vdbhatch;
 using openvdb::Vec3d;
 
@@ -314,4 +316,72 @@ TEST(TestToneHatching, ABoundedCacheGivesTheSameStrokes) {
         EXPECT_TRUE(a.texcoords == b.texcoords) << iso;
         EXPECT_EQ(encodeStrokeFile(a), encodeStrokeFile(b)) << iso;
     }
+}
+
+// Issue 15: a volume given up to hatching lets go of the leaves tracing cannot read once the
+// seeds are placed, and the stroke file is the same bytes: tone and curvature hatching, the
+// exact field, kernels whose reach passes the next leaf, ridges and valleys, a ball the box
+// cuts (its face crossed by the surface) and a cropped one. A noisy ball in a box of noise,
+// dense as a scan is: its far leaves go, and the active voxels' box stays.
+TEST(TestToneHatching, AVolumeGivenUpIsTrimmedAndHatchesTheSameBytes) {
+    struct Case {
+        const char* what;
+        openvdb::Vec3d centre;
+        const char* kernel;  // empty: the default
+        std::function<void(HatchOptions&)> tweak;
+    };
+    const openvdb::Vec3d middle(64.0), cut(64.0, 64.0, 4.0);
+    const std::vector<Case> cases = {
+        {"tone", middle, "", {}},
+        {"tone, cut by the box", cut, "", {}},
+        {"tone, gauss:3", middle, "gauss:3", {}},
+        {"tone, bspline-qi, cropped", middle, "bspline-qi", {}},
+        {"curvature, catmull-rom", middle, "catmull-rom",
+         [](HatchOptions& o) { o.trace.hatching = HatchingMode::Curvature; }},
+        {"curvature, exact field", middle, "catmull-rom",
+         [](HatchOptions& o) {
+             o.trace.hatching = HatchingMode::Curvature;
+             o.trace.field = FieldMode::Exact;
+         }},
+        {"tone, ridges and valleys", middle, "",
+         [](HatchOptions& o) { o.lines.ridges = o.lines.valleys = true; }},
+    };
+    for (const Case& c : cases) {
+        SCOPED_TRACE(c.what);
+        Volume volume{test::noisyBallScan(128, c.centre), "ball", Polarity::Density};
+        if (std::string(c.what).find("cropped") != std::string::npos) {
+            volume.crop = openvdb::BBoxd(openvdb::Vec3d(46.0), openvdb::Vec3d(76.0));
+        }
+        HatchOptions o = toneOptions(volume);
+        if (*c.kernel) o.kernel = KernelSpec::parse(c.kernel);
+        if (c.tweak) c.tweak(o);
+        HatchReport whole, trimmed;
+        const StrokeSet a = hatchVolume(volume, 60.0, o, &whole);
+        ASSERT_GT(a.strokes.size(), 10u);
+        EXPECT_EQ(whole.trimmedLeaves, 0u);
+        const openvdb::FloatGrid::Ptr grid = volume.grid;
+        const std::size_t leaves = grid->tree().leafCount();
+        const openvdb::CoordBBox box = grid->evalActiveVoxelBoundingBox();
+        const StrokeSet b = hatchVolume(std::move(volume), 60.0, o, &trimmed);
+        EXPECT_EQ(trimmed.leaves, leaves);
+        EXPECT_GT(trimmed.trimmedLeaves, leaves / 8);
+        EXPECT_EQ(grid->tree().leafCount(), leaves - trimmed.trimmedLeaves);
+        EXPECT_EQ(grid->evalActiveVoxelBoundingBox(), box);
+        EXPECT_EQ(trimmed.lineStats.kept[0], whole.lineStats.kept[0]);
+        EXPECT_EQ(encodeStrokeFile(b), encodeStrokeFile(a));
+    }
+}
+
+// Where no seed is placed nothing is let go of, and the report says why there is none.
+TEST(TestToneHatching, AVolumeGivenUpWithoutSeedsKeepsItsLeaves) {
+    Volume volume{test::noisyBallScan(48, openvdb::Vec3d(24.0)), "ball", Polarity::Density};
+    const std::size_t leaves = volume.grid->tree().leafCount();
+    const openvdb::FloatGrid::Ptr grid = volume.grid;
+    const HatchOptions o = toneOptions(volume);
+    HatchReport r;
+    const StrokeSet set = hatchVolume(std::move(volume), 500.0, o, &r);
+    EXPECT_TRUE(set.strokes.empty());
+    EXPECT_EQ(r.trimmedLeaves, 0u);
+    EXPECT_EQ(grid->tree().leafCount(), leaves);
+    EXPECT_TRUE(test::contains(r.noSeeds, "iso 500 is outside the values"));
 }

@@ -788,19 +788,19 @@ openvdb::FloatGrid::Ptr reconstructedSurface(const openvdb::FloatGrid& grid,
     return out;
 }
 
-SurfaceBand trimToSurfaceReach(openvdb::FloatGrid& grid, const KernelSpec& kernel,
-                               SurfaceBand band) {
+namespace {
+
+/// Lets go of the leaves of @a grid further than @a reach leaves from every leaf @a band
+/// keeps and not @a stays, each replaced by an inactive tile of its band value.
+template <class Stays>
+SurfaceBand trimBeyond(openvdb::FloatGrid& grid, SurfaceBand band, int reach, const char* caller,
+                       const Stays& stays) {
     using Tree = openvdb::FloatGrid::TreeType;
-    // What reads the grid for the surface: a reconstructed voxel reads voxelRadius around it,
-    // a sample between voxels taps()/2 around the voxel below it, and the surface's points lie
-    // in cells whose corners are in leaves kept.
-    const int reachVoxels = std::max(kernel.voxelRadius(), kernel.taps() / 2) + 1;
-    const int reach = (reachVoxels + kLeafDim - 1) / kLeafDim;  // in leaves
     std::vector<std::pair<Coord, float>> trimmed;
     {
         const openvdb::tree::LeafManager<const Tree> leaves(grid.constTree());
         if (leaves.leafCount() != band.tiles.size()) {
-            throw usageError("trimToSurfaceReach: the band is another grid's");
+            throw usageError(std::string(caller) + ": the band is another grid's");
         }
         // The leaves kept, a voxel each, grown by the reach.
         openvdb::MaskTree near;
@@ -817,10 +817,10 @@ SurfaceBand trimToSurfaceReach(openvdb::FloatGrid& grid, const KernelSpec& kerne
         tiles.reserve(band.kept);
         for (std::size_t i = 0; i < leaves.leafCount(); ++i) {
             const Coord origin = leaves.leaf(i).origin();
-            if (isNear.isValueOn(origin >> 3)) {
-                tiles.push_back(band.tiles[i]);
-            } else {
+            if (!isNear.isValueOn(origin >> 3) && !stays(origin)) {
                 trimmed.emplace_back(origin, band.tiles[i]);
+            } else {
+                tiles.push_back(band.tiles[i]);
             }
         }
         band.tiles = std::move(tiles);
@@ -829,6 +829,39 @@ SurfaceBand trimToSurfaceReach(openvdb::FloatGrid& grid, const KernelSpec& kerne
     for (const auto& [origin, value] : trimmed) acc.addTile(1, origin, value, false);
     band.trimmed.insert(band.trimmed.end(), trimmed.begin(), trimmed.end());
     return band;
+}
+
+/// What reads the grid for the surface, in voxels beyond a leaf: a reconstructed voxel reads
+/// voxelRadius around it, a sample between voxels taps()/2 around the voxel below it.
+int kernelReachVoxels(const KernelSpec& kernel) {
+    return std::max(kernel.voxelRadius(), kernel.taps() / 2) + 1;
+}
+
+int leavesFor(int voxels) { return (voxels + kLeafDim - 1) / kLeafDim; }
+
+}  // namespace
+
+SurfaceBand trimToSurfaceReach(openvdb::FloatGrid& grid, const KernelSpec& kernel,
+                               SurfaceBand band) {
+    // The surface's points lie in cells whose corners are in leaves kept.
+    return trimBeyond(grid, std::move(band), leavesFor(kernelReachVoxels(kernel)),
+                      "trimToSurfaceReach", [](const Coord&) { return false; });
+}
+
+SurfaceBand trimToTracingReach(openvdb::FloatGrid& grid, const KernelSpec& kernel,
+                               SurfaceBand band) {
+    // A block tracing computes holds a corner of a cell a sample reaches: a leaf kept or one
+    // next to it, whose derivatives read the kernel's reach beyond it.
+    const int reach = 1 + leavesFor(kernelReachVoxels(kernel));
+    // The leaves on the active box's faces hold what the box and the faces' crossings are
+    // found from (tracingBox): they stay.
+    const openvdb::CoordBBox box = grid.evalActiveVoxelBoundingBox();
+    return trimBeyond(grid, std::move(band), reach, "trimToTracingReach", [&](const Coord& o) {
+        for (int a = 0; a < 3; ++a) {
+            if (o[a] <= box.min()[a] || o[a] + kLeafDim - 1 >= box.max()[a]) return true;
+        }
+        return false;
+    });
 }
 
 }  // namespace vdbhatch

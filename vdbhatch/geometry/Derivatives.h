@@ -161,4 +161,17 @@ openvdb::FloatGrid::Ptr reconstructedSurface(const openvdb::FloatGrid& grid,
 SurfaceBand trimToSurfaceReach(openvdb::FloatGrid& grid, const KernelSpec& kernel,
                                SurfaceBand band);
 
+/// Lets go of the leaves of @a grid that tracing on the surface of @a band cannot read, for
+/// hatching a scan whose surface reaches a share of its leaves. Tracing computes the blocks
+/// that hold a corner of a cell its samples reach, in the leaves the band keeps and those next
+/// to them (measured on the scans of ../shared/data), and their derivatives read the kernel's
+/// reach beyond: the leaves within those two reaches stay, and so do those on the faces of
+/// the active voxels' box, so that the box and which of its faces the surface crosses are what
+/// they were. The others become inactive tiles of their band values, as trimToSurfaceReach's,
+/// and the strokes traced are the same bytes. The volume's fingerprint and its active voxel
+/// count change: take them before. @a band is surfaceBand's of @a grid for @a kernel; a usage
+/// error otherwise.
+SurfaceBand trimToTracingReach(openvdb::FloatGrid& grid, const KernelSpec& kernel,
+                               SurfaceBand band);
+
 }  // namespace vdbhatch

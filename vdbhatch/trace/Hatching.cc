@@ -2,12 +2,14 @@
 #include <vdbhatch/Version.h>
 #include <vdbhatch/geometry/KernelChoice.h>
 #include <vdbhatch/trace/Hatching.h>
+#include <vdbhatch/util/Allocator.h>
 #include <vdbhatch/util/Json.h>
 #include <vdbhatch/util/Memory.h>
 #include <vdbhatch/util/Stopwatch.h>
 
 #include <algorithm>
 #include <chrono>
+#include <cstdio>
 
 namespace vdbhatch {
 
@@ -106,6 +108,10 @@ std::optional<KernelSpec> tracedKernel(const StrokeSource& source) {
 
 namespace {
 
+bool hasFeatureLines(const HatchOptions& options) {
+    return options.lines.ridges || options.lines.valleys;
+}
+
 /// Seeds on the surface from the hierarchy, into @a r.
 std::vector<Seed> seedSurface(const Volume& volume, const StatisticsHierarchy& h, double iso,
                               const HatchOptions& options, HatchReport& r,
@@ -126,10 +132,12 @@ std::vector<Seed> seedSurface(const Volume& volume, const StatisticsHierarchy& h
 }
 
 /// The strokes from @a seeds, and the feature lines, into @a r. The seeds are the tracer's
-/// to thin and free.
+/// to thin and free. @a fingerprint is the volume's as loaded; @a band, where the grid was
+/// trimmed, the surface's band it was trimmed by (trimToTracingReach), which the lines use.
 StrokeSet traceSurface(const Volume& volume, std::vector<Seed> seeds, double iso,
                        const HatchOptions& options, HatchReport& r, const HatchProgress& progress,
-                       FieldCache* cache) {
+                       FieldCache* cache, const std::string& fingerprint,
+                       std::optional<SurfaceBand> band) {
     auto tell = [&](HatchStage s, double f) {
         if (progress) progress(s, f);
     };
@@ -142,14 +150,15 @@ StrokeSet traceSurface(const Volume& volume, std::vector<Seed> seeds, double iso
     r.tracingSeconds = secondsSince(t0) - r.fieldSeconds;
     tell(HatchStage::Tracing, 1.0);
     // Under ranks the first writes the file: the others skip the lines.
-    if (firstRank(options.trace.ranks) && (options.lines.ridges || options.lines.valleys)) {
+    if (firstRank(options.trace.ranks) && hasFeatureLines(options)) {
         tell(HatchStage::Lines, 0.0);
         t0 = std::chrono::steady_clock::now();
-        const SurfaceBand band = surfaceBand(*volume.grid, options.kernel, iso);
+        if (!band) band = surfaceBand(*volume.grid, options.kernel, iso);
         checkRoomFor(options.trace.memoryLimit, "the feature lines", "the reconstructed surface",
-                     reconstructedSurfaceBytes(band));
+                     reconstructedSurfaceBytes(*band));
         const openvdb::FloatGrid::Ptr surface =
-            reconstructedSurface(*volume.grid, options.kernel, band);
+            reconstructedSurface(*volume.grid, options.kernel, *band);
+        band.reset();
         appendStrokes(set, traceFeatureLines(volume, *surface, iso, options.kernel, options.lines,
                                              &r.lineStats, MeshRegions::kDefaultLog2,
                                              options.trace.memoryLimit));
@@ -159,14 +168,13 @@ StrokeSet traceSurface(const Volume& volume, std::vector<Seed> seeds, double iso
     // Strokes ride just outside the surface, and the kernel's reach puts a cut face's surface
     // a little past the crop: cut, so that no stroke lies outside it.
     if (!volume.crop.empty()) set = clipStrokes(set, volume.crop);
-    set.source.options = hatchOptionsJson(options, volumeFingerprint(*volume.grid));
+    set.source.options = hatchOptionsJson(options, fingerprint);
     return set;
 }
 
-}  // namespace
-
-StrokeSet hatchVolume(const Volume& volume, double iso, const HatchOptions& options,
-                      HatchReport* report, const HatchProgress& progress) {
+/// hatchVolume, trimming the grid to what tracing reads with @a trim.
+StrokeSet hatchWith(const Volume& volume, bool trim, double iso, const HatchOptions& options,
+                    HatchReport* report, const HatchProgress& progress) {
     HatchReport r;
     r.kernel = options.kernel;
     std::vector<Seed> seeds;
@@ -182,9 +190,56 @@ StrokeSet hatchVolume(const Volume& volume, double iso, const HatchOptions& opti
         if (progress) progress(HatchStage::Hierarchy, 1.0);
         seeds = seedSurface(volume, h, iso, options, r, progress);
     }  // the hierarchy is done with: its memory goes back before tracing takes its own
-    StrokeSet set = traceSurface(volume, std::move(seeds), iso, options, r, progress, nullptr);
+    if (seeds.empty()) r.noSeeds = whyNoSeeds(volume, iso);
+    const std::string fingerprint = volumeFingerprint(*volume.grid);
+    std::optional<SurfaceBand> band;
+    if (trim && !seeds.empty()) {
+        // Nothing after the seeds reads the grid beyond the surface's reach: what lies past it
+        // goes back to the system before the field cache takes its memory.
+        const auto t0 = std::chrono::steady_clock::now();
+        band = trimToTracingReach(*volume.grid, options.kernel,
+                                  surfaceBand(*volume.grid, options.kernel, iso));
+        r.leaves = band->tiles.size() + band->trimmed.size();
+        r.trimmedLeaves = band->trimmed.size();
+        if (!hasFeatureLines(options)) band.reset();
+        releaseFreedMemory();
+        r.trimSeconds = secondsSince(t0);
+    }
+    StrokeSet set = traceSurface(volume, std::move(seeds), iso, options, r, progress, nullptr,
+                                 fingerprint, std::move(band));
     if (report) *report = r;
     return set;
+}
+
+}  // namespace
+
+std::string whyNoSeeds(const Volume& volume, double iso) {
+    float lo = volume.grid->background(), hi = lo;
+    for (auto it = volume.grid->cbeginValueOn(); it; ++it) {
+        lo = std::min(lo, *it);
+        hi = std::max(hi, *it);
+    }
+    char text[160];
+    if (iso < lo || iso > hi) {
+        std::snprintf(text, sizeof text, "no seeds: iso %g is outside the values, %g .. %g", iso,
+                      double(lo), double(hi));
+    } else {
+        std::snprintf(text, sizeof text,
+                      "no seeds on the surface at iso %g, though the values span %g .. %g: the "
+                      "surface is smaller than a voxel or lies on a plateau",
+                      iso, double(lo), double(hi));
+    }
+    return text;
+}
+
+StrokeSet hatchVolume(const Volume& volume, double iso, const HatchOptions& options,
+                      HatchReport* report, const HatchProgress& progress) {
+    return hatchWith(volume, false, iso, options, report, progress);
+}
+
+StrokeSet hatchVolume(Volume&& volume, double iso, const HatchOptions& options, HatchReport* report,
+                      const HatchProgress& progress) {
+    return hatchWith(volume, true, iso, options, report, progress);
 }
 
 StrokeSet hatchVolume(const Volume& volume, const StatisticsHierarchy& h, double iso,
@@ -193,8 +248,10 @@ StrokeSet hatchVolume(const Volume& volume, const StatisticsHierarchy& h, double
     HatchReport r;
     r.kernel = options.kernel;
     r.hierarchyPasses = h.passCount();
-    StrokeSet set = traceSurface(volume, seedSurface(volume, h, iso, options, r, progress), iso,
-                                 options, r, progress, cache);
+    std::vector<Seed> seeds = seedSurface(volume, h, iso, options, r, progress);
+    if (seeds.empty()) r.noSeeds = whyNoSeeds(volume, iso);
+    StrokeSet set = traceSurface(volume, std::move(seeds), iso, options, r, progress, cache,
+                                 volumeFingerprint(*volume.grid), std::nullopt);
     if (report) *report = r;
     return set;
 }

@@ -34,6 +34,12 @@ struct HatchReport {
     /// The statistics hierarchy's build: 1 pass, or 2 where the memory limit left no room
     /// for one's accumulators (StatisticsHierarchy::Passes).
     int hierarchyPasses = 1;
+    /// From a volume given up (hatchVolume of a Volume&&): the grid's leaves, those let go
+    /// of beyond tracing's reach, and the seconds that took (the surface's band included).
+    std::size_t leaves = 0, trimmedLeaves = 0;
+    double trimSeconds = 0.0;
+    /// Why no seed was placed (whyNoSeeds), where none was.
+    std::string noSeeds;
 };
 
 /// The stages a progress callback hears about.
@@ -45,6 +51,13 @@ using HatchProgress = std::function<void(HatchStage, double)>;
 /// Hierarchy, seeds and strokes for @a iso. The source's options field records @a options.
 StrokeSet hatchVolume(const Volume& volume, double iso, const HatchOptions& options,
                       HatchReport* report = nullptr, const HatchProgress& progress = {});
+/// The same strokes, byte for byte, from a @a volume given up to it: once the seeds are
+/// placed it lets go of the grid's leaves that tracing cannot read (trimToTracingReach), so
+/// that tracing's peak follows the surface rather than the scan (issue 15). The grid is
+/// trimmed in place, and only where a seed was placed: whatever else holds it holds the
+/// trimmed grid, good for this surface only.
+StrokeSet hatchVolume(Volume&& volume, double iso, const HatchOptions& options,
+                      HatchReport* report = nullptr, const HatchProgress& progress = {});
 
 /// Seeds and strokes for @a iso from a hierarchy built beforehand (it does not depend on the
 /// iso-value: the viewer builds it once and re-traces from it at every iso change). @a cache,
@@ -52,6 +65,11 @@ StrokeSet hatchVolume(const Volume& volume, double iso, const HatchOptions& opti
 StrokeSet hatchVolume(const Volume& volume, const StatisticsHierarchy& hierarchy, double iso,
                       const HatchOptions& options, HatchReport* report = nullptr,
                       const HatchProgress& progress = {}, FieldCache* cache = nullptr);
+
+/// Why hatching @a volume at @a iso found no seed: the iso-value outside the values (the
+/// grid's, background included), or a surface that no cell of the hierarchy resolves (smaller
+/// than a voxel, or on a plateau; issue 18, row 16).
+std::string whyNoSeeds(const Volume& volume, double iso);
 
 /// "tone" or "curvature", as `--hatching` spells them.
 const char* hatchingModeName(HatchingMode mode);
