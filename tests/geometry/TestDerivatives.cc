@@ -443,6 +443,41 @@ TEST(Derivatives, TheSurfaceBandKeepsEveryLeafTheSurfaceCanReach) {
     }
 }
 
+// The band from leaves' whole ranges (leafRangeBand) keeps every leaf surfaceBand keeps, and
+// gives every other a tile on the side surfaceBand's lies, at most as far from the iso-value;
+// on a noisy sphere in a dense box of noise it keeps fewer than all. Every kernel, gauss:3 (a
+// reach past the next leaf) included, and a grid whose leaves are too sparse in their box.
+TEST(Derivatives, TheBandFromLeafRangesHoldsTheSurfacesBand) {
+    std::vector<KernelSpec> kernels = allKernels();
+    kernels.push_back(KernelSpec::parse("gauss:3"));
+    const openvdb::FloatGrid::Ptr dense = test::noisyBallScan(96, Vec3d(48.0));
+    const struct {
+        openvdb::FloatGrid::Ptr grid;
+        double iso;
+    } scenes[] = {{dense, 60.0}, {noisySphere(0.0f), 10.0}, {spikes(), 0.5}};
+    for (const auto& scene : scenes) {
+        for (const KernelSpec& k : kernels) {
+            SCOPED_TRACE(k.name() + " iso " + std::to_string(scene.iso));
+            const SurfaceBand exact = surfaceBand(*scene.grid, k, scene.iso);
+            const SurfaceBand loose = leafRangeBand(*scene.grid, k, scene.iso);
+            ASSERT_EQ(loose.tiles.size(), exact.tiles.size());
+            EXPECT_GE(loose.kept, exact.kept);
+            for (std::size_t i = 0; i < exact.tiles.size(); ++i) {
+                const float e = exact.tiles[i], l = loose.tiles[i];
+                if (std::isnan(e)) {
+                    ASSERT_TRUE(std::isnan(l)) << i;
+                } else if (!std::isnan(l)) {
+                    ASSERT_EQ(l > scene.iso, e > scene.iso) << i;
+                    ASSERT_LE(std::abs(l - scene.iso), std::abs(e - scene.iso)) << i;
+                }
+            }
+            if (scene.grid == dense) {
+                EXPECT_LT(loose.kept, loose.tiles.size() / 2);
+            }
+        }
+    }
+}
+
 // A grid trimmed to the band's reach (trimToSurfaceReach) gives the surface of the whole grid,
 // node for node, and every derivative within a voxel of a leaf the band keeps, third ones
 // included, bit for bit; around a sphere it lets go of leaves. Every kernel, gauss:3 (a reach

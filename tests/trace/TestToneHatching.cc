@@ -364,7 +364,7 @@ TEST(TestToneHatching, AVolumeGivenUpIsTrimmedAndHatchesTheSameBytes) {
         const openvdb::CoordBBox box = grid->evalActiveVoxelBoundingBox();
         const StrokeSet b = hatchVolume(std::move(volume), 60.0, o, &trimmed);
         EXPECT_EQ(trimmed.leaves, leaves);
-        EXPECT_GT(trimmed.trimmedLeaves, leaves / 8);
+        EXPECT_GT(trimmed.trimmedLeaves, 0u);
         EXPECT_EQ(grid->tree().leafCount(), leaves - trimmed.trimmedLeaves);
         EXPECT_EQ(grid->evalActiveVoxelBoundingBox(), box);
         EXPECT_EQ(trimmed.lineStats.kept[0], whole.lineStats.kept[0]);

@@ -741,6 +741,72 @@ SurfaceBand surfaceBand(const openvdb::FloatGrid& grid, const KernelSpec& kernel
     return band;
 }
 
+SurfaceBand leafRangeBand(const openvdb::FloatGrid& grid, const KernelSpec& kernel, double iso) {
+    using Tree = openvdb::FloatGrid::TreeType;
+    openvdb::tree::LeafManager<const Tree> leaves(grid.tree());
+    openvdb::CoordBBox box;  // the leaves' box, in voxels
+    grid.tree().evalLeafBoundingBox(box);
+    if (leaves.leafCount() == 0 || double(box.volume()) / double(kLeafDim * kLeafDim * kLeafDim) >
+                                       4.0 * double(leaves.leafCount())) {
+        return surfaceBand(grid, kernel, iso);
+    }
+    const Coord low = box.min() >> 3, dims = (box.max() >> 3) - low + Coord(1);
+    auto slot = [&](const Coord& leaf) {
+        return (std::size_t(leaf[0]) * std::size_t(dims[1]) + std::size_t(leaf[1])) *
+                   std::size_t(dims[2]) +
+               std::size_t(leaf[2]);
+    };
+    // Each leaf's range, in a dense array over the leaves' box (NaN where no leaf is).
+    const float none = std::numeric_limits<float>::quiet_NaN();
+    const std::size_t slots = std::size_t(dims[0]) * std::size_t(dims[1]) * std::size_t(dims[2]);
+    std::vector<std::pair<float, float>> range(slots, {none, none});
+    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, leaves.leafCount()), [&](const auto& r) {
+        for (std::size_t i = r.begin(); i != r.end(); ++i) {
+            const FloatLeaf& leaf = leaves.leaf(i);
+            const float* v = leaf.buffer().data();
+            const auto [lo, hi] = std::minmax_element(v, v + FloatLeaf::SIZE);
+            range[slot((leaf.origin() >> 3) - low)] = {*lo, *hi};
+        }
+    });
+    const int reach = (kernel.voxelRadius() + 1 + kLeafDim - 1) / kLeafDim;  // as surfaceBand's
+    const ReconstructionBound bound(kernel);
+    SurfaceBand band;
+    band.tiles.resize(leaves.leafCount());
+    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, leaves.leafCount()), [&](const auto& r) {
+        auto acc = grid.getConstAccessor();
+        for (std::size_t i = r.begin(); i != r.end(); ++i) {
+            const Coord o = leaves.leaf(i).origin();
+            float lo = std::numeric_limits<float>::max(), hi = -lo;
+            for (int dx = -reach; dx <= reach; ++dx)
+                for (int dy = -reach; dy <= reach; ++dy)
+                    for (int dz = -reach; dz <= reach; ++dz) {
+                        const Coord at = o.offsetBy(dx * kLeafDim, dy * kLeafDim, dz * kLeafDim);
+                        const Coord l = (at >> 3) - low;
+                        const bool inside = l[0] >= 0 && l[1] >= 0 && l[2] >= 0 && l[0] < dims[0] &&
+                                            l[1] < dims[1] && l[2] < dims[2];
+                        const std::pair<float, float> leafRange =
+                            inside ? range[slot(l)] : std::pair<float, float>(none, none);
+                        // NaN: no leaf there (or NaN samples, which the tile's value stands
+                        // for as surfaceBand's getValue would not: read the grid).
+                        if (!std::isnan(leafRange.first) && !std::isnan(leafRange.second)) {
+                            lo = std::min(lo, leafRange.first);
+                            hi = std::max(hi, leafRange.second);
+                        } else if (const FloatLeaf* n = acc.probeConstLeaf(at)) {
+                            mergeFacing(*n, Coord(dx, dy, dz), kLeafDim * (reach + 1), lo, hi);
+                        } else {
+                            const float v = acc.getValue(at);
+                            lo = std::min(lo, v);
+                            hi = std::max(hi, v);
+                        }
+                    }
+            band.tiles[i] = bound.side(lo, hi, iso);
+        }
+    });
+    band.kept = std::size_t(
+        std::count_if(band.tiles.begin(), band.tiles.end(), [](float v) { return std::isnan(v); }));
+    return band;
+}
+
 std::size_t reconstructedSurfaceBytes(const SurfaceBand& band) {
     // A leaf's values and masks, and the internal nodes over the leaves and tiles, about a
     // share of 64 bytes per leaf at most.

@@ -140,6 +140,11 @@ struct SurfaceBand {
     std::vector<std::pair<openvdb::Coord, float>> trimmed;
 };
 SurfaceBand surfaceBand(const openvdb::FloatGrid& grid, const KernelSpec& kernel, double iso);
+/// A band from each leaf's whole range instead of its facing layers: every leaf surfaceBand
+/// keeps and maybe more, each other with a tile value on the side its reconstructed values lie
+/// (a looser bound), in a fraction of the time. What trimToTracingReach needs, which dilates
+/// it anyway. Where the leaves fill less than a quarter of their box, surfaceBand's.
+SurfaceBand leafRangeBand(const openvdb::FloatGrid& grid, const KernelSpec& kernel, double iso);
 /// The memory reconstructedSurface takes for @a band, about.
 std::size_t reconstructedSurfaceBytes(const SurfaceBand& band);
 /// The kernel's reconstructed surface where it can be: the leaves @a band keeps, as
@@ -169,7 +174,8 @@ SurfaceBand trimToSurfaceReach(openvdb::FloatGrid& grid, const KernelSpec& kerne
 /// the active voxels' box, so that the box and which of its faces the surface crosses are what
 /// they were. The others become inactive tiles of their band values, as trimToSurfaceReach's,
 /// and the strokes traced are the same bytes. The volume's fingerprint and its active voxel
-/// count change: take them before. @a band is surfaceBand's of @a grid for @a kernel; a usage
+/// count change: take them before. @a band is surfaceBand's or leafRangeBand's of @a grid for
+/// @a kernel; a usage
 /// error otherwise.
 SurfaceBand trimToTracingReach(openvdb::FloatGrid& grid, const KernelSpec& kernel,
                                SurfaceBand band);

@@ -197,11 +197,14 @@ StrokeSet hatchWith(const Volume& volume, bool trim, double iso, const HatchOpti
         // Nothing after the seeds reads the grid beyond the surface's reach: what lies past it
         // goes back to the system before the field cache takes its memory.
         const auto t0 = std::chrono::steady_clock::now();
+        // The lines mesh the surface of the band itself; the trim alone does with a looser one.
+        const bool lines = hasFeatureLines(options);
         band = trimToTracingReach(*volume.grid, options.kernel,
-                                  surfaceBand(*volume.grid, options.kernel, iso));
+                                  lines ? surfaceBand(*volume.grid, options.kernel, iso)
+                                        : leafRangeBand(*volume.grid, options.kernel, iso));
         r.leaves = band->tiles.size() + band->trimmed.size();
         r.trimmedLeaves = band->trimmed.size();
-        if (!hasFeatureLines(options)) band.reset();
+        if (!lines) band.reset();
         releaseFreedMemory();
         r.trimSeconds = secondsSince(t0);
     }
