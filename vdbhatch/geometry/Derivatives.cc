@@ -705,30 +705,12 @@ void mergeFacing(const FloatLeaf& leaf, const Coord& d, int grow, float& lo, flo
 
 }  // namespace
 
-namespace {
-
-/// The samples of the leaf at @a at (or its tile's value, or the background), @a d leaves from
-/// the leaf whose band is found, within @a grow voxels of that leaf, merged into [lo, hi].
-void mergeNeighbour(const openvdb::FloatGrid::ConstAccessor& acc, const Coord& at, const Coord& d,
-                    int grow, float& lo, float& hi) {
-    if (const FloatLeaf* n = acc.probeConstLeaf(at)) {
-        mergeFacing(*n, d, grow, lo, hi);
-    } else {  // a tile, or the background: one value for the block
-        const float v = acc.getValue(at);
-        lo = std::min(lo, v);
-        hi = std::max(hi, v);
-    }
-}
-
-/// A band, each leaf's range found by @a merge (mergeNeighbour's signature) from the leaves
-/// within the kernel's reach of it: a leaf may be left out where no cell of voxels with a
-/// corner in it meets the surface, where the reconstruction within a voxel of it lies on one
-/// side, so where the samples within the kernel's reach of those voxels do.
-template <class Merge>
-SurfaceBand bandBy(const openvdb::FloatGrid& grid, const KernelSpec& kernel, double iso,
-                   const Merge& merge) {
+SurfaceBand surfaceBand(const openvdb::FloatGrid& grid, const KernelSpec& kernel, double iso) {
     using Tree = openvdb::FloatGrid::TreeType;
     openvdb::tree::LeafManager<const Tree> leaves(grid.tree());
+    // A leaf may be left out where no cell of voxels with a corner in it meets the surface:
+    // where the reconstruction within a voxel of it lies on one side, so where the samples
+    // within the kernel's reach of those voxels do.
     const int grow = kernel.voxelRadius() + 1;
     const int reach = (grow + kLeafDim - 1) / kLeafDim;  // in leaves
     const ReconstructionBound bound(kernel);
@@ -743,7 +725,13 @@ SurfaceBand bandBy(const openvdb::FloatGrid& grid, const KernelSpec& kernel, dou
                 for (int dy = -reach; dy <= reach; ++dy)
                     for (int dz = -reach; dz <= reach; ++dz) {
                         const Coord at = o.offsetBy(dx * kLeafDim, dy * kLeafDim, dz * kLeafDim);
-                        merge(acc, at, Coord(dx, dy, dz), grow, lo, hi);
+                        if (const FloatLeaf* n = acc.probeConstLeaf(at)) {
+                            mergeFacing(*n, Coord(dx, dy, dz), grow, lo, hi);
+                        } else {  // a tile, or the background: one value for the block
+                            const float v = acc.getValue(at);
+                            lo = std::min(lo, v);
+                            hi = std::max(hi, v);
+                        }
                     }
             band.tiles[i] = bound.side(lo, hi, iso);
         }
@@ -753,15 +741,9 @@ SurfaceBand bandBy(const openvdb::FloatGrid& grid, const KernelSpec& kernel, dou
     return band;
 }
 
-}  // namespace
-
-SurfaceBand surfaceBand(const openvdb::FloatGrid& grid, const KernelSpec& kernel, double iso) {
-    return bandBy(grid, kernel, iso, mergeNeighbour);
-}
-
 SurfaceBand leafRangeBand(const openvdb::FloatGrid& grid, const KernelSpec& kernel, double iso) {
     using Tree = openvdb::FloatGrid::TreeType;
-    const openvdb::tree::LeafManager<const Tree> leaves(grid.tree());
+    openvdb::tree::LeafManager<const Tree> leaves(grid.tree());
     openvdb::CoordBBox box;  // the leaves' box, in voxels
     grid.tree().evalLeafBoundingBox(box);
     if (leaves.leafCount() == 0 || double(box.volume()) / double(kLeafDim * kLeafDim * kLeafDim) >
@@ -769,44 +751,66 @@ SurfaceBand leafRangeBand(const openvdb::FloatGrid& grid, const KernelSpec& kern
         return surfaceBand(grid, kernel, iso);
     }
     const Coord low = box.min() >> 3, dims = (box.max() >> 3) - low + Coord(1);
+    auto slot = [&](const Coord& leaf) {
+        return (std::size_t(leaf[0]) * std::size_t(dims[1]) + std::size_t(leaf[1])) *
+                   std::size_t(dims[2]) +
+               std::size_t(leaf[2]);
+    };
     // Each leaf's range, in a dense array over the leaves' box (NaN where no leaf is).
     const float none = std::numeric_limits<float>::quiet_NaN();
     const std::size_t slots = std::size_t(dims[0]) * std::size_t(dims[1]) * std::size_t(dims[2]);
     std::vector<std::pair<float, float>> range(slots, {none, none});
-    // The slot of the leaf at @a at, or slots where it lies outside the leaves' box.
-    auto slot = [&](const Coord& at) {
-        const Coord l = (at >> 3) - low;
-        for (int a = 0; a < 3; ++a) {
-            if (l[a] < 0 || l[a] >= dims[a]) return slots;
-        }
-        return (std::size_t(l[0]) * std::size_t(dims[1]) + std::size_t(l[1])) *
-                   std::size_t(dims[2]) +
-               std::size_t(l[2]);
-    };
     tbb::parallel_for(tbb::blocked_range<std::size_t>(0, leaves.leafCount()), [&](const auto& r) {
         for (std::size_t i = r.begin(); i != r.end(); ++i) {
             const FloatLeaf& leaf = leaves.leaf(i);
             const float* v = leaf.buffer().data();
             const auto [lo, hi] = std::minmax_element(v, v + FloatLeaf::SIZE);
-            range[slot(leaf.origin())] = {*lo, *hi};
+            range[slot((leaf.origin() >> 3) - low)] = {*lo, *hi};
         }
     });
-    constexpr int kWholeLeaf = 1 << 20;  // a grow past any leaf's layers
-    return bandBy(grid, kernel, iso,
-                  [&](const openvdb::FloatGrid::ConstAccessor& acc, const Coord& at, const Coord& d,
-                      int, float& lo, float& hi) {
-                      const std::size_t k = slot(at);
-                      const std::pair<float, float> whole =
-                          k < slots ? range[k] : std::pair<float, float>(none, none);
-                      // NaN: no leaf there, or a leaf whose first sample is NaN, which the
-                      // range skips unlike mergeFacing: read the grid.
-                      if (!std::isnan(whole.first) && !std::isnan(whole.second)) {
-                          lo = std::min(lo, whole.first);
-                          hi = std::max(hi, whole.second);
-                      } else {
-                          mergeNeighbour(acc, at, d, kWholeLeaf, lo, hi);
-                      }
-                  });
+    const int reach = (kernel.voxelRadius() + 1 + kLeafDim - 1) / kLeafDim;  // as surfaceBand's
+    const ReconstructionBound bound(kernel);
+    SurfaceBand band;
+    band.tiles.resize(leaves.leafCount());
+    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, leaves.leafCount()), [&](const auto& r) {
+        auto acc = grid.getConstAccessor();
+        for (std::size_t i = r.begin(); i != r.end(); ++i) {
+            const Coord o = leaves.leaf(i).origin();
+            float lo = std::numeric_limits<float>::max(), hi = -lo;
+            for (int dx = -reach; dx <= reach; ++dx)
+                for (int dy = -reach; dy <= reach; ++dy)
+                    for (int dz = -reach; dz <= reach; ++dz) {
+                        const Coord at = o.offsetBy(dx * kLeafDim, dy * kLeafDim, dz * kLeafDim);
+                        const Coord l = (at >> 3) - low;
+                        const bool inside = l[0] >= 0 && l[1] >= 0 && l[2] >= 0 && l[0] < dims[0] &&
+                                            l[1] < dims[1] && l[2] < dims[2];
+                        const std::pair<float, float> leafRange =
+                            inside ? range[slot(l)] : std::pair<float, float>(none, none);
+                        // NaN: no leaf there (or NaN samples, which the tile's value stands
+                        // for as surfaceBand's getValue would not: read the grid).
+                        if (!std::isnan(leafRange.first) && !std::isnan(leafRange.second)) {
+                            lo = std::min(lo, leafRange.first);
+                            hi = std::max(hi, leafRange.second);
+                        } else if (const FloatLeaf* n = acc.probeConstLeaf(at)) {
+                            // Not mergeFacing: a second caller kept it from being inlined
+                            // into surfaceBand's walk, which then took a third longer.
+                            const float* v = n->buffer().data();
+                            for (openvdb::Index k = 0; k < FloatLeaf::SIZE; ++k) {
+                                lo = std::min(lo, v[k]);
+                                hi = std::max(hi, v[k]);
+                            }
+                        } else {
+                            const float v = acc.getValue(at);
+                            lo = std::min(lo, v);
+                            hi = std::max(hi, v);
+                        }
+                    }
+            band.tiles[i] = bound.side(lo, hi, iso);
+        }
+    });
+    band.kept = std::size_t(
+        std::count_if(band.tiles.begin(), band.tiles.end(), [](float v) { return std::isnan(v); }));
+    return band;
 }
 
 std::size_t reconstructedSurfaceBytes(const SurfaceBand& band) {
