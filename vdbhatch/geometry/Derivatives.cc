@@ -786,8 +786,8 @@ SurfaceBand leafRangeBand(const openvdb::FloatGrid& grid, const KernelSpec& kern
                                             l[1] < dims[1] && l[2] < dims[2];
                         const std::pair<float, float> leafRange =
                             inside ? range[slot(l)] : std::pair<float, float>(none, none);
-                        // NaN: no leaf there (or NaN samples, which the tile's value stands
-                        // for as surfaceBand's getValue would not: read the grid).
+                        // NaN: no leaf there, or a leaf whose first sample is NaN, which
+                        // minmax_element then gives as its range: read the grid instead.
                         if (!std::isnan(leafRange.first) && !std::isnan(leafRange.second)) {
                             lo = std::min(lo, leafRange.first);
                             hi = std::max(hi, leafRange.second);
