@@ -252,7 +252,6 @@ StrokeSet hatchVolume(const Volume& volume, const StatisticsHierarchy& h, double
     r.kernel = options.kernel;
     r.hierarchyPasses = h.passCount();
     std::vector<Seed> seeds = seedSurface(volume, h, iso, options, r, progress);
-    if (seeds.empty()) r.noSeeds = whyNoSeeds(volume, iso);
     StrokeSet set = traceSurface(volume, std::move(seeds), iso, options, r, progress, cache,
                                  volumeFingerprint(*volume.grid), std::nullopt);
     if (report) *report = r;

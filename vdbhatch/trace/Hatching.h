@@ -38,7 +38,8 @@ struct HatchReport {
     /// of beyond tracing's reach, and the seconds that took (the surface's band included).
     std::size_t leaves = 0, trimmedLeaves = 0;
     double trimSeconds = 0.0;
-    /// Why no seed was placed (whyNoSeeds), where none was.
+    /// Why no seed was placed (whyNoSeeds), where none was; not from a hierarchy built
+    /// beforehand, whose caller (the viewer, at every iso change) has the volume to ask.
     std::string noSeeds;
 };
 
